@@ -1,0 +1,83 @@
+//! The error types of `stl-core`.
+
+use std::ops::Range;
+
+use thiserror::Error;
+
+/// A reversed interval `[a, b]` with `a > b`.
+#[derive(Clone, Debug, PartialEq, Eq, Error)]
+#[error("empty interval [{start},{end}]: the start must not exceed the end")]
+pub struct IntervalError {
+    /// The requested start.
+    pub start: usize,
+    /// The requested end.
+    pub end: usize,
+}
+
+/// A formula text that does not parse, with the byte span where it went wrong.
+#[derive(Clone, Debug, PartialEq, Eq, Error)]
+#[error("parse error at bytes {}..{}: expected {expected}, found {found}", span.start, span.end)]
+pub struct ParseError {
+    /// Byte range of the offending token in the input.
+    pub span: Range<usize>,
+    /// What the parser expected there.
+    pub expected: String,
+    /// What it found instead.
+    pub found: String,
+}
+
+/// Every error that `stl-core` reports.
+#[derive(Clone, Debug, PartialEq, Error)]
+pub enum StlError {
+    /// The formula text does not parse.
+    #[error(transparent)]
+    Parse(#[from] ParseError),
+    /// A reversed interval.
+    #[error(transparent)]
+    Interval(#[from] IntervalError),
+    /// `in(NAME)` names a region the environment does not know.
+    #[error("unknown region `{0}`")]
+    UnknownRegion(String),
+    /// A region shape that has no meaning (a box with min > max, a negative radius, NaN).
+    #[error("invalid shape for region `{name}`: {reason}")]
+    InvalidShape {
+        /// The region's name.
+        name: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A predicate names a signal component the signal does not have.
+    #[error("the signal has no component `{name}` (it has: {available})")]
+    MissingComponent {
+        /// The component the formula asks for.
+        name: String,
+        /// The components that the signal has, comma separated.
+        available: String,
+    },
+    /// A signal value that is NaN or infinite.
+    #[error("signal component `{component}` is {value} at sample {index}")]
+    NonFiniteSample {
+        /// The component.
+        component: String,
+        /// The sample index.
+        index: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// A coefficient or constant of a linear predicate that is NaN or infinite.
+    #[error("linear predicate `{0}` has a non-finite coefficient or constant")]
+    NonFinitePredicate(String),
+    /// Columns of different lengths, no samples, or a repeated component name.
+    #[error("malformed signal: {0}")]
+    MalformedSignal(String),
+    /// The signal is shorter than the formula needs.
+    #[error("the formula needs at least {needed} samples (horizon {horizon}), the signal has {got}")]
+    SignalTooShort {
+        /// Samples needed: horizon + 1.
+        needed: usize,
+        /// The formula's horizon.
+        horizon: usize,
+        /// Samples in the signal.
+        got: usize,
+    },
+}

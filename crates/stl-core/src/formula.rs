@@ -1,0 +1,336 @@
+//! The STL syntax tree.
+
+use serde::{Deserialize, Serialize};
+
+use crate::interval::Interval;
+
+/// Comparison of a linear predicate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Cmp {
+    /// `>`
+    Gt,
+    /// `>=`
+    Ge,
+    /// `<`
+    Lt,
+    /// `<=`
+    Le,
+}
+
+impl Cmp {
+    /// The comparison that holds exactly when this one does not: `>` and `<=`, `>=` and `<`.
+    pub fn negated(self) -> Cmp {
+        match self {
+            Cmp::Gt => Cmp::Le,
+            Cmp::Ge => Cmp::Lt,
+            Cmp::Lt => Cmp::Ge,
+            Cmp::Le => Cmp::Gt,
+        }
+    }
+
+    /// The operator's text.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            Cmp::Gt => ">",
+            Cmp::Ge => ">=",
+            Cmp::Lt => "<",
+            Cmp::Le => "<=",
+        }
+    }
+}
+
+/// One term `coeff * var` of a linear predicate.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Term {
+    /// The coefficient.
+    pub coeff: f64,
+    /// The signal component.
+    pub var: String,
+}
+
+/// A linear predicate `sum_i coeff_i * var_i  cmp  rhs`.
+///
+/// Its robustness is `lhs - rhs` for `>`/`>=` and `rhs - lhs` for `<`/`<=`; its Boolean value
+/// honours strictness exactly.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LinearPredicate {
+    /// The terms of the left-hand side, in the order written.
+    pub terms: Vec<Term>,
+    /// The comparison.
+    pub cmp: Cmp,
+    /// The constant on the right-hand side.
+    pub rhs: f64,
+}
+
+/// A region predicate: `in(A)` (inside) or `out(A)` (outside, the negation of `in(A)`).
+///
+/// Robustness of `in(A)` is the signed distance of the position to region `A`, positive inside;
+/// `out(A)` is its negation.
+#[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct RegionPredicate {
+    /// The region's name, resolved through a [`crate::Regions`] environment.
+    pub region: String,
+    /// `true` for `in(A)`, `false` for `out(A)`.
+    pub inside: bool,
+}
+
+/// An atomic predicate.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Atom {
+    /// A linear predicate over signal components.
+    Linear(LinearPredicate),
+    /// A named region.
+    Region(RegionPredicate),
+}
+
+impl Atom {
+    /// The atom that holds exactly when this one does not (robustness negated).
+    pub fn negated(&self) -> Atom {
+        match self {
+            Atom::Linear(p) => Atom::Linear(LinearPredicate {
+                terms: p.terms.clone(),
+                cmp: p.cmp.negated(),
+                rhs: p.rhs,
+            }),
+            Atom::Region(r) => Atom::Region(RegionPredicate {
+                region: r.region.clone(),
+                inside: !r.inside,
+            }),
+        }
+    }
+}
+
+/// An STL formula.
+///
+/// Intervals are in discrete steps. Build one by parsing ([`crate::parse`]) or with the
+/// constructors below.
+///
+/// ```
+/// use stl_core::{Formula, Interval, parse};
+/// let f = Formula::eventually(Interval::new(0, 10).unwrap(), Formula::inside("A"));
+/// assert_eq!(f, parse("F[0,10] in(A)").unwrap());
+/// assert_eq!(f.to_string(), "F[0,10] in(A)");
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Formula {
+    /// Always true (robustness `+inf`).
+    True,
+    /// Always false (robustness `-inf`).
+    False,
+    /// An atomic predicate.
+    Atom(Atom),
+    /// Negation.
+    Not(Box<Formula>),
+    /// Conjunction.
+    And(Box<Formula>, Box<Formula>),
+    /// Disjunction.
+    Or(Box<Formula>, Box<Formula>),
+    /// Implication `lhs -> rhs`.
+    Implies(Box<Formula>, Box<Formula>),
+    /// `F[a,b] body`: at some step of the window.
+    Eventually(Interval, Box<Formula>),
+    /// `G[a,b] body`: at every step of the window.
+    Always(Interval, Box<Formula>),
+    /// `lhs U[a,b] rhs`.
+    Until(Interval, Box<Formula>, Box<Formula>),
+    /// `lhs R[a,b] rhs`, the dual of until: `!(!lhs U[a,b] !rhs)`.
+    Release(Interval, Box<Formula>, Box<Formula>),
+}
+
+/// How many temporal sub-formulas of each kind a formula has.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct OperatorCounts {
+    /// `F` sub-formulas.
+    pub eventually: usize,
+    /// `G` sub-formulas.
+    pub always: usize,
+    /// `U` sub-formulas.
+    pub until: usize,
+    /// `R` sub-formulas.
+    pub release: usize,
+}
+
+impl Formula {
+    /// An atom `in(name)`.
+    pub fn inside(name: impl Into<String>) -> Formula {
+        Formula::Atom(Atom::Region(RegionPredicate {
+            region: name.into(),
+            inside: true,
+        }))
+    }
+
+    /// An atom `out(name)`.
+    pub fn outside(name: impl Into<String>) -> Formula {
+        Formula::Atom(Atom::Region(RegionPredicate {
+            region: name.into(),
+            inside: false,
+        }))
+    }
+
+    /// An atom `var cmp rhs`.
+    pub fn compare(var: impl Into<String>, cmp: Cmp, rhs: f64) -> Formula {
+        Formula::Atom(Atom::Linear(LinearPredicate {
+            terms: vec![Term {
+                coeff: 1.0,
+                var: var.into(),
+            }],
+            cmp,
+            rhs,
+        }))
+    }
+
+    /// `!f`
+    #[allow(clippy::should_implement_trait)]
+    pub fn not(f: Formula) -> Formula {
+        Formula::Not(Box::new(f))
+    }
+
+    /// `l & r`
+    pub fn and(l: Formula, r: Formula) -> Formula {
+        Formula::And(Box::new(l), Box::new(r))
+    }
+
+    /// `l | r`
+    pub fn or(l: Formula, r: Formula) -> Formula {
+        Formula::Or(Box::new(l), Box::new(r))
+    }
+
+    /// `l -> r`
+    pub fn implies(l: Formula, r: Formula) -> Formula {
+        Formula::Implies(Box::new(l), Box::new(r))
+    }
+
+    /// `F[a,b] f`
+    pub fn eventually(i: Interval, f: Formula) -> Formula {
+        Formula::Eventually(i, Box::new(f))
+    }
+
+    /// `G[a,b] f`
+    pub fn always(i: Interval, f: Formula) -> Formula {
+        Formula::Always(i, Box::new(f))
+    }
+
+    /// `l U[a,b] r`
+    pub fn until(i: Interval, l: Formula, r: Formula) -> Formula {
+        Formula::Until(i, Box::new(l), Box::new(r))
+    }
+
+    /// `l R[a,b] r`
+    pub fn release(i: Interval, l: Formula, r: Formula) -> Formula {
+        Formula::Release(i, Box::new(l), Box::new(r))
+    }
+
+    /// The conjunction of `parts`, left-nested; `True` when empty.
+    pub fn conjunction(parts: impl IntoIterator<Item = Formula>) -> Formula {
+        parts
+            .into_iter()
+            .reduce(Formula::and)
+            .unwrap_or(Formula::True)
+    }
+
+    /// The disjunction of `parts`, left-nested; `False` when empty.
+    pub fn disjunction(parts: impl IntoIterator<Item = Formula>) -> Formula {
+        parts
+            .into_iter()
+            .reduce(Formula::or)
+            .unwrap_or(Formula::False)
+    }
+
+    /// The number of future steps the formula looks at beyond the current one: a signal needs
+    /// `horizon + 1` samples for the robustness at `t = 0`.
+    ///
+    /// ```
+    /// let f = stl_core::parse("F[0,10] (p > 0 U[2,5] G[0,3] q > 0)").unwrap();
+    /// assert_eq!(f.horizon(), 10 + 5 + 3);
+    /// ```
+    pub fn horizon(&self) -> usize {
+        match self {
+            Formula::True | Formula::False | Formula::Atom(_) => 0,
+            Formula::Not(f) => f.horizon(),
+            Formula::And(l, r) | Formula::Or(l, r) | Formula::Implies(l, r) => {
+                l.horizon().max(r.horizon())
+            }
+            Formula::Eventually(i, f) | Formula::Always(i, f) => i.end() + f.horizon(),
+            Formula::Until(i, l, r) | Formula::Release(i, l, r) => {
+                i.end() + l.horizon().max(r.horizon())
+            }
+        }
+    }
+
+    /// Counts of `F`, `G`, `U` and `R` sub-formulas.
+    pub fn operator_counts(&self) -> OperatorCounts {
+        let mut c = OperatorCounts::default();
+        self.visit(&mut |f| match f {
+            Formula::Eventually(..) => c.eventually += 1,
+            Formula::Always(..) => c.always += 1,
+            Formula::Until(..) => c.until += 1,
+            Formula::Release(..) => c.release += 1,
+            _ => {}
+        });
+        c
+    }
+
+    /// Calls `f` on this node and every sub-formula, parents first.
+    pub fn visit<'a>(&'a self, f: &mut impl FnMut(&'a Formula)) {
+        f(self);
+        match self {
+            Formula::True | Formula::False | Formula::Atom(_) => {}
+            Formula::Not(g) | Formula::Eventually(_, g) | Formula::Always(_, g) => g.visit(f),
+            Formula::And(l, r)
+            | Formula::Or(l, r)
+            | Formula::Implies(l, r)
+            | Formula::Until(_, l, r)
+            | Formula::Release(_, l, r) => {
+                l.visit(f);
+                r.visit(f);
+            }
+        }
+    }
+
+    /// The names of the regions the formula mentions, sorted, without repeats.
+    pub fn regions(&self) -> Vec<String> {
+        let mut names = Vec::new();
+        self.visit(&mut |f| {
+            if let Formula::Atom(Atom::Region(r)) = f {
+                names.push(r.region.clone());
+            }
+        });
+        names.sort();
+        names.dedup();
+        names
+    }
+
+    /// The names of the signal components the linear predicates mention, sorted, without repeats.
+    pub fn components(&self) -> Vec<String> {
+        let mut names = Vec::new();
+        self.visit(&mut |f| {
+            if let Formula::Atom(Atom::Linear(p)) = f {
+                names.extend(p.terms.iter().map(|t| t.var.clone()));
+            }
+        });
+        names.sort();
+        names.dedup();
+        names
+    }
+
+    /// Number of nodes in the tree.
+    pub fn size(&self) -> usize {
+        let mut n = 0;
+        self.visit(&mut |_| n += 1);
+        n
+    }
+
+    /// Whether the formula contains a disjunction (`|`, or `->`, which is one in disguise).
+    pub fn has_disjunction(&self) -> bool {
+        let mut found = false;
+        self.visit(&mut |f| {
+            if matches!(f, Formula::Or(..) | Formula::Implies(..)) {
+                found = true;
+            }
+        });
+        found
+    }
+}

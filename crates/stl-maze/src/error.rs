@@ -1,0 +1,92 @@
+//! The error type of `stl-maze`.
+
+use thiserror::Error;
+
+use crate::grid::Cell;
+
+/// Every error that `stl-maze` reports.
+#[derive(Clone, Debug, PartialEq, Error)]
+pub enum MazeError {
+    /// A map with no rows or no columns.
+    #[error("empty map: {0}")]
+    Empty(String),
+    /// Rows of different lengths in a text map (`line` is 1-based).
+    #[error("ragged map: line {line} has {found} cells, line 1 has {expected}")]
+    Ragged {
+        /// The offending line.
+        line: usize,
+        /// Its length.
+        found: usize,
+        /// The first line's length.
+        expected: usize,
+    },
+    /// A character that is not `#`, `.` or a letter (`line`, `column` 1-based).
+    #[error("unknown character `{ch}` at line {line}, column {column}")]
+    UnknownChar {
+        /// The character.
+        ch: char,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column (in characters).
+        column: usize,
+    },
+    /// A cell size that is zero, negative, NaN or infinite.
+    #[error("cell size must be positive and finite, got {0}")]
+    BadCellSize(f64),
+    /// Occupancy data of the wrong length.
+    #[error("occupancy has {found} cells, expected {rows} x {cols}")]
+    BadOccupancy {
+        /// Rows.
+        rows: usize,
+        /// Columns.
+        cols: usize,
+        /// Cells given.
+        found: usize,
+    },
+    /// A region that covers an obstacle cell.
+    #[error("region `{region}` covers obstacle cell {cell}")]
+    RegionOnObstacle {
+        /// The region.
+        region: String,
+        /// The obstacle cell.
+        cell: Cell,
+    },
+    /// A region that reaches outside the map.
+    #[error("region `{region}` reaches outside the {rows} x {cols} map")]
+    RegionOutside {
+        /// The region.
+        region: String,
+        /// Map rows.
+        rows: usize,
+        /// Map columns.
+        cols: usize,
+    },
+    /// The cells of a letter in a text map that do not form a rectangle.
+    #[error("region `{0}` is not a rectangle of cells")]
+    RegionNotRectangle(String),
+    /// Two regions with the same name.
+    #[error("region `{0}` is defined twice")]
+    DuplicateRegion(String),
+    /// A region name that STL text cannot refer to.
+    #[error("`{0}` cannot name a region (use letters, digits and `_`, not a reserved word)")]
+    BadRegionName(String),
+    /// A cell outside the map.
+    #[error("cell {cell} lies outside the {rows} x {cols} map")]
+    CellOutside {
+        /// The cell.
+        cell: Cell,
+        /// Map rows.
+        rows: usize,
+        /// Map columns.
+        cols: usize,
+    },
+    /// A world position outside the map.
+    #[error("position ({}, {}) lies outside the map", .0[0], .0[1])]
+    PointOutside([f64; 2]),
+    /// A start (or other required free) cell that is an obstacle.
+    #[error("cell {0} is an obstacle")]
+    CellBlocked(Cell),
+    /// A generator asked for something it cannot produce.
+    #[error("generator: {0}")]
+    Generator(String),
+}

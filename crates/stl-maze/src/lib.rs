@@ -1,0 +1,35 @@
+//! # stl-maze
+//!
+//! Grid maps for STL planning: an `H x W` occupancy grid embedded in the plane ([`Maze`]), the
+//! paper's world-to-cell mapping, semantic regions that become `in(A)` atoms of `stl-core`,
+//! exact segment collision, clearance, BFS reachability ([`Reachability`]), and seeded map
+//! generators with region placement.
+//!
+//! ```
+//! use stl_core::{Monitor, MonitorOptions, Signal, parse};
+//! use stl_maze::{Cell, Maze};
+//!
+//! let maze = Maze::from_text("#####\n#A..#\n###.#\n#B..#\n#####", 12.0).unwrap();
+//! let reach = maze.bfs(Cell::new(1, 3)).unwrap();
+//! assert_eq!(reach.region_cost(maze.region("A").unwrap()), Some(2));
+//! assert_eq!(reach.region_cost(maze.region("B").unwrap()), Some(4));
+//!
+//! // Regions resolve `in(A)` directly: a path from (1,3) to A's cell centre.
+//! let path = Signal::from_xy(&[maze.centre_of(Cell::new(1, 3)), maze.centre_of(Cell::new(1, 1))]).unwrap();
+//! let m = Monitor::new(&parse("F[0,1] in(A)").unwrap(), &maze, MonitorOptions::default()).unwrap();
+//! assert_eq!(m.robustness(&path).unwrap(), 6.0); // half a cell inside
+//! ```
+
+#![warn(missing_docs)]
+
+mod collision;
+mod error;
+mod generate;
+mod grid;
+mod reach;
+mod text;
+
+pub use error::MazeError;
+pub use generate::{MapPreset, REGION_LETTERS, perfect_maze, place_regions, random_obstacles};
+pub use grid::{Cell, CellRect, Maze, Region};
+pub use reach::Reachability;
