@@ -30,8 +30,12 @@ fn bench(c: &mut Criterion) {
                 ("F", format!("F[0,{w}] x > 0")),
                 ("U", format!("x > -4 U[0,{w}] y > 4")),
             ] {
-                let m = Monitor::new(&parse(&text).unwrap(), &NoRegions, MonitorOptions::default())
-                    .unwrap();
+                let m = Monitor::new(
+                    &parse(&text).unwrap(),
+                    &NoRegions,
+                    MonitorOptions::default(),
+                )
+                .unwrap();
                 group.bench_with_input(BenchmarkId::new(name, w), &s, |b, s| {
                     b.iter(|| m.robustness_trace(s).unwrap())
                 });

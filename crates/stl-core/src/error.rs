@@ -71,7 +71,9 @@ pub enum StlError {
     #[error("malformed signal: {0}")]
     MalformedSignal(String),
     /// The signal is shorter than the formula needs.
-    #[error("the formula needs at least {needed} samples (horizon {horizon}), the signal has {got}")]
+    #[error(
+        "the formula needs at least {needed} samples (horizon {horizon}), the signal has {got}"
+    )]
     SignalTooShort {
         /// Samples needed: horizon + 1.
         needed: usize,

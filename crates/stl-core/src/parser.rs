@@ -294,7 +294,11 @@ impl Parser {
         } else {
             rhs_const - lhs_const
         };
-        Ok(Formula::Atom(Atom::Linear(LinearPredicate { terms, cmp, rhs })))
+        Ok(Formula::Atom(Atom::Linear(LinearPredicate {
+            terms,
+            cmp,
+            rhs,
+        })))
     }
 
     /// A sum of terms: the variable terms in order, and the sum of the constants.

@@ -46,9 +46,7 @@ fn push(f: &Formula, negate: bool) -> Formula {
         (Formula::Always(i, g), true) => Formula::eventually(*i, push(g, true)),
         (Formula::Until(i, l, r), false) => Formula::until(*i, push(l, false), push(r, false)),
         (Formula::Until(i, l, r), true) => Formula::release(*i, push(l, true), push(r, true)),
-        (Formula::Release(i, l, r), false) => {
-            Formula::release(*i, push(l, false), push(r, false))
-        }
+        (Formula::Release(i, l, r), false) => Formula::release(*i, push(l, false), push(r, false)),
         (Formula::Release(i, l, r), true) => Formula::until(*i, push(l, true), push(r, true)),
     }
 }

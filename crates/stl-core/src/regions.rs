@@ -48,9 +48,7 @@ impl Shape {
                     -(dx.max(0.0).hypot(dy.max(0.0)))
                 }
             }
-            Shape::Circle { center, radius } => {
-                radius - (p[0] - center[0]).hypot(p[1] - center[1])
-            }
+            Shape::Circle { center, radius } => radius - (p[0] - center[0]).hypot(p[1] - center[1]),
         }
     }
 

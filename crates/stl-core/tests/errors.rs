@@ -68,7 +68,10 @@ fn nan_in_signal() {
 #[test]
 fn malformed_signals() {
     assert!(matches!(
-        Signal::new(vec!["x".into(), "y".into()], vec![vec![0.0], vec![0.0, 1.0]]),
+        Signal::new(
+            vec!["x".into(), "y".into()],
+            vec![vec![0.0], vec![0.0, 1.0]]
+        ),
         Err(StlError::MalformedSignal(_))
     ));
     assert!(matches!(

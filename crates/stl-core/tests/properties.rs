@@ -54,9 +54,7 @@ fn naive(f: &Formula, s: &Signal, t: usize, sem: UntilSemantics) -> f64 {
             .map(|u| go(g, u))
             .fold(f64::INFINITY, f64::min),
         Formula::Until(i, l, r) => naive_until(i, t, sem, &|u| go(l, u), &|u| go(r, u)),
-        Formula::Release(i, l, r) => {
-            -naive_until(i, t, sem, &|u| -go(l, u), &|u| -go(r, u))
-        }
+        Formula::Release(i, l, r) => -naive_until(i, t, sem, &|u| -go(l, u), &|u| -go(r, u)),
     }
 }
 

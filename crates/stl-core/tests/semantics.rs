@@ -150,13 +150,14 @@ fn boolean_semantics_honours_strictness() {
     // x[2] = 2 exactly: robustness 0 both ways, Boolean differs.
     assert_eq!(m("x > 2"), vec![false, true, false, true, true, false]);
     assert_eq!(m("x >= 2"), vec![false, true, true, true, true, false]);
-    assert_eq!(m("!x > 2")[2], true);
+    assert!(m("!x > 2")[2]);
     assert_eq!(m("F[1,2] x > 2"), vec![true, true, true, true]);
 }
 
 #[test]
 fn horizon_and_counts() {
-    let f = parse("F[0,10] (in(A) | in(B)) & G[0,20] !in(C) & (p > 0 U[2,5] F[1,3] q > 0)").unwrap();
+    let f =
+        parse("F[0,10] (in(A) | in(B)) & G[0,20] !in(C) & (p > 0 U[2,5] F[1,3] q > 0)").unwrap();
     assert_eq!(f.horizon(), 20);
     let c = f.operator_counts();
     assert_eq!((c.eventually, c.always, c.until, c.release), (2, 1, 1, 0));

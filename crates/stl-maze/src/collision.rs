@@ -65,9 +65,9 @@ impl Maze {
         if !self.is_free_point(p) || !self.is_free_point(q) {
             return false;
         }
-        self.cells_touched(p, q).into_iter().all(|(i, j)| {
-            i >= 0 && j >= 0 && self.is_free(Cell::new(i as usize, j as usize))
-        })
+        self.cells_touched(p, q)
+            .into_iter()
+            .all(|(i, j)| i >= 0 && j >= 0 && self.is_free(Cell::new(i as usize, j as usize)))
     }
 
     /// Whether every segment of a polyline is free.

@@ -124,8 +124,7 @@ pub fn perfect_maze(
                 let between_rows = i % 2 == 0 && j % 2 == 1 && i + 1 < 2 * room_rows + 1;
                 let between_cols = i % 2 == 1 && j % 2 == 0 && j + 1 < 2 * room_cols + 1;
                 let c = Cell::new(i, j);
-                if (between_rows || between_cols) && maze.is_obstacle(c) && rng.random_bool(braid)
-                {
+                if (between_rows || between_cols) && maze.is_obstacle(c) && rng.random_bool(braid) {
                     maze.set_obstacle(c, false)?;
                 }
             }
@@ -221,9 +220,9 @@ pub fn place_regions(
         if chosen.len() == k {
             let mut placed = Vec::with_capacity(k);
             for c in chosen {
-                let name = names.next().ok_or_else(|| {
-                    MazeError::Generator("ran out of region letters".into())
-                })?;
+                let name = names
+                    .next()
+                    .ok_or_else(|| MazeError::Generator("ran out of region letters".into()))?;
                 maze.add_region(Region {
                     name: name.clone(),
                     label: format!("goal {name}"),

@@ -142,7 +142,7 @@ impl TryFrom<RawMaze> for Maze {
     fn try_from(r: RawMaze) -> Result<Self, MazeError> {
         let text = r.occupancy.join("\n");
         let mut m = Maze::from_text(&text, r.cell_size)?;
-        if m.regions.iter().next().is_some() {
+        if !m.regions.is_empty() {
             return Err(MazeError::Generator(
                 "JSON occupancy must use only `#` and `.`; regions go in `regions`".into(),
             ));

@@ -70,7 +70,8 @@ impl Maze {
                 cells.iter().map(|c| c.row).max().unwrap_or(0),
                 cells.iter().map(|c| c.col).max().unwrap_or(0),
             );
-            let rect = CellRect::new(min, max).ok_or(MazeError::RegionNotRectangle(name.clone()))?;
+            let rect =
+                CellRect::new(min, max).ok_or(MazeError::RegionNotRectangle(name.clone()))?;
             if rect.cells().count() != cells.len() {
                 return Err(MazeError::RegionNotRectangle(name));
             }

@@ -8,7 +8,11 @@ use stl_core::{Monitor, MonitorOptions, RegionMap, UntilSemantics, parse};
 use stl_zero::{ZeroError, read_signal_csv};
 
 #[derive(Parser)]
-#[command(name = "stl-zero", version, about = "Zero-shot STL planning on variable maps")]
+#[command(
+    name = "stl-zero",
+    version,
+    about = "Zero-shot STL planning on variable maps"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

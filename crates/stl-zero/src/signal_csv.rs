@@ -42,7 +42,10 @@ pub fn read_signal_csv(reader: impl Read) -> Result<Signal, ZeroError> {
         }
         for (k, field) in record.iter().enumerate() {
             let v: f64 = field.parse().map_err(|_| {
-                csv_error(line, format!("`{field}` in column `{}` is not a number", names[k]))
+                csv_error(
+                    line,
+                    format!("`{field}` in column `{}` is not a number", names[k]),
+                )
             })?;
             if !v.is_finite() {
                 return Err(csv_error(

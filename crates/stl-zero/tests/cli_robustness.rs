@@ -28,17 +28,33 @@ const CSV: &str = "t,x,y\n0,1,0\n1,3,0\n2,2,0\n3,5,0\n4,4,0\n5,0,0\n";
 #[test]
 fn prints_robustness_and_trace() {
     let p = write_temp("ok.csv", CSV);
-    let (ok, out, _) = run(&["robustness", "--formula", "F[1,2] x > 2", "--signal", p.to_str().unwrap()]);
+    let (ok, out, _) = run(&[
+        "robustness",
+        "--formula",
+        "F[1,2] x > 2",
+        "--signal",
+        p.to_str().unwrap(),
+    ]);
     assert!(ok);
     assert_eq!(out.trim(), "1");
     let (ok, out, _) = run(&[
-        "robustness", "--formula", "F[1,2] x > 2", "--signal", p.to_str().unwrap(), "--trace",
+        "robustness",
+        "--formula",
+        "F[1,2] x > 2",
+        "--signal",
+        p.to_str().unwrap(),
+        "--trace",
     ]);
     assert!(ok);
     assert_eq!(out.trim(), "[1.0,3.0,3.0,2.0]");
     let (ok, out, _) = run(&[
-        "robustness", "--formula", "x > 1.5 U[0,1] x > 0.5", "--signal", p.to_str().unwrap(),
-        "--until", "rtamt",
+        "robustness",
+        "--formula",
+        "x > 1.5 U[0,1] x > 0.5",
+        "--signal",
+        p.to_str().unwrap(),
+        "--until",
+        "rtamt",
     ]);
     assert!(ok);
     assert_eq!(out.trim(), "0.5");
@@ -52,7 +68,12 @@ fn regions_from_json() {
         r#"{"shapes": {"A": {"box": {"min": [2.0, -1.0], "max": [4.0, 1.0]}}}}"#,
     );
     let (ok, out, err) = run(&[
-        "robustness", "--formula", "F[0,5] in(A)", "--signal", p.to_str().unwrap(), "--regions",
+        "robustness",
+        "--formula",
+        "F[0,5] in(A)",
+        "--signal",
+        p.to_str().unwrap(),
+        "--regions",
         r.to_str().unwrap(),
     ]);
     assert!(ok, "{err}");
@@ -73,15 +94,33 @@ fn bad_inputs_fail_with_a_message() {
     assert!(!ok);
     assert!(err.contains("at least 10 samples"), "{err}");
     let q = write_temp("gap.csv", "t,x\n0,1\n2,3\n");
-    let (ok, _, err) = run(&["robustness", "--formula", "x > 0", "--signal", q.to_str().unwrap()]);
+    let (ok, _, err) = run(&[
+        "robustness",
+        "--formula",
+        "x > 0",
+        "--signal",
+        q.to_str().unwrap(),
+    ]);
     assert!(!ok);
     assert!(err.contains("CSV line 3"), "{err}");
     let q = write_temp("nan.csv", "x\n1\nabc\n");
-    let (ok, _, err) = run(&["robustness", "--formula", "x > 0", "--signal", q.to_str().unwrap()]);
+    let (ok, _, err) = run(&[
+        "robustness",
+        "--formula",
+        "x > 0",
+        "--signal",
+        q.to_str().unwrap(),
+    ]);
     assert!(!ok);
     assert!(err.contains("not a number"), "{err}");
     let q = write_temp("ragged.csv", "x,y\n1,2\n3\n");
-    let (ok, _, _) = run(&["robustness", "--formula", "x > 0", "--signal", q.to_str().unwrap()]);
+    let (ok, _, _) = run(&[
+        "robustness",
+        "--formula",
+        "x > 0",
+        "--signal",
+        q.to_str().unwrap(),
+    ]);
     assert!(!ok);
     let (ok, _, err) = run(&["robustness", "--formula", "F[0,1] in(Z)", "--signal", s]);
     assert!(!ok);
