@@ -1,5 +1,7 @@
 //! The STL syntax tree.
 
+use std::sync::Arc;
+
 use serde::{Deserialize, Serialize};
 
 use crate::interval::Interval;
@@ -105,7 +107,8 @@ impl Atom {
 /// An STL formula.
 ///
 /// Intervals are in discrete steps. Build one by parsing ([`crate::parse`]) or with the
-/// constructors below.
+/// constructors below. Sub-formulas are shared (`Arc`), so cloning a tree, as DNF rewriting
+/// does all the time, copies no nodes.
 ///
 /// ```
 /// use stl_core::{Formula, Interval, parse};
@@ -114,7 +117,7 @@ impl Atom {
 /// assert_eq!(f.to_string(), "F[0,10] in(A)");
 /// ```
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[serde(from = "FormulaRepr", into = "FormulaRepr")]
 pub enum Formula {
     /// Always true (robustness `+inf`).
     True,
@@ -123,21 +126,76 @@ pub enum Formula {
     /// An atomic predicate.
     Atom(Atom),
     /// Negation.
-    Not(Box<Formula>),
+    Not(Arc<Formula>),
     /// Conjunction.
-    And(Box<Formula>, Box<Formula>),
+    And(Arc<Formula>, Arc<Formula>),
     /// Disjunction.
-    Or(Box<Formula>, Box<Formula>),
+    Or(Arc<Formula>, Arc<Formula>),
     /// Implication `lhs -> rhs`.
-    Implies(Box<Formula>, Box<Formula>),
+    Implies(Arc<Formula>, Arc<Formula>),
     /// `F[a,b] body`: at some step of the window.
-    Eventually(Interval, Box<Formula>),
+    Eventually(Interval, Arc<Formula>),
     /// `G[a,b] body`: at every step of the window.
-    Always(Interval, Box<Formula>),
+    Always(Interval, Arc<Formula>),
     /// `lhs U[a,b] rhs`.
-    Until(Interval, Box<Formula>, Box<Formula>),
+    Until(Interval, Arc<Formula>, Arc<Formula>),
     /// `lhs R[a,b] rhs`, the dual of until: `!(!lhs U[a,b] !rhs)`.
-    Release(Interval, Box<Formula>, Box<Formula>),
+    Release(Interval, Arc<Formula>, Arc<Formula>),
+}
+
+/// The serialised form: plain boxes, so that serde needs no `rc` feature.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum FormulaRepr {
+    True,
+    False,
+    Atom(Atom),
+    Not(Box<FormulaRepr>),
+    And(Box<FormulaRepr>, Box<FormulaRepr>),
+    Or(Box<FormulaRepr>, Box<FormulaRepr>),
+    Implies(Box<FormulaRepr>, Box<FormulaRepr>),
+    Eventually(Interval, Box<FormulaRepr>),
+    Always(Interval, Box<FormulaRepr>),
+    Until(Interval, Box<FormulaRepr>, Box<FormulaRepr>),
+    Release(Interval, Box<FormulaRepr>, Box<FormulaRepr>),
+}
+
+impl From<FormulaRepr> for Formula {
+    fn from(r: FormulaRepr) -> Self {
+        let b = |x: Box<FormulaRepr>| Arc::new(Formula::from(*x));
+        match r {
+            FormulaRepr::True => Formula::True,
+            FormulaRepr::False => Formula::False,
+            FormulaRepr::Atom(a) => Formula::Atom(a),
+            FormulaRepr::Not(g) => Formula::Not(b(g)),
+            FormulaRepr::And(l, r) => Formula::And(b(l), b(r)),
+            FormulaRepr::Or(l, r) => Formula::Or(b(l), b(r)),
+            FormulaRepr::Implies(l, r) => Formula::Implies(b(l), b(r)),
+            FormulaRepr::Eventually(i, g) => Formula::Eventually(i, b(g)),
+            FormulaRepr::Always(i, g) => Formula::Always(i, b(g)),
+            FormulaRepr::Until(i, l, r) => Formula::Until(i, b(l), b(r)),
+            FormulaRepr::Release(i, l, r) => Formula::Release(i, b(l), b(r)),
+        }
+    }
+}
+
+impl From<Formula> for FormulaRepr {
+    fn from(f: Formula) -> Self {
+        let b = |x: Arc<Formula>| Box::new(FormulaRepr::from(Arc::unwrap_or_clone(x)));
+        match f {
+            Formula::True => FormulaRepr::True,
+            Formula::False => FormulaRepr::False,
+            Formula::Atom(a) => FormulaRepr::Atom(a),
+            Formula::Not(g) => FormulaRepr::Not(b(g)),
+            Formula::And(l, r) => FormulaRepr::And(b(l), b(r)),
+            Formula::Or(l, r) => FormulaRepr::Or(b(l), b(r)),
+            Formula::Implies(l, r) => FormulaRepr::Implies(b(l), b(r)),
+            Formula::Eventually(i, g) => FormulaRepr::Eventually(i, b(g)),
+            Formula::Always(i, g) => FormulaRepr::Always(i, b(g)),
+            Formula::Until(i, l, r) => FormulaRepr::Until(i, b(l), b(r)),
+            Formula::Release(i, l, r) => FormulaRepr::Release(i, b(l), b(r)),
+        }
+    }
 }
 
 /// How many temporal sub-formulas of each kind a formula has.
@@ -185,42 +243,42 @@ impl Formula {
     /// `!f`
     #[allow(clippy::should_implement_trait)]
     pub fn not(f: Formula) -> Formula {
-        Formula::Not(Box::new(f))
+        Formula::Not(Arc::new(f))
     }
 
     /// `l & r`
     pub fn and(l: Formula, r: Formula) -> Formula {
-        Formula::And(Box::new(l), Box::new(r))
+        Formula::And(Arc::new(l), Arc::new(r))
     }
 
     /// `l | r`
     pub fn or(l: Formula, r: Formula) -> Formula {
-        Formula::Or(Box::new(l), Box::new(r))
+        Formula::Or(Arc::new(l), Arc::new(r))
     }
 
     /// `l -> r`
     pub fn implies(l: Formula, r: Formula) -> Formula {
-        Formula::Implies(Box::new(l), Box::new(r))
+        Formula::Implies(Arc::new(l), Arc::new(r))
     }
 
     /// `F[a,b] f`
     pub fn eventually(i: Interval, f: Formula) -> Formula {
-        Formula::Eventually(i, Box::new(f))
+        Formula::Eventually(i, Arc::new(f))
     }
 
     /// `G[a,b] f`
     pub fn always(i: Interval, f: Formula) -> Formula {
-        Formula::Always(i, Box::new(f))
+        Formula::Always(i, Arc::new(f))
     }
 
     /// `l U[a,b] r`
     pub fn until(i: Interval, l: Formula, r: Formula) -> Formula {
-        Formula::Until(i, Box::new(l), Box::new(r))
+        Formula::Until(i, Arc::new(l), Arc::new(r))
     }
 
     /// `l R[a,b] r`
     pub fn release(i: Interval, l: Formula, r: Formula) -> Formula {
-        Formula::Release(i, Box::new(l), Box::new(r))
+        Formula::Release(i, Arc::new(l), Arc::new(r))
     }
 
     /// The conjunction of `parts`, left-nested; `True` when empty.

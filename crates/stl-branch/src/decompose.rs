@@ -1,0 +1,376 @@
+//! Decomposition of a disjunction-free branch into timed sub-tasks.
+//!
+//! Understood shapes (intervals in steps; `in`/`out` are region atoms):
+//!
+//! | shape | sub-task |
+//! |---|---|
+//! | `F[a,b] in(R)` | reach `R` at some `t` in `[a,b]` |
+//! | `G[a,b] in(R)` | stay in `R` during `[a,b]` |
+//! | `F[a,b] G[c,d] in(R)` | reach `R` at `t` in `[a,b]`, then stay during `[t+c, t+d]` |
+//! | `G[a,b] out(R)` | avoid `R` during `[a,b]` |
+//! | `out(R) U[a,b] in(S)`, `in(R) U[a,b] in(S)` | keep out of (inside) `R` until reaching `S` in `[a,b]` |
+//! | `F[a,b] (in(A) & T1 & T2 ...)` | reach `A` at `t`, then the sub-tasks `Ti` relative to `t` (sequences; a further `in(B)` is a stay at `t`) |
+//!
+//! Exact rewrites widen the set: `G[a,b] (p & q)` splits into `G[a,b] p & G[a,b] q`,
+//! `F[a,b] F[c,d] p` is `F[a+c,b+d] p`, `G[a,b] G[c,d] p` is `G[a+c,b+d] p`, a bare `in(R)` is
+//! `G[0,0] in(R)`, and `true` adds nothing. Conjuncts over linear predicates only (no regions)
+//! are kept as constraints for the final robustness check. Anything else is an
+//! [`BranchError::UnsupportedShape`] naming the sub-formula.
+
+use serde::{Deserialize, Serialize};
+use stl_core::{Atom, Formula, Interval, RegionPredicate};
+
+use crate::dnf::{conjuncts, flatten};
+use crate::error::BranchError;
+
+/// What a sub-task asks of its region.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TaskKind {
+    /// Be in the region at some step of the window.
+    Reach,
+    /// Be in the region at every step of the window.
+    Stay,
+    /// Reach at `t` in the window, then stay during `[t + stay.a, t + stay.b]`.
+    ReachStay {
+        /// Stay interval, relative to the reach time.
+        stay: Interval,
+    },
+    /// Be outside the region at every step of the window.
+    Avoid,
+    /// Keep inside (`inside`) or outside the `hold` region until the target is reached in the
+    /// window.
+    Until {
+        /// The region of the left operand.
+        hold: String,
+        /// `true` for `in(hold) U ...`, `false` for `out(hold) U ...`.
+        inside: bool,
+    },
+}
+
+/// The dependency of a sub-task on an earlier reach (sequences).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct After {
+    /// Id of the reach sub-task whose time `t` this one is relative to.
+    pub parent: usize,
+    /// The interval relative to `t`.
+    pub offset: Interval,
+}
+
+/// One timed sub-task.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SubTask {
+    /// Position in [`Decomposition::tasks`].
+    pub id: usize,
+    /// What to do.
+    pub kind: TaskKind,
+    /// The target region.
+    pub region: String,
+    /// Absolute time window (for a sequence step: every time it can take).
+    pub window: Interval,
+    /// Set for a step of a sequence.
+    pub after: Option<After>,
+}
+
+impl SubTask {
+    /// The regions this sub-task names: its target and, for until, the hold region.
+    pub fn regions(&self) -> Vec<&str> {
+        match &self.kind {
+            TaskKind::Until { hold, .. } => vec![self.region.as_str(), hold.as_str()],
+            _ => vec![self.region.as_str()],
+        }
+    }
+
+    /// The interval as written: relative to the parent for a sequence step, else absolute.
+    pub fn local_interval(&self) -> Interval {
+        self.after.map_or(self.window, |a| a.offset)
+    }
+}
+
+/// A branch as sub-tasks plus the constraints that the final check evaluates.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Decomposition {
+    /// The sub-tasks; a sequence step comes after its parent.
+    pub tasks: Vec<SubTask>,
+    /// Conjuncts over linear predicates only.
+    pub constraints: Vec<Formula>,
+}
+
+impl Decomposition {
+    /// The sub-tasks whose parent is `id`.
+    pub fn children(&self, id: usize) -> impl Iterator<Item = &SubTask> {
+        self.tasks
+            .iter()
+            .filter(move |t| t.after.is_some_and(|a| a.parent == id))
+    }
+
+    /// The branch rebuilt from the sub-tasks: the conjunction of each top-level sub-task's
+    /// formula (sequences nested as written) and the constraints. It has the same robustness as
+    /// the decomposed branch on every signal.
+    pub fn to_formula(&self) -> Formula {
+        let mut parts: Vec<Formula> = self
+            .tasks
+            .iter()
+            .filter(|t| t.after.is_none())
+            .map(|t| self.task_formula(t))
+            .collect();
+        parts.extend(self.constraints.iter().cloned());
+        Formula::conjunction(parts)
+    }
+
+    fn task_formula(&self, t: &SubTask) -> Formula {
+        let i = t.local_interval();
+        let target = Formula::inside(t.region.clone());
+        match &t.kind {
+            TaskKind::Reach => {
+                let body = Formula::conjunction(
+                    std::iter::once(target)
+                        .chain(self.children(t.id).map(|c| self.task_formula(c))),
+                );
+                Formula::eventually(i, body)
+            }
+            TaskKind::Stay => Formula::always(i, target),
+            TaskKind::ReachStay { stay } => Formula::eventually(i, Formula::always(*stay, target)),
+            TaskKind::Avoid => Formula::always(i, Formula::outside(t.region.clone())),
+            TaskKind::Until { hold, inside } => {
+                let lhs = if *inside {
+                    Formula::inside(hold.clone())
+                } else {
+                    Formula::outside(hold.clone())
+                };
+                Formula::until(i, lhs, target)
+            }
+        }
+    }
+
+    /// The latest step any sub-task's window reaches (stays and until included).
+    pub fn horizon(&self) -> usize {
+        self.tasks
+            .iter()
+            .map(|t| match &t.kind {
+                TaskKind::ReachStay { stay } => t.window.end() + stay.end(),
+                _ => t.window.end(),
+            })
+            .max()
+            .unwrap_or(0)
+    }
+}
+
+/// Decomposes a disjunction-free branch (PNF) into sub-tasks.
+///
+/// ```
+/// use stl_branch::{TaskKind, decompose};
+/// use stl_core::parse;
+/// let d = decompose(&parse("F[0,10] (in(A) & F[5,8] in(B)) & G[0,30] out(C)").unwrap()).unwrap();
+/// assert_eq!(d.tasks.len(), 3);
+/// assert_eq!(d.tasks[1].region, "B");
+/// assert_eq!((d.tasks[1].window.start(), d.tasks[1].window.end()), (5, 18));
+/// assert_eq!(d.tasks[2].kind, TaskKind::Avoid);
+/// ```
+pub fn decompose(branch: &Formula) -> Result<Decomposition, BranchError> {
+    let mut d = Decomposition::default();
+    let f = flatten(branch);
+    for c in conjuncts(&f) {
+        task(c, None, &mut d)?;
+    }
+    Ok(d)
+}
+
+fn unsupported(f: &Formula, reason: &str) -> BranchError {
+    BranchError::UnsupportedShape {
+        formula: f.to_string(),
+        reason: reason.to_string(),
+    }
+}
+
+fn region_atom(f: &Formula) -> Option<&RegionPredicate> {
+    match f {
+        Formula::Atom(Atom::Region(r)) => Some(r),
+        _ => None,
+    }
+}
+
+fn has_region(f: &Formula) -> bool {
+    let mut found = false;
+    f.visit(&mut |g| found |= region_atom(g).is_some());
+    found
+}
+
+/// Parent: its id and absolute window.
+type Parent = Option<(usize, Interval)>;
+
+fn absolute(i: Interval, parent: Parent) -> (Interval, Option<After>) {
+    match parent {
+        None => (i, None),
+        Some((id, w)) => (
+            Interval::new(w.start() + i.start(), w.end() + i.end()).expect("a <= b"),
+            Some(After {
+                parent: id,
+                offset: i,
+            }),
+        ),
+    }
+}
+
+fn push(d: &mut Decomposition, kind: TaskKind, region: &str, i: Interval, parent: Parent) -> usize {
+    let (window, after) = absolute(i, parent);
+    let id = d.tasks.len();
+    d.tasks.push(SubTask {
+        id,
+        kind,
+        region: region.to_string(),
+        window,
+        after,
+    });
+    id
+}
+
+fn merged(a: Interval, b: Interval) -> Interval {
+    Interval::new(a.start() + b.start(), a.end() + b.end()).expect("a <= b")
+}
+
+fn task(f: &Formula, parent: Parent, d: &mut Decomposition) -> Result<(), BranchError> {
+    if !has_region(f) && !matches!(f, Formula::True) {
+        if parent.is_some() {
+            return Err(unsupported(
+                f,
+                "a constraint without regions inside a sequence step",
+            ));
+        }
+        if *f == Formula::False {
+            return Err(unsupported(f, "`false` cannot be satisfied"));
+        }
+        d.constraints.push(f.clone());
+        return Ok(());
+    }
+    match f {
+        Formula::True => Ok(()),
+        Formula::And(..) => {
+            for c in conjuncts(f) {
+                task(c, parent, d)?;
+            }
+            Ok(())
+        }
+        Formula::Atom(Atom::Region(r)) => {
+            let kind = if r.inside {
+                TaskKind::Stay
+            } else {
+                TaskKind::Avoid
+            };
+            push(d, kind, &r.region, Interval::point(0), parent);
+            Ok(())
+        }
+        Formula::Eventually(i, body) => eventually(f, *i, body, parent, d),
+        Formula::Always(i, body) => {
+            let parts = conjuncts(body);
+            if parts.len() > 1 {
+                for p in parts {
+                    task(&Formula::always(*i, p.clone()), parent, d)?;
+                }
+                return Ok(());
+            }
+            match &**body {
+                Formula::Atom(Atom::Region(r)) => {
+                    let kind = if r.inside {
+                        TaskKind::Stay
+                    } else {
+                        TaskKind::Avoid
+                    };
+                    push(d, kind, &r.region, *i, parent);
+                    Ok(())
+                }
+                Formula::Always(j, inner) => task(
+                    &Formula::always(merged(*i, *j), (**inner).clone()),
+                    parent,
+                    d,
+                ),
+                _ => Err(unsupported(
+                    f,
+                    "G[a,b] takes in(R), out(R), a conjunction of those, or another G",
+                )),
+            }
+        }
+        Formula::Until(i, l, r) => {
+            let target = region_atom(r)
+                .filter(|t| t.inside)
+                .ok_or_else(|| unsupported(f, "the right side of an until must be in(R)"))?;
+            match &**l {
+                Formula::True => {
+                    push(d, TaskKind::Reach, &target.region, *i, parent);
+                    Ok(())
+                }
+                Formula::Atom(Atom::Region(h)) => {
+                    let kind = TaskKind::Until {
+                        hold: h.region.clone(),
+                        inside: h.inside,
+                    };
+                    push(d, kind, &target.region, *i, parent);
+                    Ok(())
+                }
+                _ => Err(unsupported(
+                    f,
+                    "the left side of an until must be in(R), out(R) or true",
+                )),
+            }
+        }
+        _ => Err(unsupported(
+            f,
+            "expected F[a,b] in(R), G[a,b] in(R)/out(R), F[a,b] G[c,d] in(R), \
+             in(R)/out(R) U[a,b] in(S), or a sequence F[a,b] (in(A) & ...)",
+        )),
+    }
+}
+
+fn eventually(
+    f: &Formula,
+    i: Interval,
+    body: &Formula,
+    parent: Parent,
+    d: &mut Decomposition,
+) -> Result<(), BranchError> {
+    let parts = conjuncts(body);
+    if let [only] = parts.as_slice() {
+        match only {
+            Formula::Atom(Atom::Region(r)) if r.inside => {
+                push(d, TaskKind::Reach, &r.region, i, parent);
+                return Ok(());
+            }
+            Formula::Always(j, inner) => {
+                if let Some(r) = region_atom(inner).filter(|r| r.inside) {
+                    push(d, TaskKind::ReachStay { stay: *j }, &r.region, i, parent);
+                    return Ok(());
+                }
+            }
+            Formula::Eventually(j, inner) => {
+                return task(
+                    &Formula::eventually(merged(i, *j), (**inner).clone()),
+                    parent,
+                    d,
+                );
+            }
+            _ => {}
+        }
+    }
+    // A sequence: the first in(A) is the anchor reached at `t`; everything else, further
+    // in(B) atoms included (a stay at `t`), is a sub-task relative to `t`.
+    let Some(anchor) = parts
+        .iter()
+        .position(|p| region_atom(p).is_some_and(|r| r.inside))
+    else {
+        return Err(unsupported(
+            f,
+            "F[a,b] takes in(R), G[c,d] in(R), another F, or a conjunction with an in(R) anchor",
+        ));
+    };
+    let region = region_atom(parts[anchor])
+        .map(|r| r.region.clone())
+        .unwrap_or_default();
+    let id = push(d, TaskKind::Reach, &region, i, parent);
+    let window = d.tasks[id].window;
+    for (k, p) in parts.iter().enumerate() {
+        if k != anchor {
+            task(p, Some((id, window)), d)?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,352 @@
+use proptest::prelude::*;
+use stl_branch::{
+    BranchError, BranchSelector, HeuristicSelector, HeuristicWeights, RandomSelector,
+    SelectionContext, TaskKind, branch_count, decompose, dnf, flatten, score_branch, time_gaps,
+};
+use stl_core::strategies::{
+    CheckConfig, FormulaConfig, Operators, check_equivalent, default_regions, formula,
+    formula_and_signal,
+};
+use stl_core::{Formula, Interval, Monitor, MonitorOptions, Signal, parse, pnf};
+use stl_maze::{Cell, Maze};
+
+fn rho(f: &Formula, s: &Signal) -> f64 {
+    Monitor::new(f, &default_regions(), MonitorOptions::default())
+        .unwrap()
+        .robustness(s)
+        .unwrap()
+}
+
+fn cfg() -> FormulaConfig {
+    FormulaConfig {
+        max_depth: 4,
+        max_size: 12,
+        ..FormulaConfig::default()
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+
+    #[test]
+    fn dnf_is_a_sound_strengthening((f, s) in formula_and_signal(&cfg())) {
+        let d = dnf(&f, 1 << 12).unwrap();
+        let best = d.branches.iter().map(|b| rho(&b.formula, &s)).fold(f64::NEG_INFINITY, f64::max);
+        let r = rho(&f, &s);
+        prop_assert!(best <= r, "max branch {} > {} for {}", best, r, f);
+        if d.is_exact() {
+            prop_assert_eq!(best, r, "exact DNF differs for {}", f);
+        }
+        for b in &d.branches {
+            prop_assert!(!b.formula.has_disjunction(), "{}", b.formula);
+            prop_assert!(stl_core::is_pnf(&b.formula));
+        }
+    }
+
+    #[test]
+    fn disjunction_free_formula_is_its_own_branch(
+        (f, s) in formula_and_signal(&FormulaConfig { operators: Operators::disjunction_free(), ..cfg() })
+    ) {
+        let d = dnf(&f, 16).unwrap();
+        prop_assert_eq!(d.len(), 1);
+        prop_assert_eq!(&d.branches[0].formula, &flatten(&pnf(&f)));
+        prop_assert!(d.branches[0].exact);
+        prop_assert_eq!(rho(&d.branches[0].formula, &s), rho(&f, &s));
+    }
+
+    #[test]
+    fn dnf_is_idempotent(f in formula(&cfg())) {
+        let d = dnf(&f, 1 << 12).unwrap();
+        let again = dnf(&d.to_formula(), 1 << 12).unwrap();
+        let a: Vec<_> = d.branches.iter().map(|b| &b.formula).collect();
+        let b: Vec<_> = again.branches.iter().map(|b| &b.formula).collect();
+        prop_assert_eq!(a, b);
+    }
+
+    #[test]
+    fn branch_count_is_the_product_on_nested_ors(k1 in 1usize..5, k2 in 1usize..5, k3 in 1usize..4) {
+        let mut next = 0;
+        let mut group = |k: usize| {
+            let parts: Vec<Formula> = (0..k).map(|_| { next += 1; parse(&format!("x > {next}")).unwrap() }).collect();
+            Formula::disjunction(parts)
+        };
+        let iv = Interval::new(0, 3).unwrap();
+        let f = Formula::and(
+            Formula::eventually(iv, Formula::and(group(k1), group(k2))),
+            Formula::always(iv, group(k3)),
+        );
+        let n = k1 * k2 * k3;
+        prop_assert_eq!(branch_count(&f), n as u64);
+        prop_assert_eq!(dnf(&f, n).unwrap().len(), n);
+        prop_assert!(dnf(&f, n - 1).is_err() || n == 0);
+    }
+
+    #[test]
+    fn decomposition_round_trip(f in sub_task_branch()) {
+        let d = decompose(&f).unwrap();
+        let rebuilt = d.to_formula();
+        let check = CheckConfig { cases: 32, ..CheckConfig::default() };
+        prop_assert!(check_equivalent(&f, &rebuilt, &check).is_ok(), "{} vs {}", f, rebuilt);
+    }
+}
+
+fn region() -> impl Strategy<Value = String> {
+    prop_oneof![
+        Just("A".to_string()),
+        Just("B".to_string()),
+        Just("C".to_string())
+    ]
+}
+
+fn iv() -> impl Strategy<Value = Interval> {
+    (0usize..4, 0usize..4).prop_map(|(a, w)| Interval::new(a, a + w).unwrap())
+}
+
+/// Random branches built from the shapes that decomposition understands.
+fn sub_task_branch() -> impl Strategy<Value = Formula> {
+    let leaf = prop_oneof![
+        (iv(), region()).prop_map(|(i, r)| Formula::eventually(i, Formula::inside(r))),
+        (iv(), region()).prop_map(|(i, r)| Formula::always(i, Formula::inside(r))),
+        (iv(), iv(), region())
+            .prop_map(|(i, j, r)| Formula::eventually(i, Formula::always(j, Formula::inside(r)))),
+        (iv(), region()).prop_map(|(i, r)| Formula::always(i, Formula::outside(r))),
+        (iv(), region(), region(), any::<bool>()).prop_map(|(i, h, r, inside)| {
+            let lhs = if inside {
+                Formula::inside(h)
+            } else {
+                Formula::outside(h)
+            };
+            Formula::until(i, lhs, Formula::inside(r))
+        }),
+        (iv(), region(), region()).prop_map(|(i, a, b)| Formula::always(
+            i,
+            Formula::and(Formula::outside(a), Formula::outside(b))
+        )),
+        region().prop_map(Formula::inside),
+        iv().prop_map(|i| Formula::always(i, parse("x < 3").unwrap())),
+    ];
+    let seq = leaf.clone().prop_recursive(2, 8, 3, |inner| {
+        (iv(), region(), proptest::collection::vec(inner, 1..3)).prop_map(|(i, a, rest)| {
+            let body = Formula::conjunction(
+                std::iter::once(Formula::inside(a))
+                    .chain(rest.into_iter().filter(|f| f.components().is_empty())),
+            );
+            Formula::eventually(i, body)
+        })
+    });
+    proptest::collection::vec(seq, 1..4).prop_map(Formula::conjunction)
+}
+
+fn map() -> Maze {
+    // Start at (0,0). A is 2 steps away, B 6, C walled off.
+    Maze::from_text("..A#C\n.####\n....B", 12.0).unwrap()
+}
+
+#[test]
+fn hand_worked_scores() {
+    let m = map();
+    let reach = m.bfs(Cell::new(0, 0)).unwrap();
+    let w = HeuristicWeights::default();
+    let f = parse("F[0,10] in(A) & G[5,9] out(B)").unwrap();
+    let s = score_branch(&f, &m, &reach, &w).unwrap();
+    // C_op = 10 + 20; C_map = d(A) = 2 (B is only avoided); widths 10, 4; starts 0, 5: gap 5.
+    assert_eq!(s.c_op, 30.0);
+    assert_eq!(s.c_map, 2.0);
+    assert_eq!(time_gaps(&f), vec![10, 4, 5]);
+    let slack = 10f64.sqrt() + 2.0 + 5f64.sqrt();
+    assert!((s.c_slack - slack).abs() < 1e-12);
+    assert!((s.score - (0.2 * 30.0 + 0.2 * 2.0 - 0.1 * slack)).abs() < 1e-12);
+
+    // Nested sequence: starts 0 and 0 + 3; widths 5 and 4.
+    let g = parse("F[0,5] (in(A) & F[3,7] in(B)) & x > 0 U[1,2] in(A)").unwrap();
+    let s = score_branch(&g, &m, &reach, &w).unwrap();
+    assert_eq!(s.c_op, 10.0 + 10.0 + 30.0);
+    assert_eq!(s.c_map, 2.0 + 6.0);
+    assert_eq!(time_gaps(&g), vec![5, 4, 1, 1, 2]);
+}
+
+#[test]
+fn papers_ordering_holds() {
+    let m = map();
+    let reach = m.bfs(Cell::new(0, 0)).unwrap();
+    let w = HeuristicWeights::default();
+    let s = |t: &str| {
+        score_branch(&parse(t).unwrap(), &m, &reach, &w)
+            .unwrap()
+            .score
+    };
+    // Fewer and simpler temporal operators.
+    assert!(s("F[0,10] in(A)") < s("G[0,10] in(A)"));
+    assert!(s("G[0,10] in(A)") < s("out(B) U[0,10] in(A)"));
+    assert!(s("F[0,10] in(A)") < s("F[0,10] in(A) & F[0,10] in(B)"));
+    // Nearer regions.
+    assert!(s("F[0,10] in(A)") < s("F[0,10] in(B)"));
+    // Wider windows.
+    assert!(s("F[0,20] in(A)") < s("F[0,10] in(A)"));
+}
+
+#[test]
+fn heuristic_picks_the_reachable_branch_and_explains() {
+    let m = map();
+    let reach = m.bfs(Cell::new(0, 0)).unwrap();
+    let ctx = SelectionContext {
+        maze: &m,
+        reach: &reach,
+    };
+    let d = dnf(&parse("F[0,30] (in(C) | in(B) | in(A))").unwrap(), 8).unwrap();
+    let r = HeuristicSelector::default().rank(&d.branches, ctx).unwrap();
+    let order: Vec<String> = r
+        .order
+        .iter()
+        .map(|b| b.branch.formula.to_string())
+        .collect();
+    assert_eq!(order, ["F[0,30] in(A)", "F[0,30] in(B)"]);
+    assert_eq!(r.ruled_out.len(), 1);
+    assert!(
+        r.explain().contains("ruled out (unreachable: C)"),
+        "{}",
+        r.explain()
+    );
+    assert!(r.explain().starts_with("#1 S = "), "{}", r.explain());
+
+    let only_c = dnf(&parse("F[0,30] in(C) | G[0,3] in(C)").unwrap(), 8).unwrap();
+    match HeuristicSelector::default().rank(&only_c.branches, ctx) {
+        Err(BranchError::Infeasible { reasons }) => assert_eq!(reasons.len(), 2),
+        other => panic!("expected infeasible, got {other:?}"),
+    }
+}
+
+#[test]
+fn random_selector_is_seeded_and_unguided() {
+    let m = map();
+    let reach = m.bfs(Cell::new(0, 0)).unwrap();
+    let ctx = SelectionContext {
+        maze: &m,
+        reach: &reach,
+    };
+    let d = dnf(&parse("F[0,30] (in(A) | in(B) | in(C))").unwrap(), 8).unwrap();
+    let a = RandomSelector { seed: 3 }.rank(&d.branches, ctx).unwrap();
+    let b = RandomSelector { seed: 3 }.rank(&d.branches, ctx).unwrap();
+    assert_eq!(a, b);
+    assert_eq!(a.order.len(), 3);
+    let firsts: std::collections::BTreeSet<usize> = (0..40)
+        .map(|seed| {
+            RandomSelector { seed }
+                .rank(&d.branches, ctx)
+                .unwrap()
+                .order[0]
+                .index
+        })
+        .collect();
+    assert_eq!(firsts.len(), 3, "every branch comes first for some seed");
+}
+
+#[test]
+fn exactness_flags_follow_the_rules() {
+    let ex = |t: &str| dnf(&parse(t).unwrap(), 64).unwrap().is_exact();
+    assert!(ex("F[0,5] (in(A) | in(B))"));
+    assert!(ex("(in(A) | in(B)) & F[0,2] in(C)"));
+    assert!(ex("in(A) U[0,5] (in(B) | in(C))"));
+    assert!(!ex("G[0,5] (in(A) | in(B))"));
+    assert!(!ex("(in(A) | in(B)) U[0,5] in(C)"));
+    assert!(!ex("in(A) R[0,5] (in(B) | in(C))"));
+    assert!(ex("G[0,5] in(A)"));
+    // !G(a & b) = F(!a | !b): exact.
+    assert!(ex("!G[0,5] (in(A) & in(B))"));
+}
+
+#[test]
+fn too_many_branches_is_an_error_that_names_the_count() {
+    let big = (0..40)
+        .map(|k| format!("(x > {k} | y > {k})"))
+        .collect::<Vec<_>>()
+        .join(" & ");
+    let f = parse(&big).unwrap();
+    assert_eq!(branch_count(&f), 1 << 40);
+    assert_eq!(
+        dnf(&f, 1000).unwrap_err(),
+        BranchError::TooManyBranches {
+            count: 1 << 40,
+            limit: 1000
+        }
+    );
+}
+
+#[test]
+fn decomposition_of_the_templates() {
+    let d = decompose(
+        &parse("F[2,10] G[0,4] in(A) & out(B) U[0,20] in(C) & G[0,30] (out(D) & speed < 2)")
+            .unwrap(),
+    );
+    let d = d.unwrap();
+    assert_eq!(d.tasks.len(), 3);
+    assert_eq!(
+        d.tasks[0].kind,
+        TaskKind::ReachStay {
+            stay: Interval::new(0, 4).unwrap()
+        }
+    );
+    assert_eq!(
+        d.tasks[1].kind,
+        TaskKind::Until {
+            hold: "B".into(),
+            inside: false
+        }
+    );
+    assert_eq!(d.tasks[1].regions(), vec!["C", "B"]);
+    assert_eq!(d.tasks[2].kind, TaskKind::Avoid);
+    assert_eq!(d.constraints, vec![parse("G[0,30] speed < 2").unwrap()]);
+    assert_eq!(d.horizon(), 30);
+
+    let seq =
+        decompose(&parse("F[0,10] (in(A) & F[2,6] (in(B) & F[1,3] in(C)))").unwrap()).unwrap();
+    let w: Vec<(usize, usize)> = seq
+        .tasks
+        .iter()
+        .map(|t| (t.window.start(), t.window.end()))
+        .collect();
+    assert_eq!(w, vec![(0, 10), (2, 16), (3, 19)]);
+    assert_eq!(seq.tasks[2].after.unwrap().parent, 1);
+    assert_eq!(
+        seq.to_formula(),
+        parse("F[0,10] (in(A) & F[2,6] (in(B) & F[1,3] in(C)))").unwrap()
+    );
+
+    let merged = decompose(&parse("F[1,2] F[3,4] in(A) & G[0,1] G[2,2] in(B)").unwrap()).unwrap();
+    assert_eq!(merged.tasks[0].window, Interval::new(4, 6).unwrap());
+    assert_eq!(merged.tasks[1].window, Interval::new(2, 3).unwrap());
+}
+
+#[test]
+fn unsupported_shapes_name_the_sub_formula() {
+    for (text, part) in [
+        ("G[0,5] F[0,2] in(A)", "G[0,5] F[0,2] in(A)"),
+        (
+            "F[0,5] (out(A) & G[0,2] in(B))",
+            "F[0,5] (out(A) & G[0,2] in(B))",
+        ),
+        ("in(A) R[0,3] in(B)", "in(A) R[0,3] in(B)"),
+        ("F[0,5] in(A) & F[0,3] out(B)", "F[0,3] out(B)"),
+        ("F[0,5] (in(A) & x > 1)", "x > 1"),
+    ] {
+        match decompose(&parse(text).unwrap()) {
+            Err(BranchError::UnsupportedShape { formula, .. }) => {
+                assert_eq!(formula, part, "{text}")
+            }
+            other => panic!("{text}: expected an unsupported shape, got {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn unknown_region_is_an_error() {
+    let m = map();
+    let reach = m.bfs(Cell::new(0, 0)).unwrap();
+    let e = score_branch(
+        &parse("F[0,5] in(Q)").unwrap(),
+        &m,
+        &reach,
+        &HeuristicWeights::default(),
+    );
+    assert_eq!(e.unwrap_err(), BranchError::UnknownRegion("Q".into()));
+}
