@@ -22,6 +22,18 @@ pub enum ZeroError {
     /// A JSON file that does not describe what it should.
     #[error("JSON: {0}")]
     Json(#[from] serde_json::Error),
+    /// A map error.
+    #[error(transparent)]
+    Maze(#[from] stl_maze::MazeError),
+    /// A branch, DNF or decomposition error.
+    #[error(transparent)]
+    Branch(#[from] stl_branch::BranchError),
+    /// A dynamics or dataset error.
+    #[error(transparent)]
+    Dynamics(#[from] stl_dynamics::DynamicsError),
+    /// A bad command-line value.
+    #[error("{0}")]
+    Usage(String),
     /// Reading or writing a file.
     #[error("I/O: {0}")]
     Io(#[from] std::io::Error),

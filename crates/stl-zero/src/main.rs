@@ -7,6 +7,8 @@ use clap::{Parser, Subcommand, ValueEnum};
 use stl_core::{Monitor, MonitorOptions, RegionMap, UntilSemantics, parse};
 use stl_zero::{ZeroError, read_signal_csv};
 
+mod cli;
+
 #[derive(Parser)]
 #[command(
     name = "stl-zero",
@@ -46,6 +48,8 @@ enum Command {
         #[arg(long)]
         regions: Option<PathBuf>,
     },
+    /// Generate an offline trajectory dataset (maps and executed trajectories).
+    Dataset(cli::dataset::DatasetArgs),
 }
 
 fn main() -> ExitCode {
@@ -94,5 +98,6 @@ fn run(cli: Cli) -> Result<(), ZeroError> {
             }
             Ok(())
         }
+        Command::Dataset(args) => cli::dataset::run(args),
     }
 }

@@ -1,0 +1,98 @@
+//! Nominal references: polylines time-parametrised at one point per step.
+
+use serde::{Deserialize, Serialize};
+
+/// Speed limits of a reference, in metres per step (and per step squared).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SpeedProfile {
+    /// Cruise speed on straight stretches.
+    pub cruise: f64,
+    /// Acceleration and braking.
+    pub accel: f64,
+    /// Speed through a turn of 90 degrees or more; gentler turns interpolate to `cruise`.
+    pub corner: f64,
+}
+
+impl Default for SpeedProfile {
+    fn default() -> Self {
+        SpeedProfile {
+            cruise: 2.0,
+            accel: 0.5,
+            corner: 1.0,
+        }
+    }
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (b[0] - a[0]).hypot(b[1] - a[1])
+}
+
+/// Samples the polyline `points` at one point per step, starting and ending at rest: speed
+/// rises by at most `accel` per step, never exceeds `cruise`, and slows to the corner speed at
+/// turns and to rest at the end. The first sample is `points[0]`, the last is the last point.
+///
+/// ```
+/// use stl_dynamics::{SpeedProfile, follow_polyline};
+/// let r = follow_polyline(&[[0.0, 0.0], [10.0, 0.0]], &SpeedProfile::default());
+/// assert_eq!(r[0], [0.0, 0.0]);
+/// assert_eq!(*r.last().unwrap(), [10.0, 0.0]);
+/// assert!(r.windows(2).all(|w| w[1][0] - w[0][0] <= 2.0 + 1e-12));
+/// ```
+pub fn follow_polyline(points: &[[f64; 2]], profile: &SpeedProfile) -> Vec<[f64; 2]> {
+    let Some(&first) = points.first() else {
+        return Vec::new();
+    };
+    // Drop repeated points, which have no direction.
+    let mut pts = vec![first];
+    for &p in &points[1..] {
+        if dist(*pts.last().expect("non-empty"), p) > 1e-9 {
+            pts.push(p);
+        }
+    }
+    if pts.len() == 1 {
+        return vec![first];
+    }
+    let mut arc = vec![0.0];
+    for w in pts.windows(2) {
+        arc.push(arc.last().expect("non-empty") + dist(w[0], w[1]));
+    }
+    let total = *arc.last().expect("non-empty");
+    let cruise = profile.cruise.max(1e-6);
+    let accel = profile.accel.max(1e-6);
+    let corner = profile.corner.clamp(1e-6, cruise);
+    // Speed cap at each vertex.
+    let mut cap = vec![cruise; pts.len()];
+    cap[0] = 0.0;
+    *cap.last_mut().expect("non-empty") = 0.0;
+    for k in 1..pts.len() - 1 {
+        let (a, b, c) = (pts[k - 1], pts[k], pts[k + 1]);
+        let (u, v) = ([b[0] - a[0], b[1] - a[1]], [c[0] - b[0], c[1] - b[1]]);
+        let cos = (u[0] * v[0] + u[1] * v[1]) / (dist(a, b) * dist(b, c));
+        let angle = cos.clamp(-1.0, 1.0).acos();
+        let share = (angle / std::f64::consts::FRAC_PI_2).min(1.0);
+        cap[k] = cruise + (corner - cruise) * share;
+    }
+    let creep = (0.05 * cruise).min(0.1);
+    let mut out = vec![first];
+    let (mut s, mut v, mut seg) = (0.0f64, 0.0f64, 0usize);
+    // Enough steps for the slowest possible motion.
+    let max_steps = (total / creep).ceil() as usize + 4;
+    for _ in 0..max_steps {
+        let allowed = (seg + 1..pts.len())
+            .map(|k| (cap[k] * cap[k] + 2.0 * accel * (arc[k] - s).max(0.0)).sqrt())
+            .fold(cruise, f64::min);
+        v = (v + accel).min(allowed).max(creep);
+        s = (s + v).min(total);
+        while seg + 1 < arc.len() - 1 && arc[seg + 1] <= s {
+            seg += 1;
+        }
+        if s >= total {
+            out.push(*pts.last().expect("non-empty"));
+            break;
+        }
+        let t = (s - arc[seg]) / (arc[seg + 1] - arc[seg]);
+        let (a, b) = (pts[seg], pts[seg + 1]);
+        out.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+    }
+    out
+}

@@ -1,0 +1,4 @@
+//! Subcommands of the `stl-zero` command line.
+
+pub mod dataset;
+pub mod progress;
