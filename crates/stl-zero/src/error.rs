@@ -31,6 +31,9 @@ pub enum ZeroError {
     /// A dynamics or dataset error.
     #[error(transparent)]
     Dynamics(#[from] stl_dynamics::DynamicsError),
+    /// Planning failed.
+    #[error(transparent)]
+    Plan(#[from] crate::planner::PlanError),
     /// A bad command-line value.
     #[error("{0}")]
     Usage(String),

@@ -50,6 +50,8 @@ enum Command {
     },
     /// Generate an offline trajectory dataset (maps and executed trajectories).
     Dataset(cli::dataset::DatasetArgs),
+    /// Plan on a map, execute with a tracking controller, print and draw.
+    Plan(cli::plan::PlanArgs),
 }
 
 fn main() -> ExitCode {
@@ -99,5 +101,6 @@ fn run(cli: Cli) -> Result<(), ZeroError> {
             Ok(())
         }
         Command::Dataset(args) => cli::dataset::run(args),
+        Command::Plan(args) => cli::plan::run(args),
     }
 }

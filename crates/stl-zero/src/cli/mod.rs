@@ -1,4 +1,5 @@
 //! Subcommands of the `stl-zero` command line.
 
 pub mod dataset;
+pub mod plan;
 pub mod progress;
