@@ -5,10 +5,12 @@
 
 #![warn(missing_docs)]
 
+pub mod bench;
 mod error;
 mod map_file;
 pub mod planner;
 mod signal_csv;
+pub mod suite;
 pub mod svg;
 
 pub use error::ZeroError;

@@ -52,6 +52,10 @@ enum Command {
     Dataset(cli::dataset::DatasetArgs),
     /// Plan on a map, execute with a tracking controller, print and draw.
     Plan(cli::plan::PlanArgs),
+    /// Generate the benchmark suite (U, M, L map sizes).
+    Suite(cli::suite::SuiteArgs),
+    /// Run the benchmark suite and print the Table I rows.
+    Bench(cli::suite::BenchArgs),
 }
 
 fn main() -> ExitCode {
@@ -102,5 +106,7 @@ fn run(cli: Cli) -> Result<(), ZeroError> {
         }
         Command::Dataset(args) => cli::dataset::run(args),
         Command::Plan(args) => cli::plan::run(args),
+        Command::Suite(args) => cli::suite::run_suite_cmd(args),
+        Command::Bench(args) => cli::suite::run_bench(args),
     }
 }

@@ -3,3 +3,4 @@
 pub mod dataset;
 pub mod plan;
 pub mod progress;
+pub mod suite;

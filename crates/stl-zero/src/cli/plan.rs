@@ -63,8 +63,7 @@ struct Report<'a> {
 }
 
 pub(crate) fn planner_for(selector: &str, seed: u64, budget: usize) -> Result<Planner, ZeroError> {
-    let mut planner = Planner::default();
-    planner.selector = match selector {
+    let selector: Box<dyn stl_branch::BranchSelector + Send + Sync> = match selector {
         "heuristic" => Box::new(HeuristicSelector::default()),
         "random" => Box::new(RandomSelector { seed }),
         other => {
@@ -73,8 +72,7 @@ pub(crate) fn planner_for(selector: &str, seed: u64, budget: usize) -> Result<Pl
             )));
         }
     };
-    planner.config.branch_budget = budget.max(1);
-    Ok(planner)
+    Ok(Planner::with_selector(selector).with_budget(budget))
 }
 
 /// `X,Y` to a point.

@@ -197,7 +197,7 @@ fn micros(t: Instant) -> f64 {
 /// `speed` in metres per step, so that formulas may also constrain speed.
 pub fn trajectory_signal(points: &[[f64; 2]]) -> Result<Signal, StlError> {
     let n = points.len();
-    let mut cols = vec![Vec::with_capacity(n); 5];
+    let mut cols: Vec<Vec<f64>> = (0..5).map(|_| Vec::with_capacity(n)).collect();
     for t in 0..n {
         let next = points[(t + 1).min(n - 1)];
         let prev = points[t.saturating_sub(1)];
@@ -214,6 +214,20 @@ pub fn trajectory_signal(points: &[[f64; 2]]) -> Result<Signal, StlError> {
 }
 
 impl Planner {
+    /// The default planner with another branch selector.
+    pub fn with_selector(selector: Box<dyn BranchSelector + Send + Sync>) -> Self {
+        Planner {
+            selector,
+            ..Planner::default()
+        }
+    }
+
+    /// The same planner trying at most `budget` branches (at least 1).
+    pub fn with_budget(mut self, budget: usize) -> Self {
+        self.config.branch_budget = budget.max(1);
+        self
+    }
+
     /// Plans for a formula given as text.
     pub fn plan_text(
         &self,
