@@ -88,12 +88,16 @@ fn fnv(s: &str) -> u64 {
     })
 }
 
+/// A travel-time estimator shared by the planners of a run; `None` is the BFS default.
+pub type SharedTravel = Option<std::sync::Arc<dyn crate::planner::TravelTime>>;
+
 /// Plans and executes one task.
 pub fn run_task(
     task: &BenchTask,
     selector: SelectorKind,
     kind: ModelKind,
     budget: usize,
+    travel: &SharedTravel,
 ) -> TaskResult {
     let selector: Box<dyn stl_branch::BranchSelector + Send + Sync> = match selector {
         SelectorKind::Heuristic => Box::new(HeuristicSelector::default()),
@@ -101,7 +105,10 @@ pub fn run_task(
             seed: fnv(&task.id),
         }),
     };
-    let planner = Planner::with_selector(selector).with_budget(budget);
+    let mut planner = Planner::with_selector(selector).with_budget(budget);
+    if let Some(t) = travel {
+        planner.travel = Box::new(t.clone());
+    }
     let mut result = TaskResult {
         id: task.id.clone(),
         template: task.template,
@@ -162,13 +169,14 @@ pub fn run_suite(
     selector: SelectorKind,
     kind: ModelKind,
     budget: usize,
+    travel: &SharedTravel,
     tick: &(dyn Fn() + Sync),
 ) -> (BenchRow, Vec<TaskResult>) {
     let results: Vec<TaskResult> = suite
         .tasks
         .par_iter()
         .map(|t| {
-            let r = run_task(t, selector, kind, budget);
+            let r = run_task(t, selector, kind, budget, travel);
             tick();
             r
         })

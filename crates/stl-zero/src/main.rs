@@ -56,6 +56,14 @@ enum Command {
     Suite(cli::suite::SuiteArgs),
     /// Run the benchmark suite and print the Table I rows.
     Bench(cli::suite::BenchArgs),
+    /// Train a learned model.
+    #[cfg(feature = "learned")]
+    #[command(subcommand)]
+    Train(cli::train::TrainCommand),
+    /// Evaluate a learned model.
+    #[cfg(feature = "learned")]
+    #[command(subcommand)]
+    Eval(cli::train::EvalCommand),
 }
 
 fn main() -> ExitCode {
@@ -108,5 +116,9 @@ fn run(cli: Cli) -> Result<(), ZeroError> {
         Command::Plan(args) => cli::plan::run(args),
         Command::Suite(args) => cli::suite::run_suite_cmd(args),
         Command::Bench(args) => cli::suite::run_bench(args),
+        #[cfg(feature = "learned")]
+        Command::Train(c) => cli::train::run_train(c),
+        #[cfg(feature = "learned")]
+        Command::Eval(c) => cli::train::run_eval(c),
     }
 }

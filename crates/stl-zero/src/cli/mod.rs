@@ -4,3 +4,5 @@ pub mod dataset;
 pub mod plan;
 pub mod progress;
 pub mod suite;
+#[cfg(feature = "learned")]
+pub mod train;

@@ -36,6 +36,10 @@ pub struct PlanArgs {
     /// Seed of the random selector.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Learned time predictor record (STEM of STEM.bpk/.json) for the travel-time estimates;
+    /// BFS over a nominal speed when absent.
+    #[arg(long)]
+    time_model: Option<PathBuf>,
     /// Branches tried before giving up.
     #[arg(long, default_value_t = 3)]
     budget: usize,
@@ -75,6 +79,24 @@ pub(crate) fn planner_for(selector: &str, seed: u64, budget: usize) -> Result<Pl
     Ok(Planner::with_selector(selector).with_budget(budget))
 }
 
+#[cfg(feature = "learned")]
+pub(crate) fn learned_travel(
+    stem: &std::path::Path,
+) -> Result<Box<dyn stl_zero::planner::TravelTime>, ZeroError> {
+    let t = stl_zero::planner::LearnedTravelTime::load(stem, "flex")
+        .map_err(|e| ZeroError::Usage(e.to_string()))?;
+    Ok(Box::new(t))
+}
+
+#[cfg(not(feature = "learned"))]
+pub(crate) fn learned_travel(
+    _: &std::path::Path,
+) -> Result<Box<dyn stl_zero::planner::TravelTime>, ZeroError> {
+    Err(ZeroError::Usage(
+        "this build has no learned models (feature `learned`)".into(),
+    ))
+}
+
 /// `X,Y` to a point.
 pub(crate) fn parse_point(text: &str) -> Result<[f64; 2], ZeroError> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
@@ -94,7 +116,10 @@ pub fn run(args: PlanArgs) -> Result<(), ZeroError> {
     let maze = load_map(&args.map, args.cell_size)?;
     let start = parse_point(&args.start)?;
     let kind = model_kind(&args.dynamics)?;
-    let planner = planner_for(&args.selector, args.seed, args.budget)?;
+    let mut planner = planner_for(&args.selector, args.seed, args.budget)?;
+    if let Some(stem) = &args.time_model {
+        planner.travel = learned_travel(stem)?;
+    }
     let formula = stl_core::parse(&args.formula)?;
     let plan = planner.plan_text(&maze, start, &args.formula)?;
     let exec: Execution = planner.execute(&plan, &maze, &formula, Vehicle::new(kind))?;

@@ -83,6 +83,9 @@ pub struct BenchArgs {
     /// Branches the planner may try per task.
     #[arg(long, default_value_t = 1)]
     budget: usize,
+    /// Learned time predictor record (STEM) for the travel-time estimates.
+    #[arg(long)]
+    time_model: Option<PathBuf>,
     /// Also write the rows (and every task's result) as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -126,16 +129,20 @@ pub fn run_bench(args: BenchArgs) -> Result<(), ZeroError> {
     let done = AtomicU64::new(0);
     let tick = || {
         let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-        if d % 64 == 0 {
+        if d.is_multiple_of(64) {
             pb.set_position(d);
         }
+    };
+    let travel: stl_zero::bench::SharedTravel = match &args.time_model {
+        Some(stem) => Some(std::sync::Arc::from(super::plan::learned_travel(stem)?)),
+        None => None,
     };
     let mut rows: Vec<BenchRow> = Vec::new();
     let mut all_results = Vec::new();
     for s in &suites {
         for &m in &models {
             for &sel in &selectors {
-                let (row, results) = run_suite(s, sel, m, args.budget, &tick);
+                let (row, results) = run_suite(s, sel, m, args.budget, &travel, &tick);
                 rows.push(row);
                 all_results.push(results);
             }

@@ -1,8 +1,13 @@
 //! The planner: parse -> PNF -> DNF -> rank branches -> decompose -> schedule -> generate ->
 //! check, with fallback to the next-ranked branch.
 
+#[cfg(feature = "learned")]
+mod learned;
 mod schedule;
 mod seams;
+
+#[cfg(feature = "learned")]
+pub use learned::LearnedTravelTime;
 
 use std::time::Instant;
 

@@ -16,6 +16,17 @@ pub trait TravelTime: Send + Sync {
     fn estimate(&self, maze: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<f64>>;
 }
 
+/// A shared estimator (one model serving many planners, e.g. across benchmark threads).
+impl<T: TravelTime + ?Sized> TravelTime for std::sync::Arc<T> {
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+
+    fn estimate(&self, maze: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<f64>> {
+        (**self).estimate(maze, pairs)
+    }
+}
+
 /// BFS path length over a nominal speed, plus the time to speed up and slow down.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct BfsTravelTime {

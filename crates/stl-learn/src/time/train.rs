@@ -1,0 +1,349 @@
+//! Training the time predictor on hindsight samples of an offline dataset.
+
+use std::time::Instant;
+
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::prelude::*;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use stl_dynamics::{Dataset, TimeSample, hindsight_samples};
+use stl_maze::Maze;
+
+use super::loss::{l1, triangle, trl};
+use super::model::{MapQueries, TimeBatch, TimePredictor, TimePredictorConfig};
+use crate::error::LearnError;
+
+/// Training settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainConfig {
+    /// The model's sizes.
+    pub model: TimePredictorConfig,
+    /// Weight `lambda` of the TRL ranking loss (0: L1 only).
+    pub lambda: f64,
+    /// TRL margin `m`, in steps.
+    pub margin: f64,
+    /// Weight of the triangle term (0: off; on, batches are made of triples).
+    pub triangle: f64,
+    /// Adam learning rate.
+    pub learning_rate: f64,
+    /// Maps per minibatch.
+    pub maps_per_batch: usize,
+    /// Queries per map in a minibatch (a multiple of 3 with the triangle term).
+    pub queries_per_map: usize,
+    /// Largest number of optimiser steps.
+    pub max_steps: usize,
+    /// Validate every this many steps.
+    pub eval_every: usize,
+    /// Stop after this many validations without improvement.
+    pub patience: usize,
+    /// Largest step gap of a sample along its trajectory.
+    pub max_gap: usize,
+    /// Every `holdout`-th map (by index) is held out for validation.
+    pub holdout: usize,
+    /// Seed of the weights and of the sampling.
+    pub seed: u64,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            model: TimePredictorConfig::default(),
+            lambda: 0.5,
+            margin: 1.0,
+            triangle: 0.0,
+            learning_rate: 1e-3,
+            maps_per_batch: 8,
+            queries_per_map: 24,
+            max_steps: 6000,
+            eval_every: 200,
+            patience: 6,
+            max_gap: 80,
+            holdout: 5,
+            seed: 0,
+        }
+    }
+}
+
+/// Where training stands, for progress bars.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrainProgress {
+    /// Steps done.
+    pub step: usize,
+    /// Step limit.
+    pub max_steps: usize,
+    /// Loss of the last minibatch.
+    pub loss: f64,
+    /// Last validation MAE in steps (NaN before the first validation).
+    pub val_mae: f64,
+}
+
+/// Accuracy of predictions against hindsight samples.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Metrics {
+    /// Samples evaluated.
+    pub samples: usize,
+    /// Mean absolute error, steps.
+    pub mae: f64,
+    /// Mean of `|pred - steps| / steps`.
+    pub relative_error: f64,
+    /// Share of sample pairs (different targets, same map) whose predicted order is right.
+    pub order_accuracy: f64,
+}
+
+/// Metrics of predictions `pred` against `samples` (pairs counted within each map).
+pub fn metrics(samples: &[TimeSample], pred: &[f32]) -> Metrics {
+    let n = samples.len();
+    if n == 0 {
+        return Metrics::default();
+    }
+    let mut mae = 0.0;
+    let mut rel = 0.0;
+    for (s, p) in samples.iter().zip(pred) {
+        let e = (f64::from(*p) - f64::from(s.steps)).abs();
+        mae += e;
+        rel += e / f64::from(s.steps.max(1));
+    }
+    let (mut right, mut pairs) = (0usize, 0usize);
+    for i in 0..n {
+        for j in i + 1..n {
+            let (a, b) = (&samples[i], &samples[j]);
+            if a.map != b.map || a.steps == b.steps {
+                continue;
+            }
+            pairs += 1;
+            if (a.steps > b.steps) == (pred[i] > pred[j]) {
+                right += 1;
+            }
+        }
+    }
+    Metrics {
+        samples: n,
+        mae: mae / n as f64,
+        relative_error: rel / n as f64,
+        order_accuracy: if pairs == 0 {
+            1.0
+        } else {
+            right as f64 / pairs as f64
+        },
+    }
+}
+
+/// The trained model with its configuration.
+#[derive(Clone, Debug)]
+pub struct TimeModel {
+    /// The weights.
+    pub net: TimePredictor,
+    /// The sizes.
+    pub config: TimePredictorConfig,
+}
+
+impl TimeModel {
+    /// Predicted steps for every `(start, goal)` pair on `maze`.
+    pub fn predict(
+        &self,
+        maze: &Maze,
+        pairs: &[([f64; 2], [f64; 2])],
+        device: &Device,
+    ) -> Vec<f32> {
+        if pairs.is_empty() {
+            return Vec::new();
+        }
+        let batch = TimeBatch::new(&[MapQueries { maze, pairs }], &self.config, device);
+        self.net
+            .forward(&batch, &self.config)
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap_or_default()
+    }
+
+    /// Predictions for hindsight samples of a dataset's maps, one forward pass per map.
+    pub fn predict_samples(
+        &self,
+        maps: &[Maze],
+        samples: &[TimeSample],
+        device: &Device,
+    ) -> Vec<f32> {
+        let mut out = vec![0f32; samples.len()];
+        let mut by_map: std::collections::BTreeMap<u32, Vec<usize>> = Default::default();
+        for (k, s) in samples.iter().enumerate() {
+            by_map.entry(s.map).or_default().push(k);
+        }
+        for (m, idx) in by_map {
+            let pairs: Vec<_> = idx
+                .iter()
+                .map(|&k| (pos(samples[k].start), pos(samples[k].goal)))
+                .collect();
+            for (k, p) in idx
+                .iter()
+                .zip(self.predict(&maps[m as usize], &pairs, device))
+            {
+                out[*k] = p;
+            }
+        }
+        out
+    }
+}
+
+fn pos(p: [f32; 2]) -> [f64; 2] {
+    [f64::from(p[0]), f64::from(p[1])]
+}
+
+/// What training reports.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TrainReport {
+    /// Optimiser steps taken.
+    pub steps: usize,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+    /// Validation metrics of the kept (best) model.
+    pub validation: Metrics,
+    /// `(step, minibatch loss, validation MAE)` at each validation.
+    pub history: Vec<(usize, f64, f64)>,
+}
+
+/// The maps held out for validation.
+pub fn is_holdout(map: u32, holdout: usize) -> bool {
+    holdout > 0 && (map as usize).is_multiple_of(holdout)
+}
+
+/// Trains on `data`, validating on its held-out maps, and keeps the best model.
+pub fn train_time_predictor(
+    data: &Dataset,
+    cfg: &TrainConfig,
+    device: &Device,
+    progress: &mut dyn FnMut(TrainProgress),
+) -> Result<(TimeModel, TrainReport), LearnError> {
+    let started = Instant::now();
+    let k = cfg.queries_per_map.max(3);
+    if cfg.triangle > 0.0 && !k.is_multiple_of(3) {
+        return Err(LearnError::Data(
+            "with the triangle term, queries_per_map must be a multiple of 3".into(),
+        ));
+    }
+    let mut by_map: Vec<Vec<usize>> = vec![Vec::new(); data.maps.len()];
+    for (t, tr) in data.trajectories.iter().enumerate() {
+        if tr.positions.len() >= 3 && !is_holdout(tr.map, cfg.holdout) {
+            by_map[tr.map as usize].push(t);
+        }
+    }
+    let train_maps: Vec<usize> = (0..by_map.len())
+        .filter(|m| !by_map[*m].is_empty())
+        .collect();
+    if train_maps.is_empty() {
+        return Err(LearnError::Data(
+            "no training trajectories (all maps held out?)".into(),
+        ));
+    }
+    let val: Vec<TimeSample> = hindsight_samples(data, 4, cfg.max_gap, cfg.seed ^ 0x7a1)
+        .into_iter()
+        .filter(|s| is_holdout(s.map, cfg.holdout))
+        .collect();
+
+    let ad = device.clone().autodiff();
+    ad.seed(cfg.seed);
+    let mut net = cfg.model.init(&ad);
+    let mut optim = AdamConfig::new().init();
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+    let mut best: Option<(f64, TimePredictor, Metrics)> = None;
+    let mut report = TrainReport::default();
+    let mut since_best = 0;
+    let mut last_val = f64::NAN;
+    for step in 1..=cfg.max_steps {
+        let mut queries: Vec<Vec<([f64; 2], [f64; 2])>> = Vec::with_capacity(cfg.maps_per_batch);
+        let mut targets: Vec<f32> = Vec::with_capacity(cfg.maps_per_batch * k);
+        let mut maps: Vec<&Maze> = Vec::with_capacity(cfg.maps_per_batch);
+        for _ in 0..cfg.maps_per_batch {
+            let m = train_maps[rng.random_range(0..train_maps.len())];
+            maps.push(&data.maps[m]);
+            let mut q = Vec::with_capacity(k);
+            while q.len() < k {
+                let tr = &data.trajectories[by_map[m][rng.random_range(0..by_map[m].len())]];
+                let n = tr.positions.len();
+                let p = |i: usize| pos(tr.positions[i]);
+                if cfg.triangle > 0.0 {
+                    let a = rng.random_range(0..n - 2);
+                    let c = rng.random_range(a + 2..=(a + cfg.max_gap).clamp(a + 2, n - 1));
+                    let b = rng.random_range(a + 1..c);
+                    q.extend([(p(a), p(b)), (p(b), p(c)), (p(a), p(c))]);
+                    targets.extend([(b - a) as f32, (c - b) as f32, (c - a) as f32]);
+                } else {
+                    let a = rng.random_range(0..n - 1);
+                    let b = rng.random_range(a + 1..=(a + cfg.max_gap).min(n - 1));
+                    q.push((p(a), p(b)));
+                    targets.push((b - a) as f32);
+                }
+            }
+            queries.push(q);
+        }
+        let mq: Vec<MapQueries<'_>> = maps
+            .iter()
+            .zip(&queries)
+            .map(|(m, q)| MapQueries { maze: m, pairs: q })
+            .collect();
+        let batch = TimeBatch::new(&mq, &cfg.model, &ad);
+        let pred = net.forward(&batch, &cfg.model);
+        let b = targets.len();
+        let target = Tensor::<2>::from_data(TensorData::new(targets.clone(), [b, 1]), &ad);
+        let mut loss = l1(pred.clone(), target);
+        if cfg.lambda > 0.0 {
+            loss = loss + trl(pred.clone(), &targets, cfg.margin) * cfg.lambda;
+        }
+        if cfg.triangle > 0.0 {
+            let t = b / 3;
+            let legs = pred.reshape([t, 3]);
+            let ab = legs.clone().narrow(1, 0, 1);
+            let bc = legs.clone().narrow(1, 1, 1);
+            let ac = legs.narrow(1, 2, 1);
+            loss = loss + triangle(ab, bc, ac) * cfg.triangle;
+        }
+        let loss_value = f64::from(
+            loss.clone()
+                .into_data()
+                .try_to_vec::<f32>()
+                .unwrap_or_default()
+                .first()
+                .copied()
+                .unwrap_or(f32::NAN),
+        );
+        let grads = GradientsParams::from_grads(loss.backward(), &net);
+        net = optim.step(cfg.learning_rate, net, grads);
+        report.steps = step;
+
+        if step % cfg.eval_every.max(1) == 0 || step == cfg.max_steps {
+            let model = TimeModel {
+                net: net.valid(),
+                config: cfg.model.clone(),
+            };
+            let pred = model.predict_samples(&data.maps, &val, device);
+            let m = metrics(&val, &pred);
+            last_val = m.mae;
+            report.history.push((step, loss_value, m.mae));
+            if best.as_ref().is_none_or(|(b, _, _)| m.mae < *b) {
+                best = Some((m.mae, net.clone(), m));
+                since_best = 0;
+            } else {
+                since_best += 1;
+            }
+        }
+        progress(TrainProgress {
+            step,
+            max_steps: cfg.max_steps,
+            loss: loss_value,
+            val_mae: last_val,
+        });
+        if since_best >= cfg.patience.max(1) {
+            break;
+        }
+    }
+    let (_, net, validation) = best.unwrap_or((f64::NAN, net, Metrics::default()));
+    report.validation = validation;
+    report.seconds = started.elapsed().as_secs_f64();
+    Ok((
+        TimeModel {
+            net: net.valid(),
+            config: cfg.model.clone(),
+        },
+        report,
+    ))
+}

@@ -1,0 +1,279 @@
+//! The time predictor: shapes, sampling, losses, a training step, records.
+
+use burn::prelude::*;
+use stl_dynamics::{DatasetConfig, generate_dataset};
+use stl_learn::time::loss::{l1, triangle, trl};
+use stl_learn::{
+    LearnError, MapQueries, ModelCard, TimeBatch, TimePredictorConfig, TrainConfig, device,
+    load_time_model, sample_at, save_time_model, train_time_predictor,
+};
+use stl_maze::{MapPreset, Maze, perfect_maze};
+
+fn devices() -> Vec<Device> {
+    let mut v = vec![device("flex").unwrap()];
+    if let Ok(d) = device("ndarray") {
+        v.push(d);
+    }
+    v
+}
+
+fn values(t: Tensor<2>) -> Vec<f32> {
+    t.into_data().try_to_vec::<f32>().unwrap()
+}
+
+#[test]
+fn shapes_for_several_map_sizes_and_non_negative_output() {
+    let cfg = TimePredictorConfig::default();
+    for dev in devices() {
+        dev.seed(1);
+        let net = cfg.init(&dev);
+        for (rows, cols) in [(5, 5), (9, 9), (7, 13), (21, 21)] {
+            let m = perfect_maze(rows, cols, 12.0, 0.2, 3).unwrap();
+            let pairs: Vec<_> = (0..5)
+                .map(|k| ([18.0, 18.0], [18.0 + 6.0 * k as f64, 18.0]))
+                .collect();
+            let out = net.forward(
+                &TimeBatch::new(
+                    &[MapQueries {
+                        maze: &m,
+                        pairs: &pairs,
+                    }],
+                    &cfg,
+                    &dev,
+                ),
+                &cfg,
+            );
+            assert_eq!(out.dims(), [5, 1]);
+            assert!(values(out).iter().all(|v| *v >= 0.0 && v.is_finite()));
+        }
+        // Two maps of different sizes in one batch.
+        let (a, b) = (
+            MapPreset::U5.generate(1).unwrap(),
+            MapPreset::L9.generate(2).unwrap(),
+        );
+        let pairs = [([18.0, 18.0], [30.0, 18.0]); 3];
+        let batch = TimeBatch::new(
+            &[
+                MapQueries {
+                    maze: &a,
+                    pairs: &pairs,
+                },
+                MapQueries {
+                    maze: &b,
+                    pairs: &pairs,
+                },
+            ],
+            &cfg,
+            &dev,
+        );
+        assert_eq!(batch.maps.dims(), [2, 2, 9, 9]);
+        assert_eq!(net.forward(&batch, &cfg).dims(), [6, 1]);
+    }
+}
+
+#[test]
+fn bilinear_sampling_at_centres_and_midpoints() {
+    for dev in devices() {
+        // A 1-channel 2x3 map with values v(row, col) = 10 row + col.
+        let data: Vec<f32> = vec![0.0, 1.0, 2.0, 10.0, 11.0, 12.0];
+        let f = Tensor::<4>::from_data(TensorData::new(data, [1, 1, 2, 3]), &dev);
+        let pts = [[0.5, 0.5], [2.5, 1.5], [1.0, 0.5], [1.5, 1.0], [2.0, 1.0]];
+        let grid: Vec<f32> = pts
+            .iter()
+            .flat_map(|p| stl_learn::time::model::normalised(*p, 3, 2))
+            .collect();
+        let g = Tensor::<4>::from_data(TensorData::new(grid, [1, pts.len(), 1, 2]), &dev);
+        let v = values(sample_at(f, g));
+        let expect = [0.0, 12.0, 0.5, 6.0, 6.5];
+        for (a, b) in v.iter().zip(expect) {
+            assert!((a - b).abs() < 1e-5, "{v:?} vs {expect:?}");
+        }
+    }
+}
+
+#[test]
+fn trl_loss_by_hand() {
+    let dev = device("flex").unwrap();
+    let p = |v: Vec<f32>| Tensor::<2>::from_data(TensorData::new(v.clone(), [v.len(), 1]), &dev);
+    // Targets 1 < 3; predictions 2 and 2.5: the pair (i=1, j=0) has s = +1, diff 0.5:
+    // hinge max(0, 1 - 0.5) = 0.5; (i=0, j=1): s = -1, diff -0.5: the same 0.5. Mean 0.5.
+    let v = values(trl(p(vec![2.0, 2.5]), &[1.0, 3.0], 1.0).reshape([1, 1]));
+    assert!((v[0] - 0.5).abs() < 1e-6, "{v:?}");
+    // Right order by more than the margin: zero.
+    let v = values(trl(p(vec![1.0, 5.0]), &[1.0, 3.0], 1.0).reshape([1, 1]));
+    assert_eq!(v[0], 0.0);
+    // Equal targets do not count; wrong order by 2 with margin 1: hinge 3.
+    let v = values(trl(p(vec![4.0, 2.0, 9.0]), &[1.0, 3.0, 1.0], 1.0).reshape([1, 1]));
+    // Pairs with different targets: (0,1), (1,0), (1,2), (2,1).
+    // (0,1): s=-1, diff 2 -> 1 + 2 = 3; (1,2): s=+1, diff -7 -> 8. Mean (3+3+8+8)/4 = 5.5.
+    assert!((v[0] - 5.5).abs() < 1e-5, "{v:?}");
+    let v = values(l1(p(vec![1.0, 4.0]), p(vec![2.0, 2.0])).reshape([1, 1]));
+    assert!((v[0] - 1.5).abs() < 1e-6);
+    let v =
+        values(triangle(p(vec![1.0, 1.0]), p(vec![1.0, 1.0]), p(vec![3.0, 1.0])).reshape([1, 1]));
+    assert!((v[0] - 0.5).abs() < 1e-6);
+}
+
+#[test]
+fn one_step_on_a_tiny_batch_lowers_the_loss_and_moves_the_encoder() {
+    use burn::optim::{AdamConfig, GradientsParams};
+    let cfg = TimePredictorConfig::default();
+    for dev in devices() {
+        let ad = dev.clone().autodiff();
+        ad.seed(3);
+        let mut net = cfg.init(&ad);
+        let m = perfect_maze(7, 7, 12.0, 0.3, 5).unwrap();
+        let pairs = [
+            ([18.0, 18.0], [66.0, 66.0]),
+            ([18.0, 18.0], [30.0, 18.0]),
+            ([42.0, 42.0], [18.0, 66.0]),
+        ];
+        let batch = TimeBatch::new(
+            &[MapQueries {
+                maze: &m,
+                pairs: &pairs,
+            }],
+            &cfg,
+            &ad,
+        );
+        let target = Tensor::<2>::from_data(TensorData::new(vec![40.0f32, 6.0, 25.0], [3, 1]), &ad);
+        let loss_of = |net: &stl_learn::TimePredictor| {
+            let p = net.forward(&batch, &cfg);
+            l1(p.clone(), target.clone()) + trl(p, &[40.0, 6.0, 25.0], 1.0) * 0.5
+        };
+        let before = loss_of(&net);
+        let v0: f32 = before.clone().into_data().try_to_vec::<f32>().unwrap()[0];
+        let w0 = net.encoder_weights();
+        let grads = GradientsParams::from_grads(before.backward(), &net);
+        let mut optim = AdamConfig::new().init();
+        net = optim.step(1e-2, net, grads);
+        let v1: f32 = loss_of(&net).into_data().try_to_vec::<f32>().unwrap()[0];
+        assert!(v1 < v0, "loss {v0} -> {v1}");
+        let w1 = net.encoder_weights();
+        assert_eq!(w0.len(), w1.len());
+        assert!(
+            w0.iter().zip(&w1).any(|(a, b)| a != b),
+            "the encoder did not move"
+        );
+    }
+}
+
+fn tiny_data() -> stl_dynamics::Dataset {
+    generate_dataset(
+        &DatasetConfig {
+            sizes: vec![5, 7],
+            maps: 6,
+            trajectories_per_map: 3,
+            seed: 4,
+            ..DatasetConfig::default()
+        },
+        |_, _| {},
+    )
+    .unwrap()
+}
+
+#[test]
+fn a_few_training_steps_lower_the_loss() {
+    let data = tiny_data();
+    for dev in devices() {
+        let cfg = TrainConfig {
+            max_steps: 30,
+            eval_every: 30,
+            maps_per_batch: 4,
+            queries_per_map: 6,
+            learning_rate: 5e-3,
+            patience: 10,
+            ..TrainConfig::default()
+        };
+        let (_, report) = train_time_predictor(&data, &cfg, &dev, &mut |_| {}).unwrap();
+        assert_eq!(report.steps, 30);
+        // The first minibatch losses are recorded only at validation; compare the trained
+        // model's validation error with an untrained one.
+        let untrained = TrainConfig {
+            max_steps: 1,
+            eval_every: 1,
+            ..cfg.clone()
+        };
+        let (_, r0) = train_time_predictor(&data, &untrained, &dev, &mut |_| {}).unwrap();
+        assert!(
+            report.validation.mae < r0.validation.mae,
+            "{} !< {}",
+            report.validation.mae,
+            r0.validation.mae
+        );
+    }
+}
+
+#[test]
+fn record_round_trip_and_typed_errors() {
+    let data = tiny_data();
+    let dev = device("flex").unwrap();
+    let cfg = TrainConfig {
+        max_steps: 3,
+        eval_every: 3,
+        ..TrainConfig::default()
+    };
+    let (model, report) = train_time_predictor(&data, &cfg, &dev, &mut |_| {}).unwrap();
+    let dir = std::env::temp_dir().join(format!("stl-learn-rec-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let stem = dir.join("tp");
+    let card = ModelCard {
+        kind: "time_predictor".into(),
+        config: model.config.clone(),
+        training: Some(cfg.clone()),
+        report: Some(report),
+        command: None,
+    };
+    save_time_model(&model, &card, &stem).unwrap();
+    let (back, back_card) = load_time_model(&stem, Some(&model.config), &dev).unwrap();
+    assert_eq!(
+        (&back_card.config, &back_card.training),
+        (&card.config, &card.training)
+    );
+    let m = Maze::from_text(".....\n.###.\n.....", 12.0).unwrap();
+    let pairs = [([6.0, 6.0], [54.0, 30.0]), ([6.0, 6.0], [18.0, 6.0])];
+    assert_eq!(
+        model.predict(&m, &pairs, &dev),
+        back.predict(&m, &pairs, &dev)
+    );
+
+    let other = TimePredictorConfig {
+        hidden: 32,
+        ..model.config.clone()
+    };
+    assert!(matches!(
+        load_time_model(&stem, Some(&other), &dev),
+        Err(LearnError::ConfigMismatch { .. })
+    ));
+    // A card that claims other sizes than the weights have.
+    let liar = dir.join("liar");
+    std::fs::copy(stem.with_extension("bpk"), liar.with_extension("bpk")).unwrap();
+    let mut lie = card.clone();
+    lie.config = other;
+    std::fs::write(
+        liar.with_extension("json"),
+        serde_json::to_string(&lie).unwrap(),
+    )
+    .unwrap();
+    assert!(matches!(
+        load_time_model(&liar, None, &dev),
+        Err(LearnError::Record { .. })
+    ));
+    // Corrupt weights.
+    let bad = dir.join("bad");
+    std::fs::write(bad.with_extension("bpk"), b"BURN but not really").unwrap();
+    std::fs::write(
+        bad.with_extension("json"),
+        serde_json::to_string(&card).unwrap(),
+    )
+    .unwrap();
+    assert!(matches!(
+        load_time_model(&bad, None, &dev),
+        Err(LearnError::Record { .. })
+    ));
+    assert!(matches!(
+        load_time_model(&dir.join("missing"), None, &dev),
+        Err(LearnError::Record { .. })
+    ));
+    assert!(matches!(device("tpu"), Err(LearnError::Device(..))));
+}
