@@ -183,14 +183,10 @@ fn atom(cfg: &FormulaConfig) -> BoxedStrategy<Formula> {
     }
     if !cfg.regions.is_empty() {
         let names = cfg.regions.clone();
-        let allow_out = cfg.operators.not || !cfg.operators.implies;
         leaves.push(
             (proptest::sample::select(names), any::<bool>())
-                .prop_map(move |(region, inside)| {
-                    Formula::Atom(Atom::Region(RegionPredicate {
-                        region,
-                        inside: inside || !allow_out,
-                    }))
+                .prop_map(|(region, inside)| {
+                    Formula::Atom(Atom::Region(RegionPredicate { region, inside }))
                 })
                 .boxed(),
         );
