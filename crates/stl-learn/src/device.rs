@@ -13,11 +13,15 @@ pub fn available_devices() -> String {
     if cfg!(feature = "ndarray") {
         v.push("ndarray");
     }
+    if cfg!(feature = "cuda") {
+        v.push("cuda");
+    }
     v.join(", ")
 }
 
-/// The device called `name`: `flex` (burn-flex, the default) or `ndarray` (burn-ndarray), where
-/// the Cargo feature of that name is enabled.
+/// The device called `name`: `flex` (burn-flex, the default), `ndarray` (burn-ndarray) or `cuda`
+/// (the first CUDA GPU), where the Cargo feature of that name is enabled. Model code does not
+/// change with the device.
 pub fn device(name: &str) -> Result<Device, LearnError> {
     match name {
         #[cfg(feature = "flex")]
@@ -25,6 +29,8 @@ pub fn device(name: &str) -> Result<Device, LearnError> {
         #[cfg(feature = "ndarray")]
         #[allow(deprecated)]
         "ndarray" => Ok(Device::ndarray()),
+        #[cfg(feature = "cuda")]
+        "cuda" => Ok(Device::cuda(0)),
         other => Err(LearnError::Device(other.to_string(), available_devices())),
     }
 }
