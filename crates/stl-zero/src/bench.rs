@@ -21,6 +21,23 @@ pub enum SelectorKind {
 }
 
 impl SelectorKind {
+    /// The selector by name: `heuristic` or `random`.
+    pub fn parse(name: &str) -> Option<Self> {
+        match name {
+            "heuristic" => Some(SelectorKind::Heuristic),
+            "random" => Some(SelectorKind::Random),
+            _ => None,
+        }
+    }
+
+    /// The selector itself; `seed` seeds the random one.
+    pub fn build(self, seed: u64) -> Box<dyn stl_branch::BranchSelector + Send + Sync> {
+        match self {
+            SelectorKind::Heuristic => Box::new(HeuristicSelector::default()),
+            SelectorKind::Random => Box::new(RandomSelector { seed }),
+        }
+    }
+
     /// Its name in tables.
     pub fn name(self) -> &'static str {
         match self {
@@ -99,13 +116,7 @@ pub fn run_task(
     budget: usize,
     travel: &SharedTravel,
 ) -> TaskResult {
-    let selector: Box<dyn stl_branch::BranchSelector + Send + Sync> = match selector {
-        SelectorKind::Heuristic => Box::new(HeuristicSelector::default()),
-        SelectorKind::Random => Box::new(RandomSelector {
-            seed: fnv(&task.id),
-        }),
-    };
-    let mut planner = Planner::with_selector(selector).with_budget(budget);
+    let mut planner = Planner::with_selector(selector.build(fnv(&task.id))).with_budget(budget);
     if let Some(t) = travel {
         planner.travel = Box::new(t.clone());
     }

@@ -4,8 +4,8 @@ use std::path::PathBuf;
 
 use clap::Args;
 use serde::Serialize;
-use stl_branch::{HeuristicSelector, RandomSelector};
 use stl_dynamics::Vehicle;
+use stl_zero::bench::SelectorKind;
 use stl_zero::planner::{Execution, Plan};
 use stl_zero::svg::{render_svg, svg_to_png};
 use stl_zero::{Planner, ZeroError, load_map};
@@ -67,16 +67,12 @@ struct Report<'a> {
 }
 
 pub(crate) fn planner_for(selector: &str, seed: u64, budget: usize) -> Result<Planner, ZeroError> {
-    let selector: Box<dyn stl_branch::BranchSelector + Send + Sync> = match selector {
-        "heuristic" => Box::new(HeuristicSelector::default()),
-        "random" => Box::new(RandomSelector { seed }),
-        other => {
-            return Err(ZeroError::Usage(format!(
-                "unknown selector `{other}` (expected heuristic or random)"
-            )));
-        }
-    };
-    Ok(Planner::with_selector(selector).with_budget(budget))
+    let kind = SelectorKind::parse(selector).ok_or_else(|| {
+        ZeroError::Usage(format!(
+            "unknown selector `{selector}` (expected heuristic or random)"
+        ))
+    })?;
+    Ok(Planner::with_selector(kind.build(seed)).with_budget(budget))
 }
 
 #[cfg(feature = "learned")]

@@ -94,9 +94,11 @@ pub struct BenchArgs {
 pub fn run_bench(args: BenchArgs) -> Result<(), ZeroError> {
     let selectors = match args.selector.as_str() {
         "all" => vec![SelectorKind::Heuristic, SelectorKind::Random],
-        "heuristic" => vec![SelectorKind::Heuristic],
-        "random" => vec![SelectorKind::Random],
-        other => return Err(ZeroError::Usage(format!("unknown selector `{other}`"))),
+        other => vec![SelectorKind::parse(other).ok_or_else(|| {
+            ZeroError::Usage(format!(
+                "unknown selector `{other}` (expected heuristic, random or all)"
+            ))
+        })?],
     };
     let models = match args.dynamics.as_str() {
         "all" => stl_dynamics::ModelKind::ALL.to_vec(),

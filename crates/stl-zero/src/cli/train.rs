@@ -148,9 +148,7 @@ pub fn run_eval(cmd: EvalCommand) -> Result<(), ZeroError> {
             .copied()
             .filter(|s| data.maps[s.map as usize].rows() == size)
             .collect();
-        let started = std::time::Instant::now();
         let pred = model.predict_samples(&data.maps, &subset, &dev);
-        let _ = started;
         let m = metrics(&subset, &pred);
         let bfs: Vec<f32> = subset
             .iter()
