@@ -246,3 +246,29 @@ fn stays_reach_stays_and_untils_are_met() {
         );
     }
 }
+
+#[test]
+fn a_clearance_constraint_is_checked_on_the_map() {
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let planner = Planner::default();
+    // The middle row is 30 m from the top and bottom walls and C's column 18+ m from the sides.
+    let plan = planner
+        .plan_text(
+            &m,
+            centre(&m, 3, 2),
+            "F[0,80] in(C) & G[0,80] clearance > 5",
+        )
+        .unwrap();
+    assert!(plan.nominal_robustness > 0.0 && plan.nominal_robustness <= 6.0);
+    // No point of the map is 40 m from every wall: the nominal check fails.
+    assert!(matches!(
+        planner.plan_text(
+            &m,
+            centre(&m, 3, 2),
+            "F[0,80] in(C) & G[0,80] clearance > 40"
+        ),
+        Err(PlanError::NoPlan { .. })
+    ));
+    let sig = stl_zero::planner::trajectory_signal_on(&m, &[[18.0, 18.0]], true).unwrap();
+    assert_eq!(sig.column("clearance").unwrap(), &[6.0]);
+}

@@ -201,6 +201,27 @@ fn micros(t: Instant) -> f64 {
 /// A trajectory as a signal: `x`, `y`, and the finite-difference velocity `vx`, `vy` and
 /// `speed` in metres per step, so that formulas may also constrain speed.
 pub fn trajectory_signal(points: &[[f64; 2]]) -> Result<Signal, StlError> {
+    let (names, cols) = kinematic_columns(points);
+    Signal::new(names, cols)
+}
+
+/// [`trajectory_signal`] plus, when `with_clearance`, a `clearance` component: the distance to
+/// the nearest obstacle cell or map border (`Maze::obstacle_distance`), so that formulas such as
+/// `G[0,50] clearance > 2` ask for a safety margin.
+pub fn trajectory_signal_on(
+    maze: &Maze,
+    points: &[[f64; 2]],
+    with_clearance: bool,
+) -> Result<Signal, StlError> {
+    let (mut names, mut cols) = kinematic_columns(points);
+    if with_clearance {
+        names.push("clearance".to_string());
+        cols.push(points.iter().map(|p| maze.obstacle_distance(*p)).collect());
+    }
+    Signal::new(names, cols)
+}
+
+fn kinematic_columns(points: &[[f64; 2]]) -> (Vec<String>, Vec<Vec<f64>>) {
     let n = points.len();
     let mut cols: Vec<Vec<f64>> = (0..5).map(|_| Vec::with_capacity(n)).collect();
     for t in 0..n {
@@ -215,7 +236,20 @@ pub fn trajectory_signal(points: &[[f64; 2]]) -> Result<Signal, StlError> {
         cols[4].push(vx.hypot(vy));
     }
     let names = ["x", "y", "vx", "vy", "speed"].map(String::from).to_vec();
-    Signal::new(names, cols)
+    (names, cols)
+}
+
+/// What the nominal check of every branch shares: the original formula's monitor, its horizon,
+/// and whether it reads `clearance`.
+#[derive(Clone, Copy)]
+struct NominalCheck<'a> {
+    monitor: &'a Monitor,
+    horizon: usize,
+    clearance: bool,
+}
+
+fn needs_clearance(f: &Formula) -> bool {
+    f.components().iter().any(|c| c == "clearance")
 }
 
 impl Planner {
@@ -284,17 +318,15 @@ impl Planner {
         )?;
         timings.selection_us = micros(t);
 
+        let check = NominalCheck {
+            monitor: &monitor,
+            horizon,
+            clearance: needs_clearance(formula),
+        };
         let mut attempts = Vec::new();
         for candidate in ranking.order.iter().take(self.config.branch_budget.max(1)) {
             let branch_text = candidate.branch.formula.to_string();
-            match self.try_branch(
-                maze,
-                start,
-                &candidate.branch.formula,
-                horizon,
-                &monitor,
-                &mut timings,
-            ) {
+            match self.try_branch(maze, start, &candidate.branch.formula, &check, &mut timings) {
                 Ok((sched, nominal, rho)) => {
                     attempts.push(Attempt {
                         branch: branch_text.clone(),
@@ -341,10 +373,14 @@ impl Planner {
         maze: &Maze,
         start: [f64; 2],
         branch: &Formula,
-        horizon: usize,
-        monitor: &Monitor,
+        check: &NominalCheck<'_>,
         timings: &mut StageTimings,
     ) -> Result<(Schedule, Vec<[f64; 2]>, f64), String> {
+        let NominalCheck {
+            monitor,
+            horizon,
+            clearance,
+        } = *check;
         let mut overrides = TravelOverrides::new();
         let mut last_failure = String::new();
         for _round in 0..=self.config.repair_rounds {
@@ -374,7 +410,7 @@ impl Planner {
 
             let t = Instant::now();
             let collision = maze.first_collision(&generated.points);
-            let rho = trajectory_signal(&generated.points)
+            let rho = trajectory_signal_on(maze, &generated.points, clearance)
                 .and_then(|s| monitor.robustness(&s))
                 .map_err(|e| format!("check failed: {e}"));
             timings.check_us += micros(t);
@@ -440,7 +476,11 @@ pub fn execute(
         })?;
     let executed = run.positions();
     let monitor = Monitor::new(&pnf(formula), maze, options.clone())?;
-    let rho = monitor.robustness(&trajectory_signal(&executed)?)?;
+    let rho = monitor.robustness(&trajectory_signal_on(
+        maze,
+        &executed,
+        needs_clearance(formula),
+    )?)?;
     let collision_free = run.collision.is_none();
     Ok(Execution {
         dynamics: vehicle.kind(),
