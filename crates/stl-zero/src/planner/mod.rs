@@ -381,11 +381,14 @@ impl Planner {
             horizon,
             clearance,
         } = *check;
+        let t = Instant::now();
+        let d = decompose(branch).map_err(|e| e.to_string());
+        timings.schedule_us += micros(t);
+        let d = d?;
         let mut overrides = TravelOverrides::new();
         let mut last_failure = String::new();
         for _round in 0..=self.config.repair_rounds {
             let t = Instant::now();
-            let d = decompose(branch).map_err(|e| e.to_string())?;
             let sched = schedule(
                 &d,
                 maze,

@@ -16,7 +16,7 @@ use stl_branch::{Decomposition, TaskKind};
 use stl_core::Interval;
 use stl_maze::Maze;
 
-use super::seams::{AvoidWindow, TravelTime, Visit};
+use super::seams::{AvoidWindow, TravelTime, Visit, rect_contains};
 
 /// The anchor and visit times chosen for one sub-task.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -155,10 +155,8 @@ fn region_target(maze: &Maze, name: &str) -> Result<[f64; 2], String> {
 }
 
 fn point_in_region(maze: &Maze, name: &str, p: [f64; 2]) -> bool {
-    match (maze.region(name), maze.cell_of(p)) {
-        (Some(r), Some(c)) => r.rect.contains(c),
-        _ => false,
-    }
+    maze.cell_of(p)
+        .is_some_and(|c| rect_contains(maze, name, c))
 }
 
 /// Builds the schedule for a decomposition, or says why none exists.

@@ -146,7 +146,8 @@ impl Default for GeometricGenerator {
     }
 }
 
-fn rect_contains(maze: &Maze, region: &str, c: Cell) -> bool {
+/// Whether cell `c` belongs to the region called `region` (false for an unknown name).
+pub(super) fn rect_contains(maze: &Maze, region: &str, c: Cell) -> bool {
     maze.region(region).is_some_and(|r| r.rect.contains(c))
 }
 
