@@ -1,20 +1,33 @@
 //! # stl-learn
 //!
 //! The learned parts of stl-zero, in burn 0.22: the time predictor of the paper's Sec. V-B
-//! ([`time`]). The backend is chosen at run time ([`device`]): `flex` (burn-flex, the default
+//! ([`time`]) and the map-conditioned autoregressive Transformer trajectory generator of its
+//! Sec. V-C ([`generator`]). The backend is chosen at run time ([`device`]): `flex` (burn-flex, the default
 //! feature) or `ndarray` (burn-ndarray, feature `ndarray`).
 
 #![warn(missing_docs)]
 
 mod device;
 mod error;
+pub mod generator;
+mod records;
 pub mod time;
 
 pub use burn::prelude::Device;
 pub use device::{available_devices, device};
 pub use error::LearnError;
+pub use generator::infer::GeneratorModel;
+pub use generator::model::{GeneratorConfig, TrajectoryTransformer};
+pub use generator::record::{
+    GENERATOR_KIND, GeneratorCard, load_generator, load_generator_bytes, save_generator,
+};
+pub use generator::task::{GenTask, HindsightConfig, Subtask, SubtaskKind, hindsight_task};
+pub use generator::train::{
+    GenMetrics, GenProgress, GenSample, GenTrainConfig, GenTrainReport, evaluate,
+    hindsight_samples_for, rollouts, score, train_generator, validation_samples,
+};
 pub use time::model::{MapQueries, TimeBatch, TimePredictor, TimePredictorConfig, sample_at};
-pub use time::record::{ModelCard, load_time_model, save_time_model};
+pub use time::record::{ModelCard, load_time_model, load_time_model_bytes, save_time_model};
 pub use time::train::{
     Metrics, TimeModel, TrainConfig, TrainProgress, TrainReport, metrics, train_time_predictor,
 };

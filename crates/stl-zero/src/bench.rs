@@ -66,6 +66,8 @@ pub struct TaskResult {
     pub selection_us: f64,
     /// Branches tried.
     pub branches_tried: usize,
+    /// The generator whose trajectory the plan is (when planned).
+    pub generator: Option<String>,
     /// Why it failed, if it did.
     pub failure: Option<String>,
 }
@@ -79,6 +81,8 @@ pub struct BenchRow {
     pub dynamics: String,
     /// `heuristic` or `random`.
     pub selector: String,
+    /// The planner's parts (`plain`, `learned`, ...).
+    pub pipeline: String,
     /// Branches the planner may try.
     pub budget: usize,
     /// Tasks run.
@@ -95,6 +99,8 @@ pub struct BenchRow {
     pub mean_selection_ms: f64,
     /// Mean branches tried.
     pub mean_branches_tried: f64,
+    /// Share of the planned tasks whose trajectory came from the primary generator, percent.
+    pub primary_share: f64,
     /// Per template: (tasks, successes).
     pub per_template: BTreeMap<Template, (usize, usize)>,
 }
@@ -108,18 +114,68 @@ fn fnv(s: &str) -> u64 {
 /// A travel-time estimator shared by the planners of a run; `None` is the BFS default.
 pub type SharedTravel = Option<std::sync::Arc<dyn crate::planner::TravelTime>>;
 
-/// Plans and executes one task.
+/// A generator shared by the planners of a run.
+pub type SharedGenerator = std::sync::Arc<dyn crate::planner::TrajectoryGenerator>;
+
+/// The parts of the planners of a run (each task builds its own planner around them).
+#[derive(Clone, Default)]
+pub struct Pipeline {
+    /// A name for tables.
+    pub name: String,
+    /// Travel times (`None`: BFS over a nominal speed).
+    pub travel: SharedTravel,
+    /// Travel times when `travel`'s leave no schedule.
+    pub travel_fallback: SharedTravel,
+    /// Generator (`None`: the geometric one).
+    pub generator: Option<SharedGenerator>,
+    /// Fallback generator.
+    pub fallback: Option<SharedGenerator>,
+    /// [`crate::PlannerConfig::primary_margin`].
+    pub primary_margin: f64,
+}
+
+impl Pipeline {
+    /// BFS travel times and the geometric generator (the planner of issue 6).
+    pub fn plain() -> Self {
+        Pipeline {
+            name: "plain".into(),
+            ..Pipeline::default()
+        }
+    }
+
+    /// The planner of this pipeline for one task.
+    pub fn planner(&self, selector: Box<dyn stl_branch::BranchSelector + Send + Sync>) -> Planner {
+        let mut p = Planner::plain();
+        p.selector = selector;
+        if let Some(t) = &self.travel {
+            p.travel = Box::new(t.clone());
+        }
+        if let Some(t) = &self.travel_fallback {
+            p.travel_fallback = Some(Box::new(t.clone()));
+        }
+        if let Some(g) = &self.generator {
+            p.generator = Box::new(g.clone());
+        }
+        if let Some(g) = &self.fallback {
+            p.fallback = Some(Box::new(g.clone()));
+        }
+        p.config.primary_margin = self.primary_margin;
+        p
+    }
+}
+
+/// Plans one task once and executes the plan with each of `kinds` (the planner does not know
+/// the dynamics, so one plan serves all): one result per kind.
 pub fn run_task(
     task: &BenchTask,
     selector: SelectorKind,
-    kind: ModelKind,
+    kinds: &[ModelKind],
     budget: usize,
-    travel: &SharedTravel,
-) -> TaskResult {
-    let mut planner = Planner::with_selector(selector.build(fnv(&task.id))).with_budget(budget);
-    if let Some(t) = travel {
-        planner.travel = Box::new(t.clone());
-    }
+    pipeline: &Pipeline,
+) -> Vec<TaskResult> {
+    let planner = pipeline
+        .planner(selector.build(fnv(&task.id)))
+        .with_budget(budget);
     let mut result = TaskResult {
         id: task.id.clone(),
         template: task.template,
@@ -129,6 +185,7 @@ pub fn run_task(
         planning_us: 0.0,
         selection_us: 0.0,
         branches_tried: 0,
+        generator: None,
         failure: None,
     };
     let started = std::time::Instant::now();
@@ -136,32 +193,14 @@ pub fn run_task(
         Ok(f) => f,
         Err(e) => {
             result.failure = Some(e.to_string());
-            return result;
+            return vec![result; kinds.len()];
         }
     };
-    match planner.plan(&task.maze, task.start, &formula) {
-        Ok(plan) => {
-            result.planning_us = started.elapsed().as_secs_f64() * 1e6;
-            result.selection_us = plan.timings.selection_us;
-            result.branches_tried = plan.attempts.len();
-            result.planned = true;
-            match planner.execute(&plan, &task.maze, &formula, Vehicle::new(kind)) {
-                Ok(e) => {
-                    result.success = e.success;
-                    result.executed_robustness = Some(e.executed_robustness);
-                    if !e.success {
-                        result.failure = Some(if e.collision_free {
-                            format!("executed robustness {:.3}", e.executed_robustness)
-                        } else {
-                            "executed trajectory collides".into()
-                        });
-                    }
-                }
-                Err(e) => result.failure = Some(e.to_string()),
-            }
-        }
+    let plan = planner.plan(&task.maze, task.start, &formula);
+    result.planning_us = started.elapsed().as_secs_f64() * 1e6;
+    let plan = match plan {
+        Ok(plan) => plan,
         Err(e) => {
-            result.planning_us = started.elapsed().as_secs_f64() * 1e6;
             if let crate::planner::PlanError::NoPlan { attempts } = &e {
                 result.branches_tried = attempts
                     .iter()
@@ -169,30 +208,67 @@ pub fn run_task(
                     .count();
             }
             result.failure = Some(e.to_string());
+            return vec![result; kinds.len()];
         }
-    }
-    result
+    };
+    result.selection_us = plan.timings.selection_us;
+    result.branches_tried = plan.attempts.len();
+    result.planned = true;
+    result.generator = Some(plan.components[2].clone());
+    kinds
+        .iter()
+        .map(|&kind| {
+            let mut r = result.clone();
+            match planner.execute(&plan, &task.maze, &formula, Vehicle::new(kind)) {
+                Ok(e) => {
+                    r.success = e.success;
+                    r.executed_robustness = Some(e.executed_robustness);
+                    if !e.success {
+                        r.failure = Some(if e.collision_free {
+                            format!("executed robustness {:.3}", e.executed_robustness)
+                        } else {
+                            "executed trajectory collides".into()
+                        });
+                    }
+                }
+                Err(e) => r.failure = Some(e.to_string()),
+            }
+            r
+        })
+        .collect()
 }
 
-/// Runs every task of `suite` in parallel threads; `tick` is called after each task.
+/// Runs the first `limit` tasks of `suite` (all with `None`) in parallel threads, planning each
+/// once and executing it with every one of `kinds`; `tick` is called after each task. One row
+/// per kind.
 pub fn run_suite(
     suite: &Suite,
     selector: SelectorKind,
-    kind: ModelKind,
+    kinds: &[ModelKind],
     budget: usize,
-    travel: &SharedTravel,
+    pipeline: &Pipeline,
+    limit: Option<usize>,
     tick: &(dyn Fn() + Sync),
-) -> (BenchRow, Vec<TaskResult>) {
-    let results: Vec<TaskResult> = suite
-        .tasks
+) -> Vec<(BenchRow, Vec<TaskResult>)> {
+    let n = limit.unwrap_or(suite.tasks.len()).min(suite.tasks.len());
+    let per_task: Vec<Vec<TaskResult>> = suite.tasks[..n]
         .par_iter()
         .map(|t| {
-            let r = run_task(t, selector, kind, budget, travel);
+            let r = run_task(t, selector, kinds, budget, pipeline);
             tick();
             r
         })
         .collect();
-    (summarise(suite, selector, kind, budget, &results), results)
+    kinds
+        .iter()
+        .enumerate()
+        .map(|(k, &kind)| {
+            let results: Vec<TaskResult> = per_task.iter().map(|r| r[k].clone()).collect();
+            let mut row = summarise(suite, selector, kind, budget, &results);
+            row.pipeline = pipeline.name.clone();
+            (row, results)
+        })
+        .collect()
 }
 
 /// The Wilson score interval's half-width for `k` successes in `n` at 95%.
@@ -229,6 +305,7 @@ fn summarise(
         scale: suite.scale.clone(),
         dynamics: kind.short().to_string(),
         selector: selector.name().to_string(),
+        pipeline: String::new(),
         budget,
         tasks: n,
         success_rate: 100.0 * successes as f64 / n.max(1) as f64,
@@ -237,6 +314,12 @@ fn summarise(
         mean_planning_ms: mean(&mut r.iter().map(|x| x.planning_us / 1000.0)),
         mean_selection_ms: mean(&mut r.iter().map(|x| x.selection_us / 1000.0)),
         mean_branches_tried: mean(&mut r.iter().map(|x| x.branches_tried as f64)),
+        primary_share: 100.0
+            * planned
+                .iter()
+                .filter(|x| x.generator.as_deref() != Some("geometric"))
+                .count() as f64
+            / planned.len().max(1) as f64,
         per_template,
     }
 }
@@ -244,11 +327,12 @@ fn summarise(
 /// Table I as Markdown.
 pub fn markdown_table(rows: &[BenchRow]) -> String {
     let mut s = String::from(
-        "| scale | dynamics | selector | budget | tasks | success % (95% CI) | mean robustness | planning ms | selection ms | branches tried |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        "| pipeline | scale | dynamics | selector | budget | tasks | success % (95% CI) | mean robustness | planning ms | selection ms | branches tried | primary generator % |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {:.1} +- {:.1} | {:.2} | {:.3} | {:.4} | {:.2} |\n",
+            "| {} | {} | {} | {} | {} | {} | {:.1} +- {:.1} | {:.2} | {:.3} | {:.4} | {:.2} | {:.1} |\n",
+            r.pipeline,
             r.scale,
             r.dynamics.to_uppercase(),
             r.selector,
@@ -259,7 +343,8 @@ pub fn markdown_table(rows: &[BenchRow]) -> String {
             r.mean_robustness,
             r.mean_planning_ms,
             r.mean_selection_ms,
-            r.mean_branches_tried
+            r.mean_branches_tried,
+            r.primary_share
         ));
     }
     s

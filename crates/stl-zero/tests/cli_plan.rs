@@ -23,6 +23,8 @@ fn json_has_the_fields_scripts_use_and_pictures_are_written() {
         "F[0,80] (in(A) | in(B)) & G[0,80] !in(D)",
         "--dynamics",
         "uni",
+        "--pipeline",
+        "plain",
         "--json",
         "--svg",
         svg.to_str().unwrap(),
@@ -59,4 +61,45 @@ fn bad_input_fails_with_a_message() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("not a position"));
     let out = plan(&["--start", "66,54", "--formula", "F[0,80] in(Q)"]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown region `Q`"));
+}
+
+#[test]
+fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
+    let out = plan(&[
+        "--start",
+        "66,54",
+        "--formula",
+        "F[0,80] (in(A) | in(B))",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let c = &v["components"];
+    if cfg!(feature = "learned") {
+        assert_eq!(
+            (c[0].as_str(), c[1].as_str()),
+            (Some("heuristic"), Some("learned"))
+        );
+        assert!(
+            ["transformer", "geometric"].contains(&c[2].as_str().unwrap()),
+            "{c}"
+        );
+    } else {
+        assert_eq!(c[2], "geometric");
+    }
+    assert!(v["nominal_robustness"].as_f64().unwrap() > 0.0);
+    let out = plan(&[
+        "--start",
+        "66,54",
+        "--formula",
+        "F[0,80] in(A)",
+        "--pipeline",
+        "fancy",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown pipeline `fancy`"));
 }

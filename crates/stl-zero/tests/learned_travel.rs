@@ -50,7 +50,7 @@ fn a_trained_record_serves_the_planner() {
 
     let planner = Planner {
         travel: Box::new(travel),
-        ..Planner::default()
+        ..Planner::plain()
     };
     let plan = planner
         .plan_text(&maze, [18.0, 18.0], "F[0,100] in(B) | F[0,100] in(C)")

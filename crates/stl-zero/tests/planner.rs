@@ -23,7 +23,7 @@ fn centre(m: &Maze, row: usize, col: usize) -> [f64; 2] {
 #[test]
 fn either_or_with_one_reachable_target_picks_it() {
     let m = Maze::from_text(WALLED, 12.0).unwrap();
-    let planner = Planner::default();
+    let planner = Planner::plain();
     let plan = planner
         .plan_text(&m, centre(&m, 3, 5), "F[0,80] in(B) | F[0,80] in(A)")
         .unwrap();
@@ -52,7 +52,7 @@ const OPEN: &str = "\
 #[test]
 fn a_sequence_visits_targets_in_window_order() {
     let m = Maze::from_text(OPEN, 12.0).unwrap();
-    let planner = Planner::default();
+    let planner = Planner::plain();
     let text = "F[80,120] in(A) & F[0,40] in(E) & F[40,80] in(B)";
     let plan = planner.plan_text(&m, centre(&m, 3, 4), text).unwrap();
     let order: Vec<&str> = plan
@@ -77,7 +77,7 @@ fn a_sequence_visits_targets_in_window_order() {
 #[test]
 fn an_avoid_region_is_never_entered_in_its_window() {
     let m = Maze::from_text(OPEN, 12.0).unwrap();
-    let planner = Planner::default();
+    let planner = Planner::plain();
     // From D to B, the straight way passes C's cell: it must go around.
     let plan = planner
         .plan_text(&m, centre(&m, 5, 1), "F[0,100] in(B) & G[0,100] !in(C)")
@@ -140,7 +140,7 @@ fn the_nominal_check_rejects_a_colliding_trajectory_and_tries_the_next_branch() 
             calls: AtomicUsize::new(0),
             inner: GeometricGenerator::default(),
         }),
-        ..Planner::default()
+        ..Planner::plain()
     };
     planner.config.repair_rounds = 0;
     let plan = planner
@@ -160,7 +160,7 @@ fn the_nominal_check_rejects_a_colliding_trajectory_and_tries_the_next_branch() 
 fn a_violating_trajectory_is_rejected_too() {
     // A window too early for the only target: every branch fails the check or the schedule.
     let m = Maze::from_text(OPEN, 12.0).unwrap();
-    let planner = Planner::default();
+    let planner = Planner::plain();
     match planner.plan_text(&m, centre(&m, 5, 1), "F[0,3] in(B)") {
         Err(PlanError::NoPlan { attempts }) => {
             assert_eq!(attempts.len(), 1);
@@ -173,7 +173,7 @@ fn a_violating_trajectory_is_rejected_too() {
 #[test]
 fn infeasible_input_is_a_typed_error() {
     let m = Maze::from_text(WALLED, 12.0).unwrap();
-    let p = Planner::default();
+    let p = Planner::plain();
     assert!(matches!(
         p.plan_text(&m, [-5.0, 5.0], "F[0,9] in(A)"),
         Err(PlanError::StartOutside(_))
@@ -210,7 +210,10 @@ fn the_same_seed_gives_the_same_plans() {
     let m = Maze::from_text(OPEN, 12.0).unwrap();
     let text = "F[0,60] (in(A) | in(B) | in(D) | in(E)) & G[0,60] !in(C)";
     let plan = |seed: u64| {
-        let p = Planner::with_selector(Box::new(stl_branch::RandomSelector { seed }));
+        let p = Planner {
+            selector: Box::new(stl_branch::RandomSelector { seed }),
+            ..Planner::plain()
+        };
         let mut plan = p.plan_text(&m, centre(&m, 3, 2), text).unwrap();
         plan.timings = Default::default();
         plan
@@ -223,7 +226,7 @@ fn the_same_seed_gives_the_same_plans() {
 #[test]
 fn stays_reach_stays_and_untils_are_met() {
     let m = Maze::from_text(OPEN, 12.0).unwrap();
-    let planner = Planner::default();
+    let planner = Planner::plain();
     for text in [
         "G[70,80] in(B)",
         "F[10,60] G[0,8] in(E)",
@@ -250,7 +253,7 @@ fn stays_reach_stays_and_untils_are_met() {
 #[test]
 fn a_clearance_constraint_is_checked_on_the_map() {
     let m = Maze::from_text(OPEN, 12.0).unwrap();
-    let planner = Planner::default();
+    let planner = Planner::plain();
     // The middle row is 30 m from the top and bottom walls and C's column 18+ m from the sides.
     let plan = planner
         .plan_text(
@@ -271,4 +274,75 @@ fn a_clearance_constraint_is_checked_on_the_map() {
     ));
     let sig = stl_zero::planner::trajectory_signal_on(&m, &[[18.0, 18.0]], true).unwrap();
     assert_eq!(sig.column("clearance").unwrap(), &[6.0]);
+}
+
+/// The geometric generator under another name.
+struct Renamed(GeometricGenerator);
+
+impl TrajectoryGenerator for Renamed {
+    fn name(&self) -> &'static str {
+        "renamed"
+    }
+    fn generate(&self, req: &GenerationRequest<'_>) -> Result<Generated, String> {
+        self.0.generate(req)
+    }
+}
+
+#[test]
+fn the_primary_generator_needs_its_margin_when_a_fallback_stands_behind() {
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let text = "F[0,60] in(B)";
+    let with = |margin: f64| {
+        let mut p = Planner {
+            generator: Box::new(Renamed(GeometricGenerator::default())),
+            fallback: Some(Box::new(GeometricGenerator::default())),
+            ..Planner::plain()
+        };
+        p.config.primary_margin = margin;
+        p.plan_text(&m, centre(&m, 3, 4), text).unwrap()
+    };
+    // A cell-centre visit has robustness 6: enough for margin 1, not for margin 7.
+    assert_eq!(with(1.0).components[2], "renamed");
+    let fell_back = with(7.0);
+    assert_eq!(fell_back.components[2], "geometric");
+    assert!(fell_back.nominal_robustness > 0.0);
+    // Without a fallback the margin does not apply.
+    let mut alone = Planner {
+        generator: Box::new(Renamed(GeometricGenerator::default())),
+        ..Planner::plain()
+    };
+    alone.config.primary_margin = 7.0;
+    let plan = alone.plan_text(&m, centre(&m, 3, 4), text).unwrap();
+    assert_eq!(plan.components[2], "renamed");
+}
+
+/// Travel estimates far too long for any window.
+struct Slow;
+
+impl stl_zero::planner::TravelTime for Slow {
+    fn name(&self) -> &'static str {
+        "slow"
+    }
+    fn estimate(&self, _: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<f64>> {
+        vec![Some(500.0); pairs.len()]
+    }
+}
+
+#[test]
+fn the_travel_fallback_schedules_when_the_estimates_leave_no_schedule() {
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let text = "F[0,60] in(B)";
+    let slow = Planner {
+        travel: Box::new(Slow),
+        ..Planner::plain()
+    };
+    let e = slow.plan_text(&m, centre(&m, 3, 4), text).unwrap_err();
+    assert!(e.to_string().contains("no schedule"), "{e}");
+    let rescued = Planner {
+        travel: Box::new(Slow),
+        travel_fallback: Some(Box::new(stl_zero::planner::BfsTravelTime::default())),
+        ..Planner::plain()
+    };
+    let plan = rescued.plan_text(&m, centre(&m, 3, 4), text).unwrap();
+    assert!(plan.nominal_robustness > 0.0);
 }

@@ -51,43 +51,28 @@ pub fn load_time_model(
     expected: Option<&TimePredictorConfig>,
     device: &Device,
 ) -> Result<(TimeModel, ModelCard), LearnError> {
-    let (weights, json) = record_paths(stem);
-    let text = std::fs::read_to_string(&json).map_err(|e| LearnError::Record {
-        path: json.display().to_string(),
-        reason: e.to_string(),
-    })?;
-    let card: ModelCard = serde_json::from_str(&text).map_err(|e| LearnError::Record {
-        path: json.display().to_string(),
-        reason: format!("bad model card: {e}"),
-    })?;
-    if card.kind != "time_predictor" {
-        return Err(LearnError::ConfigMismatch {
-            path: json.display().to_string(),
-            reason: format!("a `{}` record, not a time predictor", card.kind),
-        });
-    }
-    if let Some(e) = expected
-        && e != &card.config
-    {
-        return Err(LearnError::ConfigMismatch {
-            path: json.display().to_string(),
-            reason: format!("expected {e:?}, found {:?}", card.config),
-        });
-    }
-    if !weights.exists() {
-        return Err(LearnError::Record {
-            path: weights.display().to_string(),
-            reason: "missing".into(),
-        });
-    }
-    let net = card
-        .config
-        .init(device)
-        .try_load_file(&weights)
-        .map_err(|e| LearnError::Record {
-            path: weights.display().to_string(),
-            reason: e.to_string(),
-        })?;
+    let (text, bytes, name) = crate::records::read_record(stem)?;
+    load_time_model_bytes(&text, bytes, expected, device, &name)
+}
+
+/// Loads a record from its card's text and the weights' bytes (e.g. embedded in a binary);
+/// `name` names it in errors.
+pub fn load_time_model_bytes(
+    card_text: &str,
+    weights: Vec<u8>,
+    expected: Option<&TimePredictorConfig>,
+    device: &Device,
+    name: &str,
+) -> Result<(TimeModel, ModelCard), LearnError> {
+    let card: ModelCard = crate::records::parse_card(card_text, name)?;
+    crate::records::check_kind_and_config(
+        &card.kind,
+        "time_predictor",
+        &card.config,
+        expected,
+        name,
+    )?;
+    let net = crate::records::load_weights(card.config.init(device), weights, name)?;
     Ok((
         TimeModel {
             net,

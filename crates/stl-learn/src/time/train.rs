@@ -297,15 +297,7 @@ pub fn train_time_predictor(
             let ac = legs.narrow(1, 2, 1);
             loss = loss + triangle(ab, bc, ac) * cfg.triangle;
         }
-        let loss_value = f64::from(
-            loss.clone()
-                .into_data()
-                .try_to_vec::<f32>()
-                .unwrap_or_default()
-                .first()
-                .copied()
-                .unwrap_or(f32::NAN),
-        );
+        let loss_value = crate::records::scalar(loss.clone());
         let grads = GradientsParams::from_grads(loss.backward(), &net);
         net = optim.step(cfg.learning_rate, net, grads);
         report.steps = step;

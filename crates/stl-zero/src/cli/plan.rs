@@ -8,7 +8,7 @@ use stl_dynamics::Vehicle;
 use stl_zero::bench::SelectorKind;
 use stl_zero::planner::{Execution, Plan};
 use stl_zero::svg::{render_svg, svg_to_png};
-use stl_zero::{Planner, ZeroError, load_map};
+use stl_zero::{ZeroError, load_map};
 
 use super::dataset::model_kind;
 
@@ -36,10 +36,23 @@ pub struct PlanArgs {
     /// Seed of the random selector.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Learned time predictor record (STEM of STEM.bpk/.json) for the travel-time estimates;
-    /// BFS over a nominal speed when absent.
+    /// The planner: `learned` (the paper's pipeline with the default models: time predictor
+    /// with BFS estimates as its fallback, Transformer with the geometric generator as its), `plain` (BFS times, geometric generator),
+    /// `learned-bfs` (BFS times, Transformer, fallback), `transformer` (learned times,
+    /// Transformer, no fallback) or `transformer-bfs` (BFS times, Transformer, no fallback).
+    #[arg(long, default_value = DEFAULT_PIPELINE)]
+    pipeline: String,
+    /// Learned time predictor record (STEM of STEM.bpk/.json) replacing the pipeline's
+    /// travel-time estimates.
     #[arg(long)]
     time_model: Option<PathBuf>,
+    /// Generator record (STEM) replacing the pipeline's Transformer.
+    #[arg(long)]
+    generator_model: Option<PathBuf>,
+    /// Margin (m) the Transformer's trajectory must keep when the fallback stands behind it
+    /// (robustness above it, that far from obstacles); default 1.
+    #[arg(long)]
+    margin: Option<f64>,
     /// Branches tried before giving up.
     #[arg(long, default_value_t = 3)]
     budget: usize,
@@ -66,31 +79,103 @@ struct Report<'a> {
     success: bool,
 }
 
-pub(crate) fn planner_for(selector: &str, seed: u64, budget: usize) -> Result<Planner, ZeroError> {
-    let kind = SelectorKind::parse(selector).ok_or_else(|| {
-        ZeroError::Usage(format!(
-            "unknown selector `{selector}` (expected heuristic or random)"
-        ))
-    })?;
-    Ok(Planner::with_selector(kind.build(seed)).with_budget(budget))
-}
-
 #[cfg(feature = "learned")]
-pub(crate) fn learned_travel(
-    stem: &std::path::Path,
-) -> Result<Box<dyn stl_zero::planner::TravelTime>, ZeroError> {
-    let t = stl_zero::planner::LearnedTravelTime::load(stem, "flex")
-        .map_err(|e| ZeroError::Usage(e.to_string()))?;
-    Ok(Box::new(t))
+const DEFAULT_PIPELINE: &str = "learned";
+#[cfg(not(feature = "learned"))]
+const DEFAULT_PIPELINE: &str = "plain";
+
+/// The planner parts called `name`, with records replacing the default models.
+#[cfg(feature = "learned")]
+pub(crate) fn pipeline(
+    name: &str,
+    time_model: Option<&std::path::Path>,
+    generator_model: Option<&std::path::Path>,
+    primary_margin: Option<f64>,
+) -> Result<stl_zero::bench::Pipeline, ZeroError> {
+    use std::sync::Arc;
+    use stl_zero::bench::{Pipeline, SharedGenerator};
+    use stl_zero::planner::{GeometricGenerator, LearnedGenerator, LearnedTravelTime};
+    let usage = |e: stl_learn::LearnError| ZeroError::Usage(e.to_string());
+    let defaults = || {
+        stl_zero::planner::default_models()
+            .ok_or_else(|| ZeroError::Usage("the built-in models do not load".into()))
+    };
+    let travel = |learned: bool| -> Result<stl_zero::bench::SharedTravel, ZeroError> {
+        Ok(match time_model {
+            Some(stem) => Some(Arc::new(
+                LearnedTravelTime::load(stem, "flex").map_err(usage)?,
+            )),
+            None if learned => Some(defaults()?.0),
+            None => None,
+        })
+    };
+    let generator = || -> Result<SharedGenerator, ZeroError> {
+        Ok(match generator_model {
+            Some(stem) => Arc::new(LearnedGenerator::load(stem, "flex").map_err(usage)?),
+            None => defaults()?.1,
+        })
+    };
+    let geometric: SharedGenerator = Arc::new(GeometricGenerator::default());
+    let margin = primary_margin.unwrap_or(stl_zero::planner::DEFAULT_PRIMARY_MARGIN);
+    Ok(match name {
+        "plain" => Pipeline {
+            name: "plain".into(),
+            travel: travel(false)?,
+            ..Pipeline::default()
+        },
+        "learned" => Pipeline {
+            name: "learned".into(),
+            travel: travel(true)?,
+            travel_fallback: Some(Arc::new(stl_zero::planner::BfsTravelTime::default())),
+            generator: Some(generator()?),
+            fallback: Some(geometric),
+            primary_margin: margin,
+        },
+        "learned-bfs" => Pipeline {
+            name: "learned-bfs".into(),
+            travel: travel(false)?,
+            travel_fallback: None,
+            generator: Some(generator()?),
+            fallback: Some(geometric),
+            primary_margin: margin,
+        },
+        "transformer" => Pipeline {
+            name: "transformer".into(),
+            travel: travel(true)?,
+            travel_fallback: None,
+            generator: Some(generator()?),
+            fallback: None,
+            primary_margin: 0.0,
+        },
+        "transformer-bfs" => Pipeline {
+            name: "transformer-bfs".into(),
+            travel: travel(false)?,
+            travel_fallback: None,
+            generator: Some(generator()?),
+            fallback: None,
+            primary_margin: 0.0,
+        },
+        other => {
+            return Err(ZeroError::Usage(format!(
+                "unknown pipeline `{other}` (expected plain, learned, learned-bfs, transformer or transformer-bfs)"
+            )));
+        }
+    })
 }
 
 #[cfg(not(feature = "learned"))]
-pub(crate) fn learned_travel(
-    _: &std::path::Path,
-) -> Result<Box<dyn stl_zero::planner::TravelTime>, ZeroError> {
-    Err(ZeroError::Usage(
-        "this build has no learned models (feature `learned`)".into(),
-    ))
+pub(crate) fn pipeline(
+    name: &str,
+    time_model: Option<&std::path::Path>,
+    generator_model: Option<&std::path::Path>,
+    _primary_margin: Option<f64>,
+) -> Result<stl_zero::bench::Pipeline, ZeroError> {
+    if name != "plain" || time_model.is_some() || generator_model.is_some() {
+        return Err(ZeroError::Usage(
+            "this build has no learned models (feature `learned`)".into(),
+        ));
+    }
+    Ok(stl_zero::bench::Pipeline::plain())
 }
 
 /// `X,Y` to a point.
@@ -112,10 +197,20 @@ pub fn run(args: PlanArgs) -> Result<(), ZeroError> {
     let maze = load_map(&args.map, args.cell_size)?;
     let start = parse_point(&args.start)?;
     let kind = model_kind(&args.dynamics)?;
-    let mut planner = planner_for(&args.selector, args.seed, args.budget)?;
-    if let Some(stem) = &args.time_model {
-        planner.travel = learned_travel(stem)?;
-    }
+    let kind_sel = SelectorKind::parse(&args.selector).ok_or_else(|| {
+        ZeroError::Usage(format!(
+            "unknown selector `{}` (expected heuristic or random)",
+            args.selector
+        ))
+    })?;
+    let planner = pipeline(
+        &args.pipeline,
+        args.time_model.as_deref(),
+        args.generator_model.as_deref(),
+        args.margin,
+    )?
+    .planner(kind_sel.build(args.seed))
+    .with_budget(args.budget);
     let formula = stl_core::parse(&args.formula)?;
     let plan = planner.plan_text(&maze, start, &args.formula)?;
     let exec: Execution = planner.execute(&plan, &maze, &formula, Vehicle::new(kind))?;
@@ -184,8 +279,9 @@ fn print_text(plan: &Plan, exec: &Execution) {
         }
     }
     println!(
-        "nominal:  {} steps, robustness {:.3}, collision-free",
+        "nominal:  {} steps from the {} generator, robustness {:.3}, collision-free",
         plan.nominal.len(),
+        plan.components[2],
         plan.nominal_robustness
     );
     println!(

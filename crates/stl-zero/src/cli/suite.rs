@@ -83,9 +83,26 @@ pub struct BenchArgs {
     /// Branches the planner may try per task.
     #[arg(long, default_value_t = 1)]
     budget: usize,
-    /// Learned time predictor record (STEM) for the travel-time estimates.
+    /// The planner: `plain` (BFS times, geometric generator), `learned` (the default models:
+    /// time predictor with BFS estimates as fallback, Transformer with the geometric generator
+    /// as fallback), `learned-bfs` (BFS times, Transformer,
+    /// geometric fallback), `transformer` (learned times, Transformer, no fallback) or
+    /// `transformer-bfs` (BFS times, Transformer, no fallback).
+    #[arg(long, default_value = "plain")]
+    pipeline: String,
+    /// Learned time predictor record (STEM) replacing the pipeline's travel-time estimates.
     #[arg(long)]
     time_model: Option<PathBuf>,
+    /// Generator record (STEM) replacing the pipeline's Transformer.
+    #[arg(long)]
+    generator_model: Option<PathBuf>,
+    /// Margin (m) the Transformer's trajectory must keep when the fallback stands behind it
+    /// (robustness above it, that far from obstacles); default 1.
+    #[arg(long)]
+    margin: Option<f64>,
+    /// Run only the first N tasks of each suite file (the templates cycle, so any N keeps the mix).
+    #[arg(long)]
+    tasks: Option<usize>,
     /// Also write the rows (and every task's result) as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -125,8 +142,8 @@ pub fn run_bench(args: BenchArgs) -> Result<(), ZeroError> {
             args.suite.display()
         )));
     }
-    let total: u64 = suites.iter().map(|s| s.tasks.len() as u64).sum::<u64>()
-        * (selectors.len() * models.len()) as u64;
+    let per_suite = |s: &Suite| args.tasks.unwrap_or(s.tasks.len()).min(s.tasks.len()) as u64;
+    let total: u64 = suites.iter().map(per_suite).sum::<u64>() * selectors.len() as u64;
     let pb = bar(total, "tasks");
     let done = AtomicU64::new(0);
     let tick = || {
@@ -135,16 +152,19 @@ pub fn run_bench(args: BenchArgs) -> Result<(), ZeroError> {
             pb.set_position(d);
         }
     };
-    let travel: stl_zero::bench::SharedTravel = match &args.time_model {
-        Some(stem) => Some(std::sync::Arc::from(super::plan::learned_travel(stem)?)),
-        None => None,
-    };
+    let pipeline = super::plan::pipeline(
+        &args.pipeline,
+        args.time_model.as_deref(),
+        args.generator_model.as_deref(),
+        args.margin,
+    )?;
     let mut rows: Vec<BenchRow> = Vec::new();
     let mut all_results = Vec::new();
     for s in &suites {
-        for &m in &models {
-            for &sel in &selectors {
-                let (row, results) = run_suite(s, sel, m, args.budget, &travel, &tick);
+        for &sel in &selectors {
+            for (row, results) in
+                run_suite(s, sel, &models, args.budget, &pipeline, args.tasks, &tick)
+            {
                 rows.push(row);
                 all_results.push(results);
             }

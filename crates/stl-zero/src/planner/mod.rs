@@ -7,7 +7,7 @@ mod schedule;
 mod seams;
 
 #[cfg(feature = "learned")]
-pub use learned::LearnedTravelTime;
+pub use learned::{LearnedGenerator, LearnedTravelTime, default_models, request_task, smooth};
 
 use std::time::Instant;
 
@@ -73,6 +73,11 @@ pub struct PlannerConfig {
     pub repair_rounds: usize,
     /// Semantics for the checks.
     pub monitor: MonitorOptions,
+    /// Margin (metres) that a trajectory of the primary generator must keep when a fallback
+    /// generator stands behind it: nominal robustness above it and every point at least this
+    /// far from obstacles, so that tracking errors do not undo a barely passing plan. The
+    /// fallback's (or a lone generator's) trajectories need only pass (margin 0).
+    pub primary_margin: f64,
 }
 
 impl Default for PlannerConfig {
@@ -83,6 +88,7 @@ impl Default for PlannerConfig {
             max_horizon: 2000,
             repair_rounds: 3,
             monitor: MonitorOptions::default(),
+            primary_margin: 0.0,
         }
     }
 }
@@ -142,7 +148,8 @@ pub struct Plan {
     pub attempts: Vec<Attempt>,
     /// Time per stage.
     pub timings: StageTimings,
-    /// Names of the selector, travel-time estimate and generator used.
+    /// Names of the selector, travel-time estimate and the generator whose trajectory this is
+    /// (the fallback's name when the primary generator's candidates all failed the check).
     pub components: [String; 3],
 }
 
@@ -163,6 +170,13 @@ pub struct Execution {
 
 /// The zero-shot planner. The planner never sees the dynamics that will execute its plan.
 ///
+/// `Planner::default()` is the paper's pipeline where the `learned` feature is on (the
+/// default): heuristic branch selection, the learned time predictor for the schedule (BFS
+/// estimates when its times leave no schedule inside the windows), the trajectory Transformer
+/// for generation, and the nominal check with fallback (to the geometric generator, then to the
+/// next branch). [`Planner::plain`] is BFS timing with the geometric
+/// generator, no learned parts.
+///
 /// ```
 /// use stl_maze::Maze;
 /// use stl_zero::Planner;
@@ -177,22 +191,38 @@ pub struct Planner {
     pub selector: Box<dyn BranchSelector + Send + Sync>,
     /// Travel-time seam.
     pub travel: Box<dyn TravelTime>,
+    /// Used when no schedule fits the windows with `travel`'s estimates.
+    pub travel_fallback: Option<Box<dyn TravelTime>>,
     /// Generation seam.
     pub generator: Box<dyn TrajectoryGenerator>,
+    /// Tried when every candidate of `generator` fails the nominal check.
+    pub fallback: Option<Box<dyn TrajectoryGenerator>>,
     /// Settings.
     pub config: PlannerConfig,
 }
 
 impl Default for Planner {
     fn default() -> Self {
-        Planner {
-            selector: Box::new(HeuristicSelector::default()),
-            travel: Box::new(BfsTravelTime::default()),
-            generator: Box::new(GeometricGenerator::default()),
-            config: PlannerConfig::default(),
+        #[cfg(feature = "learned")]
+        if let Some((travel, generator)) = learned::default_models() {
+            return Planner {
+                travel: Box::new(travel),
+                travel_fallback: Some(Box::new(BfsTravelTime::default())),
+                generator: Box::new(generator),
+                fallback: Some(Box::new(GeometricGenerator::default())),
+                config: PlannerConfig {
+                    primary_margin: DEFAULT_PRIMARY_MARGIN,
+                    ..PlannerConfig::default()
+                },
+                ..Planner::plain()
+            };
         }
+        Planner::plain()
     }
 }
+
+/// The default planner's [`PlannerConfig::primary_margin`], metres.
+pub const DEFAULT_PRIMARY_MARGIN: f64 = 1.0;
 
 fn micros(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e6
@@ -239,6 +269,10 @@ fn kinematic_columns(points: &[[f64; 2]]) -> (Vec<String>, Vec<Vec<f64>>) {
     (names, cols)
 }
 
+/// A branch's schedule, its passing nominal trajectory, the trajectory's robustness and the
+/// name of the generator that made it.
+type BranchPlan = (Schedule, Vec<[f64; 2]>, f64, &'static str);
+
 /// What the nominal check of every branch shares: the original formula's monitor, its horizon,
 /// and whether it reads `clearance`.
 #[derive(Clone, Copy)]
@@ -253,6 +287,19 @@ fn needs_clearance(f: &Formula) -> bool {
 }
 
 impl Planner {
+    /// The planner without learned parts: heuristic selection, BFS travel times over a nominal
+    /// speed, the geometric generator, no fallback generator.
+    pub fn plain() -> Self {
+        Planner {
+            selector: Box::new(HeuristicSelector::default()),
+            travel: Box::new(BfsTravelTime::default()),
+            travel_fallback: None,
+            generator: Box::new(GeometricGenerator::default()),
+            fallback: None,
+            config: PlannerConfig::default(),
+        }
+    }
+
     /// The default planner with another branch selector.
     pub fn with_selector(selector: Box<dyn BranchSelector + Send + Sync>) -> Self {
         Planner {
@@ -327,7 +374,7 @@ impl Planner {
         for candidate in ranking.order.iter().take(self.config.branch_budget.max(1)) {
             let branch_text = candidate.branch.formula.to_string();
             match self.try_branch(maze, start, &candidate.branch.formula, &check, &mut timings) {
-                Ok((sched, nominal, rho)) => {
+                Ok((sched, nominal, rho, generator)) => {
                     attempts.push(Attempt {
                         branch: branch_text.clone(),
                         outcome: "ok".into(),
@@ -349,7 +396,7 @@ impl Planner {
                         components: [
                             self.selector.name().to_string(),
                             self.travel.name().to_string(),
-                            self.generator.name().to_string(),
+                            generator.to_string(),
                         ],
                     });
                 }
@@ -375,7 +422,7 @@ impl Planner {
         branch: &Formula,
         check: &NominalCheck<'_>,
         timings: &mut StageTimings,
-    ) -> Result<(Schedule, Vec<[f64; 2]>, f64), String> {
+    ) -> Result<BranchPlan, String> {
         let NominalCheck {
             monitor,
             horizon,
@@ -397,33 +444,99 @@ impl Planner {
                 &overrides,
                 self.config.max_horizon,
             );
+            // Estimates too long for the windows: schedule with the fallback estimates.
+            let sched = match (sched, &self.travel_fallback) {
+                (Err(_), Some(fallback)) => schedule(
+                    &d,
+                    maze,
+                    start,
+                    fallback.as_ref(),
+                    &overrides,
+                    self.config.max_horizon,
+                ),
+                (s, _) => s,
+            };
             timings.schedule_us += micros(t);
             let sched = sched.map_err(|e| format!("no schedule: {e}"))?;
 
-            let t = Instant::now();
-            let generated = self.generator.generate(&GenerationRequest {
+            let request = GenerationRequest {
                 maze,
                 start,
                 visits: &sched.visits,
                 avoid: &sched.avoid,
                 horizon: horizon.max(d.horizon()),
-            });
-            timings.generate_us += micros(t);
-            let generated = generated.map_err(|e| format!("generation failed: {e}"))?;
-
-            let t = Instant::now();
-            let collision = maze.first_collision(&generated.points);
-            let rho = trajectory_signal_on(maze, &generated.points, clearance)
-                .and_then(|s| monitor.robustness(&s))
-                .map_err(|e| format!("check failed: {e}"));
-            timings.check_us += micros(t);
-            let rho = rho?;
-            if collision.is_none() && rho > 0.0 {
-                return Ok((sched, generated.points, rho));
+            };
+            let mut generators: Vec<&dyn TrajectoryGenerator> = vec![self.generator.as_ref()];
+            if let Some(f) = &self.fallback {
+                generators.push(f.as_ref());
             }
-            last_failure = match collision {
-                Some(k) => format!("nominal trajectory collides at step {k}"),
-                None => format!("nominal robustness {rho:.3} is not positive"),
+            // The trajectory whose arrivals drive the repair: the last generator's first one.
+            let mut generated: Option<Generated> = None;
+            let count = generators.len();
+            for (g, generator) in generators.into_iter().enumerate() {
+                let margin = if g + 1 < count {
+                    self.config.primary_margin.max(0.0)
+                } else {
+                    0.0
+                };
+                let t = Instant::now();
+                let candidates = generator.candidates(&request);
+                timings.generate_us += micros(t);
+                let candidates = match candidates {
+                    Ok(c) if !c.is_empty() => c,
+                    Ok(_) => {
+                        last_failure = format!("{}: no trajectory", generator.name());
+                        continue;
+                    }
+                    Err(e) => {
+                        last_failure = format!("generation failed: {e}");
+                        continue;
+                    }
+                };
+                let t = Instant::now();
+                let mut best: Option<(f64, usize)> = None;
+                let mut first_failure = None;
+                for (i, c) in candidates.iter().enumerate() {
+                    let collision = maze.first_collision(&c.points);
+                    let rho = trajectory_signal_on(maze, &c.points, clearance)
+                        .and_then(|s| monitor.robustness(&s))
+                        .map_err(|e| format!("check failed: {e}"));
+                    let rho = match rho {
+                        Ok(r) => r,
+                        Err(e) => {
+                            timings.check_us += micros(t);
+                            return Err(e);
+                        }
+                    };
+                    let clear = margin == 0.0
+                        || c.points
+                            .iter()
+                            .all(|p| maze.obstacle_distance(*p) >= margin);
+                    if collision.is_none() && rho > margin && clear {
+                        if best.is_none_or(|(b, _)| rho > b) {
+                            best = Some((rho, i));
+                        }
+                    } else if first_failure.is_none() {
+                        first_failure = Some(match collision {
+                            Some(k) => format!("nominal trajectory collides at step {k}"),
+                            None if rho <= margin => {
+                                format!("nominal robustness {rho:.3} is not above {margin}")
+                            }
+                            None => format!("nominal trajectory within {margin} m of an obstacle"),
+                        });
+                    }
+                }
+                timings.check_us += micros(t);
+                let mut candidates = candidates;
+                if let Some((rho, i)) = best {
+                    let points = candidates.swap_remove(i).points;
+                    return Ok((sched, points, rho, generator.name()));
+                }
+                last_failure = first_failure.unwrap_or_default();
+                generated = Some(candidates.swap_remove(0));
+            }
+            let Some(generated) = generated else {
+                return Err(last_failure);
             };
             // Late arrivals: learn the real leg durations and schedule again.
             let mut late = false;

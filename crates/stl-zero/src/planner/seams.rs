@@ -123,6 +123,27 @@ pub trait TrajectoryGenerator: Send + Sync {
 
     /// The trajectory, or why none could be made.
     fn generate(&self, request: &GenerationRequest<'_>) -> Result<Generated, String>;
+
+    /// Several candidate trajectories for the planner to check, best guess first (one by
+    /// default: [`TrajectoryGenerator::generate`]'s).
+    fn candidates(&self, request: &GenerationRequest<'_>) -> Result<Vec<Generated>, String> {
+        Ok(vec![self.generate(request)?])
+    }
+}
+
+/// A shared generator (one model serving many planners).
+impl<T: TrajectoryGenerator + ?Sized> TrajectoryGenerator for std::sync::Arc<T> {
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+
+    fn generate(&self, request: &GenerationRequest<'_>) -> Result<Generated, String> {
+        (**self).generate(request)
+    }
+
+    fn candidates(&self, request: &GenerationRequest<'_>) -> Result<Vec<Generated>, String> {
+        (**self).candidates(request)
+    }
 }
 
 /// BFS cell paths between the scheduled targets, shortcut where the straight line keeps a

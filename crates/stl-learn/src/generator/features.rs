@@ -1,0 +1,471 @@
+//! Host-side features: the context tokens of a task (start, map patches, regions, times) and the
+//! trajectory tokens of a prefix, padded into batches. Positions enter in cell units (so one
+//! model serves every map size) and normalised by the map's size.
+
+use burn::prelude::*;
+use stl_maze::{Cell, Maze};
+
+use super::model::GeneratorConfig;
+use super::task::{GenTask, SubtaskKind};
+
+/// Guidance features per sub-task slot.
+const GUIDANCE_WIDTH: usize = 9;
+
+/// Scale of times in the features (steps).
+const TIME_SCALE: f64 = 100.0;
+
+/// Sinusoidal encoding of a scalar into `out` (pairs of sin, cos; frequencies
+/// `1 / base^(i / pairs)`).
+fn sinusoid(v: f64, base: f64, out: &mut [f32]) {
+    let pairs = out.len() / 2;
+    for i in 0..pairs {
+        let w = base.powf(-(i as f64) / pairs.max(1) as f64);
+        out[2 * i] = (v * w).sin() as f32;
+        out[2 * i + 1] = (v * w).cos() as f32;
+    }
+}
+
+/// 1-D encoding of a step index, `d` values.
+pub fn time_encoding(t: f64, d: usize) -> Vec<f32> {
+    let mut v = vec![0f32; d];
+    sinusoid(t, 1000.0, &mut v);
+    v
+}
+
+/// 2-D encoding of a position in cell units: the first half encodes x, the second y.
+pub fn plane_encoding(cells: [f64; 2], d: usize) -> Vec<f32> {
+    let mut v = vec![0f32; d];
+    let h = d / 2;
+    sinusoid(cells[0], 64.0, &mut v[..h]);
+    sinusoid(cells[1], 64.0, &mut v[h..2 * h]);
+    v
+}
+
+/// What the model sees of a map: cell units and occupancy with the outside as obstacle.
+pub struct MapView<'a> {
+    maze: &'a Maze,
+}
+
+impl<'a> MapView<'a> {
+    /// A view of `maze`.
+    pub fn new(maze: &'a Maze) -> Self {
+        MapView { maze }
+    }
+
+    fn blocked(&self, r: i64, c: i64) -> bool {
+        r < 0
+            || c < 0
+            || r >= self.maze.rows() as i64
+            || c >= self.maze.cols() as i64
+            || self.maze.is_obstacle(Cell::new(r as usize, c as usize))
+    }
+
+    /// World to cell units.
+    pub fn cells(&self, p: [f64; 2]) -> [f64; 2] {
+        let s = self.maze.cell_size();
+        [p[0] / s, p[1] / s]
+    }
+
+    /// Cell units to `[-1, 1]` over the map.
+    pub fn normalised(&self, c: [f64; 2]) -> [f32; 2] {
+        [
+            (2.0 * c[0] / self.maze.cols() as f64 - 1.0) as f32,
+            (2.0 * c[1] / self.maze.rows() as f64 - 1.0) as f32,
+        ]
+    }
+
+    /// Occupancy of the `(2r+1)^2` cells around `p`, row-major.
+    fn local(&self, p: [f64; 2], r: usize, out: &mut Vec<f32>) {
+        let c = self.cells(p);
+        let (row, col) = (c[1].floor() as i64, c[0].floor() as i64);
+        let r = r as i64;
+        for dr in -r..=r {
+            for dc in -r..=r {
+                out.push(if self.blocked(row + dr, col + dc) {
+                    1.0
+                } else {
+                    0.0
+                });
+            }
+        }
+    }
+
+    /// Normalised position, position inside its cell, local occupancy.
+    fn point_features(&self, p: [f64; 2], radius: usize, out: &mut Vec<f32>) {
+        let c = self.cells(p);
+        out.extend(self.normalised(c));
+        out.extend([
+            (c[0] - c[0].floor() - 0.5) as f32,
+            (c[1] - c[1].floor() - 0.5) as f32,
+        ]);
+        self.local(p, radius, out);
+    }
+}
+
+/// Guidance toward one sub-task's region: a BFS field from its target cell over the map with
+/// the task's avoid regions blocked.
+pub struct Guidance {
+    kind: SubtaskKind,
+    window: (usize, usize),
+    time: usize,
+    rect: stl_maze::CellRect,
+    target: [f64; 2],
+    dist: Option<stl_maze::Reachability>,
+    field: Maze,
+}
+
+impl Guidance {
+    /// Fields of every sub-task of `task` on `maze`.
+    pub fn of_task(maze: &Maze, task: &GenTask) -> Vec<Guidance> {
+        let mut blocked = maze.clone();
+        blocked.clear_regions();
+        for s in task
+            .subtasks
+            .iter()
+            .filter(|s| s.kind == SubtaskKind::Avoid)
+        {
+            for c in s.rect.cells() {
+                let _ = blocked.set_obstacle(c, true);
+            }
+        }
+        let start = maze.cell_of(task.start);
+        task.subtasks
+            .iter()
+            .map(|s| {
+                let goal = maze.cell_of(s.target);
+                let mut field = blocked.clone();
+                for c in [start, goal].into_iter().flatten() {
+                    if maze.is_free(c) {
+                        let _ = field.set_obstacle(c, false);
+                    }
+                }
+                let mut dist = None;
+                if s.kind.has_target()
+                    && let Some(g) = goal
+                {
+                    dist = field.bfs(g).ok();
+                    // Avoid regions that cut the start off: guide over the plain map instead.
+                    if let (Some(d), Some(st)) = (&dist, start)
+                        && d.distance(st).is_none()
+                    {
+                        field = maze.clone();
+                        dist = field.bfs(g).ok();
+                    }
+                }
+                Guidance {
+                    kind: s.kind,
+                    window: s.window,
+                    time: s.time,
+                    rect: s.rect,
+                    target: s.target,
+                    dist,
+                    field,
+                }
+            })
+            .collect()
+    }
+
+    /// `[inside, distance / 16, direction x, y, offset to target x, y / 4, time left / 50,
+    /// speed needed (cells per step), window active]` at `p` and step `now`.
+    fn features(&self, view: &MapView<'_>, p: [f64; 2], now: usize, out: &mut Vec<f32>) {
+        let here = view.maze.cell_of(p);
+        let inside = here.is_some_and(|c| self.rect.contains(c));
+        let pc = view.cells(p);
+        let tc = view.cells(self.target);
+        let off = [
+            ((tc[0] - pc[0]) / 4.0).clamp(-2.0, 2.0) as f32,
+            ((tc[1] - pc[1]) / 4.0).clamp(-2.0, 2.0) as f32,
+        ];
+        let mut dist = 2.0f32;
+        let mut cells_left = None;
+        let mut dir = [0f32; 2];
+        if let (Some(d), Some(c)) = (&self.dist, here)
+            && let Some(k) = d.distance(c)
+        {
+            dist = (k as f32 / 16.0).min(2.0);
+            // Cell steps through cell centres, plus the way from here to this cell's centre.
+            let cc = view.maze.centre_of(c);
+            let cc = view.cells(cc);
+            cells_left = Some(f64::from(k) + (cc[0] - pc[0]).hypot(cc[1] - pc[1]));
+            let aim = if k == 0 {
+                self.target
+            } else {
+                let next = self
+                    .field
+                    .neighbours(c)
+                    .find(|n| d.distance(*n) == Some(k - 1));
+                next.map_or(self.target, |n| view.maze.centre_of(n))
+            };
+            let ac = view.cells(aim);
+            let (dx, dy) = (ac[0] - pc[0], ac[1] - pc[1]);
+            let norm = dx.hypot(dy);
+            if norm > 1e-9 {
+                dir = [(dx / norm) as f32, (dy / norm) as f32];
+            }
+        }
+        if !self.kind.has_target() {
+            dist = 0.0;
+            cells_left = None;
+        }
+        let left = self.time as f64 - now as f64;
+        let speed = match cells_left {
+            Some(c) if left >= 1.0 => (c / left).min(2.0),
+            Some(c) if c > 0.5 => 2.0,
+            _ => 0.0,
+        };
+        let active = (self.window.0..=self.window.1).contains(&now);
+        out.extend([
+            f32::from(u8::from(inside)),
+            dist,
+            dir[0],
+            dir[1],
+            off[0],
+            off[1],
+            (left / 50.0).clamp(-2.0, 2.0) as f32,
+            speed as f32,
+            f32::from(u8::from(active)),
+        ]);
+    }
+}
+
+/// The context tokens of a batch of tasks, padded to the largest map and sub-task count.
+#[derive(Clone, Debug)]
+pub struct ContextBatch {
+    /// `[B, 1, F]` start features.
+    pub start: Tensor<3>,
+    /// `[B, P, F]` map patch features.
+    pub patches: Tensor<3>,
+    /// `[B, P, d]` their 2-D positional encodings.
+    pub patch_pe: Tensor<3>,
+    /// `[B, S, F]` region features.
+    pub regions: Tensor<3>,
+    /// `[B, S, d]` encodings of the regions' targets.
+    pub region_pe: Tensor<3>,
+    /// `[B, S, F]` time-window features.
+    pub times: Tensor<3>,
+    /// `[B, S, d]` encodings of the scheduled times.
+    pub time_pe: Tensor<3>,
+    /// Padding of each context token, `B x (1 + P + 2S)`, `true` = padding.
+    pub pad: Vec<bool>,
+    /// `(B, P, S)`.
+    pub shape: (usize, usize, usize),
+}
+
+impl ContextBatch {
+    /// Context tokens per sample, padding included.
+    pub fn len(&self) -> usize {
+        1 + self.shape.1 + 2 * self.shape.2
+    }
+
+    /// Whether the batch is empty.
+    pub fn is_empty(&self) -> bool {
+        self.shape.0 == 0
+    }
+}
+
+/// Feature widths for a configuration.
+pub struct Widths {
+    /// Start token.
+    pub start: usize,
+    /// Map patch token.
+    pub patch: usize,
+    /// Region token.
+    pub region: usize,
+    /// Time token.
+    pub time: usize,
+    /// Trajectory token.
+    pub traj: usize,
+}
+
+impl GeneratorConfig {
+    /// Input widths of the token encoders.
+    pub fn widths(&self) -> Widths {
+        let local = (2 * self.local + 1).pow(2);
+        let k = self.steps_per_token;
+        let guidance = if self.guidance {
+            GUIDANCE_WIDTH * self.max_subtasks
+        } else {
+            0
+        };
+        Widths {
+            start: 4 + local,
+            patch: self.patch * self.patch + 2,
+            region: 4 + 4 + 2 + 2,
+            time: 4 + 4,
+            traj: 4 * k + 4 + local + 1 + guidance,
+        }
+    }
+}
+
+fn tensor3(data: Vec<f32>, shape: [usize; 3], device: &Device) -> Tensor<3> {
+    Tensor::from_data(TensorData::new(data, shape), device)
+}
+
+/// Builds the context tokens of `tasks` (each on its map).
+pub fn context_batch(
+    items: &[(&Maze, &GenTask)],
+    cfg: &GeneratorConfig,
+    device: &Device,
+) -> ContextBatch {
+    let w = cfg.widths();
+    let d = cfg.d_model;
+    let b = items.len();
+    let ps = cfg.patch.max(1);
+    let patches_of = |m: &Maze| m.rows().div_ceil(ps) * m.cols().div_ceil(ps);
+    let p_max = items.iter().map(|(m, _)| patches_of(m)).max().unwrap_or(1);
+    let s_max = items
+        .iter()
+        .map(|(_, t)| t.subtasks.len().min(cfg.max_subtasks))
+        .max()
+        .unwrap_or(0)
+        .max(1);
+    let c_len = 1 + p_max + 2 * s_max;
+    let mut start = Vec::with_capacity(b * w.start);
+    let mut patches = vec![0f32; b * p_max * w.patch];
+    let mut patch_pe = vec![0f32; b * p_max * d];
+    let mut regions = vec![0f32; b * s_max * w.region];
+    let mut region_pe = vec![0f32; b * s_max * d];
+    let mut times = vec![0f32; b * s_max * w.time];
+    let mut time_pe = vec![0f32; b * s_max * d];
+    let mut pad = vec![true; b * c_len];
+    for (i, (maze, task)) in items.iter().enumerate() {
+        let view = MapView::new(maze);
+        view.point_features(task.start, cfg.local, &mut start);
+        pad[i * c_len] = false;
+        let (pr, pc) = (maze.rows().div_ceil(ps), maze.cols().div_ceil(ps));
+        for r in 0..pr {
+            for c in 0..pc {
+                let k = r * pc + c;
+                let base = (i * p_max + k) * w.patch;
+                let mut j = base;
+                for dr in 0..ps {
+                    for dc in 0..ps {
+                        let blocked = view.blocked((r * ps + dr) as i64, (c * ps + dc) as i64);
+                        patches[j] = if blocked { 1.0 } else { 0.0 };
+                        j += 1;
+                    }
+                }
+                let centre = [
+                    (c * ps) as f64 + ps as f64 / 2.0,
+                    (r * ps) as f64 + ps as f64 / 2.0,
+                ];
+                let n = view.normalised(centre);
+                patches[j] = n[0];
+                patches[j + 1] = n[1];
+                let pe = plane_encoding(centre, d);
+                patch_pe[(i * p_max + k) * d..(i * p_max + k + 1) * d].copy_from_slice(&pe);
+                pad[i * c_len + 1 + k] = false;
+            }
+        }
+        for (s, sub) in task.subtasks.iter().take(s_max).enumerate() {
+            let base = (i * s_max + s) * w.region;
+            let f = &mut regions[base..base + w.region];
+            f[sub.kind.index()] = 1.0;
+            let (lo, hi) = (sub.rect.min(), sub.rect.max());
+            let a = view.normalised([lo.col as f64, lo.row as f64]);
+            let z = view.normalised([hi.col as f64 + 1.0, hi.row as f64 + 1.0]);
+            f[4..8].copy_from_slice(&[a[0], a[1], z[0], z[1]]);
+            let t = view.cells(sub.target);
+            let tn = view.normalised(t);
+            f[8..10].copy_from_slice(&tn);
+            f[10] = ((hi.col - lo.col + 1) as f64 / 4.0) as f32;
+            f[11] = ((hi.row - lo.row + 1) as f64 / 4.0) as f32;
+            let pe = plane_encoding(t, d);
+            region_pe[(i * s_max + s) * d..(i * s_max + s + 1) * d].copy_from_slice(&pe);
+            let base = (i * s_max + s) * w.time;
+            let f = &mut times[base..base + w.time];
+            let (wa, wb) = (sub.window.0 as f64, sub.window.1 as f64);
+            f[0] = (wa / TIME_SCALE) as f32;
+            f[1] = (wb / TIME_SCALE) as f32;
+            f[2] = ((wb - wa) / TIME_SCALE) as f32;
+            f[3] = (sub.time as f64 / TIME_SCALE) as f32;
+            f[4 + sub.kind.index()] = 1.0;
+            let pe = time_encoding(sub.time as f64, d);
+            time_pe[(i * s_max + s) * d..(i * s_max + s + 1) * d].copy_from_slice(&pe);
+            pad[i * c_len + 1 + p_max + s] = false;
+            pad[i * c_len + 1 + p_max + s_max + s] = false;
+        }
+    }
+    ContextBatch {
+        start: tensor3(start, [b, 1, w.start], device),
+        patches: tensor3(patches, [b, p_max, w.patch], device),
+        patch_pe: tensor3(patch_pe, [b, p_max, d], device),
+        regions: tensor3(regions, [b, s_max, w.region], device),
+        region_pe: tensor3(region_pe, [b, s_max, d], device),
+        times: tensor3(times, [b, s_max, w.time], device),
+        time_pe: tensor3(time_pe, [b, s_max, d], device),
+        pad,
+        shape: (b, p_max, s_max),
+    }
+}
+
+/// Host-side features of one task for its trajectory tokens.
+pub struct TokenFeaturizer<'a> {
+    view: MapView<'a>,
+    guidance: Vec<Guidance>,
+    cfg: &'a GeneratorConfig,
+}
+
+impl<'a> TokenFeaturizer<'a> {
+    /// The featurizer of `task` on `maze`.
+    pub fn new(maze: &'a Maze, task: &GenTask, cfg: &'a GeneratorConfig) -> Self {
+        let guidance = if cfg.guidance {
+            Guidance::of_task(maze, task)
+        } else {
+            Vec::new()
+        };
+        TokenFeaturizer {
+            view: MapView::new(maze),
+            guidance,
+            cfg,
+        }
+    }
+
+    /// Features (width `widths().traj`) and positional encoding (`d_model`) of token `g`,
+    /// given the fed positions `fed[0..=g*k]` (world coordinates).
+    pub fn token(&self, fed: &[[f64; 2]], g: usize, feats: &mut Vec<f32>, pe: &mut Vec<f32>) {
+        let k = self.cfg.steps_per_token;
+        let last_i = g * k;
+        let last = fed[last_i];
+        let lc = self.view.cells(last);
+        for j in 0..k {
+            let i = (last_i + j + 1).saturating_sub(k);
+            let p = fed[i];
+            let c = self.view.cells(p);
+            feats.extend(self.view.normalised(c));
+            feats.extend([(c[0] - lc[0]) as f32, (c[1] - lc[1]) as f32]);
+        }
+        self.view.point_features(last, self.cfg.local, feats);
+        feats.push((last_i as f64 / TIME_SCALE) as f32);
+        if self.cfg.guidance {
+            for s in 0..self.cfg.max_subtasks {
+                match self.guidance.get(s) {
+                    Some(gd) => gd.features(&self.view, last, last_i, feats),
+                    None => feats.extend([0f32; GUIDANCE_WIDTH]),
+                }
+            }
+        }
+        let d = self.cfg.d_model;
+        let mut a = time_encoding(last_i as f64, d);
+        let b = plane_encoding(lc, d);
+        for (x, y) in a.iter_mut().zip(b) {
+            *x += y;
+        }
+        pe.extend(a);
+    }
+}
+
+/// Trajectory tokens as tensors: `[B, G, F]` features and `[B, G, d]` encodings.
+pub fn traj_tensors(
+    feats: Vec<f32>,
+    pe: Vec<f32>,
+    b: usize,
+    g: usize,
+    cfg: &GeneratorConfig,
+    device: &Device,
+) -> (Tensor<3>, Tensor<3>) {
+    (
+        tensor3(feats, [b, g, cfg.widths().traj], device),
+        tensor3(pe, [b, g, cfg.d_model], device),
+    )
+}

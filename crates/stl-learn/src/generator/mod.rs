@@ -1,0 +1,11 @@
+//! The map-conditioned autoregressive Transformer trajectory generator (the paper's Sec. V-C):
+//! tasks as timed sub-tasks ([`task`]), host-side token features ([`features`]), the model
+//! ([`model`]), cached generation ([`infer`]), training with scheduled sampling ([`train`]) and
+//! records ([`record`]).
+
+pub mod features;
+pub mod infer;
+pub mod model;
+pub mod record;
+pub mod task;
+pub mod train;

@@ -1,0 +1,373 @@
+//! What the generator is asked for, as plain data: sub-tasks with a region box, a kind and a
+//! time window; and the hindsight sampler that makes such tasks out of offline trajectories.
+
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+use stl_maze::{Cell, CellRect, Maze};
+
+/// What a sub-task asks of its region during its window.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SubtaskKind {
+    /// Be in the region at some step of the window (aim for the scheduled time).
+    Reach,
+    /// Be in the region at every step of the window.
+    Stay,
+    /// Keep out of the region at every step of the window.
+    Avoid,
+    /// Keep inside the region (a corridor) at every step of the window.
+    Until,
+}
+
+impl SubtaskKind {
+    /// Every kind, in the order of the one-hot features.
+    pub const ALL: [SubtaskKind; 4] = [
+        SubtaskKind::Reach,
+        SubtaskKind::Stay,
+        SubtaskKind::Avoid,
+        SubtaskKind::Until,
+    ];
+
+    /// Position in [`SubtaskKind::ALL`].
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    /// Whether the sub-task has a target to go to (reach and stay).
+    pub fn has_target(self) -> bool {
+        matches!(self, SubtaskKind::Reach | SubtaskKind::Stay)
+    }
+}
+
+/// One timed sub-task.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Subtask {
+    /// Its kind.
+    pub kind: SubtaskKind,
+    /// Its region, in cells.
+    pub rect: CellRect,
+    /// Where to go in the region (world coordinates; the rectangle's centre for avoid).
+    pub target: [f64; 2],
+    /// First and last step of the window, `start <= end`.
+    pub window: (usize, usize),
+    /// The scheduled step (inside the window).
+    pub time: usize,
+}
+
+impl Subtask {
+    /// Whether `points` (one per step from step 0) meet this sub-task on `maze`.
+    pub fn met_by(&self, maze: &Maze, points: &[[f64; 2]]) -> bool {
+        let inside = |t: usize| {
+            points
+                .get(t)
+                .and_then(|p| maze.cell_of(*p))
+                .is_some_and(|c| self.rect.contains(c))
+        };
+        let (a, b) = self.window;
+        match self.kind {
+            SubtaskKind::Reach => (a..=b).any(inside),
+            SubtaskKind::Stay | SubtaskKind::Until => (a..=b).all(inside),
+            SubtaskKind::Avoid => (a..=b).all(|t| t >= points.len() || !inside(t)),
+        }
+    }
+}
+
+/// A generation task: start, sub-tasks in a fixed order, and how many steps to generate.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GenTask {
+    /// Start position (world coordinates).
+    pub start: [f64; 2],
+    /// The sub-tasks, sorted by [`GenTask::sort`].
+    pub subtasks: Vec<Subtask>,
+    /// Steps to generate (the trajectory has `steps + 1` points).
+    pub steps: usize,
+}
+
+impl GenTask {
+    /// Puts the sub-tasks in the order the model was trained on: by window start, then kind.
+    pub fn sort(&mut self) {
+        self.subtasks
+            .sort_by_key(|s| (s.window.0, s.kind, s.window.1, s.time));
+    }
+
+    /// Whether `points` meet every sub-task.
+    pub fn met_by(&self, maze: &Maze, points: &[[f64; 2]]) -> bool {
+        self.subtasks.iter().all(|s| s.met_by(maze, points))
+    }
+}
+
+/// How hindsight tasks are cut from offline trajectories.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HindsightConfig {
+    /// Shortest segment, in steps.
+    pub min_steps: usize,
+    /// Longest segment before an inserted stay, in steps.
+    pub max_steps: usize,
+    /// Largest number of keypoints (reach or stay sub-tasks) per segment.
+    pub max_keypoints: usize,
+    /// Reach windows extend up to this many steps either side of the visit.
+    pub reach_slack: usize,
+    /// Probability that one keypoint becomes a stay (the trajectory waits there).
+    pub stay_probability: f64,
+    /// Longest inserted stay, in steps.
+    pub max_stay: usize,
+    /// Probability of each of up to two avoid regions.
+    pub avoid_probability: f64,
+    /// Probability of a corridor (until) sub-task up to the first keypoint.
+    pub until_probability: f64,
+    /// Probability that the segment ends where the trajectory stands still (one of its goals),
+    /// so that the model learns to arrive and stop, as the planner's last visit needs.
+    #[serde(default)]
+    pub stop_end_probability: f64,
+}
+
+impl Default for HindsightConfig {
+    fn default() -> Self {
+        HindsightConfig {
+            min_steps: 24,
+            max_steps: 160,
+            max_keypoints: 3,
+            reach_slack: 8,
+            stay_probability: 0.35,
+            max_stay: 40,
+            avoid_probability: 0.5,
+            until_probability: 0.15,
+            stop_end_probability: 0.5,
+        }
+    }
+}
+
+fn cell(maze: &Maze, p: [f64; 2]) -> Option<Cell> {
+    maze.cell_of(p)
+}
+
+/// A hindsight task and the trajectory that meets it: a random segment of `positions`, its
+/// keypoints as reach regions (windows around the visit), possibly a stay inserted at one
+/// keypoint (the trajectory waits there), avoid regions among nearby cells the segment never
+/// entered, and possibly a corridor around its first part. `None` when the trajectory is too
+/// short.
+pub fn hindsight_task(
+    maze: &Maze,
+    positions: &[[f32; 2]],
+    cfg: &HindsightConfig,
+    rng: &mut impl Rng,
+) -> Option<(GenTask, Vec<[f64; 2]>)> {
+    let n = positions.len();
+    if n < cfg.min_steps + 1 || cfg.min_steps < 4 {
+        return None;
+    }
+    let len = rng.random_range(cfg.min_steps..=cfg.max_steps.max(cfg.min_steps).min(n - 1));
+    let mut s0 = rng.random_range(0..=n - 1 - len);
+    if rng.random_bool(cfg.stop_end_probability.clamp(0.0, 1.0)) {
+        // End at a step where the trajectory stands (almost) still, at least `len` in.
+        let still = |i: usize| {
+            let (a, b) = (positions[i - 1], positions[i]);
+            (a[0] - b[0]).hypot(a[1] - b[1]) < 0.25
+        };
+        let ends: Vec<usize> = (len..n).filter(|&i| still(i)).collect();
+        if !ends.is_empty() {
+            s0 = ends[rng.random_range(0..ends.len())] - len;
+        }
+    }
+    let mut seg: Vec<[f64; 2]> = positions[s0..=s0 + len]
+        .iter()
+        .map(|p| [f64::from(p[0]), f64::from(p[1])])
+        .collect();
+    // Keypoints: the end, plus up to max_keypoints - 1 earlier ones at least 4 steps apart.
+    let mut keys = vec![len];
+    for _ in 1..cfg.max_keypoints.max(1) {
+        if rng.random_bool(0.6) {
+            let t = rng.random_range(4..=len - 4);
+            if keys.iter().all(|k| k.abs_diff(t) >= 4) {
+                keys.push(t);
+            }
+        }
+    }
+    keys.sort_unstable();
+    let mut stay_at = None;
+    if rng.random_bool(cfg.stay_probability) && cfg.max_stay >= 4 {
+        let i = rng.random_range(0..keys.len());
+        let h = rng.random_range(4..=cfg.max_stay);
+        let p = seg[keys[i]];
+        let at = keys[i];
+        seg.splice(at + 1..at + 1, std::iter::repeat_n(p, h));
+        for k in keys.iter_mut().skip(i + 1) {
+            *k += h;
+        }
+        stay_at = Some((i, h));
+    }
+    let steps = seg.len() - 1;
+    let mut subtasks = Vec::new();
+    for (i, &t) in keys.iter().enumerate() {
+        let c = cell(maze, seg[t])?;
+        let target = maze.centre_of(c);
+        let rect = CellRect::single(c);
+        match stay_at {
+            Some((j, h)) if j == i => subtasks.push(Subtask {
+                kind: SubtaskKind::Stay,
+                rect,
+                target,
+                window: (t, t + h),
+                time: t,
+            }),
+            _ => {
+                let a = t
+                    .saturating_sub(rng.random_range(0..=cfg.reach_slack))
+                    .max(1);
+                let b = (t + rng.random_range(0..=cfg.reach_slack)).min(steps);
+                subtasks.push(Subtask {
+                    kind: SubtaskKind::Reach,
+                    rect,
+                    target,
+                    window: (a, b),
+                    time: t,
+                });
+            }
+        }
+    }
+    let visited: Vec<Option<Cell>> = seg.iter().map(|p| cell(maze, *p)).collect();
+    for _ in 0..2 {
+        if !rng.random_bool(cfg.avoid_probability) {
+            continue;
+        }
+        if let Some(s) = avoid_region(maze, &visited, steps, rng) {
+            subtasks.push(s);
+        }
+    }
+    if rng.random_bool(cfg.until_probability) {
+        let end = keys[0];
+        let cells: Vec<Cell> = visited[..=end].iter().flatten().copied().collect();
+        let (r0, r1) = (
+            cells.iter().map(|c| c.row).min()?,
+            cells.iter().map(|c| c.row).max()?,
+        );
+        let (c0, c1) = (
+            cells.iter().map(|c| c.col).min()?,
+            cells.iter().map(|c| c.col).max()?,
+        );
+        let area = (r1 - r0 + 1) * (c1 - c0 + 1);
+        if area * 2 <= maze.rows() * maze.cols() {
+            let rect = CellRect::new(Cell::new(r0, c0), Cell::new(r1, c1))?;
+            subtasks.push(Subtask {
+                kind: SubtaskKind::Until,
+                rect,
+                target: rect_centre(maze, &rect),
+                window: (0, end),
+                time: end,
+            });
+        }
+    }
+    let mut task = GenTask {
+        start: seg[0],
+        subtasks,
+        steps,
+    };
+    task.sort();
+    Some((task, seg))
+}
+
+/// The world centre of a rectangle of cells.
+pub fn rect_centre(maze: &Maze, r: &CellRect) -> [f64; 2] {
+    let (a, b) = (maze.centre_of(r.min()), maze.centre_of(r.max()));
+    [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0]
+}
+
+/// A free 1x1 or 2x2 box near the segment that it never entered during a random window.
+fn avoid_region(
+    maze: &Maze,
+    visited: &[Option<Cell>],
+    steps: usize,
+    rng: &mut impl Rng,
+) -> Option<Subtask> {
+    for _ in 0..12 {
+        let near = visited[rng.random_range(0..visited.len())]?;
+        let r = (near.row as i64 + rng.random_range(-2..=2)).clamp(0, maze.rows() as i64 - 1);
+        let c = (near.col as i64 + rng.random_range(-2..=2)).clamp(0, maze.cols() as i64 - 1);
+        let min = Cell::new(r as usize, c as usize);
+        let big = rng.random_bool(0.3) && min.row + 1 < maze.rows() && min.col + 1 < maze.cols();
+        let max = if big {
+            Cell::new(min.row + 1, min.col + 1)
+        } else {
+            min
+        };
+        let rect = CellRect::new(min, max)?;
+        if rect.cells().any(|c| maze.is_obstacle(c)) {
+            continue;
+        }
+        let (a, b) = if rng.random_bool(0.5) {
+            (0, steps)
+        } else {
+            let a = rng.random_range(0..steps / 2);
+            (a, rng.random_range(a + steps / 4..=steps))
+        };
+        if visited[a..=b].iter().flatten().any(|c| rect.contains(*c)) {
+            continue;
+        }
+        return Some(Subtask {
+            kind: SubtaskKind::Avoid,
+            rect,
+            target: rect_centre(maze, &rect),
+            window: (a, b),
+            time: a,
+        });
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn open() -> Maze {
+        Maze::from_text("#######\n#.....#\n#.....#\n#.....#\n#######", 12.0).unwrap()
+    }
+
+    #[test]
+    fn hindsight_tasks_are_met_by_their_own_trajectory() {
+        let maze = open();
+        // Back and forth along the middle row, 1 m per step.
+        let path: Vec<[f32; 2]> = (0..200)
+            .map(|t| {
+                let u = (t % 96) as f32;
+                let x = if u < 48.0 { 18.0 + u } else { 114.0 - u };
+                [x, 30.0]
+            })
+            .collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut kinds = std::collections::BTreeSet::new();
+        for _ in 0..200 {
+            let (task, seg) =
+                hindsight_task(&maze, &path, &HindsightConfig::default(), &mut rng).unwrap();
+            assert_eq!(seg.len(), task.steps + 1);
+            assert_eq!(task.start, seg[0]);
+            assert!(task.met_by(&maze, &seg), "{task:?}");
+            kinds.extend(task.subtasks.iter().map(|s| s.kind));
+            let starts: Vec<usize> = task.subtasks.iter().map(|s| s.window.0).collect();
+            assert!(starts.windows(2).all(|w| w[0] <= w[1]));
+        }
+        assert_eq!(kinds.len(), 4, "every kind appears: {kinds:?}");
+    }
+
+    #[test]
+    fn subtask_checks() {
+        let maze = open();
+        let c = Cell::new(1, 1);
+        let s = |kind| Subtask {
+            kind,
+            rect: CellRect::single(c),
+            target: maze.centre_of(c),
+            window: (1, 2),
+            time: 1,
+        };
+        let inside = maze.centre_of(c);
+        let out = maze.centre_of(Cell::new(3, 5));
+        let pts = [out, inside, out];
+        assert!(s(SubtaskKind::Reach).met_by(&maze, &pts));
+        assert!(!s(SubtaskKind::Stay).met_by(&maze, &pts));
+        assert!(!s(SubtaskKind::Avoid).met_by(&maze, &pts));
+        assert!(s(SubtaskKind::Avoid).met_by(&maze, &[out, out, out]));
+        assert!(!s(SubtaskKind::Reach).met_by(&maze, &[out, out, out]));
+    }
+}

@@ -1,0 +1,456 @@
+//! The trajectory Transformer: masking, shapes, training, scheduled sampling, cached
+//! inference, records.
+
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::prelude::*;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use stl_dynamics::{Dataset, DatasetConfig, generate_dataset};
+use stl_learn::generator::features::{TokenFeaturizer, context_batch, traj_tensors};
+use stl_learn::generator::train::{Minibatch, minibatch_loss};
+use stl_learn::{
+    GenTask, GenTrainConfig, GeneratorCard, GeneratorConfig, GeneratorModel, LearnError,
+    hindsight_samples_for, load_generator, save_generator, train_generator,
+};
+use stl_maze::Maze;
+
+/// burn's seed is one process-wide RNG and weights initialise lazily: tests that build models
+/// run one at a time so that seeded runs repeat.
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn dev() -> Device {
+    stl_learn::device("flex").unwrap()
+}
+
+fn small() -> GeneratorConfig {
+    GeneratorConfig {
+        d_model: 32,
+        heads: 4,
+        layers: 2,
+        d_ff: 64,
+        ..GeneratorConfig::default()
+    }
+}
+
+fn data() -> Dataset {
+    let cfg = DatasetConfig {
+        maps: 6,
+        trajectories_per_map: 3,
+        sizes: vec![5, 7, 9],
+        seed: 4,
+        ..DatasetConfig::default()
+    };
+    generate_dataset(&cfg, |_, _| {}).unwrap()
+}
+
+fn samples(d: &Dataset, n: usize, seed: u64) -> Vec<stl_learn::GenSample> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    hindsight_samples_for(
+        d,
+        &stl_learn::HindsightConfig::default(),
+        n,
+        |_| true,
+        &mut rng,
+    )
+}
+
+fn model(cfg: &GeneratorConfig, seed: u64) -> GeneratorModel {
+    let device = dev();
+    device.seed(seed);
+    GeneratorModel {
+        net: cfg.init(&device),
+        config: cfg.clone(),
+    }
+}
+
+/// Teacher-forced features of `samples` (fed = truth), `g` tokens each.
+fn teacher_features(
+    d: &Dataset,
+    s: &[stl_learn::GenSample],
+    cfg: &GeneratorConfig,
+    g: usize,
+) -> (Vec<f32>, Vec<f32>) {
+    let k = cfg.steps_per_token;
+    let (mut f, mut p) = (Vec::new(), Vec::new());
+    for x in s {
+        let fz = TokenFeaturizer::new(&d.maps[x.map], &x.task, cfg);
+        let mut fed = x.truth.clone();
+        let last = *fed.last().unwrap();
+        fed.resize(g * k + 1, last);
+        for h in 0..g {
+            fz.token(&fed, h, &mut f, &mut p);
+        }
+    }
+    (f, p)
+}
+
+fn values(t: Tensor<3>) -> Vec<f32> {
+    t.into_data().try_to_vec::<f32>().unwrap()
+}
+
+#[test]
+fn a_step_does_not_see_later_trajectory_tokens() {
+    let _serial = serial();
+    let d = data();
+    let cfg = small();
+    let m = model(&cfg, 1);
+    let s = samples(&d, 3, 7);
+    let items: Vec<(&Maze, &GenTask)> = s.iter().map(|x| (&d.maps[x.map], &x.task)).collect();
+    let ctx = context_batch(&items, &cfg, &dev());
+    let g = 6;
+    let (f, p) = teacher_features(&d, &s, &cfg, g);
+    let w = cfg.widths().traj;
+    let before = values(m.net.forward(
+        &ctx,
+        traj_tensors(f.clone(), p.clone(), 3, g, &cfg, &dev()).0,
+        traj_tensors(f.clone(), p.clone(), 3, g, &cfg, &dev()).1,
+    ));
+    // Scramble tokens 3.. of every sample.
+    let t = 2;
+    let (mut f2, mut p2) = (f.clone(), p.clone());
+    for b in 0..3 {
+        for h in t + 1..g {
+            for v in &mut f2[(b * g + h) * w..(b * g + h + 1) * w] {
+                *v = -*v + 3.0;
+            }
+            for v in &mut p2[(b * g + h) * cfg.d_model..(b * g + h + 1) * cfg.d_model] {
+                *v += 1.5;
+            }
+        }
+    }
+    let (tf, tp) = traj_tensors(f2, p2, 3, g, &cfg, &dev());
+    let after = values(m.net.forward(&ctx, tf, tp));
+    let k2 = 2 * cfg.steps_per_token;
+    for b in 0..3 {
+        for h in 0..g {
+            let r = (b * g + h) * k2..(b * g + h + 1) * k2;
+            let same = before[r.clone()]
+                .iter()
+                .zip(&after[r])
+                .all(|(x, y)| (x - y).abs() < 1e-5);
+            assert_eq!(same, h <= t, "sample {b} token {h}");
+        }
+    }
+}
+
+#[test]
+fn shapes_for_several_map_sizes_and_subtask_counts() {
+    let _serial = serial();
+    let d = data();
+    let device = dev();
+    for cfg in [
+        small(),
+        GeneratorConfig {
+            steps_per_token: 2,
+            guidance: false,
+            patch: 2,
+            ..small()
+        },
+    ] {
+        let m = model(&cfg, 2);
+        let s = samples(&d, 8, 3);
+        let sizes: std::collections::BTreeSet<usize> =
+            s.iter().map(|x| d.maps[x.map].rows()).collect();
+        let counts: std::collections::BTreeSet<usize> =
+            s.iter().map(|x| x.task.subtasks.len()).collect();
+        assert!(
+            sizes.len() >= 2 && counts.len() >= 2,
+            "{sizes:?} {counts:?}"
+        );
+        let items: Vec<(&Maze, &GenTask)> = s.iter().map(|x| (&d.maps[x.map], &x.task)).collect();
+        let ctx = context_batch(&items, &cfg, &device);
+        let g = 5;
+        let (f, p) = teacher_features(&d, &s, &cfg, g);
+        let (f, p) = traj_tensors(f, p, 8, g, &cfg, &device);
+        let out = m.net.forward(&ctx, f, p);
+        assert_eq!(out.dims(), [8, g, 2 * cfg.steps_per_token]);
+        // Generation returns steps + 1 points per task, starting at the start.
+        let generated = m.generate(&items, &[], 0, &device);
+        for (x, pts) in s.iter().zip(&generated) {
+            assert_eq!(pts.len(), x.task.steps + 1);
+            assert_eq!(pts[0], x.task.start);
+            assert!(pts.iter().all(|p| p[0].is_finite() && p[1].is_finite()));
+        }
+    }
+}
+
+#[test]
+fn one_training_step_lowers_the_loss() {
+    let _serial = serial();
+    let d = data();
+    let cfg = small();
+    let ad = dev().autodiff();
+    ad.seed(5);
+    let net = cfg.init(&ad);
+    let s = samples(&d, 4, 11);
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let loss = |n: &stl_learn::TrajectoryTransformer, rng: &mut ChaCha8Rng| {
+        minibatch_loss(
+            n,
+            None,
+            Minibatch {
+                maps: &d.maps,
+                samples: &s,
+            },
+            &cfg,
+            0.0,
+            rng,
+            &ad,
+        )
+    };
+    let l0 = loss(&net, &mut rng);
+    let v0 = l0.clone().into_data().try_to_vec::<f32>().unwrap()[0];
+    let mut optim = AdamConfig::new().init();
+    let grads = GradientsParams::from_grads(l0.backward(), &net);
+    let net = optim.step(1e-3, net, grads);
+    let v1 = loss(&net, &mut rng)
+        .into_data()
+        .try_to_vec::<f32>()
+        .unwrap()[0];
+    assert!(v1 < v0, "{v1} !< {v0}");
+}
+
+#[test]
+fn epsilon_zero_is_teacher_forcing() {
+    let _serial = serial();
+    let d = data();
+    let cfg = small();
+    let m = model(&cfg, 9);
+    let s = samples(&d, 4, 13);
+    let device = dev();
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let zero = minibatch_loss(
+        &m.net,
+        None,
+        Minibatch {
+            maps: &d.maps,
+            samples: &s,
+        },
+        &cfg,
+        0.0,
+        &mut rng,
+        &device,
+    )
+    .into_data()
+    .try_to_vec::<f32>()
+    .unwrap()[0];
+    // The teacher-forced loss by hand: offsets from the true prefix against the true positions.
+    let k = cfg.steps_per_token;
+    let g = s.iter().map(|x| x.task.steps.div_ceil(k)).max().unwrap();
+    let items: Vec<(&Maze, &GenTask)> = s.iter().map(|x| (&d.maps[x.map], &x.task)).collect();
+    let ctx = context_batch(&items, &cfg, &device);
+    let (f, p) = teacher_features(&d, &s, &cfg, g);
+    let (f, p) = traj_tensors(f, p, s.len(), g, &cfg, &device);
+    let out = values(m.net.forward(&ctx, f, p));
+    let (mut sum, mut n) = (0f64, 0usize);
+    for (b, x) in s.iter().enumerate() {
+        let cs = d.maps[x.map].cell_size();
+        for h in 0..g {
+            for j in 0..k {
+                let i = h * k + j + 1;
+                if i > x.task.steps {
+                    continue;
+                }
+                let base = x.truth[h * k];
+                let o = ((b * g + h) * k + j) * 2;
+                let ex = f64::from(out[o]) - (x.truth[i][0] - base[0]) / cs;
+                let ey = f64::from(out[o + 1]) - (x.truth[i][1] - base[1]) / cs;
+                sum += ex * ex + ey * ey;
+                n += 1;
+            }
+        }
+    }
+    let by_hand = sum / n as f64;
+    assert!(
+        (f64::from(zero) - by_hand).abs() < 1e-4 * by_hand.max(1.0),
+        "{zero} vs {by_hand}"
+    );
+    // Feeding the model's own predictions changes the loss.
+    let one = minibatch_loss(
+        &m.net,
+        None,
+        Minibatch {
+            maps: &d.maps,
+            samples: &s,
+        },
+        &cfg,
+        1.0,
+        &mut rng,
+        &device,
+    )
+    .into_data()
+    .try_to_vec::<f32>()
+    .unwrap()[0];
+    assert!((one - zero).abs() > 1e-6, "{one} vs {zero}");
+}
+
+#[test]
+fn cached_generation_equals_uncached() {
+    let _serial = serial();
+    let d = data();
+    let cfg = small();
+    let m = model(&cfg, 3);
+    let s = samples(&d, 3, 17);
+    let items: Vec<(&Maze, &GenTask)> = s.iter().map(|x| (&d.maps[x.map], &x.task)).collect();
+    let noise = [0.0, 0.2, 0.0];
+    let a = m.generate(&items, &noise, 5, &dev());
+    let b = m.generate_uncached(&items, &noise, 5, &dev());
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x.len(), y.len());
+        for (p, q) in x.iter().zip(y) {
+            assert!((p[0] - q[0]).abs() < 1e-3 && (p[1] - q[1]).abs() < 1e-3);
+        }
+    }
+    // Noise gives another candidate; no noise is deterministic.
+    let again = m.generate(&items, &noise, 5, &dev());
+    assert_eq!(a, again);
+    let other = m.generate(&items, &[0.0, 0.2, 0.0], 6, &dev());
+    assert_eq!(a[0], other[0]);
+    assert_ne!(a[1], other[1]);
+}
+
+#[test]
+fn record_round_trip_and_typed_errors() {
+    let _serial = serial();
+    let d = data();
+    let cfg = small();
+    let m = model(&cfg, 4);
+    let dir = std::env::temp_dir().join(format!("stlz-gen-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let stem = dir.join("g");
+    let card = GeneratorCard {
+        kind: stl_learn::GENERATOR_KIND.into(),
+        config: cfg.clone(),
+        training: None,
+        report: None,
+        command: None,
+    };
+    save_generator(&m, &card, &stem).unwrap();
+    let (back, c) = load_generator(&stem, Some(&cfg), &dev()).unwrap();
+    assert_eq!(c, card);
+    let s = samples(&d, 2, 19);
+    let items: Vec<(&Maze, &GenTask)> = s.iter().map(|x| (&d.maps[x.map], &x.task)).collect();
+    assert_eq!(
+        m.generate(&items, &[], 0, &dev()),
+        back.generate(&items, &[], 0, &dev())
+    );
+    // Another configuration asked for.
+    let other = GeneratorConfig {
+        layers: 3,
+        ..cfg.clone()
+    };
+    assert!(matches!(
+        load_generator(&stem, Some(&other), &dev()),
+        Err(LearnError::ConfigMismatch { .. })
+    ));
+    // A card whose config does not match the weights.
+    let lying = GeneratorCard {
+        config: other,
+        ..card.clone()
+    };
+    std::fs::write(
+        stem.with_extension("json"),
+        serde_json::to_string(&lying).unwrap(),
+    )
+    .unwrap();
+    assert!(matches!(
+        load_generator(&stem, None, &dev()),
+        Err(LearnError::Record { .. })
+    ));
+    // A time predictor's card.
+    let mut v: serde_json::Value = serde_json::to_value(&card).unwrap();
+    v["kind"] = "time_predictor".into();
+    std::fs::write(stem.with_extension("json"), v.to_string()).unwrap();
+    assert!(matches!(
+        load_generator(&stem, None, &dev()),
+        Err(LearnError::ConfigMismatch { .. })
+    ));
+    // Corrupt weights.
+    std::fs::write(
+        stem.with_extension("json"),
+        serde_json::to_string(&card).unwrap(),
+    )
+    .unwrap();
+    std::fs::write(stem.with_extension("bpk"), b"BURN not really").unwrap();
+    let e = load_generator(&stem, None, &dev()).unwrap_err();
+    assert!(matches!(e, LearnError::Record { .. }), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_tiny_training_run_reports_and_is_seeded() {
+    let _serial = serial();
+    let d = data();
+    let cfg = GenTrainConfig {
+        model: small(),
+        batch: 2,
+        steps: 3,
+        eval_every: 2,
+        eval_tasks: 4,
+        holdout: 3,
+        epsilon: 0.5,
+        epsilon_ramp: (0.0, 0.5),
+        seed: 8,
+        ..GenTrainConfig::default()
+    };
+    let mut seen = Vec::new();
+    let (m1, r1) = train_generator(&d, &cfg, &dev(), &mut |p| seen.push(p.epsilon)).unwrap();
+    assert_eq!(r1.steps, 3);
+    assert_eq!(r1.history.len(), 2);
+    assert_eq!(seen.len(), 3);
+    assert!(seen[0] > 0.0 && seen[2] == 0.5, "{seen:?}");
+    let (m2, r2) = train_generator(&d, &cfg, &dev(), &mut |_| {}).unwrap();
+    assert_eq!(r1.history, r2.history);
+    let s = samples(&d, 1, 2);
+    let items: Vec<(&Maze, &GenTask)> = s.iter().map(|x| (&d.maps[x.map], &x.task)).collect();
+    assert_eq!(
+        m1.generate(&items, &[], 0, &dev()),
+        m2.generate(&items, &[], 0, &dev())
+    );
+    // Every map held out: a typed error.
+    let none = GenTrainConfig {
+        holdout: 1,
+        ..cfg.clone()
+    };
+    assert!(matches!(
+        train_generator(&d, &none, &dev(), &mut |_| {}),
+        Err(LearnError::Data(_))
+    ));
+}
+
+#[test]
+fn a_record_generates_the_same_on_both_cpu_backends() {
+    let _serial = serial();
+    let d = data();
+    let cfg = small();
+    let m = model(&cfg, 6);
+    let dir = std::env::temp_dir().join(format!("stlz-gen-nd-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let stem = dir.join("g");
+    let card = GeneratorCard {
+        kind: stl_learn::GENERATOR_KIND.into(),
+        config: cfg.clone(),
+        training: None,
+        report: None,
+        command: None,
+    };
+    save_generator(&m, &card, &stem).unwrap();
+    let nd = stl_learn::device("ndarray").unwrap();
+    let (on_nd, _) = load_generator(&stem, Some(&cfg), &nd).unwrap();
+    let s = samples(&d, 2, 23);
+    let items: Vec<(&Maze, &GenTask)> = s.iter().map(|x| (&d.maps[x.map], &x.task)).collect();
+    let a = m.generate(&items, &[], 0, &dev());
+    let b = on_nd.generate(&items, &[], 0, &nd);
+    for (x, y) in a.iter().zip(&b) {
+        for (p, q) in x.iter().zip(y) {
+            assert!(
+                (p[0] - q[0]).abs() < 1e-2 && (p[1] - q[1]).abs() < 1e-2,
+                "{p:?} {q:?}"
+            );
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

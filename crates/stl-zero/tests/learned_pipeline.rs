@@ -1,0 +1,160 @@
+//! The paper's pipeline: the default planner with the committed time predictor and trajectory
+//! Transformer, the request-to-sub-task conversion, and the fallback.
+#![cfg(feature = "learned")]
+
+use stl_core::{Interval, parse};
+use stl_dynamics::{ModelKind, Vehicle};
+use stl_learn::SubtaskKind;
+use stl_maze::{Cell, Maze};
+use stl_zero::Planner;
+use stl_zero::planner::{
+    AvoidWindow, GenerationRequest, LearnedGenerator, TrajectoryGenerator, Visit, default_models,
+    request_task,
+};
+
+const OPEN: &str = "\
+#########
+#A.....B#
+#.......#
+#...C...#
+#.......#
+#D.....E#
+#########";
+
+fn centre(m: &Maze, r: usize, c: usize) -> [f64; 2] {
+    m.centre_of(Cell::new(r, c))
+}
+
+#[test]
+fn the_committed_models_load_and_make_the_default_planner() {
+    let (travel, generator) = default_models().expect("embedded records load");
+    assert_eq!(
+        generator.model().config,
+        stl_learn::GeneratorConfig::default()
+    );
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let est = stl_zero::planner::TravelTime::estimate(
+        travel.as_ref(),
+        &m,
+        &[(centre(&m, 3, 4), centre(&m, 1, 7))],
+    );
+    assert!(est[0].is_some_and(|t| t > 0.0));
+    let planner = Planner::default();
+    assert_eq!(planner.travel.name(), "learned");
+    assert_eq!(planner.generator.name(), "transformer");
+    assert_eq!(
+        planner.fallback.as_ref().map(|g| g.name()),
+        Some("geometric")
+    );
+    // Whichever generator's trajectory passes, the plan is checked and executable.
+    let text = "F[0,60] (in(A) | in(E)) & G[0,80] !in(C)";
+    let plan = planner.plan_text(&m, centre(&m, 2, 2), text).unwrap();
+    assert!(plan.nominal_robustness > 0.0 && plan.nominal_collision_free);
+    assert!(["transformer", "geometric"].contains(&plan.components[2].as_str()));
+    let f = parse(text).unwrap();
+    let exec = planner
+        .execute(&plan, &m, &f, Vehicle::new(ModelKind::DoubleIntegrator))
+        .unwrap();
+    assert!(exec.success, "rho {}", exec.executed_robustness);
+}
+
+#[test]
+fn a_request_becomes_sorted_timed_subtasks() {
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let visits = [
+        Visit {
+            region: "E".into(),
+            target: centre(&m, 5, 7),
+            arrive_by: 30,
+            depart: 30,
+            corridor: None,
+        },
+        Visit {
+            region: "B".into(),
+            target: centre(&m, 1, 7),
+            arrive_by: 60,
+            depart: 75,
+            corridor: Some("C".into()),
+        },
+    ];
+    let avoid = [
+        AvoidWindow {
+            region: "D".into(),
+            window: Interval::new(0, 200).unwrap(),
+        },
+        AvoidWindow {
+            region: "A".into(),
+            window: Interval::new(90, 120).unwrap(),
+        },
+    ];
+    let req = GenerationRequest {
+        maze: &m,
+        start: centre(&m, 3, 4),
+        visits: &visits,
+        avoid: &avoid,
+        horizon: 150,
+    };
+    let task = request_task(&req).unwrap();
+    // Generation stops at the last departure; avoid windows are cut there, later ones dropped.
+    assert_eq!(task.steps, 75);
+    let got: Vec<(SubtaskKind, (usize, usize), usize)> = task
+        .subtasks
+        .iter()
+        .map(|s| (s.kind, s.window, s.time))
+        .collect();
+    assert_eq!(
+        got,
+        [
+            (SubtaskKind::Avoid, (0, 75), 0),
+            (SubtaskKind::Reach, (30, 30), 30),
+            (SubtaskKind::Until, (30, 59), 60),
+            (SubtaskKind::Stay, (60, 75), 60),
+        ]
+    );
+    // An unknown region is an error, not a panic.
+    let bad = [Visit {
+        region: "Z".into(),
+        ..visits[0].clone()
+    }];
+    let req = GenerationRequest {
+        visits: &bad,
+        ..req
+    };
+    assert!(request_task(&req).unwrap_err().contains("unknown region Z"));
+}
+
+#[test]
+fn candidates_are_a_batch_of_full_length_trajectories() {
+    let (_, shared) = default_models().unwrap();
+    let generator =
+        LearnedGenerator::new(shared.model().clone(), stl_learn::device("flex").unwrap());
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let visits = [Visit {
+        region: "B".into(),
+        target: centre(&m, 1, 7),
+        arrive_by: 40,
+        depart: 40,
+        corridor: None,
+    }];
+    let req = GenerationRequest {
+        maze: &m,
+        start: centre(&m, 3, 4),
+        visits: &visits,
+        avoid: &[],
+        horizon: 90,
+    };
+    let c = generator.candidates(&req).unwrap();
+    assert_eq!(c.len(), generator.candidates);
+    for g in &c {
+        assert_eq!(g.points.len(), 91);
+        assert_eq!(g.points[0], req.start);
+        assert_eq!(g.arrivals.len(), 1);
+        // Generated up to the last visit (step 40), then held.
+        assert!(g.points[40..].iter().all(|p| *p == g.points[40]));
+    }
+    assert_ne!(
+        c[0].points, c[1].points,
+        "sampled candidates differ from the mean"
+    );
+    assert_eq!(c[0], generator.generate(&req).unwrap());
+}
