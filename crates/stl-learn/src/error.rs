@@ -24,6 +24,9 @@ pub enum LearnError {
         /// The difference.
         reason: String,
     },
+    /// A generation task that does not fit its map.
+    #[error("generation task: {0}")]
+    Task(String),
     /// Training data that cannot be used.
     #[error("training data: {0}")]
     Data(String),

@@ -107,7 +107,7 @@ fn a_request_becomes_sorted_timed_subtasks() {
         [
             (SubtaskKind::Avoid, (0, 75), 0),
             (SubtaskKind::Reach, (30, 30), 30),
-            (SubtaskKind::Until, (30, 59), 60),
+            (SubtaskKind::Until, (30, 59), 59),
             (SubtaskKind::Stay, (60, 75), 60),
         ]
     );
@@ -157,4 +157,22 @@ fn candidates_are_a_batch_of_full_length_trajectories() {
         "sampled candidates differ from the mean"
     );
     assert_eq!(c[0], generator.generate(&req).unwrap());
+}
+
+#[test]
+fn smoothing_keeps_lines_and_the_start_and_damps_zigzags() {
+    use stl_zero::planner::smooth;
+    let line: Vec<[f64; 2]> = (0..10).map(|t| [2.0 * t as f64, 1.0]).collect();
+    let s = smooth(&line, 2);
+    assert_eq!(s[0], line[0]);
+    for t in 2..8 {
+        assert!((s[t][0] - line[t][0]).abs() < 1e-12 && (s[t][1] - 1.0).abs() < 1e-12);
+    }
+    assert_eq!(smooth(&line, 0), line);
+    let zigzag: Vec<[f64; 2]> = (0..10)
+        .map(|t| [t as f64, if t % 2 == 0 { 0.0 } else { 1.0 }])
+        .collect();
+    let s = smooth(&zigzag, 1);
+    // Interior points average three alternating values: 0, 1, 0 -> 1/3 and 1, 0, 1 -> 2/3.
+    assert!((s[4][1] - 2.0 / 3.0).abs() < 1e-12 && (s[5][1] - 1.0 / 3.0).abs() < 1e-12);
 }

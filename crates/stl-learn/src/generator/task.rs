@@ -5,6 +5,8 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 use stl_maze::{Cell, CellRect, Maze};
 
+use crate::error::LearnError;
+
 /// What a sub-task asks of its region during its window.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -93,6 +95,38 @@ impl GenTask {
     /// Whether `points` meet every sub-task.
     pub fn met_by(&self, maze: &Maze, points: &[[f64; 2]]) -> bool {
         self.subtasks.iter().all(|s| s.met_by(maze, points))
+    }
+
+    /// Checks the task against `maze`: the start in a free cell, every box inside the map, every
+    /// window ordered with its scheduled step inside it, every target finite.
+    pub fn validate(&self, maze: &Maze) -> Result<(), LearnError> {
+        let bad = |what: String| Err(LearnError::Task(what));
+        match maze.cell_of(self.start) {
+            None => return bad(format!("start {:?} lies outside the map", self.start)),
+            Some(c) if maze.is_obstacle(c) => {
+                return bad(format!("start {:?} lies in an obstacle cell", self.start));
+            }
+            Some(_) => {}
+        }
+        for (i, s) in self.subtasks.iter().enumerate() {
+            let max = s.rect.max();
+            if max.row >= maze.rows() || max.col >= maze.cols() {
+                return bad(format!("sub-task {i}: its box reaches outside the map"));
+            }
+            if s.window.0 > s.window.1 {
+                return bad(format!("sub-task {i}: empty window {:?}", s.window));
+            }
+            if s.kind != SubtaskKind::Avoid && !(s.window.0..=s.window.1).contains(&s.time) {
+                return bad(format!(
+                    "sub-task {i}: scheduled step {} outside its window {:?}",
+                    s.time, s.window
+                ));
+            }
+            if !(s.target[0].is_finite() && s.target[1].is_finite()) {
+                return bad(format!("sub-task {i}: target is not finite"));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -369,5 +403,42 @@ mod tests {
         assert!(!s(SubtaskKind::Avoid).met_by(&maze, &pts));
         assert!(s(SubtaskKind::Avoid).met_by(&maze, &[out, out, out]));
         assert!(!s(SubtaskKind::Reach).met_by(&maze, &[out, out, out]));
+    }
+
+    #[test]
+    fn bad_tasks_are_typed_errors() {
+        let maze = open();
+        let c = Cell::new(1, 1);
+        let good = GenTask {
+            start: maze.centre_of(Cell::new(2, 2)),
+            subtasks: vec![Subtask {
+                kind: SubtaskKind::Reach,
+                rect: CellRect::single(c),
+                target: maze.centre_of(c),
+                window: (5, 9),
+                time: 7,
+            }],
+            steps: 9,
+        };
+        assert!(good.validate(&maze).is_ok());
+        let msg = |t: GenTask| t.validate(&maze).unwrap_err().to_string();
+        let mut t = good.clone();
+        t.start = [-1.0, 5.0];
+        assert!(msg(t).contains("outside the map"));
+        let mut t = good.clone();
+        t.start = [f64::NAN, 5.0];
+        assert!(msg(t).contains("outside the map"));
+        let mut t = good.clone();
+        t.start = maze.centre_of(Cell::new(0, 0));
+        assert!(msg(t).contains("obstacle"));
+        let mut t = good.clone();
+        t.subtasks[0].window = (9, 5);
+        assert!(msg(t).contains("empty window"));
+        let mut t = good.clone();
+        t.subtasks[0].time = 12;
+        assert!(msg(t).contains("outside its window"));
+        let mut t = good.clone();
+        t.subtasks[0].rect = CellRect::single(Cell::new(9, 1));
+        assert!(msg(t).contains("outside the map"));
     }
 }

@@ -156,12 +156,13 @@ pub fn request_task(req: &GenerationRequest<'_>) -> Result<GenTask, String> {
         let r = rect(&v.region)?;
         if let Some(c) = &v.corridor {
             let cr = rect(c)?;
+            let end = v.arrive_by.saturating_sub(1).max(prev);
             subtasks.push(Subtask {
                 kind: SubtaskKind::Until,
                 rect: cr,
                 target: centre(&cr),
-                window: (prev, v.arrive_by.saturating_sub(1).max(prev)),
-                time: v.arrive_by,
+                window: (prev, end),
+                time: end,
             });
         }
         let stay = v.depart > v.arrive_by;
@@ -235,6 +236,7 @@ impl TrajectoryGenerator for LearnedGenerator {
 
     fn candidates(&self, req: &GenerationRequest<'_>) -> Result<Vec<Generated>, String> {
         let task = request_task(req)?;
+        task.validate(req.maze).map_err(|e| e.to_string())?;
         if task.subtasks.len() > self.model.config.max_subtasks {
             return Err(format!(
                 "{} sub-tasks, the model takes at most {}",
