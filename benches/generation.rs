@@ -1,6 +1,6 @@
 //! Trajectory generation: a 128-step trajectory (32 tokens of 4 steps) on a 9x9 and a 15x15
 //! maze with three sub-tasks, with the key/value cache and with a full pass per token, for one
-//! candidate and a batch of four.
+//! candidate and a batch of four; and the same with 2 steps per token (64 tokens).
 //!
 //! Run (dev profile, whose dependencies are optimised, so burn is not rebuilt):
 //! `cargo bench --profile dev --workspace --bench generation`.
@@ -55,6 +55,20 @@ fn bench(c: &mut Criterion) {
             });
         }
     }
+    let k2 = GeneratorConfig {
+        steps_per_token: 2,
+        ..GeneratorConfig::default()
+    };
+    let model2 = GeneratorModel {
+        net: k2.init(&dev),
+        config: k2,
+    };
+    let maze = perfect_maze(9, 9, 12.0, 0.25, 1).unwrap();
+    let t = task(&maze);
+    let items = [(&maze, &t)];
+    group.bench_function("cached_2_steps_per_token/9x9/batch1", |b| {
+        b.iter(|| model2.generate(&items, &[], 0, &dev))
+    });
     group.finish();
 }
 

@@ -1,5 +1,6 @@
-//! Plan on the shipped 9x9 map through the library API, execute under both motion models and
-//! write a picture of each: `cargo run -p stl-zero --example plan`.
+//! Plan on the shipped 9x9 map through the library API (the default planner: the paper's
+//! pipeline with the committed time predictor and Transformer), execute under both motion
+//! models and write a picture of each: `cargo run -p stl-zero --example plan`.
 
 use stl_dynamics::{ModelKind, Vehicle};
 use stl_zero::svg::render_svg;
@@ -13,6 +14,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let planner = Planner::default();
     let plan = planner.plan(&maze, [66.0, 54.0], &formula)?;
     println!("selected branch: {}", plan.branch);
+    println!(
+        "travel times: {}, trajectory from the {} generator",
+        plan.components[1], plan.components[2]
+    );
     print!("{}", plan.ranking);
     for kind in ModelKind::ALL {
         let exec = planner.execute(&plan, &maze, &formula, Vehicle::new(kind))?;

@@ -410,6 +410,30 @@ fn a_tiny_training_run_reports_and_is_seeded() {
         m1.generate(&items, &[], 0, &dev()),
         m2.generate(&items, &[], 0, &dev())
     );
+    // Sizes that do not fit: a typed error, not a panic.
+    let odd = GenTrainConfig {
+        model: GeneratorConfig {
+            d_model: 30,
+            heads: 4,
+            ..small()
+        },
+        ..cfg.clone()
+    };
+    assert!(matches!(
+        train_generator(&d, &odd, &dev(), &mut |_| {}),
+        Err(LearnError::Data(m)) if m.contains("multiple of heads")
+    ));
+    let zero = GenTrainConfig {
+        model: GeneratorConfig {
+            steps_per_token: 0,
+            ..small()
+        },
+        ..cfg.clone()
+    };
+    assert!(matches!(
+        train_generator(&d, &zero, &dev(), &mut |_| {}),
+        Err(LearnError::Data(_))
+    ));
     // Every map held out: a typed error.
     let none = GenTrainConfig {
         holdout: 1,

@@ -63,6 +63,25 @@ impl Default for GeneratorConfig {
 const TYPES: usize = 5;
 
 impl GeneratorConfig {
+    /// Checks the sizes: `d_model` a multiple of `heads` and of 4 (the 2-D encoding splits it),
+    /// and every count at least 1.
+    pub fn validate(&self) -> Result<(), crate::LearnError> {
+        let bad = |m: &str| Err(crate::LearnError::Data(format!("generator config: {m}")));
+        if self.heads == 0 || self.d_model == 0 || !self.d_model.is_multiple_of(self.heads) {
+            return bad("d_model must be a positive multiple of heads");
+        }
+        if !self.d_model.is_multiple_of(4) {
+            return bad("d_model must be a multiple of 4");
+        }
+        if self.layers == 0 || self.d_ff == 0 || self.patch == 0 || self.steps_per_token == 0 {
+            return bad("layers, d_ff, patch and steps_per_token must be at least 1");
+        }
+        if self.max_subtasks == 0 {
+            return bad("max_subtasks must be at least 1");
+        }
+        Ok(())
+    }
+
     /// The model with fresh weights on `device` (seed the device first for determinism).
     pub fn init(&self, device: &Device) -> TrajectoryTransformer {
         let w = self.widths();

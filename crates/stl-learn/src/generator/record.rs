@@ -76,6 +76,9 @@ pub fn load_generator_bytes(
 ) -> Result<(GeneratorModel, GeneratorCard), LearnError> {
     let card: GeneratorCard = crate::records::parse_card(card_text, name)?;
     check_card(&card, expected, name)?;
+    card.config
+        .validate()
+        .map_err(|e| crate::records::record_error(name, e))?;
     let net = crate::records::load_weights(card.config.init(device), weights, name)?;
     Ok((
         GeneratorModel {

@@ -210,7 +210,8 @@ pub fn hindsight_task(
     // Keypoints: the end, plus up to max_keypoints - 1 earlier ones at least 4 steps apart.
     let mut keys = vec![len];
     for _ in 1..cfg.max_keypoints.max(1) {
-        if rng.random_bool(0.6) {
+        // Earlier keypoints lie at least 4 steps from either end.
+        if len >= 12 && rng.random_bool(0.6) {
             let t = rng.random_range(4..=len - 4);
             if keys.iter().all(|k| k.abs_diff(t) >= 4) {
                 keys.push(t);

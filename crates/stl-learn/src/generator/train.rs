@@ -412,11 +412,7 @@ pub fn train_generator(
     progress: &mut dyn FnMut(GenProgress),
 ) -> Result<(GeneratorModel, GenTrainReport), LearnError> {
     let started = Instant::now();
-    if !cfg.model.d_model.is_multiple_of(cfg.model.heads.max(1)) {
-        return Err(LearnError::Data(
-            "d_model must be a multiple of heads".into(),
-        ));
-    }
+    cfg.model.validate()?;
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
     let probe = hindsight_samples_for(
         data,

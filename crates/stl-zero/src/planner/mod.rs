@@ -415,6 +415,8 @@ impl Planner {
         Err(PlanError::NoPlan { attempts })
     }
 
+    /// Tries the primary generator through all repair rounds, then the fallback generator
+    /// through its own.
     fn try_branch(
         &self,
         maze: &Maze,
@@ -423,21 +425,53 @@ impl Planner {
         check: &NominalCheck<'_>,
         timings: &mut StageTimings,
     ) -> Result<BranchPlan, String> {
+        let t = Instant::now();
+        let d = decompose(branch).map_err(|e| e.to_string());
+        timings.schedule_us += micros(t);
+        let d = d?;
+        let mut generators: Vec<(&dyn TrajectoryGenerator, f64)> = Vec::new();
+        match &self.fallback {
+            Some(f) => {
+                generators.push((self.generator.as_ref(), self.config.primary_margin.max(0.0)));
+                generators.push((f.as_ref(), 0.0));
+            }
+            None => generators.push((self.generator.as_ref(), 0.0)),
+        }
+        let mut failures = Vec::new();
+        for (generator, margin) in generators {
+            match self.try_generator(maze, start, &d, check, generator, margin, timings) {
+                Ok(plan) => return Ok(plan),
+                Err(e) if failures.is_empty() => failures.push(e),
+                Err(e) => failures.push(format!("{}: {e}", generator.name())),
+            }
+        }
+        Err(failures.join("; then "))
+    }
+
+    /// Schedule, generate and check with one generator, re-scheduling with the real leg
+    /// durations while legs arrive late.
+    #[allow(clippy::too_many_arguments)]
+    fn try_generator(
+        &self,
+        maze: &Maze,
+        start: [f64; 2],
+        d: &stl_branch::Decomposition,
+        check: &NominalCheck<'_>,
+        generator: &dyn TrajectoryGenerator,
+        margin: f64,
+        timings: &mut StageTimings,
+    ) -> Result<BranchPlan, String> {
         let NominalCheck {
             monitor,
             horizon,
             clearance,
         } = *check;
-        let t = Instant::now();
-        let d = decompose(branch).map_err(|e| e.to_string());
-        timings.schedule_us += micros(t);
-        let d = d?;
         let mut overrides = TravelOverrides::new();
         let mut last_failure = String::new();
         for _round in 0..=self.config.repair_rounds {
             let t = Instant::now();
             let sched = schedule(
-                &d,
+                d,
                 maze,
                 start,
                 self.travel.as_ref(),
@@ -447,7 +481,7 @@ impl Planner {
             // Estimates too long for the windows: schedule with the fallback estimates.
             let sched = match (sched, &self.travel_fallback) {
                 (Err(_), Some(fallback)) => schedule(
-                    &d,
+                    d,
                     maze,
                     start,
                     fallback.as_ref(),
@@ -458,7 +492,6 @@ impl Planner {
             };
             timings.schedule_us += micros(t);
             let sched = sched.map_err(|e| format!("no schedule: {e}"))?;
-
             let request = GenerationRequest {
                 maze,
                 start,
@@ -466,78 +499,57 @@ impl Planner {
                 avoid: &sched.avoid,
                 horizon: horizon.max(d.horizon()),
             };
-            let mut generators: Vec<&dyn TrajectoryGenerator> = vec![self.generator.as_ref()];
-            if let Some(f) = &self.fallback {
-                generators.push(f.as_ref());
-            }
-            // The trajectory whose arrivals drive the repair: the last generator's first one.
-            let mut generated: Option<Generated> = None;
-            let count = generators.len();
-            for (g, generator) in generators.into_iter().enumerate() {
-                let margin = if g + 1 < count {
-                    self.config.primary_margin.max(0.0)
-                } else {
-                    0.0
-                };
-                let t = Instant::now();
-                let candidates = generator.candidates(&request);
-                timings.generate_us += micros(t);
-                let candidates = match candidates {
-                    Ok(c) if !c.is_empty() => c,
-                    Ok(_) => {
-                        last_failure = format!("{}: no trajectory", generator.name());
-                        continue;
-                    }
-                    Err(e) => {
-                        last_failure = format!("generation failed: {e}");
-                        continue;
-                    }
-                };
-                let t = Instant::now();
-                let mut best: Option<(f64, usize)> = None;
-                let mut first_failure = None;
-                for (i, c) in candidates.iter().enumerate() {
-                    let collision = maze.first_collision(&c.points);
-                    let rho = trajectory_signal_on(maze, &c.points, clearance)
-                        .and_then(|s| monitor.robustness(&s))
-                        .map_err(|e| format!("check failed: {e}"));
-                    let rho = match rho {
-                        Ok(r) => r,
-                        Err(e) => {
-                            timings.check_us += micros(t);
-                            return Err(e);
-                        }
-                    };
-                    let clear = margin == 0.0
-                        || c.points
-                            .iter()
-                            .all(|p| maze.obstacle_distance(*p) >= margin);
-                    if collision.is_none() && rho > margin && clear {
-                        if best.is_none_or(|(b, _)| rho > b) {
-                            best = Some((rho, i));
-                        }
-                    } else if first_failure.is_none() {
-                        first_failure = Some(match collision {
-                            Some(k) => format!("nominal trajectory collides at step {k}"),
-                            None if rho <= margin => {
-                                format!("nominal robustness {rho:.3} is not above {margin}")
-                            }
-                            None => format!("nominal trajectory within {margin} m of an obstacle"),
-                        });
-                    }
-                }
-                timings.check_us += micros(t);
-                let mut candidates = candidates;
-                if let Some((rho, i)) = best {
-                    let points = candidates.swap_remove(i).points;
-                    return Ok((sched, points, rho, generator.name()));
-                }
-                last_failure = first_failure.unwrap_or_default();
-                generated = Some(candidates.swap_remove(0));
-            }
-            let Some(generated) = generated else {
-                return Err(last_failure);
+            let t = Instant::now();
+            let candidates = generator.candidates(&request);
+            timings.generate_us += micros(t);
+            let mut candidates = match candidates {
+                Ok(c) if !c.is_empty() => c,
+                Ok(_) => return Err(format!("{}: no trajectory", generator.name())),
+                Err(e) => return Err(format!("generation failed: {e}")),
             };
+            let t = Instant::now();
+            let mut best: Option<(f64, usize)> = None;
+            let mut first_failure = None;
+            for (i, c) in candidates.iter().enumerate() {
+                let collision = maze.first_collision(&c.points);
+                let rho = trajectory_signal_on(maze, &c.points, clearance)
+                    .and_then(|s| monitor.robustness(&s))
+                    .map_err(|e| format!("check failed: {e}"));
+                let rho = match rho {
+                    Ok(r) => r,
+                    Err(e) => {
+                        timings.check_us += micros(t);
+                        return Err(e);
+                    }
+                };
+                let clear = margin == 0.0
+                    || c.points
+                        .iter()
+                        .all(|p| maze.obstacle_distance(*p) >= margin);
+                if collision.is_none() && rho > margin && clear {
+                    if best.is_none_or(|(b, _)| rho > b) {
+                        best = Some((rho, i));
+                    }
+                } else if first_failure.is_none() {
+                    first_failure = Some(match collision {
+                        Some(k) => format!("nominal trajectory collides at step {k}"),
+                        None if rho <= 0.0 => {
+                            format!("nominal robustness {rho:.3} is not positive")
+                        }
+                        None if rho <= margin => {
+                            format!("nominal robustness {rho:.3} is not above {margin}")
+                        }
+                        None => format!("nominal trajectory within {margin} m of an obstacle"),
+                    });
+                }
+            }
+            timings.check_us += micros(t);
+            if let Some((rho, i)) = best {
+                let points = candidates.swap_remove(i).points;
+                return Ok((sched, points, rho, generator.name()));
+            }
+            last_failure = first_failure.unwrap_or_default();
+            let generated = candidates.swap_remove(0);
             // Late arrivals: learn the real leg durations and schedule again.
             let mut late = false;
             let (mut prev, mut prev_depart) = (None, 0usize);
