@@ -170,6 +170,12 @@ pub(crate) fn pipeline(
     generator_model: Option<&std::path::Path>,
     _primary_margin: Option<f64>,
 ) -> Result<stl_zero::bench::Pipeline, ZeroError> {
+    let learned = ["learned", "learned-bfs", "transformer", "transformer-bfs"];
+    if name != "plain" && !learned.contains(&name) {
+        return Err(ZeroError::Usage(format!(
+            "unknown pipeline `{name}` (expected plain, learned, learned-bfs, transformer or transformer-bfs)"
+        )));
+    }
     if name != "plain" || time_model.is_some() || generator_model.is_some() {
         return Err(ZeroError::Usage(
             "this build has no learned models (feature `learned`)".into(),
