@@ -65,6 +65,9 @@ pub struct TrainGenArgs {
     /// Leave out the BFS guidance features of trajectory tokens.
     #[arg(long)]
     no_guidance: bool,
+    /// Most keypoints (reach or stay sub-tasks) per hindsight task.
+    #[arg(long, default_value_t = 3)]
+    max_keypoints: usize,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -209,6 +212,10 @@ fn run_train_generator(a: TrainGenArgs) -> Result<(), ZeroError> {
             guidance: !a.no_guidance,
             ..GeneratorConfig::default()
         },
+        hindsight: stl_learn::HindsightConfig {
+            max_keypoints: a.max_keypoints.max(1),
+            ..stl_learn::HindsightConfig::default()
+        },
         steps: a.steps,
         batch: a.batch,
         epsilon: a.epsilon,
@@ -230,7 +237,7 @@ fn run_train_generator(a: TrainGenArgs) -> Result<(), ZeroError> {
     .map_err(usage)?;
     pb.finish_and_clear();
     let command = format!(
-        "stl-zero train generator --data {} --out {} --device {} --steps {} --batch {} --epsilon {} --steps-per-token {} --d-model {} --layers {}{} --seed {}",
+        "stl-zero train generator --data {} --out {} --device {} --steps {} --batch {} --epsilon {} --steps-per-token {} --d-model {} --layers {}{} --max-keypoints {} --seed {}",
         a.data.display(),
         a.out.display(),
         a.device,
@@ -241,6 +248,7 @@ fn run_train_generator(a: TrainGenArgs) -> Result<(), ZeroError> {
         a.d_model,
         a.layers,
         if a.no_guidance { " --no-guidance" } else { "" },
+        a.max_keypoints,
         a.seed
     );
     let card = GeneratorCard {
