@@ -75,6 +75,20 @@ pub(crate) fn read_record(stem: &std::path::Path) -> Result<(String, Vec<u8>, St
     Ok((text, bytes, name))
 }
 
+/// Writes `net`'s weights to `STEM.bpk` and `card` to `STEM.json`.
+pub(crate) fn write_record<M: Module, C: serde::Serialize>(
+    net: &M,
+    card: &C,
+    stem: &std::path::Path,
+) -> Result<(), LearnError> {
+    let (weights, json) = crate::time::record::record_paths(stem);
+    net.clone()
+        .save_file(&weights)
+        .map_err(|e| record_error(&weights.display().to_string(), e))?;
+    std::fs::write(&json, serde_json::to_string_pretty(card)?)?;
+    Ok(())
+}
+
 /// The value of a one-element tensor (NaN when it has none).
 pub(crate) fn scalar(t: Tensor<1>) -> f64 {
     f64::from(

@@ -57,6 +57,22 @@ fn samples(d: &Dataset, n: usize, seed: u64) -> Vec<stl_learn::GenSample> {
     )
 }
 
+/// Each sample's map and task, as `generate` and `context_batch` take them.
+fn items_of<'a>(d: &'a Dataset, s: &'a [stl_learn::GenSample]) -> Vec<(&'a Maze, &'a GenTask)> {
+    s.iter().map(|x| (&d.maps[x.map], &x.task)).collect()
+}
+
+/// A card with only a kind and a configuration.
+fn bare_card(cfg: &GeneratorConfig) -> GeneratorCard {
+    GeneratorCard {
+        kind: stl_learn::GENERATOR_KIND.into(),
+        config: cfg.clone(),
+        training: None,
+        report: None,
+        command: None,
+    }
+}
+
 fn model(cfg: &GeneratorConfig, seed: u64) -> GeneratorModel {
     let device = dev();
     device.seed(seed);
@@ -98,7 +114,7 @@ fn a_step_does_not_see_later_trajectory_tokens() {
     let cfg = small();
     let m = model(&cfg, 1);
     let s = samples(&d, 3, 7);
-    let items: Vec<(&Maze, &GenTask)> = s.iter().map(|x| (&d.maps[x.map], &x.task)).collect();
+    let items = items_of(&d, &s);
     let ctx = context_batch(&items, &cfg, &dev());
     let g = 6;
     let (f, p) = teacher_features(&d, &s, &cfg, g);
@@ -160,7 +176,7 @@ fn shapes_for_several_map_sizes_and_subtask_counts() {
             sizes.len() >= 2 && counts.len() >= 2,
             "{sizes:?} {counts:?}"
         );
-        let items: Vec<(&Maze, &GenTask)> = s.iter().map(|x| (&d.maps[x.map], &x.task)).collect();
+        let items = items_of(&d, &s);
         let ctx = context_batch(&items, &cfg, &device);
         let g = 5;
         let (f, p) = teacher_features(&d, &s, &cfg, g);
@@ -240,7 +256,7 @@ fn epsilon_zero_is_teacher_forcing() {
     // The teacher-forced loss by hand: offsets from the true prefix against the true positions.
     let k = cfg.steps_per_token;
     let g = s.iter().map(|x| x.task.steps.div_ceil(k)).max().unwrap();
-    let items: Vec<(&Maze, &GenTask)> = s.iter().map(|x| (&d.maps[x.map], &x.task)).collect();
+    let items = items_of(&d, &s);
     let ctx = context_batch(&items, &cfg, &device);
     let (f, p) = teacher_features(&d, &s, &cfg, g);
     let (f, p) = traj_tensors(f, p, s.len(), g, &cfg, &device);
@@ -294,7 +310,7 @@ fn cached_generation_equals_uncached() {
     let cfg = small();
     let m = model(&cfg, 3);
     let s = samples(&d, 3, 17);
-    let items: Vec<(&Maze, &GenTask)> = s.iter().map(|x| (&d.maps[x.map], &x.task)).collect();
+    let items = items_of(&d, &s);
     let noise = [0.0, 0.2, 0.0];
     let a = m.generate(&items, &noise, 5, &dev());
     let b = m.generate_uncached(&items, &noise, 5, &dev());
@@ -321,18 +337,12 @@ fn record_round_trip_and_typed_errors() {
     let dir = std::env::temp_dir().join(format!("stlz-gen-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let stem = dir.join("g");
-    let card = GeneratorCard {
-        kind: stl_learn::GENERATOR_KIND.into(),
-        config: cfg.clone(),
-        training: None,
-        report: None,
-        command: None,
-    };
+    let card = bare_card(&cfg);
     save_generator(&m, &card, &stem).unwrap();
     let (back, c) = load_generator(&stem, Some(&cfg), &dev()).unwrap();
     assert_eq!(c, card);
     let s = samples(&d, 2, 19);
-    let items: Vec<(&Maze, &GenTask)> = s.iter().map(|x| (&d.maps[x.map], &x.task)).collect();
+    let items = items_of(&d, &s);
     assert_eq!(
         m.generate(&items, &[], 0, &dev()),
         back.generate(&items, &[], 0, &dev())
@@ -405,7 +415,7 @@ fn a_tiny_training_run_reports_and_is_seeded() {
     let (m2, r2) = train_generator(&d, &cfg, &dev(), &mut |_| {}).unwrap();
     assert_eq!(r1.history, r2.history);
     let s = samples(&d, 1, 2);
-    let items: Vec<(&Maze, &GenTask)> = s.iter().map(|x| (&d.maps[x.map], &x.task)).collect();
+    let items = items_of(&d, &s);
     assert_eq!(
         m1.generate(&items, &[], 0, &dev()),
         m2.generate(&items, &[], 0, &dev())
@@ -454,18 +464,12 @@ fn a_record_generates_the_same_on_both_cpu_backends() {
     let dir = std::env::temp_dir().join(format!("stlz-gen-nd-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let stem = dir.join("g");
-    let card = GeneratorCard {
-        kind: stl_learn::GENERATOR_KIND.into(),
-        config: cfg.clone(),
-        training: None,
-        report: None,
-        command: None,
-    };
+    let card = bare_card(&cfg);
     save_generator(&m, &card, &stem).unwrap();
     let nd = stl_learn::device("ndarray").unwrap();
     let (on_nd, _) = load_generator(&stem, Some(&cfg), &nd).unwrap();
     let s = samples(&d, 2, 23);
-    let items: Vec<(&Maze, &GenTask)> = s.iter().map(|x| (&d.maps[x.map], &x.task)).collect();
+    let items = items_of(&d, &s);
     let a = m.generate(&items, &[], 0, &dev());
     let b = on_nd.generate(&items, &[], 0, &nd);
     for (x, y) in a.iter().zip(&b) {

@@ -10,7 +10,6 @@ use super::infer::GeneratorModel;
 use super::model::GeneratorConfig;
 use super::train::{GenTrainConfig, GenTrainReport};
 use crate::error::LearnError;
-use crate::time::record::record_paths;
 
 /// The `kind` of a generator card.
 pub const GENERATOR_KIND: &str = "trajectory_generator";
@@ -36,14 +35,7 @@ pub fn save_generator(
     card: &GeneratorCard,
     stem: &Path,
 ) -> Result<(), LearnError> {
-    let (weights, json) = record_paths(stem);
-    model
-        .net
-        .clone()
-        .save_file(&weights)
-        .map_err(|e| crate::records::record_error(&weights.display().to_string(), e))?;
-    std::fs::write(&json, serde_json::to_string_pretty(card)?)?;
-    Ok(())
+    crate::records::write_record(&model.net, card, stem)
 }
 
 /// Checks a card's kind and (with `expected`) its configuration; `path` names it in errors.

@@ -191,11 +191,11 @@ fn prepare(
 
 /// Mean squared position error (cell units) of `pred` `[B, G, 2k]` against the targets, over
 /// the real (not padded) steps.
-fn l2_loss(pred: Tensor<3>, p: &Prepared, device: &Device) -> Tensor<1> {
+fn l2_loss(pred: Tensor<3>, target: Vec<f32>, weight: Vec<f32>, device: &Device) -> Tensor<1> {
     let shape = pred.dims();
-    let target = Tensor::<3>::from_data(TensorData::new(p.target.clone(), shape), device);
-    let weight = Tensor::<3>::from_data(TensorData::new(p.weight.clone(), shape), device);
-    let n = p.weight.iter().sum::<f32>().max(1.0) / 2.0;
+    let n = weight.iter().sum::<f32>().max(1.0) / 2.0;
+    let target = Tensor::<3>::from_data(TensorData::new(target, shape), device);
+    let weight = Tensor::<3>::from_data(TensorData::new(weight, shape), device);
     ((pred - target).powi_scalar(2) * weight).sum() / f64::from(n)
 }
 
@@ -257,18 +257,17 @@ pub fn minibatch_loss(
             }
         }
     }
-    let p = prepare(maps, samples, &fed, cfg);
+    let Prepared {
+        feats,
+        pe,
+        target,
+        weight,
+        g,
+    } = prepare(maps, samples, &fed, cfg);
     let ctx = context_batch(&items, cfg, device);
-    let (f, e) = traj_tensors(
-        p.feats.clone(),
-        p.pe.clone(),
-        samples.len(),
-        p.g,
-        cfg,
-        device,
-    );
+    let (f, e) = traj_tensors(feats, pe, samples.len(), g, cfg, device);
     let pred = net.forward(&ctx, f, e);
-    l2_loss(pred, &p, device)
+    l2_loss(pred, target, weight, device)
 }
 
 /// Closed-loop quality of generated trajectories against hindsight samples.

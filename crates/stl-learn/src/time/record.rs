@@ -32,17 +32,7 @@ pub fn record_paths(stem: &Path) -> (PathBuf, PathBuf) {
 
 /// Writes the weights and the card.
 pub fn save_time_model(model: &TimeModel, card: &ModelCard, stem: &Path) -> Result<(), LearnError> {
-    let (weights, json) = record_paths(stem);
-    model
-        .net
-        .clone()
-        .save_file(&weights)
-        .map_err(|e| LearnError::Record {
-            path: weights.display().to_string(),
-            reason: e.to_string(),
-        })?;
-    std::fs::write(&json, serde_json::to_string_pretty(card)?)?;
-    Ok(())
+    crate::records::write_record(&model.net, card, stem)
 }
 
 /// Loads a record; with `expected`, its configuration must match.

@@ -42,17 +42,8 @@ pub struct PlanArgs {
     /// Transformer, no fallback) or `transformer-bfs` (BFS times, Transformer, no fallback).
     #[arg(long, default_value = DEFAULT_PIPELINE)]
     pipeline: String,
-    /// Learned time predictor record (STEM of STEM.bpk/.json) replacing the pipeline's
-    /// travel-time estimates.
-    #[arg(long)]
-    time_model: Option<PathBuf>,
-    /// Generator record (STEM) replacing the pipeline's Transformer.
-    #[arg(long)]
-    generator_model: Option<PathBuf>,
-    /// Margin (m) the Transformer's trajectory must keep when the fallback stands behind it
-    /// (robustness above it, that far from obstacles); default 1.
-    #[arg(long)]
-    margin: Option<f64>,
+    #[command(flatten)]
+    models: ModelArgs,
     /// Branches tried before giving up.
     #[arg(long, default_value_t = 3)]
     budget: usize,
@@ -65,6 +56,22 @@ pub struct PlanArgs {
     /// Print the whole plan and execution as JSON instead of text.
     #[arg(long)]
     json: bool,
+}
+
+/// The records and margin that `plan` and `bench` take beside `--pipeline`.
+#[derive(Args)]
+pub struct ModelArgs {
+    /// Learned time predictor record (STEM of STEM.bpk/.json) replacing the pipeline's
+    /// travel-time estimates.
+    #[arg(long)]
+    time_model: Option<PathBuf>,
+    /// Generator record (STEM) replacing the pipeline's Transformer.
+    #[arg(long)]
+    generator_model: Option<PathBuf>,
+    /// Margin (m) the Transformer's trajectory must keep when the fallback stands behind it
+    /// (robustness above it, that far from obstacles); default 1.
+    #[arg(long)]
+    margin: Option<f64>,
 }
 
 /// What `--json` prints.
@@ -88,10 +95,10 @@ const DEFAULT_PIPELINE: &str = "plain";
 #[cfg(feature = "learned")]
 pub(crate) fn pipeline(
     name: &str,
-    time_model: Option<&std::path::Path>,
-    generator_model: Option<&std::path::Path>,
-    primary_margin: Option<f64>,
+    models: &ModelArgs,
 ) -> Result<stl_zero::bench::Pipeline, ZeroError> {
+    let time_model = models.time_model.as_deref();
+    let generator_model = models.generator_model.as_deref();
     use std::sync::Arc;
     use stl_zero::bench::{Pipeline, SharedGenerator};
     use stl_zero::planner::{GeometricGenerator, LearnedGenerator, LearnedTravelTime};
@@ -116,7 +123,9 @@ pub(crate) fn pipeline(
         })
     };
     let geometric: SharedGenerator = Arc::new(GeometricGenerator::default());
-    let margin = primary_margin.unwrap_or(stl_zero::planner::DEFAULT_PRIMARY_MARGIN);
+    let margin = models
+        .margin
+        .unwrap_or(stl_zero::planner::DEFAULT_PRIMARY_MARGIN);
     Ok(match name {
         "plain" => Pipeline {
             name: "plain".into(),
@@ -166,9 +175,7 @@ pub(crate) fn pipeline(
 #[cfg(not(feature = "learned"))]
 pub(crate) fn pipeline(
     name: &str,
-    time_model: Option<&std::path::Path>,
-    generator_model: Option<&std::path::Path>,
-    _primary_margin: Option<f64>,
+    models: &ModelArgs,
 ) -> Result<stl_zero::bench::Pipeline, ZeroError> {
     let learned = ["learned", "learned-bfs", "transformer", "transformer-bfs"];
     if name != "plain" && !learned.contains(&name) {
@@ -176,7 +183,7 @@ pub(crate) fn pipeline(
             "unknown pipeline `{name}` (expected plain, learned, learned-bfs, transformer or transformer-bfs)"
         )));
     }
-    if name != "plain" || time_model.is_some() || generator_model.is_some() {
+    if name != "plain" || models.time_model.is_some() || models.generator_model.is_some() {
         return Err(ZeroError::Usage(
             "this build has no learned models (feature `learned`)".into(),
         ));
@@ -209,14 +216,9 @@ pub fn run(args: PlanArgs) -> Result<(), ZeroError> {
             args.selector
         ))
     })?;
-    let planner = pipeline(
-        &args.pipeline,
-        args.time_model.as_deref(),
-        args.generator_model.as_deref(),
-        args.margin,
-    )?
-    .planner(kind_sel.build(args.seed))
-    .with_budget(args.budget);
+    let planner = pipeline(&args.pipeline, &args.models)?
+        .planner(kind_sel.build(args.seed))
+        .with_budget(args.budget);
     let formula = stl_core::parse(&args.formula)?;
     let plan = planner.plan_text(&maze, start, &args.formula)?;
     let exec: Execution = planner.execute(&plan, &maze, &formula, Vehicle::new(kind))?;

@@ -90,16 +90,8 @@ pub struct BenchArgs {
     /// `transformer-bfs` (BFS times, Transformer, no fallback).
     #[arg(long, default_value = "plain")]
     pipeline: String,
-    /// Learned time predictor record (STEM) replacing the pipeline's travel-time estimates.
-    #[arg(long)]
-    time_model: Option<PathBuf>,
-    /// Generator record (STEM) replacing the pipeline's Transformer.
-    #[arg(long)]
-    generator_model: Option<PathBuf>,
-    /// Margin (m) the Transformer's trajectory must keep when the fallback stands behind it
-    /// (robustness above it, that far from obstacles); default 1.
-    #[arg(long)]
-    margin: Option<f64>,
+    #[command(flatten)]
+    models: super::plan::ModelArgs,
     /// Run only the first N tasks of each suite file (the templates cycle, so any N keeps the mix).
     #[arg(long)]
     tasks: Option<usize>,
@@ -152,12 +144,7 @@ pub fn run_bench(args: BenchArgs) -> Result<(), ZeroError> {
             pb.set_position(d);
         }
     };
-    let pipeline = super::plan::pipeline(
-        &args.pipeline,
-        args.time_model.as_deref(),
-        args.generator_model.as_deref(),
-        args.margin,
-    )?;
+    let pipeline = super::plan::pipeline(&args.pipeline, &args.models)?;
     let mut rows: Vec<BenchRow> = Vec::new();
     let mut all_results = Vec::new();
     for s in &suites {

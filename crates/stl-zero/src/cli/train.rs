@@ -151,7 +151,7 @@ pub fn run_train(cmd: TrainCommand) -> Result<(), ZeroError> {
         TrainCommand::Generator(a) => return run_train_generator(a),
     };
     let data = load_data(&a.data)?;
-    let dev = device(&a.device).map_err(|e| ZeroError::Usage(e.to_string()))?;
+    let dev = device(&a.device).map_err(usage)?;
     let cfg = TrainConfig {
         lambda: a.lambda,
         triangle: a.triangle,
@@ -164,7 +164,7 @@ pub fn run_train(cmd: TrainCommand) -> Result<(), ZeroError> {
         pb.set_position(p.step as u64);
         pb.set_message(format!("loss {:.2} val MAE {:.2}", p.loss, p.val_mae));
     })
-    .map_err(|e| ZeroError::Usage(e.to_string()))?;
+    .map_err(usage)?;
     pb.finish_and_clear();
     let command = format!(
         "stl-zero train time-predictor --data {} --out {} --device {} --lambda {} --triangle {} --steps {} --seed {}",
@@ -183,7 +183,7 @@ pub fn run_train(cmd: TrainCommand) -> Result<(), ZeroError> {
         report: Some(report.clone()),
         command: Some(command),
     };
-    save_time_model(&model, &card, &a.out).map_err(|e| ZeroError::Usage(e.to_string()))?;
+    save_time_model(&model, &card, &a.out).map_err(usage)?;
     println!(
         "{} steps in {:.1} s on {}; held-out maps: MAE {:.2} steps, relative error {:.3}, order accuracy {:.3} -> {}.bpk/.json",
         report.steps,
@@ -356,9 +356,8 @@ pub fn run_eval(cmd: EvalCommand) -> Result<(), ZeroError> {
         EvalCommand::Generator(a) => return run_eval_generator(a),
     };
     let data = load_data(&a.data)?;
-    let dev = device(&a.device).map_err(|e| ZeroError::Usage(e.to_string()))?;
-    let (model, _) =
-        load_time_model(&a.model, None, &dev).map_err(|e| ZeroError::Usage(e.to_string()))?;
+    let dev = device(&a.device).map_err(usage)?;
+    let (model, _) = load_time_model(&a.model, None, &dev).map_err(usage)?;
     let samples = hindsight_samples(&data, a.per_trajectory, 80, a.seed);
     let mut sizes: Vec<usize> = data.maps.iter().map(|m| m.rows()).collect();
     sizes.sort_unstable();

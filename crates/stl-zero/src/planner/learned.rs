@@ -59,9 +59,9 @@ impl TravelTime for LearnedTravelTime {
 
     fn estimate(&self, maze: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<f64>> {
         // Unreachable pairs stay unreachable: the model is asked only about the others.
-        let reachable: Vec<bool> = pairs
+        let reachable: Vec<bool> = super::seams::bfs_path_lengths(maze, pairs)
             .iter()
-            .map(|(a, b)| super::seams::bfs_path_length(maze, *a, *b).is_some())
+            .map(Option::is_some)
             .collect();
         let asked: Vec<([f64; 2], [f64; 2])> = pairs
             .iter()

@@ -23,7 +23,7 @@ use thiserror::Error;
 pub use schedule::{Schedule, ScheduledTask, TravelOverrides, schedule};
 pub use seams::{
     AvoidWindow, BfsTravelTime, Generated, GenerationRequest, GeometricGenerator,
-    TrajectoryGenerator, TravelTime, Visit, bfs_path_length,
+    TrajectoryGenerator, TravelTime, Visit, bfs_path_length, bfs_path_lengths,
 };
 
 /// Why planning failed.

@@ -36,15 +36,27 @@ pub struct BfsTravelTime {
 
 /// The BFS cell path's length in metres from `from` to `to` through cell centres.
 pub fn bfs_path_length(maze: &Maze, from: [f64; 2], to: [f64; 2]) -> Option<f64> {
-    let (a, b) = (maze.cell_of(from)?, maze.cell_of(to)?);
-    let reach = maze.bfs(a).ok()?;
-    let d = reach.distance(b)? as f64;
-    let (ca, cb) = (maze.centre_of(a), maze.centre_of(b));
-    let off = |p: [f64; 2], c: [f64; 2]| (p[0] - c[0]).hypot(p[1] - c[1]);
-    if a == b {
-        return Some(off(from, to));
-    }
-    Some(d * maze.cell_size() + off(from, ca) + off(to, cb))
+    bfs_path_lengths(maze, &[(from, to)])[0]
+}
+
+/// [`bfs_path_length`] of every pair, with one BFS per distinct start cell.
+pub fn bfs_path_lengths(maze: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<f64>> {
+    let mut searches: std::collections::HashMap<Cell, Option<stl_maze::Reachability>> =
+        std::collections::HashMap::new();
+    pairs
+        .iter()
+        .map(|&(from, to)| {
+            let (a, b) = (maze.cell_of(from)?, maze.cell_of(to)?);
+            let reach = searches.entry(a).or_insert_with(|| maze.bfs(a).ok());
+            let d = reach.as_ref()?.distance(b)? as f64;
+            let (ca, cb) = (maze.centre_of(a), maze.centre_of(b));
+            let off = |p: [f64; 2], c: [f64; 2]| (p[0] - c[0]).hypot(p[1] - c[1]);
+            if a == b {
+                return Some(off(from, to));
+            }
+            Some(d * maze.cell_size() + off(from, ca) + off(to, cb))
+        })
+        .collect()
 }
 
 impl TravelTime for BfsTravelTime {
@@ -54,10 +66,10 @@ impl TravelTime for BfsTravelTime {
 
     fn estimate(&self, maze: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<f64>> {
         let p = &self.profile;
-        pairs
-            .iter()
-            .map(|(from, to)| {
-                let len = bfs_path_length(maze, *from, *to)?;
+        bfs_path_lengths(maze, pairs)
+            .into_iter()
+            .map(|len| {
+                let len = len?;
                 if len < 1e-9 {
                     return Some(0.0);
                 }
