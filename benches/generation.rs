@@ -6,12 +6,13 @@
 //! `cargo bench --profile dev --workspace --bench generation`.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use stl_learn::{GenTask, GeneratorConfig, GeneratorModel, Subtask, SubtaskKind, device};
+use stl_learn::generator::{SubTask, SubTaskKind};
+use stl_learn::{GenTask, GeneratorConfig, GeneratorModel, device};
 use stl_maze::{Cell, CellRect, Maze, perfect_maze};
 
 fn task(maze: &Maze) -> GenTask {
     let free: Vec<Cell> = maze.free_cells().collect();
-    let sub = |kind, c: Cell, window: (usize, usize)| Subtask {
+    let sub = |kind, c: Cell, window: (usize, usize)| SubTask {
         kind,
         rect: CellRect::single(c),
         target: maze.centre_of(c),
@@ -21,9 +22,9 @@ fn task(maze: &Maze) -> GenTask {
     let mut t = GenTask {
         start: maze.centre_of(free[0]),
         subtasks: vec![
-            sub(SubtaskKind::Reach, free[free.len() / 3], (40, 40)),
-            sub(SubtaskKind::Stay, free[free.len() / 2], (80, 96)),
-            sub(SubtaskKind::Reach, free[free.len() - 1], (128, 128)),
+            sub(SubTaskKind::Reach, free[free.len() / 3], (40, 40)),
+            sub(SubTaskKind::Stay, free[free.len() / 2], (80, 96)),
+            sub(SubTaskKind::Reach, free[free.len() - 1], (128, 128)),
         ],
         steps: 128,
     };

@@ -1,20 +1,21 @@
 //! Planning time on a fixed set of suite-like tasks, one per template and map size: the plain
-//! planner (heuristic selection, BFS travel times, geometric generator) and, with the `learned`
-//! feature, the default planner (time predictor, Transformer with four candidates, geometric
-//! fallback).
+//! planner (heuristic selection, BFS travel times, geometric generator) and, where `stl-plan`
+//! has its `learned` feature, the paper's pipeline (time predictor, Transformer with four
+//! candidates, geometric fallback).
 //!
-//! Run: `cargo bench -p stl-zero --no-default-features --bench planning` (plain only, release),
-//! or `cargo bench --profile dev --workspace --bench planning` (both; burn is not rebuilt).
+//! Run: `cargo bench -p stl-bench --bench planning` (plain only, release, no burn), or
+//! `cargo bench --profile dev --workspace --bench planning` (both; burn is not rebuilt).
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use stl_bench::suite::generate_suite;
 use stl_maze::MapPreset;
-use stl_zero::Planner;
-use stl_zero::suite::generate_suite;
+use stl_plan::{Pipeline, Planner};
 
 fn bench(c: &mut Criterion) {
     let mut planners = vec![("plain", Planner::plain())];
-    if cfg!(feature = "learned") {
-        planners.push(("learned", Planner::default()));
+    // Where `stl-plan` has its `learned` feature (any workspace build with the command line).
+    if let Ok(paper) = Planner::for_pipeline(Pipeline::Learned) {
+        planners.push(("learned", paper));
     }
     for (name, planner) in &planners {
         bench_planner(c, name, planner);

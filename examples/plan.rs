@@ -1,37 +1,59 @@
-//! Plan on the shipped 9x9 map through the library API (the default planner: the paper's
-//! pipeline with the committed time predictor and Transformer), execute under both motion
-//! models and write a picture of each: `cargo run -p stl-zero --example plan`.
+//! Plan on the shipped 9x9 map through the `stl-zero` facade alone: the paper's pipeline (with
+//! the `learned` feature, the default) or the plain one, executed under both built-in motion
+//! models. Run: `cargo run --example plan`.
 
-use stl_dynamics::{ModelKind, Vehicle};
-use stl_zero::svg::render_svg;
-use stl_zero::{Planner, load_map};
+use stl_zero::{AttemptOutcome, DynamicsKind, Maze, Pipeline, Planner, Vehicle};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let maze = load_map(&root.join("examples/data/maze9.txt"), 12.0)?;
+    let map = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/data/maze9.txt");
+    let maze = Maze::from_text(&std::fs::read_to_string(map)?, 12.0)?;
     let text = "F[0,80] (in(A) | in(B)) & F[60,200] in(C) & G[0,200] !in(D)";
-    let formula = stl_core::parse(text)?;
-    let planner = Planner::default();
-    let plan = planner.plan(&maze, [66.0, 54.0], &formula)?;
-    println!("selected branch: {}", plan.branch);
+    let planner = Planner::for_pipeline(Pipeline::default())?;
+    let plan = planner.plan_text(&maze, [66.0, 54.0], text)?;
+    println!("pipeline:  {}", Pipeline::default());
+    println!("branch:    {}", plan.branch);
     println!(
-        "travel times: {}, trajectory from the {} generator",
-        plan.components[1], plan.components[2]
+        "schedule:  {}",
+        plan.schedule
+            .visits
+            .iter()
+            .map(|v| format!("{} by step {}", v.region, v.arrive_by))
+            .collect::<Vec<_>>()
+            .join(", ")
     );
-    print!("{}", plan.ranking);
-    for kind in ModelKind::ALL {
-        let exec = planner.execute(&plan, &maze, &formula, Vehicle::new(kind))?;
-        let out = std::env::temp_dir().join(format!("stl-zero-plan-{}.svg", kind.short()));
-        std::fs::write(
-            &out,
-            render_svg(&maze, Some(&plan), Some(&exec), &plan.branch),
-        )?;
+    println!(
+        "parts:     travel times {}{}, trajectory from the {} generator{}",
+        plan.parts.travel,
+        if plan.parts.travel_fallback {
+            " (fallback)"
+        } else {
+            ""
+        },
+        plan.parts.generator,
+        if plan.parts.generator_fallback {
+            " (fallback)"
+        } else {
+            ""
+        },
+    );
+    for a in &plan.attempts {
+        if let AttemptOutcome::Rejected { rejections } = &a.outcome {
+            println!(
+                "rejected:  {} ({} generators failed)",
+                a.branch,
+                rejections.len()
+            );
+        }
+    }
+    print!("{}", plan.ranking.explain());
+    for kind in DynamicsKind::ALL {
+        let run = planner.execute(&plan, &maze, &Vehicle::new(kind))?;
         println!(
-            "{}: executed robustness {:.3}, success {} -> {}",
-            kind.short(),
-            exec.executed_robustness,
-            exec.success,
-            out.display()
+            "{:>3}: executed robustness {:.3}, collision-free {}, success {}",
+            run.robot,
+            run.executed_robustness,
+            run.collision_free(),
+            run.success
         );
     }
     Ok(())

@@ -26,7 +26,7 @@ use crate::error::BranchError;
 /// What a sub-task asks of its region.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum TaskKind {
+pub enum SubTaskKind {
     /// Be in the region at some step of the window.
     Reach,
     /// Be in the region at every step of the window.
@@ -63,7 +63,7 @@ pub struct SubTask {
     /// Position in [`Decomposition::tasks`].
     pub id: usize,
     /// What to do.
-    pub kind: TaskKind,
+    pub kind: SubTaskKind,
     /// The target region.
     pub region: String,
     /// Absolute time window (for a sequence step: every time it can take).
@@ -76,7 +76,7 @@ impl SubTask {
     /// The regions this sub-task names: its target and, for until, the hold region.
     pub fn regions(&self) -> Vec<&str> {
         match &self.kind {
-            TaskKind::Until { hold, .. } => vec![self.region.as_str(), hold.as_str()],
+            SubTaskKind::Until { hold, .. } => vec![self.region.as_str(), hold.as_str()],
             _ => vec![self.region.as_str()],
         }
     }
@@ -122,17 +122,19 @@ impl Decomposition {
         let i = t.local_interval();
         let target = Formula::inside(t.region.clone());
         match &t.kind {
-            TaskKind::Reach => {
+            SubTaskKind::Reach => {
                 let body = Formula::conjunction(
                     std::iter::once(target)
                         .chain(self.children(t.id).map(|c| self.task_formula(c))),
                 );
                 Formula::eventually(i, body)
             }
-            TaskKind::Stay => Formula::always(i, target),
-            TaskKind::ReachStay { stay } => Formula::eventually(i, Formula::always(*stay, target)),
-            TaskKind::Avoid => Formula::always(i, Formula::outside(t.region.clone())),
-            TaskKind::Until { hold, inside } => {
+            SubTaskKind::Stay => Formula::always(i, target),
+            SubTaskKind::ReachStay { stay } => {
+                Formula::eventually(i, Formula::always(*stay, target))
+            }
+            SubTaskKind::Avoid => Formula::always(i, Formula::outside(t.region.clone())),
+            SubTaskKind::Until { hold, inside } => {
                 let lhs = if *inside {
                     Formula::inside(hold.clone())
                 } else {
@@ -148,7 +150,7 @@ impl Decomposition {
         self.tasks
             .iter()
             .map(|t| match &t.kind {
-                TaskKind::ReachStay { stay } => t.window.end() + stay.end(),
+                SubTaskKind::ReachStay { stay } => t.window.end() + stay.end(),
                 _ => t.window.end(),
             })
             .max()
@@ -159,13 +161,13 @@ impl Decomposition {
 /// Decomposes a disjunction-free branch (PNF) into sub-tasks.
 ///
 /// ```
-/// use stl_branch::{TaskKind, decompose};
+/// use stl_branch::{SubTaskKind, decompose};
 /// use stl_core::parse;
 /// let d = decompose(&parse("F[0,10] (in(A) & F[5,8] in(B)) & G[0,30] out(C)").unwrap()).unwrap();
 /// assert_eq!(d.tasks.len(), 3);
 /// assert_eq!(d.tasks[1].region, "B");
 /// assert_eq!((d.tasks[1].window.start(), d.tasks[1].window.end()), (5, 18));
-/// assert_eq!(d.tasks[2].kind, TaskKind::Avoid);
+/// assert_eq!(d.tasks[2].kind, SubTaskKind::Avoid);
 /// ```
 pub fn decompose(branch: &Formula) -> Result<Decomposition, BranchError> {
     let mut d = Decomposition::default();
@@ -212,7 +214,13 @@ fn absolute(i: Interval, parent: Parent) -> (Interval, Option<After>) {
     }
 }
 
-fn push(d: &mut Decomposition, kind: TaskKind, region: &str, i: Interval, parent: Parent) -> usize {
+fn push(
+    d: &mut Decomposition,
+    kind: SubTaskKind,
+    region: &str,
+    i: Interval,
+    parent: Parent,
+) -> usize {
     let (window, after) = absolute(i, parent);
     let id = d.tasks.len();
     d.tasks.push(SubTask {
@@ -253,9 +261,9 @@ fn task(f: &Formula, parent: Parent, d: &mut Decomposition) -> Result<(), Branch
         }
         Formula::Atom(Atom::Region(r)) => {
             let kind = if r.inside {
-                TaskKind::Stay
+                SubTaskKind::Stay
             } else {
-                TaskKind::Avoid
+                SubTaskKind::Avoid
             };
             push(d, kind, &r.region, Interval::point(0), parent);
             Ok(())
@@ -272,9 +280,9 @@ fn task(f: &Formula, parent: Parent, d: &mut Decomposition) -> Result<(), Branch
             match &**body {
                 Formula::Atom(Atom::Region(r)) => {
                     let kind = if r.inside {
-                        TaskKind::Stay
+                        SubTaskKind::Stay
                     } else {
-                        TaskKind::Avoid
+                        SubTaskKind::Avoid
                     };
                     push(d, kind, &r.region, *i, parent);
                     Ok(())
@@ -296,11 +304,11 @@ fn task(f: &Formula, parent: Parent, d: &mut Decomposition) -> Result<(), Branch
                 .ok_or_else(|| unsupported(f, "the right side of an until must be in(R)"))?;
             match &**l {
                 Formula::True => {
-                    push(d, TaskKind::Reach, &target.region, *i, parent);
+                    push(d, SubTaskKind::Reach, &target.region, *i, parent);
                     Ok(())
                 }
                 Formula::Atom(Atom::Region(h)) => {
-                    let kind = TaskKind::Until {
+                    let kind = SubTaskKind::Until {
                         hold: h.region.clone(),
                         inside: h.inside,
                     };
@@ -332,12 +340,12 @@ fn eventually(
     if let [only] = parts.as_slice() {
         match only {
             Formula::Atom(Atom::Region(r)) if r.inside => {
-                push(d, TaskKind::Reach, &r.region, i, parent);
+                push(d, SubTaskKind::Reach, &r.region, i, parent);
                 return Ok(());
             }
             Formula::Always(j, inner) => {
                 if let Some(r) = region_atom(inner).filter(|r| r.inside) {
-                    push(d, TaskKind::ReachStay { stay: *j }, &r.region, i, parent);
+                    push(d, SubTaskKind::ReachStay { stay: *j }, &r.region, i, parent);
                     return Ok(());
                 }
             }
@@ -365,7 +373,7 @@ fn eventually(
     let region = region_atom(parts[anchor])
         .map(|r| r.region.clone())
         .unwrap_or_default();
-    let id = push(d, TaskKind::Reach, &region, i, parent);
+    let id = push(d, SubTaskKind::Reach, &region, i, parent);
     let window = d.tasks[id].window;
     for (k, p) in parts.iter().enumerate() {
         if k != anchor {

@@ -34,10 +34,11 @@ mod error;
 mod score;
 mod select;
 
-pub use decompose::{After, Decomposition, SubTask, TaskKind, decompose};
+pub use decompose::{After, Decomposition, SubTask, SubTaskKind, decompose};
 pub use dnf::{Branch, Dnf, branch_count, conjuncts, dnf, flatten};
 pub use error::BranchError;
 pub use score::{BranchScore, HeuristicWeights, required_regions, score_branch, time_gaps};
 pub use select::{
-    BranchSelector, HeuristicSelector, RandomSelector, RankedBranch, Ranking, SelectionContext,
+    BranchSelector, HeuristicSelector, RandomSelector, RankedBranch, Ranking, RuleOut,
+    SelectionContext,
 };

@@ -27,7 +27,19 @@ pub struct Ranking {
     /// Candidates, best first.
     pub order: Vec<RankedBranch>,
     /// Branches ruled out, with the reason.
-    pub ruled_out: Vec<(RankedBranch, String)>,
+    pub ruled_out: Vec<(RankedBranch, RuleOut)>,
+}
+
+/// Why a selector ruled a branch out before any planning.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize, thiserror::Error)]
+#[serde(rename_all = "snake_case")]
+pub enum RuleOut {
+    /// The branch needs regions that the BFS from the start never reaches.
+    #[error("unreachable: {}", regions.join(", "))]
+    Unreachable {
+        /// The unreachable regions, as the score lists them.
+        regions: Vec<String>,
+    },
 }
 
 impl Ranking {
@@ -121,10 +133,17 @@ impl BranchSelector for HeuristicSelector {
     fn rank(&self, branches: &[Branch], ctx: SelectionContext<'_>) -> Result<Ranking, BranchError> {
         let all = scored(branches, ctx, &self.weights)?;
         let (mut order, out): (Vec<_>, Vec<_>) = all.into_iter().partition(|r| r.score.feasible());
-        let ruled_out: Vec<(RankedBranch, String)> = out
+        let ruled_out: Vec<(RankedBranch, RuleOut)> = out
             .into_iter()
             .map(|r| {
-                let why = format!("unreachable: {}", r.score.unreachable().join(", "));
+                let why = RuleOut::Unreachable {
+                    regions: r
+                        .score
+                        .unreachable()
+                        .into_iter()
+                        .map(String::from)
+                        .collect(),
+                };
                 (r, why)
             })
             .collect();

@@ -1,7 +1,7 @@
 use proptest::prelude::*;
 use stl_branch::{
     BranchError, BranchSelector, HeuristicSelector, HeuristicWeights, RandomSelector,
-    SelectionContext, TaskKind, branch_count, decompose, dnf, flatten, score_branch, time_gaps,
+    SelectionContext, SubTaskKind, branch_count, decompose, dnf, flatten, score_branch, time_gaps,
 };
 use stl_core::strategies::{
     CheckConfig, FormulaConfig, Operators, check_equivalent, default_regions, formula,
@@ -282,19 +282,19 @@ fn decomposition_of_the_templates() {
     assert_eq!(d.tasks.len(), 3);
     assert_eq!(
         d.tasks[0].kind,
-        TaskKind::ReachStay {
+        SubTaskKind::ReachStay {
             stay: Interval::new(0, 4).unwrap()
         }
     );
     assert_eq!(
         d.tasks[1].kind,
-        TaskKind::Until {
+        SubTaskKind::Until {
             hold: "B".into(),
             inside: false
         }
     );
     assert_eq!(d.tasks[1].regions(), vec!["C", "B"]);
-    assert_eq!(d.tasks[2].kind, TaskKind::Avoid);
+    assert_eq!(d.tasks[2].kind, SubTaskKind::Avoid);
     assert_eq!(d.constraints, vec![parse("G[0,30] speed < 2").unwrap()]);
     assert_eq!(d.horizon(), 30);
 

@@ -11,7 +11,7 @@ use stl_maze::{Cell, Maze, perfect_maze, random_obstacles};
 
 use crate::error::DynamicsError;
 use crate::reference::{SpeedProfile, follow_polyline};
-use crate::rollout::{ModelKind, Vehicle};
+use crate::rollout::{DynamicsKind, Vehicle};
 
 /// What to generate.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -25,7 +25,7 @@ pub struct DatasetConfig {
     /// Goals visited by one trajectory, at least 1.
     pub goals_per_trajectory: usize,
     /// Models that execute the trajectories, in turn.
-    pub models: Vec<ModelKind>,
+    pub models: Vec<DynamicsKind>,
     /// Cell size in metres.
     pub cell_size: f64,
     /// Share of braided mazes; the rest are random-obstacle maps.
@@ -45,7 +45,7 @@ impl Default for DatasetConfig {
             maps: 200,
             trajectories_per_map: 8,
             goals_per_trajectory: 3,
-            models: ModelKind::ALL.to_vec(),
+            models: DynamicsKind::ALL.to_vec(),
             cell_size: 12.0,
             maze_share: 0.75,
             jitter: 0.2,
@@ -61,7 +61,7 @@ pub struct Trajectory {
     /// Index of its map.
     pub map: u32,
     /// The model that executed it.
-    pub model: ModelKind,
+    pub model: DynamicsKind,
     /// Executed positions, one per step.
     pub positions: Vec<[f32; 2]>,
 }

@@ -11,11 +11,11 @@
 //!   [`DatasetReader`]).
 //!
 //! ```
-//! use stl_dynamics::{ModelKind, SpeedProfile, Vehicle, follow_polyline};
+//! use stl_dynamics::{DynamicsKind, SpeedProfile, Vehicle, follow_polyline};
 //! use stl_maze::Maze;
 //! let maze = Maze::from_text("...\n.#.\n...", 12.0).unwrap();
 //! let reference = follow_polyline(&[[6.0, 6.0], [30.0, 6.0], [30.0, 30.0]], &SpeedProfile::default());
-//! for kind in ModelKind::ALL {
+//! for kind in DynamicsKind::ALL {
 //!     let run = Vehicle::new(kind).execute(&reference, Some(&maze)).unwrap();
 //!     assert!(run.collision.is_none());
 //! }
@@ -39,5 +39,5 @@ pub use error::DynamicsError;
 pub use format::{DatasetReader, FORMAT_VERSION, MAGIC, Record, read_dataset, write_dataset};
 pub use model::{DoubleIntegrator, Dynamics, Unicycle, wrap_angle};
 pub use reference::{SpeedProfile, follow_polyline};
-pub use rollout::{Collision, ModelKind, Rollout, Vehicle, rollout};
-pub use track::{KanayamaTracker, PdTracker, Tracker};
+pub use rollout::{Collision, DynamicsKind, Rollout, Vehicle, rollout};
+pub use track::{KanayamaTracker, PdTracker, Tracker, initial_heading};

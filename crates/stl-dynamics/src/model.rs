@@ -4,33 +4,34 @@
 use nalgebra::{Vector2, Vector4};
 use serde::{Deserialize, Serialize};
 
-/// A discrete-time motion model with a planar position.
+/// A discrete-time motion model with a planar position. The state and input are the model's
+/// own types, so a user's robot (a bicycle model, a vehicle with actuator lag) implements this
+/// trait, pairs it with a [`crate::Tracker`] and runs through [`crate::rollout`] like the
+/// built-in models.
 pub trait Dynamics {
-    /// Size of the state vector.
-    const STATE_DIM: usize;
-    /// Size of the input vector.
-    const INPUT_DIM: usize;
+    /// The state (the built-in models use `Vector4<f64>`).
+    type State: Clone;
+    /// The input (the built-in models use `Vector2<f64>`).
+    type Input: Clone;
 
     /// Seconds per step.
     fn dt(&self) -> f64;
 
     /// The input actually applied for `u` in state `x`: `u` saturated to the input bounds, and
     /// further so that the next state keeps its speed bound.
-    fn saturate(&self, x: &Vector4<f64>, u: &Vector2<f64>) -> Vector2<f64>;
+    fn saturate(&self, x: &Self::State, u: &Self::Input) -> Self::Input;
 
     /// One step with the saturated input.
-    fn step(&self, x: &Vector4<f64>, u: &Vector2<f64>) -> Vector4<f64>;
+    fn step(&self, x: &Self::State, u: &Self::Input) -> Self::State;
 
     /// The planar position of a state.
-    fn position(&self, x: &Vector4<f64>) -> [f64; 2] {
-        [x[0], x[1]]
-    }
+    fn position(&self, x: &Self::State) -> [f64; 2];
 
     /// A state at rest at `p`, facing `heading` (ignored where the model has none).
-    fn rest_state(&self, p: [f64; 2], heading: f64) -> Vector4<f64>;
+    fn rest_state(&self, p: [f64; 2], heading: f64) -> Self::State;
 
     /// The state's speed.
-    fn speed(&self, x: &Vector4<f64>) -> f64;
+    fn speed(&self, x: &Self::State) -> f64;
 }
 
 /// Planar double integrator: state `(px, py, vx, vy)`, input acceleration `(ax, ay)`.
@@ -70,8 +71,8 @@ impl Default for DoubleIntegrator {
 }
 
 impl Dynamics for DoubleIntegrator {
-    const STATE_DIM: usize = 4;
-    const INPUT_DIM: usize = 2;
+    type State = Vector4<f64>;
+    type Input = Vector2<f64>;
 
     fn dt(&self) -> f64 {
         self.dt
@@ -119,6 +120,10 @@ impl Dynamics for DoubleIntegrator {
             x[2] + a[0] * dt,
             x[3] + a[1] * dt,
         )
+    }
+
+    fn position(&self, x: &Vector4<f64>) -> [f64; 2] {
+        [x[0], x[1]]
     }
 
     fn rest_state(&self, p: [f64; 2], _heading: f64) -> Vector4<f64> {
@@ -169,8 +174,8 @@ impl Default for Unicycle {
 }
 
 impl Dynamics for Unicycle {
-    const STATE_DIM: usize = 4;
-    const INPUT_DIM: usize = 2;
+    type State = Vector4<f64>;
+    type Input = Vector2<f64>;
 
     fn dt(&self) -> f64 {
         self.dt
@@ -203,6 +208,10 @@ impl Dynamics for Unicycle {
             )
         };
         Vector4::new(px, py, wrap_angle(th2), v)
+    }
+
+    fn position(&self, x: &Vector4<f64>) -> [f64; 2] {
+        [x[0], x[1]]
     }
 
     fn rest_state(&self, p: [f64; 2], heading: f64) -> Vector4<f64> {

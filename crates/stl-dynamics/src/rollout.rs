@@ -17,26 +17,29 @@ pub struct Collision {
     pub position: [f64; 2],
 }
 
-/// An executed trajectory: one state per reference point, one input per step.
+/// An executed trajectory: one state and position per reference point, one input per step.
+/// `S` and `U` are the model's state and input types ([`Dynamics::State`], [`Dynamics::Input`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Rollout {
+pub struct Rollout<S = Vector4<f64>, U = Vector2<f64>> {
     /// States `x_0 ..= x_T`.
-    pub states: Vec<[f64; 4]>,
+    pub states: Vec<S>,
     /// Applied (saturated) inputs `u_0 .. u_{T-1}`.
-    pub inputs: Vec<[f64; 2]>,
+    pub inputs: Vec<U>,
+    /// The planar position of each state.
+    pub positions: Vec<[f64; 2]>,
     /// The first collision, when a map was given and the trajectory hits it.
     pub collision: Option<Collision>,
 }
 
-impl Rollout {
+impl<S, U> Rollout<S, U> {
     /// The planar positions.
     pub fn positions(&self) -> Vec<[f64; 2]> {
-        self.states.iter().map(|s| [s[0], s[1]]).collect()
+        self.positions.clone()
     }
 
     /// Largest distance between the executed and the reference position at the same step.
     pub fn max_tracking_error(&self, reference: &[[f64; 2]]) -> f64 {
-        self.states
+        self.positions
             .iter()
             .zip(reference)
             .map(|(s, r)| (s[0] - r[0]).hypot(s[1] - r[1]))
@@ -63,15 +66,17 @@ fn check_reference(reference: &[[f64; 2]]) -> Result<(), DynamicsError> {
 pub fn rollout<D: Dynamics, T: Tracker<D>>(
     model: &D,
     tracker: &T,
-    x0: Vector4<f64>,
+    x0: D::State,
     reference: &[[f64; 2]],
     maze: Option<&Maze>,
-) -> Result<Rollout, DynamicsError> {
+) -> Result<Rollout<D::State, D::Input>, DynamicsError> {
     check_reference(reference)?;
     let mut states = Vec::with_capacity(reference.len());
+    let mut positions = Vec::with_capacity(reference.len());
     let mut inputs = Vec::with_capacity(reference.len().saturating_sub(1));
     let mut x = x0;
-    states.push([x[0], x[1], x[2], x[3]]);
+    positions.push(model.position(&x));
+    states.push(x.clone());
     let mut collision = maze.and_then(|m| {
         (!m.is_free_point(model.position(&x))).then_some(Collision {
             step: 0,
@@ -79,7 +84,7 @@ pub fn rollout<D: Dynamics, T: Tracker<D>>(
         })
     });
     for t in 0..reference.len() - 1 {
-        let u: Vector2<f64> = model.saturate(&x, &tracker.control(model, &x, reference, t));
+        let u = model.saturate(&x, &tracker.control(model, &x, reference, t));
         let next = model.step(&x, &u);
         if let (Some(m), None) = (maze, collision)
             && !m.segment_free(model.position(&x), model.position(&next))
@@ -89,36 +94,38 @@ pub fn rollout<D: Dynamics, T: Tracker<D>>(
                 position: model.position(&next),
             });
         }
-        inputs.push([u[0], u[1]]);
+        inputs.push(u);
         x = next;
-        states.push([x[0], x[1], x[2], x[3]]);
+        positions.push(model.position(&x));
+        states.push(x.clone());
     }
     Ok(Rollout {
         states,
         inputs,
+        positions,
         collision,
     })
 }
 
-/// Which motion model executes a plan.
+/// Which built-in motion model executes a plan.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum ModelKind {
+pub enum DynamicsKind {
     /// Double integrator with the PD tracker.
     DoubleIntegrator,
     /// Unicycle with Kanayama's tracker.
     Unicycle,
 }
 
-impl ModelKind {
+impl DynamicsKind {
     /// Both models.
-    pub const ALL: [ModelKind; 2] = [ModelKind::DoubleIntegrator, ModelKind::Unicycle];
+    pub const ALL: [DynamicsKind; 2] = [DynamicsKind::DoubleIntegrator, DynamicsKind::Unicycle];
 
     /// Short name: `di` or `uni`.
     pub fn short(self) -> &'static str {
         match self {
-            ModelKind::DoubleIntegrator => "di",
-            ModelKind::Unicycle => "uni",
+            DynamicsKind::DoubleIntegrator => "di",
+            DynamicsKind::Unicycle => "uni",
         }
     }
 }
@@ -135,31 +142,31 @@ pub enum Vehicle {
 
 impl Vehicle {
     /// The model of `kind` with default parameters and tracker gains.
-    pub fn new(kind: ModelKind) -> Self {
+    pub fn new(kind: DynamicsKind) -> Self {
         match kind {
-            ModelKind::DoubleIntegrator => {
+            DynamicsKind::DoubleIntegrator => {
                 Vehicle::DoubleIntegrator(DoubleIntegrator::default(), PdTracker::default())
             }
-            ModelKind::Unicycle => {
+            DynamicsKind::Unicycle => {
                 Vehicle::Unicycle(Unicycle::default(), KanayamaTracker::default())
             }
         }
     }
 
     /// Which model this is.
-    pub fn kind(&self) -> ModelKind {
+    pub fn kind(&self) -> DynamicsKind {
         match self {
-            Vehicle::DoubleIntegrator(..) => ModelKind::DoubleIntegrator,
-            Vehicle::Unicycle(..) => ModelKind::Unicycle,
+            Vehicle::DoubleIntegrator(..) => DynamicsKind::DoubleIntegrator,
+            Vehicle::Unicycle(..) => DynamicsKind::Unicycle,
         }
     }
 
     /// Executes `reference` from rest at its first point, facing its first move.
     ///
     /// ```
-    /// use stl_dynamics::{ModelKind, Vehicle};
+    /// use stl_dynamics::{DynamicsKind, Vehicle};
     /// let reference: Vec<[f64; 2]> = (0..30).map(|t| [6.0 + (t.min(20) as f64), 6.0]).collect();
-    /// let r = Vehicle::new(ModelKind::Unicycle).execute(&reference, None).unwrap();
+    /// let r = Vehicle::new(DynamicsKind::Unicycle).execute(&reference, None).unwrap();
     /// let end = r.positions()[29];
     /// assert!((end[0] - 26.0).abs() < 0.5 && (end[1] - 6.0).abs() < 0.5);
     /// ```

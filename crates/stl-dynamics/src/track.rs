@@ -9,13 +9,7 @@ use crate::model::{DoubleIntegrator, Dynamics, Unicycle, wrap_angle};
 /// A feedback law: the input at step `t` for state `x`, aiming at `reference[t + 1]`.
 pub trait Tracker<D: Dynamics> {
     /// The (unsaturated) input; the model saturates it.
-    fn control(
-        &self,
-        model: &D,
-        x: &Vector4<f64>,
-        reference: &[[f64; 2]],
-        t: usize,
-    ) -> Vector2<f64>;
+    fn control(&self, model: &D, x: &D::State, reference: &[[f64; 2]], t: usize) -> D::Input;
 }
 
 fn at(reference: &[[f64; 2]], t: usize) -> Vector2<f64> {
@@ -128,7 +122,9 @@ impl Tracker<Unicycle> for KanayamaTracker {
     }
 }
 
-pub(crate) fn initial_heading(reference: &[[f64; 2]]) -> f64 {
+/// The direction of a reference's first move (radians, 0 when it never moves): the heading a
+/// vehicle should start with to follow it.
+pub fn initial_heading(reference: &[[f64; 2]]) -> f64 {
     // The direction of the first move.
     for w in reference.windows(2) {
         let (dx, dy) = (w[1][0] - w[0][0], w[1][1] - w[0][1]);

@@ -1,7 +1,7 @@
 use nalgebra::{Vector2, Vector4};
 use proptest::prelude::*;
 use stl_dynamics::{
-    DatasetConfig, DatasetReader, DoubleIntegrator, Dynamics, DynamicsError, ModelKind,
+    DatasetConfig, DatasetReader, DoubleIntegrator, Dynamics, DynamicsError, DynamicsKind,
     SpeedProfile, Unicycle, Vehicle, follow_polyline, generate_dataset, hindsight_samples,
     read_dataset, write_dataset,
 };
@@ -82,7 +82,7 @@ proptest! {
     ) {
         let pts: Vec<[f64; 2]> = pts.into_iter().map(|(x, y)| [x, y]).collect();
         let reference = follow_polyline(&pts, &SpeedProfile { cruise: 4.0, accel: 2.0, corner: 2.0 });
-        let run = Vehicle::new(ModelKind::ALL[kind]).execute(&reference, None).unwrap();
+        let run = Vehicle::new(DynamicsKind::ALL[kind]).execute(&reference, None).unwrap();
         for (s, u) in run.states.iter().skip(1).zip(&run.inputs) {
             match kind {
                 0 => {
@@ -101,7 +101,7 @@ proptest! {
 /// Goal tolerance of the tracking tests: 1 m, a twelfth of a 12 m cell.
 const GOAL_TOLERANCE: f64 = 1.0;
 
-fn end_error(kind: ModelKind, pts: &[[f64; 2]]) -> (f64, f64) {
+fn end_error(kind: DynamicsKind, pts: &[[f64; 2]]) -> (f64, f64) {
     let mut reference = follow_polyline(pts, &SpeedProfile::default());
     let goal = *reference.last().unwrap();
     reference.extend(std::iter::repeat_n(goal, 10));
@@ -115,7 +115,7 @@ fn end_error(kind: ModelKind, pts: &[[f64; 2]]) -> (f64, f64) {
 
 #[test]
 fn straight_and_l_shaped_references_end_at_the_goal() {
-    for kind in ModelKind::ALL {
+    for kind in DynamicsKind::ALL {
         let (e, max) = end_error(kind, &[[6.0, 6.0], [66.0, 6.0]]);
         assert!(e < GOAL_TOLERANCE, "{kind:?} straight: {e}");
         assert!(max < 2.0, "{kind:?} straight: max error {max}");
@@ -134,7 +134,7 @@ fn tracking_error_is_bounded_on_a_maze_path() {
         let path = maze.bfs(a).unwrap().path_to(&maze, b).unwrap();
         let pts: Vec<[f64; 2]> = path.iter().map(|c| maze.centre_of(*c)).collect();
         let reference = follow_polyline(&pts, &SpeedProfile::default());
-        for kind in ModelKind::ALL {
+        for kind in DynamicsKind::ALL {
             let run = Vehicle::new(kind).execute(&reference, Some(&maze)).unwrap();
             assert!(
                 run.collision.is_none(),
@@ -152,17 +152,17 @@ fn collisions_are_reported() {
     let maze = Maze::from_text("...\n.#.\n...", 12.0).unwrap();
     // Straight through the obstacle at the centre.
     let reference = follow_polyline(&[[6.0, 18.0], [30.0, 18.0]], &SpeedProfile::default());
-    let run = Vehicle::new(ModelKind::DoubleIntegrator)
+    let run = Vehicle::new(DynamicsKind::DoubleIntegrator)
         .execute(&reference, Some(&maze))
         .unwrap();
     let c = run.collision.unwrap();
     assert!(c.step > 0 && c.position[0] >= 12.0 - 3.0);
     assert!(matches!(
-        Vehicle::new(ModelKind::Unicycle).execute(&[], None),
+        Vehicle::new(DynamicsKind::Unicycle).execute(&[], None),
         Err(DynamicsError::EmptyReference)
     ));
     assert!(matches!(
-        Vehicle::new(ModelKind::Unicycle).execute(&[[0.0, 0.0], [f64::NAN, 0.0]], None),
+        Vehicle::new(DynamicsKind::Unicycle).execute(&[[0.0, 0.0], [f64::NAN, 0.0]], None),
         Err(DynamicsError::NonFiniteReference { step: 1 })
     ));
 }

@@ -21,7 +21,7 @@ pub use generator::model::{GeneratorConfig, TrajectoryTransformer};
 pub use generator::record::{
     GENERATOR_KIND, GeneratorCard, load_generator, load_generator_bytes, save_generator,
 };
-pub use generator::task::{GenTask, HindsightConfig, Subtask, SubtaskKind, hindsight_task};
+pub use generator::task::{GenTask, HindsightConfig, hindsight_task};
 pub use generator::train::{
     GenMetrics, GenProgress, GenSample, GenTrainConfig, GenTrainReport, evaluate,
     hindsight_samples_for, rollouts, score, train_generator, validation_samples,

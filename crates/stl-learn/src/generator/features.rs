@@ -6,7 +6,7 @@ use burn::prelude::*;
 use stl_maze::{Cell, Maze};
 
 use super::model::GeneratorConfig;
-use super::task::{GenTask, SubtaskKind};
+use super::task::{GenTask, SubTaskKind};
 
 /// Guidance features per sub-task slot.
 const GUIDANCE_WIDTH: usize = 9;
@@ -105,7 +105,7 @@ impl<'a> MapView<'a> {
 /// Guidance toward one sub-task's region: a BFS field from its target cell over the map with
 /// the task's avoid regions blocked.
 pub struct Guidance {
-    kind: SubtaskKind,
+    kind: SubTaskKind,
     window: (usize, usize),
     time: usize,
     rect: stl_maze::CellRect,
@@ -122,7 +122,7 @@ impl Guidance {
         for s in task
             .subtasks
             .iter()
-            .filter(|s| s.kind == SubtaskKind::Avoid)
+            .filter(|s| s.kind == SubTaskKind::Avoid)
         {
             for c in s.rect.cells() {
                 let _ = blocked.set_obstacle(c, true);

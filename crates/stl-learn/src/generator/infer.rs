@@ -61,7 +61,8 @@ impl GeneratorModel {
     /// distinct candidates.
     ///
     /// ```
-    /// use stl_learn::{GenTask, GeneratorConfig, GeneratorModel, Subtask, SubtaskKind, device};
+    /// use stl_learn::generator::{SubTask, SubTaskKind};
+    /// use stl_learn::{GenTask, GeneratorConfig, GeneratorModel, device};
     /// use stl_maze::{Cell, CellRect, Maze};
     /// let maze = Maze::from_text("#####\n#...#\n#.#.#\n#...#\n#####", 12.0).unwrap();
     /// let dev = device("flex").unwrap();
@@ -70,8 +71,8 @@ impl GeneratorModel {
     /// let goal = Cell::new(3, 3);
     /// let task = GenTask {
     ///     start: maze.centre_of(Cell::new(1, 1)),
-    ///     subtasks: vec![Subtask {
-    ///         kind: SubtaskKind::Reach,
+    ///     subtasks: vec![SubTask {
+    ///         kind: SubTaskKind::Reach,
     ///         rect: CellRect::single(goal),
     ///         target: maze.centre_of(goal),
     ///         window: (20, 24),

@@ -9,3 +9,5 @@ pub mod model;
 pub mod record;
 pub mod task;
 pub mod train;
+
+pub use task::{GenTask, SubTask, SubTaskKind};

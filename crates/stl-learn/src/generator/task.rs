@@ -10,7 +10,7 @@ use crate::error::LearnError;
 /// What a sub-task asks of its region during its window.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum SubtaskKind {
+pub enum SubTaskKind {
     /// Be in the region at some step of the window (aim for the scheduled time).
     Reach,
     /// Be in the region at every step of the window.
@@ -21,31 +21,31 @@ pub enum SubtaskKind {
     Until,
 }
 
-impl SubtaskKind {
+impl SubTaskKind {
     /// Every kind, in the order of the one-hot features.
-    pub const ALL: [SubtaskKind; 4] = [
-        SubtaskKind::Reach,
-        SubtaskKind::Stay,
-        SubtaskKind::Avoid,
-        SubtaskKind::Until,
+    pub const ALL: [SubTaskKind; 4] = [
+        SubTaskKind::Reach,
+        SubTaskKind::Stay,
+        SubTaskKind::Avoid,
+        SubTaskKind::Until,
     ];
 
-    /// Position in [`SubtaskKind::ALL`].
+    /// Position in [`SubTaskKind::ALL`].
     pub fn index(self) -> usize {
         self as usize
     }
 
     /// Whether the sub-task has a target to go to (reach and stay).
     pub fn has_target(self) -> bool {
-        matches!(self, SubtaskKind::Reach | SubtaskKind::Stay)
+        matches!(self, SubTaskKind::Reach | SubTaskKind::Stay)
     }
 }
 
 /// One timed sub-task.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Subtask {
+pub struct SubTask {
     /// Its kind.
-    pub kind: SubtaskKind,
+    pub kind: SubTaskKind,
     /// Its region, in cells.
     pub rect: CellRect,
     /// Where to go in the region (world coordinates; the rectangle's centre for avoid).
@@ -56,7 +56,7 @@ pub struct Subtask {
     pub time: usize,
 }
 
-impl Subtask {
+impl SubTask {
     /// Whether `points` (one per step from step 0) meet this sub-task on `maze`.
     pub fn met_by(&self, maze: &Maze, points: &[[f64; 2]]) -> bool {
         let inside = |t: usize| {
@@ -67,9 +67,9 @@ impl Subtask {
         };
         let (a, b) = self.window;
         match self.kind {
-            SubtaskKind::Reach => (a..=b).any(inside),
-            SubtaskKind::Stay | SubtaskKind::Until => (a..=b).all(inside),
-            SubtaskKind::Avoid => (a..=b).all(|t| t >= points.len() || !inside(t)),
+            SubTaskKind::Reach => (a..=b).any(inside),
+            SubTaskKind::Stay | SubTaskKind::Until => (a..=b).all(inside),
+            SubTaskKind::Avoid => (a..=b).all(|t| t >= points.len() || !inside(t)),
         }
     }
 }
@@ -80,7 +80,7 @@ pub struct GenTask {
     /// Start position (world coordinates).
     pub start: [f64; 2],
     /// The sub-tasks, sorted by [`GenTask::sort`].
-    pub subtasks: Vec<Subtask>,
+    pub subtasks: Vec<SubTask>,
     /// Steps to generate (the trajectory has `steps + 1` points).
     pub steps: usize,
 }
@@ -116,7 +116,7 @@ impl GenTask {
             if s.window.0 > s.window.1 {
                 return bad(format!("sub-task {i}: empty window {:?}", s.window));
             }
-            if s.kind != SubtaskKind::Avoid && !(s.window.0..=s.window.1).contains(&s.time) {
+            if s.kind != SubTaskKind::Avoid && !(s.window.0..=s.window.1).contains(&s.time) {
                 return bad(format!(
                     "sub-task {i}: scheduled step {} outside its window {:?}",
                     s.time, s.window
@@ -238,8 +238,8 @@ pub fn hindsight_task(
         let target = maze.centre_of(c);
         let rect = CellRect::single(c);
         match stay_at {
-            Some((j, h)) if j == i => subtasks.push(Subtask {
-                kind: SubtaskKind::Stay,
+            Some((j, h)) if j == i => subtasks.push(SubTask {
+                kind: SubTaskKind::Stay,
                 rect,
                 target,
                 window: (t, t + h),
@@ -250,8 +250,8 @@ pub fn hindsight_task(
                     .saturating_sub(rng.random_range(0..=cfg.reach_slack))
                     .max(1);
                 let b = (t + rng.random_range(0..=cfg.reach_slack)).min(steps);
-                subtasks.push(Subtask {
-                    kind: SubtaskKind::Reach,
+                subtasks.push(SubTask {
+                    kind: SubTaskKind::Reach,
                     rect,
                     target,
                     window: (a, b),
@@ -283,8 +283,8 @@ pub fn hindsight_task(
         let area = (r1 - r0 + 1) * (c1 - c0 + 1);
         if area * 2 <= maze.rows() * maze.cols() {
             let rect = CellRect::new(Cell::new(r0, c0), Cell::new(r1, c1))?;
-            subtasks.push(Subtask {
-                kind: SubtaskKind::Until,
+            subtasks.push(SubTask {
+                kind: SubTaskKind::Until,
                 rect,
                 target: rect_centre(maze, &rect),
                 window: (0, end),
@@ -313,7 +313,7 @@ fn avoid_region(
     visited: &[Option<Cell>],
     steps: usize,
     rng: &mut impl Rng,
-) -> Option<Subtask> {
+) -> Option<SubTask> {
     for _ in 0..12 {
         let near = visited[rng.random_range(0..visited.len())]?;
         let r = (near.row as i64 + rng.random_range(-2..=2)).clamp(0, maze.rows() as i64 - 1);
@@ -338,8 +338,8 @@ fn avoid_region(
         if visited[a..=b].iter().flatten().any(|c| rect.contains(*c)) {
             continue;
         }
-        return Some(Subtask {
-            kind: SubtaskKind::Avoid,
+        return Some(SubTask {
+            kind: SubTaskKind::Avoid,
             rect,
             target: rect_centre(maze, &rect),
             window: (a, b),
@@ -389,7 +389,7 @@ mod tests {
     fn subtask_checks() {
         let maze = open();
         let c = Cell::new(1, 1);
-        let s = |kind| Subtask {
+        let s = |kind| SubTask {
             kind,
             rect: CellRect::single(c),
             target: maze.centre_of(c),
@@ -399,11 +399,11 @@ mod tests {
         let inside = maze.centre_of(c);
         let out = maze.centre_of(Cell::new(3, 5));
         let pts = [out, inside, out];
-        assert!(s(SubtaskKind::Reach).met_by(&maze, &pts));
-        assert!(!s(SubtaskKind::Stay).met_by(&maze, &pts));
-        assert!(!s(SubtaskKind::Avoid).met_by(&maze, &pts));
-        assert!(s(SubtaskKind::Avoid).met_by(&maze, &[out, out, out]));
-        assert!(!s(SubtaskKind::Reach).met_by(&maze, &[out, out, out]));
+        assert!(s(SubTaskKind::Reach).met_by(&maze, &pts));
+        assert!(!s(SubTaskKind::Stay).met_by(&maze, &pts));
+        assert!(!s(SubTaskKind::Avoid).met_by(&maze, &pts));
+        assert!(s(SubTaskKind::Avoid).met_by(&maze, &[out, out, out]));
+        assert!(!s(SubTaskKind::Reach).met_by(&maze, &[out, out, out]));
     }
 
     #[test]
@@ -412,8 +412,8 @@ mod tests {
         let c = Cell::new(1, 1);
         let good = GenTask {
             start: maze.centre_of(Cell::new(2, 2)),
-            subtasks: vec![Subtask {
-                kind: SubtaskKind::Reach,
+            subtasks: vec![SubTask {
+                kind: SubTaskKind::Reach,
                 rect: CellRect::single(c),
                 target: maze.centre_of(c),
                 window: (5, 9),

@@ -1,0 +1,421 @@
+//! The benchmark suite: seeded tasks on generated maps, with time windows calibrated from a
+//! demonstration so that every task is feasible by construction.
+//!
+//! For each task a map of the preset's size is generated, five single-cell regions are placed,
+//! and a template picks the demonstration's targets. The demonstration is a geometric plan
+//! (BFS legs through cell centres, around the regions it must avoid, sampled with the nominal
+//! speed profile, dwelling where a stay is needed) executed by the double integrator; the times
+//! at which the executed trajectory enters each target give the windows, widened by a margin of
+//! `3 + t/6` steps. The demonstration's robustness on the final formula is recorded, and a task
+//! whose demonstration does not satisfy it is drawn again.
+
+use rand::seq::{IndexedRandom, SliceRandom};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use stl_core::{Monitor, MonitorOptions, parse, pnf};
+use stl_dynamics::{DynamicsKind, SpeedProfile, Vehicle, follow_polyline};
+use stl_maze::{Cell, MapPreset, Maze, place_regions};
+
+use stl_plan::trajectory_signal;
+
+/// Version of the suite format and generator; bump it when either changes.
+pub const SUITE_VERSION: u32 = 1;
+
+/// The task templates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Template {
+    /// `F[w] (in(X) | in(Y)) & G[0,H] !in(Z)`.
+    ReachAvoid,
+    /// `F[w] in(X) | F[w] in(Y)` (the paper's Fig. 3).
+    EitherOr2,
+    /// `F[w] in(X) | F[w] in(Y) | F[w] in(W)`.
+    EitherOr3,
+    /// `F[w1] in(X1) & F[w2] (in(X2) | in(Y))`.
+    Sequence2,
+    /// Three targets in window order, the last an either-or.
+    Sequence3,
+    /// Four targets in window order, the last an either-or.
+    Sequence4,
+    /// `F[w] G[0,s] in(X) | F[w] G[0,s] in(Y)`.
+    ReachStay,
+    /// Door and key: `!in(D) U[w] (in(K1) | in(K2)) & F[w2] in(D)`.
+    Until,
+    /// A random and/or tree of depth up to 3 over reach and stay tasks.
+    RandomTree,
+}
+
+impl Template {
+    /// Every template, in the order tasks cycle through them.
+    pub const ALL: [Template; 9] = [
+        Template::ReachAvoid,
+        Template::EitherOr2,
+        Template::EitherOr3,
+        Template::Sequence2,
+        Template::Sequence3,
+        Template::Sequence4,
+        Template::ReachStay,
+        Template::Until,
+        Template::RandomTree,
+    ];
+}
+
+/// One benchmark task.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BenchTask {
+    /// Unique id, `U5-0042` style.
+    pub id: String,
+    /// The template.
+    pub template: Template,
+    /// The map, with its regions.
+    pub maze: Maze,
+    /// Start position.
+    pub start: [f64; 2],
+    /// The formula.
+    pub formula: String,
+    /// Robustness of the demonstration (DI execution of the calibrating plan).
+    pub demo_robustness: f64,
+}
+
+/// A suite for one map size.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Suite {
+    /// [`SUITE_VERSION`] of the generator that made it.
+    pub version: u32,
+    /// The paper's scale letter.
+    pub scale: String,
+    /// Map preset.
+    pub preset: MapPreset,
+    /// Seed.
+    pub seed: u64,
+    /// The tasks.
+    pub tasks: Vec<BenchTask>,
+}
+
+const STAY: usize = 6;
+
+fn margin(t: usize) -> usize {
+    3 + t / 6
+}
+
+fn window(t: usize) -> String {
+    let m = margin(t);
+    format!("[{},{}]", t.saturating_sub(m), t + m)
+}
+
+/// One step of a demonstration: go to `region` around the `avoid` regions, dwell `dwell` steps.
+struct DemoVisit {
+    region: String,
+    dwell: usize,
+    avoid: Vec<String>,
+}
+
+/// Runs the demonstration; returns the executed trajectory and the entry step of each visit.
+fn demonstrate(
+    maze: &Maze,
+    start: [f64; 2],
+    visits: &[DemoVisit],
+) -> Option<(Vec<[f64; 2]>, Vec<usize>)> {
+    let profile = SpeedProfile::default();
+    let mut reference = vec![start];
+    for v in visits {
+        let mut blocked = maze.clone();
+        blocked.clear_regions();
+        for name in &v.avoid {
+            for c in maze.region(name)?.rect.cells() {
+                blocked.set_obstacle(c, true).ok()?;
+            }
+        }
+        let here = *reference.last()?;
+        let goal = maze.region(&v.region)?.rect.min();
+        let path = blocked
+            .bfs(blocked.cell_of(here)?)
+            .ok()?
+            .path_to(&blocked, goal)?;
+        let mut pts = vec![here];
+        pts.extend(path[1..].iter().map(|c| maze.centre_of(*c)));
+        if pts.len() > 1 {
+            reference.extend_from_slice(&follow_polyline(&pts, &profile)[1..]);
+        }
+        let last = *reference.last()?;
+        reference.extend(std::iter::repeat_n(last, v.dwell + 2));
+    }
+    let last = *reference.last()?;
+    reference.extend(std::iter::repeat_n(last, 10));
+    let run = Vehicle::new(DynamicsKind::DoubleIntegrator)
+        .execute(&reference, Some(maze))
+        .ok()?;
+    if run.collision.is_some() {
+        return None;
+    }
+    let executed = run.positions();
+    let mut entries = Vec::with_capacity(visits.len());
+    let mut from = 0;
+    for v in visits {
+        let rect = maze.region(&v.region)?.rect;
+        // Deep enough inside: the cell centre's neighbourhood, so windows are robust.
+        let t = (from..executed.len()).find(|&t| {
+            let p = executed[t];
+            let c = maze.centre_of(rect.min());
+            maze.cell_of(p).is_some_and(|cell| rect.contains(cell))
+                && (p[0] - c[0]).hypot(p[1] - c[1]) < 0.3 * maze.cell_size()
+        })?;
+        entries.push(t);
+        from = t + v.dwell.max(1);
+    }
+    Some((executed, entries))
+}
+
+#[derive(Clone, Debug)]
+enum Tree {
+    Leaf { stay: bool, region: String },
+    And(Box<Tree>, Box<Tree>),
+    Or(Box<Tree>, Box<Tree>),
+}
+
+fn random_tree(depth: usize, names: &[String], rng: &mut ChaCha8Rng) -> Tree {
+    if depth == 0 || rng.random_bool(0.3) {
+        return Tree::Leaf {
+            stay: rng.random_bool(0.3),
+            region: names.choose(rng).expect("regions").clone(),
+        };
+    }
+    let (l, r) = (
+        Box::new(random_tree(depth - 1, names, rng)),
+        Box::new(random_tree(depth - 1, names, rng)),
+    );
+    if rng.random_bool(0.5) {
+        Tree::And(l, r)
+    } else {
+        Tree::Or(l, r)
+    }
+}
+
+/// The leaves of one satisfying choice (a random disjunct at every `|`).
+fn choose_leaves<'a>(t: &'a Tree, rng: &mut ChaCha8Rng, out: &mut Vec<&'a Tree>) {
+    match t {
+        Tree::Leaf { .. } => out.push(t),
+        Tree::And(l, r) => {
+            choose_leaves(l, rng, out);
+            choose_leaves(r, rng, out);
+        }
+        Tree::Or(l, r) => choose_leaves(if rng.random_bool(0.5) { l } else { r }, rng, out),
+    }
+}
+
+fn tree_text(t: &Tree, windows: &dyn Fn(&Tree) -> String) -> String {
+    match t {
+        Tree::Leaf { stay, region } => {
+            let op = if *stay { "G" } else { "F" };
+            format!("{op}{} in({region})", windows(t))
+        }
+        Tree::And(l, r) => format!("({} & {})", tree_text(l, windows), tree_text(r, windows)),
+        Tree::Or(l, r) => format!("({} | {})", tree_text(l, windows), tree_text(r, windows)),
+    }
+}
+
+/// Draws one task of `template`; `None` when this draw does not work out (the caller redraws).
+fn draw_task(
+    template: Template,
+    maze: &Maze,
+    start: [f64; 2],
+    rng: &mut ChaCha8Rng,
+) -> Option<(String, Vec<[f64; 2]>)> {
+    let mut names: Vec<String> = maze.regions().iter().map(|r| r.name.clone()).collect();
+    names.shuffle(rng);
+    let visit = |r: &str, dwell: usize| DemoVisit {
+        region: r.to_string(),
+        dwell,
+        avoid: Vec::new(),
+    };
+    let visit_avoiding = |r: &str, a: &str| DemoVisit {
+        region: r.to_string(),
+        dwell: 0,
+        avoid: vec![a.to_string()],
+    };
+    let seq = |k: usize| -> Option<(String, Vec<[f64; 2]>)> {
+        let visits: Vec<DemoVisit> = names[..k].iter().map(|n| visit(n, 0)).collect();
+        let (demo, t) = demonstrate(maze, start, &visits)?;
+        let mut parts: Vec<String> = (0..k - 1)
+            .map(|i| format!("F{} in({})", window(t[i]), names[i]))
+            .collect();
+        parts.push(format!(
+            "F{} (in({}) | in({}))",
+            window(t[k - 1]),
+            names[k - 1],
+            names[k]
+        ));
+        Some((parts.join(" & "), demo))
+    };
+    match template {
+        Template::ReachAvoid => {
+            let (x, y, z) = (&names[0], &names[1], &names[2]);
+            let (demo, t) = demonstrate(maze, start, &[visit_avoiding(x, z)])?;
+            let h = t[0] + margin(t[0]) + 10;
+            let text = format!("F{} (in({x}) | in({y})) & G[0,{h}] !in({z})", window(t[0]));
+            Some((text, demo))
+        }
+        Template::EitherOr2 | Template::EitherOr3 => {
+            let k = if template == Template::EitherOr2 {
+                2
+            } else {
+                3
+            };
+            let (demo, t) = demonstrate(maze, start, &[visit(&names[0], 0)])?;
+            let w = window(t[0]);
+            let mut parts: Vec<String> =
+                names[..k].iter().map(|n| format!("F{w} in({n})")).collect();
+            parts.shuffle(rng);
+            Some((parts.join(" | "), demo))
+        }
+        Template::Sequence2 => seq(2),
+        Template::Sequence3 => seq(3),
+        Template::Sequence4 => seq(4),
+        Template::ReachStay => {
+            let (demo, t) = demonstrate(maze, start, &[visit(&names[0], STAY)])?;
+            let w = window(t[0]);
+            let mut parts = [
+                format!("F{w} G[0,{STAY}] in({})", names[0]),
+                format!("F{w} G[0,{STAY}] in({})", names[1]),
+            ];
+            parts.shuffle(rng);
+            Some((parts.join(" | "), demo))
+        }
+        Template::Until => {
+            let (door, key, other) = (&names[0], &names[1], &names[2]);
+            let (demo, t) = demonstrate(maze, start, &[visit_avoiding(key, door), visit(door, 0)])?;
+            let text = format!(
+                "!in({door}) U{} (in({key}) | in({other})) & F{} in({door})",
+                window(t[0]),
+                window(t[1])
+            );
+            Some((text, demo))
+        }
+        Template::RandomTree => {
+            let tree = random_tree(3, &names, rng);
+            let mut leaves = Vec::new();
+            choose_leaves(&tree, rng, &mut leaves);
+            // Visit each chosen region once, in a random order; stays dwell.
+            let mut order: Vec<(String, bool)> = Vec::new();
+            for l in &leaves {
+                if let Tree::Leaf { stay, region } = l {
+                    match order.iter_mut().find(|(r, _)| r == region) {
+                        Some(e) => e.1 |= *stay,
+                        None => order.push((region.clone(), *stay)),
+                    }
+                }
+            }
+            order.shuffle(rng);
+            let visits: Vec<DemoVisit> = order
+                .iter()
+                .map(|(r, s)| visit(r, if *s { STAY } else { 0 }))
+                .collect();
+            let (demo, t) = demonstrate(maze, start, &visits)?;
+            let entry = |r: &str| order.iter().position(|(n, _)| n == r).map(|k| t[k]);
+            let fallback = t[rng.random_range(0..t.len())];
+            let windows = |leaf: &Tree| -> String {
+                let Tree::Leaf { stay, region } = leaf else {
+                    return String::new();
+                };
+                let at = entry(region).unwrap_or(fallback);
+                if *stay {
+                    format!("[{},{}]", at + 1, at + STAY)
+                } else {
+                    window(at)
+                }
+            };
+            Some((tree_text(&tree, &windows), demo))
+        }
+    }
+}
+
+/// Generates `n` tasks on maps of `preset`, seeded.
+///
+/// ```
+/// let s = stl_bench::suite::generate_suite(stl_maze::MapPreset::U5, 9, 1);
+/// assert_eq!(s.tasks.len(), 9);
+/// assert!(s.tasks.iter().all(|t| t.demo_robustness > 0.0));
+/// ```
+pub fn generate_suite(preset: MapPreset, n: usize, seed: u64) -> Suite {
+    let mut tasks = Vec::with_capacity(n);
+    let mut draw = 0u64;
+    // Every template succeeds on most draws; the cap only guards against an endless loop.
+    let max_draws = 1000 * (n as u64 + 1);
+    while tasks.len() < n && draw < max_draws {
+        let k = tasks.len();
+        let template = Template::ALL[k % Template::ALL.len()];
+        let mut rng = ChaCha8Rng::seed_from_u64(
+            seed ^ (preset.size() as u64) << 40 ^ draw.wrapping_mul(0x9E37_79B9),
+        );
+        draw += 1;
+        let Ok(mut maze) = preset.generate(rng.random()) else {
+            continue;
+        };
+        let free: Vec<Cell> = maze.free_cells().collect();
+        let Some(&start_cell) = free.choose(&mut rng) else {
+            continue;
+        };
+        // The U-maze has only 7 or 8 free cells: regions there are only required to differ.
+        let separation = if preset == MapPreset::U5 { 1 } else { 2 };
+        if place_regions(&mut maze, 5, separation, &[start_cell], rng.random()).is_err() {
+            continue;
+        }
+        let start = maze.centre_of(start_cell);
+        let Some((text, demo)) = draw_task(template, &maze, start, &mut rng) else {
+            continue;
+        };
+        let Some(rho) = demo_robustness(&maze, &text, demo) else {
+            continue;
+        };
+        if rho > 0.0 {
+            tasks.push(BenchTask {
+                id: format!("{}{}-{k:04}", preset.scale(), preset.size()),
+                template,
+                maze,
+                start,
+                formula: text,
+                demo_robustness: rho,
+            });
+        }
+    }
+    Suite {
+        version: SUITE_VERSION,
+        scale: preset.scale().to_string(),
+        preset,
+        seed,
+        tasks,
+    }
+}
+
+/// Robustness of the formula on the demonstration that calibrated it (held at its end when
+/// the formula looks further).
+fn demo_robustness(maze: &Maze, text: &str, mut demo: Vec<[f64; 2]>) -> Option<f64> {
+    let f = parse(text).ok()?;
+    let monitor = Monitor::new(&pnf(&f), maze, MonitorOptions::default()).ok()?;
+    let last = *demo.last()?;
+    let need = f.horizon() + 1;
+    if demo.len() < need {
+        demo.extend(std::iter::repeat_n(last, need - demo.len()));
+    }
+    monitor.robustness(&trajectory_signal(&demo).ok()?).ok()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_template_draws_on_every_preset_and_is_feasible_by_construction() {
+        for preset in MapPreset::ALL {
+            let s = generate_suite(preset, 2 * Template::ALL.len(), 11);
+            assert_eq!(s.tasks.len(), 18, "{preset:?}");
+            for (k, t) in s.tasks.iter().enumerate() {
+                assert_eq!(t.template, Template::ALL[k % Template::ALL.len()]);
+                assert!(t.demo_robustness > 0.0, "{}: {}", t.id, t.formula);
+                assert!(t.maze.is_free_point(t.start));
+            }
+            assert_eq!(s, generate_suite(preset, 18, 11), "same seed, same suite");
+        }
+    }
+}

@@ -1,0 +1,170 @@
+//! Building planners: part by part, or from a named [`Pipeline`].
+
+use std::sync::Arc;
+
+use stl_branch::{BranchSelector, HeuristicSelector};
+
+use crate::error::BuildError;
+use crate::pipeline::{Pipeline, SelectorKind};
+#[cfg(feature = "learned")]
+use crate::planner::DEFAULT_PRIMARY_MARGIN;
+use crate::planner::{Planner, PlannerConfig};
+use crate::seams::{BfsTravelTime, GeometricGenerator, TrajectoryGenerator, TravelTime};
+
+/// A planner under construction. [`PlannerBuilder::new`] starts from the plain parts (heuristic
+/// selection, BFS travel times, the geometric generator, no fallbacks, default settings); each
+/// method replaces one part. The parts are shared (`Arc`), so a builder is cheap to clone: the
+/// benchmark harness clones one per task to give each its own seeded selector.
+///
+/// ```
+/// use stl_plan::{BfsTravelTime, GeometricGenerator, PlannerBuilder};
+/// let planner = PlannerBuilder::new()
+///     .travel(BfsTravelTime::default())
+///     .generator(GeometricGenerator { clearance: 0.4, ..GeometricGenerator::default() })
+///     .budget(2)
+///     .build();
+/// assert_eq!(planner.config().branch_budget, 2);
+/// assert_eq!(planner.generator_name(), "geometric");
+/// ```
+#[derive(Clone)]
+pub struct PlannerBuilder {
+    pub(crate) selector: Arc<dyn BranchSelector + Send + Sync>,
+    pub(crate) travel: Arc<dyn TravelTime>,
+    pub(crate) travel_fallback: Option<Arc<dyn TravelTime>>,
+    pub(crate) generator: Arc<dyn TrajectoryGenerator>,
+    pub(crate) fallback: Option<Arc<dyn TrajectoryGenerator>>,
+    pub(crate) config: PlannerConfig,
+    pub(crate) pipeline: Option<Pipeline>,
+}
+
+impl Default for PlannerBuilder {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl PlannerBuilder {
+    /// The plain parts: heuristic selection, BFS travel times over the nominal speed, the
+    /// geometric generator, no fallbacks.
+    pub fn new() -> Self {
+        PlannerBuilder {
+            selector: Arc::new(HeuristicSelector::default()),
+            travel: Arc::new(BfsTravelTime::default()),
+            travel_fallback: None,
+            generator: Arc::new(GeometricGenerator::default()),
+            fallback: None,
+            config: PlannerConfig::default(),
+            pipeline: None,
+        }
+    }
+
+    /// The parts of `pipeline`, with the committed default models where it needs learned ones;
+    /// an error when this build has no learned models or they do not load.
+    pub fn pipeline(pipeline: Pipeline) -> Result<Self, BuildError> {
+        if !pipeline.needs_learned() {
+            let mut b = Self::new();
+            b.pipeline = Some(pipeline);
+            return Ok(b);
+        }
+        #[cfg(feature = "learned")]
+        {
+            let models = crate::learned::LearnedModels::embedded()?;
+            Ok(Self::pipeline_with(pipeline, &models))
+        }
+        #[cfg(not(feature = "learned"))]
+        Err(BuildError::LearnedUnavailable(pipeline))
+    }
+
+    /// The parts of `pipeline` around the given learned models.
+    #[cfg(feature = "learned")]
+    pub fn pipeline_with(pipeline: Pipeline, models: &crate::learned::LearnedModels) -> Self {
+        let mut b = Self::new();
+        b.pipeline = Some(pipeline);
+        if pipeline.learned_travel() {
+            b.travel = models.travel.clone();
+        }
+        if pipeline.learned_generator() {
+            b.generator = models.generator.clone();
+        }
+        if pipeline.has_fallback() {
+            b.fallback = Some(Arc::new(GeometricGenerator::default()));
+            b.config.primary_margin = DEFAULT_PRIMARY_MARGIN;
+        }
+        if pipeline == Pipeline::Learned {
+            b.travel_fallback = Some(Arc::new(BfsTravelTime::default()));
+        }
+        b
+    }
+
+    /// The branch selector.
+    pub fn selector(mut self, selector: impl BranchSelector + Send + Sync + 'static) -> Self {
+        self.selector = Arc::new(selector);
+        self
+    }
+
+    /// The selector called `kind`; `seed` seeds the random one.
+    pub fn selector_kind(mut self, kind: SelectorKind, seed: u64) -> Self {
+        self.selector = Arc::from(kind.build(seed));
+        self
+    }
+
+    /// The travel-time estimates used for scheduling.
+    pub fn travel(mut self, travel: impl TravelTime + 'static) -> Self {
+        self.travel = Arc::new(travel);
+        self
+    }
+
+    /// Estimates to schedule with when the main ones leave no schedule inside the windows.
+    pub fn travel_fallback(mut self, travel: impl TravelTime + 'static) -> Self {
+        self.travel_fallback = Some(Arc::new(travel));
+        self
+    }
+
+    /// No travel-time fallback.
+    pub fn no_travel_fallback(mut self) -> Self {
+        self.travel_fallback = None;
+        self
+    }
+
+    /// The trajectory generator.
+    pub fn generator(mut self, generator: impl TrajectoryGenerator + 'static) -> Self {
+        self.generator = Arc::new(generator);
+        self
+    }
+
+    /// The generator tried when every candidate of the main one fails the nominal check; the
+    /// main generator's trajectories must then keep [`PlannerConfig::primary_margin`].
+    pub fn fallback(mut self, generator: impl TrajectoryGenerator + 'static) -> Self {
+        self.fallback = Some(Arc::new(generator));
+        self
+    }
+
+    /// No fallback generator.
+    pub fn no_fallback(mut self) -> Self {
+        self.fallback = None;
+        self
+    }
+
+    /// All settings at once.
+    pub fn config(mut self, config: PlannerConfig) -> Self {
+        self.config = config;
+        self
+    }
+
+    /// Branches tried before giving up (at least 1).
+    pub fn budget(mut self, budget: usize) -> Self {
+        self.config.branch_budget = budget.max(1);
+        self
+    }
+
+    /// [`PlannerConfig::primary_margin`], metres (negative values count as 0).
+    pub fn primary_margin(mut self, margin: f64) -> Self {
+        self.config.primary_margin = margin.max(0.0);
+        self
+    }
+
+    /// The planner.
+    pub fn build(self) -> Planner {
+        Planner::from_builder(self)
+    }
+}

@@ -1,0 +1,329 @@
+//! The learned models behind the planner's seams (feature `learned`): the time predictor
+//! behind the travel-time seam and the trajectory Transformer behind the generator seam, and
+//! the default models committed in this package's `models/` (embedded in the binary).
+
+use std::path::Path;
+use std::sync::{Arc, Mutex, OnceLock};
+
+use stl_learn::generator::{SubTask, SubTaskKind};
+use stl_learn::{
+    Device, GenTask, GeneratorModel, LearnError, TimeModel, load_generator, load_generator_bytes,
+    load_time_model, load_time_model_bytes,
+};
+use stl_maze::Maze;
+
+use crate::error::{BuildError, GenerationError};
+use crate::seams::{Generated, GenerationRequest, TrajectoryGenerator, TravelTime};
+
+const TIME_CARD: &str = include_str!("../models/time/time-predictor.json");
+const TIME_WEIGHTS: &[u8] = include_bytes!("../models/time/time-predictor.bpk");
+const GEN_CARD: &str = include_str!("../models/generator/generator.json");
+const GEN_WEIGHTS: &[u8] = include_bytes!("../models/generator/generator.bpk");
+
+/// Travel times from a trained [`TimeModel`]: one batched forward pass per scheduling call.
+pub struct LearnedTravelTime {
+    model: Mutex<TimeModel>,
+    device: Device,
+}
+
+impl LearnedTravelTime {
+    /// Loads a record (`STEM.bpk` and `STEM.json`) onto the device called `device`.
+    pub fn load(stem: &Path, device: &str) -> Result<Self, LearnError> {
+        let device = stl_learn::device(device)?;
+        let (model, _) = load_time_model(stem, None, &device)?;
+        Ok(LearnedTravelTime {
+            model: Mutex::new(model),
+            device,
+        })
+    }
+
+    /// The default model (`models/time/time-predictor` of this package, built into the
+    /// binary) on `flex`.
+    pub fn embedded() -> Result<Self, LearnError> {
+        let device = stl_learn::device("flex")?;
+        let (model, _) = load_time_model_bytes(
+            TIME_CARD,
+            TIME_WEIGHTS.to_vec(),
+            None,
+            &device,
+            "embedded time-predictor",
+        )?;
+        Ok(LearnedTravelTime {
+            model: Mutex::new(model),
+            device,
+        })
+    }
+}
+
+impl TravelTime for LearnedTravelTime {
+    fn name(&self) -> &'static str {
+        "learned"
+    }
+
+    fn estimate(&self, maze: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<f64>> {
+        // Unreachable pairs stay unreachable: the model is asked only about the others.
+        let reachable: Vec<bool> = super::seams::bfs_path_lengths(maze, pairs)
+            .iter()
+            .map(Option::is_some)
+            .collect();
+        let asked: Vec<([f64; 2], [f64; 2])> = pairs
+            .iter()
+            .zip(&reachable)
+            .filter(|(_, r)| **r)
+            .map(|(p, _)| *p)
+            .collect();
+        // A poisoned lock only means another thread panicked mid-prediction; the model's
+        // weights are not changed by predicting, so it is still good to use.
+        let pred = match self.model.lock() {
+            Ok(m) => m.predict(maze, &asked, &self.device),
+            Err(poisoned) => poisoned.into_inner().predict(maze, &asked, &self.device),
+        };
+        let mut it = pred.into_iter();
+        reachable
+            .iter()
+            .map(|r| if *r { it.next().map(f64::from) } else { None })
+            .collect()
+    }
+}
+
+/// The trajectory Transformer behind the generator seam: a request becomes timed sub-tasks
+/// (reach, stay, until corridors, avoid windows), the model rolls out `candidates` trajectories
+/// in one batch (the first the mean prediction, the others sampled with Gaussian noise of
+/// `noise` cells per step), and the planner keeps the candidate with the best nominal
+/// robustness. The generated points are smoothed by a centred moving average of
+/// `2 * smoothing + 1` steps (the model's per-step offsets carry noise that a tracker would
+/// follow); after the last visit the trajectory holds its position.
+pub struct LearnedGenerator {
+    model: Arc<GeneratorModel>,
+    device: Device,
+    /// Trajectories generated per request.
+    pub candidates: usize,
+    /// Standard deviation of the sampled candidates' offsets, in cells per step.
+    pub noise: f64,
+    /// Seed of the sampling.
+    pub seed: u64,
+    /// Half-width of the moving average, steps (0: the raw model output).
+    pub smoothing: usize,
+}
+
+impl LearnedGenerator {
+    /// A generator around a loaded model.
+    pub fn new(model: GeneratorModel, device: Device) -> Self {
+        LearnedGenerator {
+            model: Arc::new(model),
+            device,
+            candidates: 4,
+            noise: 0.08,
+            seed: 0,
+            smoothing: 2,
+        }
+    }
+
+    /// Loads a record (`STEM.bpk` and `STEM.json`) onto the device called `device`.
+    pub fn load(stem: &Path, device: &str) -> Result<Self, LearnError> {
+        let device = stl_learn::device(device)?;
+        let (model, _) = load_generator(stem, None, &device)?;
+        Ok(Self::new(model, device))
+    }
+
+    /// The default model (`models/generator/generator` of this package, built into the
+    /// binary) on `flex`.
+    pub fn embedded() -> Result<Self, LearnError> {
+        let device = stl_learn::device("flex")?;
+        let (model, _) = load_generator_bytes(
+            GEN_CARD,
+            GEN_WEIGHTS.to_vec(),
+            None,
+            &device,
+            "embedded generator",
+        )?;
+        Ok(Self::new(model, device))
+    }
+
+    /// The model.
+    pub fn model(&self) -> &GeneratorModel {
+        &self.model
+    }
+}
+
+/// The sub-tasks of a request, in the model's order, and the steps to generate (up to the last
+/// visit's departure, at most the horizon).
+pub fn request_task(req: &GenerationRequest<'_>) -> Result<GenTask, GenerationError> {
+    let maze = req.maze;
+    let rect = |name: &str| {
+        maze.region(name)
+            .map(|r| r.rect)
+            .ok_or_else(|| GenerationError::UnknownRegion {
+                region: name.to_string(),
+            })
+    };
+    let centre = |r: &stl_maze::CellRect| stl_learn::generator::task::rect_centre(maze, r);
+    let mut subtasks = Vec::new();
+    let mut prev = 0usize;
+    for v in req.visits {
+        let r = rect(&v.region)?;
+        if let Some(c) = &v.corridor {
+            let cr = rect(c)?;
+            let end = v.arrive_by.saturating_sub(1).max(prev);
+            subtasks.push(SubTask {
+                kind: SubTaskKind::Until,
+                rect: cr,
+                target: centre(&cr),
+                window: (prev, end),
+                time: end,
+            });
+        }
+        let stay = v.depart > v.arrive_by;
+        subtasks.push(SubTask {
+            kind: if stay {
+                SubTaskKind::Stay
+            } else {
+                SubTaskKind::Reach
+            },
+            rect: r,
+            target: v.target,
+            window: (v.arrive_by, v.depart.max(v.arrive_by)),
+            time: v.arrive_by,
+        });
+        prev = v.depart.max(v.arrive_by);
+    }
+    let steps = prev.clamp(1, req.horizon.max(1));
+    for a in req.avoid {
+        let r = rect(&a.region)?;
+        if a.window.start() > steps {
+            continue;
+        }
+        subtasks.push(SubTask {
+            kind: SubTaskKind::Avoid,
+            rect: r,
+            target: centre(&r),
+            window: (a.window.start(), a.window.end().min(steps)),
+            time: a.window.start(),
+        });
+    }
+    let mut task = GenTask {
+        start: req.start,
+        subtasks,
+        steps,
+    };
+    task.sort();
+    Ok(task)
+}
+
+/// The step each visit's region was first entered (after the previous visit's), or the
+/// trajectory's length when never.
+fn arrivals(req: &GenerationRequest<'_>, points: &[[f64; 2]]) -> Vec<usize> {
+    let mut from = 0;
+    req.visits
+        .iter()
+        .map(|v| {
+            let t = (from..points.len())
+                .find(|&t| {
+                    req.maze
+                        .cell_of(points[t])
+                        .is_some_and(|c| crate::seams::rect_contains(req.maze, &v.region, c))
+                })
+                .unwrap_or(points.len());
+            from = t.min(points.len());
+            t
+        })
+        .collect()
+}
+
+impl TrajectoryGenerator for LearnedGenerator {
+    fn name(&self) -> &'static str {
+        "transformer"
+    }
+
+    fn generate(&self, request: &GenerationRequest<'_>) -> Result<Generated, GenerationError> {
+        self.candidates(request)?
+            .into_iter()
+            .next()
+            .ok_or(GenerationError::Empty)
+    }
+
+    fn candidates(&self, req: &GenerationRequest<'_>) -> Result<Vec<Generated>, GenerationError> {
+        let task = request_task(req)?;
+        task.validate(req.maze)
+            .map_err(|e| GenerationError::InvalidTask {
+                reason: e.to_string(),
+            })?;
+        if task.subtasks.len() > self.model.config.max_subtasks {
+            return Err(GenerationError::TooManySubTasks {
+                count: task.subtasks.len(),
+                max: self.model.config.max_subtasks,
+            });
+        }
+        let n = self.candidates.max(1);
+        let items: Vec<(&Maze, &GenTask)> = (0..n).map(|_| (req.maze, &task)).collect();
+        let noise: Vec<f64> = (0..n)
+            .map(|i| if i == 0 { 0.0 } else { self.noise })
+            .collect();
+        let out = self.model.generate(&items, &noise, self.seed, &self.device);
+        Ok(out
+            .into_iter()
+            .map(|points| {
+                let mut points = smooth(&points, self.smoothing);
+                let last = *points.last().unwrap_or(&req.start);
+                points.resize((req.horizon + 1).max(points.len()), last);
+                Generated {
+                    arrivals: arrivals(req, &points),
+                    points,
+                }
+            })
+            .collect())
+    }
+}
+
+/// Centred moving average of half-width `w` (windows clipped at the ends), the start kept.
+pub fn smooth(points: &[[f64; 2]], w: usize) -> Vec<[f64; 2]> {
+    if w == 0 || points.len() < 3 {
+        return points.to_vec();
+    }
+    let n = points.len();
+    let mut out: Vec<[f64; 2]> = (0..n)
+        .map(|t| {
+            let (a, b) = (t.saturating_sub(w), (t + w).min(n - 1));
+            let k = (b - a + 1) as f64;
+            let s = points[a..=b]
+                .iter()
+                .fold([0.0, 0.0], |s, p| [s[0] + p[0], s[1] + p[1]]);
+            [s[0] / k, s[1] / k]
+        })
+        .collect();
+    out[0] = points[0];
+    out
+}
+
+/// A time predictor and a Transformer, shared by every planner built around them.
+#[derive(Clone)]
+pub struct LearnedModels {
+    /// Travel times.
+    pub travel: Arc<LearnedTravelTime>,
+    /// The generator.
+    pub generator: Arc<LearnedGenerator>,
+}
+
+impl LearnedModels {
+    /// The committed default models, loaded once per process (later calls share them); an
+    /// error when they do not load.
+    pub fn embedded() -> Result<Self, BuildError> {
+        static MODELS: OnceLock<LearnedModels> = OnceLock::new();
+        if let Some(m) = MODELS.get() {
+            return Ok(m.clone());
+        }
+        let travel = LearnedTravelTime::embedded().map_err(|source| BuildError::Model {
+            what: "embedded time predictor",
+            source,
+        })?;
+        let generator = LearnedGenerator::embedded().map_err(|source| BuildError::Model {
+            what: "embedded generator",
+            source,
+        })?;
+        let loaded = LearnedModels {
+            travel: Arc::new(travel),
+            generator: Arc::new(generator),
+        };
+        Ok(MODELS.get_or_init(|| loaded).clone())
+    }
+}

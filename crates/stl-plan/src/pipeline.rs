@@ -1,0 +1,189 @@
+//! Named planner configurations: the [`Pipeline`]s the command line and the benchmark harness
+//! offer, and the branch selectors by name ([`SelectorKind`]).
+
+use std::fmt;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+use stl_branch::{BranchSelector, HeuristicSelector, RandomSelector};
+
+/// A named composition of the planner's parts. Every pipeline uses the selector it is given
+/// (the heuristic by default); they differ in travel times and generators.
+///
+/// ```
+/// use stl_plan::Pipeline;
+/// let p: Pipeline = "transformer-bfs".parse().unwrap();
+/// assert_eq!(p, Pipeline::TransformerBfs);
+/// assert_eq!(p.to_string(), "transformer-bfs");
+/// assert!(p.needs_learned() && !Pipeline::Plain.needs_learned());
+/// assert!("fast".parse::<Pipeline>().is_err());
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Pipeline {
+    /// BFS travel times over the nominal speed, the geometric generator, no learned parts.
+    Plain,
+    /// The paper's pipeline: learned travel times (BFS estimates when they leave no schedule),
+    /// the Transformer (the geometric generator when no candidate passes the nominal check with
+    /// [`crate::DEFAULT_PRIMARY_MARGIN`]).
+    Learned,
+    /// BFS travel times, the Transformer with the geometric fallback.
+    LearnedBfs,
+    /// Learned travel times and the Transformer, no fallback of either kind.
+    Transformer,
+    /// BFS travel times and the Transformer, no fallback generator.
+    TransformerBfs,
+}
+
+impl Pipeline {
+    /// Every pipeline, in the order the command line lists them.
+    pub const ALL: [Pipeline; 5] = [
+        Pipeline::Plain,
+        Pipeline::Learned,
+        Pipeline::LearnedBfs,
+        Pipeline::Transformer,
+        Pipeline::TransformerBfs,
+    ];
+
+    /// Its name: `plain`, `learned`, `learned-bfs`, `transformer`, `transformer-bfs`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Pipeline::Plain => "plain",
+            Pipeline::Learned => "learned",
+            Pipeline::LearnedBfs => "learned-bfs",
+            Pipeline::Transformer => "transformer",
+            Pipeline::TransformerBfs => "transformer-bfs",
+        }
+    }
+
+    /// Whether it needs the learned models (feature `learned`).
+    pub fn needs_learned(self) -> bool {
+        self != Pipeline::Plain
+    }
+
+    /// Whether its travel times come from the time predictor.
+    pub fn learned_travel(self) -> bool {
+        matches!(self, Pipeline::Learned | Pipeline::Transformer)
+    }
+
+    /// Whether its generator is the Transformer.
+    pub fn learned_generator(self) -> bool {
+        self != Pipeline::Plain
+    }
+
+    /// Whether a fallback stands behind its learned parts.
+    pub fn has_fallback(self) -> bool {
+        matches!(self, Pipeline::Learned | Pipeline::LearnedBfs)
+    }
+}
+
+impl Default for Pipeline {
+    /// [`Pipeline::Learned`] where the `learned` feature is on, else [`Pipeline::Plain`].
+    fn default() -> Self {
+        if cfg!(feature = "learned") {
+            Pipeline::Learned
+        } else {
+            Pipeline::Plain
+        }
+    }
+}
+
+impl fmt::Display for Pipeline {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A name that is no pipeline or selector.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown {what} `{name}` (expected {expected})")]
+pub struct UnknownName {
+    /// What was asked for: `pipeline` or `selector`.
+    pub what: &'static str,
+    /// The name given.
+    pub name: String,
+    /// The names there are.
+    pub expected: String,
+}
+
+fn expected(names: &[&str]) -> String {
+    match names {
+        [] => String::new(),
+        [one] => one.to_string(),
+        [init @ .., last] => format!("{} or {last}", init.join(", ")),
+    }
+}
+
+impl FromStr for Pipeline {
+    type Err = UnknownName;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Pipeline::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| UnknownName {
+                what: "pipeline",
+                name: s.to_string(),
+                expected: expected(&Pipeline::ALL.map(Pipeline::name)),
+            })
+    }
+}
+
+/// A branch selector by name.
+///
+/// ```
+/// use stl_plan::SelectorKind;
+/// assert_eq!("random".parse::<SelectorKind>().unwrap(), SelectorKind::Random);
+/// assert_eq!(SelectorKind::Heuristic.build(0).name(), "heuristic");
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SelectorKind {
+    /// The paper's heuristic.
+    #[default]
+    Heuristic,
+    /// The seeded random baseline.
+    Random,
+}
+
+impl SelectorKind {
+    /// Both selectors.
+    pub const ALL: [SelectorKind; 2] = [SelectorKind::Heuristic, SelectorKind::Random];
+
+    /// The selector itself; `seed` seeds the random one.
+    pub fn build(self, seed: u64) -> Box<dyn BranchSelector + Send + Sync> {
+        match self {
+            SelectorKind::Heuristic => Box::new(HeuristicSelector::default()),
+            SelectorKind::Random => Box::new(RandomSelector { seed }),
+        }
+    }
+
+    /// Its name: `heuristic` or `random`.
+    pub fn name(self) -> &'static str {
+        match self {
+            SelectorKind::Heuristic => "heuristic",
+            SelectorKind::Random => "random",
+        }
+    }
+}
+
+impl fmt::Display for SelectorKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for SelectorKind {
+    type Err = UnknownName;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        SelectorKind::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| UnknownName {
+                what: "selector",
+                name: s.to_string(),
+                expected: expected(&SelectorKind::ALL.map(SelectorKind::name)),
+            })
+    }
+}

@@ -1,0 +1,561 @@
+//! The planning loop: parse -> PNF -> DNF -> rank branches -> decompose -> schedule ->
+//! generate -> check, with fallback to a second generator and to the next-ranked branch.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+use stl_branch::{
+    BranchScore, BranchSelector, Decomposition, Ranking, SelectionContext, decompose, dnf,
+};
+use stl_core::{Formula, Monitor, MonitorOptions, pnf};
+use stl_maze::Maze;
+
+use crate::builder::PlannerBuilder;
+use crate::error::{BuildError, ExecuteError, PlanError};
+use crate::execute::{Execution, Robot, execute};
+use crate::outcome::{Attempt, AttemptOutcome, RejectReason, Rejection};
+use crate::pipeline::Pipeline;
+use crate::schedule::{Schedule, TravelOverrides, schedule};
+use crate::seams::{GenerationRequest, TrajectoryGenerator, TravelTime};
+use crate::serde_text;
+use crate::signal::{needs_clearance, trajectory_signal_on};
+
+/// Planner settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlannerConfig {
+    /// Largest DNF accepted.
+    pub max_branches: usize,
+    /// Branches tried before giving up (at least 1).
+    pub branch_budget: usize,
+    /// Largest formula horizon accepted, in steps.
+    pub max_horizon: usize,
+    /// Rounds of re-scheduling with the generated legs' real durations.
+    pub repair_rounds: usize,
+    /// Semantics for the checks.
+    pub monitor: MonitorOptions,
+    /// Margin (metres) that a trajectory of the primary generator must keep when a fallback
+    /// generator stands behind it: nominal robustness above it and every point at least this
+    /// far from obstacles, so that tracking errors do not undo a barely passing plan. The
+    /// fallback's (or a lone generator's) trajectories need only pass (margin 0).
+    pub primary_margin: f64,
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        PlannerConfig {
+            max_branches: 256,
+            branch_budget: 3,
+            max_horizon: 2000,
+            repair_rounds: 3,
+            monitor: MonitorOptions::default(),
+            primary_margin: 0.0,
+        }
+    }
+}
+
+/// Wall-clock time per stage, in microseconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StageTimings {
+    /// Parsing (zero when a tree was given).
+    pub parse_us: f64,
+    /// PNF and DNF.
+    pub dnf_us: f64,
+    /// BFS and branch ranking: the branch-selection part.
+    pub selection_us: f64,
+    /// Decomposition and scheduling, over all attempts.
+    pub schedule_us: f64,
+    /// Trajectory generation, over all attempts.
+    pub generate_us: f64,
+    /// Nominal checks, over all attempts.
+    pub check_us: f64,
+    /// Everything.
+    pub total_us: f64,
+}
+
+/// The names of the parts that made a plan.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct PipelineParts {
+    /// The named pipeline the planner was built from, when it was.
+    pub pipeline: Option<Pipeline>,
+    /// The branch selector.
+    pub selector: String,
+    /// The travel-time estimate whose schedule the plan follows.
+    pub travel: String,
+    /// Whether that was the travel-time fallback (the main estimates left no schedule).
+    pub travel_fallback: bool,
+    /// The generator whose trajectory the plan is.
+    pub generator: String,
+    /// Whether that was the fallback generator (every candidate of the main one failed).
+    pub generator_fallback: bool,
+}
+
+/// A plan: the branch used, its schedule, the nominal trajectory and how it was found.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Plan {
+    /// The original formula (serialised as its text).
+    #[serde(serialize_with = "serde_text::display")]
+    pub formula: Formula,
+    /// The selected branch (serialised as its text).
+    #[serde(serialize_with = "serde_text::display")]
+    pub branch: Formula,
+    /// Its index in the DNF.
+    pub branch_index: usize,
+    /// Whether the branch is an exact rewrite (not a strengthening).
+    pub branch_exact: bool,
+    /// Its score terms.
+    pub score: BranchScore,
+    /// The selector's ranking of every branch ([`Ranking::explain`] prints it).
+    pub ranking: Ranking,
+    /// The schedule of the branch.
+    pub schedule: Schedule,
+    /// The nominal trajectory, one position per step (collision-free).
+    pub nominal: Vec<[f64; 2]>,
+    /// Robustness of the original formula on the nominal trajectory (positive).
+    pub nominal_robustness: f64,
+    /// The branches tried, in order, with their outcome (the last is the accepted one).
+    pub attempts: Vec<Attempt>,
+    /// Time per stage.
+    pub timings: StageTimings,
+    /// The parts that made it.
+    pub parts: PipelineParts,
+}
+
+/// The zero-shot planner. The planner never sees the dynamics that will execute its plan.
+///
+/// Build one with [`Planner::plain`], [`Planner::for_pipeline`], [`Planner::paper`] (feature
+/// `learned`) or part by part with [`Planner::builder`].
+///
+/// ```
+/// use stl_maze::Maze;
+/// use stl_plan::{AttemptOutcome, Planner};
+/// let maze = Maze::from_text("#######\n#A....#\n#.###.#\n#....B#\n#######", 12.0).unwrap();
+/// let plan = Planner::plain().plan_text(&maze, [18.0, 18.0], "F[0,60] in(A)").unwrap();
+/// assert!(plan.nominal_robustness > 0.0);
+/// assert!(matches!(plan.attempts[0].outcome, AttemptOutcome::Accepted { .. }));
+/// ```
+#[derive(Clone)]
+pub struct Planner {
+    selector: Arc<dyn BranchSelector + Send + Sync>,
+    travel: Arc<dyn TravelTime>,
+    travel_fallback: Option<Arc<dyn TravelTime>>,
+    generator: Arc<dyn TrajectoryGenerator>,
+    fallback: Option<Arc<dyn TrajectoryGenerator>>,
+    config: PlannerConfig,
+    pipeline: Option<Pipeline>,
+}
+
+/// The default planner's [`PlannerConfig::primary_margin`], metres.
+pub const DEFAULT_PRIMARY_MARGIN: f64 = 1.0;
+
+fn micros(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e6
+}
+
+/// A branch's accepted result: the schedule, the passing nominal trajectory, its robustness,
+/// and which parts made it.
+struct BranchPlan {
+    schedule: Schedule,
+    points: Vec<[f64; 2]>,
+    robustness: f64,
+    generator: &'static str,
+    generator_fallback: bool,
+    travel: &'static str,
+    travel_fallback: bool,
+}
+
+/// What the nominal check of every branch shares: the original formula's monitor, its horizon,
+/// and whether it reads `clearance`.
+#[derive(Clone, Copy)]
+struct NominalCheck<'a> {
+    monitor: &'a Monitor,
+    horizon: usize,
+    clearance: bool,
+}
+
+impl Planner {
+    /// A builder starting from the plain parts.
+    pub fn builder() -> PlannerBuilder {
+        PlannerBuilder::new()
+    }
+
+    pub(crate) fn from_builder(b: PlannerBuilder) -> Self {
+        Planner {
+            selector: b.selector,
+            travel: b.travel,
+            travel_fallback: b.travel_fallback,
+            generator: b.generator,
+            fallback: b.fallback,
+            config: b.config,
+            pipeline: b.pipeline,
+        }
+    }
+
+    /// A builder with this planner's parts, to change some of them.
+    pub fn to_builder(&self) -> PlannerBuilder {
+        PlannerBuilder {
+            selector: self.selector.clone(),
+            travel: self.travel.clone(),
+            travel_fallback: self.travel_fallback.clone(),
+            generator: self.generator.clone(),
+            fallback: self.fallback.clone(),
+            config: self.config.clone(),
+            pipeline: self.pipeline,
+        }
+    }
+
+    /// The planner without learned parts ([`Pipeline::Plain`]): heuristic selection, BFS travel
+    /// times over a nominal speed, the geometric generator, no fallback generator.
+    pub fn plain() -> Self {
+        let mut b = PlannerBuilder::new();
+        b.pipeline = Some(Pipeline::Plain);
+        b.build()
+    }
+
+    /// The planner of a named pipeline with the committed models; an error when it needs
+    /// learned models that this build lacks or that do not load.
+    pub fn for_pipeline(pipeline: Pipeline) -> Result<Self, BuildError> {
+        Ok(PlannerBuilder::pipeline(pipeline)?.build())
+    }
+
+    /// The paper's pipeline ([`Pipeline::Learned`]) with the committed models: heuristic
+    /// selection, the learned time predictor for the schedule (BFS estimates when its times
+    /// leave no schedule inside the windows), the trajectory Transformer, and the nominal check
+    /// with fallback (to the geometric generator, then to the next branch). An error when the
+    /// embedded models do not load.
+    #[cfg(feature = "learned")]
+    pub fn paper() -> Result<Self, BuildError> {
+        Self::for_pipeline(Pipeline::Learned)
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &PlannerConfig {
+        &self.config
+    }
+
+    /// The named pipeline this planner was built from, if any.
+    pub fn pipeline(&self) -> Option<Pipeline> {
+        self.pipeline
+    }
+
+    /// The selector's name.
+    pub fn selector_name(&self) -> &'static str {
+        self.selector.name()
+    }
+
+    /// The main travel-time estimate's name.
+    pub fn travel_name(&self) -> &'static str {
+        self.travel.name()
+    }
+
+    /// The main generator's name.
+    pub fn generator_name(&self) -> &'static str {
+        self.generator.name()
+    }
+
+    /// The same planner trying at most `budget` branches (at least 1).
+    pub fn with_budget(mut self, budget: usize) -> Self {
+        self.config.branch_budget = budget.max(1);
+        self
+    }
+
+    /// Plans for a formula given as text.
+    pub fn plan_text(
+        &self,
+        maze: &Maze,
+        start: [f64; 2],
+        formula: &str,
+    ) -> Result<Plan, PlanError> {
+        let t = Instant::now();
+        let f = stl_core::parse(formula)?;
+        let parse_us = micros(t);
+        let mut plan = self.plan(maze, start, &f)?;
+        plan.timings.parse_us = parse_us;
+        plan.timings.total_us += parse_us;
+        Ok(plan)
+    }
+
+    /// Plans for a formula tree.
+    pub fn plan(&self, maze: &Maze, start: [f64; 2], formula: &Formula) -> Result<Plan, PlanError> {
+        let t0 = Instant::now();
+        let mut timings = StageTimings::default();
+        let start_cell = maze.cell_of(start).ok_or(PlanError::StartOutside(start))?;
+        if maze.is_obstacle(start_cell) {
+            return Err(PlanError::StartBlocked(start));
+        }
+        let horizon = formula.horizon();
+        if horizon > self.config.max_horizon {
+            return Err(PlanError::HorizonTooLong {
+                horizon,
+                limit: self.config.max_horizon,
+            });
+        }
+        // Resolving the original formula once catches unknown regions up front.
+        let monitor = Monitor::new(&pnf(formula), maze, self.config.monitor.clone())?;
+
+        let t = Instant::now();
+        let branches = dnf(formula, self.config.max_branches)?;
+        timings.dnf_us = micros(t);
+
+        let t = Instant::now();
+        let reach = maze
+            .bfs(start_cell)
+            .map_err(|_| PlanError::StartBlocked(start))?;
+        let ranking = self.selector.rank(
+            &branches.branches,
+            SelectionContext {
+                maze,
+                reach: &reach,
+            },
+        )?;
+        timings.selection_us = micros(t);
+
+        let check = NominalCheck {
+            monitor: &monitor,
+            horizon,
+            clearance: needs_clearance(formula),
+        };
+        let mut attempts = Vec::new();
+        for candidate in ranking.order.iter().take(self.config.branch_budget.max(1)) {
+            let branch = &candidate.branch.formula;
+            let outcome = match self.try_branch(maze, start, branch, &check, &mut timings) {
+                Ok(found) => {
+                    attempts.push(Attempt {
+                        branch: branch.clone(),
+                        branch_index: candidate.index,
+                        outcome: AttemptOutcome::Accepted {
+                            generator: found.generator.to_string(),
+                        },
+                    });
+                    timings.total_us = micros(t0);
+                    return Ok(Plan {
+                        formula: formula.clone(),
+                        branch: branch.clone(),
+                        branch_index: candidate.index,
+                        branch_exact: candidate.branch.exact,
+                        score: candidate.score.clone(),
+                        ranking: ranking.clone(),
+                        schedule: found.schedule,
+                        nominal: found.points,
+                        nominal_robustness: found.robustness,
+                        attempts,
+                        timings,
+                        parts: PipelineParts {
+                            pipeline: self.pipeline,
+                            selector: self.selector.name().to_string(),
+                            travel: found.travel.to_string(),
+                            travel_fallback: found.travel_fallback,
+                            generator: found.generator.to_string(),
+                            generator_fallback: found.generator_fallback,
+                        },
+                    });
+                }
+                Err(outcome) => outcome,
+            };
+            attempts.push(Attempt {
+                branch: branch.clone(),
+                branch_index: candidate.index,
+                outcome,
+            });
+        }
+        for (r, why) in &ranking.ruled_out {
+            attempts.push(Attempt {
+                branch: r.branch.formula.clone(),
+                branch_index: r.index,
+                outcome: AttemptOutcome::RuledOut {
+                    reason: why.clone(),
+                },
+            });
+        }
+        Err(PlanError::NoPlan { attempts })
+    }
+
+    /// Tries the primary generator through all repair rounds, then the fallback generator
+    /// through its own.
+    fn try_branch(
+        &self,
+        maze: &Maze,
+        start: [f64; 2],
+        branch: &Formula,
+        check: &NominalCheck<'_>,
+        timings: &mut StageTimings,
+    ) -> Result<BranchPlan, AttemptOutcome> {
+        let t = Instant::now();
+        let d = decompose(branch);
+        timings.schedule_us += micros(t);
+        let d = d.map_err(|error| AttemptOutcome::NotDecomposable { error })?;
+        let mut generators: Vec<(&dyn TrajectoryGenerator, f64, bool)> = Vec::new();
+        match &self.fallback {
+            Some(f) => {
+                generators.push((
+                    self.generator.as_ref(),
+                    self.config.primary_margin.max(0.0),
+                    false,
+                ));
+                generators.push((f.as_ref(), 0.0, true));
+            }
+            None => generators.push((self.generator.as_ref(), 0.0, false)),
+        }
+        let mut rejections = Vec::new();
+        for (generator, margin, is_fallback) in generators {
+            match self.try_generator(maze, start, &d, check, generator, margin, timings) {
+                Ok(mut plan) => {
+                    plan.generator_fallback = is_fallback;
+                    return Ok(plan);
+                }
+                Err(reason) => rejections.push(Rejection {
+                    generator: generator.name().to_string(),
+                    reason,
+                }),
+            }
+        }
+        Err(AttemptOutcome::Rejected { rejections })
+    }
+
+    /// Schedules with the main travel estimates, or with the fallback ones when the main ones
+    /// leave no schedule; says which were used.
+    fn schedule_with_fallback(
+        &self,
+        d: &Decomposition,
+        maze: &Maze,
+        start: [f64; 2],
+        overrides: &TravelOverrides,
+    ) -> Result<(Schedule, &'static str, bool), RejectReason> {
+        let max = self.config.max_horizon;
+        match schedule(d, maze, start, self.travel.as_ref(), overrides, max) {
+            Ok(s) => Ok((s, self.travel.name(), false)),
+            Err(cause) => match &self.travel_fallback {
+                Some(fallback) => schedule(d, maze, start, fallback.as_ref(), overrides, max)
+                    .map(|s| (s, fallback.name(), true))
+                    .map_err(|cause| RejectReason::NoSchedule { cause }),
+                None => Err(RejectReason::NoSchedule { cause }),
+            },
+        }
+    }
+
+    /// Schedule, generate and check with one generator, re-scheduling with the real leg
+    /// durations while legs arrive late.
+    #[allow(clippy::too_many_arguments)]
+    fn try_generator(
+        &self,
+        maze: &Maze,
+        start: [f64; 2],
+        d: &Decomposition,
+        check: &NominalCheck<'_>,
+        generator: &dyn TrajectoryGenerator,
+        margin: f64,
+        timings: &mut StageTimings,
+    ) -> Result<BranchPlan, RejectReason> {
+        let NominalCheck {
+            monitor,
+            horizon,
+            clearance,
+        } = *check;
+        let mut overrides = TravelOverrides::new();
+        let mut last_failure = None;
+        for _round in 0..=self.config.repair_rounds {
+            let t = Instant::now();
+            let scheduled = self.schedule_with_fallback(d, maze, start, &overrides);
+            timings.schedule_us += micros(t);
+            let (sched, travel, travel_fallback) = scheduled?;
+            let request = GenerationRequest {
+                maze,
+                start,
+                visits: &sched.visits,
+                avoid: &sched.avoid,
+                horizon: horizon.max(d.horizon()),
+            };
+            let t = Instant::now();
+            let candidates = generator.candidates(&request);
+            timings.generate_us += micros(t);
+            let mut candidates = match candidates {
+                Ok(c) if !c.is_empty() => c,
+                Ok(_) => {
+                    return Err(RejectReason::Generation {
+                        error: crate::error::GenerationError::Empty,
+                    });
+                }
+                Err(error) => return Err(RejectReason::Generation { error }),
+            };
+            let t = Instant::now();
+            let mut best: Option<(f64, usize)> = None;
+            let mut first_failure = None;
+            for (i, c) in candidates.iter().enumerate() {
+                let collision = maze.first_collision(&c.points);
+                let rho = trajectory_signal_on(maze, &c.points, clearance)
+                    .and_then(|s| monitor.robustness(&s));
+                let rho = match rho {
+                    Ok(r) => r,
+                    Err(error) => {
+                        timings.check_us += micros(t);
+                        return Err(RejectReason::Check { error });
+                    }
+                };
+                let clear = margin == 0.0
+                    || c.points
+                        .iter()
+                        .all(|p| maze.obstacle_distance(*p) >= margin);
+                if collision.is_none() && rho > margin && clear {
+                    if best.is_none_or(|(b, _)| rho > b) {
+                        best = Some((rho, i));
+                    }
+                } else if first_failure.is_none() {
+                    first_failure = Some(match collision {
+                        Some(step) => RejectReason::Collision { step },
+                        None if rho <= margin => RejectReason::RobustnessBelowMargin {
+                            robustness: rho,
+                            margin,
+                        },
+                        None => RejectReason::TooCloseToObstacle { margin },
+                    });
+                }
+            }
+            timings.check_us += micros(t);
+            if let Some((robustness, i)) = best {
+                let points = candidates.swap_remove(i).points;
+                return Ok(BranchPlan {
+                    schedule: sched,
+                    points,
+                    robustness,
+                    generator: generator.name(),
+                    generator_fallback: false,
+                    travel,
+                    travel_fallback,
+                });
+            }
+            last_failure = first_failure;
+            let generated = candidates.swap_remove(0);
+            // Late arrivals: learn the real leg durations and schedule again.
+            let mut late = false;
+            let (mut prev, mut prev_depart) = (None, 0usize);
+            for (v, &arrived) in sched.visits.iter().zip(&generated.arrivals) {
+                if arrived > v.arrive_by {
+                    late = true;
+                    let e = overrides.entry((prev, v.key)).or_insert(0.0);
+                    *e = e.max((arrived - prev_depart) as f64 + 1.0);
+                }
+                prev = Some(v.key);
+                prev_depart = v.depart.max(arrived);
+            }
+            if !late {
+                break;
+            }
+        }
+        // Every round without an accepted candidate records why (a non-empty batch has a first
+        // failure), so the fallback reason is never reached.
+        Err(last_failure.unwrap_or(RejectReason::Generation {
+            error: crate::error::GenerationError::Empty,
+        }))
+    }
+
+    /// Executes `plan` with `robot` and scores it against the plan's formula with this
+    /// planner's semantics.
+    pub fn execute(
+        &self,
+        plan: &Plan,
+        maze: &Maze,
+        robot: &dyn Robot,
+    ) -> Result<Execution, ExecuteError> {
+        execute(plan, maze, robot, &self.config.monitor)
+    }
+}

@@ -1,0 +1,459 @@
+//! Scheduling sub-tasks in time: an order of the visits and a target time for each, as a
+//! simple temporal network (difference constraints) solved by Floyd-Warshall.
+//!
+//! Each visit has three time points: its anchor `tau` (the witness time of its `F`), its
+//! arrival `T` and its departure `E`. Reach: `tau` in the window, `T = E = tau`. Stay `[a,b]`:
+//! `T <= a`, `E >= b`. Reach-then-stay `[a,b]`, `[c,d]`: `tau` in `[a,b]`, `T = tau + c`,
+//! `E = tau + d`. A sequence step's window is relative to its parent's `tau`. Consecutive visits
+//! in the chosen order satisfy `T_next - E_prev >= travel`. Feasible orders are tried from the
+//! one sorted by window start; times are fixed visit by visit at the middle of what the
+//! constraints leave (the middle of the slack).
+
+use std::collections::HashMap;
+
+use serde::{Deserialize, Serialize};
+use stl_branch::{Decomposition, SubTaskKind};
+use stl_core::Interval;
+use stl_maze::Maze;
+
+use crate::error::{ScheduleError, Shortfall};
+use crate::seams::{AvoidWindow, TravelTime, Visit, rect_contains};
+
+/// A schedule: visits in order and the avoid windows that apply.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Schedule {
+    /// Visits in the order they happen, with their times.
+    pub visits: Vec<Visit>,
+    /// Regions to keep out of, with absolute windows.
+    pub avoid: Vec<AvoidWindow>,
+}
+
+/// A visit's timing constraint, relative to its parent's anchor (or to 0).
+#[derive(Clone, Debug)]
+enum VisitWindow {
+    Reach(Interval),
+    Stay(Interval),
+    ReachStay(Interval, Interval),
+}
+
+#[derive(Clone, Debug)]
+struct VisitSpec {
+    task: usize,
+    region: String,
+    target: [f64; 2],
+    window: VisitWindow,
+    /// Spec index of the parent (windows relative to its anchor).
+    parent: Option<usize>,
+    corridor: Option<String>,
+    hold_out: Option<String>,
+}
+
+/// Travel-time overrides learned from generated legs: `(from spec or None for the start, to)`.
+pub type TravelOverrides = HashMap<(Option<usize>, usize), f64>;
+
+const INF: i64 = i64::MAX / 4;
+
+struct Stn {
+    n: usize,
+    d: Vec<i64>,
+}
+
+impl Stn {
+    fn new(n: usize) -> Self {
+        let mut d = vec![INF; n * n];
+        for i in 0..n {
+            d[i * n + i] = 0;
+        }
+        Stn { n, d }
+    }
+
+    /// `x - y <= w`.
+    fn le(&mut self, x: usize, y: usize, w: i64) {
+        let k = y * self.n + x;
+        self.d[k] = self.d[k].min(w);
+    }
+
+    fn eq(&mut self, x: usize, y: usize, w: i64) {
+        self.le(x, y, w);
+        self.le(y, x, -w);
+    }
+
+    /// All-pairs shortest paths; `false` on a negative cycle (infeasible).
+    fn solve(&mut self) -> bool {
+        let n = self.n;
+        for k in 0..n {
+            for i in 0..n {
+                let dik = self.d[i * n + k];
+                if dik >= INF {
+                    continue;
+                }
+                for j in 0..n {
+                    let dkj = self.d[k * n + j];
+                    if dkj < INF && dik + dkj < self.d[i * n + j] {
+                        self.d[i * n + j] = dik + dkj;
+                    }
+                }
+            }
+        }
+        (0..n).all(|i| self.d[i * n + i] >= 0)
+    }
+
+    /// Feasible range of node `x` (origin is node 0).
+    fn range(&self, x: usize) -> (i64, i64) {
+        let n = self.n;
+        (-self.d[x * n], self.d[x])
+    }
+
+    /// Fixes `x = v` and re-propagates (incrementally: two new edges through `x`).
+    fn fix(&mut self, x: usize, v: i64) -> bool {
+        self.le(x, 0, v);
+        self.le(0, x, -v);
+        let n = self.n;
+        for (a, b) in [(0, x), (x, 0)] {
+            let w = self.d[a * n + b];
+            for i in 0..n {
+                let dia = self.d[i * n + a];
+                if dia >= INF {
+                    continue;
+                }
+                for j in 0..n {
+                    let dbj = self.d[b * n + j];
+                    if dbj < INF && dia + w + dbj < self.d[i * n + j] {
+                        self.d[i * n + j] = dia + w + dbj;
+                    }
+                }
+            }
+        }
+        (0..n).all(|i| self.d[i * n + i] >= 0)
+    }
+}
+
+fn region_target(maze: &Maze, name: &str) -> Result<[f64; 2], ScheduleError> {
+    let r = maze
+        .region(name)
+        .ok_or_else(|| ScheduleError::UnknownRegion {
+            region: name.to_string(),
+        })?;
+    let (lo, hi) = (r.rect.min(), r.rect.max());
+    let mid = stl_maze::Cell::new((lo.row + hi.row) / 2, (lo.col + hi.col) / 2);
+    Ok(maze.centre_of(mid))
+}
+
+fn point_in_region(maze: &Maze, name: &str, p: [f64; 2]) -> bool {
+    maze.cell_of(p)
+        .is_some_and(|c| rect_contains(maze, name, c))
+}
+
+/// Builds the schedule for a decomposition, or says why none exists.
+pub fn schedule(
+    d: &Decomposition,
+    maze: &Maze,
+    start: [f64; 2],
+    travel: &dyn TravelTime,
+    overrides: &TravelOverrides,
+    max_horizon: usize,
+) -> Result<Schedule, ScheduleError> {
+    // Visits from the reach-like sub-tasks.
+    let mut specs: Vec<VisitSpec> = Vec::new();
+    let mut spec_of_task: HashMap<usize, usize> = HashMap::new();
+    let mut avoid_tasks = Vec::new();
+    for t in &d.tasks {
+        let parent = match t.after {
+            Some(a) => Some(
+                *spec_of_task
+                    .get(&a.parent)
+                    .ok_or(ScheduleError::DetachedStep { task: t.id })?,
+            ),
+            None => None,
+        };
+        let window = t.local_interval();
+        let (window, corridor, hold_out) = match &t.kind {
+            SubTaskKind::Reach => (VisitWindow::Reach(window), None, None),
+            SubTaskKind::Stay => (VisitWindow::Stay(window), None, None),
+            SubTaskKind::ReachStay { stay } => (VisitWindow::ReachStay(window, *stay), None, None),
+            SubTaskKind::Until { hold, inside } => {
+                if *inside {
+                    (VisitWindow::Reach(window), Some(hold.clone()), None)
+                } else {
+                    (VisitWindow::Reach(window), None, Some(hold.clone()))
+                }
+            }
+            SubTaskKind::Avoid => {
+                avoid_tasks.push((t.region.clone(), window, parent));
+                continue;
+            }
+        };
+        spec_of_task.insert(t.id, specs.len());
+        specs.push(VisitSpec {
+            task: t.id,
+            region: t.region.clone(),
+            target: region_target(maze, &t.region)?,
+            window,
+            parent,
+            corridor,
+            hold_out,
+        });
+    }
+    let n = specs.len();
+    // Travel estimates, batched: start -> k, then j -> k.
+    let mut pairs = Vec::with_capacity(n * (n + 1));
+    for s in &specs {
+        pairs.push((start, s.target));
+    }
+    for a in &specs {
+        for b in &specs {
+            pairs.push((a.target, b.target));
+        }
+    }
+    let est = travel.estimate(maze, &pairs);
+    let travel_steps = |from: Option<usize>, to: usize| -> Option<i64> {
+        let p = from.map_or(start, |j| specs[j].target);
+        if point_in_region(maze, &specs[to].region, p) {
+            return Some(0);
+        }
+        if let Some(v) = overrides.get(&(from, to)) {
+            return Some(v.ceil() as i64);
+        }
+        let e = match from {
+            None => est[to],
+            Some(j) => est[n + j * n + to],
+        };
+        e.map(|v| v.ceil() as i64)
+    };
+
+    let mut order: Vec<usize> = (0..n).collect();
+    let start_of = |k: usize| -> usize {
+        let mut s = 0;
+        let mut cur = Some(k);
+        while let Some(c) = cur {
+            s += match specs[c].window {
+                VisitWindow::Reach(i) | VisitWindow::Stay(i) | VisitWindow::ReachStay(i, _) => {
+                    i.start()
+                }
+            };
+            cur = specs[c].parent;
+        }
+        s
+    };
+    order.sort_by_key(|k| (specs[*k].corridor.is_none(), start_of(*k), *k));
+    const MAX_ORDERS: usize = 5040;
+    let mut tried = 0;
+    // The reason the natural (sorted) order failed is the one worth reporting.
+    let mut first_reason: Option<ScheduleError> = None;
+    loop {
+        tried += 1;
+        match try_order(&specs, &order, &travel_steps, max_horizon) {
+            Ok(times) => return Ok(build(&specs, &order, &times, &avoid_tasks)),
+            Err(r) => {
+                first_reason.get_or_insert(r);
+            }
+        }
+        if tried >= MAX_ORDERS || !next_permutation(&mut order) {
+            break;
+        }
+    }
+    if n == 0 {
+        return Ok(build(&specs, &order, &[], &avoid_tasks));
+    }
+    Err(first_reason.unwrap_or(ScheduleError::TooLittleTime { shortfall: None }))
+}
+
+fn next_permutation(v: &mut [usize]) -> bool {
+    if v.len() < 2 {
+        return false;
+    }
+    let mut i = v.len() - 1;
+    while i > 0 && v[i - 1] >= v[i] {
+        i -= 1;
+    }
+    if i == 0 {
+        return false;
+    }
+    let mut j = v.len() - 1;
+    while v[j] <= v[i - 1] {
+        j -= 1;
+    }
+    v.swap(i - 1, j);
+    v[i..].reverse();
+    true
+}
+
+/// Anchor, arrival and departure per spec.
+type Times = Vec<(i64, i64, i64)>;
+
+fn try_order(
+    specs: &[VisitSpec],
+    order: &[usize],
+    travel: &dyn Fn(Option<usize>, usize) -> Option<i64>,
+    max_horizon: usize,
+) -> Result<Times, ScheduleError> {
+    let n = specs.len();
+    // Corridor visits must come first; parents before children.
+    for (pos, &k) in order.iter().enumerate() {
+        if specs[k].corridor.is_some() && pos > 0 {
+            return Err(ScheduleError::CorridorNotFirst);
+        }
+        if let Some(p) = specs[k].parent
+            && !order[..pos].contains(&p)
+        {
+            return Err(ScheduleError::StepBeforeParent);
+        }
+    }
+    let (tau, arr, dep) = (
+        |k: usize| 1 + 3 * k,
+        |k: usize| 2 + 3 * k,
+        |k: usize| 3 + 3 * k,
+    );
+    let mut stn = Stn::new(1 + 3 * n);
+    let h = max_horizon as i64;
+    for (k, s) in specs.iter().enumerate() {
+        let base = s.parent.map_or(0, tau);
+        stn.le(0, arr(k), 0);
+        stn.le(arr(k), dep(k), 0);
+        stn.le(dep(k), 0, h);
+        match s.window {
+            VisitWindow::Reach(i) => {
+                stn.le(tau(k), base, i.end() as i64);
+                stn.le(base, tau(k), -(i.start() as i64));
+                stn.eq(arr(k), tau(k), 0);
+                stn.eq(dep(k), tau(k), 0);
+            }
+            VisitWindow::Stay(i) => {
+                stn.le(arr(k), base, i.start() as i64);
+                stn.le(base, dep(k), -(i.end() as i64));
+                stn.eq(tau(k), arr(k), 0);
+            }
+            VisitWindow::ReachStay(i, stay) => {
+                stn.le(tau(k), base, i.end() as i64);
+                stn.le(base, tau(k), -(i.start() as i64));
+                stn.eq(arr(k), tau(k), stay.start() as i64);
+                stn.eq(dep(k), tau(k), stay.end() as i64);
+            }
+        }
+    }
+    let mut prev: Option<usize> = None;
+    let mut legs = Vec::with_capacity(n);
+    for &k in order {
+        let t = travel(prev, k).ok_or_else(|| ScheduleError::Unreachable {
+            region: specs[k].region.clone(),
+        })?;
+        match prev {
+            None => stn.le(0, arr(k), -t),
+            Some(p) => stn.le(dep(p), arr(k), -t),
+        }
+        legs.push(t);
+        prev = Some(k);
+    }
+    if !stn.solve() {
+        return Err(ScheduleError::TooLittleTime {
+            shortfall: shortfall(specs, order, &legs),
+        });
+    }
+    let mut times = vec![(0, 0, 0); n];
+    for &k in order {
+        let (lo, hi) = stn.range(tau(k));
+        let v = lo + (hi - lo) / 2;
+        if !stn.fix(tau(k), v) {
+            return Err(ScheduleError::Inconsistent);
+        }
+        let (_, a_hi) = stn.range(arr(k));
+        if !stn.fix(arr(k), a_hi) {
+            return Err(ScheduleError::Inconsistent);
+        }
+        let (d_lo, _) = stn.range(dep(k));
+        if !stn.fix(dep(k), d_lo) {
+            return Err(ScheduleError::Inconsistent);
+        }
+        times[k] = (v, a_hi, d_lo);
+    }
+    Ok(times)
+}
+
+/// The first visit of `order` that the travel times `legs` (one per visit, in order) make
+/// late, by a forward pass of soonest times: each visit arrives as soon as the leg allows (not
+/// before its window opens) and leaves as soon as its stay allows. A sequence step's window is
+/// placed at its parent's latest anchor, so a reported shortfall holds whatever times the
+/// schedule picks; `None` when the order fails through constraints the pass does not see (a
+/// later visit's window reaching back, the horizon).
+fn shortfall(specs: &[VisitSpec], order: &[usize], legs: &[i64]) -> Option<Shortfall> {
+    let n = specs.len();
+    let (mut soonest, mut latest) = (vec![0i64; n], vec![0i64; n]);
+    let mut ready = 0i64;
+    for (pos, (&k, &leg)) in order.iter().zip(legs).enumerate() {
+        let s = &specs[k];
+        let (lo_base, hi_base) = s.parent.map_or((0, 0), |p| (soonest[p], latest[p]));
+        let arrive = ready + leg;
+        let at = |base: i64, x: usize| base + x as i64;
+        // The arrival's window (at the latest placement), the soonest anchor and arrival, and
+        // the soonest departure and the latest anchor.
+        let (window, tau, arrival, depart, tau_hi) = match s.window {
+            VisitWindow::Reach(i) => {
+                let tau = arrive.max(at(lo_base, i.start()));
+                let w = (at(hi_base, i.start()), at(hi_base, i.end()));
+                (w, tau, tau, tau, w.1)
+            }
+            VisitWindow::Stay(i) => {
+                let w = (0, at(hi_base, i.start()));
+                (w, arrive, arrive, arrive.max(at(lo_base, i.end())), w.1)
+            }
+            VisitWindow::ReachStay(i, stay) => {
+                let (c, d) = (stay.start() as i64, stay.end() as i64);
+                let tau = (arrive - c).max(at(lo_base, i.start()));
+                let w = (at(hi_base, i.start()) + c, at(hi_base, i.end()) + c);
+                (w, tau, tau + c, tau + d, at(hi_base, i.end()))
+            }
+        };
+        if arrival > window.1 {
+            let interval = Interval::new(window.0.max(0) as usize, window.1.max(0) as usize)
+                .expect("a window's start is at most its end");
+            return Some(Shortfall {
+                visit: pos,
+                region: s.region.clone(),
+                window: interval,
+                earliest: arrival.max(0) as usize,
+            });
+        }
+        soonest[k] = tau;
+        latest[k] = tau_hi;
+        ready = depart;
+    }
+    None
+}
+
+fn build(
+    specs: &[VisitSpec],
+    order: &[usize],
+    times: &[(i64, i64, i64)],
+    avoid_tasks: &[(String, Interval, Option<usize>)],
+) -> Schedule {
+    let mut visits = Vec::with_capacity(order.len());
+    let mut avoid = Vec::new();
+    for &k in order {
+        let s = &specs[k];
+        let (tau, arr, dep) = times[k];
+        visits.push(Visit {
+            task: s.task,
+            key: k,
+            region: s.region.clone(),
+            target: s.target,
+            anchor: tau as usize,
+            arrive_by: arr as usize,
+            depart: dep as usize,
+            corridor: s.corridor.clone(),
+        });
+        if let Some(h) = &s.hold_out {
+            avoid.push(AvoidWindow {
+                region: h.clone(),
+                window: Interval::new(0, tau as usize).expect("0 <= tau"),
+            });
+        }
+    }
+    for (region, window, parent) in avoid_tasks {
+        let offset = parent.map_or(0, |p| times[p].0 as usize);
+        avoid.push(AvoidWindow {
+            region: region.clone(),
+            window: window.shift(offset),
+        });
+    }
+    Schedule { visits, avoid }
+}

@@ -1,0 +1,306 @@
+//! The planner's seams for travel-time estimates and trajectory generation, with the plain
+//! implementations (BFS over a nominal speed, and a geometric generator). The learned ones of
+//! `stl-learn` plug in here.
+
+use serde::{Deserialize, Serialize};
+use stl_core::Interval;
+
+use crate::error::GenerationError;
+use stl_dynamics::{SpeedProfile, follow_polyline};
+use stl_maze::{Cell, Maze};
+
+/// Estimates travel times in steps, for scheduling.
+pub trait TravelTime: Send + Sync {
+    /// A short name for logs and tables.
+    fn name(&self) -> &'static str;
+
+    /// Estimated steps for each `(from, to)` pair on `maze`; `None` when unreachable.
+    fn estimate(&self, maze: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<f64>>;
+}
+
+/// A shared estimator (one model serving many planners, e.g. across benchmark threads).
+impl<T: TravelTime + ?Sized> TravelTime for std::sync::Arc<T> {
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+
+    fn estimate(&self, maze: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<f64>> {
+        (**self).estimate(maze, pairs)
+    }
+}
+
+/// BFS path length over a nominal speed, plus the time to speed up and slow down.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BfsTravelTime {
+    /// The nominal motion (cruise speed, acceleration), in metres per step.
+    pub profile: SpeedProfile,
+}
+
+/// The BFS cell path's length in metres from `from` to `to` through cell centres.
+pub fn bfs_path_length(maze: &Maze, from: [f64; 2], to: [f64; 2]) -> Option<f64> {
+    bfs_path_lengths(maze, &[(from, to)])[0]
+}
+
+/// [`bfs_path_length`] of every pair, with one BFS per distinct start cell.
+pub fn bfs_path_lengths(maze: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<f64>> {
+    let mut searches: std::collections::HashMap<Cell, Option<stl_maze::Reachability>> =
+        std::collections::HashMap::new();
+    pairs
+        .iter()
+        .map(|&(from, to)| {
+            let (a, b) = (maze.cell_of(from)?, maze.cell_of(to)?);
+            let reach = searches.entry(a).or_insert_with(|| maze.bfs(a).ok());
+            let d = reach.as_ref()?.distance(b)? as f64;
+            let (ca, cb) = (maze.centre_of(a), maze.centre_of(b));
+            let off = |p: [f64; 2], c: [f64; 2]| (p[0] - c[0]).hypot(p[1] - c[1]);
+            if a == b {
+                return Some(off(from, to));
+            }
+            Some(d * maze.cell_size() + off(from, ca) + off(to, cb))
+        })
+        .collect()
+}
+
+impl TravelTime for BfsTravelTime {
+    fn name(&self) -> &'static str {
+        "bfs"
+    }
+
+    fn estimate(&self, maze: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<f64>> {
+        let p = &self.profile;
+        bfs_path_lengths(maze, pairs)
+            .into_iter()
+            .map(|len| {
+                let len = len?;
+                if len < 1e-9 {
+                    return Some(0.0);
+                }
+                // Cruise time plus the ramps (speeding up and braking cost cruise/accel steps).
+                Some(len / p.cruise + p.cruise / p.accel)
+            })
+            .collect()
+    }
+}
+
+/// One scheduled sub-task that the trajectory must visit, in the order of the schedule.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Visit {
+    /// The sub-task's id in the decomposition.
+    pub task: usize,
+    /// The visit's number among the decomposition's visits (its key in
+    /// [`crate::TravelOverrides`]; the schedule's order may differ).
+    pub key: usize,
+    /// The region.
+    pub region: String,
+    /// Where to go in it (a cell centre).
+    pub target: [f64; 2],
+    /// Anchor (witness) time of the sub-task's `F`.
+    pub anchor: usize,
+    /// The latest arrival the schedule allows.
+    pub arrive_by: usize,
+    /// When to leave.
+    pub depart: usize,
+    /// For `in(R) U ...`: the leg must stay inside this region (and the target's).
+    pub corridor: Option<String>,
+}
+
+/// A region to keep out of during a window.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AvoidWindow {
+    /// The region.
+    pub region: String,
+    /// Absolute steps.
+    pub window: Interval,
+}
+
+/// What a generator is asked for.
+#[derive(Clone, Debug)]
+pub struct GenerationRequest<'a> {
+    /// The map.
+    pub maze: &'a Maze,
+    /// Start position.
+    pub start: [f64; 2],
+    /// Visits in order.
+    pub visits: &'a [Visit],
+    /// Regions to keep out of.
+    pub avoid: &'a [AvoidWindow],
+    /// The trajectory must have at least `horizon + 1` points.
+    pub horizon: usize,
+}
+
+/// A generated nominal trajectory.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Generated {
+    /// One position per step.
+    pub points: Vec<[f64; 2]>,
+    /// The step at which each visit's target was reached.
+    pub arrivals: Vec<usize>,
+}
+
+/// Produces the nominal trajectory for a schedule.
+pub trait TrajectoryGenerator: Send + Sync {
+    /// A short name for logs and tables.
+    fn name(&self) -> &'static str;
+
+    /// The trajectory, or why none could be made.
+    fn generate(&self, request: &GenerationRequest<'_>) -> Result<Generated, GenerationError>;
+
+    /// Several candidate trajectories for the planner to check, best guess first (one by
+    /// default: [`TrajectoryGenerator::generate`]'s).
+    fn candidates(
+        &self,
+        request: &GenerationRequest<'_>,
+    ) -> Result<Vec<Generated>, GenerationError> {
+        Ok(vec![self.generate(request)?])
+    }
+}
+
+/// A shared generator (one model serving many planners).
+impl<T: TrajectoryGenerator + ?Sized> TrajectoryGenerator for std::sync::Arc<T> {
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+
+    fn generate(&self, request: &GenerationRequest<'_>) -> Result<Generated, GenerationError> {
+        (**self).generate(request)
+    }
+
+    fn candidates(
+        &self,
+        request: &GenerationRequest<'_>,
+    ) -> Result<Vec<Generated>, GenerationError> {
+        (**self).candidates(request)
+    }
+}
+
+/// BFS cell paths between the scheduled targets, shortcut where the straight line keeps a
+/// clearance, sampled with a nominal speed profile, holding at each target until its departure
+/// time; avoid regions block the legs that overlap their windows, and an until's corridor
+/// confines its leg.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GeometricGenerator {
+    /// Nominal motion.
+    pub profile: SpeedProfile,
+    /// Clearance kept by shortcuts, as a fraction of the cell size.
+    pub clearance: f64,
+}
+
+impl Default for GeometricGenerator {
+    fn default() -> Self {
+        GeometricGenerator {
+            profile: SpeedProfile::default(),
+            clearance: 0.3,
+        }
+    }
+}
+
+/// Whether cell `c` belongs to the region called `region` (false for an unknown name).
+pub(crate) fn rect_contains(maze: &Maze, region: &str, c: Cell) -> bool {
+    maze.region(region).is_some_and(|r| r.rect.contains(c))
+}
+
+impl GeometricGenerator {
+    /// The map as this leg sees it: obstacles, plus active avoid regions, or everything outside
+    /// the corridor.
+    fn leg_map(
+        &self,
+        maze: &Maze,
+        visit: &Visit,
+        avoid: &[AvoidWindow],
+        span: (usize, usize),
+        from: Cell,
+    ) -> Maze {
+        let mut m = maze.clone();
+        m.clear_regions();
+        let goal = maze.cell_of(visit.target);
+        for c in maze.cells() {
+            if maze.is_obstacle(c) || Some(c) == goal || c == from {
+                continue;
+            }
+            let blocked_by_avoid = avoid.iter().any(|a| {
+                a.window.start() <= span.1
+                    && a.window.end() >= span.0
+                    && rect_contains(maze, &a.region, c)
+            });
+            let outside_corridor = visit.corridor.as_ref().is_some_and(|r| {
+                !rect_contains(maze, r, c) && !rect_contains(maze, &visit.region, c)
+            });
+            if blocked_by_avoid || outside_corridor {
+                let _ = m.set_obstacle(c, true);
+            }
+        }
+        m
+    }
+
+    fn shortcut(&self, m: &Maze, pts: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
+        let margin = self.clearance * m.cell_size();
+        let clear = |a: [f64; 2], b: [f64; 2]| {
+            let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+            let n = (len / (0.25 * m.cell_size())).ceil().max(1.0) as usize;
+            m.segment_free(a, b)
+                && (0..=n).all(|k| {
+                    let t = k as f64 / n as f64;
+                    let p = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+                    m.obstacle_distance(p) >= margin
+                })
+        };
+        let mut out = vec![pts[0]];
+        let mut i = 0;
+        while i + 1 < pts.len() {
+            let mut j = pts.len() - 1;
+            while j > i + 1 && !clear(pts[i], pts[j]) {
+                j -= 1;
+            }
+            out.push(pts[j]);
+            i = j;
+        }
+        out
+    }
+}
+
+impl TrajectoryGenerator for GeometricGenerator {
+    fn name(&self) -> &'static str {
+        "geometric"
+    }
+
+    fn generate(&self, req: &GenerationRequest<'_>) -> Result<Generated, GenerationError> {
+        let maze = req.maze;
+        let mut points = vec![req.start];
+        let mut arrivals = Vec::with_capacity(req.visits.len());
+        for (k, v) in req.visits.iter().enumerate() {
+            let now = points.len() - 1;
+            let here = *points.last().expect("non-empty");
+            let outside = GenerationError::OutsideMap { visit: k };
+            let from = maze.cell_of(here).ok_or_else(|| outside.clone())?;
+            let goal = maze.cell_of(v.target).ok_or(outside)?;
+            let m = self.leg_map(maze, v, req.avoid, (now, v.arrive_by.max(now)), from);
+            let no_route = || GenerationError::NoRoute {
+                region: v.region.clone(),
+                visit: k,
+            };
+            // The leg's map keeps `from` free, so a BFS error cannot arise; say so as no route.
+            let path = m
+                .bfs(from)
+                .map_err(|_| no_route())?
+                .path_to(&m, goal)
+                .ok_or_else(no_route)?;
+            let mut pts = vec![here];
+            pts.extend(path[1..].iter().map(|c| m.centre_of(*c)));
+            if pts.len() == 1 {
+                pts.push(v.target);
+            } else {
+                *pts.last_mut().expect("non-empty") = v.target;
+            }
+            let pts = self.shortcut(&m, pts);
+            let leg = follow_polyline(&pts, &self.profile);
+            points.extend_from_slice(&leg[1..]);
+            arrivals.push(points.len() - 1);
+            let hold = v.depart.saturating_sub(points.len() - 1);
+            points.extend(std::iter::repeat_n(v.target, hold));
+        }
+        let last = *points.last().expect("non-empty");
+        let pad = (req.horizon + 1).saturating_sub(points.len());
+        points.extend(std::iter::repeat_n(last, pad));
+        Ok(Generated { points, arrivals })
+    }
+}

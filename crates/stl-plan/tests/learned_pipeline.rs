@@ -1,0 +1,191 @@
+//! The paper's pipeline: the default planner with the committed time predictor and trajectory
+//! Transformer, the request-to-sub-task conversion, and the fallback.
+#![cfg(feature = "learned")]
+
+use stl_core::Interval;
+use stl_dynamics::{DynamicsKind, Vehicle};
+use stl_learn::generator::SubTaskKind;
+use stl_maze::{Cell, Maze};
+use stl_plan::{
+    AvoidWindow, GenerationRequest, LearnedGenerator, LearnedModels, Pipeline, Planner,
+    TrajectoryGenerator, TravelTime, Visit, request_task,
+};
+
+const OPEN: &str = "\
+#########
+#A.....B#
+#.......#
+#...C...#
+#.......#
+#D.....E#
+#########";
+
+fn centre(m: &Maze, r: usize, c: usize) -> [f64; 2] {
+    m.centre_of(Cell::new(r, c))
+}
+
+#[test]
+fn the_committed_models_load_and_make_the_default_planner() {
+    let LearnedModels { travel, generator } =
+        LearnedModels::embedded().expect("embedded records load");
+    assert_eq!(
+        generator.model().config,
+        stl_learn::GeneratorConfig::default()
+    );
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let est = TravelTime::estimate(travel.as_ref(), &m, &[(centre(&m, 3, 4), centre(&m, 1, 7))]);
+    assert!(est[0].is_some_and(|t| t > 0.0));
+    let planner = Planner::paper().unwrap();
+    assert_eq!(planner.pipeline(), Some(Pipeline::Learned));
+    assert_eq!(planner.travel_name(), "learned");
+    assert_eq!(planner.generator_name(), "transformer");
+    assert_eq!(
+        planner.config().primary_margin,
+        stl_plan::DEFAULT_PRIMARY_MARGIN
+    );
+    // Whichever generator's trajectory passes, the plan is checked and executable.
+    let text = "F[0,60] (in(A) | in(E)) & G[0,80] !in(C)";
+    let plan = planner.plan_text(&m, centre(&m, 2, 2), text).unwrap();
+    assert!(plan.nominal_robustness > 0.0 && m.first_collision(&plan.nominal).is_none());
+    assert_eq!(plan.parts.pipeline, Some(Pipeline::Learned));
+    // The generator named is the one that made the trajectory: the fallback flag agrees.
+    assert_eq!(
+        plan.parts.generator_fallback,
+        plan.parts.generator == "geometric"
+    );
+    let exec = planner
+        .execute(&plan, &m, &Vehicle::new(DynamicsKind::DoubleIntegrator))
+        .unwrap();
+    assert!(exec.success, "rho {}", exec.executed_robustness);
+}
+
+#[test]
+fn a_request_becomes_sorted_timed_subtasks() {
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let visits = [
+        Visit {
+            task: 0,
+            key: 0,
+            anchor: 0,
+            region: "E".into(),
+            target: centre(&m, 5, 7),
+            arrive_by: 30,
+            depart: 30,
+            corridor: None,
+        },
+        Visit {
+            task: 0,
+            key: 0,
+            anchor: 0,
+            region: "B".into(),
+            target: centre(&m, 1, 7),
+            arrive_by: 60,
+            depart: 75,
+            corridor: Some("C".into()),
+        },
+    ];
+    let avoid = [
+        AvoidWindow {
+            region: "D".into(),
+            window: Interval::new(0, 200).unwrap(),
+        },
+        AvoidWindow {
+            region: "A".into(),
+            window: Interval::new(90, 120).unwrap(),
+        },
+    ];
+    let req = GenerationRequest {
+        maze: &m,
+        start: centre(&m, 3, 4),
+        visits: &visits,
+        avoid: &avoid,
+        horizon: 150,
+    };
+    let task = request_task(&req).unwrap();
+    // Generation stops at the last departure; avoid windows are cut there, later ones dropped.
+    assert_eq!(task.steps, 75);
+    let got: Vec<(SubTaskKind, (usize, usize), usize)> = task
+        .subtasks
+        .iter()
+        .map(|s| (s.kind, s.window, s.time))
+        .collect();
+    assert_eq!(
+        got,
+        [
+            (SubTaskKind::Avoid, (0, 75), 0),
+            (SubTaskKind::Reach, (30, 30), 30),
+            (SubTaskKind::Until, (30, 59), 59),
+            (SubTaskKind::Stay, (60, 75), 60),
+        ]
+    );
+    // An unknown region is an error, not a panic.
+    let bad = [Visit {
+        region: "Z".into(),
+        ..visits[0].clone()
+    }];
+    let req = GenerationRequest {
+        visits: &bad,
+        ..req
+    };
+    assert_eq!(
+        request_task(&req).unwrap_err(),
+        stl_plan::GenerationError::UnknownRegion { region: "Z".into() }
+    );
+}
+
+#[test]
+fn candidates_are_a_batch_of_full_length_trajectories() {
+    let shared = LearnedModels::embedded().unwrap().generator;
+    let generator =
+        LearnedGenerator::new(shared.model().clone(), stl_learn::device("flex").unwrap());
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let visits = [Visit {
+        task: 0,
+        key: 0,
+        anchor: 0,
+        region: "B".into(),
+        target: centre(&m, 1, 7),
+        arrive_by: 40,
+        depart: 40,
+        corridor: None,
+    }];
+    let req = GenerationRequest {
+        maze: &m,
+        start: centre(&m, 3, 4),
+        visits: &visits,
+        avoid: &[],
+        horizon: 90,
+    };
+    let c = generator.candidates(&req).unwrap();
+    assert_eq!(c.len(), generator.candidates);
+    for g in &c {
+        assert_eq!(g.points.len(), 91);
+        assert_eq!(g.points[0], req.start);
+        assert_eq!(g.arrivals.len(), 1);
+        // Generated up to the last visit (step 40), then held.
+        assert!(g.points[40..].iter().all(|p| *p == g.points[40]));
+    }
+    assert_ne!(
+        c[0].points, c[1].points,
+        "sampled candidates differ from the mean"
+    );
+    assert_eq!(c[0], generator.generate(&req).unwrap());
+}
+
+#[test]
+fn smoothing_keeps_lines_and_the_start_and_damps_zigzags() {
+    use stl_plan::smooth;
+    let line: Vec<[f64; 2]> = (0..10).map(|t| [2.0 * t as f64, 1.0]).collect();
+    let s = smooth(&line, 2);
+    assert_eq!(s[0], line[0]);
+    for t in 2..8 {
+        assert!((s[t][0] - line[t][0]).abs() < 1e-12 && (s[t][1] - 1.0).abs() < 1e-12);
+    }
+    assert_eq!(smooth(&line, 0), line);
+    let zigzag: Vec<[f64; 2]> = (0..10)
+        .map(|t| [t as f64, if t % 2 == 0 { 0.0 } else { 1.0 }])
+        .collect();
+    let s = smooth(&zigzag, 1);
+    // Interior points average three alternating values: 0, 1, 0 -> 1/3 and 1, 0, 1 -> 2/3.
+    assert!((s[4][1] - 2.0 / 3.0).abs() < 1e-12 && (s[5][1] - 1.0 / 3.0).abs() < 1e-12);
+}

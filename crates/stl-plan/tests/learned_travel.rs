@@ -1,0 +1,57 @@
+//! The learned time predictor behind the planner's travel-time seam.
+#![cfg(feature = "learned")]
+
+use stl_dynamics::{DatasetConfig, generate_dataset};
+use stl_learn::{ModelCard, TrainConfig, device, save_time_model, train_time_predictor};
+use stl_maze::Maze;
+use stl_plan::{LearnedTravelTime, Planner, TravelTime};
+
+#[test]
+fn a_trained_record_serves_the_planner() {
+    let data = generate_dataset(
+        &DatasetConfig {
+            sizes: vec![5, 7],
+            maps: 5,
+            trajectories_per_map: 3,
+            seed: 2,
+            ..DatasetConfig::default()
+        },
+        |_, _| {},
+    )
+    .unwrap();
+    let dev = device("flex").unwrap();
+    let cfg = TrainConfig {
+        max_steps: 5,
+        eval_every: 5,
+        ..TrainConfig::default()
+    };
+    let (model, report) = train_time_predictor(&data, &cfg, &dev, &mut |_| {}).unwrap();
+    let dir = std::env::temp_dir().join(format!("stl-zero-learned-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let stem = dir.join("tp");
+    let card = ModelCard {
+        kind: "time_predictor".into(),
+        config: model.config.clone(),
+        training: Some(cfg),
+        report: Some(report),
+        command: None,
+    };
+    save_time_model(&model, &card, &stem).unwrap();
+
+    let travel = LearnedTravelTime::load(&stem, "flex").unwrap();
+    let maze = Maze::from_text("#######\n#A...B#\n#.###.#\n#.#C#.#\n#######", 12.0).unwrap();
+    let est = travel.estimate(
+        &maze,
+        &[([18.0, 18.0], [66.0, 18.0]), ([18.0, 18.0], [42.0, 42.0])],
+    );
+    assert!(est[0].is_some_and(|v| v >= 0.0));
+    assert_eq!(est[1], None, "C is walled off");
+
+    let planner = Planner::builder().travel(travel).build();
+    let plan = planner
+        .plan_text(&maze, [18.0, 18.0], "F[0,100] in(B) | F[0,100] in(C)")
+        .unwrap();
+    assert_eq!(plan.parts.travel, "learned");
+    assert!(plan.nominal_robustness > 0.0);
+    assert!(LearnedTravelTime::load(&dir.join("nothing"), "flex").is_err());
+}

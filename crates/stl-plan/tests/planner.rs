@@ -1,0 +1,481 @@
+//! The planner end to end on hand-made maps.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use stl_dynamics::{DynamicsKind, Vehicle};
+use stl_maze::Maze;
+use stl_plan::{
+    AttemptOutcome, BfsTravelTime, Generated, GenerationError, GenerationRequest,
+    GeometricGenerator, PlanError, Planner, RejectReason, ScheduleError, TrajectoryGenerator,
+    TravelTime,
+};
+
+/// Row 0 is the first line. A is reachable; B is walled off.
+const WALLED: &str = "\
+#######
+#A...##
+#.#..#B
+#.....#
+#######";
+
+fn centre(m: &Maze, row: usize, col: usize) -> [f64; 2] {
+    m.centre_of(stl_maze::Cell::new(row, col))
+}
+
+#[test]
+fn either_or_with_one_reachable_target_picks_it() {
+    let m = Maze::from_text(WALLED, 12.0).unwrap();
+    let planner = Planner::plain();
+    let plan = planner
+        .plan_text(&m, centre(&m, 3, 5), "F[0,80] in(B) | F[0,80] in(A)")
+        .unwrap();
+    assert_eq!(plan.branch.to_string(), "F[0,80] in(A)");
+    assert_eq!(
+        plan.ranking.ruled_out[0].1,
+        stl_branch::RuleOut::Unreachable {
+            regions: vec!["B".into()]
+        }
+    );
+    assert!(
+        plan.ranking
+            .explain()
+            .contains("ruled out (unreachable: B)"),
+        "{}",
+        plan.ranking.explain()
+    );
+    for kind in DynamicsKind::ALL {
+        let exec = planner.execute(&plan, &m, &Vehicle::new(kind)).unwrap();
+        assert!(exec.success, "{kind:?}: rho {}", exec.executed_robustness);
+    }
+}
+
+const OPEN: &str = "\
+#########
+#A.....B#
+#.......#
+#...C...#
+#.......#
+#D.....E#
+#########";
+
+#[test]
+fn a_sequence_visits_targets_in_window_order() {
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let planner = Planner::plain();
+    let text = "F[80,120] in(A) & F[0,40] in(E) & F[40,80] in(B)";
+    let plan = planner.plan_text(&m, centre(&m, 3, 4), text).unwrap();
+    let order: Vec<&str> = plan
+        .schedule
+        .visits
+        .iter()
+        .map(|t| t.region.as_str())
+        .collect();
+    assert_eq!(order, ["E", "B", "A"]);
+    // The nominal trajectory is inside each region within its window.
+    let inside = |name: &str, lo: usize, hi: usize| {
+        let r = m.region(name).unwrap();
+        (lo..=hi).any(|t| {
+            m.cell_of(plan.nominal[t])
+                .is_some_and(|c| r.rect.contains(c))
+        })
+    };
+    assert!(inside("E", 0, 40) && inside("B", 40, 80) && inside("A", 80, 120));
+    assert!(plan.nominal_robustness > 0.0);
+}
+
+#[test]
+fn an_avoid_region_is_never_entered_in_its_window() {
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let planner = Planner::plain();
+    // From D to B, the straight way passes C's cell: it must go around.
+    let plan = planner
+        .plan_text(&m, centre(&m, 5, 1), "F[0,100] in(B) & G[0,100] !in(C)")
+        .unwrap();
+    let c = m.region("C").unwrap();
+    for p in &plan.nominal[..=100] {
+        assert!(!m.cell_of(*p).is_some_and(|cell| c.rect.contains(cell)));
+    }
+    for kind in DynamicsKind::ALL {
+        let exec = planner.execute(&plan, &m, &Vehicle::new(kind)).unwrap();
+        assert!(exec.collision_free());
+        for p in &exec.executed[..=100] {
+            assert!(
+                !m.cell_of(*p).is_some_and(|cell| c.rect.contains(cell)),
+                "{kind:?} enters C"
+            );
+        }
+    }
+}
+
+/// Returns a straight line through the map (ignoring walls) on its first call, then behaves.
+struct BadFirst {
+    calls: AtomicUsize,
+    inner: GeometricGenerator,
+}
+
+impl TrajectoryGenerator for BadFirst {
+    fn name(&self) -> &'static str {
+        "bad-first"
+    }
+    fn generate(&self, req: &GenerationRequest<'_>) -> Result<Generated, GenerationError> {
+        if self.calls.fetch_add(1, Ordering::SeqCst) == 0 {
+            let goal = req.visits[0].target;
+            let n = req.horizon + 1;
+            let points = (0..n)
+                .map(|k| {
+                    let t = (k as f64 / 20.0).min(1.0);
+                    [
+                        req.start[0] + t * (goal[0] - req.start[0]),
+                        req.start[1] + t * (goal[1] - req.start[1]),
+                    ]
+                })
+                .collect();
+            return Ok(Generated {
+                points,
+                arrivals: vec![20],
+            });
+        }
+        self.inner.generate(req)
+    }
+}
+
+#[test]
+fn the_nominal_check_rejects_a_colliding_trajectory_and_tries_the_next_branch() {
+    // From (1,4) the straight line to either target crosses the wall in column 3.
+    let m = Maze::from_text("#######\n#A.#..#\n#..#..#\n#.....#\n#B....#\n#######", 12.0).unwrap();
+    let planner = Planner::builder()
+        .generator(BadFirst {
+            calls: AtomicUsize::new(0),
+            inner: GeometricGenerator::default(),
+        })
+        .config(stl_plan::PlannerConfig {
+            repair_rounds: 0,
+            ..Default::default()
+        })
+        .build();
+    let plan = planner
+        .plan_text(&m, centre(&m, 1, 4), "F[0,80] in(B) | F[0,80] in(A)")
+        .unwrap();
+    assert_eq!(plan.attempts.len(), 2);
+    match &plan.attempts[0].outcome {
+        AttemptOutcome::Rejected { rejections } => {
+            assert_eq!(rejections.len(), 1);
+            assert_eq!(rejections[0].generator, "bad-first");
+            assert!(
+                matches!(rejections[0].reason, RejectReason::Collision { step } if step < 20),
+                "{rejections:?}"
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(
+        plan.attempts[1].outcome,
+        AttemptOutcome::Accepted {
+            generator: "bad-first".into()
+        }
+    );
+    assert_ne!(plan.branch, plan.attempts[0].branch);
+}
+
+#[test]
+fn a_window_too_early_for_the_travel_says_which_visit_and_by_how_much() {
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let planner = Planner::plain();
+    // From D (row 5, col 1) to B (row 1, col 7): 10 cells of 12 m, 120 m at the cruise of
+    // 2 m/step is 60 steps, plus cruise / accel = 2 / 0.5 = 4 steps of ramps: 64.
+    match planner.plan_text(&m, centre(&m, 5, 1), "F[0,3] in(B)") {
+        Err(PlanError::NoPlan { attempts }) => {
+            assert_eq!(attempts.len(), 1);
+            let AttemptOutcome::Rejected { rejections } = &attempts[0].outcome else {
+                panic!("{attempts:?}");
+            };
+            let RejectReason::NoSchedule {
+                cause: ScheduleError::TooLittleTime { shortfall: Some(s) },
+            } = &rejections[0].reason
+            else {
+                panic!("{rejections:?}");
+            };
+            assert_eq!((s.visit, s.region.as_str()), (0, "B"));
+            assert_eq!((s.window.start(), s.window.end()), (0, 3));
+            assert_eq!((s.earliest, s.missing()), (64, 61));
+            assert!(attempts[0].outcome.to_string().contains("61 steps after"));
+        }
+        other => panic!("expected NoPlan, got {other:?}"),
+    }
+}
+
+/// Holds still at the start: meets nothing.
+struct StandStill;
+
+impl TrajectoryGenerator for StandStill {
+    fn name(&self) -> &'static str {
+        "stand-still"
+    }
+    fn generate(&self, req: &GenerationRequest<'_>) -> Result<Generated, GenerationError> {
+        Ok(Generated {
+            points: vec![req.start; req.horizon + 1],
+            arrivals: vec![0; req.visits.len()],
+        })
+    }
+}
+
+#[test]
+fn low_robustness_is_rejected_with_its_numbers() {
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    // Standing still at D never reaches B: robustness is minus the distance (tens of metres).
+    let planner = Planner::builder().generator(StandStill).build();
+    let Err(PlanError::NoPlan { attempts }) =
+        planner.plan_text(&m, centre(&m, 5, 1), "F[0,90] in(B)")
+    else {
+        panic!("standing still cannot reach B");
+    };
+    let AttemptOutcome::Rejected { rejections } = &attempts[0].outcome else {
+        panic!("{attempts:?}");
+    };
+    assert!(
+        matches!(rejections[0].reason, RejectReason::RobustnessBelowMargin { robustness, margin } if robustness < -30.0 && margin == 0.0),
+        "{rejections:?}"
+    );
+    // Behind a fallback the geometric fallback makes the plan, and the plan says so.
+    let plan = Planner::builder()
+        .generator(StandStill)
+        .fallback(GeometricGenerator::default())
+        .build()
+        .plan_text(&m, centre(&m, 5, 1), "F[0,90] in(B)")
+        .unwrap();
+    assert_eq!(plan.parts.generator, "geometric");
+    assert!(plan.parts.generator_fallback);
+    // A cell-centre visit of B has robustness 6 (half a cell): below a 6.5 m margin. Both
+    // generators' reasons are kept, primary first.
+    let Err(PlanError::NoPlan { attempts }) = Planner::builder()
+        .generator(Renamed(GeometricGenerator::default()))
+        .fallback(StandStill)
+        .primary_margin(6.5)
+        .build()
+        .plan_text(&m, centre(&m, 1, 1), "F[0,60] in(B)")
+    else {
+        panic!("the fallback stands still");
+    };
+    let AttemptOutcome::Rejected { rejections } = &attempts[0].outcome else {
+        panic!("{attempts:?}");
+    };
+    assert_eq!(rejections.len(), 2);
+    assert_eq!(
+        (
+            rejections[0].generator.as_str(),
+            rejections[1].generator.as_str()
+        ),
+        ("renamed", "stand-still")
+    );
+    assert!(
+        matches!(rejections[0].reason, RejectReason::RobustnessBelowMargin { robustness, margin } if robustness > 5.0 && robustness <= 6.5 && margin == 6.5),
+        "{rejections:?}"
+    );
+    assert!(
+        matches!(rejections[1].reason, RejectReason::RobustnessBelowMargin { margin, .. } if margin == 0.0),
+        "{rejections:?}"
+    );
+}
+
+#[test]
+fn a_trajectory_close_to_an_obstacle_fails_the_primary_margin() {
+    // A large target (robustness 18 at its centre cell) but a start 6 m from two walls: the
+    // robustness passes a 7 m margin, the clearance does not.
+    let m = Maze::from_text("#######\n#BBBBB#\n#BBBBB#\n#BBBBB#\n#.....#\n#######", 12.0).unwrap();
+    let Err(PlanError::NoPlan { attempts }) = Planner::builder()
+        .generator(Renamed(GeometricGenerator::default()))
+        .fallback(StandStill)
+        .primary_margin(7.0)
+        .build()
+        .plan_text(&m, centre(&m, 4, 1), "F[0,60] G[0,5] in(B)")
+    else {
+        panic!("the fallback stands still outside B");
+    };
+    let AttemptOutcome::Rejected { rejections } = &attempts[0].outcome else {
+        panic!("{attempts:?}");
+    };
+    assert!(
+        matches!(rejections[0].reason, RejectReason::TooCloseToObstacle { margin } if margin == 7.0),
+        "{rejections:?}"
+    );
+}
+
+#[test]
+fn infeasible_input_is_a_typed_error() {
+    let m = Maze::from_text(WALLED, 12.0).unwrap();
+    let p = Planner::plain();
+    assert!(matches!(
+        p.plan_text(&m, [-5.0, 5.0], "F[0,9] in(A)"),
+        Err(PlanError::StartOutside(_))
+    ));
+    assert!(matches!(
+        p.plan_text(&m, centre(&m, 0, 0), "F[0,9] in(A)"),
+        Err(PlanError::StartBlocked(_))
+    ));
+    assert!(matches!(
+        p.plan_text(&m, centre(&m, 3, 3), "F[0,50] in(B) | G[0,50] in(B)"),
+        Err(PlanError::Branch(
+            stl_branch::BranchError::Infeasible { .. }
+        ))
+    ));
+    assert!(matches!(
+        p.plan_text(&m, centre(&m, 3, 3), "F[0,5000] in(A)"),
+        Err(PlanError::HorizonTooLong {
+            horizon: 5000,
+            limit: 2000
+        })
+    ));
+    assert_eq!(
+        p.plan_text(&m, centre(&m, 3, 3), "F[0,9] in(Q)")
+            .unwrap_err(),
+        PlanError::UnknownRegion("Q".into())
+    );
+    assert!(matches!(
+        p.plan_text(&m, centre(&m, 3, 3), "F[0,9 in(A)"),
+        Err(PlanError::Parse(_))
+    ));
+}
+
+#[test]
+fn the_same_seed_gives_the_same_plans() {
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let text = "F[0,60] (in(A) | in(B) | in(D) | in(E)) & G[0,60] !in(C)";
+    let plan = |seed: u64| {
+        let p = Planner::builder()
+            .selector(stl_branch::RandomSelector { seed })
+            .build();
+        let mut plan = p.plan_text(&m, centre(&m, 3, 2), text).unwrap();
+        plan.timings = Default::default();
+        plan
+    };
+    assert_eq!(plan(5), plan(5));
+    let branches: std::collections::BTreeSet<String> =
+        (0..30).map(|s| plan(s).branch.to_string()).collect();
+    assert!(branches.len() > 1);
+}
+
+#[test]
+fn stays_reach_stays_and_untils_are_met() {
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let planner = Planner::plain();
+    for text in [
+        "G[70,80] in(B)",
+        "F[10,60] G[0,8] in(E)",
+        "!in(C) U[20,60] in(E) & F[40,120] in(C)",
+        "F[0,60] (in(A) & F[10,80] in(E))",
+        "G[0,100] speed < 3 & F[0,100] in(B)",
+    ] {
+        let plan = planner
+            .plan_text(&m, centre(&m, 5, 1), text)
+            .unwrap_or_else(|e| panic!("{text}: {e}"));
+        assert!(plan.nominal_robustness > 0.0, "{text}");
+        let exec = planner
+            .execute(&plan, &m, &Vehicle::new(DynamicsKind::DoubleIntegrator))
+            .unwrap();
+        assert!(
+            exec.success,
+            "{text}: executed rho {}",
+            exec.executed_robustness
+        );
+    }
+}
+
+#[test]
+fn a_clearance_constraint_is_checked_on_the_map() {
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let planner = Planner::plain();
+    // The middle row is 30 m from the top and bottom walls and C's column 18+ m from the sides.
+    let plan = planner
+        .plan_text(
+            &m,
+            centre(&m, 3, 2),
+            "F[0,80] in(C) & G[0,80] clearance > 5",
+        )
+        .unwrap();
+    assert!(plan.nominal_robustness > 0.0 && plan.nominal_robustness <= 6.0);
+    // No point of the map is 40 m from every wall: the nominal check fails.
+    assert!(matches!(
+        planner.plan_text(
+            &m,
+            centre(&m, 3, 2),
+            "F[0,80] in(C) & G[0,80] clearance > 40"
+        ),
+        Err(PlanError::NoPlan { .. })
+    ));
+    let sig = stl_plan::trajectory_signal_on(&m, &[[18.0, 18.0]], true).unwrap();
+    assert_eq!(sig.column("clearance").unwrap(), &[6.0]);
+}
+
+/// The geometric generator under another name.
+struct Renamed(GeometricGenerator);
+
+impl TrajectoryGenerator for Renamed {
+    fn name(&self) -> &'static str {
+        "renamed"
+    }
+    fn generate(&self, req: &GenerationRequest<'_>) -> Result<Generated, GenerationError> {
+        self.0.generate(req)
+    }
+}
+
+#[test]
+fn the_primary_generator_needs_its_margin_when_a_fallback_stands_behind() {
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let text = "F[0,60] in(B)";
+    let with = |margin: f64| {
+        Planner::builder()
+            .generator(Renamed(GeometricGenerator::default()))
+            .fallback(GeometricGenerator::default())
+            .primary_margin(margin)
+            .build()
+            .plan_text(&m, centre(&m, 3, 4), text)
+            .unwrap()
+    };
+    // A cell-centre visit has robustness 6: enough for margin 1, not for margin 7.
+    let primary = with(1.0);
+    assert_eq!(primary.parts.generator, "renamed");
+    assert!(!primary.parts.generator_fallback);
+    let fell_back = with(7.0);
+    assert_eq!(fell_back.parts.generator, "geometric");
+    assert!(fell_back.parts.generator_fallback);
+    assert!(fell_back.nominal_robustness > 0.0);
+    // Without a fallback the margin does not apply.
+    let plan = Planner::builder()
+        .generator(Renamed(GeometricGenerator::default()))
+        .primary_margin(7.0)
+        .build()
+        .plan_text(&m, centre(&m, 3, 4), text)
+        .unwrap();
+    assert_eq!(plan.parts.generator, "renamed");
+}
+
+/// Travel estimates far too long for any window.
+struct Slow;
+
+impl TravelTime for Slow {
+    fn name(&self) -> &'static str {
+        "slow"
+    }
+    fn estimate(&self, _: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<f64>> {
+        vec![Some(500.0); pairs.len()]
+    }
+}
+
+#[test]
+fn the_travel_fallback_schedules_when_the_estimates_leave_no_schedule() {
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let text = "F[0,60] in(B)";
+    let slow = Planner::builder().travel(Slow).build();
+    let e = slow.plan_text(&m, centre(&m, 3, 4), text).unwrap_err();
+    assert!(e.to_string().contains("no schedule"), "{e}");
+    let rescued = Planner::builder()
+        .travel(Slow)
+        .travel_fallback(BfsTravelTime::default())
+        .build();
+    let plan = rescued.plan_text(&m, centre(&m, 3, 4), text).unwrap();
+    assert!(plan.nominal_robustness > 0.0);
+    assert_eq!(
+        (plan.parts.travel.as_str(), plan.parts.travel_fallback),
+        ("bfs", true)
+    );
+}

@@ -1,0 +1,83 @@
+//! `stl-zero dataset`: generate offline trajectory data.
+
+use std::io::BufWriter;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use crate::error::CliError;
+use clap::Args;
+use stl_dynamics::{DatasetConfig, DynamicsKind, generate_dataset, write_dataset};
+
+use super::progress::bar;
+
+/// Arguments of `stl-zero dataset`.
+#[derive(Args)]
+pub struct DatasetArgs {
+    /// Map sizes (square, cells), comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "5,7,9,11,13,15")]
+    sizes: Vec<usize>,
+    /// Number of maps.
+    #[arg(long, default_value_t = 200)]
+    maps: usize,
+    /// Trajectories per map.
+    #[arg(long, default_value_t = 8)]
+    trajectories: usize,
+    /// Goals visited per trajectory.
+    #[arg(long, default_value_t = 3)]
+    goals: usize,
+    /// Motion models, comma separated: di, uni.
+    #[arg(long, value_delimiter = ',', default_value = "di,uni")]
+    dynamics: Vec<String>,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output file.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+pub(crate) fn dynamics_kind(name: &str) -> Result<DynamicsKind, CliError> {
+    match name {
+        "di" | "double-integrator" => Ok(DynamicsKind::DoubleIntegrator),
+        "uni" | "unicycle" => Ok(DynamicsKind::Unicycle),
+        other => Err(CliError::BadValue {
+            flag: "dynamics",
+            value: other.to_string(),
+            problem: "is no motion model (expected di or uni)".into(),
+        }),
+    }
+}
+
+pub fn run(args: DatasetArgs) -> Result<(), CliError> {
+    let models = args
+        .dynamics
+        .iter()
+        .map(|d| dynamics_kind(d))
+        .collect::<Result<Vec<_>, _>>()?;
+    let config = DatasetConfig {
+        sizes: args.sizes,
+        maps: args.maps,
+        trajectories_per_map: args.trajectories,
+        goals_per_trajectory: args.goals,
+        models,
+        seed: args.seed,
+        ..DatasetConfig::default()
+    };
+    let pb = bar(config.maps as u64, "maps");
+    let started = Instant::now();
+    let data = generate_dataset(&config, |done, _| pb.set_position(done as u64))?;
+    pb.finish_and_clear();
+    let file = std::fs::File::create(&args.out)?;
+    write_dataset(&data, BufWriter::new(file))?;
+    let bytes = std::fs::metadata(&args.out)?.len();
+    println!(
+        "{} maps, {} trajectories, {} steps in {:.2} s -> {} ({} bytes)",
+        data.maps.len(),
+        data.trajectories.len(),
+        data.steps(),
+        started.elapsed().as_secs_f64(),
+        args.out.display(),
+        bytes
+    );
+    Ok(())
+}

@@ -1,0 +1,251 @@
+//! `stl-zero plan`: plan on a map, execute, print and draw.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use serde::Serialize;
+use stl_dynamics::Vehicle;
+use stl_plan::{Execution, Pipeline, Plan, PlannerBuilder, SelectorKind};
+
+use super::dataset::dynamics_kind;
+use crate::error::CliError;
+use crate::map_file::load_map;
+use crate::picture::{render_svg, svg_to_png};
+
+/// Arguments of `stl-zero plan`.
+#[derive(Args)]
+pub struct PlanArgs {
+    /// Map file: the text form (`#`, `.`, region letters) or JSON.
+    #[arg(long)]
+    map: PathBuf,
+    /// Cell size in metres for a text map.
+    #[arg(long, default_value_t = 12.0)]
+    cell_size: f64,
+    /// Start position `X,Y` in world coordinates (metres).
+    #[arg(long, allow_hyphen_values = true)]
+    start: String,
+    /// The STL formula.
+    #[arg(long)]
+    formula: String,
+    /// Motion model that executes the plan: di or uni.
+    #[arg(long, default_value = "di")]
+    dynamics: String,
+    /// Branch selection: heuristic or random.
+    #[arg(long, default_value_t = SelectorKind::Heuristic)]
+    selector: SelectorKind,
+    /// Seed of the random selector.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// The planner: `learned` (the paper's pipeline with the default models: time predictor
+    /// with BFS estimates as its fallback, Transformer with the geometric generator as its), `plain` (BFS times, geometric generator),
+    /// `learned-bfs` (BFS times, Transformer, fallback), `transformer` (learned times,
+    /// Transformer, no fallback) or `transformer-bfs` (BFS times, Transformer, no fallback).
+    #[arg(long, default_value_t = Pipeline::default())]
+    pipeline: Pipeline,
+    #[command(flatten)]
+    models: ModelArgs,
+    /// Branches tried before giving up.
+    #[arg(long, default_value_t = 3)]
+    budget: usize,
+    /// Write an SVG picture.
+    #[arg(long)]
+    svg: Option<PathBuf>,
+    /// Write a PNG picture.
+    #[arg(long)]
+    png: Option<PathBuf>,
+    /// Print the whole plan and execution as JSON instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+/// The records and margin that `plan` and `bench` take beside `--pipeline`.
+#[derive(Args)]
+pub struct ModelArgs {
+    /// Learned time predictor record (STEM of STEM.bpk/.json) replacing the pipeline's
+    /// travel-time estimates.
+    #[arg(long)]
+    time_model: Option<PathBuf>,
+    /// Generator record (STEM) replacing the pipeline's Transformer.
+    #[arg(long)]
+    generator_model: Option<PathBuf>,
+    /// Margin (m) the Transformer's trajectory must keep when the fallback stands behind it
+    /// (robustness above it, that far from obstacles); default 1.
+    #[arg(long)]
+    margin: Option<f64>,
+}
+
+/// What `--json` prints: the plan, with the execution beside it.
+#[derive(Serialize)]
+struct Report<'a> {
+    #[serde(flatten)]
+    plan: &'a Plan,
+    dynamics: &'a str,
+    executed: &'a [[f64; 2]],
+    executed_robustness: f64,
+    collision_free: bool,
+    success: bool,
+}
+
+/// The planner parts of `pipeline`, with the records of `models` replacing the default
+/// learned ones: `--time-model` replaces the travel times of every pipeline (the plain one
+/// too), `--generator-model` the Transformer of the pipelines that have one.
+#[cfg(feature = "learned")]
+pub(crate) fn planner_parts(
+    pipeline: Pipeline,
+    models: &ModelArgs,
+) -> Result<PlannerBuilder, CliError> {
+    use std::sync::Arc;
+    use stl_plan::{LearnedGenerator, LearnedModels, LearnedTravelTime};
+    let mut builder = if pipeline.needs_learned() {
+        let mut learned = LearnedModels::embedded()?;
+        if let Some(stem) = &models.generator_model {
+            learned.generator = Arc::new(LearnedGenerator::load(stem, "flex")?);
+        }
+        PlannerBuilder::pipeline_with(pipeline, &learned)
+    } else {
+        PlannerBuilder::pipeline(pipeline)?
+    };
+    if let Some(stem) = &models.time_model {
+        builder = builder.travel(LearnedTravelTime::load(stem, "flex")?);
+    }
+    if let Some(m) = models.margin {
+        builder = builder.primary_margin(m);
+    }
+    Ok(builder)
+}
+
+/// The planner parts of `pipeline` (the plain one only: this build has no learned models).
+#[cfg(not(feature = "learned"))]
+pub(crate) fn planner_parts(
+    pipeline: Pipeline,
+    models: &ModelArgs,
+) -> Result<PlannerBuilder, CliError> {
+    if models.time_model.is_some() {
+        return Err(CliError::NoLearnedModels("time-model"));
+    }
+    if models.generator_model.is_some() {
+        return Err(CliError::NoLearnedModels("generator-model"));
+    }
+    let mut builder = PlannerBuilder::pipeline(pipeline)?;
+    if let Some(m) = models.margin {
+        builder = builder.primary_margin(m);
+    }
+    Ok(builder)
+}
+
+/// `X,Y` to a point.
+pub(crate) fn parse_point(text: &str) -> Result<[f64; 2], CliError> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let bad = || CliError::BadValue {
+        flag: "start",
+        value: text.to_string(),
+        problem: "is not a position X,Y".into(),
+    };
+    if parts.len() != 2 {
+        return Err(bad());
+    }
+    let x: f64 = parts[0].parse().map_err(|_| bad())?;
+    let y: f64 = parts[1].parse().map_err(|_| bad())?;
+    if !(x.is_finite() && y.is_finite()) {
+        return Err(bad());
+    }
+    Ok([x, y])
+}
+
+pub fn run(args: PlanArgs) -> Result<(), CliError> {
+    let maze = load_map(&args.map, args.cell_size)?;
+    let start = parse_point(&args.start)?;
+    let kind = dynamics_kind(&args.dynamics)?;
+    let planner = planner_parts(args.pipeline, &args.models)?
+        .selector_kind(args.selector, args.seed)
+        .budget(args.budget)
+        .build();
+    let plan = planner.plan_text(&maze, start, &args.formula)?;
+    let exec: Execution = planner.execute(&plan, &maze, &Vehicle::new(kind))?;
+    if args.json {
+        let report = Report {
+            plan: &plan,
+            dynamics: kind.short(),
+            executed: &exec.executed,
+            executed_robustness: exec.executed_robustness,
+            collision_free: exec.collision_free(),
+            success: exec.success,
+        };
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print_text(&plan, &exec);
+    }
+    if args.svg.is_some() || args.png.is_some() {
+        let svg = render_svg(&maze, Some(&plan), Some(&exec), &plan.branch.to_string());
+        if let Some(p) = &args.svg {
+            std::fs::write(p, &svg)?;
+            eprintln!("wrote {}", p.display());
+        }
+        if let Some(p) = &args.png {
+            let png = svg_to_png(&svg)?;
+            std::fs::write(p, png)?;
+            eprintln!("wrote {}", p.display());
+        }
+    }
+    Ok(())
+}
+
+fn print_text(plan: &Plan, exec: &Execution) {
+    println!("formula:  {}", plan.formula);
+    println!(
+        "branch:   {}{}",
+        plan.branch,
+        if plan.branch_exact {
+            ""
+        } else {
+            "  (strengthened)"
+        }
+    );
+    let s = &plan.score;
+    println!(
+        "score:    S = {:.3} = 0.2 * C_op {:.1} + 0.2 * C_map {:.1} - 0.1 * C_slack {:.3}",
+        s.score, s.c_op, s.c_map, s.c_slack
+    );
+    println!("ranking:");
+    for line in plan.ranking.explain().lines() {
+        println!("  {line}");
+    }
+    println!("schedule:");
+    for t in &plan.schedule.visits {
+        println!(
+            "  {:<4} anchor t = {:>4}, arrive by {:>4}, leave at {:>4}",
+            t.region, t.anchor, t.arrive_by, t.depart
+        );
+    }
+    for a in &plan.schedule.avoid {
+        println!("  avoid {} during {}", a.region, a.window);
+    }
+    if plan.attempts.len() > 1 {
+        println!("attempts:");
+        for a in &plan.attempts {
+            println!("  {} -> {}", a.branch, a.outcome);
+        }
+    }
+    println!(
+        "nominal:  {} steps from the {} generator, robustness {:.3}, collision-free",
+        plan.nominal.len(),
+        plan.parts.generator,
+        plan.nominal_robustness
+    );
+    println!(
+        "executed: {} ({}), robustness {:.3}, {}",
+        exec.robot,
+        if exec.collision_free() {
+            "collision-free"
+        } else {
+            "COLLIDES"
+        },
+        exec.executed_robustness,
+        if exec.success { "SUCCESS" } else { "FAILURE" }
+    );
+    let t = &plan.timings;
+    println!(
+        "timings:  total {:.0} us (parse {:.0}, dnf {:.0}, selection {:.0}, schedule {:.0}, generate {:.0}, check {:.0})",
+        t.total_us, t.parse_us, t.dnf_us, t.selection_us, t.schedule_us, t.generate_us, t.check_us
+    );
+}

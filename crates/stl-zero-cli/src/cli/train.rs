@@ -1,0 +1,393 @@
+//! `stl-zero train time-predictor|generator` and `stl-zero eval time-predictor|generator`.
+
+use std::path::PathBuf;
+
+use crate::error::CliError;
+use clap::{Args, Subcommand};
+use stl_dynamics::{Dataset, DynamicsKind, Vehicle, hindsight_samples, read_dataset};
+use stl_learn::{
+    GenTrainConfig, GeneratorCard, GeneratorConfig, ModelCard, TrainConfig, device, load_generator,
+    load_time_model, metrics, rollouts, save_generator, save_time_model, score, train_generator,
+    train_time_predictor, validation_samples,
+};
+use stl_plan::{BfsTravelTime, TravelTime};
+
+use super::progress::bar;
+
+/// What to train.
+#[derive(Subcommand)]
+pub enum TrainCommand {
+    /// The time predictor (CNN + MLP, L1 + lambda TRL).
+    TimePredictor(TrainTimeArgs),
+    /// The trajectory Transformer (hindsight tasks, L2 loss, scheduled sampling).
+    Generator(TrainGenArgs),
+}
+
+/// What to evaluate.
+#[derive(Subcommand)]
+pub enum EvalCommand {
+    /// The time predictor against hindsight samples of a dataset, beside the BFS baseline.
+    TimePredictor(EvalTimeArgs),
+    /// The trajectory Transformer: closed-loop rollouts of hindsight tasks on a dataset's maps.
+    Generator(EvalGenArgs),
+}
+
+/// Arguments of `train generator`.
+#[derive(Args)]
+pub struct TrainGenArgs {
+    /// Dataset file (`stl-zero dataset`).
+    #[arg(long)]
+    data: PathBuf,
+    /// Output record stem: writes STEM.bpk and STEM.json.
+    #[arg(long)]
+    out: PathBuf,
+    /// flex or ndarray.
+    #[arg(long, default_value = "flex")]
+    device: String,
+    /// Optimiser steps.
+    #[arg(long, default_value_t = 3000)]
+    steps: usize,
+    /// Tasks per minibatch.
+    #[arg(long, default_value_t = 16)]
+    batch: usize,
+    /// Final scheduled-sampling probability (0 = teacher forcing).
+    #[arg(long, default_value_t = 0.5)]
+    epsilon: f64,
+    /// Trajectory steps per token.
+    #[arg(long, default_value_t = 4)]
+    steps_per_token: usize,
+    /// Token width.
+    #[arg(long, default_value_t = 64)]
+    d_model: usize,
+    /// Transformer blocks.
+    #[arg(long, default_value_t = 3)]
+    layers: usize,
+    /// Leave out the BFS guidance features of trajectory tokens.
+    #[arg(long)]
+    no_guidance: bool,
+    /// Most keypoints (reach or stay sub-tasks) per hindsight task.
+    #[arg(long, default_value_t = 3)]
+    max_keypoints: usize,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+/// Arguments of `eval generator`.
+#[derive(Args)]
+pub struct EvalGenArgs {
+    /// Record stem.
+    #[arg(long)]
+    model: PathBuf,
+    /// Dataset of maps the model has not seen.
+    #[arg(long)]
+    data: PathBuf,
+    /// flex or ndarray.
+    #[arg(long, default_value = "flex")]
+    device: String,
+    /// Tasks.
+    #[arg(long, default_value_t = 400)]
+    tasks: usize,
+    /// Seed of the tasks.
+    #[arg(long, default_value_t = 99)]
+    seed: u64,
+}
+
+/// Arguments of `train time-predictor`.
+#[derive(Args)]
+pub struct TrainTimeArgs {
+    /// Dataset file (`stl-zero dataset`).
+    #[arg(long)]
+    data: PathBuf,
+    /// Output record stem: writes STEM.bpk and STEM.json.
+    #[arg(long)]
+    out: PathBuf,
+    /// flex or ndarray.
+    #[arg(long, default_value = "flex")]
+    device: String,
+    /// Weight of the TRL ranking loss.
+    #[arg(long, default_value_t = 0.5)]
+    lambda: f64,
+    /// Weight of the triangle term (0 = off).
+    #[arg(long, default_value_t = 0.0)]
+    triangle: f64,
+    /// Largest number of steps.
+    #[arg(long, default_value_t = 6000)]
+    steps: usize,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+/// Arguments of `eval time-predictor`.
+#[derive(Args)]
+pub struct EvalTimeArgs {
+    /// Record stem.
+    #[arg(long)]
+    model: PathBuf,
+    /// Dataset of maps the model has not seen.
+    #[arg(long)]
+    data: PathBuf,
+    /// flex or ndarray.
+    #[arg(long, default_value = "flex")]
+    device: String,
+    /// Samples per trajectory.
+    #[arg(long, default_value_t = 4)]
+    per_trajectory: usize,
+    /// Seed of the samples.
+    #[arg(long, default_value_t = 99)]
+    seed: u64,
+}
+
+fn load_data(path: &PathBuf) -> Result<Dataset, CliError> {
+    Ok(read_dataset(std::io::BufReader::new(std::fs::File::open(
+        path,
+    )?))?)
+}
+
+pub fn run_train(cmd: TrainCommand) -> Result<(), CliError> {
+    let a = match cmd {
+        TrainCommand::TimePredictor(a) => a,
+        TrainCommand::Generator(a) => return run_train_generator(a),
+    };
+    let data = load_data(&a.data)?;
+    let dev = device(&a.device)?;
+    let cfg = TrainConfig {
+        lambda: a.lambda,
+        triangle: a.triangle,
+        max_steps: a.steps,
+        seed: a.seed,
+        ..TrainConfig::default()
+    };
+    let pb = bar(cfg.max_steps as u64, "training");
+    let (model, report) = train_time_predictor(&data, &cfg, &dev, &mut |p| {
+        pb.set_position(p.step as u64);
+        pb.set_message(format!("loss {:.2} val MAE {:.2}", p.loss, p.val_mae));
+    })?;
+    pb.finish_and_clear();
+    let command = format!(
+        "stl-zero train time-predictor --data {} --out {} --device {} --lambda {} --triangle {} --steps {} --seed {}",
+        a.data.display(),
+        a.out.display(),
+        a.device,
+        a.lambda,
+        a.triangle,
+        a.steps,
+        a.seed
+    );
+    let card = ModelCard {
+        kind: "time_predictor".into(),
+        config: model.config.clone(),
+        training: Some(cfg),
+        report: Some(report.clone()),
+        command: Some(command),
+    };
+    save_time_model(&model, &card, &a.out)?;
+    println!(
+        "{} steps in {:.1} s on {}; held-out maps: MAE {:.2} steps, relative error {:.3}, order accuracy {:.3} -> {}.bpk/.json",
+        report.steps,
+        report.seconds,
+        a.device,
+        report.validation.mae,
+        report.validation.relative_error,
+        report.validation.order_accuracy,
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn run_train_generator(a: TrainGenArgs) -> Result<(), CliError> {
+    let data = load_data(&a.data)?;
+    let dev = device(&a.device)?;
+    let cfg = GenTrainConfig {
+        model: GeneratorConfig {
+            d_model: a.d_model,
+            layers: a.layers,
+            steps_per_token: a.steps_per_token.max(1),
+            guidance: !a.no_guidance,
+            ..GeneratorConfig::default()
+        },
+        hindsight: stl_learn::HindsightConfig {
+            max_keypoints: a.max_keypoints.max(1),
+            ..stl_learn::HindsightConfig::default()
+        },
+        steps: a.steps,
+        batch: a.batch,
+        epsilon: a.epsilon,
+        seed: a.seed,
+        ..GenTrainConfig::default()
+    };
+    let pb = bar(cfg.steps as u64, "training");
+    let (model, report) = train_generator(&data, &cfg, &dev, &mut |p| {
+        pb.set_position(p.step as u64);
+        let val = p.validation.map_or(String::new(), |m| {
+            format!(
+                " | val ADE {:.2} cells, valid {:.0}%",
+                m.ade,
+                100.0 * m.valid
+            )
+        });
+        pb.set_message(format!("loss {:.3} eps {:.2}{val}", p.loss, p.epsilon));
+    })?;
+    pb.finish_and_clear();
+    let command = format!(
+        "stl-zero train generator --data {} --out {} --device {} --steps {} --batch {} --epsilon {} --steps-per-token {} --d-model {} --layers {}{} --max-keypoints {} --seed {}",
+        a.data.display(),
+        a.out.display(),
+        a.device,
+        a.steps,
+        a.batch,
+        a.epsilon,
+        a.steps_per_token,
+        a.d_model,
+        a.layers,
+        if a.no_guidance { " --no-guidance" } else { "" },
+        a.max_keypoints,
+        a.seed
+    );
+    let card = GeneratorCard {
+        kind: stl_learn::GENERATOR_KIND.into(),
+        config: model.config.clone(),
+        training: Some(cfg),
+        report: Some(report.clone()),
+        command: Some(command),
+    };
+    save_generator(&model, &card, &a.out)?;
+    let v = report.validation;
+    println!(
+        "{} steps in {:.1} s on {}; kept step {}; held-out maps, closed loop: ADE {:.3} cells, FDE {:.3}, collision-free {:.1}%, sub-tasks met {:.1}%, both {:.1}% -> {}.bpk/.json",
+        report.steps,
+        report.seconds,
+        a.device,
+        report.best_step,
+        v.ade,
+        v.fde,
+        100.0 * v.collision_free,
+        100.0 * v.subtasks_met,
+        100.0 * v.valid,
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
+    let data = load_data(&a.data)?;
+    let dev = device(&a.device)?;
+    let (model, card) = load_generator(&a.model, None, &dev)?;
+    let mut cfg = card.training.unwrap_or_default();
+    cfg.eval_tasks = a.tasks;
+    cfg.seed = a.seed;
+    cfg.holdout = 1; // every map of this dataset
+    let samples = validation_samples(&data, &cfg);
+    let mut sizes: Vec<usize> = samples.iter().map(|s| data.maps[s.map].rows()).collect();
+    sizes.sort_unstable();
+    sizes.dedup();
+    println!(
+        "| map size | trajectory | tasks | ADE (cells) | FDE (cells) | collision-free % | sub-tasks met % | both % | reach / stay / avoid / until met % (count) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    let t = std::time::Instant::now();
+    let nominal = rollouts(&model, &data.maps, &samples, &dev);
+    let ms = t.elapsed().as_secs_f64() * 1e3 / samples.len().max(1) as f64;
+    let executed: Vec<Vec<Vec<[f64; 2]>>> = DynamicsKind::ALL
+        .iter()
+        .map(|&k| {
+            nominal
+                .iter()
+                .zip(&samples)
+                .map(|(pts, s)| {
+                    Vehicle::new(k)
+                        .execute(pts, Some(&data.maps[s.map]))
+                        .map(|r| r.positions())
+                        .unwrap_or_default()
+                })
+                .collect()
+        })
+        .collect();
+    let mut all: Vec<_> = sizes.iter().map(|s| Some(*s)).collect();
+    all.push(None);
+    for size in all {
+        let idx: Vec<usize> = (0..samples.len())
+            .filter(|&i| size.is_none_or(|z| data.maps[samples[i].map].rows() == z))
+            .collect();
+        let subset: Vec<_> = idx.iter().map(|&i| samples[i].clone()).collect();
+        let name = size.map_or("all".to_string(), |z| format!("{z}x{z}"));
+        let mut rows = vec![(
+            "nominal",
+            idx.iter().map(|&i| nominal[i].clone()).collect::<Vec<_>>(),
+        )];
+        for (k, ex) in DynamicsKind::ALL.iter().zip(&executed) {
+            rows.push((k.short(), idx.iter().map(|&i| ex[i].clone()).collect()));
+        }
+        for (what, trajs) in rows {
+            let m = score(&data.maps, &subset, &trajs);
+            let kinds: Vec<String> = (0..4)
+                .map(|k| format!("{:.0} ({})", 100.0 * m.kind_met[k], m.kind_count[k]))
+                .collect();
+            println!(
+                "| {name} | {} | {} | {:.3} | {:.3} | {:.1} | {:.1} | {:.1} | {} |",
+                what.to_uppercase(),
+                m.samples,
+                m.ade,
+                m.fde,
+                100.0 * m.collision_free,
+                100.0 * m.subtasks_met,
+                100.0 * m.valid,
+                kinds.join(" / ")
+            );
+        }
+    }
+    println!(
+        "\ngeneration: {ms:.2} ms per trajectory (batches of 32, {} tasks)",
+        samples.len()
+    );
+    Ok(())
+}
+
+pub fn run_eval(cmd: EvalCommand) -> Result<(), CliError> {
+    let a = match cmd {
+        EvalCommand::TimePredictor(a) => a,
+        EvalCommand::Generator(a) => return run_eval_generator(a),
+    };
+    let data = load_data(&a.data)?;
+    let dev = device(&a.device)?;
+    let (model, _) = load_time_model(&a.model, None, &dev)?;
+    let samples = hindsight_samples(&data, a.per_trajectory, 80, a.seed);
+    let mut sizes: Vec<usize> = data.maps.iter().map(|m| m.rows()).collect();
+    sizes.sort_unstable();
+    sizes.dedup();
+    let baseline = BfsTravelTime::default();
+    println!(
+        "| map size | samples | model MAE | model rel. err | model order acc. | BFS MAE | BFS rel. err | BFS order acc. |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    for size in sizes {
+        let subset: Vec<_> = samples
+            .iter()
+            .copied()
+            .filter(|s| data.maps[s.map as usize].rows() == size)
+            .collect();
+        let pred = model.predict_samples(&data.maps, &subset, &dev);
+        let m = metrics(&subset, &pred);
+        let bfs: Vec<f32> = subset
+            .iter()
+            .map(|s| {
+                let p = |v: [f32; 2]| [f64::from(v[0]), f64::from(v[1])];
+                baseline.estimate(&data.maps[s.map as usize], &[(p(s.start), p(s.goal))])[0]
+                    .unwrap_or(0.0) as f32
+            })
+            .collect();
+        let b = metrics(&subset, &bfs);
+        println!(
+            "| {size}x{size} | {} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} |",
+            m.samples,
+            m.mae,
+            m.relative_error,
+            m.order_accuracy,
+            b.mae,
+            b.relative_error,
+            b.order_accuracy
+        );
+    }
+    Ok(())
+}

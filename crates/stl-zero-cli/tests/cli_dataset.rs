@@ -1,0 +1,49 @@
+//! `stl-zero dataset`, run as a user would.
+
+use std::process::Command;
+
+#[test]
+fn writes_a_readable_dataset_and_rejects_bad_dynamics() {
+    let dir = std::env::temp_dir().join(format!("stl-zero-ds-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("d.stlz");
+    let run = Command::new(env!("CARGO_BIN_EXE_stl-zero"))
+        .args([
+            "dataset",
+            "--maps",
+            "3",
+            "--trajectories",
+            "2",
+            "--sizes",
+            "5,7",
+            "--seed",
+            "9",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let text = String::from_utf8_lossy(&run.stdout);
+    assert!(text.starts_with("3 maps, 6 trajectories"), "{text}");
+    let data = stl_dynamics::read_dataset(std::fs::File::open(&out).unwrap()).unwrap();
+    assert_eq!(data.maps.len(), 3);
+    assert!(data.maps.iter().all(|m| m.rows() == 5 || m.rows() == 7));
+
+    let bad = Command::new(env!("CARGO_BIN_EXE_stl-zero"))
+        .args(["dataset", "--maps", "1", "--dynamics", "car"])
+        .arg("--out")
+        .arg(dir.join("x.stlz"))
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        err.contains("--dynamics: `car` is no motion model (expected di or uni)"),
+        "{err}"
+    );
+}

@@ -1,0 +1,109 @@
+//! `stl-zero plan`, run as a user would.
+
+use std::process::Command;
+
+fn plan(args: &[&str]) -> std::process::Output {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/data/maze9.txt");
+    Command::new(env!("CARGO_BIN_EXE_stl-zero"))
+        .args(["plan", "--map", root])
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn json_has_the_fields_scripts_use_and_pictures_are_written() {
+    let dir = std::env::temp_dir().join(format!("stl-zero-plan-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (svg, png) = (dir.join("p.svg"), dir.join("p.png"));
+    let out = plan(&[
+        "--start",
+        "66,54",
+        "--formula",
+        "F[0,80] (in(A) | in(B)) & G[0,80] !in(D)",
+        "--dynamics",
+        "uni",
+        "--pipeline",
+        "plain",
+        "--json",
+        "--svg",
+        svg.to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["branch"], "F[0,80] in(B) & G[0,80] out(D)");
+    assert!(v["nominal_robustness"].as_f64().unwrap() > 0.0);
+    assert!(v["executed_robustness"].as_f64().unwrap() > 0.0);
+    assert_eq!(v["collision_free"], true);
+    assert_eq!(v["success"], true);
+    assert_eq!(v["dynamics"], "uni");
+    assert!(v["timings"]["selection_us"].as_f64().unwrap() >= 0.0);
+    let svg_text = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        svg_text.starts_with("<svg") && svg_text.contains("F[0,80] in(B) &amp; G[0,80] out(D)")
+    );
+    assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
+}
+
+#[test]
+fn bad_input_fails_with_a_message() {
+    let out = plan(&["--start", "6,6", "--formula", "F[0,80] in(A)"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("obstacle"));
+    let out = plan(&["--start", "66;54", "--formula", "F[0,80] in(A)"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not a position"));
+    let out = plan(&["--start", "66,54", "--formula", "F[0,80] in(Q)"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown region `Q`"));
+}
+
+#[test]
+fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
+    let out = plan(&[
+        "--start",
+        "66,54",
+        "--formula",
+        "F[0,80] (in(A) | in(B))",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let c = &v["parts"];
+    assert_eq!(c["selector"], "heuristic");
+    if cfg!(feature = "learned") {
+        assert_eq!(c["pipeline"], "learned");
+        // Learned times, unless they left no schedule and the BFS fallback scheduled.
+        let fallback = c["travel_fallback"].as_bool().unwrap();
+        assert_eq!(c["travel"], if fallback { "bfs" } else { "learned" });
+        let fallback = c["generator_fallback"].as_bool().unwrap();
+        assert_eq!(
+            c["generator"],
+            if fallback { "geometric" } else { "transformer" }
+        );
+    } else {
+        assert_eq!(c["pipeline"], "plain");
+        assert_eq!(c["generator"], "geometric");
+    }
+    assert!(v["nominal_robustness"].as_f64().unwrap() > 0.0);
+    let out = plan(&[
+        "--start",
+        "66,54",
+        "--formula",
+        "F[0,80] in(A)",
+        "--pipeline",
+        "fancy",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown pipeline `fancy`"));
+}
