@@ -44,6 +44,19 @@ proptest! {
     }
 
     #[test]
+    fn a_satisfied_branch_satisfies_the_formula((f, s) in formula_and_signal(&cfg())) {
+        // The Boolean form of soundness (robustness ties at 0 do not hide a wrong `>`/`>=`).
+        let d = dnf(&f, 1 << 12).unwrap();
+        let env = default_regions();
+        let holds = stl_core::satisfied(&f, &s, &env).unwrap();
+        for b in &d.branches {
+            if stl_core::satisfied(&b.formula, &s, &env).unwrap() {
+                prop_assert!(holds, "branch {} holds but {} does not", b.formula, f);
+            }
+        }
+    }
+
+    #[test]
     fn disjunction_free_formula_is_its_own_branch(
         (f, s) in formula_and_signal(&FormulaConfig { operators: Operators::disjunction_free(), ..cfg() })
     ) {
@@ -163,6 +176,90 @@ fn hand_worked_scores() {
     assert_eq!(s.c_op, 10.0 + 10.0 + 30.0);
     assert_eq!(s.c_map, 2.0 + 6.0);
     assert_eq!(time_gaps(&g), vec![5, 4, 1, 1, 2]);
+}
+
+#[test]
+fn each_operator_has_its_own_weight_and_alpha_and_beta_are_not_swapped() {
+    let m = map();
+    let reach = m.bfs(Cell::new(0, 0)).unwrap();
+    let w = HeuristicWeights::default();
+    let c_op = |t: &str, w: &HeuristicWeights| {
+        score_branch(&parse(t).unwrap(), &m, &reach, w)
+            .unwrap()
+            .c_op
+    };
+    // The paper's weights: F 10, G 20, U 30, R 30.
+    assert_eq!(c_op("F[0,4] in(A)", &w), 10.0);
+    assert_eq!(c_op("G[0,4] in(A)", &w), 20.0);
+    assert_eq!(c_op("x > 0 U[0,4] in(A)", &w), 30.0);
+    assert_eq!(c_op("x > 0 R[0,4] in(A)", &w), 30.0);
+    // Distinct weights pin each one to its operator (a swap of any two shows).
+    let odd = HeuristicWeights {
+        w_eventually: 1.0,
+        w_always: 2.0,
+        w_until: 4.0,
+        w_release: 8.0,
+        ..HeuristicWeights::default()
+    };
+    assert_eq!(c_op("F[0,4] in(A)", &odd), 1.0);
+    assert_eq!(c_op("G[0,4] in(A)", &odd), 2.0);
+    assert_eq!(c_op("x > 0 U[0,4] in(A)", &odd), 4.0);
+    assert_eq!(c_op("x > 0 R[0,4] in(A)", &odd), 8.0);
+    assert_eq!(
+        c_op("F[0,4] in(A) & G[0,4] x > 0 & y > 0 R[0,4] in(A)", &odd),
+        11.0
+    );
+    // alpha weighs C_op and beta C_map: with alpha 1, beta 100, gamma 0 and C_op 10,
+    // C_map d(A) = 2, S = 10 + 200 = 210 (swapped it would be 1000 + 2).
+    let ab = HeuristicWeights {
+        alpha: 1.0,
+        beta: 100.0,
+        gamma: 0.0,
+        ..HeuristicWeights::default()
+    };
+    let s = score_branch(&parse("F[0,4] in(A)").unwrap(), &m, &reach, &ab).unwrap();
+    assert_eq!((s.c_op, s.c_map, s.score), (10.0, 2.0, 210.0));
+    // gamma weighs the slack reward, subtracted: sqrt(4) = 2 with gamma 3 takes 6 off.
+    let g = HeuristicWeights {
+        gamma: 3.0,
+        ..ab.clone()
+    };
+    let s = score_branch(&parse("F[0,4] in(A)").unwrap(), &m, &reach, &g).unwrap();
+    assert!((s.score - (210.0 - 3.0 * 2.0)).abs() < 1e-12, "{}", s.score);
+}
+
+#[test]
+fn rule_iii_splits_both_sides_of_an_until_and_rule_ii_distributes() {
+    let texts = |t: &str| -> Vec<String> {
+        dnf(&parse(t).unwrap(), 64)
+            .unwrap()
+            .branches
+            .iter()
+            .map(|b| b.formula.to_string())
+            .collect()
+    };
+    // (iii): (a | b) U (c | d) gives exactly the four untils.
+    let mut got = texts("(x > 1 | y > 1) U[0,5] (x > 2 | y > 2)");
+    got.sort();
+    assert_eq!(
+        got,
+        [
+            "x > 1 U[0,5] x > 2",
+            "x > 1 U[0,5] y > 2",
+            "y > 1 U[0,5] x > 2",
+            "y > 1 U[0,5] y > 2",
+        ]
+    );
+    // (ii): a conjunction over two disjunctions gives the four products, in DNF order.
+    assert_eq!(
+        texts("(x > 1 | y > 1) & (x > 2 | y > 2)"),
+        [
+            "x > 1 & x > 2",
+            "x > 1 & y > 2",
+            "y > 1 & x > 2",
+            "y > 1 & y > 2",
+        ]
+    );
 }
 
 #[test]

@@ -81,6 +81,83 @@ fn cfg() -> FormulaConfig {
     FormulaConfig::default()
 }
 
+fn small() -> FormulaConfig {
+    FormulaConfig {
+        max_depth: 2,
+        max_size: 6,
+        ..cfg()
+    }
+}
+
+fn until_free() -> FormulaConfig {
+    FormulaConfig {
+        operators: stl_core::strategies::Operators {
+            until: false,
+            release: false,
+            ..stl_core::strategies::Operators::all()
+        },
+        ..small()
+    }
+}
+
+/// Identifiers the grammar allows (reserved words excluded).
+fn name() -> impl Strategy<Value = String> {
+    "[a-zA-Z_][a-zA-Z0-9_]{0,7}".prop_filter("a valid name", |n| stl_core::is_valid_name(n))
+}
+
+/// Any finite constant: tiny, huge, negative, zero.
+fn constant() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        prop::num::f64::NORMAL,
+        prop::num::f64::SUBNORMAL,
+        prop::num::f64::ZERO,
+        (-1000i64..1000).prop_map(|k| k as f64 / 8.0),
+    ]
+}
+
+/// Formulas over random component and region names with random constants.
+fn any_names_and_constants() -> impl Strategy<Value = Formula> {
+    let cmp = prop_oneof![Just(Cmp::Gt), Just(Cmp::Ge), Just(Cmp::Lt), Just(Cmp::Le)];
+    let linear = (
+        prop::collection::vec((constant(), name()), 1..=3),
+        cmp,
+        constant(),
+    )
+        .prop_map(|(terms, cmp, rhs)| {
+            Formula::Atom(Atom::Linear(stl_core::LinearPredicate {
+                terms: terms
+                    .into_iter()
+                    .map(|(coeff, var)| stl_core::Term { coeff, var })
+                    .collect(),
+                cmp,
+                rhs,
+            }))
+        });
+    let region = (name(), any::<bool>()).prop_map(|(n, inside)| {
+        if inside {
+            Formula::inside(n)
+        } else {
+            Formula::outside(n)
+        }
+    });
+    let leaf =
+        prop_oneof![3 => linear, 1 => region, 1 => Just(Formula::True), 1 => Just(Formula::False)];
+    leaf.prop_recursive(3, 12, 2, |inner| {
+        let iv = (0usize..50, 0usize..50).prop_map(|(a, w)| Interval::new(a, a + w).unwrap());
+        prop_oneof![
+            inner.clone().prop_map(Formula::not),
+            (inner.clone(), inner.clone()).prop_map(|(l, r)| Formula::and(l, r)),
+            (inner.clone(), inner.clone()).prop_map(|(l, r)| Formula::or(l, r)),
+            (inner.clone(), inner.clone()).prop_map(|(l, r)| Formula::implies(l, r)),
+            (iv.clone(), inner.clone()).prop_map(|(i, f)| Formula::eventually(i, f)),
+            (iv.clone(), inner.clone()).prop_map(|(i, f)| Formula::always(i, f)),
+            (iv.clone(), inner.clone(), inner.clone())
+                .prop_map(|(i, l, r)| Formula::until(i, l, r)),
+            (iv, inner.clone(), inner).prop_map(|(i, l, r)| Formula::release(i, l, r)),
+        ]
+    })
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(400))]
 
@@ -97,6 +174,60 @@ proptest! {
         prop_assert_eq!(a.robustness_trace(&s).unwrap(), b.robustness_trace(&s).unwrap());
         let (a, b) = (monitor(&f, UntilSemantics::Rtamt), monitor(&p, UntilSemantics::Rtamt));
         prop_assert_eq!(a.robustness(&s).unwrap(), b.robustness(&s).unwrap());
+    }
+
+    #[test]
+    fn pnf_keeps_boolean_semantics((f, s) in formula_and_signal(&cfg())) {
+        // Robustness cannot tell `>` from `>=`; satisfaction can (grid signals hit thresholds).
+        let p = pnf(&f);
+        for sem in [UntilSemantics::Paper, UntilSemantics::Rtamt] {
+            let (a, b) = (monitor(&f, sem), monitor(&p, sem));
+            prop_assert_eq!(a.satisfaction_trace(&s).unwrap(), b.satisfaction_trace(&s).unwrap(), "{} vs {}", f, p);
+        }
+    }
+
+    #[test]
+    fn paper_until_is_rtamt_until_with_the_lhs_in_the_rhs(
+        (l, r, s) in (formula(&until_free()), formula(&until_free())).prop_flat_map(|(l, r)| {
+            let h = l.horizon().max(r.horizon()) + 6;
+            (Just(l), Just(r), stl_core::strategies::signal_for(&cfg(), h, 3))
+        }),
+        b in 0usize..6,
+    ) {
+        // For a = 0: lhs on [t, t'] (paper) against lhs on [t, t') and at t' through the rhs.
+        // (The sides are until-free: the monitor applies one semantics to every until.)
+        let i = Interval::new(0, b).unwrap();
+        let paper = Formula::until(i, l.clone(), r.clone());
+        let rtamt = Formula::until(i, l.clone(), Formula::and(l, r));
+        prop_assert_eq!(
+            monitor(&paper, UntilSemantics::Paper).robustness_trace(&s).unwrap(),
+            monitor(&rtamt, UntilSemantics::Rtamt).robustness_trace(&s).unwrap()
+        );
+    }
+
+    #[test]
+    fn eventually_is_true_until(
+        (f, s) in formula_and_signal(&small()).prop_flat_map(|(f, _)| {
+            let h = f.horizon() + 8;
+            (Just(f), stl_core::strategies::signal_for(&cfg(), h, 3))
+        }),
+        a in 0usize..4, w in 0usize..5,
+    ) {
+        let i = Interval::new(a, a + w).unwrap();
+        let ev = Formula::eventually(i, f.clone());
+        let un = Formula::until(i, Formula::True, f);
+        for sem in [UntilSemantics::Paper, UntilSemantics::Rtamt] {
+            prop_assert_eq!(
+                monitor(&ev, sem).robustness_trace(&s).unwrap(),
+                monitor(&un, sem).robustness_trace(&s).unwrap()
+            );
+        }
+    }
+
+    #[test]
+    fn print_then_parse_is_identity_for_any_names_and_constants(f in any_names_and_constants()) {
+        let text = f.to_string();
+        prop_assert_eq!(parse(&text).unwrap(), f, "{}", text);
     }
 
     #[test]
@@ -162,6 +293,35 @@ proptest! {
         let mangled = format!("{}{}{}", &text[..k], junk, &text[k..]);
         let _ = parse(&mangled);
         let _ = parse(&text[..k]);
+    }
+}
+
+#[test]
+fn negated_comparisons_keep_their_boolean_value_at_the_threshold() {
+    // Robustness is the same for `>` and `>=`; satisfaction is not, exactly at the threshold.
+    // Every comparison, negated, on values below, at and above the constant.
+    let s = Signal::new(vec!["x".into()], vec![vec![0.5, 1.0, 1.5]]).unwrap();
+    for cmp in ["<", "<=", ">", ">="] {
+        let f = parse(&format!("!(x {cmp} 1)")).unwrap();
+        let p = pnf(&f);
+        let env = default_regions();
+        let trace = |g: &Formula| {
+            Monitor::new(g, &env, MonitorOptions::default())
+                .unwrap()
+                .satisfaction_trace(&s)
+                .unwrap()
+        };
+        let want: Vec<bool> = [0.5, 1.0, 1.5]
+            .iter()
+            .map(|&x: &f64| match cmp {
+                "<" => x >= 1.0,
+                "<=" => x > 1.0,
+                ">" => x <= 1.0,
+                _ => x < 1.0,
+            })
+            .collect();
+        assert_eq!(trace(&f), want, "{f}");
+        assert_eq!(trace(&p), want, "{f} -> {p}");
     }
 }
 

@@ -104,6 +104,42 @@ fn release() {
 }
 
 #[test]
+fn a_release_whose_left_side_decides_the_value() {
+    // rhs x > 0: (1, -3, 2); lhs y > 0: (-1, 4, -1). Release is the dual of until:
+    // rho(y R x) = min over t' in [0,2] of max(r_x(t'), max of r_y over L(t')), with
+    // L(t') = [0, t'] (paper) or [0, t') (rtamt; max over nothing is -inf).
+    let s = Signal::new(
+        vec!["x".into(), "y".into()],
+        vec![vec![1.0, -3.0, 2.0], vec![-1.0, 4.0, -1.0]],
+    )
+    .unwrap();
+    let at0 = |t: &str, until: UntilSemantics| {
+        Monitor::new(
+            &parse(t).unwrap(),
+            &NoRegions,
+            MonitorOptions {
+                until,
+                ..MonitorOptions::default()
+            },
+        )
+        .unwrap()
+        .robustness(&s)
+        .unwrap()
+    };
+    // Without the lhs: G[0,2] x > 0 is -3 (step 1).
+    assert_eq!(at0("G[0,2] x > 0", UntilSemantics::Paper), -3.0);
+    // Paper: t'=0: max(1, -1) = 1; t'=1: max(-3, max(-1, 4)) = 4; t'=2: max(2, 4) = 4 -> 1.
+    assert_eq!(at0("y > 0 R[0,2] x > 0", UntilSemantics::Paper), 1.0);
+    // rtamt: t'=0: max(1, -inf) = 1; t'=1: max(-3, max(-1)) = -1; t'=2: max(2, 4) = 4 -> -1.
+    assert_eq!(at0("y > 0 R[0,2] x > 0", UntilSemantics::Rtamt), -1.0);
+    // Both are the negated until of the negations, as the monitor builds them.
+    assert_eq!(
+        at0("y > 0 R[0,2] x > 0", UntilSemantics::Rtamt),
+        -at0("y <= 0 U[0,2] x <= 0", UntilSemantics::Rtamt)
+    );
+}
+
+#[test]
 fn regions_signed_distance() {
     let mut env = RegionMap::default();
     env.insert(

@@ -263,3 +263,69 @@ fn trajectories_never_enter_obstacles() {
     }
     assert_eq!(samples, hindsight_samples(&d, 10, 60, 1));
 }
+
+#[test]
+fn dataset_configurations_that_cannot_be_met_say_which_setting() {
+    let cases: [(DatasetConfig, &str); 6] = [
+        (
+            DatasetConfig {
+                sizes: vec![],
+                ..small()
+            },
+            "sizes",
+        ),
+        (
+            DatasetConfig {
+                sizes: vec![5, 2],
+                ..small()
+            },
+            "at least 3",
+        ),
+        (
+            DatasetConfig {
+                models: vec![],
+                ..small()
+            },
+            "model",
+        ),
+        (
+            DatasetConfig {
+                goals_per_trajectory: 0,
+                ..small()
+            },
+            "goals_per_trajectory",
+        ),
+        (
+            DatasetConfig {
+                jitter: 0.5,
+                ..small()
+            },
+            "jitter",
+        ),
+        (
+            DatasetConfig {
+                speed: (2.0, 1.0),
+                ..small()
+            },
+            "speed range",
+        ),
+    ];
+    for (config, key) in cases {
+        match generate_dataset(&config, |_, _| {}) {
+            Err(DynamicsError::Config(m)) => assert!(m.contains(key), "{m} lacks {key}"),
+            other => panic!("{key}: {:?}", other.map(|d| d.trajectories.len())),
+        }
+    }
+    let e = generate_dataset(
+        &DatasetConfig {
+            maze_share: 1.5,
+            ..small()
+        },
+        |_, _| {},
+    )
+    .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "dataset configuration: maze_share must lie in [0, 1]"
+    );
+}

@@ -391,6 +391,37 @@ fn record_round_trip_and_typed_errors() {
 }
 
 #[test]
+fn the_scheduled_sampling_ramp_has_its_values_at_given_steps() {
+    // epsilon 0.5 ramped linearly between 20% and 70% of 10 steps.
+    let cfg = GenTrainConfig {
+        steps: 10,
+        epsilon: 0.5,
+        epsilon_ramp: (0.2, 0.7),
+        ..GenTrainConfig::default()
+    };
+    let want = [0.0, 0.0, 0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.5, 0.5, 0.5];
+    for (step, w) in want.iter().enumerate() {
+        assert!(
+            (cfg.epsilon_at(step) - w).abs() < 1e-12,
+            "step {step}: {}",
+            cfg.epsilon_at(step)
+        );
+    }
+    // A step ramp (start == end) switches from 0 to epsilon at the start.
+    let step = GenTrainConfig {
+        epsilon_ramp: (0.5, 0.5),
+        ..cfg.clone()
+    };
+    assert_eq!((step.epsilon_at(4), step.epsilon_at(5)), (0.0, 0.5));
+    // Teacher forcing: epsilon 0 throughout.
+    let tf = GenTrainConfig {
+        epsilon: 0.0,
+        ..cfg
+    };
+    assert!((0..=10).all(|s| tf.epsilon_at(s) == 0.0));
+}
+
+#[test]
 fn a_tiny_training_run_reports_and_is_seeded() {
     let _serial = serial();
     let d = data();
@@ -410,8 +441,11 @@ fn a_tiny_training_run_reports_and_is_seeded() {
     let (m1, r1) = train_generator(&d, &cfg, &dev(), &mut |p| seen.push(p.epsilon)).unwrap();
     assert_eq!(r1.steps, 3);
     assert_eq!(r1.history.len(), 2);
+    // Steps 1..=3 of 3 with the ramp over the first half: epsilon 0.5 * min(1, (s/3) / 0.5).
     assert_eq!(seen.len(), 3);
-    assert!(seen[0] > 0.0 && seen[2] == 0.5, "{seen:?}");
+    for (got, want) in seen.iter().zip([1.0 / 3.0, 0.5, 0.5]) {
+        assert!((got - want).abs() < 1e-12, "{seen:?}");
+    }
     let (m2, r2) = train_generator(&d, &cfg, &dev(), &mut |_| {}).unwrap();
     assert_eq!(r1.history, r2.history);
     let s = samples(&d, 1, 2);

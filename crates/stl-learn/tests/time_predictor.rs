@@ -277,3 +277,25 @@ fn record_round_trip_and_typed_errors() {
     ));
     assert!(matches!(device("tpu"), Err(LearnError::Device(..))));
 }
+
+#[test]
+fn a_card_that_is_not_json_or_a_missing_record_is_a_typed_error() {
+    let dir = std::env::temp_dir().join(format!("stlz-badcard-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let stem = dir.join("m");
+    std::fs::write(dir.join("m.json"), "{ this is not json").unwrap();
+    std::fs::write(dir.join("m.bpk"), b"weights").unwrap();
+    let dev = device("flex").unwrap();
+    let e = load_time_model(&stem, None, &dev).err().expect("bad card");
+    let text = e.to_string();
+    assert!(matches!(e, LearnError::Record { .. }), "{e:?}");
+    assert!(
+        text.contains("bad model card") && text.contains("m"),
+        "{text}"
+    );
+    let e = load_time_model(&dir.join("absent"), None, &dev)
+        .err()
+        .expect("no record");
+    assert!(e.to_string().contains("absent"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

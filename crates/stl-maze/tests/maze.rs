@@ -173,12 +173,13 @@ fn walled_off_region_is_unreachable() {
 
 #[test]
 fn presets_have_the_papers_sizes() {
-    for p in MapPreset::ALL {
+    // The paper's U-maze, medium and large maps: 5x5, 7x7, 9x9 cells of 12 m.
+    let expected = [("U", 5), ("M", 7), ("L", 9)];
+    assert_eq!(MapPreset::ALL.len(), expected.len());
+    for (p, (scale, n)) in MapPreset::ALL.into_iter().zip(expected) {
         let m = p.generate(1).unwrap();
-        assert_eq!(
-            (m.rows(), m.cols(), m.cell_size()),
-            (p.size(), p.size(), 12.0)
-        );
+        assert_eq!(p.scale(), scale);
+        assert_eq!((m.rows(), m.cols(), m.cell_size()), (n, n, 12.0));
         assert!(m.free_space_connected());
     }
     // A perfect 5x5 maze over 2x2 rooms is a U: 7 free cells.

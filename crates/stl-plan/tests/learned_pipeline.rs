@@ -60,6 +60,29 @@ fn the_committed_models_load_and_make_the_default_planner() {
 }
 
 #[test]
+fn the_transformer_alone_plans_simple_tasks_with_no_fallback() {
+    // Pipeline::TransformerBfs has no fallback generator: a passing plan is the Transformer's.
+    let planner = Planner::for_pipeline(Pipeline::TransformerBfs).unwrap();
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    for (start, text) in [
+        (centre(&m, 3, 4), "F[0,60] in(B)"),
+        (centre(&m, 3, 2), "F[0,60] (in(A) | in(D))"),
+        (centre(&m, 5, 4), "F[0,60] in(E) & G[0,60] !in(C)"),
+    ] {
+        let plan = planner
+            .plan_text(&m, start, text)
+            .unwrap_or_else(|e| panic!("{text}: {e}"));
+        assert_eq!(plan.parts.generator, "transformer", "{text}");
+        assert!(!plan.parts.generator_fallback && !plan.parts.travel_fallback);
+        assert_eq!(plan.parts.travel, "bfs");
+        let exec = planner
+            .execute(&plan, &m, &Vehicle::new(DynamicsKind::Unicycle))
+            .unwrap();
+        assert!(exec.success, "{text}: rho {}", exec.executed_robustness);
+    }
+}
+
+#[test]
 fn a_request_becomes_sorted_timed_subtasks() {
     let m = Maze::from_text(OPEN, 12.0).unwrap();
     let visits = [

@@ -1,0 +1,207 @@
+//! `suite`, `bench`, `train` and `eval` on tiny inputs (seconds), and the command line's error
+//! paths for bad files.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn stl_zero(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_stl-zero"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("stl-zero-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn ok(out: &Output) -> String {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn fails_with(out: &Output, words: &[&str]) {
+    assert!(!out.status.success(), "expected a failure");
+    let err = String::from_utf8_lossy(&out.stderr);
+    for w in words {
+        assert!(err.contains(w), "`{w}` not in: {err}");
+    }
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn suite_then_bench_gives_table_rows() {
+    let dir = scratch("suite");
+    let out = stl_zero(&["suite", "--out", s(&dir), "--tasks", "9", "--seed", "3"]);
+    let text = ok(&out);
+    assert_eq!(text.lines().count(), 3, "{text}");
+    assert!(dir.join("manifest.json").exists());
+    let json = dir.join("rows.json");
+    let out = stl_zero(&[
+        "bench",
+        "--suite",
+        s(&dir),
+        "--pipeline",
+        "plain",
+        "--selector",
+        "heuristic",
+        "--dynamics",
+        "di",
+        "--tasks",
+        "9",
+        "--json",
+        s(&json),
+    ]);
+    let table = ok(&out);
+    // One row per scale, each over the 9 tasks.
+    let rows: Vec<&str> = table
+        .lines()
+        .filter(|l| l.starts_with("| plain |"))
+        .collect();
+    assert_eq!(rows.len(), 3, "{table}");
+    assert!(rows.iter().all(|r| r.contains("| 9 |")), "{table}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(v["rows"].as_array().unwrap().len(), 3);
+    assert_eq!(v["results"][0].as_array().unwrap().len(), 9);
+    // A folder without suite files, and a bad selector.
+    fails_with(
+        &stl_zero(&["bench", "--suite", s(&scratch("empty"))]),
+        &["no suite files"],
+    );
+    fails_with(
+        &stl_zero(&["bench", "--suite", s(&dir), "--selector", "best"]),
+        &["unknown selector `best`", "heuristic or random"],
+    );
+}
+
+#[cfg(feature = "learned")]
+#[test]
+fn train_and_eval_run_on_a_tiny_dataset() {
+    let dir = scratch("train");
+    let data = dir.join("d.stlz");
+    ok(&stl_zero(&[
+        "dataset",
+        "--maps",
+        "5",
+        "--trajectories",
+        "2",
+        "--sizes",
+        "5,7",
+        "--seed",
+        "1",
+        "--out",
+        s(&data),
+    ]));
+    let tp = dir.join("tp");
+    let text = ok(&stl_zero(&[
+        "train",
+        "time-predictor",
+        "--data",
+        s(&data),
+        "--out",
+        s(&tp),
+        "--steps",
+        "3",
+    ]));
+    assert!(text.contains("3 steps"), "{text}");
+    assert!(dir.join("tp.bpk").exists() && dir.join("tp.json").exists());
+    let text = ok(&stl_zero(&[
+        "eval",
+        "time-predictor",
+        "--model",
+        s(&tp),
+        "--data",
+        s(&data),
+    ]));
+    assert!(text.contains("MAE"), "{text}");
+    let g = dir.join("g");
+    ok(&stl_zero(&[
+        "train",
+        "generator",
+        "--data",
+        s(&data),
+        "--out",
+        s(&g),
+        "--steps",
+        "2",
+        "--batch",
+        "2",
+        "--d-model",
+        "16",
+        "--layers",
+        "1",
+    ]));
+    let text = ok(&stl_zero(&[
+        "eval",
+        "generator",
+        "--model",
+        s(&g),
+        "--data",
+        s(&data),
+        "--tasks",
+        "4",
+    ]));
+    assert!(!text.is_empty());
+    // A file that is not a dataset.
+    let junk = dir.join("junk.stlz");
+    std::fs::write(&junk, "hello").unwrap();
+    fails_with(
+        &stl_zero(&[
+            "train",
+            "time-predictor",
+            "--data",
+            s(&junk),
+            "--out",
+            s(&tp),
+        ]),
+        &["not a stl-zero dataset file"],
+    );
+}
+
+#[test]
+fn bad_map_files_and_signals_are_reported() {
+    let dir = scratch("files");
+    // A missing map file.
+    let out = stl_zero(&[
+        "plan",
+        "--map",
+        s(&dir.join("nothing.txt")),
+        "--start",
+        "6,6",
+        "--formula",
+        "F[0,9] in(A)",
+    ]);
+    fails_with(&out, &["I/O", "No such file"]);
+    // JSON that is no map.
+    let bad = dir.join("bad.json");
+    std::fs::write(&bad, r#"{"rows": "three"}"#).unwrap();
+    let out = stl_zero(&[
+        "plan",
+        "--map",
+        s(&bad),
+        "--start",
+        "6,6",
+        "--formula",
+        "F[0,9] in(A)",
+    ]);
+    fails_with(&out, &["JSON"]);
+    // A CSV with a header and no rows, and one with an empty column name.
+    let csv = dir.join("s.csv");
+    std::fs::write(&csv, "x,y\n").unwrap();
+    let out = stl_zero(&["robustness", "--formula", "x > 0", "--signal", s(&csv)]);
+    fails_with(&out, &["CSV line 1", "no samples"]);
+    std::fs::write(&csv, "x,,y\n1,2,3\n").unwrap();
+    let out = stl_zero(&["robustness", "--formula", "x > 0", "--signal", s(&csv)]);
+    fails_with(&out, &["CSV line 1", "empty column name"]);
+}
