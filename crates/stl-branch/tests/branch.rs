@@ -220,10 +220,7 @@ fn each_operator_has_its_own_weight_and_alpha_and_beta_are_not_swapped() {
     let s = score_branch(&parse("F[0,4] in(A)").unwrap(), &m, &reach, &ab).unwrap();
     assert_eq!((s.c_op, s.c_map, s.score), (10.0, 2.0, 210.0));
     // gamma weighs the slack reward, subtracted: sqrt(4) = 2 with gamma 3 takes 6 off.
-    let g = HeuristicWeights {
-        gamma: 3.0,
-        ..ab.clone()
-    };
+    let g = HeuristicWeights { gamma: 3.0, ..ab };
     let s = score_branch(&parse("F[0,4] in(A)").unwrap(), &m, &reach, &g).unwrap();
     assert!((s.score - (210.0 - 3.0 * 2.0)).abs() < 1e-12, "{}", s.score);
 }

@@ -286,16 +286,18 @@ fn a_card_that_is_not_json_or_a_missing_record_is_a_typed_error() {
     std::fs::write(dir.join("m.json"), "{ this is not json").unwrap();
     std::fs::write(dir.join("m.bpk"), b"weights").unwrap();
     let dev = device("flex").unwrap();
-    let e = load_time_model(&stem, None, &dev).err().expect("bad card");
+    let Err(e) = load_time_model(&stem, None, &dev) else {
+        panic!("a card that is not JSON loaded");
+    };
     let text = e.to_string();
     assert!(matches!(e, LearnError::Record { .. }), "{e:?}");
     assert!(
         text.contains("bad model card") && text.contains("m"),
         "{text}"
     );
-    let e = load_time_model(&dir.join("absent"), None, &dev)
-        .err()
-        .expect("no record");
+    let Err(e) = load_time_model(&dir.join("absent"), None, &dev) else {
+        panic!("a missing record loaded");
+    };
     assert!(e.to_string().contains("absent"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
