@@ -25,7 +25,7 @@ pub struct DatasetConfig {
     /// Goals visited by one trajectory, at least 1.
     pub goals_per_trajectory: usize,
     /// Models that execute the trajectories, in turn.
-    pub models: Vec<DynamicsKind>,
+    pub dynamics: Vec<DynamicsKind>,
     /// Cell size in metres.
     pub cell_size: f64,
     /// Share of braided mazes; the rest are random-obstacle maps.
@@ -45,7 +45,7 @@ impl Default for DatasetConfig {
             maps: 200,
             trajectories_per_map: 8,
             goals_per_trajectory: 3,
-            models: DynamicsKind::ALL.to_vec(),
+            dynamics: DynamicsKind::ALL.to_vec(),
             cell_size: 12.0,
             maze_share: 0.75,
             jitter: 0.2,
@@ -60,8 +60,8 @@ impl Default for DatasetConfig {
 pub struct Trajectory {
     /// Index of its map.
     pub map: u32,
-    /// The model that executed it.
-    pub model: DynamicsKind,
+    /// The motion model that executed it.
+    pub dynamics: DynamicsKind,
     /// Executed positions, one per step.
     pub positions: Vec<[f32; 2]>,
 }
@@ -89,8 +89,8 @@ fn check(config: &DatasetConfig) -> Result<(), DynamicsError> {
     if config.sizes.is_empty() || config.sizes.iter().any(|s| *s < 3) {
         return bad("sizes must be non-empty and at least 3");
     }
-    if config.models.is_empty() {
-        return bad("at least one model is needed");
+    if config.dynamics.is_empty() {
+        return bad("at least one motion model (dynamics) is needed");
     }
     if config.goals_per_trajectory == 0 {
         return bad("goals_per_trajectory must be at least 1");
@@ -146,15 +146,15 @@ pub fn generate_dataset(
             continue;
         }
         for j in 0..config.trajectories_per_map {
-            let model = config.models[j % config.models.len()];
+            let dynamics = config.dynamics[j % config.dynamics.len()];
             // A collision (rare: tracking error near a corner) redraws the trajectory.
             for _attempt in 0..8 {
                 let reference = random_reference(&maze, &free, config, &mut rng)?;
-                let run = Vehicle::new(model).execute(&reference, Some(&maze))?;
+                let run = Vehicle::new(dynamics).execute(&reference, Some(&maze))?;
                 if run.collision.is_none() {
                     trajectories.push(Trajectory {
                         map: k as u32,
-                        model,
+                        dynamics,
                         positions: run
                             .positions()
                             .iter()

@@ -283,7 +283,7 @@ fn dataset_configurations_that_cannot_be_met_say_which_setting() {
         ),
         (
             DatasetConfig {
-                models: vec![],
+                dynamics: vec![],
                 ..small()
             },
             "model",

@@ -157,6 +157,18 @@ impl PlannerBuilder {
         self
     }
 
+    /// [`PlannerConfig::schedulable_first`]: try the branches that can be scheduled first.
+    pub fn schedulable_first(mut self, on: bool) -> Self {
+        self.config.schedulable_first = on;
+        self
+    }
+
+    /// [`PlannerConfig::max_horizon`], steps.
+    pub fn max_horizon(mut self, steps: usize) -> Self {
+        self.config.max_horizon = steps;
+        self
+    }
+
     /// [`PlannerConfig::primary_margin`], metres (negative values count as 0).
     pub fn primary_margin(mut self, margin: f64) -> Self {
         self.config.primary_margin = margin.max(0.0);

@@ -49,7 +49,8 @@ pub use learned::{LearnedGenerator, LearnedModels, LearnedTravelTime, request_ta
 pub use outcome::{Attempt, AttemptOutcome, RejectReason, Rejection};
 pub use pipeline::{Pipeline, SelectorKind, UnknownName};
 pub use planner::{
-    DEFAULT_PRIMARY_MARGIN, PipelineParts, Plan, Planner, PlannerConfig, StageTimings,
+    DEFAULT_MAX_HORIZON, DEFAULT_PRIMARY_MARGIN, PipelineParts, Plan, Planner, PlannerConfig,
+    StageTimings,
 };
 pub use schedule::{Schedule, TravelOverrides, schedule};
 pub use seams::{

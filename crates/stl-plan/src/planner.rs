@@ -28,7 +28,8 @@ pub struct PlannerConfig {
     pub max_branches: usize,
     /// Branches tried before giving up (at least 1).
     pub branch_budget: usize,
-    /// Largest formula horizon accepted, in steps.
+    /// Largest formula horizon accepted, in steps (the default, 65536, covers a patrol of
+    /// several far targets on a 128 x 128 map at the nominal cruise).
     pub max_horizon: usize,
     /// Rounds of re-scheduling with the generated legs' real durations.
     pub repair_rounds: usize,
@@ -39,17 +40,26 @@ pub struct PlannerConfig {
     /// far from obstacles, so that tracking errors do not undo a barely passing plan. The
     /// fallback's (or a lone generator's) trajectories need only pass (margin 0).
     pub primary_margin: f64,
+    /// Schedulable-first ranking: before trying branches, move those whose sub-tasks cannot be
+    /// scheduled with the planner's own travel estimates (and their fallback) behind the others,
+    /// keeping the selector's order within each group, so that a budget of one goes to a branch
+    /// that can be scheduled. Off by default: the paper's heuristic alone decides.
+    pub schedulable_first: bool,
 }
+
+/// The default [`PlannerConfig::max_horizon`].
+pub const DEFAULT_MAX_HORIZON: usize = 1 << 16;
 
 impl Default for PlannerConfig {
     fn default() -> Self {
         PlannerConfig {
             max_branches: 256,
             branch_budget: 3,
-            max_horizon: 2000,
+            max_horizon: DEFAULT_MAX_HORIZON,
             repair_rounds: 3,
             monitor: MonitorOptions::default(),
             primary_margin: 0.0,
+            schedulable_first: false,
         }
     }
 }
@@ -308,6 +318,16 @@ impl Planner {
                 reach: &reach,
             },
         )?;
+        // Schedulable first: a stable partition of the selector's order.
+        let order: Vec<&stl_branch::RankedBranch> = if self.config.schedulable_first {
+            let (fits, rest): (Vec<_>, Vec<_>) = ranking
+                .order
+                .iter()
+                .partition(|c| self.schedulable(maze, start, &c.branch.formula));
+            fits.into_iter().chain(rest).collect()
+        } else {
+            ranking.order.iter().collect()
+        };
         timings.selection_us = micros(t);
 
         let check = NominalCheck {
@@ -316,7 +336,7 @@ impl Planner {
             clearance: needs_clearance(formula),
         };
         let mut attempts = Vec::new();
-        for candidate in ranking.order.iter().take(self.config.branch_budget.max(1)) {
+        for candidate in order.into_iter().take(self.config.branch_budget.max(1)) {
             let branch = &candidate.branch.formula;
             let outcome = match self.try_branch(maze, start, branch, &check, &mut timings) {
                 Ok(found) => {
@@ -368,6 +388,15 @@ impl Planner {
             });
         }
         Err(PlanError::NoPlan { attempts })
+    }
+
+    /// Whether `branch` decomposes and its sub-tasks fit their windows with the travel
+    /// estimates (or their fallback): the test of schedulable-first ranking.
+    fn schedulable(&self, maze: &Maze, start: [f64; 2], branch: &Formula) -> bool {
+        decompose(branch).is_ok_and(|d| {
+            self.schedule_with_fallback(&d, maze, start, &TravelOverrides::new())
+                .is_ok()
+        })
     }
 
     /// Tries the primary generator through all repair rounds, then the fallback generator

@@ -319,12 +319,25 @@ fn infeasible_input_is_a_typed_error() {
         ))
     ));
     assert!(matches!(
-        p.plan_text(&m, centre(&m, 3, 3), "F[0,5000] in(A)"),
+        p.plan_text(&m, centre(&m, 3, 3), "F[0,100000] in(A)"),
+        Err(PlanError::HorizonTooLong {
+            horizon: 100000,
+            limit: stl_plan::DEFAULT_MAX_HORIZON
+        })
+    ));
+    let short = Planner::builder().max_horizon(2000).build();
+    assert!(matches!(
+        short.plan_text(&m, centre(&m, 3, 3), "F[0,5000] in(A)"),
         Err(PlanError::HorizonTooLong {
             horizon: 5000,
             limit: 2000
         })
     ));
+    // The default cap takes a long horizon on a small map.
+    let long = p
+        .plan_text(&m, centre(&m, 3, 3), "F[4990,5000] in(A)")
+        .unwrap();
+    assert_eq!(long.nominal.len(), 5001);
     assert_eq!(
         p.plan_text(&m, centre(&m, 3, 3), "F[0,9] in(Q)")
             .unwrap_err(),
@@ -478,4 +491,32 @@ fn the_travel_fallback_schedules_when_the_estimates_leave_no_schedule() {
         (plan.parts.travel.as_str(), plan.parts.travel_fallback),
         ("bfs", true)
     );
+}
+
+#[test]
+fn schedulable_first_ranking_spends_a_budget_of_one_on_a_branch_that_fits() {
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    // From (1,3) A is 2 cells away but its window closes at step 3 (the BFS estimate is 16
+    // steps); E is 8 cells away with room. The heuristic ranks the near A first.
+    let text = "F[0,3] in(A) | F[0,60] in(E)";
+    let start = centre(&m, 1, 3);
+    let plain = Planner::plain().with_budget(1);
+    let Err(PlanError::NoPlan { attempts }) = plain.plan_text(&m, start, text) else {
+        panic!("the heuristic's first branch cannot be scheduled");
+    };
+    assert_eq!(attempts[0].branch.to_string(), "F[0,3] in(A)");
+    let first = Planner::builder().schedulable_first(true).budget(1).build();
+    let plan = first.plan_text(&m, start, text).unwrap();
+    assert_eq!(plan.branch.to_string(), "F[0,60] in(E)");
+    assert_eq!(plan.attempts.len(), 1);
+    // The ranking itself is the selector's, unchanged.
+    assert_eq!(
+        plan.ranking.order[0].branch.formula.to_string(),
+        "F[0,3] in(A)"
+    );
+    // When the first branch fits, the order is the selector's.
+    let easy = first
+        .plan_text(&m, start, "F[0,40] in(A) | F[0,60] in(E)")
+        .unwrap();
+    assert_eq!(easy.branch.to_string(), "F[0,40] in(A)");
 }

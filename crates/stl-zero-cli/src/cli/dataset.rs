@@ -49,7 +49,7 @@ pub(crate) fn dynamics_kind(name: &str) -> Result<DynamicsKind, CliError> {
 }
 
 pub fn run(args: DatasetArgs) -> Result<(), CliError> {
-    let models = args
+    let dynamics = args
         .dynamics
         .iter()
         .map(|d| dynamics_kind(d))
@@ -59,7 +59,7 @@ pub fn run(args: DatasetArgs) -> Result<(), CliError> {
         maps: args.maps,
         trajectories_per_map: args.trajectories,
         goals_per_trajectory: args.goals,
-        models,
+        dynamics,
         seed: args.seed,
         ..DatasetConfig::default()
     };

@@ -58,7 +58,7 @@ pub struct PlanArgs {
     json: bool,
 }
 
-/// The records and margin that `plan` and `bench` take beside `--pipeline`.
+/// The records and planner options that `plan` and `bench` take beside `--pipeline`.
 #[derive(Args)]
 pub struct ModelArgs {
     /// Learned time predictor record (STEM of STEM.bpk/.json) replacing the pipeline's
@@ -72,6 +72,10 @@ pub struct ModelArgs {
     /// (robustness above it, that far from obstacles); default 1.
     #[arg(long)]
     margin: Option<f64>,
+    /// Try first the branches whose sub-tasks can be scheduled with the travel estimates
+    /// (schedulable-first ranking); off: the selector's order alone.
+    #[arg(long)]
+    schedulable_first: bool,
 }
 
 /// What `--json` prints: the plan, with the execution beside it.
@@ -111,7 +115,7 @@ pub(crate) fn planner_parts(
     if let Some(m) = models.margin {
         builder = builder.primary_margin(m);
     }
-    Ok(builder)
+    Ok(builder.schedulable_first(models.schedulable_first))
 }
 
 /// The planner parts of `pipeline` (the plain one only: this build has no learned models).
@@ -130,7 +134,7 @@ pub(crate) fn planner_parts(
     if let Some(m) = models.margin {
         builder = builder.primary_margin(m);
     }
-    Ok(builder)
+    Ok(builder.schedulable_first(models.schedulable_first))
 }
 
 /// `X,Y` to a point.
