@@ -55,6 +55,6 @@ pub use planner::{
 pub use schedule::{Schedule, TravelOverrides, schedule};
 pub use seams::{
     AvoidWindow, BfsTravelTime, Generated, GenerationRequest, GeometricGenerator,
-    TrajectoryGenerator, TravelTime, Visit, bfs_path_length, bfs_path_lengths,
+    GeometricTravelTime, TrajectoryGenerator, TravelTime, Visit, bfs_path_length, bfs_path_lengths,
 };
 pub use signal::{needs_clearance, trajectory_signal, trajectory_signal_on};

@@ -82,6 +82,46 @@ impl TravelTime for BfsTravelTime {
     }
 }
 
+/// The steps the [`GeometricGenerator`] takes for each pair on the open map (its BFS cell path,
+/// shortcut, sampled with its speed profile): the planner's own legs, so that a schedule made
+/// with these estimates is one the generator can keep. Avoid regions and corridors, which the
+/// generator also routes around, are not known to a travel estimate and can make real legs
+/// longer; the repair rounds then use the real durations.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct GeometricTravelTime {
+    /// The generator whose legs are estimated.
+    pub generator: GeometricGenerator,
+}
+
+impl TravelTime for GeometricTravelTime {
+    fn name(&self) -> &'static str {
+        "geometric"
+    }
+
+    fn estimate(&self, maze: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<f64>> {
+        let mut searches: std::collections::HashMap<Cell, Option<stl_maze::Reachability>> =
+            std::collections::HashMap::new();
+        pairs
+            .iter()
+            .map(|&(from, to)| {
+                let (a, b) = (maze.cell_of(from)?, maze.cell_of(to)?);
+                let reach = searches.entry(a).or_insert_with(|| maze.bfs(a).ok());
+                let path = reach.as_ref()?.path_to(maze, b)?;
+                let mut pts = vec![from];
+                pts.extend(path[1..].iter().map(|c| maze.centre_of(*c)));
+                if pts.len() == 1 {
+                    pts.push(to);
+                } else {
+                    *pts.last_mut().expect("non-empty") = to;
+                }
+                let pts = self.generator.shortcut(maze, pts);
+                let leg = follow_polyline(&pts, &self.generator.profile);
+                Some(leg.len().saturating_sub(1) as f64)
+            })
+            .collect()
+    }
+}
+
 /// One scheduled sub-task that the trajectory must visit, in the order of the schedule.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Visit {
@@ -232,7 +272,7 @@ impl GeometricGenerator {
         m
     }
 
-    fn shortcut(&self, m: &Maze, pts: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
+    pub(crate) fn shortcut(&self, m: &Maze, pts: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
         let margin = self.clearance * m.cell_size();
         let clear = |a: [f64; 2], b: [f64; 2]| {
             let len = (b[0] - a[0]).hypot(b[1] - a[1]);

@@ -520,3 +520,35 @@ fn schedulable_first_ranking_spends_a_budget_of_one_on_a_branch_that_fits() {
         .unwrap();
     assert_eq!(easy.branch.to_string(), "F[0,40] in(A)");
 }
+
+#[test]
+fn the_geometric_estimate_is_the_geometric_generators_own_leg() {
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let start = centre(&m, 5, 1);
+    for (row, col, region) in [(1, 7, "B"), (1, 1, "A"), (5, 7, "E")] {
+        let target = centre(&m, row, col);
+        let est =
+            stl_plan::GeometricTravelTime::default().estimate(&m, &[(start, target)])[0].unwrap();
+        let plan = Planner::builder()
+            .travel(stl_plan::GeometricTravelTime::default())
+            .build()
+            .plan_text(&m, start, &format!("F[0,90] in({region})"))
+            .unwrap();
+        // The generator reaches the target centre at the estimated step (the schedule's
+        // arrival is at or after it), and the BFS estimate is longer (cell path plus ramps).
+        let arrived = plan
+            .nominal
+            .iter()
+            .position(|p| (p[0] - target[0]).hypot(p[1] - target[1]) < 1e-9)
+            .unwrap();
+        assert_eq!(arrived as f64, est, "{region}");
+        assert!(plan.schedule.visits[0].arrive_by as f64 >= est);
+        let bfs = BfsTravelTime::default().estimate(&m, &[(start, target)])[0].unwrap();
+        assert!(bfs > est, "{region}: BFS {bfs} vs geometric {est}");
+    }
+    // Unreachable stays unreachable.
+    let walled = Maze::from_text(WALLED, 12.0).unwrap();
+    let est = stl_plan::GeometricTravelTime::default()
+        .estimate(&walled, &[(centre(&walled, 3, 3), centre(&walled, 2, 6))]);
+    assert_eq!(est, vec![None]);
+}
