@@ -115,7 +115,9 @@ pub struct Plan {
     pub branch_exact: bool,
     /// Its score terms.
     pub score: BranchScore,
-    /// The selector's ranking of every branch ([`Ranking::explain`] prints it).
+    /// The selector's ranking of every branch ([`Ranking::explain`] prints it; serialised
+    /// with the branches as text).
+    #[serde(serialize_with = "serde_text::ranking")]
     pub ranking: Ranking,
     /// The schedule of the branch.
     pub schedule: Schedule,

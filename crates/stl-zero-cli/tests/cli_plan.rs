@@ -44,6 +44,14 @@ fn json_has_the_fields_scripts_use_and_pictures_are_written() {
     assert_eq!(v["success"], true);
     assert_eq!(v["dynamics"], "uni");
     assert!(v["timings"]["selection_us"].as_f64().unwrap() >= 0.0);
+    // The ranking names its branches as text, best first, with their score terms.
+    assert_eq!(v["ranking"]["order"][0]["branch"], v["branch"]);
+    assert_eq!(v["ranking"]["order"].as_array().unwrap().len(), 2);
+    assert!(
+        v["ranking"]["order"][1]["score"]["score"].as_f64().unwrap()
+            >= v["score"]["score"].as_f64().unwrap()
+    );
+    assert_eq!(v["attempts"][0]["outcome"]["kind"], "accepted");
     let svg_text = std::fs::read_to_string(&svg).unwrap();
     assert!(
         svg_text.starts_with("<svg") && svg_text.contains("F[0,80] in(B) &amp; G[0,80] out(D)")
