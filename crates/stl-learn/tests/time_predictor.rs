@@ -301,3 +301,24 @@ fn a_card_that_is_not_json_or_a_missing_record_is_a_typed_error() {
     assert!(e.to_string().contains("absent"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn metrics_by_hand_with_coverage() {
+    let sample = |map: u32, steps: u32| stl_dynamics::TimeSample {
+        map,
+        start: [0.0, 0.0],
+        goal: [1.0, 1.0],
+        steps,
+        min_steps: steps,
+    };
+    let samples = [sample(0, 10), sample(0, 20), sample(1, 30), sample(1, 40)];
+    let pred = [15.0, 20.0, 25.0, 35.0];
+    let m = stl_learn::metrics(&samples, &pred);
+    // |e| = 5, 0, 5, 5; relative 0.5, 0, 1/6, 1/8; covered 10 <= 15 and 20 <= 20: 2 of 4.
+    assert_eq!(m.samples, 4);
+    assert!((m.mae - 3.75).abs() < 1e-12);
+    assert!((m.relative_error - (0.5 + 1.0 / 6.0 + 0.125) / 4.0).abs() < 1e-12);
+    assert_eq!(m.coverage, 0.5);
+    // Pairs within a map: (10, 20) ordered 15 < 20, (30, 40) ordered 25 < 35: both right.
+    assert_eq!(m.order_accuracy, 1.0);
+}

@@ -89,6 +89,10 @@ pub struct Metrics {
     pub relative_error: f64,
     /// Share of sample pairs (different targets, same map) whose predicted order is right.
     pub order_accuracy: f64,
+    /// Share of true durations at or below the prediction: a calibration figure (a prediction
+    /// meant as the q-quantile should cover a share q). Records written before it read 0.
+    #[serde(default)]
+    pub coverage: f64,
 }
 
 /// Metrics of predictions `pred` against `samples` (pairs counted within each map).
@@ -99,10 +103,12 @@ pub fn metrics(samples: &[TimeSample], pred: &[f32]) -> Metrics {
     }
     let mut mae = 0.0;
     let mut rel = 0.0;
+    let mut covered = 0usize;
     for (s, p) in samples.iter().zip(pred) {
         let e = (f64::from(*p) - f64::from(s.steps)).abs();
         mae += e;
         rel += e / f64::from(s.steps.max(1));
+        covered += usize::from(f64::from(s.steps) <= f64::from(*p));
     }
     let (mut right, mut pairs) = (0usize, 0usize);
     for i in 0..n {
@@ -121,6 +127,7 @@ pub fn metrics(samples: &[TimeSample], pred: &[f32]) -> Metrics {
         samples: n,
         mae: mae / n as f64,
         relative_error: rel / n as f64,
+        coverage: covered as f64 / n as f64,
         order_accuracy: if pairs == 0 {
             1.0
         } else {

@@ -358,9 +358,9 @@ pub fn run_eval(cmd: EvalCommand) -> Result<(), CliError> {
     sizes.dedup();
     let baseline = BfsTravelTime::default();
     println!(
-        "| map size | samples | model MAE | model rel. err | model order acc. | BFS MAE | BFS rel. err | BFS order acc. |"
+        "| map size | samples | model MAE | model rel. err | model order acc. | model coverage | BFS MAE | BFS rel. err | BFS order acc. | BFS coverage |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     for size in sizes {
         let subset: Vec<_> = samples
             .iter()
@@ -379,14 +379,16 @@ pub fn run_eval(cmd: EvalCommand) -> Result<(), CliError> {
             .collect();
         let b = metrics(&subset, &bfs);
         println!(
-            "| {size}x{size} | {} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} |",
+            "| {size}x{size} | {} | {:.2} | {:.3} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} |",
             m.samples,
             m.mae,
             m.relative_error,
             m.order_accuracy,
+            m.coverage,
             b.mae,
             b.relative_error,
-            b.order_accuracy
+            b.order_accuracy,
+            b.coverage
         );
     }
     Ok(())
