@@ -320,12 +320,18 @@ impl Planner {
                 reach: &reach,
             },
         )?;
-        // Schedulable first: a stable partition of the selector's order.
+        // Schedulable first: the selector's order with the branches that fit moved ahead. Only
+        // the first `budget` branches are tried, so the test stops once that many fit.
+        let budget = self.config.branch_budget.max(1);
         let order: Vec<&stl_branch::RankedBranch> = if self.config.schedulable_first {
-            let (fits, rest): (Vec<_>, Vec<_>) = ranking
-                .order
-                .iter()
-                .partition(|c| self.schedulable(maze, start, &c.branch.formula));
+            let (mut fits, mut rest) = (Vec::new(), Vec::new());
+            for c in &ranking.order {
+                if fits.len() < budget && self.schedulable(maze, start, &c.branch.formula) {
+                    fits.push(c);
+                } else {
+                    rest.push(c);
+                }
+            }
             fits.into_iter().chain(rest).collect()
         } else {
             ranking.order.iter().collect()
@@ -338,7 +344,7 @@ impl Planner {
             clearance: needs_clearance(formula),
         };
         let mut attempts = Vec::new();
-        for candidate in order.into_iter().take(self.config.branch_budget.max(1)) {
+        for candidate in order.into_iter().take(budget) {
             let branch = &candidate.branch.formula;
             let outcome = match self.try_branch(maze, start, branch, &check, &mut timings) {
                 Ok(found) => {
