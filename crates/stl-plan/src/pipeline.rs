@@ -114,18 +114,27 @@ fn expected(names: &[&str]) -> String {
     }
 }
 
+/// The one of `all` whose name is `name`.
+fn by_name<T: Copy, const N: usize>(
+    all: [T; N],
+    name_of: fn(T) -> &'static str,
+    what: &'static str,
+    name: &str,
+) -> Result<T, UnknownName> {
+    all.into_iter()
+        .find(|t| name_of(*t) == name)
+        .ok_or_else(|| UnknownName {
+            what,
+            name: name.to_string(),
+            expected: expected(&all.map(name_of)),
+        })
+}
+
 impl FromStr for Pipeline {
     type Err = UnknownName;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Pipeline::ALL
-            .into_iter()
-            .find(|p| p.name() == s)
-            .ok_or_else(|| UnknownName {
-                what: "pipeline",
-                name: s.to_string(),
-                expected: expected(&Pipeline::ALL.map(Pipeline::name)),
-            })
+        by_name(Pipeline::ALL, Pipeline::name, "pipeline", s)
     }
 }
 
@@ -177,13 +186,6 @@ impl FromStr for SelectorKind {
     type Err = UnknownName;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        SelectorKind::ALL
-            .into_iter()
-            .find(|k| k.name() == s)
-            .ok_or_else(|| UnknownName {
-                what: "selector",
-                name: s.to_string(),
-                expected: expected(&SelectorKind::ALL.map(SelectorKind::name)),
-            })
+        by_name(SelectorKind::ALL, SelectorKind::name, "selector", s)
     }
 }
