@@ -43,6 +43,25 @@ pub fn bfs_path_length(maze: &Maze, from: [f64; 2], to: [f64; 2]) -> Option<f64>
 
 /// [`bfs_path_length`] of every pair, with one BFS per distinct start cell.
 pub fn bfs_path_lengths(maze: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<f64>> {
+    per_pair_bfs(maze, pairs, |reach, (from, a), (to, b)| {
+        let d = reach.distance(b)? as f64;
+        let (ca, cb) = (maze.centre_of(a), maze.centre_of(b));
+        let off = |p: [f64; 2], c: [f64; 2]| (p[0] - c[0]).hypot(p[1] - c[1]);
+        if a == b {
+            return Some(off(from, to));
+        }
+        Some(d * maze.cell_size() + off(from, ca) + off(to, cb))
+    })
+}
+
+/// `f` of every pair whose points lie in the map, given the BFS from the first point's cell and
+/// both points with their cells; one BFS per distinct start cell, `None` where a point lies
+/// outside the map or its cell is blocked.
+fn per_pair_bfs<T>(
+    maze: &Maze,
+    pairs: &[([f64; 2], [f64; 2])],
+    mut f: impl FnMut(&stl_maze::Reachability, ([f64; 2], Cell), ([f64; 2], Cell)) -> Option<T>,
+) -> Vec<Option<T>> {
     let mut searches: std::collections::HashMap<Cell, Option<stl_maze::Reachability>> =
         std::collections::HashMap::new();
     pairs
@@ -50,13 +69,7 @@ pub fn bfs_path_lengths(maze: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Opti
         .map(|&(from, to)| {
             let (a, b) = (maze.cell_of(from)?, maze.cell_of(to)?);
             let reach = searches.entry(a).or_insert_with(|| maze.bfs(a).ok());
-            let d = reach.as_ref()?.distance(b)? as f64;
-            let (ca, cb) = (maze.centre_of(a), maze.centre_of(b));
-            let off = |p: [f64; 2], c: [f64; 2]| (p[0] - c[0]).hypot(p[1] - c[1]);
-            if a == b {
-                return Some(off(from, to));
-            }
-            Some(d * maze.cell_size() + off(from, ca) + off(to, cb))
+            f(reach.as_ref()?, (from, a), (to, b))
         })
         .collect()
 }
@@ -99,26 +112,11 @@ impl TravelTime for GeometricTravelTime {
     }
 
     fn estimate(&self, maze: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<f64>> {
-        let mut searches: std::collections::HashMap<Cell, Option<stl_maze::Reachability>> =
-            std::collections::HashMap::new();
-        pairs
-            .iter()
-            .map(|&(from, to)| {
-                let (a, b) = (maze.cell_of(from)?, maze.cell_of(to)?);
-                let reach = searches.entry(a).or_insert_with(|| maze.bfs(a).ok());
-                let path = reach.as_ref()?.path_to(maze, b)?;
-                let mut pts = vec![from];
-                pts.extend(path[1..].iter().map(|c| maze.centre_of(*c)));
-                if pts.len() == 1 {
-                    pts.push(to);
-                } else {
-                    *pts.last_mut().expect("non-empty") = to;
-                }
-                let pts = self.generator.shortcut(maze, pts);
-                let leg = follow_polyline(&pts, &self.generator.profile);
-                Some(leg.len().saturating_sub(1) as f64)
-            })
-            .collect()
+        per_pair_bfs(maze, pairs, |reach, (from, _), (to, b)| {
+            let path = reach.path_to(maze, b)?;
+            let leg = self.generator.leg(maze, from, &path, to);
+            Some(leg.len().saturating_sub(1) as f64)
+        })
     }
 }
 
@@ -272,7 +270,22 @@ impl GeometricGenerator {
         m
     }
 
-    pub(crate) fn shortcut(&self, m: &Maze, pts: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
+    /// The leg from `from` along the cell `path` (its first cell `from`'s) to `to` on the map
+    /// `m` as the leg sees it: through the cell centres, ending at `to`, shortcut, sampled with
+    /// the speed profile (one point per step, `from` first).
+    fn leg(&self, m: &Maze, from: [f64; 2], path: &[Cell], to: [f64; 2]) -> Vec<[f64; 2]> {
+        let mut pts = vec![from];
+        pts.extend(path[1..].iter().map(|c| m.centre_of(*c)));
+        if pts.len() == 1 {
+            pts.push(to);
+        } else {
+            *pts.last_mut().expect("non-empty") = to;
+        }
+        let pts = self.shortcut(m, pts);
+        follow_polyline(&pts, &self.profile)
+    }
+
+    fn shortcut(&self, m: &Maze, pts: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
         let margin = self.clearance * m.cell_size();
         let clear = |a: [f64; 2], b: [f64; 2]| {
             let len = (b[0] - a[0]).hypot(b[1] - a[1]);
@@ -324,15 +337,7 @@ impl TrajectoryGenerator for GeometricGenerator {
                 .map_err(|_| no_route())?
                 .path_to(&m, goal)
                 .ok_or_else(no_route)?;
-            let mut pts = vec![here];
-            pts.extend(path[1..].iter().map(|c| m.centre_of(*c)));
-            if pts.len() == 1 {
-                pts.push(v.target);
-            } else {
-                *pts.last_mut().expect("non-empty") = v.target;
-            }
-            let pts = self.shortcut(&m, pts);
-            let leg = follow_polyline(&pts, &self.profile);
+            let leg = self.leg(&m, here, &path, v.target);
             points.extend_from_slice(&leg[1..]);
             arrivals.push(points.len() - 1);
             let hold = v.depart.saturating_sub(points.len() - 1);
