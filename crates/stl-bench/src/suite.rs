@@ -8,6 +8,10 @@
 //! at which the executed trajectory enters each target give the windows, widened by a margin of
 //! `3 + t/6` steps. The demonstration's robustness on the final formula is recorded, and a task
 //! whose demonstration does not satisfy it is drawn again.
+//!
+//! Two splits differ only in the demonstration's pace ([`Split`]): the standard one cruises at
+//! the nominal 2 m/step, the tight one at the speed bound (3 m/step, corners at 1.5), so its
+//! windows ask for more than the nominal cruise and are still feasible by construction.
 
 use rand::seq::{IndexedRandom, SliceRandom};
 use rand::{Rng, SeedableRng};
@@ -61,6 +65,59 @@ impl Template {
     ];
 }
 
+/// Which demonstration calibrates the windows.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Split {
+    /// The nominal cruise ([`SpeedProfile::default`]).
+    #[default]
+    Standard,
+    /// The speed bound ([`stl_plan::DEFAULT_SPEED_BOUND`]), corners scaled alike.
+    Tight,
+}
+
+impl Split {
+    /// Both splits.
+    pub const ALL: [Split; 2] = [Split::Standard, Split::Tight];
+
+    /// The demonstration's speed profile.
+    pub fn demo_profile(self) -> SpeedProfile {
+        let nominal = SpeedProfile::default();
+        match self {
+            Split::Standard => nominal,
+            Split::Tight => {
+                let cruise = stl_plan::DEFAULT_SPEED_BOUND;
+                SpeedProfile {
+                    cruise,
+                    corner: nominal.corner * cruise / nominal.cruise,
+                    ..nominal
+                }
+            }
+        }
+    }
+
+    /// The name on the command line and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Split::Standard => "standard",
+            Split::Tight => "tight",
+        }
+    }
+
+    /// The split called `name`.
+    pub fn by_name(name: &str) -> Option<Split> {
+        Split::ALL.into_iter().find(|s| s.name() == name)
+    }
+
+    /// The prefix of its task ids (none for the standard split).
+    fn id_prefix(self) -> &'static str {
+        match self {
+            Split::Standard => "",
+            Split::Tight => "T",
+        }
+    }
+}
+
 /// One benchmark task.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BenchTask {
@@ -89,6 +146,9 @@ pub struct Suite {
     pub preset: MapPreset,
     /// Seed.
     pub seed: u64,
+    /// The split (files written before splits existed are standard).
+    #[serde(default)]
+    pub split: Split,
     /// The tasks.
     pub tasks: Vec<BenchTask>,
 }
@@ -116,8 +176,8 @@ fn demonstrate(
     maze: &Maze,
     start: [f64; 2],
     visits: &[DemoVisit],
+    profile: &SpeedProfile,
 ) -> Option<(Vec<[f64; 2]>, Vec<usize>)> {
-    let profile = SpeedProfile::default();
     let mut reference = vec![start];
     for v in visits {
         let mut blocked = maze.clone();
@@ -136,7 +196,7 @@ fn demonstrate(
         let mut pts = vec![here];
         pts.extend(path[1..].iter().map(|c| maze.centre_of(*c)));
         if pts.len() > 1 {
-            reference.extend_from_slice(&follow_polyline(&pts, &profile)[1..]);
+            reference.extend_from_slice(&follow_polyline(&pts, profile)[1..]);
         }
         let last = *reference.last()?;
         reference.extend(std::iter::repeat_n(last, v.dwell + 2));
@@ -220,8 +280,11 @@ fn draw_task(
     template: Template,
     maze: &Maze,
     start: [f64; 2],
+    profile: &SpeedProfile,
     rng: &mut ChaCha8Rng,
 ) -> Option<(String, Vec<[f64; 2]>)> {
+    let demonstrate =
+        |maze: &Maze, start, visits: &[DemoVisit]| demonstrate(maze, start, visits, profile);
     let mut names: Vec<String> = maze.regions().iter().map(|r| r.name.clone()).collect();
     names.shuffle(rng);
     let visit = |r: &str, dwell: usize| DemoVisit {
@@ -330,7 +393,7 @@ fn draw_task(
     }
 }
 
-/// Generates `n` tasks on maps of `preset`, seeded.
+/// Generates `n` tasks of the standard split on maps of `preset`, seeded.
 ///
 /// ```
 /// let s = stl_bench::suite::generate_suite(stl_maze::MapPreset::U5, 9, 1);
@@ -338,6 +401,20 @@ fn draw_task(
 /// assert!(s.tasks.iter().all(|t| t.demo_robustness > 0.0));
 /// ```
 pub fn generate_suite(preset: MapPreset, n: usize, seed: u64) -> Suite {
+    generate_split(preset, Split::Standard, n, seed)
+}
+
+/// Generates `n` tasks of `split` on maps of `preset`, seeded. Both splits draw maps,
+/// regions, starts and templates the same way from the seed; a draw whose demonstration fails
+/// (a collision at speed, say) is drawn again, so they share most tasks' maps but not all.
+///
+/// ```
+/// use stl_bench::suite::{Split, generate_split};
+/// let s = generate_split(stl_maze::MapPreset::U5, Split::Tight, 9, 1);
+/// assert!(s.tasks.iter().all(|t| t.id.starts_with("TU5-") && t.demo_robustness > 0.0));
+/// ```
+pub fn generate_split(preset: MapPreset, split: Split, n: usize, seed: u64) -> Suite {
+    let profile = split.demo_profile();
     let mut tasks = Vec::with_capacity(n);
     let mut draw = 0u64;
     // Every template succeeds on most draws; the cap only guards against an endless loop.
@@ -362,7 +439,7 @@ pub fn generate_suite(preset: MapPreset, n: usize, seed: u64) -> Suite {
             continue;
         }
         let start = maze.centre_of(start_cell);
-        let Some((text, demo)) = draw_task(template, &maze, start, &mut rng) else {
+        let Some((text, demo)) = draw_task(template, &maze, start, &profile, &mut rng) else {
             continue;
         };
         let Some(rho) = demo_robustness(&maze, &text, demo) else {
@@ -370,7 +447,12 @@ pub fn generate_suite(preset: MapPreset, n: usize, seed: u64) -> Suite {
         };
         if rho > 0.0 {
             tasks.push(BenchTask {
-                id: format!("{}{}-{k:04}", preset.scale(), preset.size()),
+                id: format!(
+                    "{}{}{}-{k:04}",
+                    split.id_prefix(),
+                    preset.scale(),
+                    preset.size()
+                ),
                 template,
                 maze,
                 start,
@@ -384,6 +466,7 @@ pub fn generate_suite(preset: MapPreset, n: usize, seed: u64) -> Suite {
         scale: preset.scale().to_string(),
         preset,
         seed,
+        split,
         tasks,
     }
 }
@@ -407,15 +490,76 @@ mod tests {
 
     #[test]
     fn every_template_draws_on_every_preset_and_is_feasible_by_construction() {
-        for preset in MapPreset::ALL {
-            let s = generate_suite(preset, 2 * Template::ALL.len(), 11);
-            assert_eq!(s.tasks.len(), 18, "{preset:?}");
-            for (k, t) in s.tasks.iter().enumerate() {
-                assert_eq!(t.template, Template::ALL[k % Template::ALL.len()]);
-                assert!(t.demo_robustness > 0.0, "{}: {}", t.id, t.formula);
-                assert!(t.maze.is_free_point(t.start));
+        for split in Split::ALL {
+            for preset in MapPreset::ALL {
+                let s = generate_split(preset, split, 2 * Template::ALL.len(), 11);
+                assert_eq!((s.tasks.len(), s.split), (18, split), "{preset:?}");
+                for (k, t) in s.tasks.iter().enumerate() {
+                    assert_eq!(t.template, Template::ALL[k % Template::ALL.len()]);
+                    assert!(t.demo_robustness > 0.0, "{}: {}", t.id, t.formula);
+                    assert!(t.maze.is_free_point(t.start));
+                    assert_eq!(t.id.starts_with('T'), split == Split::Tight, "{}", t.id);
+                }
+                assert_eq!(
+                    s,
+                    generate_split(preset, split, 18, 11),
+                    "same seed, same suite"
+                );
             }
-            assert_eq!(s, generate_suite(preset, 18, 11), "same seed, same suite");
         }
+        assert_eq!(
+            generate_suite(MapPreset::M7, 4, 3),
+            generate_split(MapPreset::M7, Split::Standard, 4, 3)
+        );
+    }
+
+    /// The end `b` of the first window `[a,b]` in a formula's text.
+    fn first_window_end(text: &str) -> usize {
+        let open = text.find('[').unwrap();
+        let comma = open + text[open..].find(',').unwrap();
+        let close = comma + text[comma..].find(']').unwrap();
+        text[comma + 1..close].parse().unwrap()
+    }
+
+    #[test]
+    fn tight_windows_close_sooner_where_the_draw_is_the_same() {
+        // Where both splits drew the same map, start and template, the tight demonstration
+        // (3 m/step) enters the first target no later than the nominal one (2 m/step), so its
+        // first window closes no later, and strictly sooner on some tasks.
+        let (std, tight) = (
+            generate_split(MapPreset::L9, Split::Standard, 45, 5),
+            generate_split(MapPreset::L9, Split::Tight, 45, 5),
+        );
+        let mut same = 0;
+        let mut sooner = 0;
+        for (a, b) in std.tasks.iter().zip(&tight.tasks) {
+            if a.maze != b.maze || a.start != b.start || a.template != b.template {
+                continue;
+            }
+            if a.template == Template::RandomTree {
+                continue; // its first window may belong to any leaf
+            }
+            same += 1;
+            let (ea, eb) = (first_window_end(&a.formula), first_window_end(&b.formula));
+            assert!(eb <= ea, "{}: {} vs {}", a.id, a.formula, b.formula);
+            sooner += usize::from(eb < ea);
+        }
+        assert!(
+            same >= 3 && sooner >= 1,
+            "same draws {same}, sooner {sooner}"
+        );
+    }
+
+    #[test]
+    fn split_names_round_trip() {
+        for s in Split::ALL {
+            assert_eq!(Split::by_name(s.name()), Some(s));
+        }
+        assert_eq!(Split::by_name("loose"), None);
+        assert_eq!(
+            Split::Tight.demo_profile().cruise,
+            stl_plan::DEFAULT_SPEED_BOUND
+        );
+        assert_eq!(Split::Standard.demo_profile(), SpeedProfile::default());
     }
 }

@@ -82,6 +82,35 @@ impl Dataset {
     pub fn steps(&self) -> usize {
         self.trajectories.iter().map(|t| t.positions.len()).sum()
     }
+
+    /// The `q`-quantile (`q` in `[0, 1]`, clamped) of the executed per-step speeds over every
+    /// trajectory, metres per step: with `q` near 1, the fastest the vehicles were observed to
+    /// move, the data's figure for a planner's speed bound. `None` without any step.
+    ///
+    /// ```
+    /// use stl_dynamics::{DatasetConfig, generate_dataset};
+    /// let cfg = DatasetConfig { maps: 2, trajectories_per_map: 2, ..DatasetConfig::default() };
+    /// let d = generate_dataset(&cfg, |_, _| {}).unwrap();
+    /// let (median, top) = (d.observed_speed(0.5).unwrap(), d.observed_speed(1.0).unwrap());
+    /// assert!(0.0 < median && median <= top);
+    /// ```
+    pub fn observed_speed(&self, q: f64) -> Option<f64> {
+        let mut speeds: Vec<f32> = self
+            .trajectories
+            .iter()
+            .flat_map(|t| {
+                t.positions
+                    .windows(2)
+                    .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+            })
+            .collect();
+        if speeds.is_empty() {
+            return None;
+        }
+        speeds.sort_by(f32::total_cmp);
+        let k = (q.clamp(0.0, 1.0) * (speeds.len() - 1) as f64).round() as usize;
+        Some(f64::from(speeds[k]))
+    }
 }
 
 fn check(config: &DatasetConfig) -> Result<(), DynamicsError> {

@@ -329,3 +329,24 @@ fn dataset_configurations_that_cannot_be_met_say_which_setting() {
         "dataset configuration: maze_share must lie in [0, 1]"
     );
 }
+
+#[test]
+fn the_data_covers_speeds_up_to_its_top_cruise() {
+    // Cruises are drawn from 1 to 3 m/step: the fastest executed steps come near 3 (the
+    // trackers follow the reference closely), the slowest trajectories stay under it.
+    let d = generate_dataset(&small(), |_, _| {}).unwrap();
+    let (p99, top) = (d.observed_speed(0.99).unwrap(), d.observed_speed(1.0).unwrap());
+    assert!(p99 > 2.5 && p99 <= top, "99th percentile {p99}, fastest {top}");
+    assert!(top < 3.6, "fastest {top}");
+    let slow = DatasetConfig {
+        speed: (1.0, 1.5),
+        ..small()
+    };
+    let s = generate_dataset(&slow, |_, _| {}).unwrap();
+    assert!(s.observed_speed(0.99).unwrap() < 1.8);
+    let empty = stl_dynamics::Dataset {
+        trajectories: Vec::new(),
+        ..d
+    };
+    assert_eq!(empty.observed_speed(0.5), None);
+}

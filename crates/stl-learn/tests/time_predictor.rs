@@ -2,7 +2,7 @@
 
 use burn::prelude::*;
 use stl_dynamics::{DatasetConfig, generate_dataset};
-use stl_learn::time::loss::{l1, triangle, trl};
+use stl_learn::time::loss::{l1, pinball, triangle, trl};
 use stl_learn::{
     LearnError, MapQueries, ModelCard, TimeBatch, TimePredictorConfig, TrainConfig, device,
     load_time_model, sample_at, save_time_model, train_time_predictor,
@@ -43,7 +43,7 @@ fn shapes_for_several_map_sizes_and_non_negative_output() {
                 ),
                 &cfg,
             );
-            assert_eq!(out.dims(), [5, 1]);
+            assert_eq!(out.dims(), [5, cfg.outputs()]);
             assert!(values(out).iter().all(|v| *v >= 0.0 && v.is_finite()));
         }
         // Two maps of different sizes in one batch.
@@ -67,7 +67,7 @@ fn shapes_for_several_map_sizes_and_non_negative_output() {
             &dev,
         );
         assert_eq!(batch.maps.dims(), [2, 2, 9, 9]);
-        assert_eq!(net.forward(&batch, &cfg).dims(), [6, 1]);
+        assert_eq!(net.forward(&batch, &cfg).dims(), [6, cfg.outputs()]);
     }
 }
 
@@ -117,7 +117,11 @@ fn trl_loss_by_hand() {
 #[test]
 fn one_step_on_a_tiny_batch_lowers_the_loss_and_moves_the_encoder() {
     use burn::optim::{AdamConfig, GradientsParams};
-    let cfg = TimePredictorConfig::default();
+    // The paper's single output with L1 + lambda TRL.
+    let cfg = TimePredictorConfig {
+        quantiles: Vec::new(),
+        ..TimePredictorConfig::default()
+    };
     for dev in devices() {
         let ad = dev.clone().autodiff();
         ad.seed(3);
@@ -321,4 +325,161 @@ fn metrics_by_hand_with_coverage() {
     assert_eq!(m.coverage, 0.5);
     // Pairs within a map: (10, 20) ordered 15 < 20, (30, 40) ordered 25 < 35: both right.
     assert_eq!(m.order_accuracy, 1.0);
+}
+
+#[test]
+fn quantile_outputs_never_cross_and_no_quantiles_is_the_single_output() {
+    let m = perfect_maze(9, 9, 12.0, 0.2, 5).unwrap();
+    let pairs: Vec<_> = (0..12)
+        .map(|k| ([18.0, 18.0], [6.0 + 9.0 * k as f64, 90.0]))
+        .collect();
+    let levels = vec![0.05, 0.1, 0.5, 0.9];
+    for dev in devices() {
+        for seed in 0..4 {
+            dev.seed(seed);
+            let cfg = TimePredictorConfig {
+                quantiles: levels.clone(),
+                ..TimePredictorConfig::default()
+            };
+            let out = cfg.init(&dev).forward(
+                &TimeBatch::new(
+                    &[MapQueries {
+                        maze: &m,
+                        pairs: &pairs,
+                    }],
+                    &cfg,
+                    &dev,
+                ),
+                &cfg,
+            );
+            assert_eq!(out.dims(), [12, 4]);
+            for row in values(out).chunks(4) {
+                assert!(row.windows(2).all(|w| w[0] <= w[1]), "seed {seed}: {row:?}");
+            }
+        }
+        let single = TimePredictorConfig {
+            quantiles: Vec::new(),
+            ..TimePredictorConfig::default()
+        };
+        let out = single.init(&dev).forward(
+            &TimeBatch::new(
+                &[MapQueries {
+                    maze: &m,
+                    pairs: &pairs,
+                }],
+                &single,
+                &dev,
+            ),
+            &single,
+        );
+        assert_eq!(out.dims(), [12, 1]);
+    }
+    // The typical output is the level nearest the median; without levels, the only one.
+    let cfg = TimePredictorConfig {
+        quantiles: levels,
+        ..TimePredictorConfig::default()
+    };
+    assert_eq!((cfg.outputs(), cfg.typical_output()), (4, 2));
+    let single = TimePredictorConfig {
+        quantiles: Vec::new(),
+        ..cfg
+    };
+    assert_eq!((single.outputs(), single.typical_output()), (1, 0));
+}
+
+#[test]
+fn pinball_loss_by_hand() {
+    let dev = device("flex").unwrap();
+    let t = |v: Vec<f32>| Tensor::<2>::from_data(TensorData::new(v, [2, 1]), &dev);
+    let scalar = |x: Tensor<1>| x.into_data().try_to_vec::<f32>().unwrap()[0];
+    // Residuals t - p = 2 and -1: at q = 0.1, (0.1 * 2 + 0.9 * 1) / 2 = 0.55.
+    let q10 = scalar(pinball(t(vec![2.0, 5.0]), t(vec![4.0, 4.0]), 0.1));
+    assert!((q10 - 0.55).abs() < 1e-6, "{q10}");
+    // At q = 0.5 it is half the L1 loss: (2 + 1) / 2 / 2 = 0.75.
+    let q50 = scalar(pinball(t(vec![2.0, 5.0]), t(vec![4.0, 4.0]), 0.5));
+    let half_l1 = 0.5 * scalar(l1(t(vec![2.0, 5.0]), t(vec![4.0, 4.0])));
+    assert!((q50 - 0.75).abs() < 1e-6 && (q50 - half_l1).abs() < 1e-6);
+}
+
+#[test]
+fn quantile_coverage_by_hand() {
+    let sample = |steps: u32| stl_dynamics::TimeSample {
+        map: 0,
+        start: [0.0, 0.0],
+        goal: [1.0, 1.0],
+        steps,
+        min_steps: steps,
+    };
+    let samples = [sample(10), sample(20), sample(30), sample(40)];
+    let rows = vec![
+        vec![8.0, 12.0],
+        vec![15.0, 25.0],
+        vec![30.0, 31.0],
+        vec![20.0, 45.0],
+    ];
+    let c = stl_learn::quantile_coverage(&samples, &rows, &[0.1, 0.5]);
+    // q = 0.1 covers only 30 <= 30; q = 0.5 covers 10, 20, 30 and 40 <= 45: all four.
+    assert_eq!((c[0].level, c[0].coverage), (0.1, 0.25));
+    assert_eq!((c[1].level, c[1].coverage), (0.5, 1.0));
+    // Pinball at 0.1: residuals 2, 5, 0, 20 (all above): 0.1 * 27 / 4 = 0.675.
+    assert!((c[0].pinball - 0.675).abs() < 1e-12, "{}", c[0].pinball);
+    // At 0.5: residuals -2, -5, -1, -5: 0.5 * 13 / 4 = 1.625.
+    assert!((c[1].pinball - 1.625).abs() < 1e-12, "{}", c[1].pinball);
+}
+
+#[test]
+fn levels_that_do_not_increase_inside_zero_one_are_a_typed_error() {
+    let data = tiny_data();
+    let dev = device("flex").unwrap();
+    for levels in [
+        vec![0.5, 0.1],
+        vec![0.1, 0.1],
+        vec![0.0, 0.5],
+        vec![0.5, 1.0],
+    ] {
+        let cfg = TrainConfig {
+            model: TimePredictorConfig {
+                quantiles: levels.clone(),
+                ..TimePredictorConfig::default()
+            },
+            max_steps: 1,
+            ..TrainConfig::default()
+        };
+        match train_time_predictor(&data, &cfg, &dev, &mut |_| {}) {
+            Err(LearnError::Data(msg)) => assert!(msg.contains("quantile"), "{msg}"),
+            other => panic!("{levels:?}: {:?}", other.map(|(_, r)| r)),
+        }
+    }
+}
+
+#[test]
+fn a_card_from_before_quantiles_reads_as_the_papers_single_output() {
+    let old = r#"{"version":1,"channels":16,"conv_layers":4,"hidden":64,"fourier":4,"output_scale":10.0}"#;
+    let cfg: TimePredictorConfig = serde_json::from_str(old).unwrap();
+    assert!(cfg.quantiles.is_empty() && !cfg.guidance);
+    assert_eq!((cfg.outputs(), cfg.geometric_features()), (1, 20));
+}
+
+#[test]
+fn the_guidance_features_are_the_bfs_path_and_the_map_size() {
+    // The wall in row 1 makes (0,1) -> (2,1) a path of 4 cells, twice the Manhattan distance.
+    let m = Maze::from_text(".....\n.###.\n.....", 12.0).unwrap();
+    let c = |r, k| m.centre_of(stl_maze::Cell::new(r, k));
+    let pairs = [(c(0, 1), c(2, 1)), (c(0, 0), c(0, 4))];
+    let dev = device("flex").unwrap();
+    let cfg = TimePredictorConfig::default();
+    let g = cfg.geometric_features();
+    let batch = TimeBatch::new(
+        &[MapQueries {
+            maze: &m,
+            pairs: &pairs,
+        }],
+        &cfg,
+        &dev,
+    );
+    let geo = values(batch.geometric);
+    for (k, path) in [(0, 4.0), (1, 4.0)] {
+        let row = &geo[k * g..(k + 1) * g];
+        assert_eq!(&row[g - 3..], &[path / 10.0, 0.3, 0.5], "pair {k}");
+    }
 }

@@ -169,6 +169,12 @@ impl PlannerBuilder {
         self
     }
 
+    /// [`PlannerConfig::speed_bound`], metres per step.
+    pub fn speed_bound(mut self, metres_per_step: f64) -> Self {
+        self.config.speed_bound = metres_per_step;
+        self
+    }
+
     /// [`PlannerConfig::primary_margin`], metres (negative values count as 0).
     pub fn primary_margin(mut self, margin: f64) -> Self {
         self.config.primary_margin = margin.max(0.0);

@@ -55,13 +55,11 @@ impl LearnedTravelTime {
     }
 }
 
-impl TravelTime for LearnedTravelTime {
-    fn name(&self) -> &'static str {
-        "learned"
-    }
-
-    fn estimate(&self, maze: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<f64>> {
-        // Unreachable pairs stay unreachable: the model is asked only about the others.
+impl LearnedTravelTime {
+    /// Every quantile output for the reachable pairs (`None` for the others): one batched
+    /// forward pass. Unreachable pairs stay unreachable: the model is asked only about the
+    /// others.
+    fn rows(&self, maze: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<Vec<f32>>> {
         let reachable: Vec<bool> = super::seams::bfs_path_lengths(maze, pairs)
             .iter()
             .map(Option::is_some)
@@ -75,13 +73,57 @@ impl TravelTime for LearnedTravelTime {
         // A poisoned lock only means another thread panicked mid-prediction; the model's
         // weights are not changed by predicting, so it is still good to use.
         let pred = match self.model.lock() {
-            Ok(m) => m.predict(maze, &asked, &self.device),
-            Err(poisoned) => poisoned.into_inner().predict(maze, &asked, &self.device),
+            Ok(m) => m.predict_quantiles(maze, &asked, &self.device),
+            Err(poisoned) => poisoned
+                .into_inner()
+                .predict_quantiles(maze, &asked, &self.device),
         };
         let mut it = pred.into_iter();
         reachable
             .iter()
-            .map(|r| if *r { it.next().map(f64::from) } else { None })
+            .map(|r| if *r { it.next() } else { None })
+            .collect()
+    }
+
+    /// The output read as typical (the quantile nearest the median).
+    fn typical_output(&self) -> usize {
+        match self.model.lock() {
+            Ok(m) => m.config.typical_output(),
+            Err(poisoned) => poisoned.into_inner().config.typical_output(),
+        }
+    }
+}
+
+impl TravelTime for LearnedTravelTime {
+    fn name(&self) -> &'static str {
+        "learned"
+    }
+
+    fn estimate(&self, maze: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<f64>> {
+        let k = self.typical_output();
+        self.rows(maze, pairs)
+            .into_iter()
+            .map(|row| row.and_then(|r| r.get(k).copied()).map(f64::from))
+            .collect()
+    }
+
+    /// The lowest quantile as the fast time and the one nearest the median as the typical
+    /// time; a single-output model gives one duration. The speed bound is not used: the fast
+    /// quantile is what the vehicles were observed to do.
+    fn estimate_range(
+        &self,
+        maze: &Maze,
+        pairs: &[([f64; 2], [f64; 2])],
+        _speed_bound: f64,
+    ) -> Vec<Option<crate::LegTime>> {
+        let k = self.typical_output();
+        self.rows(maze, pairs)
+            .into_iter()
+            .map(|row| {
+                let r = row?;
+                let typical = f64::from(*r.get(k)?);
+                Some(crate::LegTime::new(f64::from(r[0]), typical))
+            })
             .collect()
     }
 }

@@ -54,7 +54,8 @@ pub use planner::{
 };
 pub use schedule::{Schedule, TravelOverrides, schedule};
 pub use seams::{
-    AvoidWindow, BfsTravelTime, Generated, GenerationRequest, GeometricGenerator,
-    GeometricTravelTime, TrajectoryGenerator, TravelTime, Visit, bfs_path_length, bfs_path_lengths,
+    AvoidWindow, BfsTravelTime, DEFAULT_SPEED_BOUND, Generated, GenerationRequest,
+    GeometricGenerator, GeometricTravelTime, LegTime, TrajectoryGenerator, TravelTime, Visit,
+    bfs_path_length, bfs_path_lengths,
 };
 pub use signal::{needs_clearance, trajectory_signal, trajectory_signal_on};

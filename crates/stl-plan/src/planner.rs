@@ -17,7 +17,7 @@ use crate::execute::{Execution, Robot, execute};
 use crate::outcome::{Attempt, AttemptOutcome, RejectReason, Rejection};
 use crate::pipeline::Pipeline;
 use crate::schedule::{Schedule, TravelOverrides, schedule};
-use crate::seams::{GenerationRequest, TrajectoryGenerator, TravelTime};
+use crate::seams::{DEFAULT_SPEED_BOUND, GenerationRequest, TrajectoryGenerator, TravelTime};
 use crate::serde_text;
 use crate::signal::{needs_clearance, trajectory_signal_on};
 
@@ -45,6 +45,15 @@ pub struct PlannerConfig {
     /// keeping the selector's order within each group, so that a budget of one goes to a branch
     /// that can be scheduled. Off by default: the paper's heuristic alone decides.
     pub schedulable_first: bool,
+    /// The fastest cruise, metres per step, that schedules may assume of a leg and generators
+    /// may use to keep them: from the offline data (its fastest observed cruise) or set by hand,
+    /// never read from the dynamics, which the planner does not know.
+    #[serde(default = "default_speed_bound")]
+    pub speed_bound: f64,
+}
+
+fn default_speed_bound() -> f64 {
+    DEFAULT_SPEED_BOUND
 }
 
 /// The default [`PlannerConfig::max_horizon`].
@@ -60,6 +69,7 @@ impl Default for PlannerConfig {
             monitor: MonitorOptions::default(),
             primary_margin: 0.0,
             schedulable_first: false,
+            speed_bound: DEFAULT_SPEED_BOUND,
         }
     }
 }
@@ -458,11 +468,13 @@ impl Planner {
         start: [f64; 2],
         overrides: &TravelOverrides,
     ) -> Result<(Schedule, &'static str, bool), RejectReason> {
-        let max = self.config.max_horizon;
-        match schedule(d, maze, start, self.travel.as_ref(), overrides, max) {
+        let (max, bound) = (self.config.max_horizon, self.config.speed_bound);
+        let with =
+            |travel: &dyn TravelTime| schedule(d, maze, start, travel, overrides, max, bound);
+        match with(self.travel.as_ref()) {
             Ok(s) => Ok((s, self.travel.name(), false)),
             Err(cause) => match &self.travel_fallback {
-                Some(fallback) => schedule(d, maze, start, fallback.as_ref(), overrides, max)
+                Some(fallback) => with(fallback.as_ref())
                     .map(|s| (s, fallback.name(), true))
                     .map_err(|cause| RejectReason::NoSchedule { cause }),
                 None => Err(RejectReason::NoSchedule { cause }),
@@ -501,6 +513,7 @@ impl Planner {
                 visits: &sched.visits,
                 avoid: &sched.avoid,
                 horizon: horizon.max(d.horizon()),
+                speed_bound: self.config.speed_bound,
             };
             let t = Instant::now();
             let candidates = generator.candidates(&request);

@@ -8,6 +8,13 @@
 //! in the chosen order satisfy `T_next - E_prev >= travel`. Feasible orders are tried from the
 //! one sorted by window start; times are fixed visit by visit at the middle of what the
 //! constraints leave (the middle of the slack).
+//!
+//! A leg's travel is a range `[fast, typical]` ([`crate::LegTime`]). Every order is first tried
+//! with the typical durations; only when none fits are the orders tried again with each leg
+//! at `fast + alpha (typical - fast)`, `alpha` the largest in `[0, 1]` that fits (bisection), so
+//! legs are hurried only as much as the windows need and never below their fast time. When
+//! even the fast times leave no schedule, the error names the first visit of the natural order
+//! that they make late, its window and the steps missing.
 
 use std::collections::HashMap;
 
@@ -53,6 +60,7 @@ pub type TravelOverrides = HashMap<(Option<usize>, usize), f64>;
 
 const INF: i64 = i64::MAX / 4;
 
+#[derive(Clone)]
 struct Stn {
     n: usize,
     d: Vec<i64>,
@@ -152,6 +160,7 @@ pub fn schedule(
     travel: &dyn TravelTime,
     overrides: &TravelOverrides,
     max_horizon: usize,
+    speed_bound: f64,
 ) -> Result<Schedule, ScheduleError> {
     // Visits from the reach-like sub-tasks.
     let mut specs: Vec<VisitSpec> = Vec::new();
@@ -205,20 +214,27 @@ pub fn schedule(
             pairs.push((a.target, b.target));
         }
     }
-    let est = travel.estimate(maze, &pairs);
-    let travel_steps = |from: Option<usize>, to: usize| -> Option<i64> {
+    let est = travel.estimate_range(maze, &pairs, speed_bound);
+    let travel_steps = |from: Option<usize>, to: usize| -> Option<LegSteps> {
         let p = from.map_or(start, |j| specs[j].target);
         if point_in_region(maze, &specs[to].region, p) {
-            return Some(0);
-        }
-        if let Some(v) = overrides.get(&(from, to)) {
-            return Some(v.ceil() as i64);
+            return Some(LegSteps {
+                fast: 0,
+                typical: 0,
+            });
         }
         let e = match from {
             None => est[to],
             Some(j) => est[n + j * n + to],
-        };
-        e.map(|v| v.ceil() as i64)
+        }?;
+        let (mut fast, mut typical) = (e.fast().ceil() as i64, e.typical().ceil() as i64);
+        // A generated leg that arrived late took at least this long: neither end goes below.
+        if let Some(v) = overrides.get(&(from, to)) {
+            let v = v.ceil() as i64;
+            fast = fast.max(v);
+            typical = typical.max(v);
+        }
+        Some(LegSteps { fast, typical })
     };
 
     let mut order: Vec<usize> = (0..n).collect();
@@ -236,26 +252,68 @@ pub fn schedule(
         s
     };
     order.sort_by_key(|k| (specs[*k].corridor.is_none(), start_of(*k), *k));
-    const MAX_ORDERS: usize = 5040;
-    let mut tried = 0;
-    // The reason the natural (sorted) order failed is the one worth reporting.
-    let mut first_reason: Option<ScheduleError> = None;
-    loop {
-        tried += 1;
-        match try_order(&specs, &order, &travel_steps, max_horizon) {
-            Ok(times) => return Ok(build(&specs, &order, &times, &avoid_tasks)),
-            Err(r) => {
-                first_reason.get_or_insert(r);
-            }
-        }
-        if tried >= MAX_ORDERS || !next_permutation(&mut order) {
-            break;
-        }
-    }
     if n == 0 {
         return Ok(build(&specs, &order, &[], &avoid_tasks));
     }
+    const MAX_ORDERS: usize = 5040;
+    let natural = order.clone();
+    // The reason the natural (sorted) order failed with the fast times is the one worth
+    // reporting: it says how much time is missing however much the legs are hurried.
+    let mut first_reason: Option<ScheduleError> = None;
+    // Without a leg that can be hurried the second pass would repeat the first.
+    let hurried = (0..n).any(|to| {
+        std::iter::once(None)
+            .chain((0..n).map(Some))
+            .any(|from| travel_steps(from, to).is_some_and(|l| l.fast < l.typical))
+    });
+    let paces: &[Pace] = if hurried {
+        &[Pace::Typical, Pace::AsNeeded]
+    } else {
+        &[Pace::Typical]
+    };
+    let last = *paces.last().expect("at least one pace");
+    for &pace in paces {
+        order.clone_from(&natural);
+        let mut tried = 0;
+        loop {
+            tried += 1;
+            match try_order(&specs, &order, &travel_steps, max_horizon, pace) {
+                Ok(times) => return Ok(build(&specs, &order, &times, &avoid_tasks)),
+                Err(r) if pace == last => {
+                    first_reason.get_or_insert(r);
+                }
+                Err(_) => {}
+            }
+            if tried >= MAX_ORDERS || !next_permutation(&mut order) {
+                break;
+            }
+        }
+    }
     Err(first_reason.unwrap_or(ScheduleError::TooLittleTime { shortfall: None }))
+}
+
+/// A leg's travel in whole steps.
+#[derive(Clone, Copy, Debug)]
+struct LegSteps {
+    fast: i64,
+    typical: i64,
+}
+
+impl LegSteps {
+    /// `fast + alpha (typical - fast)`, rounded up.
+    fn at(self, alpha: f64) -> i64 {
+        self.fast + ((self.typical - self.fast) as f64 * alpha).ceil() as i64
+    }
+}
+
+/// How a try gives legs their travel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Pace {
+    /// Every leg its typical time.
+    Typical,
+    /// Every leg the same share `alpha` of the way from its typical time down to its fast time,
+    /// the largest share that fits.
+    AsNeeded,
 }
 
 fn next_permutation(v: &mut [usize]) -> bool {
@@ -284,8 +342,9 @@ type Times = Vec<(i64, i64, i64)>;
 fn try_order(
     specs: &[VisitSpec],
     order: &[usize],
-    travel: &dyn Fn(Option<usize>, usize) -> Option<i64>,
+    travel: &dyn Fn(Option<usize>, usize) -> Option<LegSteps>,
     max_horizon: usize,
+    pace: Pace,
 ) -> Result<Times, ScheduleError> {
     let n = specs.len();
     // Corridor visits must come first; parents before children.
@@ -337,18 +396,48 @@ fn try_order(
         let t = travel(prev, k).ok_or_else(|| ScheduleError::Unreachable {
             region: specs[k].region.clone(),
         })?;
-        match prev {
-            None => stn.le(0, arr(k), -t),
-            Some(p) => stn.le(dep(p), arr(k), -t),
-        }
         legs.push(t);
         prev = Some(k);
     }
-    if !stn.solve() {
+    // The network with every leg at `alpha` of its range (1: typical), solved; `None` when
+    // infeasible.
+    let with_legs = |alpha: f64| -> Option<Stn> {
+        let mut stn = stn.clone();
+        let mut prev: Option<usize> = None;
+        for (&k, leg) in order.iter().zip(&legs) {
+            let t = leg.at(alpha);
+            match prev {
+                None => stn.le(0, arr(k), -t),
+                Some(p) => stn.le(dep(p), arr(k), -t),
+            }
+            prev = Some(k);
+        }
+        stn.solve().then_some(stn)
+    };
+    let solved = match pace {
+        Pace::Typical => with_legs(1.0),
+        Pace::AsNeeded => with_legs(0.0).map(|fastest| {
+            let (mut lo, mut hi, mut best) = (0.0, 1.0, fastest);
+            for _ in 0..7 {
+                let mid = 0.5 * (lo + hi);
+                match with_legs(mid) {
+                    Some(s) => {
+                        lo = mid;
+                        best = s;
+                    }
+                    None => hi = mid,
+                }
+            }
+            best
+        }),
+    };
+    let Some(mut stn) = solved else {
+        let alpha = if pace == Pace::Typical { 1.0 } else { 0.0 };
+        let steps: Vec<i64> = legs.iter().map(|l| l.at(alpha)).collect();
         return Err(ScheduleError::TooLittleTime {
-            shortfall: shortfall(specs, order, &legs),
+            shortfall: shortfall(specs, order, &steps),
         });
-    }
+    };
     let mut times = vec![(0, 0, 0); n];
     for &k in order {
         let (lo, hi) = stn.range(tau(k));

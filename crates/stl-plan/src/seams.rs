@@ -9,13 +9,75 @@ use crate::error::GenerationError;
 use stl_dynamics::{SpeedProfile, follow_polyline};
 use stl_maze::{Cell, Maze};
 
+/// The fastest cruise the planner may ask of a leg by default, metres per step: the top cruise
+/// of the offline data (`stl_dynamics::DatasetConfig::default().speed.1`), which both vehicles
+/// were observed to track. A property of the data, never read from a dynamics model.
+pub const DEFAULT_SPEED_BOUND: f64 = 3.0;
+
+/// A leg's duration in steps as a range: `fast`, the least a schedule may give it (what the
+/// vehicle does at the speed bound), and `typical`, what it takes when nothing hurries it.
+/// Never empty: `fast <= typical`, both non-negative.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LegTime {
+    fast: f64,
+    typical: f64,
+}
+
+impl LegTime {
+    /// The range between two durations, in either order (negative or NaN values count as 0).
+    ///
+    /// ```
+    /// use stl_plan::LegTime;
+    /// let t = LegTime::new(12.0, 8.0);
+    /// assert_eq!((t.fast(), t.typical()), (8.0, 12.0));
+    /// ```
+    pub fn new(a: f64, b: f64) -> Self {
+        let (a, b) = (a.max(0.0), b.max(0.0));
+        LegTime {
+            fast: a.min(b),
+            typical: a.max(b),
+        }
+    }
+
+    /// One duration, fast and typical alike.
+    pub fn exact(steps: f64) -> Self {
+        Self::new(steps, steps)
+    }
+
+    /// The least duration.
+    pub fn fast(&self) -> f64 {
+        self.fast
+    }
+
+    /// The unhurried duration.
+    pub fn typical(&self) -> f64 {
+        self.typical
+    }
+}
+
 /// Estimates travel times in steps, for scheduling.
 pub trait TravelTime: Send + Sync {
     /// A short name for logs and tables.
     fn name(&self) -> &'static str;
 
-    /// Estimated steps for each `(from, to)` pair on `maze`; `None` when unreachable.
+    /// Estimated (typical) steps for each `(from, to)` pair on `maze`; `None` when unreachable.
     fn estimate(&self, maze: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<f64>>;
+
+    /// Each pair's duration as a range `[fast, typical]`, where `fast` may assume legs at up to
+    /// `speed_bound` metres per step. The default knows one duration: [`TravelTime::estimate`]
+    /// as both ends.
+    fn estimate_range(
+        &self,
+        maze: &Maze,
+        pairs: &[([f64; 2], [f64; 2])],
+        speed_bound: f64,
+    ) -> Vec<Option<LegTime>> {
+        let _ = speed_bound;
+        self.estimate(maze, pairs)
+            .into_iter()
+            .map(|e| e.map(LegTime::exact))
+            .collect()
+    }
 }
 
 /// A shared estimator (one model serving many planners, e.g. across benchmark threads).
@@ -27,9 +89,20 @@ impl<T: TravelTime + ?Sized> TravelTime for std::sync::Arc<T> {
     fn estimate(&self, maze: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<f64>> {
         (**self).estimate(maze, pairs)
     }
+
+    fn estimate_range(
+        &self,
+        maze: &Maze,
+        pairs: &[([f64; 2], [f64; 2])],
+        speed_bound: f64,
+    ) -> Vec<Option<LegTime>> {
+        (**self).estimate_range(maze, pairs, speed_bound)
+    }
 }
 
-/// BFS path length over a nominal speed, plus the time to speed up and slow down.
+/// BFS path length over a nominal speed, plus the time to speed up and slow down. Its fast
+/// time is the same path at the speed bound: a trapezoidal profile (accelerate, cruise at the
+/// bound, brake), or a triangular one on legs too short to reach the bound.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct BfsTravelTime {
     /// The nominal motion (cruise speed, acceleration), in metres per step.
@@ -93,6 +166,33 @@ impl TravelTime for BfsTravelTime {
             })
             .collect()
     }
+
+    fn estimate_range(
+        &self,
+        maze: &Maze,
+        pairs: &[([f64; 2], [f64; 2])],
+        speed_bound: f64,
+    ) -> Vec<Option<LegTime>> {
+        let accel = self.profile.accel.max(1e-6);
+        let top = if speed_bound.is_finite() {
+            speed_bound.max(self.profile.cruise)
+        } else {
+            self.profile.cruise
+        };
+        bfs_path_lengths(maze, pairs)
+            .into_iter()
+            .zip(self.estimate(maze, pairs))
+            .map(|(len, typical)| {
+                let (len, typical) = (len?, typical?);
+                let fast = if len < top * top / accel {
+                    2.0 * (len / accel).sqrt()
+                } else {
+                    len / top + top / accel
+                };
+                Some(LegTime::new(fast.min(typical), typical))
+            })
+            .collect()
+    }
 }
 
 /// The steps the [`GeometricGenerator`] takes for each pair on the open map (its BFS cell path,
@@ -114,8 +214,29 @@ impl TravelTime for GeometricTravelTime {
     fn estimate(&self, maze: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<f64>> {
         per_pair_bfs(maze, pairs, |reach, (from, _), (to, b)| {
             let path = reach.path_to(maze, b)?;
-            let leg = self.generator.leg(maze, from, &path, to);
+            let leg = self
+                .generator
+                .leg(maze, from, &path, to, &self.generator.profile);
             Some(leg.len().saturating_sub(1) as f64)
+        })
+    }
+
+    fn estimate_range(
+        &self,
+        maze: &Maze,
+        pairs: &[([f64; 2], [f64; 2])],
+        speed_bound: f64,
+    ) -> Vec<Option<LegTime>> {
+        let g = &self.generator;
+        let fast = if speed_bound.is_finite() {
+            g.profile_at(g.profile.cruise.max(speed_bound))
+        } else {
+            g.profile
+        };
+        per_pair_bfs(maze, pairs, |reach, (from, _), (to, b)| {
+            let path = reach.path_to(maze, b)?;
+            let steps = |p: &SpeedProfile| g.leg(maze, from, &path, to, p).len().saturating_sub(1);
+            Some(LegTime::new(steps(&fast) as f64, steps(&g.profile) as f64))
         })
     }
 }
@@ -164,6 +285,9 @@ pub struct GenerationRequest<'a> {
     pub avoid: &'a [AvoidWindow],
     /// The trajectory must have at least `horizon + 1` points.
     pub horizon: usize,
+    /// The fastest cruise a leg may use to keep its schedule, metres per step
+    /// ([`crate::PlannerConfig::speed_bound`]).
+    pub speed_bound: f64,
 }
 
 /// A generated nominal trajectory.
@@ -212,9 +336,11 @@ impl<T: TrajectoryGenerator + ?Sized> TrajectoryGenerator for std::sync::Arc<T> 
 }
 
 /// BFS cell paths between the scheduled targets, shortcut where the straight line keeps a
-/// clearance, sampled with a nominal speed profile, holding at each target until its departure
-/// time; avoid regions block the legs that overlap their windows, and an until's corridor
-/// confines its leg.
+/// clearance, sampled with a speed profile, holding at each target until its departure time;
+/// avoid regions block the legs that overlap their windows, and an until's corridor confines
+/// its leg. A leg runs at the nominal profile when that arrives by the scheduled step, and
+/// otherwise at the slowest cruise up to the request's speed bound that does (the corner speed
+/// scaled alike), so the schedule sets the pace, not one fixed cruise.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GeometricGenerator {
     /// Nominal motion.
@@ -273,7 +399,14 @@ impl GeometricGenerator {
     /// The leg from `from` along the cell `path` (its first cell `from`'s) to `to` on the map
     /// `m` as the leg sees it: through the cell centres, ending at `to`, shortcut, sampled with
     /// the speed profile (one point per step, `from` first).
-    fn leg(&self, m: &Maze, from: [f64; 2], path: &[Cell], to: [f64; 2]) -> Vec<[f64; 2]> {
+    fn leg(
+        &self,
+        m: &Maze,
+        from: [f64; 2],
+        path: &[Cell],
+        to: [f64; 2],
+        profile: &SpeedProfile,
+    ) -> Vec<[f64; 2]> {
         let mut pts = vec![from];
         pts.extend(path[1..].iter().map(|c| m.centre_of(*c)));
         if pts.len() == 1 {
@@ -282,7 +415,54 @@ impl GeometricGenerator {
             *pts.last_mut().expect("non-empty") = to;
         }
         let pts = self.shortcut(m, pts);
-        follow_polyline(&pts, &self.profile)
+        follow_polyline(&pts, profile)
+    }
+
+    /// The nominal profile at cruise `cruise`, its corner speed scaled in proportion.
+    fn profile_at(&self, cruise: f64) -> SpeedProfile {
+        let p = self.profile;
+        SpeedProfile {
+            cruise,
+            corner: p.corner * cruise / p.cruise.max(1e-9),
+            ..p
+        }
+    }
+
+    /// The leg at the nominal profile if it takes at most `budget` steps; otherwise at the
+    /// slowest cruise in `(nominal, speed_bound]` that does (bisection on the cruise), or at
+    /// the bound when none does (the leg is then late, and the planner's repair rounds learn
+    /// its real duration).
+    fn timed_leg(
+        &self,
+        m: &Maze,
+        from: [f64; 2],
+        path: &[Cell],
+        to: [f64; 2],
+        budget: usize,
+        speed_bound: f64,
+    ) -> Vec<[f64; 2]> {
+        let nominal = self.leg(m, from, path, to, &self.profile);
+        let top = speed_bound;
+        // A bound that is not a number (or not above the cruise) leaves the nominal pace.
+        if nominal.len() - 1 <= budget || !top.is_finite() || top <= self.profile.cruise {
+            return nominal;
+        }
+        let fastest = self.leg(m, from, path, to, &self.profile_at(top));
+        if fastest.len() - 1 > budget {
+            return fastest;
+        }
+        let (mut lo, mut hi, mut best) = (self.profile.cruise, top, fastest);
+        for _ in 0..8 {
+            let mid = 0.5 * (lo + hi);
+            let leg = self.leg(m, from, path, to, &self.profile_at(mid));
+            if leg.len() - 1 <= budget {
+                hi = mid;
+                best = leg;
+            } else {
+                lo = mid;
+            }
+        }
+        best
     }
 
     fn shortcut(&self, m: &Maze, pts: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
@@ -337,7 +517,8 @@ impl TrajectoryGenerator for GeometricGenerator {
                 .map_err(|_| no_route())?
                 .path_to(&m, goal)
                 .ok_or_else(no_route)?;
-            let leg = self.leg(&m, here, &path, v.target);
+            let budget = v.arrive_by.saturating_sub(now);
+            let leg = self.timed_leg(&m, here, &path, v.target, budget, req.speed_bound);
             points.extend_from_slice(&leg[1..]);
             arrivals.push(points.len() - 1);
             let hold = v.depart.saturating_sub(points.len() - 1);

@@ -123,6 +123,7 @@ fn a_request_becomes_sorted_timed_subtasks() {
         visits: &visits,
         avoid: &avoid,
         horizon: 150,
+        speed_bound: stl_plan::DEFAULT_SPEED_BOUND,
     };
     let task = request_task(&req).unwrap();
     // Generation stops at the last departure; avoid windows are cut there, later ones dropped.
@@ -178,6 +179,7 @@ fn candidates_are_a_batch_of_full_length_trajectories() {
         visits: &visits,
         avoid: &[],
         horizon: 90,
+        speed_bound: stl_plan::DEFAULT_SPEED_BOUND,
     };
     let c = generator.candidates(&req).unwrap();
     assert_eq!(c.len(), generator.candidates);

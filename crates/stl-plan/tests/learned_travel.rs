@@ -55,3 +55,29 @@ fn a_trained_record_serves_the_planner() {
     assert!(plan.nominal_robustness > 0.0);
     assert!(LearnedTravelTime::load(&dir.join("nothing"), "flex").is_err());
 }
+
+#[test]
+fn the_embedded_model_gives_a_fast_and_a_typical_time() {
+    let travel = LearnedTravelTime::embedded().unwrap();
+    let maze = Maze::from_text(
+        "#########\n#A.....B#\n#.#####.#\n#.......#\n#########",
+        12.0,
+    )
+    .unwrap();
+    let c = |r, k| maze.centre_of(stl_maze::Cell::new(r, k));
+    let pairs = [(c(1, 1), c(1, 7)), (c(1, 1), c(3, 7)), (c(1, 1), c(1, 2))];
+    let ranges = travel.estimate_range(&maze, &pairs, stl_plan::DEFAULT_SPEED_BOUND);
+    let typical = travel.estimate(&maze, &pairs);
+    for (k, (r, t)) in ranges.iter().zip(&typical).enumerate() {
+        let r = r.unwrap();
+        // The typical time is the seam's `estimate`; the fast quantile lies below it.
+        assert!((r.typical() - t.unwrap()).abs() < 1e-6, "pair {k}");
+        assert!(r.fast() < r.typical(), "pair {k}: {r:?}");
+    }
+    // Farther along the corridor takes longer, at both quantiles.
+    let (near, far) = (ranges[2].unwrap(), ranges[0].unwrap());
+    assert!(near.fast() < far.fast() && near.typical() < far.typical());
+    // A cell outside the map is unreachable at both ends.
+    let outside = travel.estimate_range(&maze, &[(c(1, 1), [500.0, 500.0])], 3.0);
+    assert_eq!(outside, vec![None]);
+}

@@ -181,8 +181,10 @@ fn the_nominal_check_rejects_a_colliding_trajectory_and_tries_the_next_branch() 
 fn a_window_too_early_for_the_travel_says_which_visit_and_by_how_much() {
     let m = Maze::from_text(OPEN, 12.0).unwrap();
     let planner = Planner::plain();
-    // From D (row 5, col 1) to B (row 1, col 7): 10 cells of 12 m, 120 m at the cruise of
-    // 2 m/step is 60 steps, plus cruise / accel = 2 / 0.5 = 4 steps of ramps: 64.
+    // From D (row 5, col 1) to B (row 1, col 7): 10 cells of 12 m. Typical: 120 m at the
+    // cruise of 2 m/step is 60 steps, plus cruise / accel = 2 / 0.5 = 4 steps of ramps: 64.
+    // Fast (what the shortfall counts): at the speed bound of 3 m/step, 40 steps plus 3 / 0.5
+    // = 6 of ramps: 46.
     match planner.plan_text(&m, centre(&m, 5, 1), "F[0,3] in(B)") {
         Err(PlanError::NoPlan { attempts }) => {
             assert_eq!(attempts.len(), 1);
@@ -197,8 +199,8 @@ fn a_window_too_early_for_the_travel_says_which_visit_and_by_how_much() {
             };
             assert_eq!((s.visit, s.region.as_str()), (0, "B"));
             assert_eq!((s.window.start(), s.window.end()), (0, 3));
-            assert_eq!((s.earliest, s.missing()), (64, 61));
-            assert!(attempts[0].outcome.to_string().contains("61 steps after"));
+            assert_eq!((s.earliest, s.missing()), (46, 43));
+            assert!(attempts[0].outcome.to_string().contains("43 steps after"));
         }
         other => panic!("expected NoPlan, got {other:?}"),
     }

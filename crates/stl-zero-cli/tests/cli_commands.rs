@@ -83,6 +83,65 @@ fn suite_then_bench_gives_table_rows() {
         &stl_zero(&["bench", "--suite", s(&dir), "--selector", "best"]),
         &["unknown selector `best`", "heuristic or random"],
     );
+    fails_with(
+        &stl_zero(&["bench", "--suite", s(&dir), "--speed-bound", "0"]),
+        &["--speed-bound", "`0`", "positive speed"],
+    );
+}
+
+#[test]
+fn the_tight_split_is_its_own_suite() {
+    let dir = scratch("tight");
+    let text = ok(&stl_zero(&[
+        "suite",
+        "--out",
+        s(&dir),
+        "--tasks",
+        "9",
+        "--seed",
+        "3",
+        "--split",
+        "tight",
+    ]));
+    assert_eq!(text.lines().count(), 3, "{text}");
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["split"], "tight");
+    assert!(
+        manifest["command"]
+            .as_str()
+            .unwrap()
+            .ends_with("--split tight")
+    );
+    let suite: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("suite-v1-M7.json")).unwrap())
+            .unwrap();
+    assert_eq!(suite["split"], "tight");
+    assert!(
+        suite["tasks"][0]["id"]
+            .as_str()
+            .unwrap()
+            .starts_with("TM7-")
+    );
+    let table = ok(&stl_zero(&[
+        "bench",
+        "--suite",
+        s(&dir),
+        "--pipeline",
+        "plain",
+        "--selector",
+        "heuristic",
+        "--dynamics",
+        "di",
+    ]));
+    assert_eq!(
+        table.lines().filter(|l| l.starts_with("| plain |")).count(),
+        3
+    );
+    fails_with(
+        &stl_zero(&["suite", "--out", s(&dir), "--split", "loose"]),
+        &["--split", "`loose`", "standard or tight"],
+    );
 }
 
 #[cfg(feature = "learned")]
@@ -115,6 +174,7 @@ fn train_and_eval_run_on_a_tiny_dataset() {
         "3",
     ]));
     assert!(text.contains("3 steps"), "{text}");
+    assert!(text.contains("quantile 0.1: coverage"), "{text}");
     assert!(dir.join("tp.bpk").exists() && dir.join("tp.json").exists());
     let text = ok(&stl_zero(&[
         "eval",
@@ -124,7 +184,43 @@ fn train_and_eval_run_on_a_tiny_dataset() {
         "--data",
         s(&data),
     ]));
-    assert!(text.contains("MAE"), "{text}");
+    assert!(
+        text.contains("MAE") && text.contains("coverage q=0.5"),
+        "{text}"
+    );
+    // The paper's single output, and levels that do not increase.
+    let single = dir.join("single");
+    let text = ok(&stl_zero(&[
+        "train",
+        "time-predictor",
+        "--data",
+        s(&data),
+        "--out",
+        s(&single),
+        "--steps",
+        "2",
+        "--quantiles",
+        "none",
+        "--no-guidance",
+    ]));
+    assert!(!text.contains("quantile"), "{text}");
+    let card: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("single.json")).unwrap()).unwrap();
+    assert_eq!(card["config"]["quantiles"], serde_json::json!([]));
+    assert_eq!(card["config"]["guidance"], false);
+    fails_with(
+        &stl_zero(&[
+            "train",
+            "time-predictor",
+            "--data",
+            s(&data),
+            "--out",
+            s(&tp),
+            "--quantiles",
+            "0.5,0.1",
+        ]),
+        &["--quantiles", "`0.5,0.1`", "increasing levels"],
+    );
     let g = dir.join("g");
     ok(&stl_zero(&[
         "train",

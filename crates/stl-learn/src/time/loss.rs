@@ -38,3 +38,13 @@ pub fn trl(pred: Tensor<2>, target: &[f32], margin: f64) -> Tensor<1> {
 pub fn triangle(ab: Tensor<2>, bc: Tensor<2>, ac: Tensor<2>) -> Tensor<1> {
     relu(ac - ab - bc).mean()
 }
+
+/// The pinball (quantile) loss of `pred` (`[B, 1]`) as the `q`-quantile of `target` (`[B, 1]`):
+/// the mean of `max(q (t - p), (q - 1) (t - p))`. Minimised in expectation by the q-quantile of
+/// the target's distribution; at `q = 0.5` it is half the L1 loss.
+pub fn pinball(pred: Tensor<2>, target: Tensor<2>, q: f64) -> Tensor<1> {
+    let residual = target - pred;
+    let above = relu(residual.clone()) * q;
+    let below = relu(residual * -1.0) * (1.0 - q);
+    (above + below).mean()
+}

@@ -3,6 +3,10 @@
 //! conversion, geometric features of the pair (offsets, distances, Fourier encodings), and an
 //! MLP regressor with a softplus output.
 //!
+//! With [`TimePredictorConfig::quantiles`] the head has one output per quantile of the executed
+//! duration (issue 12): the first is a softplus, each next one adds a softplus to the previous,
+//! so the quantiles never cross. With no quantiles it is the paper's single output.
+//!
 //! Any map size works: the convolutions use `same` padding and the global embedding is a mean
 //! over the map's own cells (a mask excludes the padding that batches of different sizes need).
 
@@ -29,25 +33,59 @@ pub struct TimePredictorConfig {
     pub fourier: usize,
     /// The softplus output is multiplied by this many steps.
     pub output_scale: f64,
+    /// Quantile levels of the outputs, strictly increasing in (0, 1); empty: the paper's single
+    /// output (trained with L1). Cards written before quantiles existed read empty.
+    #[serde(default)]
+    pub quantiles: Vec<f64>,
+    /// Guidance features beside the paper's: the BFS path length between the start and goal
+    /// cells and the map's rows and columns (each in cells, over 10). Four 3x3 convolutions see
+    /// 9 cells across, too few to find the way around a wall on a large map, and a mean over
+    /// the cells does not tell a map's size. Cards written before it read `false`.
+    #[serde(default)]
+    pub guidance: bool,
 }
 
 impl Default for TimePredictorConfig {
     fn default() -> Self {
         TimePredictorConfig {
-            version: 1,
+            version: 2,
             channels: 16,
             conv_layers: 4,
             hidden: 64,
             fourier: 4,
             output_scale: 10.0,
+            quantiles: vec![0.1, 0.5],
+            guidance: true,
         }
     }
 }
 
 impl TimePredictorConfig {
+    /// Number of outputs per query: one per quantile, or one.
+    pub fn outputs(&self) -> usize {
+        self.quantiles.len().max(1)
+    }
+
+    /// The output read as the typical duration: the quantile nearest the median (the single
+    /// output without quantiles).
+    pub fn typical_output(&self) -> usize {
+        (0..self.quantiles.len())
+            .min_by(|&a, &b| {
+                let d = |k: usize| (self.quantiles[k] - 0.5).abs();
+                d(a).total_cmp(&d(b))
+            })
+            .unwrap_or(0)
+    }
+
+    /// Whether the quantile levels are valid: strictly increasing, inside (0, 1).
+    pub fn quantiles_valid(&self) -> bool {
+        self.quantiles.iter().all(|q| *q > 0.0 && *q < 1.0)
+            && self.quantiles.windows(2).all(|w| w[0] < w[1])
+    }
+
     /// Number of geometric features.
     pub fn geometric_features(&self) -> usize {
-        4 + 4 * self.fourier
+        4 + 4 * self.fourier + 3 * usize::from(self.guidance)
     }
 
     /// The model with freshly initialised weights on `device` (seed it first for determinism).
@@ -67,7 +105,7 @@ impl TimePredictorConfig {
             convs,
             hidden1: LinearConfig::new(input, self.hidden).init(device),
             hidden2: LinearConfig::new(self.hidden, self.hidden).init(device),
-            output: LinearConfig::new(self.hidden, 1).init(device),
+            output: LinearConfig::new(self.hidden, self.outputs()).init(device),
         }
     }
 }
@@ -146,6 +184,7 @@ impl TimeBatch {
             }
             let s = maze.cell_size();
             let size = maze.rows().max(maze.cols()) as f64;
+            let mut searches = std::collections::HashMap::new();
             for (a, b) in q.pairs {
                 let (ca, cb) = ([a[0] / s, a[1] / s], [b[0] / s, b[1] / s]);
                 start.extend(normalised(ca, w, h));
@@ -166,6 +205,13 @@ impl TimeBatch {
                         (w * dy).cos() as f32,
                     ]);
                 }
+                if config.guidance {
+                    geo.extend([
+                        path_cells(maze, *a, *b, &mut searches) / 10.0,
+                        maze.rows() as f32 / 10.0,
+                        maze.cols() as f32 / 10.0,
+                    ]);
+                }
             }
         }
         TimeBatch {
@@ -176,6 +222,27 @@ impl TimeBatch {
             shape: (m, k),
         }
     }
+}
+
+/// BFS distance in cells between the cells of `a` and `b` (one search per start cell, kept
+/// in `searches`); a point off the map or an unreachable goal reads as the Manhattan distance,
+/// a finite stand-in (the planner asks only about reachable pairs).
+fn path_cells(
+    maze: &Maze,
+    a: [f64; 2],
+    b: [f64; 2],
+    searches: &mut std::collections::HashMap<stl_maze::Cell, Option<stl_maze::Reachability>>,
+) -> f32 {
+    let s = maze.cell_size();
+    let manhattan = ((b[0] - a[0]).abs() + (b[1] - a[1]).abs()) / s;
+    let (Some(ca), Some(cb)) = (maze.cell_of(a), maze.cell_of(b)) else {
+        return manhattan as f32;
+    };
+    let reach = searches.entry(ca).or_insert_with(|| maze.bfs(ca).ok());
+    reach
+        .as_ref()
+        .and_then(|r| r.distance(cb))
+        .map_or(manhattan as f32, |d| d as f32)
 }
 
 fn sampling() -> GridSampleOptions {
@@ -211,7 +278,8 @@ impl TimePredictor {
             .collect()
     }
 
-    /// Predicted steps `[M * K, 1]`, non-negative.
+    /// Predicted steps `[M * K, Q]` (one column per quantile, non-decreasing along a row; `Q =
+    /// 1` without quantiles), non-negative.
     pub fn forward(&self, batch: &TimeBatch, config: &TimePredictorConfig) -> Tensor<2> {
         let (m, k) = batch.shape;
         let valid = batch.maps.clone().narrow(1, 1, 1);
@@ -231,6 +299,19 @@ impl TimePredictor {
         let h = Tensor::cat(vec![at_start, at_goal, global, batch.geometric.clone()], 1);
         let h = relu(self.hidden1.forward(h));
         let h = relu(self.hidden2.forward(h));
-        softplus(self.output.forward(h), 1.0) * config.output_scale
+        let increments = softplus(self.output.forward(h), 1.0) * config.output_scale;
+        let q = config.outputs();
+        if q == 1 {
+            return increments;
+        }
+        // Cumulative sums along the row, as a product with an upper-triangular matrix of ones.
+        let mut upper = vec![0f32; q * q];
+        for i in 0..q {
+            for j in i..q {
+                upper[i * q + j] = 1.0;
+            }
+        }
+        let device = increments.device();
+        increments.matmul(Tensor::from_data(TensorData::new(upper, [q, q]), &device))
     }
 }

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use stl_dynamics::{Dataset, TimeSample, hindsight_samples};
 use stl_maze::Maze;
 
-use super::loss::{l1, triangle, trl};
+use super::loss::{l1, pinball, triangle, trl};
 use super::model::{MapQueries, TimeBatch, TimePredictor, TimePredictorConfig};
 use crate::error::LearnError;
 
@@ -41,6 +41,10 @@ pub struct TrainConfig {
     pub max_gap: usize,
     /// Every `holdout`-th map (by index) is held out for validation.
     pub holdout: usize,
+    /// Hindsight samples drawn per trajectory of the held-out maps for validation (more:
+    /// a steadier choice of the kept weights).
+    #[serde(default = "default_val_samples")]
+    pub val_samples: usize,
     /// Seed of the weights and of the sampling.
     pub seed: u64,
 }
@@ -60,9 +64,14 @@ impl Default for TrainConfig {
             patience: 6,
             max_gap: 80,
             holdout: 5,
+            val_samples: 16,
             seed: 0,
         }
     }
+}
+
+fn default_val_samples() -> usize {
+    4
 }
 
 /// Where training stands, for progress bars.
@@ -74,12 +83,23 @@ pub struct TrainProgress {
     pub max_steps: usize,
     /// Loss of the last minibatch.
     pub loss: f64,
-    /// Last validation MAE in steps (NaN before the first validation).
+    /// Last validation MAE in steps of the typical output (NaN before the first validation).
     pub val_mae: f64,
 }
 
-/// Accuracy of predictions against hindsight samples.
+/// Calibration of one quantile output on hindsight samples.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct QuantileCoverage {
+    /// The nominal level `q`.
+    pub level: f64,
+    /// Share of true durations at or below the prediction (calibrated: close to `level`).
+    pub coverage: f64,
+    /// Mean pinball loss at `level`, steps.
+    pub pinball: f64,
+}
+
+/// Accuracy of predictions against hindsight samples.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
     /// Samples evaluated.
     pub samples: usize,
@@ -93,6 +113,9 @@ pub struct Metrics {
     /// meant as the q-quantile should cover a share q). Records written before it read 0.
     #[serde(default)]
     pub coverage: f64,
+    /// Per quantile output, its coverage and pinball loss (empty for a single-output model).
+    #[serde(default)]
+    pub quantiles: Vec<QuantileCoverage>,
 }
 
 /// Metrics of predictions `pred` against `samples` (pairs counted within each map).
@@ -133,7 +156,54 @@ pub fn metrics(samples: &[TimeSample], pred: &[f32]) -> Metrics {
         } else {
             right as f64 / pairs as f64
         },
+        quantiles: Vec::new(),
     }
+}
+
+/// Coverage and pinball loss of each quantile column of `rows` (one row per sample, one
+/// column per level of `levels`) against `samples`.
+pub fn quantile_coverage(
+    samples: &[TimeSample],
+    rows: &[Vec<f32>],
+    levels: &[f64],
+) -> Vec<QuantileCoverage> {
+    let n = samples.len().max(1) as f64;
+    levels
+        .iter()
+        .enumerate()
+        .map(|(k, &q)| {
+            let (mut covered, mut loss) = (0usize, 0.0);
+            for (s, row) in samples.iter().zip(rows) {
+                let (t, p) = (f64::from(s.steps), f64::from(row[k]));
+                covered += usize::from(t <= p);
+                loss += if t >= p {
+                    q * (t - p)
+                } else {
+                    (1.0 - q) * (p - t)
+                };
+            }
+            QuantileCoverage {
+                level: q,
+                coverage: covered as f64 / n,
+                pinball: loss / n,
+            }
+        })
+        .collect()
+}
+
+/// [`metrics`] of the typical output plus each quantile's [`QuantileCoverage`].
+pub fn model_metrics(
+    model: &TimeModel,
+    maps: &[Maze],
+    samples: &[TimeSample],
+    device: &Device,
+) -> Metrics {
+    let rows = model.predict_samples_quantiles(maps, samples, device);
+    let typical = model.config.typical_output();
+    let point: Vec<f32> = rows.iter().map(|r| r[typical]).collect();
+    let mut m = metrics(samples, &point);
+    m.quantiles = quantile_coverage(samples, &rows, &model.config.quantiles);
+    m
 }
 
 /// The trained model with its configuration.
@@ -146,32 +216,66 @@ pub struct TimeModel {
 }
 
 impl TimeModel {
-    /// Predicted steps for every `(start, goal)` pair on `maze`.
+    /// Predicted typical steps (the output nearest the median) for every `(start, goal)` pair
+    /// on `maze`.
     pub fn predict(
         &self,
         maze: &Maze,
         pairs: &[([f64; 2], [f64; 2])],
         device: &Device,
     ) -> Vec<f32> {
+        let k = self.config.typical_output();
+        self.predict_quantiles(maze, pairs, device)
+            .into_iter()
+            .map(|row| row[k])
+            .collect()
+    }
+
+    /// Every output for every pair: one row per pair, one column per quantile level of
+    /// [`TimePredictorConfig::quantiles`] (non-decreasing), or a single column.
+    pub fn predict_quantiles(
+        &self,
+        maze: &Maze,
+        pairs: &[([f64; 2], [f64; 2])],
+        device: &Device,
+    ) -> Vec<Vec<f32>> {
         if pairs.is_empty() {
             return Vec::new();
         }
         let batch = TimeBatch::new(&[MapQueries { maze, pairs }], &self.config, device);
-        self.net
+        let flat = self
+            .net
             .forward(&batch, &self.config)
             .into_data()
             .try_to_vec::<f32>()
-            .unwrap_or_default()
+            .unwrap_or_default();
+        flat.chunks(self.config.outputs())
+            .map(<[f32]>::to_vec)
+            .collect()
     }
 
-    /// Predictions for hindsight samples of a dataset's maps, one forward pass per map.
+    /// Typical predictions for hindsight samples of a dataset's maps, one forward pass per map.
     pub fn predict_samples(
         &self,
         maps: &[Maze],
         samples: &[TimeSample],
         device: &Device,
     ) -> Vec<f32> {
-        let mut out = vec![0f32; samples.len()];
+        let k = self.config.typical_output();
+        self.predict_samples_quantiles(maps, samples, device)
+            .into_iter()
+            .map(|row| row[k])
+            .collect()
+    }
+
+    /// [`TimeModel::predict_quantiles`] for hindsight samples, one forward pass per map.
+    pub fn predict_samples_quantiles(
+        &self,
+        maps: &[Maze],
+        samples: &[TimeSample],
+        device: &Device,
+    ) -> Vec<Vec<f32>> {
+        let mut out = vec![Vec::new(); samples.len()];
         let mut by_map: std::collections::BTreeMap<u32, Vec<usize>> = Default::default();
         for (k, s) in samples.iter().enumerate() {
             by_map.entry(s.map).or_default().push(k);
@@ -183,7 +287,7 @@ impl TimeModel {
                 .collect();
             for (k, p) in idx
                 .iter()
-                .zip(self.predict(&maps[m as usize], &pairs, device))
+                .zip(self.predict_quantiles(&maps[m as usize], &pairs, device))
             {
                 out[*k] = p;
             }
@@ -203,7 +307,8 @@ pub struct TrainReport {
     pub steps: usize,
     /// Wall-clock seconds.
     pub seconds: f64,
-    /// Validation metrics of the kept (best) model.
+    /// Validation metrics of the kept (best) model (least MAE, or least mean pinball loss for a
+    /// quantile model).
     pub validation: Metrics,
     /// `(step, minibatch loss, validation MAE)` at each validation.
     pub history: Vec<(usize, f64, f64)>,
@@ -228,6 +333,12 @@ pub fn train_time_predictor(
             "with the triangle term, queries_per_map must be a multiple of 3".into(),
         ));
     }
+    if !cfg.model.quantiles_valid() {
+        return Err(LearnError::Data(format!(
+            "quantile levels must increase strictly inside (0, 1), got {:?}",
+            cfg.model.quantiles
+        )));
+    }
     let mut by_map: Vec<Vec<usize>> = vec![Vec::new(); data.maps.len()];
     for (t, tr) in data.trajectories.iter().enumerate() {
         if tr.positions.len() >= 3 && !is_holdout(tr.map, cfg.holdout) {
@@ -242,10 +353,11 @@ pub fn train_time_predictor(
             "no training trajectories (all maps held out?)".into(),
         ));
     }
-    let val: Vec<TimeSample> = hindsight_samples(data, 4, cfg.max_gap, cfg.seed ^ 0x7a1)
-        .into_iter()
-        .filter(|s| is_holdout(s.map, cfg.holdout))
-        .collect();
+    let val: Vec<TimeSample> =
+        hindsight_samples(data, cfg.val_samples.max(1), cfg.max_gap, cfg.seed ^ 0x7a1)
+            .into_iter()
+            .filter(|s| is_holdout(s.map, cfg.holdout))
+            .collect();
 
     let ad = device.clone().autodiff();
     ad.seed(cfg.seed);
@@ -292,13 +404,30 @@ pub fn train_time_predictor(
         let pred = net.forward(&batch, &cfg.model);
         let b = targets.len();
         let target = Tensor::<2>::from_data(TensorData::new(targets.clone(), [b, 1]), &ad);
-        let mut loss = l1(pred.clone(), target);
+        let levels = &cfg.model.quantiles;
+        let column = |k: usize| pred.clone().narrow(1, k, 1);
+        let mut loss = if levels.is_empty() {
+            l1(pred.clone(), target)
+        } else {
+            // The pinball loss per quantile output, averaged over the outputs.
+            let mut sum = pinball(column(0), target.clone(), levels[0]);
+            for (k, &q) in levels.iter().enumerate().skip(1) {
+                sum = sum + pinball(column(k), target.clone(), q);
+            }
+            sum / levels.len() as f64
+        };
         if cfg.lambda > 0.0 {
-            loss = loss + trl(pred.clone(), &targets, cfg.margin) * cfg.lambda;
+            // The ranking term on each output: every quantile should order the legs.
+            let q = cfg.model.outputs();
+            let mut sum = trl(column(0), &targets, cfg.margin);
+            for k in 1..q {
+                sum = sum + trl(column(k), &targets, cfg.margin);
+            }
+            loss = loss + sum * (cfg.lambda / q as f64);
         }
         if cfg.triangle > 0.0 {
             let t = b / 3;
-            let legs = pred.reshape([t, 3]);
+            let legs = column(cfg.model.typical_output()).reshape([t, 3]);
             let ab = legs.clone().narrow(1, 0, 1);
             let bc = legs.clone().narrow(1, 1, 1);
             let ac = legs.narrow(1, 2, 1);
@@ -314,12 +443,18 @@ pub fn train_time_predictor(
                 net: net.valid(),
                 config: cfg.model.clone(),
             };
-            let pred = model.predict_samples(&data.maps, &val, device);
-            let m = metrics(&val, &pred);
+            let m = model_metrics(&model, &data.maps, &val, device);
             last_val = m.mae;
             report.history.push((step, loss_value, m.mae));
-            if best.as_ref().is_none_or(|(b, _, _)| m.mae < *b) {
-                best = Some((m.mae, net.clone(), m));
+            // Quantile models keep the weights of the least mean pinball loss, the others the
+            // least MAE.
+            let score = if m.quantiles.is_empty() {
+                m.mae
+            } else {
+                m.quantiles.iter().map(|q| q.pinball).sum::<f64>() / m.quantiles.len() as f64
+            };
+            if best.as_ref().is_none_or(|(b, _, _)| score < *b) {
+                best = Some((score, net.clone(), m));
                 since_best = 0;
             } else {
                 since_best += 1;

@@ -76,6 +76,30 @@ pub struct ModelArgs {
     /// (schedulable-first ranking); off: the selector's order alone.
     #[arg(long)]
     schedulable_first: bool,
+    /// The fastest cruise (metres per step) schedules may assume and generators may use to
+    /// keep them; the default is the offline data's top cruise. The nominal cruise (2) turns
+    /// speed-aware scheduling off for plain BFS times.
+    #[arg(long, default_value_t = stl_plan::DEFAULT_SPEED_BOUND)]
+    speed_bound: f64,
+}
+
+impl ModelArgs {
+    /// The options every pipeline shares, applied to `builder`.
+    fn apply(&self, mut builder: PlannerBuilder) -> Result<PlannerBuilder, CliError> {
+        if !(self.speed_bound.is_finite() && self.speed_bound > 0.0) {
+            return Err(CliError::BadValue {
+                flag: "speed-bound",
+                value: self.speed_bound.to_string(),
+                problem: "is not a positive speed in metres per step".into(),
+            });
+        }
+        if let Some(m) = self.margin {
+            builder = builder.primary_margin(m);
+        }
+        Ok(builder
+            .schedulable_first(self.schedulable_first)
+            .speed_bound(self.speed_bound))
+    }
 }
 
 /// What `--json` prints: the plan, with the execution beside it.
@@ -112,10 +136,7 @@ pub(crate) fn planner_parts(
     if let Some(stem) = &models.time_model {
         builder = builder.travel(LearnedTravelTime::load(stem, "flex")?);
     }
-    if let Some(m) = models.margin {
-        builder = builder.primary_margin(m);
-    }
-    Ok(builder.schedulable_first(models.schedulable_first))
+    models.apply(builder)
 }
 
 /// The planner parts of `pipeline` (the plain one only: this build has no learned models).
@@ -130,11 +151,7 @@ pub(crate) fn planner_parts(
     if models.generator_model.is_some() {
         return Err(CliError::NoLearnedModels("generator-model"));
     }
-    let mut builder = PlannerBuilder::pipeline(pipeline)?;
-    if let Some(m) = models.margin {
-        builder = builder.primary_margin(m);
-    }
-    Ok(builder.schedulable_first(models.schedulable_first))
+    models.apply(PlannerBuilder::pipeline(pipeline)?)
 }
 
 /// `X,Y` to a point.

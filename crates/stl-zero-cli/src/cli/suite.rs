@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use clap::Args;
 use rayon::prelude::*;
 use stl_bench::harness::{BenchRow, markdown_table, run_suite, template_table};
-use stl_bench::suite::{SUITE_VERSION, Suite, generate_suite};
+use stl_bench::suite::{SUITE_VERSION, Split, Suite, generate_split};
 use stl_maze::MapPreset;
 use stl_plan::{Pipeline, SelectorKind};
 
@@ -26,6 +26,10 @@ pub struct SuiteArgs {
     /// Seed.
     #[arg(long, default_value_t = 2026)]
     seed: u64,
+    /// `standard` (windows from a demonstration at the nominal cruise) or `tight` (at the speed
+    /// bound).
+    #[arg(long, default_value = "standard")]
+    split: String,
 }
 
 fn suite_file(dir: &Path, preset: MapPreset) -> PathBuf {
@@ -37,10 +41,15 @@ fn suite_file(dir: &Path, preset: MapPreset) -> PathBuf {
 }
 
 pub fn run_suite_cmd(args: SuiteArgs) -> Result<(), CliError> {
+    let split = Split::by_name(&args.split).ok_or_else(|| CliError::BadValue {
+        flag: "split",
+        value: args.split.clone(),
+        problem: "is not a split: standard or tight".into(),
+    })?;
     std::fs::create_dir_all(&args.out)?;
     let suites: Vec<Suite> = MapPreset::ALL
         .par_iter()
-        .map(|p| generate_suite(*p, args.tasks, args.seed))
+        .map(|p| generate_split(*p, split, args.tasks, args.seed))
         .collect();
     for s in &suites {
         let path = suite_file(&args.out, s.preset);
@@ -57,9 +66,10 @@ pub fn run_suite_cmd(args: SuiteArgs) -> Result<(), CliError> {
     }
     let manifest = serde_json::json!({
         "version": SUITE_VERSION,
+        "split": split.name(),
         "seed": args.seed,
         "tasks_per_size": args.tasks,
-        "command": format!("stl-zero suite --out {} --tasks {} --seed {}", args.out.display(), args.tasks, args.seed),
+        "command": format!("stl-zero suite --out {} --tasks {} --seed {} --split {}", args.out.display(), args.tasks, args.seed, split.name()),
         "files": suites.iter().map(|s| suite_file(Path::new(""), s.preset).display().to_string()).collect::<Vec<_>>(),
     });
     std::fs::write(

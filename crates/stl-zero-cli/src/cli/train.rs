@@ -7,8 +7,8 @@ use clap::{Args, Subcommand};
 use stl_dynamics::{Dataset, DynamicsKind, Vehicle, hindsight_samples, read_dataset};
 use stl_learn::{
     GenTrainConfig, GeneratorCard, GeneratorConfig, ModelCard, TrainConfig, device, load_generator,
-    load_time_model, metrics, rollouts, save_generator, save_time_model, score, train_generator,
-    train_time_predictor, validation_samples,
+    load_time_model, metrics, model_metrics, rollouts, save_generator, save_time_model, score,
+    train_generator, train_time_predictor, validation_samples,
 };
 use stl_plan::{BfsTravelTime, TravelTime};
 
@@ -111,9 +111,19 @@ pub struct TrainTimeArgs {
     /// Weight of the triangle term (0 = off).
     #[arg(long, default_value_t = 0.0)]
     triangle: f64,
+    /// Quantile levels of the outputs, comma-separated and increasing in (0, 1), trained with
+    /// the pinball loss; `none`: the paper's single output trained with L1.
+    #[arg(long, default_value = "0.1,0.5")]
+    quantiles: String,
+    /// Leave out the guidance inputs (BFS path length, map size): the paper's features only.
+    #[arg(long)]
+    no_guidance: bool,
     /// Largest number of steps.
     #[arg(long, default_value_t = 6000)]
     steps: usize,
+    /// Stop after this many validations (every 200 steps) without improvement.
+    #[arg(long, default_value_t = 6)]
+    patience: usize,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -150,12 +160,19 @@ pub fn run_train(cmd: TrainCommand) -> Result<(), CliError> {
         TrainCommand::TimePredictor(a) => a,
         TrainCommand::Generator(a) => return run_train_generator(a),
     };
+    let quantiles = parse_quantiles(&a.quantiles)?;
     let data = load_data(&a.data)?;
     let dev = device(&a.device)?;
     let cfg = TrainConfig {
+        model: stl_learn::TimePredictorConfig {
+            quantiles,
+            guidance: !a.no_guidance,
+            ..Default::default()
+        },
         lambda: a.lambda,
         triangle: a.triangle,
         max_steps: a.steps,
+        patience: a.patience,
         seed: a.seed,
         ..TrainConfig::default()
     };
@@ -166,13 +183,16 @@ pub fn run_train(cmd: TrainCommand) -> Result<(), CliError> {
     })?;
     pb.finish_and_clear();
     let command = format!(
-        "stl-zero train time-predictor --data {} --out {} --device {} --lambda {} --triangle {} --steps {} --seed {}",
+        "stl-zero train time-predictor --data {} --out {} --device {} --lambda {} --triangle {} --quantiles {}{} --steps {} --patience {} --seed {}",
         a.data.display(),
         a.out.display(),
         a.device,
         a.lambda,
         a.triangle,
+        a.quantiles,
+        if a.no_guidance { " --no-guidance" } else { "" },
         a.steps,
+        a.patience,
         a.seed
     );
     let card = ModelCard {
@@ -193,7 +213,38 @@ pub fn run_train(cmd: TrainCommand) -> Result<(), CliError> {
         report.validation.order_accuracy,
         a.out.display()
     );
+    for q in &report.validation.quantiles {
+        println!(
+            "  quantile {}: coverage {:.3}, pinball {:.2} steps",
+            q.level, q.coverage, q.pinball
+        );
+    }
     Ok(())
+}
+
+/// `0.1,0.5` as levels; `none` (or nothing) as no quantiles. Levels must increase inside (0, 1).
+pub fn parse_quantiles(text: &str) -> Result<Vec<f64>, CliError> {
+    let text = text.trim();
+    if text.is_empty() || text == "none" {
+        return Ok(Vec::new());
+    }
+    let bad = || CliError::BadValue {
+        flag: "quantiles",
+        value: text.to_string(),
+        problem: "is not a list of increasing levels in (0, 1) such as 0.1,0.5 (or none)".into(),
+    };
+    let levels = text
+        .split(',')
+        .map(|t| t.trim().parse::<f64>().map_err(|_| bad()))
+        .collect::<Result<Vec<f64>, _>>()?;
+    let config = stl_learn::TimePredictorConfig {
+        quantiles: levels.clone(),
+        ..Default::default()
+    };
+    if !config.quantiles_valid() {
+        return Err(bad());
+    }
+    Ok(levels)
 }
 
 fn run_train_generator(a: TrainGenArgs) -> Result<(), CliError> {
@@ -358,17 +409,25 @@ pub fn run_eval(cmd: EvalCommand) -> Result<(), CliError> {
     sizes.dedup();
     let baseline = BfsTravelTime::default();
     println!(
-        "| map size | samples | model MAE | model rel. err | model order acc. | model coverage | BFS MAE | BFS rel. err | BFS order acc. | BFS coverage |"
+        "| map size | samples | model MAE | model rel. err | model order acc. | model coverage{} | BFS MAE | BFS rel. err | BFS order acc. | BFS coverage |",
+        model
+            .config
+            .quantiles
+            .iter()
+            .map(|q| format!(" | coverage q={q}"))
+            .collect::<String>()
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!(
+        "|---|---|---|---|---|---|---|---|---|---|{}",
+        "---|".repeat(model.config.quantiles.len())
+    );
     for size in sizes {
         let subset: Vec<_> = samples
             .iter()
             .copied()
             .filter(|s| data.maps[s.map as usize].rows() == size)
             .collect();
-        let pred = model.predict_samples(&data.maps, &subset, &dev);
-        let m = metrics(&subset, &pred);
+        let m = model_metrics(&model, &data.maps, &subset, &dev);
         let bfs: Vec<f32> = subset
             .iter()
             .map(|s| {
@@ -379,12 +438,16 @@ pub fn run_eval(cmd: EvalCommand) -> Result<(), CliError> {
             .collect();
         let b = metrics(&subset, &bfs);
         println!(
-            "| {size}x{size} | {} | {:.2} | {:.3} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} |",
+            "| {size}x{size} | {} | {:.2} | {:.3} | {:.3} | {:.3}{} | {:.2} | {:.3} | {:.3} | {:.3} |",
             m.samples,
             m.mae,
             m.relative_error,
             m.order_accuracy,
             m.coverage,
+            m.quantiles
+                .iter()
+                .map(|q| format!(" | {:.3}", q.coverage))
+                .collect::<String>(),
             b.mae,
             b.relative_error,
             b.order_accuracy,
