@@ -5,7 +5,9 @@ use std::collections::BTreeMap;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use stl_dynamics::{DynamicsKind, Vehicle};
-use stl_plan::{PlanError, PlannerBuilder, SelectorKind};
+use stl_plan::{
+    PlanError, Planner, PlannerBuilder, SelectorKind, SimulateOptions, SimulationOutcome, simulate,
+};
 
 use crate::suite::{BenchTask, Suite, Template};
 
@@ -34,6 +36,15 @@ pub struct TaskResult {
     pub generator_fallback: bool,
     /// Why it failed, if it did.
     pub failure: Option<String>,
+    /// Dynamic tasks: the time of each replanning, microseconds.
+    #[serde(default)]
+    pub replan_us: Vec<f64>,
+    /// Dynamic tasks: steps the robot stood in a cell an event had blocked by then.
+    #[serde(default)]
+    pub blocked_steps: usize,
+    /// Dynamic tasks: those of them whose event came when the robot could still stop.
+    #[serde(default)]
+    pub avoidable_blocked_steps: usize,
 }
 
 /// One Table I row.
@@ -67,6 +78,18 @@ pub struct BenchRow {
     pub primary_share: f64,
     /// Per template: (tasks, successes).
     pub per_template: BTreeMap<Template, (usize, usize)>,
+    /// Dynamic tasks: replans per task.
+    #[serde(default)]
+    pub mean_replans: f64,
+    /// Dynamic tasks: median and 95th percentile of one replanning, milliseconds.
+    #[serde(default)]
+    pub replan_ms: Option<(f64, f64)>,
+    /// Dynamic tasks: steps, over all tasks, in a cell an event had blocked by then.
+    #[serde(default)]
+    pub blocked_steps: usize,
+    /// Dynamic tasks: those of them that a robot able to stop in time would have avoided.
+    #[serde(default)]
+    pub avoidable_blocked_steps: usize,
 }
 
 fn fnv(s: &str) -> u64 {
@@ -79,19 +102,24 @@ fn fnv(s: &str) -> u64 {
 /// the dynamics, so one plan serves all): one result per kind.
 ///
 /// `planner` holds the run's parts; each task gets its own selector of `selector`'s kind (the
-/// random one seeded from the task id) and the branch budget.
+/// random one seeded from the task id) and the branch budget. A task with map events runs
+/// closed loop instead ([`stl_plan::simulate`] with `dynamic`), once per kind.
 pub fn run_task(
     task: &BenchTask,
     planner: &PlannerBuilder,
     selector: SelectorKind,
     kinds: &[DynamicsKind],
     budget: usize,
+    dynamic: &SimulateOptions,
 ) -> Vec<TaskResult> {
     let planner = planner
         .clone()
         .selector_kind(selector, fnv(&task.id))
         .budget(budget)
         .build();
+    if !task.events.is_empty() {
+        return run_dynamic(task, &planner, kinds, dynamic);
+    }
     let mut result = TaskResult {
         id: task.id.clone(),
         template: task.template,
@@ -104,6 +132,9 @@ pub fn run_task(
         generator: None,
         generator_fallback: false,
         failure: None,
+        replan_us: Vec::new(),
+        blocked_steps: 0,
+        avoidable_blocked_steps: 0,
     };
     let started = std::time::Instant::now();
     let formula = match stl_core::parse(&task.formula) {
@@ -161,6 +192,79 @@ pub fn run_task(
         .collect()
 }
 
+/// A task with map events, closed loop with each of `kinds`.
+fn run_dynamic(
+    task: &BenchTask,
+    planner: &Planner,
+    kinds: &[DynamicsKind],
+    options: &SimulateOptions,
+) -> Vec<TaskResult> {
+    let empty = TaskResult {
+        id: task.id.clone(),
+        template: task.template,
+        planned: false,
+        success: false,
+        executed_robustness: None,
+        planning_us: 0.0,
+        selection_us: 0.0,
+        branches_tried: 0,
+        generator: None,
+        generator_fallback: false,
+        failure: None,
+        replan_us: Vec::new(),
+        blocked_steps: 0,
+        avoidable_blocked_steps: 0,
+    };
+    let formula = match stl_core::parse(&task.formula) {
+        Ok(f) => f,
+        Err(e) => {
+            let failed = TaskResult {
+                failure: Some(e.to_string()),
+                ..empty
+            };
+            return vec![failed; kinds.len()];
+        }
+    };
+    kinds
+        .iter()
+        .map(|&kind| {
+            let mut r = empty.clone();
+            let started = std::time::Instant::now();
+            let run = simulate(
+                planner,
+                &task.maze,
+                task.start,
+                &formula,
+                &task.events,
+                &Vehicle::new(kind),
+                options,
+            );
+            let total = started.elapsed().as_secs_f64() * 1e6;
+            match run {
+                Ok(run) => {
+                    r.planned = true;
+                    r.replan_us = run.replans.iter().map(|p| p.micros).collect();
+                    r.planning_us = total;
+                    r.blocked_steps = run.blocked_steps.len();
+                    r.avoidable_blocked_steps = run.avoidable_blocked_steps.len();
+                    r.success = run.outcome == SimulationOutcome::Met;
+                    if !r.success {
+                        r.failure = Some(match (&run.outcome, run.collision) {
+                            (SimulationOutcome::Stopped { step, .. }, _) => {
+                                format!("stopped at step {step}")
+                            }
+                            (_, Some(step)) => format!("collides at step {step}"),
+                            _ => "formula not met".into(),
+                        });
+                    }
+                }
+                Err(e) => r.failure = Some(e.to_string()),
+            }
+            r
+        })
+        .collect()
+}
+
 /// Runs the first `limit` tasks of `suite` (all with `None`) in parallel threads with the
 /// planner parts of `planner` (called `name` in the rows), planning each task once and
 /// executing it with every one of `kinds`; `tick` is called after each task. One row per kind.
@@ -173,13 +277,14 @@ pub fn run_suite(
     kinds: &[DynamicsKind],
     budget: usize,
     limit: Option<usize>,
+    dynamic: &SimulateOptions,
     tick: &(dyn Fn() + Sync),
 ) -> Vec<(BenchRow, Vec<TaskResult>)> {
     let n = limit.unwrap_or(suite.tasks.len()).min(suite.tasks.len());
     let per_task: Vec<Vec<TaskResult>> = suite.tasks[..n]
         .par_iter()
         .map(|t| {
-            let r = run_task(t, planner, selector, kinds, budget);
+            let r = run_task(t, planner, selector, kinds, budget, dynamic);
             tick();
             r
         })
@@ -242,7 +347,51 @@ fn summarise(
         primary_share: 100.0 * planned.iter().filter(|x| !x.generator_fallback).count() as f64
             / planned.len().max(1) as f64,
         per_template,
+        mean_replans: mean(&mut r.iter().map(|x| x.replan_us.len() as f64)),
+        replan_ms: median_p95(
+            r.iter()
+                .flat_map(|x| x.replan_us.iter().map(|u| u / 1000.0)),
+        ),
+        blocked_steps: r.iter().map(|x| x.blocked_steps).sum(),
+        avoidable_blocked_steps: r.iter().map(|x| x.avoidable_blocked_steps).sum(),
     }
+}
+
+/// The median and the 95th percentile (nearest rank) of `values`; `None` when empty.
+pub fn median_p95(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
+    let mut v: Vec<f64> = values.collect();
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let rank = |q: f64| v[((q * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1];
+    Some((rank(0.5), rank(0.95)))
+}
+
+/// The closed-loop columns of dynamic rows as Markdown.
+pub fn dynamic_table(rows: &[BenchRow]) -> String {
+    let mut s = String::from(
+        "| pipeline | scale | dynamics | selector | tasks | success % (95% CI) | replans per task | replan ms median / p95 | steps in closed cells (avoidable) |\n|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        let latency = r
+            .replan_ms
+            .map_or("-".to_string(), |(m, p)| format!("{m:.3} / {p:.3}"));
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {:.1} +- {:.1} | {:.2} | {latency} | {} ({}) |\n",
+            r.pipeline,
+            r.scale,
+            r.dynamics.to_uppercase(),
+            r.selector,
+            r.tasks,
+            r.success_rate,
+            r.ci95,
+            r.mean_replans,
+            r.blocked_steps,
+            r.avoidable_blocked_steps
+        ));
+    }
+    s
 }
 
 /// Table I as Markdown.

@@ -10,10 +10,10 @@
 //! use stl_bench::suite::generate_suite;
 //! use stl_dynamics::DynamicsKind;
 //! use stl_maze::MapPreset;
-//! use stl_plan::{PlannerBuilder, SelectorKind};
+//! use stl_plan::{PlannerBuilder, SelectorKind, SimulateOptions};
 //! let suite = generate_suite(MapPreset::U5, 9, 7);
 //! let rows = run_suite(&suite, &PlannerBuilder::new(), "plain", SelectorKind::Heuristic,
-//!     &[DynamicsKind::DoubleIntegrator], 1, None, &|| {});
+//!     &[DynamicsKind::DoubleIntegrator], 1, None, &SimulateOptions::default(), &|| {});
 //! let (row, results) = &rows[0];
 //! assert_eq!((row.tasks, results.len()), (9, 9));
 //! assert!(row.success_rate > 50.0);

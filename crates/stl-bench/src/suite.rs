@@ -19,7 +19,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use stl_core::{Monitor, MonitorOptions, parse, pnf};
 use stl_dynamics::{DynamicsKind, SpeedProfile, Vehicle, follow_polyline};
-use stl_maze::{Cell, MapPreset, Maze, place_regions};
+use stl_maze::{Cell, CellRect, MapChange, MapEvent, MapEvents, MapPreset, Maze, place_regions};
 
 use stl_plan::trajectory_signal;
 
@@ -74,17 +74,20 @@ pub enum Split {
     Standard,
     /// The speed bound ([`stl_plan::DEFAULT_SPEED_BOUND`]), corners scaled alike.
     Tight,
+    /// The nominal cruise, with 1 to 3 map events (cells blocked on the demonstration's path
+    /// ahead of it) that the demonstration re-routes around.
+    Dynamic,
 }
 
 impl Split {
     /// Both splits.
-    pub const ALL: [Split; 2] = [Split::Standard, Split::Tight];
+    pub const ALL: [Split; 3] = [Split::Standard, Split::Tight, Split::Dynamic];
 
     /// The demonstration's speed profile.
     pub fn demo_profile(self) -> SpeedProfile {
         let nominal = SpeedProfile::default();
         match self {
-            Split::Standard => nominal,
+            Split::Standard | Split::Dynamic => nominal,
             Split::Tight => {
                 let cruise = stl_plan::DEFAULT_SPEED_BOUND;
                 SpeedProfile {
@@ -101,6 +104,7 @@ impl Split {
         match self {
             Split::Standard => "standard",
             Split::Tight => "tight",
+            Split::Dynamic => "dynamic",
         }
     }
 
@@ -114,6 +118,7 @@ impl Split {
         match self {
             Split::Standard => "",
             Split::Tight => "T",
+            Split::Dynamic => "D",
         }
     }
 }
@@ -133,6 +138,9 @@ pub struct BenchTask {
     pub formula: String,
     /// Robustness of the demonstration (DI execution of the calibrating plan).
     pub demo_robustness: f64,
+    /// Map events during execution (the dynamic split; none in the others).
+    #[serde(default, skip_serializing_if = "MapEvents::is_empty")]
+    pub events: MapEvents,
 }
 
 /// A suite for one map size.
@@ -171,13 +179,15 @@ struct DemoVisit {
     avoid: Vec<String>,
 }
 
-/// Runs the demonstration; returns the executed trajectory and the entry step of each visit.
-fn demonstrate(
+/// The demonstration's reference from `start` through `visits` on `maze`: BFS cell paths
+/// around each visit's avoid regions, through cell centres, sampled with `profile`, dwelling
+/// `dwell + 2` steps at each target; `None` when a target cannot be reached.
+fn demo_reference(
     maze: &Maze,
     start: [f64; 2],
-    visits: &[DemoVisit],
+    visits: &[&DemoVisit],
     profile: &SpeedProfile,
-) -> Option<(Vec<[f64; 2]>, Vec<usize>)> {
+) -> Option<Vec<[f64; 2]>> {
     let mut reference = vec![start];
     for v in visits {
         let mut blocked = maze.clone();
@@ -203,28 +213,174 @@ fn demonstrate(
     }
     let last = *reference.last()?;
     reference.extend(std::iter::repeat_n(last, 10));
-    let run = Vehicle::new(DynamicsKind::DoubleIntegrator)
-        .execute(&reference, Some(maze))
-        .ok()?;
-    if run.collision.is_some() {
-        return None;
-    }
-    let executed = run.positions();
-    let mut entries = Vec::with_capacity(visits.len());
+    Some(reference)
+}
+
+/// The step at which `executed` enters each visit's target (deep enough inside: the cell
+/// centre's neighbourhood, so windows are robust), visits in order; `map_at(t)` is the map in
+/// force at step `t` (regions may move).
+fn entries<'m>(
+    map_at: &dyn Fn(usize) -> &'m Maze,
+    executed: &[[f64; 2]],
+    visits: &[DemoVisit],
+) -> Option<Vec<usize>> {
+    let mut out = Vec::with_capacity(visits.len());
     let mut from = 0;
     for v in visits {
-        let rect = maze.region(&v.region)?.rect;
-        // Deep enough inside: the cell centre's neighbourhood, so windows are robust.
         let t = (from..executed.len()).find(|&t| {
+            let m = map_at(t);
+            let Some(r) = m.region(&v.region) else {
+                return false;
+            };
             let p = executed[t];
-            let c = maze.centre_of(rect.min());
-            maze.cell_of(p).is_some_and(|cell| rect.contains(cell))
-                && (p[0] - c[0]).hypot(p[1] - c[1]) < 0.3 * maze.cell_size()
+            let c = m.centre_of(r.rect.min());
+            m.cell_of(p).is_some_and(|cell| r.rect.contains(cell))
+                && (p[0] - c[0]).hypot(p[1] - c[1]) < 0.3 * m.cell_size()
         })?;
-        entries.push(t);
+        out.push(t);
         from = t + v.dwell.max(1);
     }
-    Some((executed, entries))
+    Some(out)
+}
+
+/// The maps of a run with `events` on `maze`: `(step, map)` from step 0, each in force until the
+/// next one's step.
+pub fn timeline(maze: &Maze, events: &MapEvents) -> Option<Vec<(usize, Maze)>> {
+    let mut maps = vec![(0usize, maze.clone())];
+    for e in events.events() {
+        let mut m = maps.last()?.1.clone();
+        m.apply(&e.change).ok()?;
+        match maps.last_mut() {
+            Some((s, last)) if *s == e.step => *last = m,
+            _ => maps.push((e.step, m)),
+        }
+    }
+    Some(maps)
+}
+
+fn map_in_force(maps: &[(usize, Maze)], t: usize) -> &Maze {
+    &maps[maps.partition_point(|(s, _)| *s <= t).max(1) - 1].1
+}
+
+/// Map events a demonstration should meet: how many, and the seeded choice of their steps and
+/// cells.
+struct EventDraw {
+    wanted: usize,
+    rng: ChaCha8Rng,
+}
+
+/// Runs the demonstration (executed by the double integrator) and returns the executed
+/// trajectory, the entry step of each visit and the map events it met. With events wanted,
+/// each is a cell on the demonstration's path ahead of the robot, blocked at a step before the
+/// robot gets there, chosen so that every remaining target stays reachable; the demonstration
+/// then re-routes from where it is (as a replanning robot would) and the windows come from what
+/// it executed, so the task stays feasible by construction after every event.
+fn demonstrate(
+    maze: &Maze,
+    start: [f64; 2],
+    visits: &[DemoVisit],
+    profile: &SpeedProfile,
+    draw: &mut EventDraw,
+) -> Option<Demonstration> {
+    let all: Vec<&DemoVisit> = visits.iter().collect();
+    let mut reference = demo_reference(maze, start, &all, profile)?;
+    let di = Vehicle::new(DynamicsKind::DoubleIntegrator);
+    let mut executed = di.execute(&reference, None).ok()?.positions();
+    let undisturbed = executed.clone();
+    let mut maps = vec![(0usize, maze.clone())];
+    let mut events = Vec::new();
+    let mut earliest = 3;
+    for _ in 0..draw.wanted {
+        let done = entries(&|t| map_in_force(&maps, t), &executed, visits)?;
+        let last_entry = *done.last()?;
+        if last_entry < earliest + 8 {
+            break;
+        }
+        let k = draw
+            .rng
+            .random_range(earliest..=earliest + (last_entry - earliest) / 3);
+        // The visits not entered by step k are re-routed.
+        let rest: Vec<&DemoVisit> = visits
+            .iter()
+            .zip(&done)
+            .filter(|(_, t)| **t >= k)
+            .map(|(v, _)| v)
+            .collect();
+        let now = &maps.last()?.1;
+        let here = executed[k];
+        let near: Vec<Cell> = executed[k..=k + 2]
+            .iter()
+            .filter_map(|p| now.cell_of(*p))
+            .collect();
+        let open = |c: &Cell| now.is_free(*c) && now.region_at(*c).is_none() && !near.contains(c);
+        // A block: a cell on the path ahead. A move: a remaining target to another open cell.
+        let mut ahead: Vec<Cell> = executed[k + 3..=last_entry]
+            .iter()
+            .filter_map(|p| now.cell_of(*p))
+            .filter(open)
+            .collect();
+        ahead.dedup();
+        ahead.shuffle(&mut draw.rng);
+        let mut elsewhere: Vec<Cell> = now.free_cells().filter(open).collect();
+        elsewhere.shuffle(&mut draw.rng);
+        let target = rest[draw.rng.random_range(0..rest.len())].region.clone();
+        let blocks = ahead
+            .into_iter()
+            .take(6)
+            .map(|c| MapChange::Block { cells: vec![c] });
+        let moves = elsewhere
+            .into_iter()
+            .take(6)
+            .map(|c| MapChange::MoveRegion {
+                region: target.clone(),
+                to: CellRect::single(c),
+            });
+        let changes: Vec<MapChange> = if draw.rng.random_bool(0.6) {
+            blocks.chain(moves).collect()
+        } else {
+            moves.chain(blocks).collect()
+        };
+        let chosen = changes.into_iter().find_map(|change| {
+            let mut m = now.clone();
+            m.apply(&change).ok()?;
+            let tail = demo_reference(&m, here, &rest, profile)?;
+            Some((change, m, tail))
+        });
+        let Some((change, m, tail)) = chosen else {
+            break;
+        };
+        reference.truncate(k);
+        reference.extend(tail);
+        executed = di.execute(&reference, None).ok()?.positions();
+        events.push(MapEvent { step: k, change });
+        maps.push((k, m));
+        earliest = k + 5;
+    }
+    // Collision-free on the map in force at every step.
+    if (1..executed.len())
+        .any(|t| !map_in_force(&maps, t).segment_free(executed[t - 1], executed[t]))
+    {
+        return None;
+    }
+    let at = entries(&|t| map_in_force(&maps, t), &executed, visits)?;
+    Some(Demonstration {
+        executed,
+        entries: at,
+        events,
+        undisturbed,
+    })
+}
+
+/// A demonstration's run.
+struct Demonstration {
+    /// What it executed, re-routing at the events.
+    executed: Vec<[f64; 2]>,
+    /// The entry step of each visit.
+    entries: Vec<usize>,
+    /// The map events it met.
+    events: Vec<MapEvent>,
+    /// What it would have executed with no event (the first plan's execution).
+    undisturbed: Vec<[f64; 2]>,
 }
 
 #[derive(Clone, Debug)]
@@ -275,16 +431,43 @@ fn tree_text(t: &Tree, windows: &dyn Fn(&Tree) -> String) -> String {
     }
 }
 
+/// What a draw makes: the formula's text, the demonstration, the map events it met and the
+/// demonstration without them.
+type Drawn = (String, Vec<[f64; 2]>, Vec<MapEvent>, Vec<[f64; 2]>);
+
+/// The demonstration as the templates call it: the executed trajectory and the entries.
+type Demonstrate<'a> =
+    dyn FnMut(&Maze, [f64; 2], &[DemoVisit]) -> Option<(Vec<[f64; 2]>, Vec<usize>)> + 'a;
+
 /// Draws one task of `template`; `None` when this draw does not work out (the caller redraws).
 fn draw_task(
     template: Template,
     maze: &Maze,
     start: [f64; 2],
     profile: &SpeedProfile,
+    events: &mut EventDraw,
+    rng: &mut ChaCha8Rng,
+) -> Option<Drawn> {
+    // Every template runs one demonstration; the events it met go with the task.
+    let (mut met, mut undisturbed) = (Vec::new(), Vec::new());
+    let mut demonstrate = |maze: &Maze, start: [f64; 2], visits: &[DemoVisit]| {
+        let d = demonstrate(maze, start, visits, profile, events)?;
+        met = d.events;
+        undisturbed = d.undisturbed;
+        Some((d.executed, d.entries))
+    };
+    let (text, demo) = draw_text(template, maze, start, &mut demonstrate, rng)?;
+    Some((text, demo, met, undisturbed))
+}
+
+/// The formula's text of one draw of `template`, windows from the demonstration.
+fn draw_text(
+    template: Template,
+    maze: &Maze,
+    start: [f64; 2],
+    demonstrate: &mut Demonstrate<'_>,
     rng: &mut ChaCha8Rng,
 ) -> Option<(String, Vec<[f64; 2]>)> {
-    let demonstrate =
-        |maze: &Maze, start, visits: &[DemoVisit]| demonstrate(maze, start, visits, profile);
     let mut names: Vec<String> = maze.regions().iter().map(|r| r.name.clone()).collect();
     names.shuffle(rng);
     let visit = |r: &str, dwell: usize| DemoVisit {
@@ -297,7 +480,7 @@ fn draw_task(
         dwell: 0,
         avoid: vec![a.to_string()],
     };
-    let seq = |k: usize| -> Option<(String, Vec<[f64; 2]>)> {
+    let mut seq = |k: usize| -> Option<(String, Vec<[f64; 2]>)> {
         let visits: Vec<DemoVisit> = names[..k].iter().map(|n| visit(n, 0)).collect();
         let (demo, t) = demonstrate(maze, start, &visits)?;
         let mut parts: Vec<String> = (0..k - 1)
@@ -439,13 +622,55 @@ pub fn generate_split(preset: MapPreset, split: Split, n: usize, seed: u64) -> S
             continue;
         }
         let start = maze.centre_of(start_cell);
-        let Some((text, demo)) = draw_task(template, &maze, start, &profile, &mut rng) else {
+        // Only the dynamic split draws from `rng` here, so the others keep their tasks.
+        let mut events = match split {
+            Split::Dynamic => {
+                let seed: u64 = rng.random();
+                EventDraw {
+                    wanted: 1 + (seed % 3) as usize,
+                    rng: ChaCha8Rng::seed_from_u64(seed),
+                }
+            }
+            _ => EventDraw {
+                wanted: 0,
+                rng: ChaCha8Rng::seed_from_u64(0),
+            },
+        };
+        let Some((text, demo, met, undisturbed)) =
+            draw_task(template, &maze, start, &profile, &mut events, &mut rng)
+        else {
             continue;
         };
-        let Some(rho) = demo_robustness(&maze, &text, demo) else {
+        if events.wanted > 0 && met.is_empty() {
+            continue;
+        }
+        let met = MapEvents::new(met);
+        // With regions that move, the demonstration must meet the formula with each step's map
+        // (robustness is then taken on the final map, for the record only).
+        let moved = met
+            .events()
+            .iter()
+            .any(|e| matches!(e.change, MapChange::MoveRegion { .. }));
+        let Some(maps) = timeline(&maze, &met) else {
             continue;
         };
-        if rho > 0.0 {
+        let met_on_changing_map = !moved || demo_satisfied(&text, &demo, &maps);
+        // A first plan must exist on the initial map: the demonstration without the events
+        // meets the formula there too.
+        let first_plan_exists =
+            met.is_empty() || demo_robustness(&maze, &text, undisturbed).is_some_and(|r| r > 0.0);
+        if !first_plan_exists {
+            continue;
+        }
+        let judged_on = if moved {
+            &maps.last().expect("step 0").1
+        } else {
+            &maze
+        };
+        let Some(rho) = demo_robustness(judged_on, &text, demo) else {
+            continue;
+        };
+        if met_on_changing_map && (moved || rho > 0.0) {
             tasks.push(BenchTask {
                 id: format!(
                     "{}{}{}-{k:04}",
@@ -458,6 +683,7 @@ pub fn generate_split(preset: MapPreset, split: Split, n: usize, seed: u64) -> S
                 start,
                 formula: text,
                 demo_robustness: rho,
+                events: met,
             });
         }
     }
@@ -469,6 +695,24 @@ pub fn generate_split(preset: MapPreset, split: Split, n: usize, seed: u64) -> S
         split,
         tasks,
     }
+}
+
+/// Whether the formula holds on the demonstration with the map of each step.
+fn demo_satisfied(text: &str, demo: &[[f64; 2]], maps: &[(usize, Maze)]) -> bool {
+    let Ok(f) = parse(text) else { return false };
+    let need = f.horizon() + 1;
+    let demo = if demo.len() < need {
+        let mut d = demo.to_vec();
+        d.extend(std::iter::repeat_n(
+            *demo.last().expect("non-empty"),
+            need - demo.len(),
+        ));
+        d
+    } else {
+        demo.to_vec()
+    };
+    stl_plan::satisfied_on_changing_map(&f, &demo, maps, &MonitorOptions::default())
+        .unwrap_or(false)
 }
 
 /// Robustness of the formula on the demonstration that calibrated it (held at its end when
@@ -548,6 +792,63 @@ mod tests {
             same >= 3 && sooner >= 1,
             "same draws {same}, sooner {sooner}"
         );
+    }
+
+    #[test]
+    fn dynamic_tasks_carry_one_to_three_events_that_apply_in_order() {
+        for preset in MapPreset::ALL {
+            let s = generate_split(preset, Split::Dynamic, 18, 4);
+            assert_eq!(s.tasks.len(), 18, "{preset:?}");
+            for t in &s.tasks {
+                let n = t.events.events().len();
+                assert!((1..=3).contains(&n), "{}: {n} events", t.id);
+                assert!(t.events.validate(&t.maze).is_ok(), "{}", t.id);
+                // Never at the very start, and at least 5 steps apart.
+                let steps: Vec<usize> = t.events.events().iter().map(|e| e.step).collect();
+                assert!(steps[0] >= 3 && steps.windows(2).all(|w| w[1] >= w[0] + 5));
+            }
+        }
+        // The other splits have none.
+        assert!(
+            generate_split(MapPreset::M7, Split::Standard, 9, 4)
+                .tasks
+                .iter()
+                .all(|t| t.events.is_empty())
+        );
+    }
+
+    #[test]
+    fn replanning_beats_following_the_first_plan_on_the_dynamic_split() {
+        use crate::harness::run_suite;
+        use stl_plan::{PlannerBuilder, SelectorKind, SimulateOptions};
+        let suite = generate_split(MapPreset::M7, Split::Dynamic, 27, 9);
+        let run = |options: SimulateOptions| {
+            run_suite(
+                &suite,
+                &PlannerBuilder::new(),
+                "plain",
+                SelectorKind::Heuristic,
+                &[stl_dynamics::DynamicsKind::DoubleIntegrator],
+                1,
+                None,
+                &options,
+                &|| {},
+            )
+            .remove(0)
+            .0
+        };
+        let replan = run(SimulateOptions::default());
+        let blind = run(SimulateOptions {
+            replan: false,
+            ..SimulateOptions::default()
+        });
+        assert!(
+            replan.success_rate > blind.success_rate + 20.0,
+            "{replan:?} vs {blind:?}"
+        );
+        assert!(replan.mean_replans > 0.0 && blind.mean_replans == 0.0);
+        assert_eq!(replan.avoidable_blocked_steps, 0);
+        assert!(blind.blocked_steps > 0);
     }
 
     #[test]

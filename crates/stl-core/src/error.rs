@@ -82,4 +82,10 @@ pub enum StlError {
         /// Samples in the signal.
         got: usize,
     },
+    /// Progressing a formula through a prefix built more sub-formulas than allowed.
+    #[error("progressing the formula through the prefix built more than {limit} sub-formulas")]
+    ProgressionTooLarge {
+        /// The limit ([`crate::MAX_PROGRESSION_NODES`]).
+        limit: usize,
+    },
 }

@@ -335,8 +335,14 @@ fn the_data_covers_speeds_up_to_its_top_cruise() {
     // Cruises are drawn from 1 to 3 m/step: the fastest executed steps come near 3 (the
     // trackers follow the reference closely), the slowest trajectories stay under it.
     let d = generate_dataset(&small(), |_, _| {}).unwrap();
-    let (p99, top) = (d.observed_speed(0.99).unwrap(), d.observed_speed(1.0).unwrap());
-    assert!(p99 > 2.5 && p99 <= top, "99th percentile {p99}, fastest {top}");
+    let (p99, top) = (
+        d.observed_speed(0.99).unwrap(),
+        d.observed_speed(1.0).unwrap(),
+    );
+    assert!(
+        p99 > 2.5 && p99 <= top,
+        "99th percentile {p99}, fastest {top}"
+    );
     assert!(top < 3.6, "fastest {top}");
     let slow = DatasetConfig {
         speed: (1.0, 1.5),

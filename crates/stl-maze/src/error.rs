@@ -86,6 +86,19 @@ pub enum MazeError {
     /// A start (or other required free) cell that is an obstacle.
     #[error("cell {0} is an obstacle")]
     CellBlocked(Cell),
+    /// A region name the map does not have.
+    #[error("the map has no region `{0}`")]
+    UnknownRegion(String),
+    /// A map event that cannot apply to the map as it is by then.
+    #[error("map event {index} (step {step}): {source}")]
+    Event {
+        /// Its number in step order (0 is the first).
+        index: usize,
+        /// Its step.
+        step: usize,
+        /// Why it cannot apply.
+        source: Box<MazeError>,
+    },
     /// A generator asked for something it cannot produce.
     #[error("generator: {0}")]
     Generator(String),

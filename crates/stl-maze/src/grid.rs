@@ -352,6 +352,16 @@ impl Maze {
         Ok(())
     }
 
+    /// Removes the region called `name` and returns it.
+    pub fn take_region(&mut self, name: &str) -> Result<Region, MazeError> {
+        let k = self
+            .regions
+            .iter()
+            .position(|r| r.name == name)
+            .ok_or_else(|| MazeError::UnknownRegion(name.to_string()))?;
+        Ok(self.regions.remove(k))
+    }
+
     /// Removes every region.
     pub fn clear_regions(&mut self) {
         self.regions.clear();

@@ -24,12 +24,14 @@
 
 mod collision;
 mod error;
+mod events;
 mod generate;
 mod grid;
 mod reach;
 mod text;
 
 pub use error::MazeError;
+pub use events::{MapChange, MapEvent, MapEvents};
 pub use generate::{MapPreset, REGION_LETTERS, perfect_maze, place_regions, random_obstacles};
 pub use grid::{Cell, CellRect, Maze, Region};
 pub use reach::Reachability;

@@ -40,6 +40,7 @@ mod schedule;
 mod seams;
 mod serde_text;
 mod signal;
+mod simulate;
 
 pub use builder::PlannerBuilder;
 pub use error::{BuildError, ExecuteError, GenerationError, PlanError, ScheduleError, Shortfall};
@@ -59,3 +60,7 @@ pub use seams::{
     bfs_path_length, bfs_path_lengths,
 };
 pub use signal::{needs_clearance, trajectory_signal, trajectory_signal_on};
+pub use simulate::{
+    AppliedEvent, Executor, Replan, ReplanReason, ReplanResult, SimulateError, SimulateOptions,
+    Simulation, SimulationOutcome, StopReason, satisfied_on_changing_map, simulate,
+};

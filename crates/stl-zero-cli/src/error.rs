@@ -34,6 +34,9 @@ pub enum CliError {
     /// Planning failed.
     #[error(transparent)]
     Plan(#[from] stl_plan::PlanError),
+    /// A closed-loop run could not run.
+    #[error(transparent)]
+    Simulate(#[from] stl_plan::SimulateError),
     /// Executing a plan failed.
     #[error(transparent)]
     Execute(#[from] stl_plan::ExecuteError),

@@ -59,6 +59,9 @@ enum Command {
     Dataset(cli::dataset::DatasetArgs),
     /// Plan on a map, execute with a tracking controller, print and draw.
     Plan(cli::plan::PlanArgs),
+    /// Plan, then execute while the map changes (map events), replanning for what the formula
+    /// still asks; print each event, each replan and the verdict, and draw the run.
+    Simulate(Box<cli::simulate::SimulateArgs>),
     /// Generate the benchmark suite (U, M, L map sizes).
     Suite(cli::suite::SuiteArgs),
     /// Run the benchmark suite and print the Table I rows.
@@ -121,6 +124,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         }
         Command::Dataset(args) => cli::dataset::run(args),
         Command::Plan(args) => cli::plan::run(args),
+        Command::Simulate(args) => cli::simulate::run(*args),
         Command::Suite(args) => cli::suite::run_suite_cmd(args),
         Command::Bench(args) => cli::suite::run_bench(args),
         #[cfg(feature = "learned")]

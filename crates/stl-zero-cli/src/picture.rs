@@ -21,6 +21,50 @@ const REGION_COLOURS: [&str; 6] = [
     "#4c9be8", "#f2a541", "#59b26a", "#c66ad1", "#e8574c", "#2bb3b1",
 ];
 
+/// World to picture coordinates of a map's picture.
+#[derive(Clone, Copy)]
+struct View {
+    scale: f64,
+    height: f64,
+}
+
+impl View {
+    fn of(maze: &Maze) -> Self {
+        let [w, h] = maze.extent();
+        View {
+            scale: (WIDTH - 2.0 * MARGIN) / w.max(h),
+            height: h,
+        }
+    }
+
+    fn x(&self, v: f64) -> f64 {
+        MARGIN + v * self.scale
+    }
+
+    fn y(&self, v: f64) -> f64 {
+        TITLE + MARGIN + (self.height - v) * self.scale
+    }
+
+    fn polyline(&self, pts: &[[f64; 2]], style: &str) -> String {
+        let coords: Vec<String> = pts
+            .iter()
+            .map(|p| format!("{:.1},{:.1}", self.x(p[0]), self.y(p[1])))
+            .collect();
+        format!(
+            "<polyline points=\"{}\" fill=\"none\" {style}/>\n",
+            coords.join(" ")
+        )
+    }
+
+    fn dot(&self, p: [f64; 2], r: f64, fill: &str) -> String {
+        format!(
+            "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"{r}\" fill=\"{fill}\" stroke=\"white\"/>\n",
+            self.x(p[0]),
+            self.y(p[1])
+        )
+    }
+}
+
 /// An SVG picture of `maze` with the plan's nominal trajectory (dashed), the executed one
 /// (solid) and the start (a dot). World `y` points up, as in the paper's figures.
 pub fn render_svg(
@@ -29,11 +73,101 @@ pub fn render_svg(
     execution: Option<&Execution>,
     title: &str,
 ) -> String {
+    let subtitle = match (plan, execution) {
+        (Some(p), Some(e)) => Some(format!(
+            "nominal rho {:.2} | executed ({}) rho {:.2} | {}",
+            p.nominal_robustness,
+            e.robot,
+            e.executed_robustness,
+            if e.success { "success" } else { "failure" }
+        )),
+        _ => None,
+    };
+    let view = View::of(maze);
+    let mut out = map_picture(maze, title, subtitle.as_deref());
+    if let Some(p) = plan {
+        out.push_str(&view.polyline(
+            &p.nominal,
+            "stroke=\"#1f4fd1\" stroke-width=\"2\" stroke-dasharray=\"6 4\"",
+        ));
+    }
+    if let Some(e) = execution {
+        out.push_str(&view.polyline(&e.executed, "stroke=\"#d1421f\" stroke-width=\"2\""));
+    }
+    if let Some(first) = plan.and_then(|p| p.nominal.first()) {
+        out.push_str(&view.dot(*first, 5.0, "#2a9d3a"));
+    }
+    out.push_str("</svg>\n");
+    out
+}
+
+/// A closed-loop run on a changing map: the map after the last event, the cells the events
+/// blocked (red cross) or freed (dashed outline), the reference the robot followed (dashed),
+/// the executed path (solid), the start (green) and each replan point (orange: a new plan,
+/// black: a stop).
+pub fn render_simulation_svg(initial: &Maze, run: &stl_plan::Simulation, title: &str) -> String {
+    let verdict = match &run.outcome {
+        stl_plan::SimulationOutcome::Met => "met".to_string(),
+        stl_plan::SimulationOutcome::Stopped { step, .. } => format!("stopped at step {step}"),
+        stl_plan::SimulationOutcome::Violated => "violated".to_string(),
+    };
+    let subtitle = format!(
+        "{} events | {} replans | {}",
+        run.events.len(),
+        run.replans.len(),
+        verdict
+    );
+    let maze = &run.final_map;
+    let view = View::of(maze);
+    let mut out = map_picture(maze, title, Some(&subtitle));
+    let s = maze.cell_size() * view.scale;
+    let half = maze.cell_size() / 2.0;
+    for c in maze.cells() {
+        let (was, is) = (initial.is_obstacle(c), maze.is_obstacle(c));
+        if was == is {
+            continue;
+        }
+        let [cx, cy] = maze.centre_of(c);
+        let (x0, y0) = (view.x(cx - half), view.y(cy + half));
+        if is {
+            out.push_str(&format!(
+                "<path d=\"M{x0:.1},{y0:.1} l{s:.1},{s:.1} M{:.1},{y0:.1} l-{s:.1},{s:.1}\" stroke=\"#e83a3a\" stroke-width=\"3\"/>\n",
+                x0 + s
+            ));
+        } else {
+            out.push_str(&format!(
+                "<rect x=\"{x0:.1}\" y=\"{y0:.1}\" width=\"{s:.1}\" height=\"{s:.1}\" fill=\"none\" stroke=\"#3b3b3b\" stroke-dasharray=\"4 3\"/>\n"
+            ));
+        }
+    }
+    out.push_str(&view.polyline(
+        &run.reference,
+        "stroke=\"#1f4fd1\" stroke-width=\"1.5\" stroke-dasharray=\"6 4\"",
+    ));
+    out.push_str(&view.polyline(&run.executed, "stroke=\"#d1421f\" stroke-width=\"2\""));
+    if let Some(first) = run.executed.first() {
+        out.push_str(&view.dot(*first, 5.0, "#2a9d3a"));
+    }
+    for r in &run.replans {
+        let p = run.executed[r.step.min(run.executed.len() - 1)];
+        let colour = match r.result {
+            stl_plan::ReplanResult::Planned { .. } => "#f28c28",
+            stl_plan::ReplanResult::Stopped { .. } => "#111111",
+        };
+        out.push_str(&view.dot(p, 6.0, colour));
+    }
+    out.push_str("</svg>\n");
+    out
+}
+
+/// The picture's frame, title, map cells and regions (the document is left open).
+fn map_picture(maze: &Maze, title: &str, subtitle: Option<&str>) -> String {
     let [w, h] = maze.extent();
-    let scale = (WIDTH - 2.0 * MARGIN) / w.max(h);
+    let view = View::of(maze);
+    let scale = view.scale;
     let (pw, ph) = (w * scale + 2.0 * MARGIN, h * scale + 2.0 * MARGIN + TITLE);
-    let x = |v: f64| MARGIN + v * scale;
-    let y = |v: f64| TITLE + MARGIN + (h - v) * scale;
+    let x = |v: f64| view.x(v);
+    let y = |v: f64| view.y(v);
     let s = maze.cell_size() * scale;
     let mut out = String::new();
     out.push_str(&format!(
@@ -47,14 +181,11 @@ pub fn render_svg(
         pw / 2.0,
         escape(title)
     ));
-    if let (Some(p), Some(e)) = (plan, execution) {
+    if let Some(sub) = subtitle {
         out.push_str(&format!(
-            "<text x=\"{:.1}\" y=\"38\" font-size=\"11\" text-anchor=\"middle\" fill=\"#555\">nominal rho {:.2} | executed ({}) rho {:.2} | {}</text>\n",
+            "<text x=\"{:.1}\" y=\"38\" font-size=\"11\" text-anchor=\"middle\" fill=\"#555\">{}</text>\n",
             pw / 2.0,
-            p.nominal_robustness,
-            e.robot,
-            e.executed_robustness,
-            if e.success { "success" } else { "failure" }
+            escape(sub)
         ));
     }
     out.push_str(&format!(
@@ -92,36 +223,6 @@ pub fn render_svg(
             ));
         }
     }
-    let polyline = |pts: &[[f64; 2]], style: &str| {
-        let coords: Vec<String> = pts
-            .iter()
-            .map(|p| format!("{:.1},{:.1}", x(p[0]), y(p[1])))
-            .collect();
-        format!(
-            "<polyline points=\"{}\" fill=\"none\" {style}/>\n",
-            coords.join(" ")
-        )
-    };
-    if let Some(p) = plan {
-        out.push_str(&polyline(
-            &p.nominal,
-            "stroke=\"#1f4fd1\" stroke-width=\"2\" stroke-dasharray=\"6 4\"",
-        ));
-    }
-    if let Some(e) = execution {
-        out.push_str(&polyline(
-            &e.executed,
-            "stroke=\"#d1421f\" stroke-width=\"2\"",
-        ));
-    }
-    if let Some(first) = plan.and_then(|p| p.nominal.first()) {
-        out.push_str(&format!(
-            "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"5\" fill=\"#2a9d3a\" stroke=\"white\"/>\n",
-            x(first[0]),
-            y(first[1])
-        ));
-    }
-    out.push_str("</svg>\n");
     out
 }
 

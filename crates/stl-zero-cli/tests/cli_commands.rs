@@ -140,7 +140,7 @@ fn the_tight_split_is_its_own_suite() {
     );
     fails_with(
         &stl_zero(&["suite", "--out", s(&dir), "--split", "loose"]),
-        &["--split", "`loose`", "standard or tight"],
+        &["--split", "`loose`", "standard, tight or dynamic"],
     );
 }
 

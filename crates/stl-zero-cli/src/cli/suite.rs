@@ -5,10 +5,10 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use clap::Args;
 use rayon::prelude::*;
-use stl_bench::harness::{BenchRow, markdown_table, run_suite, template_table};
+use stl_bench::harness::{BenchRow, dynamic_table, markdown_table, run_suite, template_table};
 use stl_bench::suite::{SUITE_VERSION, Split, Suite, generate_split};
 use stl_maze::MapPreset;
-use stl_plan::{Pipeline, SelectorKind};
+use stl_plan::{Pipeline, SelectorKind, SimulateOptions};
 
 use super::dataset::dynamics_kind;
 use super::progress::bar;
@@ -26,8 +26,9 @@ pub struct SuiteArgs {
     /// Seed.
     #[arg(long, default_value_t = 2026)]
     seed: u64,
-    /// `standard` (windows from a demonstration at the nominal cruise) or `tight` (at the speed
-    /// bound).
+    /// `standard` (windows from a demonstration at the nominal cruise), `tight` (at the speed
+    /// bound) or `dynamic` (the nominal cruise, with 1 to 3 cells closing on the
+    /// demonstration's path while it drives; M and L only).
     #[arg(long, default_value = "standard")]
     split: String,
 }
@@ -44,7 +45,7 @@ pub fn run_suite_cmd(args: SuiteArgs) -> Result<(), CliError> {
     let split = Split::by_name(&args.split).ok_or_else(|| CliError::BadValue {
         flag: "split",
         value: args.split.clone(),
-        problem: "is not a split: standard or tight".into(),
+        problem: "is not a split: standard, tight or dynamic".into(),
     })?;
     std::fs::create_dir_all(&args.out)?;
     let suites: Vec<Suite> = MapPreset::ALL
@@ -109,9 +110,36 @@ pub struct BenchArgs {
     /// Also write the rows (and every task's result) as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// Tasks with map events (the dynamic split): `replan` (replan when the plan fails its
+    /// check), `no-replan` (the baseline: follow the first plan) or `foresight` (the first
+    /// plan made on the final map: the upper bound).
+    #[arg(long, default_value = "replan")]
+    mode: String,
+}
+
+/// The closed-loop settings called `mode`.
+fn dynamic_mode(mode: &str) -> Result<SimulateOptions, CliError> {
+    let base = SimulateOptions::default();
+    match mode {
+        "replan" => Ok(base),
+        "no-replan" => Ok(SimulateOptions {
+            replan: false,
+            ..base
+        }),
+        "foresight" => Ok(SimulateOptions {
+            foresight: true,
+            ..base
+        }),
+        other => Err(CliError::BadValue {
+            flag: "mode",
+            value: other.to_string(),
+            problem: "is not a mode: replan, no-replan or foresight".into(),
+        }),
+    }
 }
 
 pub fn run_bench(args: BenchArgs) -> Result<(), CliError> {
+    let dynamic = dynamic_mode(&args.mode)?;
     let selectors = match args.selector.as_str() {
         "all" => SelectorKind::ALL.to_vec(),
         other => vec![other.parse::<SelectorKind>()?],
@@ -149,7 +177,14 @@ pub fn run_bench(args: BenchArgs) -> Result<(), CliError> {
         }
     };
     let planner = super::plan::planner_parts(args.pipeline, &args.models)?;
-    let name = args.pipeline.to_string();
+    let dynamic_suite = suites
+        .iter()
+        .any(|s| s.tasks.iter().any(|t| !t.events.is_empty()));
+    let name = if dynamic_suite {
+        format!("{} ({})", args.pipeline, args.mode)
+    } else {
+        args.pipeline.to_string()
+    };
     let mut rows: Vec<BenchRow> = Vec::new();
     let mut all_results = Vec::new();
     for s in &suites {
@@ -162,6 +197,7 @@ pub fn run_bench(args: BenchArgs) -> Result<(), CliError> {
                 &models,
                 args.budget,
                 args.tasks,
+                &dynamic,
                 &tick,
             ) {
                 rows.push(row);
@@ -171,6 +207,9 @@ pub fn run_bench(args: BenchArgs) -> Result<(), CliError> {
     }
     pb.finish_and_clear();
     println!("{}", markdown_table(&rows));
+    if dynamic_suite {
+        println!("{}", dynamic_table(&rows));
+    }
     println!("{}", template_table(&rows));
     if let Some(p) = args.json {
         std::fs::write(

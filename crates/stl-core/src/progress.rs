@@ -1,0 +1,293 @@
+//! Progression: what a formula still asks of a signal once a prefix of it has happened.
+//!
+//! [`progress`] rewrites `phi` through the first `k` samples of a signal into a formula over the
+//! rest, such that for every continuation `rest`, the concatenation `prefix ++ rest` satisfies
+//! `phi` exactly when `rest` satisfies the progressed formula (Boolean semantics, the monitor's
+//! until semantics). Obligations the prefix met become `true`, those it broke `false`, windows
+//! shift by `k`, and obligations in progress carry over: an ongoing `G` keeps its remaining
+//! window, an until whose left side must keep holding keeps it, conditioned on the prefix.
+//!
+//! Atoms are evaluated on the prefix with the given regions, so a map that changed between
+//! prefixes is progressed piece by piece, each piece with the regions it had.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use crate::error::StlError;
+use crate::formula::{Atom, Formula};
+use crate::interval::Interval;
+use crate::monitor::{Monitor, MonitorOptions};
+use crate::regions::Regions;
+use crate::signal::Signal;
+use crate::window::UntilSemantics;
+
+/// Sub-formulas a progression may build before it gives up (a deeply nested formula over a
+/// long prefix can grow without bound).
+pub const MAX_PROGRESSION_NODES: usize = 200_000;
+
+/// The formula that the samples after the first `steps` of `prefix` must satisfy for `prefix`'s
+/// first `steps` samples followed by them to satisfy `formula`. `prefix` needs at least `steps`
+/// samples (later ones are ignored); every region an atom names must exist in `env`.
+///
+/// ```
+/// use stl_core::{MonitorOptions, NoRegions, Signal, parse, progress};
+/// let phi = parse("F[0,10] x > 5 & G[0,10] x < 9").unwrap();
+/// // Three samples, one of them above 5: the eventually is met, the always carries over.
+/// let prefix = Signal::new(vec!["x".into()], vec![vec![1.0, 6.0, 2.0]]).unwrap();
+/// let rest = progress(&phi, &prefix, 3, &NoRegions, &MonitorOptions::default()).unwrap();
+/// assert_eq!(rest.to_string(), "G[0,7] x < 9");
+/// // An eventually the prefix did not meet keeps what is left of its window.
+/// let phi = parse("F[2,10] x > 7").unwrap();
+/// let rest = progress(&phi, &prefix, 3, &NoRegions, &MonitorOptions::default()).unwrap();
+/// assert_eq!(rest.to_string(), "F[0,7] x > 7");
+/// ```
+pub fn progress(
+    formula: &Formula,
+    prefix: &Signal,
+    steps: usize,
+    env: &dyn Regions,
+    options: &MonitorOptions,
+) -> Result<Formula, StlError> {
+    if steps == 0 {
+        return Ok(formula.clone());
+    }
+    if prefix.len() < steps {
+        return Err(StlError::SignalTooShort {
+            needed: steps,
+            horizon: steps.saturating_sub(1),
+            got: prefix.len(),
+        });
+    }
+    let mut p = Progression {
+        k: steps,
+        prefix,
+        env,
+        options,
+        truth: HashMap::new(),
+        nodes: 0,
+    };
+    p.at(formula, 0)
+}
+
+struct Progression<'a> {
+    k: usize,
+    prefix: &'a Signal,
+    env: &'a dyn Regions,
+    options: &'a MonitorOptions,
+    /// Each atom's satisfaction at every prefix sample, keyed by its text.
+    truth: HashMap<String, Vec<bool>>,
+    nodes: usize,
+}
+
+fn and(a: Formula, b: Formula) -> Formula {
+    match (a, b) {
+        (Formula::False, _) | (_, Formula::False) => Formula::False,
+        (Formula::True, x) | (x, Formula::True) => x,
+        (a, b) => Formula::And(Arc::new(a), Arc::new(b)),
+    }
+}
+
+fn or(a: Formula, b: Formula) -> Formula {
+    match (a, b) {
+        (Formula::True, _) | (_, Formula::True) => Formula::True,
+        (Formula::False, x) | (x, Formula::False) => x,
+        (a, b) => Formula::Or(Arc::new(a), Arc::new(b)),
+    }
+}
+
+fn not(a: Formula) -> Formula {
+    match a {
+        Formula::True => Formula::False,
+        Formula::False => Formula::True,
+        a => Formula::Not(Arc::new(a)),
+    }
+}
+
+fn window(a: usize, b: usize) -> Interval {
+    Interval::new(a, b).expect("callers keep a <= b")
+}
+
+impl Progression<'_> {
+    fn count(&mut self, f: Formula) -> Result<Formula, StlError> {
+        self.nodes += 1;
+        if self.nodes > MAX_PROGRESSION_NODES {
+            return Err(StlError::ProgressionTooLarge {
+                limit: MAX_PROGRESSION_NODES,
+            });
+        }
+        Ok(f)
+    }
+
+    fn atom(&mut self, a: &Atom, t: usize) -> Result<bool, StlError> {
+        let f = Formula::Atom(a.clone());
+        let key = f.to_string();
+        if !self.truth.contains_key(&key) {
+            let trace = Monitor::new(&f, self.env, self.options.clone())?
+                .satisfaction_trace(self.prefix)?;
+            self.truth.insert(key.clone(), trace);
+        }
+        Ok(self.truth[&key][t])
+    }
+
+    /// `f` at absolute step `t` (< k), as a formula over the rest (its step 0 is step k).
+    fn at(&mut self, f: &Formula, t: usize) -> Result<Formula, StlError> {
+        let k = self.k;
+        let out = match f {
+            Formula::True => Formula::True,
+            Formula::False => Formula::False,
+            Formula::Atom(a) => {
+                if self.atom(a, t)? {
+                    Formula::True
+                } else {
+                    Formula::False
+                }
+            }
+            Formula::Not(g) => not(self.at(g, t)?),
+            Formula::And(l, r) => {
+                let l = self.at(l, t)?;
+                if l == Formula::False {
+                    return Ok(l);
+                }
+                and(l, self.at(r, t)?)
+            }
+            Formula::Or(l, r) => {
+                let l = self.at(l, t)?;
+                if l == Formula::True {
+                    return Ok(l);
+                }
+                or(l, self.at(r, t)?)
+            }
+            Formula::Implies(l, r) => {
+                let l = not(self.at(l, t)?);
+                if l == Formula::True {
+                    return Ok(l);
+                }
+                or(l, self.at(r, t)?)
+            }
+            Formula::Eventually(i, g) => {
+                let (lo, hi) = (t + i.start(), t + i.end());
+                let mut acc = Formula::False;
+                for s in lo..=hi.min(k - 1) {
+                    acc = or(acc, self.at(g, s)?);
+                    if acc == Formula::True {
+                        return Ok(acc);
+                    }
+                }
+                if hi >= k {
+                    let rest = Formula::Eventually(window(lo.max(k) - k, hi - k), g.clone());
+                    acc = or(acc, rest);
+                }
+                acc
+            }
+            Formula::Always(i, g) => {
+                let (lo, hi) = (t + i.start(), t + i.end());
+                let mut acc = Formula::True;
+                for s in lo..=hi.min(k - 1) {
+                    acc = and(acc, self.at(g, s)?);
+                    if acc == Formula::False {
+                        return Ok(acc);
+                    }
+                }
+                if hi >= k {
+                    let rest = Formula::Always(window(lo.max(k) - k, hi - k), g.clone());
+                    acc = and(acc, rest);
+                }
+                acc
+            }
+            Formula::Until(i, l, r) => self.until(t, *i, l, r)?,
+            Formula::Release(i, l, r) => self.release(t, *i, l, r)?,
+        };
+        self.count(out)
+    }
+
+    /// Where the left operand must hold before a witness at `t'`: from `t + a` (the paper's)
+    /// or from `t` (rtamt's), up to `t'` included (paper) or excluded (rtamt).
+    fn lhs_from(&self, t: usize, lo: usize) -> usize {
+        match self.options.until {
+            UntilSemantics::Paper => lo,
+            UntilSemantics::Rtamt => t,
+        }
+    }
+
+    /// `l U[a,b] r` at `t`: a witness `t'` in the prefix (with `l` on its stretch), or `l` on
+    /// the rest of the prefix and the until, shifted, on the rest.
+    fn until(
+        &mut self,
+        t: usize,
+        i: Interval,
+        l: &Arc<Formula>,
+        r: &Arc<Formula>,
+    ) -> Result<Formula, StlError> {
+        let k = self.k;
+        let paper = self.options.until == UntilSemantics::Paper;
+        let (lo, hi) = (t + i.start(), t + i.end());
+        let from = self.lhs_from(t, lo);
+        // `held`: `l` on every step of [from, s) (rtamt) or [from, s] (paper) seen so far.
+        let mut held = Formula::True;
+        for s in from..lo.min(k) {
+            // rtamt: `l` must hold on [t, t + a) before any witness.
+            held = and(held, self.at(l, s)?);
+        }
+        let mut acc = Formula::False;
+        for s in lo..=hi.min(k - 1) {
+            if paper {
+                held = and(held, self.at(l, s)?);
+            }
+            if held == Formula::False {
+                return Ok(acc);
+            }
+            acc = or(acc, and(held.clone(), self.at(r, s)?));
+            if acc == Formula::True {
+                return Ok(acc);
+            }
+            if !paper {
+                held = and(held, self.at(l, s)?);
+            }
+        }
+        if hi >= k && held != Formula::False {
+            let rest = Formula::Until(window(lo.max(k) - k, hi - k), l.clone(), r.clone());
+            acc = or(acc, and(held, rest));
+        }
+        Ok(acc)
+    }
+
+    /// `l R[a,b] r` at `t`, the dual: every `t'` has `r` or an earlier `l` on its stretch.
+    fn release(
+        &mut self,
+        t: usize,
+        i: Interval,
+        l: &Arc<Formula>,
+        r: &Arc<Formula>,
+    ) -> Result<Formula, StlError> {
+        let k = self.k;
+        let paper = self.options.until == UntilSemantics::Paper;
+        let (lo, hi) = (t + i.start(), t + i.end());
+        let from = self.lhs_from(t, lo);
+        // `released`: `l` on some step of [from, s) (rtamt) or [from, s] (paper) seen so far.
+        let mut released = Formula::False;
+        for s in from..lo.min(k) {
+            released = or(released, self.at(l, s)?);
+        }
+        let mut acc = Formula::True;
+        for s in lo..=hi.min(k - 1) {
+            if paper {
+                released = or(released, self.at(l, s)?);
+            }
+            if released == Formula::True {
+                return Ok(acc);
+            }
+            acc = and(acc, or(released.clone(), self.at(r, s)?));
+            if acc == Formula::False {
+                return Ok(acc);
+            }
+            if !paper {
+                released = or(released, self.at(l, s)?);
+            }
+        }
+        if hi >= k && released != Formula::True {
+            let rest = Formula::Release(window(lo.max(k) - k, hi - k), l.clone(), r.clone());
+            acc = and(acc, or(released, rest));
+        }
+        Ok(acc)
+    }
+}

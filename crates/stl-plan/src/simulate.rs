@@ -1,0 +1,654 @@
+//! Closed-loop execution on a map that changes while the robot drives: at each map event the
+//! rest of the nominal trajectory is checked against the new map (collision, and whether the
+//! formula can still be met along it) and, when the check fails, the planner plans again from
+//! the robot's executed position and step for what the formula still asks
+//! ([`stl_core::progress`] through the executed prefix, each stretch with the map it had).
+//!
+//! Success is judged on the whole executed trajectory against the original formula, every
+//! step with the map as it was at that step.
+
+use std::time::Instant;
+
+use serde::{Serialize, Serializer};
+use stl_core::{Formula, Monitor, MonitorOptions, Signal, StlError, progress};
+use stl_dynamics::DynamicsError;
+use stl_maze::{MapChange, MapEvent, MapEvents, Maze, MazeError};
+use thiserror::Error;
+
+use crate::error::PlanError;
+use crate::execute::Robot;
+use crate::planner::Planner;
+use crate::signal::{needs_clearance, trajectory_signal_on};
+
+/// Settings of a simulation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct SimulateOptions {
+    /// Replans allowed in one run; later events are applied without replanning.
+    pub max_replans: usize,
+    /// Replan at every event whose check fails (`false`: the no-replanning baseline, which
+    /// follows the first plan whatever happens).
+    pub replan: bool,
+    /// Make the first plan on the map as it will be after the last event (the planner is told
+    /// the future: the upper bound a replanning robot is compared with). Implies no replanning.
+    pub foresight: bool,
+}
+
+impl Default for SimulateOptions {
+    fn default() -> Self {
+        SimulateOptions {
+            max_replans: 16,
+            replan: true,
+            foresight: false,
+        }
+    }
+}
+
+/// Why the rest of the nominal trajectory failed its check after an event.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ReplanReason {
+    /// It crosses a blocked cell at this step.
+    Collision {
+        /// The step.
+        step: usize,
+    },
+    /// Followed to its end it no longer meets the formula (a moved target, a closed branch).
+    FormulaAtRisk,
+}
+
+/// Why the robot stopped and held its position.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum StopReason {
+    /// The executed prefix already breaks the formula: nothing the robot does can meet it.
+    Unsatisfiable,
+    /// No plan exists for what the formula still asks, on the map as it is now.
+    NoPlan {
+        /// The planner's error.
+        #[serde(serialize_with = "as_text")]
+        error: PlanError,
+    },
+}
+
+fn as_text<S: Serializer, T: std::fmt::Display>(v: &T, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(&v.to_string())
+}
+
+/// What a replanning attempt did.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ReplanResult {
+    /// A new plan from the current step: the branch it follows.
+    Planned {
+        /// The branch (of the progressed formula).
+        branch: String,
+    },
+    /// No plan: the robot holds its position from this step.
+    Stopped {
+        /// Why.
+        reason: StopReason,
+    },
+}
+
+/// One replanning attempt.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Replan {
+    /// The step it planned from.
+    pub step: usize,
+    /// The event (its number in step order) that triggered it.
+    pub event: usize,
+    /// Why the old plan failed its check.
+    pub reason: ReplanReason,
+    /// What the formula still asked, from this step on.
+    #[serde(serialize_with = "as_text")]
+    pub remaining: Formula,
+    /// What came of it.
+    pub result: ReplanResult,
+    /// Wall-clock microseconds of the progression and the planning.
+    pub micros: f64,
+}
+
+/// An event as the run met it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct AppliedEvent {
+    /// Its step.
+    pub step: usize,
+    /// The change (flattened in JSON, as in the events file).
+    #[serde(flatten)]
+    pub change: MapChange,
+    /// Whether the rest of the plan passed its check afterwards (no replan needed).
+    pub plan_still_good: bool,
+    /// Whether a cell it blocked lay within the robot's stopping distance at that step (one
+    /// step of reaction plus braking at the nominal 0.5 m/step^2 from its speed then): entering
+    /// it may have been unavoidable.
+    pub within_stopping_distance: bool,
+}
+
+/// The verdict of a run.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum SimulationOutcome {
+    /// Collision-free, and the formula holds on the executed trajectory.
+    Met,
+    /// The robot stopped safely at `step` and the formula does not hold.
+    Stopped {
+        /// The step it stopped at.
+        step: usize,
+        /// Why.
+        reason: StopReason,
+    },
+    /// The formula does not hold, or the robot collided, with no stop to explain it.
+    Violated,
+}
+
+/// A closed-loop run.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Simulation {
+    /// The executed positions, one per step.
+    pub executed: Vec<[f64; 2]>,
+    /// The reference the robot followed in the end (the first plan, spliced at each replan).
+    pub reference: Vec<[f64; 2]>,
+    /// The events, in step order.
+    pub events: Vec<AppliedEvent>,
+    /// The replanning attempts.
+    pub replans: Vec<Replan>,
+    /// Steps at which the robot stood in a cell that a map event had blocked by then (the
+    /// reaction to events; running into the initial map's walls is a `collision`).
+    pub blocked_steps: Vec<usize>,
+    /// Those of `blocked_steps` in a cell whose event came when the robot could still have
+    /// stopped short of it: the steps a better reaction would have avoided.
+    pub avoidable_blocked_steps: Vec<usize>,
+    /// The first step whose motion crossed an obstacle of the map in force then.
+    pub collision: Option<usize>,
+    /// Whether the original formula holds on the executed trajectory (each step with its map).
+    pub satisfied: bool,
+    /// The verdict.
+    pub outcome: SimulationOutcome,
+    /// The map after the last event.
+    pub final_map: Maze,
+}
+
+/// Why a simulation could not run.
+#[derive(Debug, Error)]
+pub enum SimulateError {
+    /// No first plan on the initial map.
+    #[error("no first plan: {0}")]
+    Plan(#[from] PlanError),
+    /// An event that cannot apply to the map as it is by its step.
+    #[error(transparent)]
+    Event(#[from] MazeError),
+    /// An event given to [`Executor::apply`] before the previous one's step.
+    #[error("map event {index} (step {step}) comes after an event of step {previous}")]
+    OutOfOrder {
+        /// Its number.
+        index: usize,
+        /// Its step.
+        step: usize,
+        /// The previous event's step.
+        previous: usize,
+    },
+    /// An event that blocks the cell the robot stands in at its step.
+    #[error("map event {index} (step {step}) blocks the robot's own cell {cell}")]
+    EventOnRobot {
+        /// The event's number in step order.
+        index: usize,
+        /// Its step.
+        step: usize,
+        /// The cell.
+        cell: stl_maze::Cell,
+    },
+    /// The robot could not follow the reference.
+    #[error("execution failed: {0}")]
+    Dynamics(#[from] DynamicsError),
+    /// The formula could not be evaluated or progressed.
+    #[error(transparent)]
+    Stl(#[from] StlError),
+}
+
+/// The braking the stopping distance assumes, metres per step squared: the nominal profile's
+/// (`SpeedProfile::default().accel`), a planner's figure, not the vehicle's.
+const NOMINAL_BRAKING: f64 = 0.5;
+
+/// The maps of a run: piece `i` holds from `pieces[i].0` until the next piece's step.
+struct Timeline {
+    pieces: Vec<(usize, Maze)>,
+}
+
+impl Timeline {
+    fn now(&self) -> &Maze {
+        &self.pieces.last().expect("the initial map").1
+    }
+
+    /// The map in force at `step`.
+    fn at(&self, step: usize) -> &Maze {
+        let k = self.pieces.partition_point(|(s, _)| *s <= step);
+        &self.pieces[k.saturating_sub(1)].1
+    }
+}
+
+/// The columns of `s` from sample `from` on.
+fn tail(s: &Signal, from: usize) -> Result<Signal, StlError> {
+    let names = s.names().to_vec();
+    let cols = names
+        .iter()
+        .map(|n| s.require(n).map(|c| c[from..].to_vec()))
+        .collect::<Result<Vec<_>, _>>()?;
+    Signal::new(names, cols)
+}
+
+/// `points` held at their last point until there are at least `n`.
+fn padded(mut points: Vec<[f64; 2]>, n: usize) -> Vec<[f64; 2]> {
+    if let Some(&last) = points.last() {
+        let extra = n.saturating_sub(points.len());
+        points.extend(std::iter::repeat_n(last, extra));
+    }
+    points
+}
+
+/// What `formula` still asks from step `k` of `points` on, progressed through each stretch
+/// before `k` with the map it had.
+fn remaining(
+    options: &MonitorOptions,
+    formula: &Formula,
+    points: &[[f64; 2]],
+    timeline: &Timeline,
+    k: usize,
+) -> Result<Formula, StlError> {
+    let clearance = needs_clearance(formula);
+    let mut f = formula.clone();
+    let pieces = &timeline.pieces;
+    for (i, (from, maze)) in pieces.iter().enumerate() {
+        if *from >= k {
+            break;
+        }
+        let to = pieces.get(i + 1).map_or(k, |(s, _)| (*s).min(k));
+        let signal = tail(&trajectory_signal_on(maze, points, clearance)?, *from)?;
+        f = progress(&f, &signal, to - from, maze, options)?;
+        if matches!(f, Formula::True | Formula::False) {
+            break;
+        }
+    }
+    Ok(f)
+}
+
+/// Whether `rest` (a formula over the steps from `k` on) holds on `points` from `k`, with the
+/// map `maze`.
+fn holds_from(
+    options: &MonitorOptions,
+    rest: &Formula,
+    points: &[[f64; 2]],
+    maze: &Maze,
+    k: usize,
+) -> Result<bool, StlError> {
+    match rest {
+        Formula::True => return Ok(true),
+        Formula::False => return Ok(false),
+        _ => {}
+    }
+    let points = padded(points.to_vec(), k + rest.horizon() + 1);
+    let signal = tail(
+        &trajectory_signal_on(maze, &points, needs_clearance(rest))?,
+        k,
+    )?;
+    Monitor::new(rest, maze, options.clone())?.satisfied(&signal)
+}
+
+/// Whether `formula` holds on `points` when the map changes: `maps` are `(step, map)` pairs
+/// in step order, the first at step 0, each in force from its step until the next one's; every
+/// step's atoms see the map in force then (Boolean semantics with `options`).
+///
+/// ```
+/// use stl_maze::{Cell, CellRect, MapChange, Maze};
+/// use stl_plan::satisfied_on_changing_map;
+/// let before = Maze::from_text("A..", 12.0).unwrap();
+/// let mut after = before.clone();
+/// after.apply(&MapChange::MoveRegion { region: "A".into(), to: CellRect::single(Cell::new(0, 2)) }).unwrap();
+/// // Standing in the third cell: inside A only once A has moved there.
+/// let points = vec![[30.0, 6.0]; 4];
+/// let f = stl_core::parse("F[0,3] in(A)").unwrap();
+/// let opts = stl_core::MonitorOptions::default();
+/// assert!(satisfied_on_changing_map(&f, &points, &[(0, before.clone()), (2, after)], &opts).unwrap());
+/// assert!(!satisfied_on_changing_map(&f, &points, &[(0, before)], &opts).unwrap());
+/// ```
+pub fn satisfied_on_changing_map(
+    formula: &Formula,
+    points: &[[f64; 2]],
+    maps: &[(usize, Maze)],
+    options: &MonitorOptions,
+) -> Result<bool, StlError> {
+    if maps.first().is_none_or(|(s, _)| *s != 0) || points.is_empty() {
+        return Err(StlError::MalformedSignal(
+            "a changing map needs its map at step 0 and at least one point".into(),
+        ));
+    }
+    let timeline = Timeline {
+        pieces: maps.to_vec(),
+    };
+    let last = timeline.pieces.last().map_or(0, |(s, _)| *s);
+    let points = padded(points.to_vec(), last + 1);
+    let rest = remaining(options, formula, &points, &timeline, last)?;
+    holds_from(options, &rest, &points, timeline.now(), last)
+}
+
+/// Plans for `formula` on `maze` from `start`, then executes the plan with `robot` while the
+/// `events` change the map, replanning as [`SimulateOptions`] allow: [`Executor`] fed with every
+/// event in step order (checked up front against the map, so a bad event fails before the run).
+///
+/// ```
+/// use stl_maze::{Cell, MapChange, MapEvent, MapEvents, Maze};
+/// use stl_plan::{Planner, SimulateOptions, SimulationOutcome, simulate};
+/// use stl_dynamics::{DynamicsKind, Vehicle};
+/// // Two ways to B; the short one (row 1) closes at step 4.
+/// let maze = Maze::from_text("#######\n#....B#\n#.###.#\n#.....#\n#######", 12.0).unwrap();
+/// let events = MapEvents::new(vec![MapEvent {
+///     step: 4,
+///     change: MapChange::Block { cells: vec![Cell::new(1, 3)] },
+/// }]);
+/// let start = maze.centre_of(Cell::new(1, 1));
+/// let formula = stl_core::parse("F[0,80] in(B)").unwrap();
+/// let robot = Vehicle::new(DynamicsKind::DoubleIntegrator);
+/// let run = simulate(&Planner::plain(), &maze, start, &formula, &events, &robot,
+///     &SimulateOptions::default()).unwrap();
+/// assert_eq!(run.outcome, SimulationOutcome::Met);
+/// assert_eq!(run.replans.len(), 1);
+/// assert!(run.blocked_steps.is_empty());
+/// ```
+pub fn simulate(
+    planner: &Planner,
+    maze: &Maze,
+    start: [f64; 2],
+    formula: &Formula,
+    events: &MapEvents,
+    robot: &dyn Robot,
+    options: &SimulateOptions,
+) -> Result<Simulation, SimulateError> {
+    let last = events.validate(maze)?;
+    let mut run = if options.foresight {
+        let first = planner.plan(&last, start, formula)?;
+        let options = SimulateOptions {
+            replan: false,
+            ..*options
+        };
+        Executor::following(first.nominal, planner, maze, formula, robot, options)?
+    } else {
+        Executor::new(planner, maze, start, formula, robot, *options)?
+    };
+    for event in events.events() {
+        run.apply(event)?;
+    }
+    run.finish()
+}
+
+/// A closed-loop run fed one map event at a time, from any event source (a simulator, a
+/// perception stack): [`Executor::apply`] each event as it becomes known, in step order, then
+/// [`Executor::finish`] for the verdict.
+pub struct Executor<'a> {
+    planner: &'a Planner,
+    formula: &'a Formula,
+    robot: &'a dyn Robot,
+    options: SimulateOptions,
+    horizon: usize,
+    reference: Vec<[f64; 2]>,
+    executed: Vec<[f64; 2]>,
+    timeline: Timeline,
+    events: Vec<AppliedEvent>,
+    replans: Vec<Replan>,
+    stop: Option<(usize, StopReason)>,
+}
+
+impl<'a> Executor<'a> {
+    /// Plans on the initial map and starts following the plan.
+    pub fn new(
+        planner: &'a Planner,
+        maze: &Maze,
+        start: [f64; 2],
+        formula: &'a Formula,
+        robot: &'a dyn Robot,
+        options: SimulateOptions,
+    ) -> Result<Self, SimulateError> {
+        let first = planner.plan(maze, start, formula)?;
+        Self::following(first.nominal, planner, maze, formula, robot, options)
+    }
+
+    /// Starts following `nominal` on `maze` (a plan made elsewhere).
+    fn following(
+        nominal: Vec<[f64; 2]>,
+        planner: &'a Planner,
+        maze: &Maze,
+        formula: &'a Formula,
+        robot: &'a dyn Robot,
+        options: SimulateOptions,
+    ) -> Result<Self, SimulateError> {
+        let horizon = formula.horizon() + 1;
+        let reference = padded(nominal, horizon);
+        let executed = robot.follow(&reference)?;
+        Ok(Executor {
+            planner,
+            formula,
+            robot,
+            options,
+            horizon,
+            reference,
+            executed,
+            timeline: Timeline {
+                pieces: vec![(0, maze.clone())],
+            },
+            events: Vec::new(),
+            replans: Vec::new(),
+            stop: None,
+        })
+    }
+
+    /// The map as it is now.
+    pub fn map(&self) -> &Maze {
+        self.timeline.now()
+    }
+
+    /// The positions the robot executes if nothing else changes.
+    pub fn executed(&self) -> &[[f64; 2]] {
+        &self.executed
+    }
+
+    /// Applies `event` at its step: updates the map, checks the rest of the plan, and replans
+    /// when the check fails. Events must come in step order; one the map cannot take, one
+    /// before the previous event's step, or one that blocks the robot's own cell is an error
+    /// (and the run is as before).
+    pub fn apply(&mut self, event: &MapEvent) -> Result<&AppliedEvent, SimulateError> {
+        let k = event.step;
+        let index = self.events.len();
+        if let Some(prev) = self.events.last()
+            && prev.step > k
+        {
+            return Err(SimulateError::OutOfOrder {
+                index,
+                step: k,
+                previous: prev.step,
+            });
+        }
+        if k >= self.reference.len() {
+            self.reference = padded(std::mem::take(&mut self.reference), k + 1);
+            self.executed = self.robot.follow(&self.reference)?;
+        }
+        let here = self.executed[k.min(self.executed.len() - 1)];
+        let now = self.timeline.now();
+        if let Some(cell) = now.cell_of(here)
+            && event.change.blocked_cells().contains(&cell)
+        {
+            return Err(SimulateError::EventOnRobot {
+                index,
+                step: k,
+                cell,
+            });
+        }
+        let mut m = now.clone();
+        m.apply(&event.change).map_err(|source| MazeError::Event {
+            index,
+            step: k,
+            source: Box::new(source),
+        })?;
+        match self.timeline.pieces.last_mut() {
+            Some((s, last)) if *s == k => *last = m,
+            _ => self.timeline.pieces.push((k, m)),
+        }
+        let reason = self.check(k)?;
+        let within_stopping_distance = {
+            let prev = self.executed[k.saturating_sub(1)];
+            let speed = (here[0] - prev[0]).hypot(here[1] - prev[1]);
+            let reach = speed + speed * speed / (2.0 * NOMINAL_BRAKING);
+            let now = self.timeline.now();
+            event.change.blocked_cells().iter().any(|c| {
+                let shape = now.rect_shape(&stl_maze::CellRect::single(*c));
+                -shape.signed_distance(here) <= reach
+            })
+        };
+        self.events.push(AppliedEvent {
+            step: k,
+            change: event.change.clone(),
+            plan_still_good: reason.is_none(),
+            within_stopping_distance,
+        });
+        if let Some(reason) = reason
+            && self.options.replan
+            && self.replans.len() < self.options.max_replans
+        {
+            self.replan(k, index, here, reason)?;
+        }
+        Ok(self.events.last().expect("just pushed"))
+    }
+
+    /// Why the rest of the nominal from step `k` fails on the map as it is now (collision,
+    /// then the formula along the executed prefix and the nominal rest), if it does.
+    fn check(&self, k: usize) -> Result<Option<ReplanReason>, SimulateError> {
+        let now = self.timeline.now();
+        let mut ahead = self.executed[..k].to_vec();
+        ahead.extend_from_slice(&self.reference[k..]);
+        if let Some(s) = now.first_collision(&ahead[k..]) {
+            return Ok(Some(ReplanReason::Collision { step: s + k }));
+        }
+        let rest = remaining(
+            &self.planner.config().monitor,
+            self.formula,
+            &self.executed,
+            &self.timeline,
+            k,
+        )?;
+        Ok(
+            (!holds_from(&self.planner.config().monitor, &rest, &ahead, now, k)?)
+                .then_some(ReplanReason::FormulaAtRisk),
+        )
+    }
+
+    fn replan(
+        &mut self,
+        k: usize,
+        index: usize,
+        here: [f64; 2],
+        reason: ReplanReason,
+    ) -> Result<(), SimulateError> {
+        let t = Instant::now();
+        let rest = remaining(
+            &self.planner.config().monitor,
+            self.formula,
+            &self.executed,
+            &self.timeline,
+            k,
+        )?;
+        let now = self.timeline.now();
+        let planned = match &rest {
+            Formula::False => Err(StopReason::Unsatisfiable),
+            _ => self
+                .planner
+                .plan(now, here, &rest)
+                .map_err(|error| StopReason::NoPlan { error }),
+        };
+        let micros = t.elapsed().as_secs_f64() * 1e6;
+        self.reference.truncate(k);
+        let result = match planned {
+            Ok(plan) => {
+                self.reference.extend_from_slice(&plan.nominal);
+                self.stop = None;
+                ReplanResult::Planned {
+                    branch: plan.branch.to_string(),
+                }
+            }
+            Err(reason) => {
+                // Stop safely: hold the current position (the tracker brakes to it).
+                self.reference.push(here);
+                self.stop = Some((k, reason.clone()));
+                ReplanResult::Stopped { reason }
+            }
+        };
+        self.reference = padded(std::mem::take(&mut self.reference), self.horizon.max(k + 1));
+        self.executed = self.robot.follow(&self.reference)?;
+        self.replans.push(Replan {
+            step: k,
+            event: index,
+            reason,
+            remaining: rest,
+            result,
+            micros,
+        });
+        Ok(())
+    }
+
+    /// The verdict on what the robot did, every step with the map in force then.
+    pub fn finish(mut self) -> Result<Simulation, SimulateError> {
+        let (executed, timeline) = (&self.executed, &self.timeline);
+        let n = executed.len();
+        let initial = &timeline.pieces[0].1;
+        let blocked_steps: Vec<usize> = (0..n)
+            .filter(|&t| {
+                initial.is_free_point(executed[t]) && !timeline.at(t).is_free_point(executed[t])
+            })
+            .collect();
+        let collision = (1..n)
+            .find(|&t| !timeline.at(t).segment_free(executed[t - 1], executed[t]))
+            .map(|t| t - 1);
+        // A blocked step is avoidable unless the event that closed its cell came within the
+        // robot's stopping distance.
+        let avoidable_blocked_steps: Vec<usize> = blocked_steps
+            .iter()
+            .copied()
+            .filter(|&t| {
+                let cell = initial.cell_of(executed[t]);
+                !self.events.iter().rev().any(|e| {
+                    e.step <= t
+                        && e.within_stopping_distance
+                        && cell.is_some_and(|c| e.change.blocked_cells().contains(&c))
+                })
+            })
+            .collect();
+        let last = timeline.pieces.last().map_or(0, |(s, _)| *s);
+        let rest = remaining(
+            &self.planner.config().monitor,
+            self.formula,
+            executed,
+            timeline,
+            last,
+        )?;
+        let satisfied = holds_from(
+            &self.planner.config().monitor,
+            &rest,
+            executed,
+            timeline.now(),
+            last,
+        )?;
+        let outcome = match (satisfied && collision.is_none(), self.stop.take()) {
+            (true, _) => SimulationOutcome::Met,
+            (false, Some((step, reason))) => SimulationOutcome::Stopped { step, reason },
+            (false, None) => SimulationOutcome::Violated,
+        };
+        Ok(Simulation {
+            executed: self.executed,
+            reference: self.reference,
+            events: self.events,
+            replans: self.replans,
+            blocked_steps,
+            avoidable_blocked_steps,
+            collision,
+            satisfied,
+            outcome,
+            final_map: self.timeline.pieces.pop().expect("the initial map").1,
+        })
+    }
+}

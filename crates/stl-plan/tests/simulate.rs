@@ -1,0 +1,279 @@
+//! Closed-loop execution on maps that change: replanning with the formula's remaining
+//! obligations, the no-replanning baseline, safe stops, and the errors bad events get.
+
+use stl_core::parse;
+use stl_dynamics::{DynamicsKind, Vehicle};
+use stl_maze::{Cell, CellRect, MapChange, MapEvent, MapEvents, Maze, MazeError};
+use stl_plan::{
+    Planner, ReplanReason, ReplanResult, SimulateError, SimulateOptions, SimulationOutcome,
+    StopReason, simulate,
+};
+
+/// Two targets: A at the end of the top corridor, B at the end of the bottom one; the only way
+/// between the corridors is the left column.
+const FORK: &str = "\
+##########
+#......A.#
+#.########
+#......B.#
+##########";
+
+/// A loop around two blocks: every cell of rows 1 and 3 and columns 1, 5 and 9 is free.
+const LOOP: &str = "\
+###########
+#....A....#
+#.###.###.#
+#........B#
+###########";
+
+fn at(m: &Maze, row: usize, col: usize) -> [f64; 2] {
+    m.centre_of(Cell::new(row, col))
+}
+
+fn events(list: Vec<(usize, MapChange)>) -> MapEvents {
+    MapEvents::new(
+        list.into_iter()
+            .map(|(step, change)| MapEvent { step, change })
+            .collect(),
+    )
+}
+
+fn block(cells: &[(usize, usize)]) -> MapChange {
+    MapChange::Block {
+        cells: cells.iter().map(|&(r, c)| Cell::new(r, c)).collect(),
+    }
+}
+
+fn di() -> Vehicle {
+    Vehicle::new(DynamicsKind::DoubleIntegrator)
+}
+
+#[test]
+fn a_closed_corridor_switches_the_branch() {
+    let m = Maze::from_text(FORK, 12.0).unwrap();
+    let f = parse("F[0,90] in(A) | F[0,90] in(B)").unwrap();
+    let ev = events(vec![(8, block(&[(1, 5)]))]);
+    for robot in [di(), Vehicle::new(DynamicsKind::Unicycle)] {
+        let run = simulate(
+            &Planner::plain(),
+            &m,
+            at(&m, 1, 1),
+            &f,
+            &ev,
+            &robot,
+            &SimulateOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(run.outcome, SimulationOutcome::Met, "{:?}", run.replans);
+        assert!(run.blocked_steps.is_empty() && run.collision.is_none());
+        assert_eq!(run.replans.len(), 1);
+        let r = &run.replans[0];
+        assert_eq!((r.step, r.event), (8, 0));
+        assert!(matches!(r.reason, ReplanReason::Collision { .. }), "{r:?}");
+        // The first plan went for A; the replan takes the other disjunct, with the window
+        // shifted by the 8 steps already spent.
+        assert_eq!(r.remaining.to_string(), "F[0,82] in(A) | F[0,82] in(B)");
+        assert_eq!(
+            r.result,
+            ReplanResult::Planned {
+                branch: "F[0,82] in(B)".into()
+            }
+        );
+        assert!(!run.events[0].plan_still_good);
+    }
+}
+
+#[test]
+fn without_replanning_the_same_run_drives_into_the_closed_cell() {
+    let m = Maze::from_text(FORK, 12.0).unwrap();
+    let f = parse("F[0,90] in(A) | F[0,90] in(B)").unwrap();
+    let ev = events(vec![(8, block(&[(1, 5)]))]);
+    let baseline = SimulateOptions {
+        replan: false,
+        ..SimulateOptions::default()
+    };
+    let run = simulate(
+        &Planner::plain(),
+        &m,
+        at(&m, 1, 1),
+        &f,
+        &ev,
+        &di(),
+        &baseline,
+    )
+    .unwrap();
+    assert_eq!(run.outcome, SimulationOutcome::Violated);
+    assert!(run.replans.is_empty());
+    assert!(run.collision.is_some() && !run.blocked_steps.is_empty());
+    assert!(
+        run.blocked_steps.iter().all(|&t| t >= 8),
+        "{:?}",
+        run.blocked_steps
+    );
+}
+
+#[test]
+fn a_moved_target_is_followed_and_met_obligations_are_discharged() {
+    let m = Maze::from_text(LOOP, 12.0).unwrap();
+    let f = parse("F[0,60] in(A) & F[0,160] in(B)").unwrap();
+    let first = Planner::plain().plan(&m, at(&m, 3, 1), &f).unwrap();
+    let visited_a = first.schedule.visits[0].depart;
+    // B moves to the far left of the top row once A has been visited.
+    let k = visited_a + 4;
+    let ev = events(vec![(
+        k,
+        MapChange::MoveRegion {
+            region: "B".into(),
+            to: CellRect::single(Cell::new(1, 1)),
+        },
+    )]);
+    let run = simulate(
+        &Planner::plain(),
+        &m,
+        at(&m, 3, 1),
+        &f,
+        &ev,
+        &di(),
+        &SimulateOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(run.outcome, SimulationOutcome::Met);
+    let r = &run.replans[0];
+    assert_eq!(r.reason, ReplanReason::FormulaAtRisk);
+    // A is met by the prefix: only B is left, with what is left of its window.
+    assert_eq!(r.remaining.to_string(), format!("F[0,{}] in(B)", 160 - k));
+    // The robot ends in B's new cell.
+    let end = *run.executed.last().unwrap();
+    assert_eq!(m.cell_of(end), Some(Cell::new(1, 1)));
+    assert_eq!(
+        run.final_map.region("B").unwrap().rect.min(),
+        Cell::new(1, 1)
+    );
+}
+
+#[test]
+fn a_plan_that_stays_good_is_kept() {
+    let m = Maze::from_text(LOOP, 12.0).unwrap();
+    let f = parse("F[0,80] in(B)").unwrap();
+    // A cell far from the route closes: no replan.
+    let ev = events(vec![(5, block(&[(1, 2)]))]);
+    let run = simulate(
+        &Planner::plain(),
+        &m,
+        at(&m, 3, 1),
+        &f,
+        &ev,
+        &di(),
+        &SimulateOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(run.outcome, SimulationOutcome::Met);
+    assert!(run.replans.is_empty() && run.events[0].plan_still_good);
+}
+
+#[test]
+fn when_no_plan_is_left_the_robot_stops_and_says_why() {
+    let m = Maze::from_text(LOOP, 12.0).unwrap();
+    let f = parse("F[0,80] in(B)").unwrap();
+    // Both ways into B's corner close.
+    let ev = events(vec![(6, block(&[(3, 8), (2, 9)]))]);
+    let run = simulate(
+        &Planner::plain(),
+        &m,
+        at(&m, 3, 1),
+        &f,
+        &ev,
+        &di(),
+        &SimulateOptions::default(),
+    )
+    .unwrap();
+    let SimulationOutcome::Stopped { step, reason } = &run.outcome else {
+        panic!("{:?}", run.outcome);
+    };
+    assert_eq!(*step, 6);
+    assert!(matches!(reason, StopReason::NoPlan { .. }), "{reason:?}");
+    assert!(run.blocked_steps.is_empty() && run.collision.is_none());
+    // It holds near where it stood when the event came (braking from the cruise).
+    let here = run.executed[6];
+    let last = *run.executed.last().unwrap();
+    assert!(
+        (last[0] - here[0]).hypot(last[1] - here[1]) < 12.0,
+        "{here:?} -> {last:?}"
+    );
+}
+
+#[test]
+fn bad_events_are_typed_errors() {
+    let m = Maze::from_text(LOOP, 12.0).unwrap();
+    let f = parse("F[0,80] in(B)").unwrap();
+    let run = |ev: MapEvents| {
+        simulate(
+            &Planner::plain(),
+            &m,
+            at(&m, 3, 1),
+            &f,
+            &ev,
+            &di(),
+            &SimulateOptions::default(),
+        )
+    };
+    // The robot's own cell at step 0.
+    match run(events(vec![(0, block(&[(3, 1)]))])) {
+        Err(SimulateError::EventOnRobot {
+            index: 0,
+            step: 0,
+            cell,
+        }) => {
+            assert_eq!(cell, Cell::new(3, 1));
+        }
+        other => panic!("{other:?}"),
+    }
+    // An unknown region, and a cell outside the map.
+    let e = run(events(vec![(
+        3,
+        MapChange::RemoveRegion { region: "Q".into() },
+    )]))
+    .unwrap_err();
+    assert!(
+        matches!(
+            &e,
+            SimulateError::Event(MazeError::Event {
+                index: 0,
+                step: 3,
+                ..
+            })
+        ),
+        "{e}"
+    );
+    let e = run(events(vec![(3, block(&[(9, 9)]))])).unwrap_err();
+    assert!(e.to_string().contains("outside"), "{e}");
+}
+
+#[test]
+fn a_planner_told_the_future_takes_the_open_corridor_from_the_start() {
+    let m = Maze::from_text(FORK, 12.0).unwrap();
+    let f = parse("F[0,90] in(A) | F[0,90] in(B)").unwrap();
+    let ev = events(vec![(8, block(&[(1, 5)]))]);
+    let foresight = SimulateOptions {
+        foresight: true,
+        ..SimulateOptions::default()
+    };
+    let run = simulate(
+        &Planner::plain(),
+        &m,
+        at(&m, 1, 1),
+        &f,
+        &ev,
+        &di(),
+        &foresight,
+    )
+    .unwrap();
+    assert_eq!(run.outcome, SimulationOutcome::Met);
+    assert!(run.replans.is_empty());
+    // It heads for B at once: down the left column, never towards the closed cell.
+    assert!(
+        run.executed
+            .iter()
+            .all(|p| m.cell_of(*p) != Some(Cell::new(1, 3)))
+    );
+}

@@ -1,0 +1,163 @@
+//! `stl-zero simulate`: plan, then execute on a map that changes, replanning at the events.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use stl_dynamics::Vehicle;
+use stl_maze::MapEvents;
+use stl_plan::{
+    Pipeline, ReplanReason, ReplanResult, SelectorKind, SimulateOptions, Simulation,
+    SimulationOutcome, StopReason, simulate,
+};
+
+use super::dataset::dynamics_kind;
+use super::plan::{ModelArgs, parse_point, planner_parts};
+use crate::error::CliError;
+use crate::map_file::load_map;
+use crate::picture::{render_simulation_svg, svg_to_png};
+
+/// Arguments of `stl-zero simulate`.
+#[derive(Args)]
+pub struct SimulateArgs {
+    /// Map file: the text form (`#`, `.`, region letters) or JSON.
+    #[arg(long)]
+    map: PathBuf,
+    /// Cell size in metres for a text map.
+    #[arg(long, default_value_t = 12.0)]
+    cell_size: f64,
+    /// Map events, JSON: `{"events": [{"step": 12, "kind": "block", "cells": [{"row": 1,
+    /// "col": 3}]}, ...]}`; kinds `block`, `free`, `move_region` (`region`, `to`),
+    /// `add_region` (`region`, `rect`), `remove_region` (`region`).
+    #[arg(long)]
+    events: PathBuf,
+    /// Start position `X,Y` in world coordinates (metres).
+    #[arg(long, allow_hyphen_values = true)]
+    start: String,
+    /// The STL formula.
+    #[arg(long)]
+    formula: String,
+    /// Motion model that executes the plan: di or uni.
+    #[arg(long, default_value = "di")]
+    dynamics: String,
+    /// Branch selection: heuristic or random.
+    #[arg(long, default_value_t = SelectorKind::Heuristic)]
+    selector: SelectorKind,
+    /// Seed of the random selector.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// The planner (as for `plan`).
+    #[arg(long, default_value_t = Pipeline::Plain)]
+    pipeline: Pipeline,
+    #[command(flatten)]
+    models: ModelArgs,
+    /// Branches tried before giving up, at each (re)plan.
+    #[arg(long, default_value_t = 3)]
+    budget: usize,
+    /// Follow the first plan whatever happens (the no-replanning baseline).
+    #[arg(long)]
+    no_replan: bool,
+    /// Write an SVG picture.
+    #[arg(long)]
+    svg: Option<PathBuf>,
+    /// Write a PNG picture.
+    #[arg(long)]
+    png: Option<PathBuf>,
+    /// Print the whole run as JSON instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: SimulateArgs) -> Result<(), CliError> {
+    let maze = load_map(&args.map, args.cell_size)?;
+    let events: MapEvents = serde_json::from_str(&std::fs::read_to_string(&args.events)?)?;
+    let start = parse_point(&args.start)?;
+    let formula = stl_core::parse(&args.formula)?;
+    let kind = dynamics_kind(&args.dynamics)?;
+    let planner = planner_parts(args.pipeline, &args.models)?
+        .selector_kind(args.selector, args.seed)
+        .budget(args.budget)
+        .build();
+    let options = SimulateOptions {
+        replan: !args.no_replan,
+        ..SimulateOptions::default()
+    };
+    let run = simulate(
+        &planner,
+        &maze,
+        start,
+        &formula,
+        &events,
+        &Vehicle::new(kind),
+        &options,
+    )?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&run)?);
+    } else {
+        print_text(&formula, kind.short(), &run);
+    }
+    if args.svg.is_some() || args.png.is_some() {
+        let svg = render_simulation_svg(&maze, &run, &formula.to_string());
+        if let Some(p) = &args.svg {
+            std::fs::write(p, &svg)?;
+            eprintln!("wrote {}", p.display());
+        }
+        if let Some(p) = &args.png {
+            std::fs::write(p, svg_to_png(&svg)?)?;
+            eprintln!("wrote {}", p.display());
+        }
+    }
+    Ok(())
+}
+
+fn print_text(formula: &stl_core::Formula, robot: &str, run: &Simulation) {
+    println!("formula:  {formula}");
+    for (k, e) in run.events.iter().enumerate() {
+        println!(
+            "event {k} at step {}: {} -> {}",
+            e.step,
+            e.change,
+            if e.plan_still_good {
+                "plan still good"
+            } else {
+                "plan fails its check"
+            }
+        );
+        for r in run.replans.iter().filter(|r| r.event == k) {
+            let why = match r.reason {
+                ReplanReason::Collision { step } => format!("collision at step {step}"),
+                ReplanReason::FormulaAtRisk => "formula at risk".to_string(),
+            };
+            let what = match &r.result {
+                ReplanResult::Planned { branch } => format!("new plan, branch {branch}"),
+                ReplanResult::Stopped { reason } => format!("STOP: {}", stop_text(reason)),
+            };
+            println!(
+                "  replan at step {} ({why}): remaining {} -> {what} ({:.0} us)",
+                r.step, r.remaining, r.micros
+            );
+        }
+    }
+    let verdict = match &run.outcome {
+        SimulationOutcome::Met => "MET".to_string(),
+        SimulationOutcome::Stopped { step, reason } => {
+            format!("NOT MET: stopped at step {step}, {}", stop_text(reason))
+        }
+        SimulationOutcome::Violated => "NOT MET".to_string(),
+    };
+    println!(
+        "executed: {} steps ({robot}), {}, {} steps in blocked cells -> {verdict}",
+        run.executed.len(),
+        match run.collision {
+            None => "collision-free".to_string(),
+            Some(s) => format!("COLLIDES at step {s}"),
+        },
+        run.blocked_steps.len()
+    );
+}
+
+fn stop_text(reason: &StopReason) -> String {
+    match reason {
+        StopReason::Unsatisfiable => "the executed prefix already breaks the formula".into(),
+        StopReason::NoPlan { error } => format!("no plan ({error})"),
+    }
+}

@@ -1,0 +1,103 @@
+//! `stl-zero simulate`, run as a user would: a corridor closes, the robot replans.
+
+use std::process::{Command, Output};
+
+fn data(name: &str) -> String {
+    format!("{}/../../examples/data/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn simulate(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_stl-zero"))
+        .args(["simulate", "--map", &data("fork.txt"), "--start", "18,18"])
+        .args(["--formula", "F[0,90] in(A) | F[0,90] in(B)"])
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn a_replan_is_printed_and_the_baseline_fails() {
+    let events = data("fork-events.json");
+    let out = simulate(&["--events", &events]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("event 0 at step 8: block (row 1, col 5)"),
+        "{text}"
+    );
+    assert!(text.contains("new plan, branch F[0,82] in(B)"), "{text}");
+    assert!(text.trim_end().ends_with("-> MET"), "{text}");
+    let out = simulate(&["--events", &events, "--no-replan"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("COLLIDES") && text.trim_end().ends_with("NOT MET"),
+        "{text}"
+    );
+}
+
+#[test]
+fn json_and_pictures() {
+    let dir = std::env::temp_dir().join(format!("stl-zero-sim-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let svg = dir.join("run.svg");
+    let out = simulate(&[
+        "--events",
+        &data("fork-events.json"),
+        "--json",
+        "--svg",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["outcome"]["kind"], "met");
+    assert_eq!(v["replans"][0]["reason"]["kind"], "collision");
+    assert_eq!(v["replans"][0]["result"]["branch"], "F[0,82] in(B)");
+    assert_eq!(v["events"][0]["kind"], "block");
+    assert_eq!(v["blocked_steps"], serde_json::json!([]));
+    let picture = std::fs::read_to_string(&svg).unwrap();
+    assert!(picture.contains("1 events | 1 replans | met"), "{picture}");
+}
+
+#[test]
+fn bad_event_files_say_what_is_wrong() {
+    let dir = std::env::temp_dir().join(format!("stl-zero-sim-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let unknown = dir.join("unknown.json");
+    std::fs::write(
+        &unknown,
+        r#"{"events": [{"step": 3, "kind": "remove_region", "region": "Q"}]}"#,
+    )
+    .unwrap();
+    let out = simulate(&["--events", unknown.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("map event 0 (step 3): the map has no region `Q`"),
+        "{err}"
+    );
+    let on_robot = dir.join("on-robot.json");
+    std::fs::write(
+        &on_robot,
+        r#"{"events": [{"step": 0, "kind": "block", "cells": [{"row": 1, "col": 1}]}]}"#,
+    )
+    .unwrap();
+    let out = simulate(&["--events", on_robot.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("blocks the robot's own cell (row 1, col 1)"),
+        "{err}"
+    );
+    let junk = dir.join("junk.json");
+    std::fs::write(&junk, r#"{"events": [{"step": 1, "kind": "teleport"}]}"#).unwrap();
+    let out = simulate(&["--events", junk.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("JSON") && err.contains("teleport"), "{err}");
+}
