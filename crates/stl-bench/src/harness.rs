@@ -47,6 +47,28 @@ pub struct TaskResult {
     pub avoidable_blocked_steps: usize,
 }
 
+impl TaskResult {
+    /// A result for `task` before anything ran: not planned, not a success.
+    pub fn unplanned(task: &BenchTask) -> Self {
+        TaskResult {
+            id: task.id.clone(),
+            template: task.template,
+            planned: false,
+            success: false,
+            executed_robustness: None,
+            planning_us: 0.0,
+            selection_us: 0.0,
+            branches_tried: 0,
+            generator: None,
+            generator_fallback: false,
+            failure: None,
+            replan_us: Vec::new(),
+            blocked_steps: 0,
+            avoidable_blocked_steps: 0,
+        }
+    }
+}
+
 /// One Table I row.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BenchRow {
@@ -120,22 +142,7 @@ pub fn run_task(
     if !task.events.is_empty() {
         return run_dynamic(task, &planner, kinds, dynamic);
     }
-    let mut result = TaskResult {
-        id: task.id.clone(),
-        template: task.template,
-        planned: false,
-        success: false,
-        executed_robustness: None,
-        planning_us: 0.0,
-        selection_us: 0.0,
-        branches_tried: 0,
-        generator: None,
-        generator_fallback: false,
-        failure: None,
-        replan_us: Vec::new(),
-        blocked_steps: 0,
-        avoidable_blocked_steps: 0,
-    };
+    let mut result = TaskResult::unplanned(task);
     let started = std::time::Instant::now();
     let formula = match stl_core::parse(&task.formula) {
         Ok(f) => f,
@@ -199,22 +206,7 @@ fn run_dynamic(
     kinds: &[DynamicsKind],
     options: &SimulateOptions,
 ) -> Vec<TaskResult> {
-    let empty = TaskResult {
-        id: task.id.clone(),
-        template: task.template,
-        planned: false,
-        success: false,
-        executed_robustness: None,
-        planning_us: 0.0,
-        selection_us: 0.0,
-        branches_tried: 0,
-        generator: None,
-        generator_fallback: false,
-        failure: None,
-        replan_us: Vec::new(),
-        blocked_steps: 0,
-        avoidable_blocked_steps: 0,
-    };
+    let empty = TaskResult::unplanned(task);
     let formula = match stl_core::parse(&task.formula) {
         Ok(f) => f,
         Err(e) => {

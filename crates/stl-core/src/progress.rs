@@ -194,8 +194,8 @@ impl Progression<'_> {
                 }
                 acc
             }
-            Formula::Until(i, l, r) => self.until(t, *i, l, r)?,
-            Formula::Release(i, l, r) => self.release(t, *i, l, r)?,
+            Formula::Until(i, l, r) => self.bounded(t, *i, l, r, Bounded::Until)?,
+            Formula::Release(i, l, r) => self.bounded(t, *i, l, r, Bounded::Release)?,
         };
         self.count(out)
     }
@@ -210,84 +210,88 @@ impl Progression<'_> {
     }
 
     /// `l U[a,b] r` at `t`: a witness `t'` in the prefix (with `l` on its stretch), or `l` on
-    /// the rest of the prefix and the until, shifted, on the rest.
-    fn until(
+    /// the rest of the prefix and the until, shifted, on the rest. `l R[a,b] r` is its dual
+    /// (every `t'` has `r` or an earlier `l` on its stretch): the same walk with `&` and `|`
+    /// swapped.
+    fn bounded(
         &mut self,
         t: usize,
         i: Interval,
         l: &Arc<Formula>,
         r: &Arc<Formula>,
+        op: Bounded,
     ) -> Result<Formula, StlError> {
         let k = self.k;
         let paper = self.options.until == UntilSemantics::Paper;
         let (lo, hi) = (t + i.start(), t + i.end());
         let from = self.lhs_from(t, lo);
-        // `held`: `l` on every step of [from, s) (rtamt) or [from, s] (paper) seen so far.
-        let mut held = Formula::True;
+        // `held`: `l` combined (inner operation) over the stretch seen so far: [from, s)
+        // (rtamt) or [from, s] (paper); `acc`: the witnesses so far (outer operation).
+        let (inner, outer) = op.operations();
+        let (inner_zero, outer_zero) = (op.inner_zero(), op.outer_zero());
+        let mut held = outer_zero.clone();
         for s in from..lo.min(k) {
-            // rtamt: `l` must hold on [t, t + a) before any witness.
-            held = and(held, self.at(l, s)?);
+            held = inner(held, self.at(l, s)?);
         }
-        let mut acc = Formula::False;
+        let mut acc = inner_zero.clone();
         for s in lo..=hi.min(k - 1) {
             if paper {
-                held = and(held, self.at(l, s)?);
+                held = inner(held, self.at(l, s)?);
             }
-            if held == Formula::False {
+            if held == inner_zero {
                 return Ok(acc);
             }
-            acc = or(acc, and(held.clone(), self.at(r, s)?));
-            if acc == Formula::True {
+            acc = outer(acc, inner(held.clone(), self.at(r, s)?));
+            if acc == outer_zero {
                 return Ok(acc);
             }
             if !paper {
-                held = and(held, self.at(l, s)?);
+                held = inner(held, self.at(l, s)?);
             }
         }
-        if hi >= k && held != Formula::False {
-            let rest = Formula::Until(window(lo.max(k) - k, hi - k), l.clone(), r.clone());
-            acc = or(acc, and(held, rest));
+        if hi >= k && held != inner_zero {
+            let window = window(lo.max(k) - k, hi - k);
+            let rest = match op {
+                Bounded::Until => Formula::Until(window, l.clone(), r.clone()),
+                Bounded::Release => Formula::Release(window, l.clone(), r.clone()),
+            };
+            acc = outer(acc, inner(held, rest));
         }
         Ok(acc)
     }
+}
 
-    /// `l R[a,b] r` at `t`, the dual: every `t'` has `r` or an earlier `l` on its stretch.
-    fn release(
-        &mut self,
-        t: usize,
-        i: Interval,
-        l: &Arc<Formula>,
-        r: &Arc<Formula>,
-    ) -> Result<Formula, StlError> {
-        let k = self.k;
-        let paper = self.options.until == UntilSemantics::Paper;
-        let (lo, hi) = (t + i.start(), t + i.end());
-        let from = self.lhs_from(t, lo);
-        // `released`: `l` on some step of [from, s) (rtamt) or [from, s] (paper) seen so far.
-        let mut released = Formula::False;
-        for s in from..lo.min(k) {
-            released = or(released, self.at(l, s)?);
+/// The two bounded binary operators, duals of each other.
+#[derive(Clone, Copy)]
+enum Bounded {
+    Until,
+    Release,
+}
+
+type Operation = fn(Formula, Formula) -> Formula;
+
+impl Bounded {
+    /// The operation over the left operand's stretch, and the one over witnesses.
+    fn operations(self) -> (Operation, Operation) {
+        match self {
+            Bounded::Until => (and, or),
+            Bounded::Release => (or, and),
         }
-        let mut acc = Formula::True;
-        for s in lo..=hi.min(k - 1) {
-            if paper {
-                released = or(released, self.at(l, s)?);
-            }
-            if released == Formula::True {
-                return Ok(acc);
-            }
-            acc = and(acc, or(released.clone(), self.at(r, s)?));
-            if acc == Formula::False {
-                return Ok(acc);
-            }
-            if !paper {
-                released = or(released, self.at(l, s)?);
-            }
+    }
+
+    /// The inner operation's absorbing constant (the outer one's unit).
+    fn inner_zero(self) -> Formula {
+        match self {
+            Bounded::Until => Formula::False,
+            Bounded::Release => Formula::True,
         }
-        if hi >= k && released != Formula::True {
-            let rest = Formula::Release(window(lo.max(k) - k, hi - k), l.clone(), r.clone());
-            acc = and(acc, or(released, rest));
+    }
+
+    /// The outer operation's absorbing constant (the inner one's unit).
+    fn outer_zero(self) -> Formula {
+        match self {
+            Bounded::Until => Formula::True,
+            Bounded::Release => Formula::False,
         }
-        Ok(acc)
     }
 }

@@ -39,6 +39,26 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
 /// assert!(r.windows(2).all(|w| w[1][0] - w[0][0] <= 2.0 + 1e-12));
 /// ```
 pub fn follow_polyline(points: &[[f64; 2]], profile: &SpeedProfile) -> Vec<[f64; 2]> {
+    follow_polyline_from(points, profile, 0.0)
+}
+
+/// [`follow_polyline`] for a motion that starts at `speed` (metres per step, clamped to
+/// `[0, cruise]`) instead of at rest: the first step covers that speed plus at most one step of
+/// acceleration, and the motion still brakes to rest at the end.
+///
+/// ```
+/// use stl_dynamics::{SpeedProfile, follow_polyline, follow_polyline_from};
+/// let line = [[0.0, 0.0], [40.0, 0.0]];
+/// let (rest, moving) = (follow_polyline(&line, &SpeedProfile::default()),
+///     follow_polyline_from(&line, &SpeedProfile::default(), 2.0));
+/// assert!(moving.len() < rest.len());
+/// assert!(moving[1][0] >= 2.0 && moving[1][0] <= 2.0 + 1e-12);
+/// ```
+pub fn follow_polyline_from(
+    points: &[[f64; 2]],
+    profile: &SpeedProfile,
+    speed: f64,
+) -> Vec<[f64; 2]> {
     let Some(&first) = points.first() else {
         return Vec::new();
     };
@@ -61,8 +81,13 @@ pub fn follow_polyline(points: &[[f64; 2]], profile: &SpeedProfile) -> Vec<[f64;
     let accel = profile.accel.max(1e-6);
     let corner = profile.corner.clamp(1e-6, cruise);
     // Speed cap at each vertex.
+    let entry = if speed.is_finite() {
+        speed.clamp(0.0, cruise)
+    } else {
+        0.0
+    };
     let mut cap = vec![cruise; pts.len()];
-    cap[0] = 0.0;
+    cap[0] = entry;
     *cap.last_mut().expect("non-empty") = 0.0;
     for k in 1..pts.len() - 1 {
         let (a, b, c) = (pts[k - 1], pts[k], pts[k + 1]);
@@ -74,7 +99,8 @@ pub fn follow_polyline(points: &[[f64; 2]], profile: &SpeedProfile) -> Vec<[f64;
     }
     let creep = (0.05 * cruise).min(0.1);
     let mut out = vec![first];
-    let (mut s, mut v, mut seg) = (0.0f64, 0.0f64, 0usize);
+    // The first step goes at the entry speed (one step of acceleration is added below).
+    let (mut s, mut v, mut seg) = (0.0f64, (entry - accel).max(0.0), 0usize);
     // Enough steps for the slowest possible motion.
     let max_steps = (total / creep).ceil() as usize + 4;
     for _ in 0..max_steps {

@@ -16,7 +16,7 @@ use crate::error::{BuildError, ExecuteError, PlanError};
 use crate::execute::{Execution, Robot, execute};
 use crate::outcome::{Attempt, AttemptOutcome, RejectReason, Rejection};
 use crate::pipeline::Pipeline;
-use crate::schedule::{Schedule, TravelOverrides, schedule};
+use crate::schedule::{Schedule, ScheduleOptions, TravelOverrides, schedule};
 use crate::seams::{DEFAULT_SPEED_BOUND, GenerationRequest, TrajectoryGenerator, TravelTime};
 use crate::serde_text;
 use crate::signal::{needs_clearance, trajectory_signal_on};
@@ -167,6 +167,30 @@ pub struct Planner {
     pipeline: Option<Pipeline>,
 }
 
+/// Where planning starts: a position and the robot's velocity there.
+#[derive(Clone, Copy, Debug)]
+struct Start {
+    position: [f64; 2],
+    velocity: [f64; 2],
+}
+
+impl Start {
+    /// Steps a robot already at this speed saves on its first leg against one starting from
+    /// rest: the time to reach the speed at the nominal acceleration, less the time its
+    /// distance takes at the top speed `top`.
+    fn head_start(&self, top: f64) -> f64 {
+        let v = self.velocity[0].hypot(self.velocity[1]);
+        if !(v.is_finite() && top.is_finite() && v > 0.0 && top > 0.0) {
+            return 0.0;
+        }
+        let a = NOMINAL_ACCEL;
+        (v / a - v * v / (2.0 * a * top.max(v))).max(0.0)
+    }
+}
+
+/// The nominal profile's acceleration (`SpeedProfile::default().accel`), metres per step squared.
+const NOMINAL_ACCEL: f64 = 0.5;
+
 /// The default planner's [`PlannerConfig::primary_margin`], metres.
 pub const DEFAULT_PRIMARY_MARGIN: f64 = 1.0;
 
@@ -297,8 +321,22 @@ impl Planner {
         Ok(plan)
     }
 
-    /// Plans for a formula tree.
+    /// Plans for a formula tree, from rest at `start`.
     pub fn plan(&self, maze: &Maze, start: [f64; 2], formula: &Formula) -> Result<Plan, PlanError> {
+        self.plan_moving(maze, start, [0.0, 0.0], formula)
+    }
+
+    /// Plans for a formula tree from `start` for a robot already moving at `velocity` (metres
+    /// per step, as observed, e.g. when replanning mid-leg): the first leg's travel times are
+    /// credited with the head start and the geometric generator's first leg starts at that
+    /// speed along its direction, so that a robot in motion is not planned as if at rest.
+    pub fn plan_moving(
+        &self,
+        maze: &Maze,
+        start: [f64; 2],
+        velocity: [f64; 2],
+        formula: &Formula,
+    ) -> Result<Plan, PlanError> {
         let t0 = Instant::now();
         let mut timings = StageTimings::default();
         let start_cell = maze.cell_of(start).ok_or(PlanError::StartOutside(start))?;
@@ -312,6 +350,8 @@ impl Planner {
                 limit: self.config.max_horizon,
             });
         }
+        let position = start;
+        let start = Start { position, velocity };
         // Resolving the original formula once catches unknown regions up front.
         let monitor = Monitor::new(&pnf(formula), maze, self.config.monitor.clone())?;
 
@@ -322,7 +362,7 @@ impl Planner {
         let t = Instant::now();
         let reach = maze
             .bfs(start_cell)
-            .map_err(|_| PlanError::StartBlocked(start))?;
+            .map_err(|_| PlanError::StartBlocked(position))?;
         let ranking = self.selector.rank(
             &branches.branches,
             SelectionContext {
@@ -410,7 +450,7 @@ impl Planner {
 
     /// Whether `branch` decomposes and its sub-tasks fit their windows with the travel
     /// estimates (or their fallback): the test of schedulable-first ranking.
-    fn schedulable(&self, maze: &Maze, start: [f64; 2], branch: &Formula) -> bool {
+    fn schedulable(&self, maze: &Maze, start: Start, branch: &Formula) -> bool {
         decompose(branch).is_ok_and(|d| {
             self.schedule_with_fallback(&d, maze, start, &TravelOverrides::new())
                 .is_ok()
@@ -422,7 +462,7 @@ impl Planner {
     fn try_branch(
         &self,
         maze: &Maze,
-        start: [f64; 2],
+        start: Start,
         branch: &Formula,
         check: &NominalCheck<'_>,
         timings: &mut StageTimings,
@@ -465,12 +505,17 @@ impl Planner {
         &self,
         d: &Decomposition,
         maze: &Maze,
-        start: [f64; 2],
+        start: Start,
         overrides: &TravelOverrides,
     ) -> Result<(Schedule, &'static str, bool), RejectReason> {
-        let (max, bound) = (self.config.max_horizon, self.config.speed_bound);
-        let with =
-            |travel: &dyn TravelTime| schedule(d, maze, start, travel, overrides, max, bound);
+        let options = ScheduleOptions {
+            max_horizon: self.config.max_horizon,
+            speed_bound: self.config.speed_bound,
+            head_start: start.head_start(self.config.speed_bound),
+        };
+        let with = |travel: &dyn TravelTime| {
+            schedule(d, maze, start.position, travel, overrides, &options)
+        };
         match with(self.travel.as_ref()) {
             Ok(s) => Ok((s, self.travel.name(), false)),
             Err(cause) => match &self.travel_fallback {
@@ -488,7 +533,7 @@ impl Planner {
     fn try_generator(
         &self,
         maze: &Maze,
-        start: [f64; 2],
+        start: Start,
         d: &Decomposition,
         check: &NominalCheck<'_>,
         generator: &dyn TrajectoryGenerator,
@@ -509,7 +554,8 @@ impl Planner {
             let (sched, travel, travel_fallback) = scheduled?;
             let request = GenerationRequest {
                 maze,
-                start,
+                start: start.position,
+                start_velocity: start.velocity,
                 visits: &sched.visits,
                 avoid: &sched.avoid,
                 horizon: horizon.max(d.horizon()),

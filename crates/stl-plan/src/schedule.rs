@@ -152,6 +152,27 @@ fn point_in_region(maze: &Maze, name: &str, p: [f64; 2]) -> bool {
         .is_some_and(|c| rect_contains(maze, name, c))
 }
 
+/// The limits a schedule keeps and what it may assume.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ScheduleOptions {
+    /// No visit ends after this step.
+    pub max_horizon: usize,
+    /// The fastest cruise a leg's fast time may assume, metres per step.
+    pub speed_bound: f64,
+    /// Steps taken off both ends of the first leg's range (a robot already moving), at least 0.
+    pub head_start: f64,
+}
+
+impl Default for ScheduleOptions {
+    fn default() -> Self {
+        ScheduleOptions {
+            max_horizon: crate::DEFAULT_MAX_HORIZON,
+            speed_bound: crate::DEFAULT_SPEED_BOUND,
+            head_start: 0.0,
+        }
+    }
+}
+
 /// Builds the schedule for a decomposition, or says why none exists.
 pub fn schedule(
     d: &Decomposition,
@@ -159,9 +180,14 @@ pub fn schedule(
     start: [f64; 2],
     travel: &dyn TravelTime,
     overrides: &TravelOverrides,
-    max_horizon: usize,
-    speed_bound: f64,
+    options: &ScheduleOptions,
 ) -> Result<Schedule, ScheduleError> {
+    let (max_horizon, speed_bound) = (options.max_horizon, options.speed_bound);
+    let head_start = if options.head_start.is_finite() {
+        options.head_start.max(0.0)
+    } else {
+        0.0
+    };
     // Visits from the reach-like sub-tasks.
     let mut specs: Vec<VisitSpec> = Vec::new();
     let mut spec_of_task: HashMap<usize, usize> = HashMap::new();
@@ -227,7 +253,12 @@ pub fn schedule(
             None => est[to],
             Some(j) => est[n + j * n + to],
         }?;
-        let (mut fast, mut typical) = (e.fast().ceil() as i64, e.typical().ceil() as i64);
+        // A robot already moving saves the head start on its first leg.
+        let credit = if from.is_none() { head_start } else { 0.0 };
+        let (mut fast, mut typical) = (
+            (e.fast() - credit).max(0.0).ceil() as i64,
+            (e.typical() - credit).max(0.0).ceil() as i64,
+        );
         // A generated leg that arrived late took at least this long: neither end goes below.
         if let Some(v) = overrides.get(&(from, to)) {
             let v = v.ceil() as i64;

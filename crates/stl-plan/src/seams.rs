@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use stl_core::Interval;
 
 use crate::error::GenerationError;
-use stl_dynamics::{SpeedProfile, follow_polyline};
+use stl_dynamics::{SpeedProfile, follow_polyline_from};
 use stl_maze::{Cell, Maze};
 
 /// The fastest cruise the planner may ask of a leg by default, metres per step: the top cruise
@@ -216,7 +216,7 @@ impl TravelTime for GeometricTravelTime {
             let path = reach.path_to(maze, b)?;
             let leg = self
                 .generator
-                .leg(maze, from, &path, to, &self.generator.profile);
+                .leg(maze, from, &path, to, &self.generator.profile, 0.0);
             Some(leg.len().saturating_sub(1) as f64)
         })
     }
@@ -235,7 +235,8 @@ impl TravelTime for GeometricTravelTime {
         };
         per_pair_bfs(maze, pairs, |reach, (from, _), (to, b)| {
             let path = reach.path_to(maze, b)?;
-            let steps = |p: &SpeedProfile| g.leg(maze, from, &path, to, p).len().saturating_sub(1);
+            let steps =
+                |p: &SpeedProfile| g.leg(maze, from, &path, to, p, 0.0).len().saturating_sub(1);
             Some(LegTime::new(steps(&fast) as f64, steps(&g.profile) as f64))
         })
     }
@@ -279,6 +280,8 @@ pub struct GenerationRequest<'a> {
     pub maze: &'a Maze,
     /// Start position.
     pub start: [f64; 2],
+    /// The robot's velocity at the start, metres per step (zero: at rest).
+    pub start_velocity: [f64; 2],
     /// Visits in order.
     pub visits: &'a [Visit],
     /// Regions to keep out of.
@@ -358,6 +361,15 @@ impl Default for GeometricGenerator {
     }
 }
 
+/// How a leg is timed: the steps the schedule gives it, the fastest cruise it may use and the
+/// speed it starts at.
+#[derive(Clone, Copy, Debug)]
+struct LegTiming {
+    budget: usize,
+    speed_bound: f64,
+    entry_speed: f64,
+}
+
 /// Whether cell `c` belongs to the region called `region` (false for an unknown name).
 pub(crate) fn rect_contains(maze: &Maze, region: &str, c: Cell) -> bool {
     maze.region(region).is_some_and(|r| r.rect.contains(c))
@@ -398,7 +410,8 @@ impl GeometricGenerator {
 
     /// The leg from `from` along the cell `path` (its first cell `from`'s) to `to` on the map
     /// `m` as the leg sees it: through the cell centres, ending at `to`, shortcut, sampled with
-    /// the speed profile (one point per step, `from` first).
+    /// the speed profile (one point per step, `from` first),
+    /// entered at `speed` along its first segment (0: from rest).
     fn leg(
         &self,
         m: &Maze,
@@ -406,6 +419,7 @@ impl GeometricGenerator {
         path: &[Cell],
         to: [f64; 2],
         profile: &SpeedProfile,
+        speed: f64,
     ) -> Vec<[f64; 2]> {
         let mut pts = vec![from];
         pts.extend(path[1..].iter().map(|c| m.centre_of(*c)));
@@ -415,7 +429,7 @@ impl GeometricGenerator {
             *pts.last_mut().expect("non-empty") = to;
         }
         let pts = self.shortcut(m, pts);
-        follow_polyline(&pts, profile)
+        follow_polyline_from(&pts, profile, speed)
     }
 
     /// The nominal profile at cruise `cruise`, its corner speed scaled in proportion.
@@ -438,26 +452,31 @@ impl GeometricGenerator {
         from: [f64; 2],
         path: &[Cell],
         to: [f64; 2],
-        budget: usize,
-        speed_bound: f64,
+        timing: LegTiming,
     ) -> Vec<[f64; 2]> {
-        let nominal = self.leg(m, from, path, to, &self.profile);
+        let LegTiming {
+            budget,
+            speed_bound,
+            entry_speed,
+        } = timing;
+        let leg = |p: &SpeedProfile| self.leg(m, from, path, to, p, entry_speed);
+        let nominal = leg(&self.profile);
         let top = speed_bound;
         // A bound that is not a number (or not above the cruise) leaves the nominal pace.
         if nominal.len() - 1 <= budget || !top.is_finite() || top <= self.profile.cruise {
             return nominal;
         }
-        let fastest = self.leg(m, from, path, to, &self.profile_at(top));
+        let fastest = leg(&self.profile_at(top));
         if fastest.len() - 1 > budget {
             return fastest;
         }
         let (mut lo, mut hi, mut best) = (self.profile.cruise, top, fastest);
         for _ in 0..8 {
             let mid = 0.5 * (lo + hi);
-            let leg = self.leg(m, from, path, to, &self.profile_at(mid));
-            if leg.len() - 1 <= budget {
+            let candidate = leg(&self.profile_at(mid));
+            if candidate.len() - 1 <= budget {
                 hi = mid;
-                best = leg;
+                best = candidate;
             } else {
                 lo = mid;
             }
@@ -517,8 +536,26 @@ impl TrajectoryGenerator for GeometricGenerator {
                 .map_err(|_| no_route())?
                 .path_to(&m, goal)
                 .ok_or_else(no_route)?;
-            let budget = v.arrive_by.saturating_sub(now);
-            let leg = self.timed_leg(&m, here, &path, v.target, budget, req.speed_bound);
+            // The first leg starts at the robot's speed along its first segment.
+            let entry_speed = if k == 0 {
+                let next = path.get(1).map_or(v.target, |c| m.centre_of(*c));
+                let (dx, dy) = (next[0] - here[0], next[1] - here[1]);
+                let len = dx.hypot(dy);
+                let [vx, vy] = req.start_velocity;
+                if len > 1e-9 && vx.is_finite() && vy.is_finite() {
+                    ((vx * dx + vy * dy) / len).clamp(0.0, req.speed_bound.max(0.0))
+                } else {
+                    0.0
+                }
+            } else {
+                0.0
+            };
+            let timing = LegTiming {
+                budget: v.arrive_by.saturating_sub(now),
+                speed_bound: req.speed_bound,
+                entry_speed,
+            };
+            let leg = self.timed_leg(&m, here, &path, v.target, timing);
             points.extend_from_slice(&leg[1..]);
             arrivals.push(points.len() - 1);
             let hold = v.depart.saturating_sub(points.len() - 1);

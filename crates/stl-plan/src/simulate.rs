@@ -104,7 +104,7 @@ pub struct Replan {
     pub remaining: Formula,
     /// What came of it.
     pub result: ReplanResult,
-    /// Wall-clock microseconds of the progression and the planning.
+    /// Wall-clock microseconds of the progression, the check of the old plan and the planning.
     pub micros: f64,
 }
 
@@ -490,7 +490,15 @@ impl<'a> Executor<'a> {
             Some((s, last)) if *s == k => *last = m,
             _ => self.timeline.pieces.push((k, m)),
         }
-        let reason = self.check(k)?;
+        let started = Instant::now();
+        let rest = remaining(
+            &self.planner.config().monitor,
+            self.formula,
+            &self.executed,
+            &self.timeline,
+            k,
+        )?;
+        let reason = self.check(k, &rest)?;
         let within_stopping_distance = {
             let prev = self.executed[k.saturating_sub(1)];
             let speed = (here[0] - prev[0]).hypot(here[1] - prev[1]);
@@ -511,54 +519,44 @@ impl<'a> Executor<'a> {
             && self.options.replan
             && self.replans.len() < self.options.max_replans
         {
-            self.replan(k, index, here, reason)?;
+            self.replan((k, index, here), reason, rest, started)?;
         }
         Ok(self.events.last().expect("just pushed"))
     }
 
     /// Why the rest of the nominal from step `k` fails on the map as it is now (collision,
     /// then the formula along the executed prefix and the nominal rest), if it does.
-    fn check(&self, k: usize) -> Result<Option<ReplanReason>, SimulateError> {
+    /// `rest` being what the formula still asks from step `k`.
+    fn check(&self, k: usize, rest: &Formula) -> Result<Option<ReplanReason>, SimulateError> {
         let now = self.timeline.now();
         let mut ahead = self.executed[..k].to_vec();
         ahead.extend_from_slice(&self.reference[k..]);
         if let Some(s) = now.first_collision(&ahead[k..]) {
             return Ok(Some(ReplanReason::Collision { step: s + k }));
         }
-        let rest = remaining(
-            &self.planner.config().monitor,
-            self.formula,
-            &self.executed,
-            &self.timeline,
-            k,
-        )?;
-        Ok(
-            (!holds_from(&self.planner.config().monitor, &rest, &ahead, now, k)?)
-                .then_some(ReplanReason::FormulaAtRisk),
-        )
+        let holds = holds_from(&self.planner.config().monitor, rest, &ahead, now, k)?;
+        Ok((!holds).then_some(ReplanReason::FormulaAtRisk))
     }
 
+    /// Replans at step `k` for `rest`, the progression that `started` began timing.
     fn replan(
         &mut self,
-        k: usize,
-        index: usize,
-        here: [f64; 2],
+        at: (usize, usize, [f64; 2]),
         reason: ReplanReason,
+        rest: Formula,
+        started: Instant,
     ) -> Result<(), SimulateError> {
-        let t = Instant::now();
-        let rest = remaining(
-            &self.planner.config().monitor,
-            self.formula,
-            &self.executed,
-            &self.timeline,
-            k,
-        )?;
+        let (k, index, here) = at;
+        let t = started;
         let now = self.timeline.now();
+        // The robot is moving: plan from its position with the velocity it has there.
+        let prev = self.executed[k.saturating_sub(1)];
+        let velocity = [here[0] - prev[0], here[1] - prev[1]];
         let planned = match &rest {
             Formula::False => Err(StopReason::Unsatisfiable),
             _ => self
                 .planner
-                .plan(now, here, &rest)
+                .plan_moving(now, here, velocity, &rest)
                 .map_err(|error| StopReason::NoPlan { error }),
         };
         let micros = t.elapsed().as_secs_f64() * 1e6;

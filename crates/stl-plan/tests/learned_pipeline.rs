@@ -120,6 +120,7 @@ fn a_request_becomes_sorted_timed_subtasks() {
     let req = GenerationRequest {
         maze: &m,
         start: centre(&m, 3, 4),
+        start_velocity: [0.0, 0.0],
         visits: &visits,
         avoid: &avoid,
         horizon: 150,
@@ -176,6 +177,7 @@ fn candidates_are_a_batch_of_full_length_trajectories() {
     let req = GenerationRequest {
         maze: &m,
         start: centre(&m, 3, 4),
+        start_velocity: [0.0, 0.0],
         visits: &visits,
         avoid: &[],
         horizon: 90,

@@ -48,6 +48,24 @@ fn di() -> Vehicle {
     Vehicle::new(DynamicsKind::DoubleIntegrator)
 }
 
+/// The plain planner from `start` with the double integrator and default options.
+fn run(
+    m: &Maze,
+    start: [f64; 2],
+    f: &stl_core::Formula,
+    ev: &MapEvents,
+) -> Result<stl_plan::Simulation, SimulateError> {
+    simulate(
+        &Planner::plain(),
+        m,
+        start,
+        f,
+        ev,
+        &di(),
+        &SimulateOptions::default(),
+    )
+}
+
 #[test]
 fn a_closed_corridor_switches_the_branch() {
     let m = Maze::from_text(FORK, 12.0).unwrap();
@@ -127,16 +145,7 @@ fn a_moved_target_is_followed_and_met_obligations_are_discharged() {
             to: CellRect::single(Cell::new(1, 1)),
         },
     )]);
-    let run = simulate(
-        &Planner::plain(),
-        &m,
-        at(&m, 3, 1),
-        &f,
-        &ev,
-        &di(),
-        &SimulateOptions::default(),
-    )
-    .unwrap();
+    let run = run(&m, at(&m, 3, 1), &f, &ev).unwrap();
     assert_eq!(run.outcome, SimulationOutcome::Met);
     let r = &run.replans[0];
     assert_eq!(r.reason, ReplanReason::FormulaAtRisk);
@@ -157,16 +166,7 @@ fn a_plan_that_stays_good_is_kept() {
     let f = parse("F[0,80] in(B)").unwrap();
     // A cell far from the route closes: no replan.
     let ev = events(vec![(5, block(&[(1, 2)]))]);
-    let run = simulate(
-        &Planner::plain(),
-        &m,
-        at(&m, 3, 1),
-        &f,
-        &ev,
-        &di(),
-        &SimulateOptions::default(),
-    )
-    .unwrap();
+    let run = run(&m, at(&m, 3, 1), &f, &ev).unwrap();
     assert_eq!(run.outcome, SimulationOutcome::Met);
     assert!(run.replans.is_empty() && run.events[0].plan_still_good);
 }
@@ -177,16 +177,7 @@ fn when_no_plan_is_left_the_robot_stops_and_says_why() {
     let f = parse("F[0,80] in(B)").unwrap();
     // Both ways into B's corner close.
     let ev = events(vec![(6, block(&[(3, 8), (2, 9)]))]);
-    let run = simulate(
-        &Planner::plain(),
-        &m,
-        at(&m, 3, 1),
-        &f,
-        &ev,
-        &di(),
-        &SimulateOptions::default(),
-    )
-    .unwrap();
+    let run = run(&m, at(&m, 3, 1), &f, &ev).unwrap();
     let SimulationOutcome::Stopped { step, reason } = &run.outcome else {
         panic!("{:?}", run.outcome);
     };
@@ -206,17 +197,7 @@ fn when_no_plan_is_left_the_robot_stops_and_says_why() {
 fn bad_events_are_typed_errors() {
     let m = Maze::from_text(LOOP, 12.0).unwrap();
     let f = parse("F[0,80] in(B)").unwrap();
-    let run = |ev: MapEvents| {
-        simulate(
-            &Planner::plain(),
-            &m,
-            at(&m, 3, 1),
-            &f,
-            &ev,
-            &di(),
-            &SimulateOptions::default(),
-        )
-    };
+    let run = |ev: MapEvents| run(&m, at(&m, 3, 1), &f, &ev);
     // The robot's own cell at step 0.
     match run(events(vec![(0, block(&[(3, 1)]))])) {
         Err(SimulateError::EventOnRobot {

@@ -167,3 +167,29 @@ fn the_generator_stays_at_the_nominal_pace_when_the_bound_is_not_a_speed() {
             .is_ok()
     );
 }
+
+#[test]
+fn a_robot_already_moving_is_planned_with_its_head_start() {
+    let m = Maze::from_text(CORRIDOR, 12.0).unwrap();
+    let start = centre(&m, 1, 1);
+    let f = stl_core::parse("F[0,36] in(B)").unwrap();
+    // From rest B is 38 steps away at the bound; at 3 m/step towards it the head start is
+    // 3 / 0.5 - 9 / (2 * 0.5 * 3) = 3 steps, so 35.
+    let planner = Planner::plain();
+    assert!(planner.plan(&m, start, &f).is_err());
+    let plan = planner.plan_moving(&m, start, [3.0, 0.0], &f).unwrap();
+    let at = arrival(&plan.nominal, plan.schedule.visits[0].target);
+    assert!(at <= 36, "arrived at {at}");
+    // The first step keeps (about) the speed the robot has, no ramp from rest (0.5 m).
+    let first = plan.nominal[1][0] - plan.nominal[0][0];
+    assert!((2.0..=3.0 + 1e-9).contains(&first), "{first}");
+    // Moving away from B is no head start for the generator: its first leg starts from rest.
+    let away = planner.plan_moving(
+        &m,
+        start,
+        [-3.0, 0.0],
+        &stl_core::parse("F[0,60] in(B)").unwrap(),
+    );
+    let first = away.unwrap().nominal[1][0] - start[0];
+    assert!(first <= 0.5 + 1e-9, "{first}");
+}

@@ -12,30 +12,74 @@ use crate::error::CliError;
 use crate::map_file::load_map;
 use crate::picture::{render_svg, svg_to_png};
 
+/// The planning problem that `plan` and `simulate` take: the map, the start, the formula, the
+/// robot and the branch selection.
+#[derive(Args)]
+pub struct TaskArgs {
+    /// Map file: the text form (`#`, `.`, region letters) or JSON.
+    #[arg(long)]
+    pub map: PathBuf,
+    /// Cell size in metres for a text map.
+    #[arg(long, default_value_t = 12.0)]
+    pub cell_size: f64,
+    /// Start position `X,Y` in world coordinates (metres).
+    #[arg(long, allow_hyphen_values = true)]
+    pub start: String,
+    /// The STL formula.
+    #[arg(long)]
+    pub formula: String,
+    /// Motion model that executes the plan: di or uni.
+    #[arg(long, default_value = "di")]
+    pub dynamics: String,
+    /// Branch selection: heuristic or random.
+    #[arg(long, default_value_t = SelectorKind::Heuristic)]
+    pub selector: SelectorKind,
+    /// Seed of the random selector.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Branches tried before giving up (at each plan).
+    #[arg(long, default_value_t = 3)]
+    pub budget: usize,
+}
+
+/// What `plan` and `simulate` write besides the text: pictures, or JSON instead of text.
+#[derive(Args)]
+pub struct OutputArgs {
+    /// Write an SVG picture.
+    #[arg(long)]
+    pub svg: Option<PathBuf>,
+    /// Write a PNG picture.
+    #[arg(long)]
+    pub png: Option<PathBuf>,
+    /// Print the whole result as JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl OutputArgs {
+    /// Writes `svg` (made on demand) to the SVG and PNG files asked for.
+    pub fn write_pictures(&self, svg: impl FnOnce() -> String) -> Result<(), CliError> {
+        if self.svg.is_none() && self.png.is_none() {
+            return Ok(());
+        }
+        let svg = svg();
+        if let Some(p) = &self.svg {
+            std::fs::write(p, &svg)?;
+            eprintln!("wrote {}", p.display());
+        }
+        if let Some(p) = &self.png {
+            std::fs::write(p, svg_to_png(&svg)?)?;
+            eprintln!("wrote {}", p.display());
+        }
+        Ok(())
+    }
+}
+
 /// Arguments of `stl-zero plan`.
 #[derive(Args)]
 pub struct PlanArgs {
-    /// Map file: the text form (`#`, `.`, region letters) or JSON.
-    #[arg(long)]
-    map: PathBuf,
-    /// Cell size in metres for a text map.
-    #[arg(long, default_value_t = 12.0)]
-    cell_size: f64,
-    /// Start position `X,Y` in world coordinates (metres).
-    #[arg(long, allow_hyphen_values = true)]
-    start: String,
-    /// The STL formula.
-    #[arg(long)]
-    formula: String,
-    /// Motion model that executes the plan: di or uni.
-    #[arg(long, default_value = "di")]
-    dynamics: String,
-    /// Branch selection: heuristic or random.
-    #[arg(long, default_value_t = SelectorKind::Heuristic)]
-    selector: SelectorKind,
-    /// Seed of the random selector.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
+    #[command(flatten)]
+    task: TaskArgs,
     /// The planner: `learned` (the paper's pipeline with the default models: time predictor
     /// with BFS estimates as its fallback, Transformer with the geometric generator as its), `plain` (BFS times, geometric generator),
     /// `learned-bfs` (BFS times, Transformer, fallback), `transformer` (learned times,
@@ -44,18 +88,8 @@ pub struct PlanArgs {
     pipeline: Pipeline,
     #[command(flatten)]
     models: ModelArgs,
-    /// Branches tried before giving up.
-    #[arg(long, default_value_t = 3)]
-    budget: usize,
-    /// Write an SVG picture.
-    #[arg(long)]
-    svg: Option<PathBuf>,
-    /// Write a PNG picture.
-    #[arg(long)]
-    png: Option<PathBuf>,
-    /// Print the whole plan and execution as JSON instead of text.
-    #[arg(long)]
-    json: bool,
+    #[command(flatten)]
+    output: OutputArgs,
 }
 
 /// The records and planner options that `plan` and `bench` take beside `--pipeline`.
@@ -174,16 +208,17 @@ pub(crate) fn parse_point(text: &str) -> Result<[f64; 2], CliError> {
 }
 
 pub fn run(args: PlanArgs) -> Result<(), CliError> {
-    let maze = load_map(&args.map, args.cell_size)?;
-    let start = parse_point(&args.start)?;
-    let kind = dynamics_kind(&args.dynamics)?;
+    let task = &args.task;
+    let maze = load_map(&task.map, task.cell_size)?;
+    let start = parse_point(&task.start)?;
+    let kind = dynamics_kind(&task.dynamics)?;
     let planner = planner_parts(args.pipeline, &args.models)?
-        .selector_kind(args.selector, args.seed)
-        .budget(args.budget)
+        .selector_kind(task.selector, task.seed)
+        .budget(task.budget)
         .build();
-    let plan = planner.plan_text(&maze, start, &args.formula)?;
+    let plan = planner.plan_text(&maze, start, &task.formula)?;
     let exec: Execution = planner.execute(&plan, &maze, &Vehicle::new(kind))?;
-    if args.json {
+    if args.output.json {
         let report = Report {
             plan: &plan,
             dynamics: kind.short(),
@@ -196,18 +231,8 @@ pub fn run(args: PlanArgs) -> Result<(), CliError> {
     } else {
         print_text(&plan, &exec);
     }
-    if args.svg.is_some() || args.png.is_some() {
-        let svg = render_svg(&maze, Some(&plan), Some(&exec), &plan.branch.to_string());
-        if let Some(p) = &args.svg {
-            std::fs::write(p, &svg)?;
-            eprintln!("wrote {}", p.display());
-        }
-        if let Some(p) = &args.png {
-            let png = svg_to_png(&svg)?;
-            std::fs::write(p, png)?;
-            eprintln!("wrote {}", p.display());
-        }
-    }
+    args.output
+        .write_pictures(|| render_svg(&maze, Some(&plan), Some(&exec), &plan.branch.to_string()))?;
     Ok(())
 }
 

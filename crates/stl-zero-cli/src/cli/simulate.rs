@@ -6,76 +6,48 @@ use clap::Args;
 use stl_dynamics::Vehicle;
 use stl_maze::MapEvents;
 use stl_plan::{
-    Pipeline, ReplanReason, ReplanResult, SelectorKind, SimulateOptions, Simulation,
-    SimulationOutcome, StopReason, simulate,
+    Pipeline, ReplanReason, ReplanResult, SimulateOptions, Simulation, SimulationOutcome,
+    StopReason, simulate,
 };
 
 use super::dataset::dynamics_kind;
-use super::plan::{ModelArgs, parse_point, planner_parts};
+use super::plan::{ModelArgs, OutputArgs, TaskArgs, parse_point, planner_parts};
 use crate::error::CliError;
 use crate::map_file::load_map;
-use crate::picture::{render_simulation_svg, svg_to_png};
+use crate::picture::render_simulation_svg;
 
 /// Arguments of `stl-zero simulate`.
 #[derive(Args)]
 pub struct SimulateArgs {
-    /// Map file: the text form (`#`, `.`, region letters) or JSON.
-    #[arg(long)]
-    map: PathBuf,
-    /// Cell size in metres for a text map.
-    #[arg(long, default_value_t = 12.0)]
-    cell_size: f64,
+    #[command(flatten)]
+    task: TaskArgs,
     /// Map events, JSON: `{"events": [{"step": 12, "kind": "block", "cells": [{"row": 1,
     /// "col": 3}]}, ...]}`; kinds `block`, `free`, `move_region` (`region`, `to`),
     /// `add_region` (`region`, `rect`), `remove_region` (`region`).
     #[arg(long)]
     events: PathBuf,
-    /// Start position `X,Y` in world coordinates (metres).
-    #[arg(long, allow_hyphen_values = true)]
-    start: String,
-    /// The STL formula.
-    #[arg(long)]
-    formula: String,
-    /// Motion model that executes the plan: di or uni.
-    #[arg(long, default_value = "di")]
-    dynamics: String,
-    /// Branch selection: heuristic or random.
-    #[arg(long, default_value_t = SelectorKind::Heuristic)]
-    selector: SelectorKind,
-    /// Seed of the random selector.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
     /// The planner (as for `plan`).
     #[arg(long, default_value_t = Pipeline::Plain)]
     pipeline: Pipeline,
     #[command(flatten)]
     models: ModelArgs,
-    /// Branches tried before giving up, at each (re)plan.
-    #[arg(long, default_value_t = 3)]
-    budget: usize,
     /// Follow the first plan whatever happens (the no-replanning baseline).
     #[arg(long)]
     no_replan: bool,
-    /// Write an SVG picture.
-    #[arg(long)]
-    svg: Option<PathBuf>,
-    /// Write a PNG picture.
-    #[arg(long)]
-    png: Option<PathBuf>,
-    /// Print the whole run as JSON instead of text.
-    #[arg(long)]
-    json: bool,
+    #[command(flatten)]
+    output: OutputArgs,
 }
 
 pub fn run(args: SimulateArgs) -> Result<(), CliError> {
-    let maze = load_map(&args.map, args.cell_size)?;
+    let task = &args.task;
+    let maze = load_map(&task.map, task.cell_size)?;
     let events: MapEvents = serde_json::from_str(&std::fs::read_to_string(&args.events)?)?;
-    let start = parse_point(&args.start)?;
-    let formula = stl_core::parse(&args.formula)?;
-    let kind = dynamics_kind(&args.dynamics)?;
+    let start = parse_point(&task.start)?;
+    let formula = stl_core::parse(&task.formula)?;
+    let kind = dynamics_kind(&task.dynamics)?;
     let planner = planner_parts(args.pipeline, &args.models)?
-        .selector_kind(args.selector, args.seed)
-        .budget(args.budget)
+        .selector_kind(task.selector, task.seed)
+        .budget(task.budget)
         .build();
     let options = SimulateOptions {
         replan: !args.no_replan,
@@ -90,22 +62,13 @@ pub fn run(args: SimulateArgs) -> Result<(), CliError> {
         &Vehicle::new(kind),
         &options,
     )?;
-    if args.json {
+    if args.output.json {
         println!("{}", serde_json::to_string_pretty(&run)?);
     } else {
         print_text(&formula, kind.short(), &run);
     }
-    if args.svg.is_some() || args.png.is_some() {
-        let svg = render_simulation_svg(&maze, &run, &formula.to_string());
-        if let Some(p) = &args.svg {
-            std::fs::write(p, &svg)?;
-            eprintln!("wrote {}", p.display());
-        }
-        if let Some(p) = &args.png {
-            std::fs::write(p, svg_to_png(&svg)?)?;
-            eprintln!("wrote {}", p.display());
-        }
-    }
+    args.output
+        .write_pictures(|| render_simulation_svg(&maze, &run, &formula.to_string()))?;
     Ok(())
 }
 
