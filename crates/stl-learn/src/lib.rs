@@ -29,6 +29,6 @@ pub use generator::train::{
 pub use time::model::{MapQueries, TimeBatch, TimePredictor, TimePredictorConfig, sample_at};
 pub use time::record::{ModelCard, load_time_model, load_time_model_bytes, save_time_model};
 pub use time::train::{
-    Metrics, QuantileCoverage, TimeModel, TrainConfig, TrainProgress, TrainReport, metrics,
-    model_metrics, quantile_coverage, train_time_predictor,
+    Metrics, QuantileCoverage, TimeModel, TrainConfig, TrainProgress, TrainReport, fit_calibration,
+    metrics, model_metrics, quantile_coverage, train_time_predictor,
 };

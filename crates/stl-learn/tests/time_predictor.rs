@@ -483,3 +483,76 @@ fn the_guidance_features_are_the_bfs_path_and_the_map_size() {
         assert_eq!(&row[g - 3..], &[path / 10.0, 0.3, 0.5], "pair {k}");
     }
 }
+
+#[test]
+fn calibration_shifts_by_size_and_keeps_quantiles_ordered() {
+    let cfg = TimePredictorConfig {
+        calibration: vec![[1.0, 0.0], [-5.0, 1.0]],
+        ..TimePredictorConfig::default()
+    };
+    // On a 10-cell map: +1 and -5 + 1 = -4; the second would fall below the first, so it is
+    // lifted to it; nothing goes below zero.
+    let mut row = [2.0f32, 4.0];
+    cfg.calibrated(&mut row, 10);
+    assert_eq!(row, [3.0, 3.0]);
+    let mut row = [0.5f32, 9.0];
+    cfg.calibrated(&mut row, 30);
+    assert_eq!(row, [1.5, 7.0]);
+    let none = TimePredictorConfig::default();
+    let mut row = [-1.0f32, 2.0];
+    none.calibrated(&mut row, 9);
+    assert_eq!(row, [0.0, 2.0]);
+}
+
+#[test]
+fn calibration_is_fitted_per_quantile_and_moves_coverage_towards_its_level() {
+    let data = tiny_data();
+    let dev = device("flex").unwrap();
+    let cfg = TrainConfig {
+        model: TimePredictorConfig {
+            output_scale: 40.0,
+            ..TimePredictorConfig::default()
+        },
+        max_steps: 2,
+        eval_every: 2,
+        holdout: 1,
+        ..TrainConfig::default()
+    };
+    // An untrained model with outputs four times too large is far off; calibrating on the same (held-out) samples brings each
+    // quantile's coverage near its level there.
+    dev.seed(5);
+    let model = stl_learn::TimeModel {
+        net: cfg.model.init(&dev),
+        config: cfg.model.clone(),
+    };
+    let val: Vec<_> =
+        stl_dynamics::hindsight_samples(&data, cfg.val_samples, cfg.max_gap, cfg.seed ^ 0x7a1);
+    let before = stl_learn::model_metrics(&model, &data.maps, &val, &dev);
+    assert!(
+        before
+            .quantiles
+            .iter()
+            .any(|q| (q.coverage - q.level).abs() > 0.2),
+        "{before:?}"
+    );
+    let model = stl_learn::fit_calibration(model, &data, &cfg, &dev).unwrap();
+    assert_eq!(model.config.calibration.len(), 2);
+    let m = stl_learn::model_metrics(&model, &data.maps, &val, &dev);
+    for q in &m.quantiles {
+        assert!((q.coverage - q.level).abs() < 0.15, "{q:?}");
+    }
+    // A single-output model has nothing to calibrate.
+    let single = TrainConfig {
+        model: TimePredictorConfig {
+            quantiles: Vec::new(),
+            ..TimePredictorConfig::default()
+        },
+        ..cfg
+    };
+    let model = stl_learn::TimeModel {
+        net: single.model.init(&dev),
+        config: single.model.clone(),
+    };
+    let model = stl_learn::fit_calibration(model, &data, &single, &dev).unwrap();
+    assert!(model.config.calibration.is_empty());
+}

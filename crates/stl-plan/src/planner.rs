@@ -188,8 +188,10 @@ impl Start {
     }
 }
 
-/// The nominal profile's acceleration (`SpeedProfile::default().accel`), metres per step squared.
-const NOMINAL_ACCEL: f64 = 0.5;
+/// The nominal profile's acceleration and braking (`SpeedProfile::default().accel`), metres per
+/// step squared: what the planner assumes of a robot's speed changes (a test keeps it equal to
+/// the profile's).
+pub(crate) const NOMINAL_ACCEL: f64 = 0.5;
 
 /// The default planner's [`PlannerConfig::primary_margin`], metres.
 pub const DEFAULT_PRIMARY_MARGIN: f64 = 1.0;
@@ -653,5 +655,20 @@ impl Planner {
         robot: &dyn Robot,
     ) -> Result<Execution, ExecuteError> {
         execute(plan, maze, robot, &self.config.monitor)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_nominal_acceleration_is_the_profiles() {
+        assert_eq!(
+            super::NOMINAL_ACCEL,
+            stl_dynamics::SpeedProfile::default().accel
+        );
+        assert_eq!(
+            crate::DEFAULT_SPEED_BOUND,
+            stl_dynamics::DatasetConfig::default().speed.1
+        );
     }
 }

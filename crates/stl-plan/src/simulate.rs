@@ -17,7 +17,7 @@ use thiserror::Error;
 
 use crate::error::PlanError;
 use crate::execute::Robot;
-use crate::planner::Planner;
+use crate::planner::{NOMINAL_ACCEL, Planner};
 use crate::signal::{needs_clearance, trajectory_signal_on};
 
 /// Settings of a simulation.
@@ -204,10 +204,6 @@ pub enum SimulateError {
     #[error(transparent)]
     Stl(#[from] StlError),
 }
-
-/// The braking the stopping distance assumes, metres per step squared: the nominal profile's
-/// (`SpeedProfile::default().accel`), a planner's figure, not the vehicle's.
-const NOMINAL_BRAKING: f64 = 0.5;
 
 /// The maps of a run: piece `i` holds from `pieces[i].0` until the next piece's step.
 struct Timeline {
@@ -502,7 +498,8 @@ impl<'a> Executor<'a> {
         let within_stopping_distance = {
             let prev = self.executed[k.saturating_sub(1)];
             let speed = (here[0] - prev[0]).hypot(here[1] - prev[1]);
-            let reach = speed + speed * speed / (2.0 * NOMINAL_BRAKING);
+            // Braking at the nominal profile's rate: a planner's figure, not the vehicle's.
+            let reach = speed + speed * speed / (2.0 * NOMINAL_ACCEL);
             let now = self.timeline.now();
             event.change.blocked_cells().iter().any(|c| {
                 let shape = now.rect_shape(&stl_maze::CellRect::single(*c));

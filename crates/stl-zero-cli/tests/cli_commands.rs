@@ -188,6 +188,27 @@ fn train_and_eval_run_on_a_tiny_dataset() {
         text.contains("MAE") && text.contains("coverage q=0.5"),
         "{text}"
     );
+    // Calibration on every map of a dataset writes the shifts into the card.
+    let text = ok(&stl_zero(&[
+        "train",
+        "calibrate",
+        "--model",
+        s(&tp),
+        "--data",
+        s(&data),
+        "--holdout",
+        "1",
+    ]));
+    assert!(text.contains("quantile 0.1: shift"), "{text}");
+    let card: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("tp.json")).unwrap()).unwrap();
+    assert_eq!(card["config"]["calibration"].as_array().unwrap().len(), 2);
+    assert!(
+        card["command"]
+            .as_str()
+            .unwrap()
+            .contains("&& stl-zero train calibrate")
+    );
     // The paper's single output, and levels that do not increase.
     let single = dir.join("single");
     let text = ok(&stl_zero(&[

@@ -43,6 +43,11 @@ pub struct TimePredictorConfig {
     /// the cells does not tell a map's size. Cards written before it read `false`.
     #[serde(default)]
     pub guidance: bool,
+    /// Post-hoc calibration per quantile output: `[a, b]` adds `a + b * size / 10` steps, `size`
+    /// the map's larger side in cells, fitted on held-out maps so that each quantile covers its
+    /// level at every map size (`fit_calibration`). Empty: none.
+    #[serde(default)]
+    pub calibration: Vec<[f64; 2]>,
 }
 
 impl Default for TimePredictorConfig {
@@ -56,6 +61,7 @@ impl Default for TimePredictorConfig {
             output_scale: 10.0,
             quantiles: vec![0.1, 0.5],
             guidance: true,
+            calibration: Vec::new(),
         }
     }
 }
@@ -75,6 +81,20 @@ impl TimePredictorConfig {
                 d(a).total_cmp(&d(b))
             })
             .unwrap_or(0)
+    }
+
+    /// The calibrated outputs of one query on a map whose larger side is `size` cells: each
+    /// output moved by its calibration, then kept non-negative and non-decreasing.
+    pub fn calibrated(&self, row: &mut [f32], size: usize) {
+        let s = size as f64 / 10.0;
+        let mut floor = 0.0f32;
+        for (k, v) in row.iter_mut().enumerate() {
+            if let Some([a, b]) = self.calibration.get(k) {
+                *v += (a + b * s) as f32;
+            }
+            *v = v.max(floor);
+            floor = *v;
+        }
     }
 
     /// Whether the quantile levels are valid: strictly increasing, inside (0, 1).

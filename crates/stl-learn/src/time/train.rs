@@ -249,8 +249,13 @@ impl TimeModel {
             .into_data()
             .try_to_vec::<f32>()
             .unwrap_or_default();
+        let size = maze.rows().max(maze.cols());
         flat.chunks(self.config.outputs())
-            .map(<[f32]>::to_vec)
+            .map(|c| {
+                let mut row = c.to_vec();
+                self.config.calibrated(&mut row, size);
+                row
+            })
             .collect()
     }
 
@@ -298,6 +303,67 @@ impl TimeModel {
 
 fn pos(p: [f32; 2]) -> [f64; 2] {
     [f64::from(p[0]), f64::from(p[1])]
+}
+
+/// Fits [`TimePredictorConfig::calibration`] for `model` on the held-out maps of `data` (the
+/// maps training validated on, by `cfg.holdout`; samples drawn as training's validation draws
+/// them): per map size, the shift that makes each quantile output cover its level, then a
+/// least-squares line of shift against size (weighted by samples), so any size gets one.
+/// Returns the model with the calibration set; a single-output model is returned unchanged.
+pub fn fit_calibration(
+    mut model: TimeModel,
+    data: &Dataset,
+    cfg: &TrainConfig,
+    device: &Device,
+) -> Result<TimeModel, LearnError> {
+    let levels = model.config.quantiles.clone();
+    if levels.is_empty() {
+        return Ok(model);
+    }
+    let val: Vec<TimeSample> =
+        hindsight_samples(data, cfg.val_samples.max(1), cfg.max_gap, cfg.seed ^ 0x7a1)
+            .into_iter()
+            .filter(|s| is_holdout(s.map, cfg.holdout))
+            .collect();
+    if val.is_empty() {
+        return Err(LearnError::Data(
+            "no held-out samples to calibrate on".into(),
+        ));
+    }
+    model.config.calibration.clear();
+    let rows = model.predict_samples_quantiles(&data.maps, &val, device);
+    let size_of = |s: &TimeSample| {
+        let m = &data.maps[s.map as usize];
+        m.rows().max(m.cols())
+    };
+    let mut sizes: Vec<usize> = val.iter().map(size_of).collect();
+    sizes.sort_unstable();
+    sizes.dedup();
+    let mut calibration = Vec::with_capacity(levels.len());
+    for (k, &q) in levels.iter().enumerate() {
+        // (size / 10, shift, samples) per size: the q-quantile of the residuals.
+        let mut points = Vec::with_capacity(sizes.len());
+        for &z in &sizes {
+            let mut r: Vec<f64> = val
+                .iter()
+                .zip(&rows)
+                .filter(|(s, _)| size_of(s) == z)
+                .map(|(s, row)| f64::from(s.steps) - f64::from(row[k]))
+                .collect();
+            r.sort_by(f64::total_cmp);
+            let at = ((q * r.len() as f64).ceil() as usize).clamp(1, r.len()) - 1;
+            points.push((z as f64 / 10.0, r[at], r.len() as f64));
+        }
+        let w: f64 = points.iter().map(|p| p.2).sum();
+        let mx = points.iter().map(|p| p.0 * p.2).sum::<f64>() / w;
+        let my = points.iter().map(|p| p.1 * p.2).sum::<f64>() / w;
+        let sxx: f64 = points.iter().map(|p| p.2 * (p.0 - mx).powi(2)).sum();
+        let sxy: f64 = points.iter().map(|p| p.2 * (p.0 - mx) * (p.1 - my)).sum();
+        let b = if sxx > 1e-12 { sxy / sxx } else { 0.0 };
+        calibration.push([my - b * mx, b]);
+    }
+    model.config.calibration = calibration;
+    Ok(model)
 }
 
 /// What training reports.

@@ -6,9 +6,10 @@ use crate::error::CliError;
 use clap::{Args, Subcommand};
 use stl_dynamics::{Dataset, DynamicsKind, Vehicle, hindsight_samples, read_dataset};
 use stl_learn::{
-    GenTrainConfig, GeneratorCard, GeneratorConfig, ModelCard, TrainConfig, device, load_generator,
-    load_time_model, metrics, model_metrics, rollouts, save_generator, save_time_model, score,
-    train_generator, train_time_predictor, validation_samples,
+    GenTrainConfig, GeneratorCard, GeneratorConfig, ModelCard, TrainConfig, device,
+    fit_calibration, load_generator, load_time_model, metrics, model_metrics, rollouts,
+    save_generator, save_time_model, score, train_generator, train_time_predictor,
+    validation_samples,
 };
 use stl_plan::{BfsTravelTime, TravelTime};
 
@@ -21,6 +22,30 @@ pub enum TrainCommand {
     TimePredictor(TrainTimeArgs),
     /// The trajectory Transformer (hindsight tasks, L2 loss, scheduled sampling).
     Generator(TrainGenArgs),
+    /// Calibrate a trained quantile time predictor on the held-out maps of its training data
+    /// (a shift per quantile, linear in the map size), writing the record back.
+    Calibrate(CalibrateArgs),
+}
+
+/// Arguments of `train calibrate`.
+#[derive(Args)]
+pub struct CalibrateArgs {
+    /// Record stem of the time predictor (rewritten in place unless --out is given).
+    #[arg(long)]
+    model: PathBuf,
+    /// The maps to calibrate on: the training data (its held-out maps are used) or, with
+    /// `--holdout 1`, a dataset of its own (every map).
+    #[arg(long)]
+    data: PathBuf,
+    /// Use every `holdout`-th map of `--data` (default: the training's holdout).
+    #[arg(long)]
+    holdout: Option<usize>,
+    /// Output record stem.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// flex or ndarray.
+    #[arg(long, default_value = "flex")]
+    device: String,
 }
 
 /// What to evaluate.
@@ -159,6 +184,7 @@ pub fn run_train(cmd: TrainCommand) -> Result<(), CliError> {
     let a = match cmd {
         TrainCommand::TimePredictor(a) => a,
         TrainCommand::Generator(a) => return run_train_generator(a),
+        TrainCommand::Calibrate(a) => return run_calibrate(a),
     };
     let quantiles = parse_quantiles(&a.quantiles)?;
     let data = load_data(&a.data)?;
@@ -219,6 +245,36 @@ pub fn run_train(cmd: TrainCommand) -> Result<(), CliError> {
             q.level, q.coverage, q.pinball
         );
     }
+    Ok(())
+}
+
+fn run_calibrate(a: CalibrateArgs) -> Result<(), CliError> {
+    let data = load_data(&a.data)?;
+    let dev = device(&a.device)?;
+    let (model, mut card) = load_time_model(&a.model, None, &dev)?;
+    let mut cfg = card.training.clone().unwrap_or_default();
+    if let Some(h) = a.holdout {
+        cfg.holdout = h.max(1);
+    }
+    let model = fit_calibration(model, &data, &cfg, &dev)?;
+    let out = a.out.clone().unwrap_or_else(|| a.model.clone());
+    card.config = model.config.clone();
+    let step = format!(
+        "stl-zero train calibrate --model {} --data {} --holdout {} --device {}",
+        out.display(),
+        a.data.display(),
+        cfg.holdout,
+        a.device
+    );
+    card.command = Some(match card.command.take() {
+        Some(c) => format!("{c} && {step}"),
+        None => step,
+    });
+    save_time_model(&model, &card, &out)?;
+    for (q, [c, b]) in model.config.quantiles.iter().zip(&model.config.calibration) {
+        println!("quantile {q}: shift {c:+.2} {b:+.2} * size/10 steps");
+    }
+    println!("-> {}.bpk/.json", out.display());
     Ok(())
 }
 
