@@ -104,7 +104,12 @@ pub fn follow_polyline_from(
     // Enough steps for the slowest possible motion.
     let max_steps = (total / creep).ceil() as usize + 4;
     for _ in 0..max_steps {
+        // Vertices farther than the braking distance from the cruise cannot slow this step:
+        // the scan stops there (the vertices come in arc order), so a long polyline costs
+        // steps times the vertices within braking distance, not times all of them.
+        let horizon = cruise * cruise / (2.0 * accel);
         let allowed = (seg + 1..pts.len())
+            .take_while(|&k| arc[k] - s <= horizon)
             .map(|k| (cap[k] * cap[k] + 2.0 * accel * (arc[k] - s).max(0.0)).sqrt())
             .fold(cruise, f64::min);
         v = (v + accel).min(allowed).max(creep);

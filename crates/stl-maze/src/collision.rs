@@ -99,11 +99,43 @@ impl Maze {
         let [w, h] = self.extent();
         let mut best = p[0].min(w - p[0]).min(p[1]).min(h - p[1]);
         let s = self.cell_size();
-        for c in self.cells().filter(|c| self.is_obstacle(*c)) {
+        let Some(here) = self.cell_of(p) else {
+            return 0.0;
+        };
+        let distance = |c: Cell| {
             let (xmin, ymin) = (c.col as f64 * s, c.row as f64 * s);
             let dx = (xmin - p[0]).max(0.0).max(p[0] - (xmin + s));
             let dy = (ymin - p[1]).max(0.0).max(p[1] - (ymin + s));
-            best = best.min(dx.hypot(dy));
+            dx.hypot(dy)
+        };
+        // Rings of cells around p's cell, nearest first: a cell r rings out lies at least
+        // (r - 1) cells away, so the search stops once that reaches the best distance found
+        // (the same minimum as a scan over every obstacle, at the cost of the cells within it).
+        let (rows, cols) = (self.rows() as isize, self.cols() as isize);
+        let (r0, c0) = (here.row as isize, here.col as isize);
+        let mut r = 1isize;
+        while ((r - 1) as f64) * s < best && (r <= rows || r <= cols) {
+            for dr in -r..=r {
+                let row = r0 + dr;
+                if row < 0 || row >= rows {
+                    continue;
+                }
+                // The ring's cells in this row: both ends, or the whole row on its top and
+                // bottom edges.
+                let step = if dr.abs() == r { 1 } else { 2 * r };
+                let mut dc = -r;
+                while dc <= r {
+                    let col = c0 + dc;
+                    if col >= 0 && col < cols {
+                        let c = Cell::new(row as usize, col as usize);
+                        if self.is_obstacle(c) {
+                            best = best.min(distance(c));
+                        }
+                    }
+                    dc += step;
+                }
+            }
+            r += 1;
         }
         best
     }

@@ -293,3 +293,37 @@ fn regions_resolve_as_stl_atoms() {
     let e = Monitor::new(&parse("in(Q)").unwrap(), &m, MonitorOptions::default()).unwrap_err();
     assert_eq!(e, stl_core::StlError::UnknownRegion("Q".into()));
 }
+
+#[test]
+fn obstacle_distance_is_the_exact_minimum_over_every_obstacle() {
+    // The ring search against a scan over every obstacle cell and the border.
+    let brute = |m: &stl_maze::Maze, p: [f64; 2]| {
+        if !m.is_free_point(p) {
+            return 0.0;
+        }
+        let [w, h] = m.extent();
+        let s = m.cell_size();
+        let mut best = p[0].min(w - p[0]).min(p[1]).min(h - p[1]);
+        for c in m.cells().filter(|c| m.is_obstacle(*c)) {
+            let (x, y) = (c.col as f64 * s, c.row as f64 * s);
+            let dx = (x - p[0]).max(0.0).max(p[0] - (x + s));
+            let dy = (y - p[1]).max(0.0).max(p[1] - (y + s));
+            best = best.min(dx.hypot(dy));
+        }
+        best
+    };
+    for (n, seed) in [(5usize, 1u64), (9, 2), (17, 3), (40, 4)] {
+        let m = stl_maze::random_obstacles(n, n, 12.0, 0.3, seed).unwrap();
+        let maze = stl_maze::perfect_maze(n, n, 12.0, 0.25, seed).unwrap();
+        for map in [&m, &maze] {
+            let [w, h] = map.extent();
+            for k in 0..200u64 {
+                // A deterministic spread of points over the map.
+                let fx = ((k * 7919 + seed * 31) % 1000) as f64 / 1000.0;
+                let fy = ((k * 104_729 + seed * 17) % 1000) as f64 / 1000.0;
+                let p = [fx * w, fy * h];
+                assert_eq!(map.obstacle_distance(p), brute(map, p), "{n}: {p:?}");
+            }
+        }
+    }
+}

@@ -361,6 +361,9 @@ impl Default for GeometricGenerator {
     }
 }
 
+/// The longest straight shortcut the geometric generator looks for, in cells.
+const MAX_SHORTCUT_CELLS: f64 = 24.0;
+
 /// How a leg is timed: the steps the schedule gives it, the fastest cruise it may use and the
 /// speed it starts at.
 #[derive(Clone, Copy, Debug)]
@@ -388,16 +391,20 @@ impl GeometricGenerator {
     ) -> Maze {
         let mut m = maze.clone();
         m.clear_regions();
+        let active: Vec<&AvoidWindow> = avoid
+            .iter()
+            .filter(|a| a.window.start() <= span.1 && a.window.end() >= span.0)
+            .collect();
+        // Nothing to block: the map itself (no scan over its cells).
+        if active.is_empty() && visit.corridor.is_none() {
+            return m;
+        }
         let goal = maze.cell_of(visit.target);
         for c in maze.cells() {
             if maze.is_obstacle(c) || Some(c) == goal || c == from {
                 continue;
             }
-            let blocked_by_avoid = avoid.iter().any(|a| {
-                a.window.start() <= span.1
-                    && a.window.end() >= span.0
-                    && rect_contains(maze, &a.region, c)
-            });
+            let blocked_by_avoid = active.iter().any(|a| rect_contains(maze, &a.region, c));
             let outside_corridor = visit.corridor.as_ref().is_some_and(|r| {
                 !rect_contains(maze, r, c) && !rect_contains(maze, &visit.region, c)
             });
@@ -421,6 +428,11 @@ impl GeometricGenerator {
         profile: &SpeedProfile,
         speed: f64,
     ) -> Vec<[f64; 2]> {
+        follow_polyline_from(&self.waypoints(m, from, path, to), profile, speed)
+    }
+
+    /// The leg's polyline: `from`, the centres of `path` after its first cell, `to`, shortcut.
+    fn waypoints(&self, m: &Maze, from: [f64; 2], path: &[Cell], to: [f64; 2]) -> Vec<[f64; 2]> {
         let mut pts = vec![from];
         pts.extend(path[1..].iter().map(|c| m.centre_of(*c)));
         if pts.len() == 1 {
@@ -428,8 +440,7 @@ impl GeometricGenerator {
         } else {
             *pts.last_mut().expect("non-empty") = to;
         }
-        let pts = self.shortcut(m, pts);
-        follow_polyline_from(&pts, profile, speed)
+        self.shortcut(m, pts)
     }
 
     /// The nominal profile at cruise `cruise`, its corner speed scaled in proportion.
@@ -459,7 +470,9 @@ impl GeometricGenerator {
             speed_bound,
             entry_speed,
         } = timing;
-        let leg = |p: &SpeedProfile| self.leg(m, from, path, to, p, entry_speed);
+        // The polyline once; only its sampling depends on the pace.
+        let points = self.waypoints(m, from, path, to);
+        let leg = |p: &SpeedProfile| follow_polyline_from(&points, p, entry_speed);
         let nominal = leg(&self.profile);
         let top = speed_bound;
         // A bound that is not a number (or not above the cruise) leaves the nominal pace.
@@ -496,11 +509,17 @@ impl GeometricGenerator {
                     m.obstacle_distance(p) >= margin
                 })
         };
+        // Shortcuts longer than this are not looked for: on a large map the farthest visible
+        // point of a long path would cost a segment check per later point (quadratic in the
+        // path). A straight corridor longer than this still comes out straight (its cut points
+        // are collinear); only long diagonals across open space get a vertex.
+        let reach = MAX_SHORTCUT_CELLS * m.cell_size();
+        let near = |a: [f64; 2], b: [f64; 2]| (b[0] - a[0]).hypot(b[1] - a[1]) <= reach;
         let mut out = vec![pts[0]];
         let mut i = 0;
         while i + 1 < pts.len() {
             let mut j = pts.len() - 1;
-            while j > i + 1 && !clear(pts[i], pts[j]) {
+            while j > i + 1 && !(near(pts[i], pts[j]) && clear(pts[i], pts[j])) {
                 j -= 1;
             }
             out.push(pts[j]);
