@@ -204,20 +204,22 @@ impl Ctx<'_> {
                         *acc += coeff * x;
                     }
                 }
-                lhs.into_iter()
-                    .map(|l| match self.mode {
+                // In place: one pass over the buffer the terms were summed into.
+                for l in lhs.iter_mut() {
+                    *l = match self.mode {
                         Mode::Robust => match cmp {
-                            Cmp::Gt | Cmp::Ge => l - rhs,
-                            Cmp::Lt | Cmp::Le => rhs - l,
+                            Cmp::Gt | Cmp::Ge => *l - rhs,
+                            Cmp::Lt | Cmp::Le => rhs - *l,
                         },
                         Mode::Boolean => truth(match cmp {
-                            Cmp::Gt => l > *rhs,
-                            Cmp::Ge => l >= *rhs,
-                            Cmp::Lt => l < *rhs,
-                            Cmp::Le => l <= *rhs,
+                            Cmp::Gt => *l > *rhs,
+                            Cmp::Ge => *l >= *rhs,
+                            Cmp::Lt => *l < *rhs,
+                            Cmp::Le => *l <= *rhs,
                         }),
-                    })
-                    .collect()
+                    };
+                }
+                lhs
             }
             Node::Region { shape, inside } => {
                 let xs = self.signal.require(&self.options.position[0])?;
