@@ -55,15 +55,18 @@ fn run(
     f: &stl_core::Formula,
     ev: &MapEvents,
 ) -> Result<stl_plan::Simulation, SimulateError> {
-    simulate(
-        &Planner::plain(),
-        m,
-        start,
-        f,
-        ev,
-        &di(),
-        &SimulateOptions::default(),
-    )
+    run_with(m, start, f, ev, &SimulateOptions::default())
+}
+
+/// [`run`] with `options`.
+fn run_with(
+    m: &Maze,
+    start: [f64; 2],
+    f: &stl_core::Formula,
+    ev: &MapEvents,
+    options: &SimulateOptions,
+) -> Result<stl_plan::Simulation, SimulateError> {
+    simulate(&Planner::plain(), m, start, f, ev, &di(), options)
 }
 
 #[test]
@@ -110,16 +113,7 @@ fn without_replanning_the_same_run_drives_into_the_closed_cell() {
         replan: false,
         ..SimulateOptions::default()
     };
-    let run = simulate(
-        &Planner::plain(),
-        &m,
-        at(&m, 1, 1),
-        &f,
-        &ev,
-        &di(),
-        &baseline,
-    )
-    .unwrap();
+    let run = run_with(&m, at(&m, 1, 1), &f, &ev, &baseline).unwrap();
     assert_eq!(run.outcome, SimulationOutcome::Violated);
     assert!(run.replans.is_empty());
     assert!(run.collision.is_some() && !run.blocked_steps.is_empty());
@@ -239,16 +233,7 @@ fn a_planner_told_the_future_takes_the_open_corridor_from_the_start() {
         foresight: true,
         ..SimulateOptions::default()
     };
-    let run = simulate(
-        &Planner::plain(),
-        &m,
-        at(&m, 1, 1),
-        &f,
-        &ev,
-        &di(),
-        &foresight,
-    )
-    .unwrap();
+    let run = run_with(&m, at(&m, 1, 1), &f, &ev, &foresight).unwrap();
     assert_eq!(run.outcome, SimulationOutcome::Met);
     assert!(run.replans.is_empty());
     // It heads for B at once: down the left column, never towards the closed cell.
