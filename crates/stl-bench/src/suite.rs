@@ -9,9 +9,12 @@
 //! `3 + t/6` steps. The demonstration's robustness on the final formula is recorded, and a task
 //! whose demonstration does not satisfy it is drawn again.
 //!
-//! Two splits differ only in the demonstration's pace ([`Split`]): the standard one cruises at
-//! the nominal 2 m/step, the tight one at the speed bound (3 m/step, corners at 1.5), so its
-//! windows ask for more than the nominal cruise and are still feasible by construction.
+//! The splits ([`Split`]) differ in the demonstration: the standard one cruises at the nominal
+//! 2 m/step; the tight one at the speed bound (3 m/step, corners at 1.5), so its windows ask for
+//! more than the nominal cruise and are still feasible by construction; the dynamic one meets 1
+//! to 3 map events while it drives (a cell ahead of it closes, or a remaining target moves) and
+//! re-routes, so its tasks carry those events and stay feasible after each of them (and, without
+//! them, on the initial map).
 
 use rand::seq::{IndexedRandom, SliceRandom};
 use rand::{Rng, SeedableRng};
