@@ -22,6 +22,12 @@
 //! assert_eq!(plan.parts.generator, "geometric");
 //! ```
 //!
+//! Schedules give each leg a [`LegTime`] range `[fast, typical]` and hurry legs only as much as
+//! the windows need, within [`PlannerConfig::speed_bound`]. On a map that changes while the
+//! robot drives, [`Executor`] (or [`simulate`]) replans at each [`MapEvent`](stl_maze::MapEvent)
+//! whose change breaks the plan, for what the formula still asks
+//! ([`progress`](stl_core::progress)), from the robot's position, step and velocity.
+//!
 //! Feature `learned` adds the burn models of `stl-learn` behind the seams
 //! ([`LearnedTravelTime`], [`LearnedGenerator`]) and the paper's pipeline with the committed
 //! models ([`Planner::paper`], embedded from this package's `models/`).
