@@ -131,7 +131,6 @@ impl Progression<'_> {
 
     /// `f` at absolute step `t` (< k), as a formula over the rest (its step 0 is step k).
     fn at(&mut self, f: &Formula, t: usize) -> Result<Formula, StlError> {
-        let k = self.k;
         let out = match f {
             Formula::True => Formula::True,
             Formula::False => Formula::False,
@@ -164,40 +163,45 @@ impl Progression<'_> {
                 }
                 or(l, self.at(r, t)?)
             }
-            Formula::Eventually(i, g) => {
-                let (lo, hi) = (t + i.start(), t + i.end());
-                let mut acc = Formula::False;
-                for s in lo..=hi.min(k - 1) {
-                    acc = or(acc, self.at(g, s)?);
-                    if acc == Formula::True {
-                        return Ok(acc);
-                    }
-                }
-                if hi >= k {
-                    let rest = Formula::Eventually(window(lo.max(k) - k, hi - k), g.clone());
-                    acc = or(acc, rest);
-                }
-                acc
-            }
-            Formula::Always(i, g) => {
-                let (lo, hi) = (t + i.start(), t + i.end());
-                let mut acc = Formula::True;
-                for s in lo..=hi.min(k - 1) {
-                    acc = and(acc, self.at(g, s)?);
-                    if acc == Formula::False {
-                        return Ok(acc);
-                    }
-                }
-                if hi >= k {
-                    let rest = Formula::Always(window(lo.max(k) - k, hi - k), g.clone());
-                    acc = and(acc, rest);
-                }
-                acc
-            }
+            Formula::Eventually(i, g) => self.windowed(t, *i, g, Windowed::Eventually)?,
+            Formula::Always(i, g) => self.windowed(t, *i, g, Windowed::Always)?,
             Formula::Until(i, l, r) => self.bounded(t, *i, l, r, Bounded::Until)?,
             Formula::Release(i, l, r) => self.bounded(t, *i, l, r, Bounded::Release)?,
         };
         self.count(out)
+    }
+
+    /// `F[a,b] g` (or, dually, `G[a,b] g`) at `t`: `g` at each prefix step of the window
+    /// combined with `|` (`&`), and the rest of the window, shifted, on the rest.
+    fn windowed(
+        &mut self,
+        t: usize,
+        i: Interval,
+        g: &Arc<Formula>,
+        op: Windowed,
+    ) -> Result<Formula, StlError> {
+        let k = self.k;
+        let (lo, hi) = (t + i.start(), t + i.end());
+        let (combine, unit, zero): (Operation, Formula, Formula) = match op {
+            Windowed::Eventually => (or, Formula::False, Formula::True),
+            Windowed::Always => (and, Formula::True, Formula::False),
+        };
+        let mut acc = unit;
+        for s in lo..=hi.min(k - 1) {
+            acc = combine(acc, self.at(g, s)?);
+            if acc == zero {
+                return Ok(acc);
+            }
+        }
+        if hi >= k {
+            let window = window(lo.max(k) - k, hi - k);
+            let rest = match op {
+                Windowed::Eventually => Formula::Eventually(window, g.clone()),
+                Windowed::Always => Formula::Always(window, g.clone()),
+            };
+            acc = combine(acc, rest);
+        }
+        Ok(acc)
     }
 
     /// Where the left operand must hold before a witness at `t'`: from `t + a` (the paper's)
@@ -259,6 +263,13 @@ impl Progression<'_> {
         }
         Ok(acc)
     }
+}
+
+/// The two windowed unary operators, duals of each other.
+#[derive(Clone, Copy)]
+enum Windowed {
+    Eventually,
+    Always,
 }
 
 /// The two bounded binary operators, duals of each other.
