@@ -1,10 +1,13 @@
 //! DNF plus heuristic scoring and ranking of formulas with 1 to 64 branches on a 9x9 map, BFS
-//! done beforehand (once per map and start, as the planner does).
+//! done beforehand (once per map and start, as the planner does); and the lazy ranking's top 3
+//! of conjunctions of 1 to 40 two-way disjunctions (up to 2^40 branches), never built.
 //!
 //! Run: `cargo bench -p stl-branch --bench branch`.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use stl_branch::{BranchSelector, HeuristicSelector, SelectionContext, dnf};
+use stl_branch::{
+    BranchSelector, HeuristicSelector, HeuristicWeights, SelectionContext, dnf, rank_lazily,
+};
 use stl_core::parse;
 use stl_maze::{Cell, MapPreset, place_regions};
 
@@ -38,6 +41,21 @@ fn bench(c: &mut Criterion) {
                     reach: &reach,
                 };
                 selector.rank(&d.branches, ctx).map(|r| r.order.len())
+            })
+        });
+    }
+    group.finish();
+
+    let mut group = c.benchmark_group("lazy_top3_9x9");
+    for groups in [1, 5, 10, 20, 30, 40] {
+        let f = parse(&formula(groups)).unwrap();
+        group.bench_with_input(BenchmarkId::from_parameter(groups), &f, |b, f| {
+            b.iter(|| {
+                let ctx = SelectionContext {
+                    maze: &maze,
+                    reach: &reach,
+                };
+                rank_lazily(f, 3, ctx, &HeuristicWeights::default()).map(|r| r.order.len())
             })
         });
     }

@@ -1,12 +1,14 @@
-//! Robustness of `G[0,w]`, `F[0,w]` and `U[0,w]` over signals of 10^4 to 10^6 samples.
+//! Robustness of `G[0,w]`, `F[0,w]` and `U[0,w]` over signals of 10^4 to 10^6 samples, windows
+//! 10 to 10^4, evaluated with a reused [`Workspace`] (as the planner checks many candidates on
+//! one formula) and, for contrast, with fresh buffers on every call (`*_fresh`).
 //!
 //! Run: `cargo bench -p stl-core --bench robustness`. Throughput is reported per sample.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use stl_core::{Monitor, MonitorOptions, NoRegions, Signal, parse};
+use stl_core::{Monitor, MonitorOptions, NoRegions, Signal, Workspace, parse};
 
 fn signal(n: usize) -> Signal {
-    // A deterministic, non-monotone signal (a cheap integer hash), so deques are exercised.
+    // A deterministic, non-monotone signal (a cheap integer hash), so extrema move.
     let x = (0..n)
         .map(|i| ((i as u64).wrapping_mul(2654435761) % 1000) as f64 / 100.0 - 5.0)
         .collect();
@@ -22,9 +24,12 @@ fn bench(c: &mut Criterion) {
         let mut group = c.benchmark_group(format!("robustness_n{n}"));
         group.throughput(Throughput::Elements(n as u64));
         if n >= 1_000_000 {
-            group.sample_size(10);
+            group.sample_size(20);
         }
-        for w in [10usize, 100, 1000] {
+        for w in [10usize, 100, 1000, 10_000] {
+            if w >= n {
+                continue;
+            }
             for (name, text) in [
                 ("G", format!("G[0,{w}] x > 0")),
                 ("F", format!("F[0,{w}] x > 0")),
@@ -36,9 +41,17 @@ fn bench(c: &mut Criterion) {
                     MonitorOptions::default(),
                 )
                 .unwrap();
+                let mut ws = Workspace::default();
                 group.bench_with_input(BenchmarkId::new(name, w), &s, |b, s| {
-                    b.iter(|| m.robustness_trace(s).unwrap())
+                    b.iter(|| m.robustness_trace_with(s, &mut ws).unwrap()[0])
                 });
+                if w == 10 {
+                    group.bench_with_input(
+                        BenchmarkId::new(format!("{name}_fresh"), w),
+                        &s,
+                        |b, s| b.iter(|| m.robustness_trace(s).unwrap()),
+                    );
+                }
             }
         }
         group.finish();

@@ -3,7 +3,9 @@
 //! The stl-zero benchmark: a seeded suite of planning tasks on generated maps whose time
 //! windows come from an executed demonstration, so that every task is feasible by
 //! construction ([`suite`]), and the harness that plans each task once, executes the plan under
-//! each motion model and summarises the paper's Table I columns ([`harness`]).
+//! each motion model and summarises the paper's Table I columns ([`harness`]); and the
+//! scaling series (planning time against map size and disjunctions, robustness cost against
+//! signal length and window, with peak memory, as tables and SVG plots: [`scale`]).
 //!
 //! ```
 //! use stl_bench::harness::run_suite;
@@ -22,4 +24,5 @@
 #![warn(missing_docs)]
 
 pub mod harness;
+pub mod scale;
 pub mod suite;

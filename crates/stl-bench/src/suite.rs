@@ -22,7 +22,10 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use stl_core::{Monitor, MonitorOptions, parse, pnf};
 use stl_dynamics::{DynamicsKind, SpeedProfile, Vehicle, follow_polyline};
-use stl_maze::{Cell, CellRect, MapChange, MapEvent, MapEvents, MapPreset, Maze, place_regions};
+use stl_maze::{
+    Cell, CellRect, MapChange, MapEvent, MapEvents, MapPreset, Maze, perfect_maze, place_regions,
+    rooms_with_doors,
+};
 
 use stl_plan::trajectory_signal;
 
@@ -80,17 +83,58 @@ pub enum Split {
     /// The nominal cruise, with 1 to 3 map events (cells blocked on the demonstration's path
     /// ahead of it) that the demonstration re-routes around.
     Dynamic,
+    /// The nominal cruise on a map family the learned models never trained on: rooms of 3 x 3
+    /// cells joined by one-cell doors ([`rooms_with_doors`]), 9x9 (U), 13x13 (M), 17x17 (L).
+    Rooms,
+    /// The nominal cruise on braided mazes larger than any in training: 21x21 (U), 31x31 (M),
+    /// 41x41 (L).
+    Large,
 }
 
 impl Split {
-    /// Both splits.
-    pub const ALL: [Split; 3] = [Split::Standard, Split::Tight, Split::Dynamic];
+    /// Every split.
+    pub const ALL: [Split; 5] = [
+        Split::Standard,
+        Split::Tight,
+        Split::Dynamic,
+        Split::Rooms,
+        Split::Large,
+    ];
+
+    /// The side of this split's maps at `preset`'s scale.
+    pub fn map_size(self, preset: MapPreset) -> usize {
+        let k = match preset {
+            MapPreset::U5 => 0,
+            MapPreset::M7 => 1,
+            MapPreset::L9 => 2,
+        };
+        match self {
+            Split::Standard | Split::Tight | Split::Dynamic => preset.size(),
+            Split::Rooms => 9 + 4 * k,
+            Split::Large => 21 + 10 * k,
+        }
+    }
+
+    /// A map of this split at `preset`'s scale (cell size 12 m).
+    pub fn generate_map(self, preset: MapPreset, seed: u64) -> Result<Maze, stl_maze::MazeError> {
+        match self {
+            Split::Standard | Split::Tight | Split::Dynamic => preset.generate(seed),
+            Split::Rooms => {
+                let rooms = (self.map_size(preset) - 1) / 4;
+                rooms_with_doors(rooms, rooms, 3, 12.0, 0.15, seed)
+            }
+            Split::Large => {
+                let n = self.map_size(preset);
+                perfect_maze(n, n, 12.0, 0.25, seed)
+            }
+        }
+    }
 
     /// The demonstration's speed profile.
     pub fn demo_profile(self) -> SpeedProfile {
         let nominal = SpeedProfile::default();
         match self {
-            Split::Standard | Split::Dynamic => nominal,
+            Split::Standard | Split::Dynamic | Split::Rooms | Split::Large => nominal,
             Split::Tight => {
                 let cruise = stl_plan::DEFAULT_SPEED_BOUND;
                 SpeedProfile {
@@ -108,6 +152,8 @@ impl Split {
             Split::Standard => "standard",
             Split::Tight => "tight",
             Split::Dynamic => "dynamic",
+            Split::Rooms => "rooms",
+            Split::Large => "large",
         }
     }
 
@@ -122,6 +168,8 @@ impl Split {
             Split::Standard => "",
             Split::Tight => "T",
             Split::Dynamic => "D",
+            Split::Rooms => "R",
+            Split::Large => "X",
         }
     }
 }
@@ -612,7 +660,7 @@ pub fn generate_split(preset: MapPreset, split: Split, n: usize, seed: u64) -> S
             seed ^ (preset.size() as u64) << 40 ^ draw.wrapping_mul(0x9E37_79B9),
         );
         draw += 1;
-        let Ok(mut maze) = preset.generate(rng.random()) else {
+        let Ok(mut maze) = split.generate_map(preset, rng.random()) else {
             continue;
         };
         let free: Vec<Cell> = maze.free_cells().collect();
@@ -620,7 +668,7 @@ pub fn generate_split(preset: MapPreset, split: Split, n: usize, seed: u64) -> S
             continue;
         };
         // The U-maze has only 7 or 8 free cells: regions there are only required to differ.
-        let separation = if preset == MapPreset::U5 { 1 } else { 2 };
+        let separation = if maze.rows() <= 5 { 1 } else { 2 };
         if place_regions(&mut maze, 5, separation, &[start_cell], rng.random()).is_err() {
             continue;
         }
@@ -679,7 +727,7 @@ pub fn generate_split(preset: MapPreset, split: Split, n: usize, seed: u64) -> S
                     "{}{}{}-{k:04}",
                     split.id_prefix(),
                     preset.scale(),
-                    preset.size()
+                    maze.rows()
                 ),
                 template,
                 maze,
@@ -746,6 +794,13 @@ mod tests {
                     assert!(t.demo_robustness > 0.0, "{}: {}", t.id, t.formula);
                     assert!(t.maze.is_free_point(t.start));
                     assert_eq!(t.id.starts_with('T'), split == Split::Tight, "{}", t.id);
+                    let n = split.map_size(preset);
+                    assert_eq!((t.maze.rows(), t.maze.cols()), (n, n), "{}", t.id);
+                    assert!(
+                        t.id.contains(&format!("{}{n}-", preset.scale())),
+                        "{}",
+                        t.id
+                    );
                 }
                 assert_eq!(
                     s,

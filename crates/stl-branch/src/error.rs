@@ -30,6 +30,20 @@ pub enum BranchError {
         /// What shape was expected.
         reason: String,
     },
+    /// A score weight that the lazy ranking's bounds cannot use.
+    #[error("the weight {name} = {value} must be finite and non-negative for lazy ranking")]
+    BadWeight {
+        /// The weight's field name in `HeuristicWeights`.
+        name: String,
+        /// Its value.
+        value: f64,
+    },
+    /// The lazy ranking's search outgrew its node limit (many branches tied with each other).
+    #[error("lazy ranking gave up after {nodes} search nodes (too many tied branches)")]
+    RankingTooHard {
+        /// The node limit reached.
+        nodes: usize,
+    },
     /// No branches to choose from.
     #[error("no branches to rank")]
     NoBranches,

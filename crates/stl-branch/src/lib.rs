@@ -31,12 +31,17 @@
 mod decompose;
 mod dnf;
 mod error;
+mod lazy;
 mod score;
 mod select;
 
 pub use decompose::{After, Decomposition, SubTask, SubTaskKind, decompose};
 pub use dnf::{Branch, Dnf, branch_count, conjuncts, dnf, flatten};
 pub use error::BranchError;
+pub use lazy::{
+    BestBranches, LazyStats, MAX_FACTOR_BRANCHES, MAX_SEARCH_NODES, SCORE_RESOLUTION, rank_lazily,
+    sample_branches,
+};
 pub use score::{BranchScore, HeuristicWeights, required_regions, score_branch, time_gaps};
 pub use select::{
     BranchSelector, HeuristicSelector, RandomSelector, RankedBranch, Ranking, RuleOut,

@@ -97,32 +97,40 @@ pub fn required_regions(f: &Formula) -> Vec<String> {
 pub fn time_gaps(f: &Formula) -> Vec<usize> {
     let mut widths = Vec::new();
     let mut starts = Vec::new();
-    fn go(f: &Formula, offset: usize, widths: &mut Vec<usize>, starts: &mut Vec<usize>) {
-        match f {
-            Formula::True | Formula::False | Formula::Atom(_) => {}
-            Formula::Not(g) => go(g, offset, widths, starts),
-            Formula::And(l, r) | Formula::Or(l, r) | Formula::Implies(l, r) => {
-                go(l, offset, widths, starts);
-                go(r, offset, widths, starts);
-            }
-            Formula::Eventually(i, g) | Formula::Always(i, g) => {
-                widths.push(i.width());
-                starts.push(offset + i.start());
-                go(g, offset + i.start(), widths, starts);
-            }
-            Formula::Until(i, l, r) | Formula::Release(i, l, r) => {
-                widths.push(i.width());
-                starts.push(offset + i.start());
-                go(l, offset + i.start(), widths, starts);
-                go(r, offset + i.start(), widths, starts);
-            }
-        }
-    }
-    go(f, 0, &mut widths, &mut starts);
+    operator_times(f, 0, &mut widths, &mut starts);
     starts.sort_unstable();
     starts.dedup();
     widths.extend(starts.windows(2).map(|w| w[1] - w[0]));
     widths
+}
+
+/// The widths and absolute start times (`offset` plus each enclosing operator's start) of the
+/// temporal operators of `f`, in tree order.
+pub(crate) fn operator_times(
+    f: &Formula,
+    offset: usize,
+    widths: &mut Vec<usize>,
+    starts: &mut Vec<usize>,
+) {
+    match f {
+        Formula::True | Formula::False | Formula::Atom(_) => {}
+        Formula::Not(g) => operator_times(g, offset, widths, starts),
+        Formula::And(l, r) | Formula::Or(l, r) | Formula::Implies(l, r) => {
+            operator_times(l, offset, widths, starts);
+            operator_times(r, offset, widths, starts);
+        }
+        Formula::Eventually(i, g) | Formula::Always(i, g) => {
+            widths.push(i.width());
+            starts.push(offset + i.start());
+            operator_times(g, offset + i.start(), widths, starts);
+        }
+        Formula::Until(i, l, r) | Formula::Release(i, l, r) => {
+            widths.push(i.width());
+            starts.push(offset + i.start());
+            operator_times(l, offset + i.start(), widths, starts);
+            operator_times(r, offset + i.start(), widths, starts);
+        }
+    }
 }
 
 /// Scores one branch against a map and the BFS from the start.

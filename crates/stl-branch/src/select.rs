@@ -6,8 +6,11 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use stl_maze::{Maze, Reachability};
 
+use stl_core::Formula;
+
 use crate::dnf::Branch;
 use crate::error::BranchError;
+use crate::lazy::{LazyStats, rank_lazily, sample_branches, score_key};
 use crate::score::{BranchScore, HeuristicWeights, score_branch};
 
 /// A branch with its score and its index in the DNF.
@@ -26,8 +29,12 @@ pub struct RankedBranch {
 pub struct Ranking {
     /// Candidates, best first.
     pub order: Vec<RankedBranch>,
-    /// Branches ruled out, with the reason.
+    /// Branches ruled out, with the reason (a lazy ranking lists none: it never builds them).
     pub ruled_out: Vec<(RankedBranch, RuleOut)>,
+    /// For a ranking made without building the DNF ([`rank_lazily`](crate::rank_lazily)):
+    /// the size of the DNF and of the search; `None` for a full enumeration.
+    #[serde(default)]
+    pub lazy: Option<LazyStats>,
 }
 
 /// Why a selector ruled a branch out before any planning.
@@ -56,6 +63,14 @@ impl Ranking {
         }
         for (r, why) in &self.ruled_out {
             s.push_str(&format!("ruled out ({why}): {}\n", describe(r)));
+        }
+        if let Some(l) = &self.lazy {
+            s.push_str(&format!(
+                "ranked lazily: the best {} of {} branches (before de-duplication), {} search nodes\n",
+                self.order.len(),
+                l.product,
+                l.nodes
+            ));
         }
         s
     }
@@ -96,6 +111,18 @@ pub trait BranchSelector {
     /// Ranks `branches`; an error when none can be used.
     fn rank(&self, branches: &[Branch], ctx: SelectionContext<'_>) -> Result<Ranking, BranchError>;
 
+    /// Ranks the branches of `formula` without building its DNF, keeping at most `limit`; for
+    /// DNFs too large to enumerate. `None` when the selector cannot (the default).
+    fn rank_lazily(
+        &self,
+        formula: &Formula,
+        limit: usize,
+        ctx: SelectionContext<'_>,
+    ) -> Option<Result<Ranking, BranchError>> {
+        let _ = (formula, limit, ctx);
+        None
+    }
+
     /// A short name for logs and tables.
     fn name(&self) -> &'static str;
 }
@@ -122,7 +149,9 @@ fn scored(
 }
 
 /// The paper's heuristic: branches needing an unreachable region are ruled out, the rest are
-/// ordered by `S`, lowest first (ties keep DNF order).
+/// ordered by `S`, lowest first (scores within [`SCORE_RESOLUTION`](crate::SCORE_RESOLUTION) of each other are ties;
+/// ties keep DNF order). DNFs too large to build are ranked lazily, best first
+/// ([`rank_lazily`](crate::rank_lazily)), with the same order.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct HeuristicSelector {
     /// Score weights.
@@ -155,13 +184,21 @@ impl BranchSelector for HeuristicSelector {
                     .collect(),
             });
         }
-        order.sort_by(|a, b| {
-            a.score
-                .score
-                .total_cmp(&b.score.score)
-                .then(a.index.cmp(&b.index))
-        });
-        Ok(Ranking { order, ruled_out })
+        order.sort_by_key(|r| (score_key(r.score.score), r.index));
+        Ok(Ranking {
+            order,
+            ruled_out,
+            lazy: None,
+        })
+    }
+
+    fn rank_lazily(
+        &self,
+        formula: &Formula,
+        limit: usize,
+        ctx: SelectionContext<'_>,
+    ) -> Option<Result<Ranking, BranchError>> {
+        Some(rank_lazily(formula, limit, ctx, &self.weights))
     }
 
     fn name(&self) -> &'static str {
@@ -170,7 +207,8 @@ impl BranchSelector for HeuristicSelector {
 }
 
 /// The baseline: an unguided, seeded random order of all branches (reachable or not), as prior
-/// zero-shot pipelines resolve disjunctions.
+/// zero-shot pipelines resolve disjunctions; for a DNF too large to build, distinct branches
+/// drawn uniformly from its product.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct RandomSelector {
     /// Seed of the shuffle.
@@ -185,7 +223,17 @@ impl BranchSelector for RandomSelector {
         Ok(Ranking {
             order,
             ruled_out: Vec::new(),
+            lazy: None,
         })
+    }
+
+    fn rank_lazily(
+        &self,
+        formula: &Formula,
+        limit: usize,
+        ctx: SelectionContext<'_>,
+    ) -> Option<Result<Ranking, BranchError>> {
+        Some(sample_branches(formula, limit, ctx, self.seed))
     }
 
     fn name(&self) -> &'static str {

@@ -49,7 +49,7 @@ pub mod strategies;
 pub use error::{IntervalError, ParseError, StlError};
 pub use formula::{Atom, Cmp, Formula, LinearPredicate, OperatorCounts, RegionPredicate, Term};
 pub use interval::Interval;
-pub use monitor::{Monitor, MonitorOptions, UntilSemantics, robustness, satisfied};
+pub use monitor::{Monitor, MonitorOptions, UntilSemantics, Workspace, robustness, satisfied};
 pub use parser::{RESERVED, is_valid_name, parse};
 pub use pnf::{is_pnf, pnf};
 pub use progress::{MAX_PROGRESSION_NODES, progress};

@@ -12,7 +12,7 @@ use crate::formula::{Atom, Cmp, Formula};
 use crate::regions::{Regions, Shape};
 use crate::signal::Signal;
 pub use crate::window::UntilSemantics;
-use crate::window::{sliding_max, sliding_min, until};
+use crate::window::{sliding_max_into, sliding_min_into, until_into};
 
 /// Evaluation options.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -104,7 +104,31 @@ impl Monitor {
 
     /// Robustness at every `t` where it is defined: `t = 0 ..= len - 1 - horizon`.
     pub fn robustness_trace(&self, signal: &Signal) -> Result<Vec<f64>, StlError> {
-        self.run(signal, Mode::Robust)
+        let mut ws = Workspace::default();
+        self.run(signal, Mode::Robust, &mut ws)
+    }
+
+    /// [`Monitor::robustness_trace`] with the buffers of `ws`: the trace lives in the workspace
+    /// until its next use, and nothing is allocated once it has grown to the signal.
+    pub fn robustness_trace_with<'w>(
+        &self,
+        signal: &Signal,
+        ws: &'w mut Workspace,
+    ) -> Result<&'w [f64], StlError> {
+        let trace = self.run(signal, Mode::Robust, ws)?;
+        let old = std::mem::replace(&mut ws.out, trace);
+        ws.give(old);
+        Ok(&ws.out)
+    }
+
+    /// Robustness at `t = 0` of each signal, sharing one workspace: the batch form for many
+    /// candidate trajectories checked against one formula.
+    pub fn robustness_batch(&self, signals: &[Signal]) -> Result<Vec<f64>, StlError> {
+        let mut ws = Workspace::default();
+        signals
+            .iter()
+            .map(|s| Ok(self.robustness_trace_with(s, &mut ws)?[0]))
+            .collect()
     }
 
     /// Boolean satisfaction at `t = 0`.
@@ -114,14 +138,15 @@ impl Monitor {
 
     /// Boolean satisfaction at every `t` where it is defined.
     pub fn satisfaction_trace(&self, signal: &Signal) -> Result<Vec<bool>, StlError> {
+        let mut ws = Workspace::default();
         Ok(self
-            .run(signal, Mode::Boolean)?
+            .run(signal, Mode::Boolean, &mut ws)?
             .into_iter()
             .map(|v| v > 0.0)
             .collect())
     }
 
-    fn run(&self, signal: &Signal, mode: Mode) -> Result<Vec<f64>, StlError> {
+    fn run(&self, signal: &Signal, mode: Mode, ws: &mut Workspace) -> Result<Vec<f64>, StlError> {
         if signal.len() <= self.horizon {
             return Err(StlError::SignalTooShort {
                 needed: self.horizon + 1,
@@ -134,7 +159,7 @@ impl Monitor {
             mode,
             options: &self.options,
         };
-        ctx.eval(&self.root)
+        ctx.eval(&self.root, ws)
     }
 }
 
@@ -174,6 +199,39 @@ fn compile(f: &Formula, env: &dyn Regions) -> Result<Node, StlError> {
     })
 }
 
+/// Reusable buffers for evaluating monitors: evaluating many signals (a planner's candidate
+/// trajectories) with one workspace allocates nothing once the buffers have grown to the
+/// longest signal, and keeps their memory warm.
+///
+/// ```
+/// use stl_core::{Monitor, MonitorOptions, NoRegions, Signal, Workspace, parse};
+/// let m = Monitor::new(&parse("G[0,1] x > 0").unwrap(), &NoRegions, MonitorOptions::default())
+///     .unwrap();
+/// let mut ws = Workspace::default();
+/// for xs in [[1.0, 2.0, 3.0], [1.0, -1.0, 3.0]] {
+///     let s = Signal::new(vec!["x".into()], vec![xs.to_vec()]).unwrap();
+///     let trace = m.robustness_trace_with(&s, &mut ws).unwrap();
+///     assert_eq!(trace.len(), 2);
+/// }
+/// assert_eq!(m.robustness_trace_with(&Signal::new(vec!["x".into()], vec![vec![1.0, -1.0, 3.0]]).unwrap(), &mut ws).unwrap(), &[-1.0, -1.0]);
+/// ```
+#[derive(Debug, Default)]
+pub struct Workspace {
+    free: Vec<Vec<f64>>,
+    out: Vec<f64>,
+}
+
+impl Workspace {
+    /// A buffer with stale contents: every user overwrites what it keeps.
+    fn take(&mut self) -> Vec<f64> {
+        self.free.pop().unwrap_or_default()
+    }
+
+    fn give(&mut self, v: Vec<f64>) {
+        self.free.push(v);
+    }
+}
+
 struct Ctx<'a> {
     signal: &'a Signal,
     mode: Mode,
@@ -185,84 +243,127 @@ fn truth(b: bool) -> f64 {
 }
 
 impl Ctx<'_> {
-    fn eval(&self, node: &Node) -> Result<Vec<f64>, StlError> {
+    /// The node's trace in a buffer of the workspace; children's buffers go back to it.
+    fn eval(&self, node: &Node, ws: &mut Workspace) -> Result<Vec<f64>, StlError> {
         let n = self.signal.len();
-        Ok(match node {
+        let mut buf = ws.take();
+        match node {
             Node::Const(b) => {
                 let v = match (self.mode, b) {
                     (Mode::Robust, true) => f64::INFINITY,
                     (Mode::Robust, false) => f64::NEG_INFINITY,
                     (Mode::Boolean, b) => truth(*b),
                 };
-                vec![v; n]
+                buf.resize(n, v);
+                buf.fill(v);
             }
             Node::Linear { terms, cmp, rhs } => {
-                let mut lhs = vec![0.0; n];
-                for (coeff, var) in terms {
-                    let col = self.signal.require(var)?;
-                    for (acc, x) in lhs.iter_mut().zip(col) {
-                        *acc += coeff * x;
+                // The first term written, the others added, the comparison in place; a
+                // one-term predicate (the common case) in a single pass.
+                buf.resize(n, 0.0);
+                let robust_sign = match cmp {
+                    Cmp::Gt | Cmp::Ge => 1.0,
+                    Cmp::Lt | Cmp::Le => -1.0,
+                };
+                match terms.as_slice() {
+                    [(coeff, var)] if self.mode == Mode::Robust => {
+                        let col = self.signal.require(var)?;
+                        let (c, r) = (robust_sign * coeff, robust_sign * rhs);
+                        for (acc, x) in buf.iter_mut().zip(col) {
+                            *acc = c * x - r;
+                        }
+                        return Ok(buf);
+                    }
+                    [] => buf.fill(0.0),
+                    [(coeff, var), rest @ ..] => {
+                        let col = self.signal.require(var)?;
+                        for (acc, x) in buf.iter_mut().zip(col) {
+                            *acc = coeff * x;
+                        }
+                        for (coeff, var) in rest {
+                            let col = self.signal.require(var)?;
+                            for (acc, x) in buf.iter_mut().zip(col) {
+                                *acc += coeff * x;
+                            }
+                        }
                     }
                 }
-                // In place: one pass over the buffer the terms were summed into.
-                for l in lhs.iter_mut() {
-                    *l = match self.mode {
-                        Mode::Robust => match cmp {
-                            Cmp::Gt | Cmp::Ge => *l - rhs,
-                            Cmp::Lt | Cmp::Le => rhs - *l,
-                        },
-                        Mode::Boolean => truth(match cmp {
+                match (self.mode, cmp) {
+                    (Mode::Robust, Cmp::Gt | Cmp::Ge) => buf.iter_mut().for_each(|l| *l -= rhs),
+                    (Mode::Robust, Cmp::Lt | Cmp::Le) => buf.iter_mut().for_each(|l| *l = rhs - *l),
+                    (Mode::Boolean, cmp) => buf.iter_mut().for_each(|l| {
+                        *l = truth(match cmp {
                             Cmp::Gt => *l > *rhs,
                             Cmp::Ge => *l >= *rhs,
                             Cmp::Lt => *l < *rhs,
                             Cmp::Le => *l <= *rhs,
-                        }),
-                    };
+                        })
+                    }),
                 }
-                lhs
             }
             Node::Region { shape, inside } => {
                 let xs = self.signal.require(&self.options.position[0])?;
                 let ys = self.signal.require(&self.options.position[1])?;
-                xs.iter()
-                    .zip(ys)
-                    .map(|(&x, &y)| {
-                        let d = shape.signed_distance([x, y]);
-                        match (self.mode, inside) {
-                            (Mode::Robust, true) => d,
-                            (Mode::Robust, false) => -d,
-                            (Mode::Boolean, true) => truth(d >= 0.0),
-                            (Mode::Boolean, false) => truth(d < 0.0),
-                        }
-                    })
-                    .collect()
+                buf.resize(n, 0.0);
+                for ((o, &x), &y) in buf.iter_mut().zip(xs).zip(ys) {
+                    let d = shape.signed_distance([x, y]);
+                    *o = match (self.mode, inside) {
+                        (Mode::Robust, true) => d,
+                        (Mode::Robust, false) => -d,
+                        (Mode::Boolean, true) => truth(d >= 0.0),
+                        (Mode::Boolean, false) => truth(d < 0.0),
+                    };
+                }
             }
-            Node::Not(g) => self.eval(g)?.into_iter().map(|v| -v).collect(),
-            Node::And(l, r) => zip_with(self.eval(l)?, &self.eval(r)?, f64::min),
-            Node::Or(l, r) => zip_with(self.eval(l)?, &self.eval(r)?, f64::max),
-            Node::Eventually(a, b, g) => sliding_max(&self.eval(g)?, *a, *b),
-            Node::Always(a, b, g) => sliding_min(&self.eval(g)?, *a, *b),
-            Node::Until(a, b, l, r) => {
-                until(&self.eval(l)?, &self.eval(r)?, *a, *b, self.options.until)
+            Node::Not(g) => {
+                ws.give(buf);
+                let mut v = self.eval(g, ws)?;
+                v.iter_mut().for_each(|x| *x = -*x);
+                return Ok(v);
             }
-            Node::Release(a, b, l, r) => {
-                let nl: Vec<f64> = self.eval(l)?.into_iter().map(|v| -v).collect();
-                let nr: Vec<f64> = self.eval(r)?.into_iter().map(|v| -v).collect();
-                until(&nl, &nr, *a, *b, self.options.until)
-                    .into_iter()
-                    .map(|v| -v)
-                    .collect()
+            Node::And(l, r) | Node::Or(l, r) => {
+                ws.give(buf);
+                let mut lv = self.eval(l, ws)?;
+                let rv = self.eval(r, ws)?;
+                lv.truncate(rv.len());
+                if matches!(node, Node::And(..)) {
+                    lv.iter_mut().zip(&rv).for_each(|(x, y)| *x = x.min(*y));
+                } else {
+                    lv.iter_mut().zip(&rv).for_each(|(x, y)| *x = x.max(*y));
+                }
+                ws.give(rv);
+                return Ok(lv);
             }
-        })
+            Node::Eventually(a, b, g) | Node::Always(a, b, g) => {
+                let child = self.eval(g, ws)?;
+                if matches!(node, Node::Eventually(..)) {
+                    sliding_max_into(&child, *a, *b, &mut buf);
+                } else {
+                    sliding_min_into(&child, *a, *b, &mut buf);
+                }
+                ws.give(child);
+            }
+            Node::Until(a, b, l, r) | Node::Release(a, b, l, r) => {
+                let release = matches!(node, Node::Release(..));
+                let mut lv = self.eval(l, ws)?;
+                let mut rv = self.eval(r, ws)?;
+                // Release is the dual: -((-l) U (-r)).
+                if release {
+                    lv.iter_mut().for_each(|x| *x = -*x);
+                    rv.iter_mut().for_each(|x| *x = -*x);
+                }
+                let mut scratch = ws.take();
+                until_into(&lv, &rv, *a, *b, self.options.until, &mut buf, &mut scratch);
+                if release {
+                    buf.iter_mut().for_each(|x| *x = -*x);
+                }
+                ws.give(scratch);
+                ws.give(lv);
+                ws.give(rv);
+            }
+        }
+        Ok(buf)
     }
-}
-
-fn zip_with(mut a: Vec<f64>, b: &[f64], f: impl Fn(f64, f64) -> f64) -> Vec<f64> {
-    a.truncate(b.len());
-    for (x, y) in a.iter_mut().zip(b) {
-        *x = f(*x, *y);
-    }
-    a
 }
 
 /// Robustness of `formula` on `signal` at `t = 0`, with default options.

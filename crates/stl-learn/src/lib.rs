@@ -16,14 +16,14 @@ pub mod time;
 pub use burn::prelude::Device;
 pub use device::{available_devices, device};
 pub use error::LearnError;
-pub use generator::infer::GeneratorModel;
+pub use generator::infer::{GeneratorModel, LegwiseOptions};
 pub use generator::model::{GeneratorConfig, TrajectoryTransformer};
 pub use generator::record::{
     GENERATOR_KIND, GeneratorCard, load_generator, load_generator_bytes, save_generator,
 };
 pub use generator::task::{GenTask, HindsightConfig, hindsight_task};
 pub use generator::train::{
-    GenMetrics, GenProgress, GenSample, GenTrainConfig, GenTrainReport, evaluate,
+    GenMetrics, GenProgress, GenSample, GenTrainConfig, GenTrainReport, arrival_errors, evaluate,
     hindsight_samples_for, rollouts, score, train_generator, validation_samples,
 };
 pub use time::model::{MapQueries, TimeBatch, TimePredictor, TimePredictorConfig, sample_at};

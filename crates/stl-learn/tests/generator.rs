@@ -516,3 +516,95 @@ fn a_record_generates_the_same_on_both_cpu_backends() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn leg_wise_generation_with_one_candidate_is_the_mean_rollout_and_legs_share_their_prefix() {
+    let _serial = serial();
+    let d = data();
+    let cfg = small();
+    let m = model(&cfg, 6);
+    let s = samples(&d, 4, 23);
+    let one = stl_learn::LegwiseOptions {
+        candidates: 1,
+        noise: 0.1,
+        retries: 0,
+    };
+    for x in &s {
+        let maze = &d.maps[x.map];
+        let whole = m.generate(&[(maze, &x.task)], &[0.0], 0, &dev());
+        let legwise = m.generate_legwise(maze, &x.task, &one, 0, &dev());
+        assert_eq!(legwise.len(), 1);
+        assert_eq!(legwise[0].len(), x.task.steps + 1);
+        for (p, q) in legwise[0].iter().zip(&whole[0]) {
+            assert!((p[0] - q[0]).abs() < 1e-6 && (p[1] - q[1]).abs() < 1e-6);
+        }
+    }
+    // Several candidates: the final ones differ only after the last kept leg.
+    let many = stl_learn::LegwiseOptions {
+        candidates: 3,
+        noise: 0.3,
+        retries: 1,
+    };
+    let x = s
+        .iter()
+        .find(|x| {
+            x.task
+                .subtasks
+                .iter()
+                .filter(|t| t.kind.has_target())
+                .count()
+                >= 2
+        })
+        .expect("a task with two legs");
+    let maze = &d.maps[x.map];
+    let out = m.generate_legwise(maze, &x.task, &many, 9, &dev());
+    // Three per sampling round of the last leg (one retry when none passed).
+    assert!(out.len() == 3 || out.len() == 6, "{}", out.len());
+    let first_leg = x
+        .task
+        .subtasks
+        .iter()
+        .filter(|t| t.kind.has_target())
+        .map(|t| t.time)
+        .min()
+        .unwrap();
+    if first_leg + cfg.steps_per_token < x.task.steps {
+        assert_eq!(out[0][..=first_leg], out[1][..=first_leg]);
+        assert_eq!(out[0][..=first_leg], out[2][..=first_leg]);
+    }
+    assert_ne!(out[1], out[2]);
+    assert_eq!(out, m.generate_legwise(maze, &x.task, &many, 9, &dev()));
+}
+
+#[test]
+fn arrival_errors_by_hand() {
+    use stl_learn::generator::{SubTask, SubTaskKind};
+    use stl_maze::{Cell, CellRect};
+    let maze = Maze::from_text(".....", 10.0).unwrap();
+    let at = |c: usize| maze.centre_of(Cell::new(0, c));
+    let reach = |c: usize, time: usize| SubTask {
+        kind: SubTaskKind::Reach,
+        rect: CellRect::single(Cell::new(0, c)),
+        target: at(c),
+        window: (0, 20),
+        time,
+    };
+    // Scheduled: cell 2 at step 2, cell 4 at step 4, cell 0 at step 6 (never reached).
+    let task = GenTask {
+        start: at(0),
+        subtasks: vec![reach(2, 2), reach(4, 4), reach(0, 6)],
+        steps: 8,
+    };
+    // One cell per step up to cell 3, a wait, cell 4 at step 5 (one late); cell 2 early.
+    let points: Vec<[f64; 2]> = [0, 1, 2, 3, 3, 4, 4, 4, 4].iter().map(|&c| at(c)).collect();
+    let mut task_late = task.clone();
+    task_late.subtasks[0].time = 3;
+    assert_eq!(
+        stl_learn::arrival_errors(&maze, &task, &points),
+        vec![(2, Some(0)), (4, Some(1)), (6, None)]
+    );
+    assert_eq!(
+        stl_learn::arrival_errors(&maze, &task_late, &points)[0],
+        (3, Some(-1))
+    );
+}

@@ -133,6 +133,73 @@ pub fn perfect_maze(
     Ok(maze)
 }
 
+/// Rooms with doors: a border wall and walls every `room + 1` cells cut the map into square
+/// rooms of `room x room` free cells; every wall between two neighbouring rooms gets one door
+/// (a free cell) at a seeded position, and each further door of a wall opens with probability
+/// `extra` (so there is a loop or a shortcut now and then). A family unlike the braided mazes
+/// and obstacle fields of the training data: wide rooms, one-cell doorways.
+///
+/// ```
+/// let m = stl_maze::rooms_with_doors(3, 3, 3, 12.0, 0.0, 5).unwrap();
+/// assert_eq!((m.rows(), m.cols()), (13, 13));
+/// assert!(m.free_space_connected());
+/// // 9 rooms of 9 cells and 12 doors.
+/// assert_eq!(m.free_cells().count(), 9 * 9 + 12);
+/// ```
+pub fn rooms_with_doors(
+    room_rows: usize,
+    room_cols: usize,
+    room: usize,
+    cell_size: f64,
+    extra: f64,
+    seed: u64,
+) -> Result<Maze, MazeError> {
+    if room_rows == 0 || room_cols == 0 || room == 0 {
+        return Err(MazeError::Generator(format!(
+            "rooms need at least one row, one column and one cell, got {room_rows} x {room_cols} of {room}"
+        )));
+    }
+    if !(0.0..=1.0).contains(&extra) {
+        return Err(MazeError::Generator(format!(
+            "extra door share must lie in [0, 1], got {extra}"
+        )));
+    }
+    let (rows, cols) = (room_rows * (room + 1) + 1, room_cols * (room + 1) + 1);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let blocked = (0..rows * cols)
+        .map(|i| {
+            let (r, c) = (i / cols, i % cols);
+            r % (room + 1) == 0 || c % (room + 1) == 0
+        })
+        .collect();
+    let mut maze = Maze::new(rows, cols, cell_size, blocked)?;
+    let step = room + 1;
+    for rr in 0..room_rows {
+        for rc in 0..room_cols {
+            // The wall below room (rr, rc) and the one to its right.
+            if rr + 1 < room_rows {
+                let wall_row = (rr + 1) * step;
+                let first = rng.random_range(0..room);
+                for k in 0..room {
+                    if k == first || (extra > 0.0 && rng.random_bool(extra)) {
+                        maze.set_obstacle(Cell::new(wall_row, rc * step + 1 + k), false)?;
+                    }
+                }
+            }
+            if rc + 1 < room_cols {
+                let wall_col = (rc + 1) * step;
+                let first = rng.random_range(0..room);
+                for k in 0..room {
+                    if k == first || (extra > 0.0 && rng.random_bool(extra)) {
+                        maze.set_obstacle(Cell::new(rr * step + 1 + k, wall_col), false)?;
+                    }
+                }
+            }
+        }
+    }
+    Ok(maze)
+}
+
 /// A grid whose cells are obstacles with probability `density`, with every free cell outside
 /// the largest connected free component filled in, so free space is connected.
 pub fn random_obstacles(

@@ -32,6 +32,8 @@ mod text;
 
 pub use error::MazeError;
 pub use events::{MapChange, MapEvent, MapEvents};
-pub use generate::{MapPreset, REGION_LETTERS, perfect_maze, place_regions, random_obstacles};
+pub use generate::{
+    MapPreset, REGION_LETTERS, perfect_maze, place_regions, random_obstacles, rooms_with_doors,
+};
 pub use grid::{Cell, CellRect, Maze, Region};
 pub use reach::Reachability;

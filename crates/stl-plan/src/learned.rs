@@ -134,7 +134,10 @@ impl TravelTime for LearnedTravelTime {
 /// `noise` cells per step), and the planner keeps the candidate with the best nominal
 /// robustness. The generated points are smoothed by a centred moving average of
 /// `2 * smoothing + 1` steps (the model's per-step offsets carry noise that a tracker would
-/// follow); after the last visit the trajectory holds its position.
+/// follow); after the last visit the trajectory holds its position. With `legwise`, the
+/// candidates are generated one leg at a time with verified best-of-N
+/// ([`GeneratorModel::generate_legwise`]).
+#[derive(Clone)]
 pub struct LearnedGenerator {
     model: Arc<GeneratorModel>,
     device: Device,
@@ -146,6 +149,10 @@ pub struct LearnedGenerator {
     pub seed: u64,
     /// Half-width of the moving average, steps (0: the raw model output).
     pub smoothing: usize,
+    /// Generate leg by leg, keeping each leg's best verified candidate.
+    pub legwise: bool,
+    /// Extra sampling rounds for a leg none of whose candidates passes (leg-wise only).
+    pub leg_retries: usize,
 }
 
 impl LearnedGenerator {
@@ -158,6 +165,8 @@ impl LearnedGenerator {
             noise: 0.08,
             seed: 0,
             smoothing: 2,
+            legwise: false,
+            leg_retries: 2,
         }
     }
 
@@ -297,15 +306,33 @@ impl TrajectoryGenerator for LearnedGenerator {
             });
         }
         let n = self.candidates.max(1);
-        let items: Vec<(&Maze, &GenTask)> = (0..n).map(|_| (req.maze, &task)).collect();
-        let noise: Vec<f64> = (0..n)
-            .map(|i| if i == 0 { 0.0 } else { self.noise })
-            .collect();
-        let out = self.model.generate(&items, &noise, self.seed, &self.device);
+        let out = if self.legwise {
+            let options = stl_learn::LegwiseOptions {
+                candidates: n,
+                noise: self.noise,
+                retries: self.leg_retries,
+            };
+            self.model
+                .generate_legwise(req.maze, &task, &options, self.seed, &self.device)
+        } else {
+            let items: Vec<(&Maze, &GenTask)> = (0..n).map(|_| (req.maze, &task)).collect();
+            let noise: Vec<f64> = (0..n)
+                .map(|i| if i == 0 { 0.0 } else { self.noise })
+                .collect();
+            self.model.generate(&items, &noise, self.seed, &self.device)
+        };
         Ok(out
             .into_iter()
-            .map(|points| {
-                let mut points = smooth(&points, self.smoothing);
+            .map(|raw| {
+                // Smoothing can cut a corner into an obstacle: keep the raw points then.
+                let smoothed = smooth(&raw, self.smoothing);
+                let mut points = if req.maze.first_collision(&smoothed).is_some()
+                    && req.maze.first_collision(&raw).is_none()
+                {
+                    raw
+                } else {
+                    smoothed
+                };
                 let last = *points.last().unwrap_or(&req.start);
                 points.resize((req.horizon + 1).max(points.len()), last);
                 Generated {

@@ -59,7 +59,7 @@ pub use planner::{
     DEFAULT_MAX_HORIZON, DEFAULT_PRIMARY_MARGIN, PipelineParts, Plan, Planner, PlannerConfig,
     StageTimings,
 };
-pub use schedule::{Schedule, ScheduleOptions, TravelOverrides, schedule};
+pub use schedule::{Hurry, Schedule, ScheduleOptions, TravelOverrides, schedule};
 pub use seams::{
     AvoidWindow, BfsTravelTime, DEFAULT_SPEED_BOUND, Generated, GenerationRequest,
     GeometricGenerator, GeometricTravelTime, LegTime, TrajectoryGenerator, TravelTime, Visit,

@@ -6,9 +6,10 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 use stl_branch::{
-    BranchScore, BranchSelector, Decomposition, Ranking, SelectionContext, decompose, dnf,
+    BranchScore, BranchSelector, Decomposition, Ranking, SelectionContext, branch_count, decompose,
+    dnf,
 };
-use stl_core::{Formula, Monitor, MonitorOptions, pnf};
+use stl_core::{Formula, Monitor, MonitorOptions, Workspace, pnf};
 use stl_maze::Maze;
 
 use crate::builder::PlannerBuilder;
@@ -24,7 +25,9 @@ use crate::signal::{needs_clearance, trajectory_signal_on};
 /// Planner settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlannerConfig {
-    /// Largest DNF accepted.
+    /// Largest DNF built whole; a larger one is ranked lazily (best first, without building
+    /// it): its best `branch_budget` branches, or with schedulable-first ranking its best
+    /// `max_branches`.
     pub max_branches: usize,
     /// Branches tried before giving up (at least 1).
     pub branch_budget: usize,
@@ -357,34 +360,64 @@ impl Planner {
         // Resolving the original formula once catches unknown regions up front.
         let monitor = Monitor::new(&pnf(formula), maze, self.config.monitor.clone())?;
 
+        // A DNF within the cap is built and ranked whole; a larger one is ranked lazily, its
+        // best `max_branches` branches only, so that the cap bounds work, not formula size.
         let t = Instant::now();
-        let branches = dnf(formula, self.config.max_branches)?;
+        let count = branch_count(formula);
+        let branches = if count > self.config.max_branches as u64 {
+            None
+        } else {
+            Some(dnf(formula, self.config.max_branches)?)
+        };
         timings.dnf_us = micros(t);
 
         let t = Instant::now();
         let reach = maze
             .bfs(start_cell)
             .map_err(|_| PlanError::StartBlocked(position))?;
-        let ranking = self.selector.rank(
-            &branches.branches,
-            SelectionContext {
-                maze,
-                reach: &reach,
+        let ctx = SelectionContext {
+            maze,
+            reach: &reach,
+        };
+        // Lazily, only the branches that can be tried are ranked: the budget, or up to the
+        // cap when schedulable-first ranking may pass over some.
+        let budget = self.config.branch_budget.max(1);
+        let lazy_limit = if self.config.schedulable_first {
+            self.config.max_branches.max(budget)
+        } else {
+            budget
+        };
+        let ranking = match &branches {
+            Some(d) => self.selector.rank(&d.branches, ctx)?,
+            None => match self.selector.rank_lazily(&pnf(formula), lazy_limit, ctx) {
+                Some(ranking) => ranking?,
+                None => {
+                    return Err(stl_branch::BranchError::TooManyBranches {
+                        count,
+                        limit: self.config.max_branches,
+                    }
+                    .into());
+                }
             },
-        )?;
+        };
         // Schedulable first: the selector's order with the branches that fit moved ahead. Only
         // the first `budget` branches are tried, so the test stops once that many fit.
-        let budget = self.config.branch_budget.max(1);
         let order: Vec<&stl_branch::RankedBranch> = if self.config.schedulable_first {
-            let (mut fits, mut rest) = (Vec::new(), Vec::new());
+            // Branches that schedule without hurrying to the regions' edges first, then those
+            // that need it, then the rest; the selector's order within each group.
+            let (mut easy, mut edge, mut rest) = (Vec::new(), Vec::new(), Vec::new());
             for c in &ranking.order {
-                if fits.len() < budget && self.schedulable(maze, start, &c.branch.formula) {
-                    fits.push(c);
-                } else {
+                if easy.len() >= budget {
                     rest.push(c);
+                    continue;
+                }
+                match self.schedulable(maze, start, &c.branch.formula) {
+                    Some(h) if h < crate::schedule::Hurry::ToTheEdge => easy.push(c),
+                    Some(_) => edge.push(c),
+                    None => rest.push(c),
                 }
             }
-            fits.into_iter().chain(rest).collect()
+            easy.into_iter().chain(edge).chain(rest).collect()
         } else {
             ranking.order.iter().collect()
         };
@@ -450,13 +483,19 @@ impl Planner {
         Err(PlanError::NoPlan { attempts })
     }
 
-    /// Whether `branch` decomposes and its sub-tasks fit their windows with the travel
-    /// estimates (or their fallback): the test of schedulable-first ranking.
-    fn schedulable(&self, maze: &Maze, start: Start, branch: &Formula) -> bool {
-        decompose(branch).is_ok_and(|d| {
-            self.schedule_with_fallback(&d, maze, start, &TravelOverrides::new())
-                .is_ok()
-        })
+    /// How hurried a schedule of `branch` must be with the travel estimates (or their
+    /// fallback); `None` when it does not decompose or no schedule fits: the test of
+    /// schedulable-first ranking.
+    fn schedulable(
+        &self,
+        maze: &Maze,
+        start: Start,
+        branch: &Formula,
+    ) -> Option<crate::schedule::Hurry> {
+        let d = decompose(branch).ok()?;
+        self.schedule_with_fallback(&d, maze, start, &TravelOverrides::new())
+            .ok()
+            .map(|(s, _, _)| s.hurry)
     }
 
     /// Tries the primary generator through all repair rounds, then the fallback generator
@@ -553,7 +592,12 @@ impl Planner {
             let t = Instant::now();
             let scheduled = self.schedule_with_fallback(d, maze, start, &overrides);
             timings.schedule_us += micros(t);
-            let (sched, travel, travel_fallback) = scheduled?;
+            // A repair that leaves no schedule is reported as the failure that asked for it.
+            let (sched, travel, travel_fallback) = match (scheduled, last_failure.take()) {
+                (Ok(s), _) => s,
+                (Err(_), Some(failure)) => return Err(failure),
+                (Err(e), None) => return Err(e),
+            };
             let request = GenerationRequest {
                 maze,
                 start: start.position,
@@ -578,10 +622,12 @@ impl Planner {
             let t = Instant::now();
             let mut best: Option<(f64, usize)> = None;
             let mut first_failure = None;
+            // The candidates are checked against one formula: one workspace for all of them.
+            let mut ws = Workspace::default();
             for (i, c) in candidates.iter().enumerate() {
                 let collision = maze.first_collision(&c.points);
                 let rho = trajectory_signal_on(maze, &c.points, clearance)
-                    .and_then(|s| monitor.robustness(&s));
+                    .and_then(|s| Ok(monitor.robustness_trace_with(&s, &mut ws)?[0]));
                 let rho = match rho {
                     Ok(r) => r,
                     Err(error) => {
@@ -627,7 +673,9 @@ impl Planner {
             let mut late = false;
             let (mut prev, mut prev_depart) = (None, 0usize);
             for (v, &arrived) in sched.visits.iter().zip(&generated.arrivals) {
-                if arrived > v.arrive_by {
+                // A visit never reached (arrival at the trajectory's end) says nothing of the
+                // leg's duration: no override, which would only make the windows unschedulable.
+                if arrived > v.arrive_by && arrived < generated.points.len() {
                     late = true;
                     let e = overrides.entry((prev, v.key)).or_insert(0.0);
                     *e = e.max((arrived - prev_depart) as f64 + 1.0);

@@ -33,6 +33,23 @@ pub struct Schedule {
     pub visits: Vec<Visit>,
     /// Regions to keep out of, with absolute windows.
     pub avoid: Vec<AvoidWindow>,
+    /// How hurried its legs are.
+    #[serde(default)]
+    pub hurry: Hurry,
+}
+
+/// How much a schedule hurries its legs: the pass of the scheduler that found it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Hurry {
+    /// Every leg at its typical time.
+    #[default]
+    Typical,
+    /// Legs hurried toward their fast times (to the targets).
+    Hurried,
+    /// Legs hurried toward the fast times to the regions' edges: a visit is entered in time,
+    /// its target reached after (the tightest windows).
+    ToTheEdge,
 }
 
 /// A visit's timing constraint, relative to its parent's anchor (or to 0).
@@ -147,6 +164,34 @@ fn region_target(maze: &Maze, name: &str) -> Result<[f64; 2], ScheduleError> {
     Ok(maze.centre_of(mid))
 }
 
+/// Steps a robot braking to a stop at `target` (the region's target) spends inside the region
+/// after crossing its edge, at the least: the shallowest depth of the target inside the box,
+/// covered while braking from `speed_bound` at the nominal deceleration. A visit counts from
+/// the step the region is entered, so a leg's fast time is taken to the edge, not the target.
+fn entry_steps(maze: &Maze, name: &str, target: [f64; 2], speed_bound: f64) -> f64 {
+    let Some(r) = maze.region(name) else {
+        return 0.0;
+    };
+    let s = maze.cell_size();
+    let (lo, hi) = (r.rect.min(), r.rect.max());
+    // The box in world coordinates: columns along x, rows along y.
+    let (x0, x1) = (lo.col as f64 * s, (hi.col + 1) as f64 * s);
+    let (y0, y1) = (lo.row as f64 * s, (hi.row + 1) as f64 * s);
+    let depth = (target[0] - x0)
+        .min(x1 - target[0])
+        .min(target[1] - y0)
+        .min(y1 - target[1])
+        .max(0.0);
+    let a = crate::planner::NOMINAL_ACCEL;
+    let v = speed_bound.max(0.0);
+    let braking = v * v / (2.0 * a);
+    if depth <= braking {
+        (2.0 * depth / a).sqrt()
+    } else {
+        v / a + (depth - braking) / v.max(f64::MIN_POSITIVE)
+    }
+}
+
 fn point_in_region(maze: &Maze, name: &str, p: [f64; 2]) -> bool {
     maze.cell_of(p)
         .is_some_and(|c| rect_contains(maze, name, c))
@@ -241,7 +286,9 @@ pub fn schedule(
         }
     }
     let est = travel.estimate_range(maze, &pairs, speed_bound);
-    let travel_steps = |from: Option<usize>, to: usize| -> Option<LegSteps> {
+    // `edge`: the fast time ends where the region is entered (a visit counts from there), not
+    // at its target; tried last, when the windows leave no room otherwise.
+    let leg_steps = |from: Option<usize>, to: usize, edge: bool| -> Option<LegSteps> {
         let p = from.map_or(start, |j| specs[j].target);
         if point_in_region(maze, &specs[to].region, p) {
             return Some(LegSteps {
@@ -255,10 +302,16 @@ pub fn schedule(
         }?;
         // A robot already moving saves the head start on its first leg.
         let credit = if from.is_none() { head_start } else { 0.0 };
+        let entry = if edge {
+            entry_steps(maze, &specs[to].region, specs[to].target, speed_bound)
+        } else {
+            0.0
+        };
         let (mut fast, mut typical) = (
-            (e.fast() - credit).max(0.0).ceil() as i64,
+            (e.fast() - credit - entry).max(0.0).ceil() as i64,
             (e.typical() - credit).max(0.0).ceil() as i64,
         );
+        fast = fast.min(typical);
         // A generated leg that arrived late took at least this long: neither end goes below.
         if let Some(v) = overrides.get(&(from, to)) {
             let v = v.ceil() as i64;
@@ -267,6 +320,8 @@ pub fn schedule(
         }
         Some(LegSteps { fast, typical })
     };
+    let travel_steps = |from: Option<usize>, to: usize| leg_steps(from, to, false);
+    let edge_steps = |from: Option<usize>, to: usize| leg_steps(from, to, true);
 
     let mut order: Vec<usize> = (0..n).collect();
     let start_of = |k: usize| -> usize {
@@ -297,20 +352,36 @@ pub fn schedule(
             .chain((0..n).map(Some))
             .any(|from| travel_steps(from, to).is_some_and(|l| l.fast < l.typical))
     });
-    let paces: &[Pace] = if hurried {
-        &[Pace::Typical, Pace::AsNeeded]
-    } else {
-        &[Pace::Typical]
-    };
-    let last = *paces.last().expect("at least one pace");
-    for &pace in paces {
+    // Typical times, then legs hurried toward their fast times, then toward the fast times at
+    // the regions' edges: each pass only when the ones before found no schedule, so that a
+    // schedule that fits with less hurry keeps it.
+    type Legs<'a> = &'a dyn Fn(Option<usize>, usize) -> Option<LegSteps>;
+    let to_the_edge = (0..n).any(|to| {
+        std::iter::once(None)
+            .chain((0..n).map(Some))
+            .any(|from| edge_steps(from, to).is_some_and(|l| l.fast < l.typical))
+    });
+    let mut passes: Vec<(Pace, Legs<'_>, Hurry)> =
+        vec![(Pace::Typical, &travel_steps, Hurry::Typical)];
+    if hurried {
+        passes.push((Pace::AsNeeded, &travel_steps, Hurry::Hurried));
+    }
+    if to_the_edge {
+        passes.push((Pace::AsNeeded, &edge_steps, Hurry::ToTheEdge));
+    }
+    let last = passes.len() - 1;
+    for (k, &(pace, legs, hurry)) in passes.iter().enumerate() {
         order.clone_from(&natural);
         let mut tried = 0;
         loop {
             tried += 1;
-            match try_order(&specs, &order, &travel_steps, max_horizon, pace) {
-                Ok(times) => return Ok(build(&specs, &order, &times, &avoid_tasks)),
-                Err(r) if pace == last => {
+            match try_order(&specs, &order, legs, max_horizon, pace) {
+                Ok(times) => {
+                    let mut built = build(&specs, &order, &times, &avoid_tasks);
+                    built.hurry = hurry;
+                    return Ok(built);
+                }
+                Err(r) if k == last => {
                     first_reason.get_or_insert(r);
                 }
                 Err(_) => {}
@@ -575,5 +646,9 @@ fn build(
             window: window.shift(offset),
         });
     }
-    Schedule { visits, avoid }
+    Schedule {
+        visits,
+        avoid,
+        hurry: Hurry::Typical,
+    }
 }

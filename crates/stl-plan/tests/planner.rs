@@ -183,8 +183,10 @@ fn a_window_too_early_for_the_travel_says_which_visit_and_by_how_much() {
     let planner = Planner::plain();
     // From D (row 5, col 1) to B (row 1, col 7): 10 cells of 12 m. Typical: 120 m at the
     // cruise of 2 m/step is 60 steps, plus cruise / accel = 2 / 0.5 = 4 steps of ramps: 64.
-    // Fast (what the shortfall counts): at the speed bound of 3 m/step, 40 steps plus 3 / 0.5
-    // = 6 of ramps: 46.
+    // Fast to B's centre: at the speed bound of 3 m/step, 40 steps plus 3 / 0.5 = 6 of ramps:
+    // 46. The visit counts from B's edge, 6 m before its centre, which a robot braking at
+    // 0.5 m/step^2 covers in sqrt(2 * 6 / 0.5) = 4.9 steps: the soonest entry is step
+    // ceil(46 - 4.9) = 42, 39 steps after the window closes at 3.
     match planner.plan_text(&m, centre(&m, 5, 1), "F[0,3] in(B)") {
         Err(PlanError::NoPlan { attempts }) => {
             assert_eq!(attempts.len(), 1);
@@ -199,8 +201,8 @@ fn a_window_too_early_for_the_travel_says_which_visit_and_by_how_much() {
             };
             assert_eq!((s.visit, s.region.as_str()), (0, "B"));
             assert_eq!((s.window.start(), s.window.end()), (0, 3));
-            assert_eq!((s.earliest, s.missing()), (46, 43));
-            assert!(attempts[0].outcome.to_string().contains("43 steps after"));
+            assert_eq!((s.earliest, s.missing()), (42, 39));
+            assert!(attempts[0].outcome.to_string().contains("39 steps after"));
         }
         other => panic!("expected NoPlan, got {other:?}"),
     }
@@ -553,4 +555,41 @@ fn the_geometric_estimate_is_the_geometric_generators_own_leg() {
     let est = stl_plan::GeometricTravelTime::default()
         .estimate(&walled, &[(centre(&walled, 3, 3), centre(&walled, 2, 6))]);
     assert_eq!(est, vec![None]);
+}
+
+#[test]
+fn a_mission_with_forty_either_or_stages_is_ranked_lazily_and_planned() {
+    // At each of 40 stages: the charger C in the middle, or a corner that changes with the
+    // stage. 2^40 branches; the best keeps to C.
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let corners = ["A", "B", "D", "E"];
+    let text: Vec<String> = (0..40)
+        .map(|k| {
+            format!(
+                "F[{},{}] (in(C) | in({}))",
+                2 * k,
+                2 * k + 60,
+                corners[k % 4]
+            )
+        })
+        .collect();
+    let phi = stl_core::parse(&text.join(" & ")).unwrap();
+    assert_eq!(stl_branch::branch_count(&phi), 1 << 40);
+    let planner = Planner::plain();
+    let plan = planner.plan(&m, centre(&m, 1, 1), &phi).unwrap();
+    let lazy = plan.ranking.lazy.expect("ranked lazily");
+    assert_eq!(lazy.product, 1 << 40);
+    // Only the budget's worth of branches is ranked (3 by default).
+    assert_eq!(plan.ranking.order.len(), 3);
+    let branch = plan.branch.to_string();
+    assert_eq!(branch.matches("in(C)").count(), 40, "{branch}");
+    assert!(
+        plan.ranking
+            .explain()
+            .contains("ranked lazily: the best 3 of 1099511627776")
+    );
+    for kind in DynamicsKind::ALL {
+        let exec = planner.execute(&plan, &m, &Vehicle::new(kind)).unwrap();
+        assert!(exec.success, "{kind:?}: rho {}", exec.executed_robustness);
+    }
 }

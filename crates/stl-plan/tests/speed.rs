@@ -172,9 +172,9 @@ fn the_generator_stays_at_the_nominal_pace_when_the_bound_is_not_a_speed() {
 fn a_robot_already_moving_is_planned_with_its_head_start() {
     let m = Maze::from_text(CORRIDOR, 12.0).unwrap();
     let start = centre(&m, 1, 1);
-    let f = stl_core::parse("F[0,36] in(B)").unwrap();
-    // From rest B is 38 steps away at the bound; at 3 m/step towards it the head start is
-    // 3 / 0.5 - 9 / (2 * 0.5 * 3) = 3 steps, so 35.
+    let f = stl_core::parse("F[0,33] in(B)").unwrap();
+    // From rest B's centre is 38 steps away at the bound, its edge 34 (next test); at 3 m/step
+    // towards it the head start is 3 / 0.5 - 9 / (2 * 0.5 * 3) = 3 steps: 35 and 31.
     let planner = Planner::plain();
     assert!(planner.plan(&m, start, &f).is_err());
     let plan = planner.plan_moving(&m, start, [3.0, 0.0], &f).unwrap();
@@ -192,4 +192,38 @@ fn a_robot_already_moving_is_planned_with_its_head_start() {
     );
     let first = away.unwrap().nominal[1][0] - start[0];
     assert!(first <= 0.5 + 1e-9, "{first}");
+}
+
+#[test]
+fn a_visit_counts_from_the_regions_edge_when_the_window_needs_it() {
+    let m = Maze::from_text(CORRIDOR, 12.0).unwrap();
+    let start = centre(&m, 1, 1);
+    // B's centre is 38 steps away at the bound (previous test). The visit counts from B's
+    // edge, 6 m earlier, which braking at 0.5 m/step^2 covers in sqrt(24) = 4.9 steps: the
+    // soonest entry is step ceil(38 - 4.9) = 34.
+    let plan = Planner::plain()
+        .plan_text(&m, start, "F[0,35] in(B)")
+        .unwrap();
+    assert_eq!(plan.schedule.hurry, stl_plan::Hurry::ToTheEdge);
+    assert!(plan.nominal_robustness > 0.0);
+    // A window with room is not hurried to the edge.
+    let easy = Planner::plain()
+        .plan_text(&m, start, "F[0,45] in(B)")
+        .unwrap();
+    assert_eq!(easy.schedule.hurry, stl_plan::Hurry::Hurried);
+    let relaxed = Planner::plain()
+        .plan_text(&m, start, "F[0,80] in(B)")
+        .unwrap();
+    assert_eq!(relaxed.schedule.hurry, stl_plan::Hurry::Typical);
+    // One step sooner than the soonest entry: no schedule, and the error says so.
+    match Planner::plain().plan_text(&m, start, "F[0,33] in(B)") {
+        Err(PlanError::NoPlan { attempts }) => {
+            let text = attempts[0].outcome.to_string();
+            assert!(
+                text.contains("at step 34 at the soonest, 1 steps after"),
+                "{text}"
+            );
+        }
+        other => panic!("expected no plan, got {other:?}"),
+    }
 }

@@ -10,6 +10,7 @@ use stl_core::{Monitor, MonitorOptions, RegionMap, UntilSemantics, parse};
 mod cli;
 mod error;
 mod map_file;
+mod peak_alloc;
 mod picture;
 mod signal_csv;
 
@@ -66,6 +67,9 @@ enum Command {
     Suite(cli::suite::SuiteArgs),
     /// Run the benchmark suite and print the Table I rows.
     Bench(cli::suite::BenchArgs),
+    /// Measure how planning and robustness scale (map size, disjunctions, signal length,
+    /// window), with peak heap memory; print tables and write SVG plots.
+    Scale(cli::scale::ScaleArgs),
     /// Train a learned model.
     #[cfg(feature = "learned")]
     #[command(subcommand)]
@@ -127,6 +131,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Simulate(args) => cli::simulate::run(*args),
         Command::Suite(args) => cli::suite::run_suite_cmd(args),
         Command::Bench(args) => cli::suite::run_bench(args),
+        Command::Scale(args) => cli::scale::run(args),
         #[cfg(feature = "learned")]
         Command::Train(c) => cli::train::run_train(c),
         #[cfg(feature = "learned")]

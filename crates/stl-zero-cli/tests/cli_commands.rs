@@ -140,7 +140,11 @@ fn the_tight_split_is_its_own_suite() {
     );
     fails_with(
         &stl_zero(&["suite", "--out", s(&dir), "--split", "loose"]),
-        &["--split", "`loose`", "standard, tight or dynamic"],
+        &[
+            "--split",
+            "`loose`",
+            "standard, tight, dynamic, rooms or large",
+        ],
     );
 }
 
@@ -321,4 +325,36 @@ fn bad_map_files_and_signals_are_reported() {
     std::fs::write(&csv, "x,,y\n1,2,3\n").unwrap();
     let out = stl_zero(&["robustness", "--formula", "x > 0", "--signal", s(&csv)]);
     fails_with(&out, &["CSV line 1", "empty column name"]);
+}
+
+#[test]
+fn scale_writes_a_table_and_a_plot_per_series_with_peak_memory() {
+    let dir = scratch("scale");
+    let out = ok(&stl_zero(&[
+        "scale",
+        "--out",
+        s(&dir),
+        "--quick",
+        "--repeats",
+        "1",
+    ]));
+    for name in [
+        "map-size",
+        "disjunctions",
+        "robustness-length",
+        "robustness-window",
+    ] {
+        let svg = std::fs::read_to_string(dir.join(format!("scale-{name}.svg"))).unwrap();
+        assert!(svg.contains("<polyline"), "{name}");
+        assert!(out.contains(&format!("scale-{name}.svg")), "{out}");
+    }
+    // The counting allocator measured something: a 10^6-sample window needs two 7.6 MiB buffers.
+    assert!(
+        out.contains("| 10 | G |") && out.contains("15.3 MiB"),
+        "{out}"
+    );
+    assert!(out.contains("ranked lazily"), "{out}");
+    let points: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("scale.json")).unwrap()).unwrap();
+    assert_eq!(points.as_array().unwrap().len(), 4);
 }

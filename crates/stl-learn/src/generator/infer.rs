@@ -8,7 +8,7 @@ use stl_maze::Maze;
 
 use super::features::{TokenFeaturizer, context_batch, traj_tensors};
 use super::model::{GeneratorConfig, TrajectoryTransformer};
-use super::task::GenTask;
+use super::task::{GenTask, SubTask, SubTaskKind};
 
 /// A trained generator with its configuration.
 #[derive(Clone, Debug)]
@@ -169,5 +169,281 @@ impl GeneratorModel {
             f.truncate(t.steps + 1);
         }
         fed
+    }
+
+    /// Leg-wise generation with verified best-of-N: one leg (up to a reach's scheduled step or
+    /// a stay's last step) at a time, continuing from the kept prefix; each leg's `candidates`
+    /// are sampled in one batch (the first the mean prediction), and the kept one is
+    /// collision-free and meets the leg's target, the avoid regions and the corridors so far,
+    /// nearest its scheduled arrival, then farthest from obstacles. A leg whose candidates all
+    /// fail is sampled again (`retries` times) before the best failing one is kept. The batch's
+    /// key/value cache is carried from leg to leg (the kept row copied to every row), so the
+    /// cost is that of one rollout of `candidates` plus the retries. Returns the final leg's
+    /// candidates (of every sampling round it took), best first.
+    pub fn generate_legwise(
+        &self,
+        maze: &Maze,
+        task: &GenTask,
+        options: &LegwiseOptions,
+        seed: u64,
+        device: &Device,
+    ) -> Vec<Vec<[f64; 2]>> {
+        let k = self.config.steps_per_token.max(1);
+        let n = options.candidates.max(1);
+        let mut legs: Vec<&SubTask> = task
+            .subtasks
+            .iter()
+            .filter(|s| s.kind.has_target())
+            .collect();
+        legs.sort_by_key(|s| (s.time, s.window.0));
+        // Leg ends on token boundaries, increasing, the last at the task's end.
+        let mut ends: Vec<(usize, Option<&SubTask>)> = Vec::new();
+        for s in legs {
+            let end = match s.kind {
+                SubTaskKind::Stay => s.window.1,
+                _ => (s.time + k).min(s.window.1),
+            };
+            let end = end.div_ceil(k) * k;
+            let last = ends.last().map_or(0, |e| e.0);
+            if end > last && end < task.steps {
+                ends.push((end, Some(s)));
+            }
+        }
+        ends.push((task.steps, None));
+        let items: Vec<(&Maze, &GenTask)> = (0..n).map(|_| (maze, task)).collect();
+        let mut roll = Rollout::new(self, &items, device);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        for (j, &(end, leg)) in ends.iter().enumerate() {
+            let from = roll.fed[0].len() - 1;
+            let saved = roll.clone_state();
+            let mut scored: Vec<Candidate> = Vec::new();
+            for attempt in 0..=options.retries {
+                if attempt > 0 {
+                    roll.restore(saved.clone());
+                }
+                let noise: Vec<f64> = (0..n)
+                    .map(|i| {
+                        if i == 0 && attempt == 0 {
+                            0.0
+                        } else {
+                            options.noise
+                        }
+                    })
+                    .collect();
+                roll.advance(end.div_ceil(k), &noise, &mut rng);
+                let state = roll.clone_state();
+                for (i, f) in roll.fed.iter().enumerate() {
+                    let mut points = f.clone();
+                    points.truncate(end + 1);
+                    scored.push(Candidate {
+                        score: leg_score(maze, task, leg, from, &points),
+                        row: i,
+                        points,
+                        state: state.clone(),
+                    });
+                }
+                if scored.iter().any(|c| c.score.ok) {
+                    break;
+                }
+            }
+            scored.sort_by(|a, b| b.score.cmp_key(&a.score));
+            if j + 1 == ends.len() {
+                return scored.into_iter().map(|c| c.points).collect();
+            }
+            let best = scored.swap_remove(0);
+            roll.restore(best.state);
+            roll.keep(best.row);
+        }
+        Vec::new()
+    }
+}
+
+/// One candidate of a leg: its score, its row in the batch, its points and the rollout state
+/// it came from (a retry's candidates come from another state than the first round's).
+struct Candidate {
+    score: LegScore,
+    row: usize,
+    points: Vec<[f64; 2]>,
+    state: RolloutState,
+}
+
+/// The state of an incremental rollout: the points so far per row and the model's cache.
+#[derive(Clone)]
+struct RolloutState {
+    fed: Vec<Vec<[f64; 2]>>,
+    cache: super::model::KvCache,
+}
+
+/// A batch rolled out token by token, which can stop, keep one row and go on.
+struct Rollout<'a> {
+    model: &'a GeneratorModel,
+    feat: Vec<TokenFeaturizer<'a>>,
+    fed: Vec<Vec<[f64; 2]>>,
+    cache: super::model::KvCache,
+    cells: Vec<f64>,
+    device: &'a Device,
+}
+
+impl<'a> Rollout<'a> {
+    fn new(
+        model: &'a GeneratorModel,
+        items: &[(&'a Maze, &'a GenTask)],
+        device: &'a Device,
+    ) -> Self {
+        let cfg = &model.config;
+        let ctx = context_batch(items, cfg, device);
+        Rollout {
+            model,
+            feat: items
+                .iter()
+                .map(|(m, t)| TokenFeaturizer::new(m, t, cfg))
+                .collect(),
+            fed: items.iter().map(|(_, t)| vec![t.start]).collect(),
+            cache: model.net.prefill(&ctx),
+            cells: items.iter().map(|(m, _)| m.cell_size()).collect(),
+            device,
+        }
+    }
+
+    /// Generates tokens until `tokens` have been fed.
+    fn advance(&mut self, tokens: usize, noise: &[f64], rng: &mut ChaCha8Rng) {
+        let cfg = &self.model.config;
+        let k = cfg.steps_per_token.max(1);
+        let b = self.fed.len();
+        let mut g = (self.fed[0].len() - 1) / k;
+        while g < tokens {
+            let (mut f, mut p) = (Vec::new(), Vec::new());
+            for (fz, fd) in self.feat.iter().zip(&self.fed) {
+                fz.token(fd, g, &mut f, &mut p);
+            }
+            let (f, p) = traj_tensors(f, p, b, 1, cfg, self.device);
+            let offsets = to_vec(self.model.net.step(&mut self.cache, f, p));
+            push_offsets(&mut self.fed, &offsets, g, k, &self.cells, noise, rng);
+            g += 1;
+        }
+    }
+
+    /// Every row continues from row `i`.
+    fn keep(&mut self, i: usize) {
+        let row = self.fed[i].clone();
+        for f in &mut self.fed {
+            f.clone_from(&row);
+        }
+        self.cache.keep_row(i);
+    }
+
+    fn clone_state(&self) -> RolloutState {
+        RolloutState {
+            fed: self.fed.clone(),
+            cache: self.cache.clone(),
+        }
+    }
+
+    fn restore(&mut self, state: RolloutState) {
+        self.fed = state.fed;
+        self.cache = state.cache;
+    }
+}
+
+/// Whether the point of step `t` lies in the sub-task's box.
+fn inside_at(maze: &Maze, s: &SubTask, points: &[[f64; 2]], t: usize) -> bool {
+    points
+        .get(t)
+        .and_then(|p| maze.cell_of(*p))
+        .is_some_and(|c| s.rect.contains(c))
+}
+
+/// Avoid windows kept and corridors held up to the last point.
+fn constraints_kept(maze: &Maze, task: &GenTask, points: &[[f64; 2]]) -> bool {
+    let last = points.len().saturating_sub(1);
+    let inside = |s: &SubTask, t: usize| inside_at(maze, s, points, t);
+    task.subtasks.iter().all(|s| {
+        let (a, b) = (s.window.0, s.window.1.min(last));
+        a > b
+            || match s.kind {
+                SubTaskKind::Avoid => (a..=b).all(|t| !inside(s, t)),
+                SubTaskKind::Until => (a..=b).all(|t| inside(s, t)),
+                _ => true,
+            }
+    })
+}
+
+/// Settings of [`GeneratorModel::generate_legwise`].
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct LegwiseOptions {
+    /// Candidates sampled per leg, in one batch.
+    pub candidates: usize,
+    /// Standard deviation of the sampled candidates' offsets, cells per step.
+    pub noise: f64,
+    /// Extra rounds of sampling for a leg none of whose candidates passes.
+    pub retries: usize,
+}
+
+impl Default for LegwiseOptions {
+    fn default() -> Self {
+        LegwiseOptions {
+            candidates: 4,
+            noise: 0.08,
+            retries: 2,
+        }
+    }
+}
+
+/// How one candidate of a leg fared.
+#[derive(Clone, Copy, Debug)]
+struct LegScore {
+    ok: bool,
+    /// `|arrival - scheduled|` at the leg's target, steps (the leg's length when not reached).
+    lateness: f64,
+    /// Smallest distance to an obstacle over the leg's new points, metres.
+    clearance: f64,
+}
+
+impl LegScore {
+    /// Orders better candidates greater.
+    fn cmp_key(&self, other: &LegScore) -> std::cmp::Ordering {
+        self.ok
+            .cmp(&other.ok)
+            .then(other.lateness.total_cmp(&self.lateness))
+            .then(self.clearance.total_cmp(&other.clearance))
+    }
+}
+
+/// Scores a candidate whose points `from..` are new: collision-free, the leg's target met (for
+/// a reach: entered within its window up to the candidate's end), avoid windows kept and
+/// corridors held up to its end.
+fn leg_score(
+    maze: &Maze,
+    task: &GenTask,
+    leg: Option<&SubTask>,
+    from: usize,
+    points: &[[f64; 2]],
+) -> LegScore {
+    let last = points.len().saturating_sub(1);
+    let inside = |s: &SubTask, t: usize| inside_at(maze, s, points, t);
+    let mut ok = maze.first_collision(points).is_none() && constraints_kept(maze, task, points);
+    let lateness = match leg {
+        Some(s) => {
+            let arrival = (from.max(s.window.0)..=s.window.1.min(last)).find(|&t| inside(s, t));
+            let met = match s.kind {
+                SubTaskKind::Stay => s.met_by(maze, points),
+                _ => arrival.is_some(),
+            };
+            ok &= met;
+            arrival.map_or(points.len(), |t| t.abs_diff(s.time)) as f64
+        }
+        None => {
+            ok &= task.met_by(maze, points);
+            0.0
+        }
+    };
+    let clearance = points[from.min(last)..]
+        .iter()
+        .map(|p| maze.obstacle_distance(*p))
+        .fold(f64::INFINITY, f64::min);
+    LegScore {
+        ok,
+        lateness,
+        clearance,
     }
 }

@@ -291,6 +291,56 @@ pub struct GenMetrics {
     /// Share of the sub-tasks of each kind that were met.
     #[serde(default)]
     pub kind_met: [f64; 4],
+    /// Legs (reach and stay sub-tasks) whose arrival was measured.
+    #[serde(default)]
+    pub arrival_legs: usize,
+    /// Median of `|arrival - scheduled|` over the legs, steps ([`arrival_errors`]).
+    #[serde(default)]
+    pub arrival_median: f64,
+    /// Its 90th percentile, steps.
+    #[serde(default)]
+    pub arrival_p90: f64,
+    /// Legs never entered (counted with the error of arriving after the last step).
+    #[serde(default)]
+    pub arrival_never: usize,
+}
+
+/// Per-leg arrival error of `points` on `task`, steps (positive: late): for each reach or stay
+/// sub-task in order of its scheduled step, the first step at or after the previous leg's
+/// arrival at which the trajectory is inside the region, minus the scheduled step; a leg never
+/// entered is `None`. Each with the leg's scheduled step, in that order.
+pub fn arrival_errors(
+    maze: &Maze,
+    task: &GenTask,
+    points: &[[f64; 2]],
+) -> Vec<(usize, Option<i64>)> {
+    let mut legs: Vec<&super::task::SubTask> = task
+        .subtasks
+        .iter()
+        .filter(|s| s.kind.has_target())
+        .collect();
+    legs.sort_by_key(|s| (s.time, s.window.0));
+    let mut from = 0;
+    legs.iter()
+        .map(|s| {
+            let t = (from..points.len())
+                .find(|&t| maze.cell_of(points[t]).is_some_and(|c| s.rect.contains(c)));
+            if let Some(t) = t {
+                from = t;
+            }
+            (s.time, t.map(|t| t as i64 - s.time as i64))
+        })
+        .collect()
+}
+
+/// The `q` quantile (nearest rank) of `v`, 0 when empty.
+fn quantile(v: &mut [f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    let k = ((q * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1;
+    v[k]
 }
 
 /// Autoregressive rollouts (cached, mean prediction) of `samples`, in batches of 32.
@@ -317,8 +367,18 @@ pub fn score(maps: &[Maze], samples: &[GenSample], trajs: &[Vec<[f64; 2]>]) -> G
     if samples.is_empty() {
         return m;
     }
+    let mut arrival: Vec<f64> = Vec::new();
     for (s, pts) in samples.iter().zip(trajs) {
         let maze = &maps[s.map];
+        for (time, e) in arrival_errors(maze, &s.task, pts) {
+            match e {
+                Some(e) => arrival.push(e.unsigned_abs() as f64),
+                None => {
+                    m.arrival_never += 1;
+                    arrival.push(pts.len().saturating_sub(time) as f64);
+                }
+            }
+        }
         let cs = maze.cell_size();
         let err: Vec<f64> = pts
             .iter()
@@ -347,6 +407,9 @@ pub fn score(maps: &[Maze], samples: &[GenSample], trajs: &[Vec<[f64; 2]>]) -> G
     for k in 0..4 {
         m.kind_met[k] /= m.kind_count[k].max(1) as f64;
     }
+    m.arrival_legs = arrival.len();
+    m.arrival_median = quantile(&mut arrival, 0.5);
+    m.arrival_p90 = quantile(&mut arrival, 0.9);
     m
 }
 

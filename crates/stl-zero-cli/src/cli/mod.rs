@@ -3,6 +3,7 @@
 pub mod dataset;
 pub mod plan;
 pub mod progress;
+pub mod scale;
 pub mod simulate;
 pub mod suite;
 #[cfg(feature = "learned")]

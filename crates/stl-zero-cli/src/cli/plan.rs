@@ -111,10 +111,33 @@ pub struct ModelArgs {
     #[arg(long)]
     schedulable_first: bool,
     /// The fastest cruise (metres per step) schedules may assume and generators may use to
-    /// keep them; the default is the offline data's top cruise. The nominal cruise (2) turns
-    /// speed-aware scheduling off for plain BFS times.
+    /// keep them; the default is the offline data's top cruise. With the nominal cruise (2),
+    /// plain BFS legs are never hurried past it (a visit may still be scheduled from the
+    /// region's edge rather than its target).
     #[arg(long, default_value_t = stl_plan::DEFAULT_SPEED_BOUND)]
     speed_bound: f64,
+    /// Trajectories the Transformer samples per request (per leg with `--legwise`); default 4.
+    #[arg(long)]
+    candidates: Option<usize>,
+    /// Generate with the Transformer one leg at a time, keeping each leg's best verified
+    /// candidate (leg-wise best-of-N).
+    #[arg(long)]
+    legwise: bool,
+}
+
+impl Default for ModelArgs {
+    /// What the command line gives when no flag is set.
+    fn default() -> Self {
+        ModelArgs {
+            time_model: None,
+            generator_model: None,
+            margin: None,
+            schedulable_first: false,
+            speed_bound: stl_plan::DEFAULT_SPEED_BOUND,
+            candidates: None,
+            legwise: false,
+        }
+    }
 }
 
 impl ModelArgs {
@@ -163,6 +186,21 @@ pub(crate) fn planner_parts(
         if let Some(stem) = &models.generator_model {
             learned.generator = Arc::new(LearnedGenerator::load(stem, "flex")?);
         }
+        if models.candidates.is_some() || models.legwise {
+            let mut g = (*learned.generator).clone();
+            if let Some(n) = models.candidates {
+                if n == 0 {
+                    return Err(CliError::BadValue {
+                        flag: "candidates",
+                        value: n.to_string(),
+                        problem: "must be at least 1".into(),
+                    });
+                }
+                g.candidates = n;
+            }
+            g.legwise = models.legwise;
+            learned.generator = Arc::new(g);
+        }
         PlannerBuilder::pipeline_with(pipeline, &learned)
     } else {
         PlannerBuilder::pipeline(pipeline)?
@@ -184,6 +222,9 @@ pub(crate) fn planner_parts(
     }
     if models.generator_model.is_some() {
         return Err(CliError::NoLearnedModels("generator-model"));
+    }
+    if models.candidates.is_some() || models.legwise {
+        return Err(CliError::NoLearnedModels("candidates/legwise"));
     }
     models.apply(PlannerBuilder::pipeline(pipeline)?)
 }

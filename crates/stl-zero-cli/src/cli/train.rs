@@ -116,6 +116,13 @@ pub struct EvalGenArgs {
     /// Seed of the tasks.
     #[arg(long, default_value_t = 99)]
     seed: u64,
+    /// Generate leg by leg with verified best-of-N (`--candidates` per leg) instead of one
+    /// mean rollout of the whole task.
+    #[arg(long)]
+    legwise: bool,
+    /// Candidates per leg with `--legwise`.
+    #[arg(long, default_value_t = 4)]
+    candidates: usize,
 }
 
 /// Arguments of `train time-predictor`.
@@ -390,11 +397,28 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
     sizes.sort_unstable();
     sizes.dedup();
     println!(
-        "| map size | trajectory | tasks | ADE (cells) | FDE (cells) | collision-free % | sub-tasks met % | both % | reach / stay / avoid / until met % (count) |"
+        "| map size | trajectory | tasks | ADE (cells) | FDE (cells) | collision-free % | sub-tasks met % | both % | reach / stay / avoid / until met % (count) | arrival error median / p90, steps (legs, never) |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     let t = std::time::Instant::now();
-    let nominal = rollouts(&model, &data.maps, &samples, &dev);
+    let nominal = if a.legwise {
+        let options = stl_learn::LegwiseOptions {
+            candidates: a.candidates.max(1),
+            ..stl_learn::LegwiseOptions::default()
+        };
+        samples
+            .iter()
+            .map(|s| {
+                model
+                    .generate_legwise(&data.maps[s.map], &s.task, &options, a.seed, &dev)
+                    .into_iter()
+                    .next()
+                    .unwrap_or_else(|| vec![s.task.start])
+            })
+            .collect()
+    } else {
+        rollouts(&model, &data.maps, &samples, &dev)
+    };
     let ms = t.elapsed().as_secs_f64() * 1e3 / samples.len().max(1) as f64;
     let executed: Vec<Vec<Vec<[f64; 2]>>> = DynamicsKind::ALL
         .iter()
@@ -432,7 +456,7 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
                 .map(|k| format!("{:.0} ({})", 100.0 * m.kind_met[k], m.kind_count[k]))
                 .collect();
             println!(
-                "| {name} | {} | {} | {:.3} | {:.3} | {:.1} | {:.1} | {:.1} | {} |",
+                "| {name} | {} | {} | {:.3} | {:.3} | {:.1} | {:.1} | {:.1} | {} | {:.0} / {:.0} ({}, {}) |",
                 what.to_uppercase(),
                 m.samples,
                 m.ade,
@@ -440,12 +464,21 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
                 100.0 * m.collision_free,
                 100.0 * m.subtasks_met,
                 100.0 * m.valid,
-                kinds.join(" / ")
+                kinds.join(" / "),
+                m.arrival_median,
+                m.arrival_p90,
+                m.arrival_legs,
+                m.arrival_never
             );
         }
     }
     println!(
-        "\ngeneration: {ms:.2} ms per trajectory (batches of 32, {} tasks)",
+        "\ngeneration: {ms:.2} ms per trajectory ({}, {} tasks)",
+        if a.legwise {
+            format!("leg-wise, {} candidates per leg", a.candidates.max(1))
+        } else {
+            "batches of 32".to_string()
+        },
         samples.len()
     );
     Ok(())
