@@ -14,12 +14,7 @@ fn bench(c: &mut Criterion) {
     group.sample_size(10);
     for n in [33usize, 65, 128] {
         let (maze, start, formula) = sequence_task(n, 3).expect("a task");
-        let plan = planner.plan(&maze, start, &formula).expect("a plan");
-        eprintln!(
-            "TIMINGS {n}: {:?} horizon {}",
-            plan.timings,
-            formula.horizon()
-        );
+        planner.plan(&maze, start, &formula).expect("a plan");
         group.bench_with_input(BenchmarkId::new("sequence3", n), &n, |b, _| {
             b.iter(|| planner.plan(&maze, start, &formula).expect("a plan"))
         });
