@@ -8,7 +8,8 @@ use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_m
 use stl_core::{Monitor, MonitorOptions, NoRegions, Signal, Workspace, parse};
 
 fn signal(n: usize) -> Signal {
-    // A deterministic, non-monotone signal (a cheap integer hash), so extrema move.
+    // A deterministic, non-monotone signal (a cheap integer hash), so extrema move. The same
+    // signal as `stl_bench::scale::hash_signal`, written out: stl-core cannot depend on stl-bench.
     let x = (0..n)
         .map(|i| ((i as u64).wrapping_mul(2654435761) % 1000) as f64 / 100.0 - 5.0)
         .collect();
