@@ -358,7 +358,8 @@ impl Planner {
         let position = start;
         let start = Start { position, velocity };
         // Resolving the original formula once catches unknown regions up front.
-        let monitor = Monitor::new(&pnf(formula), maze, self.config.monitor.clone())?;
+        let positive = pnf(formula);
+        let monitor = Monitor::new(&positive, maze, self.config.monitor.clone())?;
 
         // A DNF within the cap is built and ranked whole; a larger one is ranked lazily, its
         // best `max_branches` branches only, so that the cap bounds work, not formula size.
@@ -389,7 +390,7 @@ impl Planner {
         };
         let ranking = match &branches {
             Some(d) => self.selector.rank(&d.branches, ctx)?,
-            None => match self.selector.rank_lazily(&pnf(formula), lazy_limit, ctx) {
+            None => match self.selector.rank_lazily(&positive, lazy_limit, ctx) {
                 Some(ranking) => ranking?,
                 None => {
                     return Err(stl_branch::BranchError::TooManyBranches {

@@ -339,28 +339,27 @@ pub fn schedule(
     };
     order.sort_by_key(|k| (specs[*k].corridor.is_none(), start_of(*k), *k));
     if n == 0 {
-        return Ok(build(&specs, &order, &[], &avoid_tasks));
+        return Ok(build(&specs, &order, &[], &avoid_tasks, Hurry::Typical));
     }
     const MAX_ORDERS: usize = 5040;
     let natural = order.clone();
     // The reason the natural (sorted) order failed with the fast times is the one worth
     // reporting: it says how much time is missing however much the legs are hurried.
     let mut first_reason: Option<ScheduleError> = None;
-    // Without a leg that can be hurried the second pass would repeat the first.
-    let hurried = (0..n).any(|to| {
-        std::iter::once(None)
-            .chain((0..n).map(Some))
-            .any(|from| travel_steps(from, to).is_some_and(|l| l.fast < l.typical))
-    });
     // Typical times, then legs hurried toward their fast times, then toward the fast times at
     // the regions' edges: each pass only when the ones before found no schedule, so that a
-    // schedule that fits with less hurry keeps it.
+    // schedule that fits with less hurry keeps it. Without a leg that can be hurried a pass
+    // would repeat the one before.
     type Legs<'a> = &'a dyn Fn(Option<usize>, usize) -> Option<LegSteps>;
-    let to_the_edge = (0..n).any(|to| {
-        std::iter::once(None)
-            .chain((0..n).map(Some))
-            .any(|from| edge_steps(from, to).is_some_and(|l| l.fast < l.typical))
-    });
+    let can_hurry = |legs: Legs<'_>| {
+        (0..n).any(|to| {
+            std::iter::once(None)
+                .chain((0..n).map(Some))
+                .any(|from| legs(from, to).is_some_and(|l| l.fast < l.typical))
+        })
+    };
+    let hurried = can_hurry(&travel_steps);
+    let to_the_edge = can_hurry(&edge_steps);
     let mut passes: Vec<(Pace, Legs<'_>, Hurry)> =
         vec![(Pace::Typical, &travel_steps, Hurry::Typical)];
     if hurried {
@@ -376,11 +375,7 @@ pub fn schedule(
         loop {
             tried += 1;
             match try_order(&specs, &order, legs, max_horizon, pace) {
-                Ok(times) => {
-                    let mut built = build(&specs, &order, &times, &avoid_tasks);
-                    built.hurry = hurry;
-                    return Ok(built);
-                }
+                Ok(times) => return Ok(build(&specs, &order, &times, &avoid_tasks, hurry)),
                 Err(r) if k == last => {
                     first_reason.get_or_insert(r);
                 }
@@ -616,6 +611,7 @@ fn build(
     order: &[usize],
     times: &[(i64, i64, i64)],
     avoid_tasks: &[(String, Interval, Option<usize>)],
+    hurry: Hurry,
 ) -> Schedule {
     let mut visits = Vec::with_capacity(order.len());
     let mut avoid = Vec::new();
@@ -649,6 +645,6 @@ fn build(
     Schedule {
         visits,
         avoid,
-        hurry: Hurry::Typical,
+        hurry,
     }
 }

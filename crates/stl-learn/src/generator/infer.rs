@@ -217,6 +217,8 @@ impl GeneratorModel {
             let from = roll.fed[0].len() - 1;
             let saved = roll.clone_state();
             let mut scored: Vec<Candidate> = Vec::new();
+            // The rollout state after each sampling round, shared by that round's candidates.
+            let mut states: Vec<RolloutState> = Vec::new();
             for attempt in 0..=options.retries {
                 if attempt > 0 {
                     roll.restore(saved.clone());
@@ -231,7 +233,7 @@ impl GeneratorModel {
                     })
                     .collect();
                 roll.advance(end.div_ceil(k), &noise, &mut rng);
-                let state = roll.clone_state();
+                states.push(roll.clone_state());
                 for (i, f) in roll.fed.iter().enumerate() {
                     let mut points = f.clone();
                     points.truncate(end + 1);
@@ -239,7 +241,7 @@ impl GeneratorModel {
                         score: leg_score(maze, task, leg, from, &points),
                         row: i,
                         points,
-                        state: state.clone(),
+                        round: attempt,
                     });
                 }
                 if scored.iter().any(|c| c.score.ok) {
@@ -251,20 +253,20 @@ impl GeneratorModel {
                 return scored.into_iter().map(|c| c.points).collect();
             }
             let best = scored.swap_remove(0);
-            roll.restore(best.state);
+            roll.restore(states.swap_remove(best.round));
             roll.keep(best.row);
         }
         Vec::new()
     }
 }
 
-/// One candidate of a leg: its score, its row in the batch, its points and the rollout state
-/// it came from (a retry's candidates come from another state than the first round's).
+/// One candidate of a leg: its score, its row in the batch, its points and the sampling round
+/// it came from (a retry's candidates come from another rollout state than the first round's).
 struct Candidate {
     score: LegScore,
     row: usize,
     points: Vec<[f64; 2]>,
-    state: RolloutState,
+    round: usize,
 }
 
 /// The state of an incremental rollout: the points so far per row and the model's cache.
