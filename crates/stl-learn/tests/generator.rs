@@ -213,6 +213,7 @@ fn one_training_step_lowers_the_loss() {
             },
             &cfg,
             0.0,
+            0.5,
             rng,
             &ad,
         )
@@ -238,21 +239,28 @@ fn epsilon_zero_is_teacher_forcing() {
     let s = samples(&d, 4, 13);
     let device = dev();
     let mut rng = ChaCha8Rng::seed_from_u64(1);
-    let zero = minibatch_loss(
-        &m.net,
-        None,
-        Minibatch {
-            maps: &d.maps,
-            samples: &s,
-        },
-        &cfg,
-        0.0,
-        &mut rng,
-        &device,
-    )
-    .into_data()
-    .try_to_vec::<f32>()
-    .unwrap()[0];
+    let mut loss = |epsilon: f64, smoothness: f64| {
+        minibatch_loss(
+            &m.net,
+            None,
+            Minibatch {
+                maps: &d.maps,
+                samples: &s,
+            },
+            &cfg,
+            epsilon,
+            smoothness,
+            &mut rng,
+            &device,
+        )
+        .into_data()
+        .try_to_vec::<f32>()
+        .unwrap()[0]
+    };
+    let zero = loss(0.0, 0.0);
+    let smooth = loss(0.0, 0.5);
+    // Feeding the model's own predictions changes the loss.
+    let one = loss(1.0, 0.0);
     // The teacher-forced loss by hand: offsets from the true prefix against the true positions.
     let k = cfg.steps_per_token;
     let g = s.iter().map(|x| x.task.steps.div_ceil(k)).max().unwrap();
@@ -261,10 +269,12 @@ fn epsilon_zero_is_teacher_forcing() {
     let (f, p) = teacher_features(&d, &s, &cfg, g);
     let (f, p) = traj_tensors(f, p, s.len(), g, &cfg, &device);
     let out = values(m.net.forward(&ctx, f, p));
-    let (mut sum, mut n) = (0f64, 0usize);
+    let (mut sum, mut rough, mut n) = (0f64, 0f64, 0usize);
     for (b, x) in s.iter().enumerate() {
         let cs = d.maps[x.map].cell_size();
         for h in 0..g {
+            // This token's errors so far; the two steps before it count as exact.
+            let mut e: Vec<[f64; 2]> = Vec::new();
             for j in 0..k {
                 let i = h * k + j + 1;
                 if i > x.task.steps {
@@ -275,6 +285,12 @@ fn epsilon_zero_is_teacher_forcing() {
                 let ex = f64::from(out[o]) - (x.truth[i][0] - base[0]) / cs;
                 let ey = f64::from(out[o + 1]) - (x.truth[i][1] - base[1]) / cs;
                 sum += ex * ex + ey * ey;
+                let back = |m: usize| if j >= m { e[j - m] } else { [0.0, 0.0] };
+                let (p1, p2) = (back(1), back(2));
+                let ax = ex - 2.0 * p1[0] + p2[0];
+                let ay = ey - 2.0 * p1[1] + p2[1];
+                rough += ax * ax + ay * ay;
+                e.push([ex, ey]);
                 n += 1;
             }
         }
@@ -284,22 +300,13 @@ fn epsilon_zero_is_teacher_forcing() {
         (f64::from(zero) - by_hand).abs() < 1e-4 * by_hand.max(1.0),
         "{zero} vs {by_hand}"
     );
-    // Feeding the model's own predictions changes the loss.
-    let one = minibatch_loss(
-        &m.net,
-        None,
-        Minibatch {
-            maps: &d.maps,
-            samples: &s,
-        },
-        &cfg,
-        1.0,
-        &mut rng,
-        &device,
-    )
-    .into_data()
-    .try_to_vec::<f32>()
-    .unwrap()[0];
+    // The smoothness term: acceleration errors along each token, weighted.
+    let smooth_by_hand = by_hand + 0.5 * rough / n as f64;
+    assert!(
+        (f64::from(smooth) - smooth_by_hand).abs() < 1e-4 * smooth_by_hand.max(1.0),
+        "{smooth} vs {smooth_by_hand}"
+    );
+    assert!(smooth_by_hand > by_hand * 1.01);
     assert!((one - zero).abs() > 1e-6, "{one} vs {zero}");
 }
 
@@ -606,5 +613,24 @@ fn arrival_errors_by_hand() {
     assert_eq!(
         stl_learn::arrival_errors(&maze, &task_late, &points)[0],
         (3, Some(-1))
+    );
+    // Scored: errors 0 and 1 on the reached legs; the leg never reached counts as arriving
+    // after the last step (9 points - step 6 = 3). Nearest-rank quantiles of [0, 1, 3]:
+    // median 1, p90 3; of the reached legs alone [0, 1]: median 0, p90 1.
+    let sample = stl_learn::generator::train::GenSample {
+        map: 0,
+        task: task.clone(),
+        truth: points.clone(),
+    };
+    let m = stl_learn::generator::train::score(
+        std::slice::from_ref(&maze),
+        &[sample],
+        std::slice::from_ref(&points),
+    );
+    assert_eq!((m.arrival_legs, m.arrival_never), (3, 1));
+    assert_eq!((m.arrival_median, m.arrival_p90), (1.0, 3.0));
+    assert_eq!(
+        (m.arrival_reached_median, m.arrival_reached_p90),
+        (0.0, 1.0)
     );
 }

@@ -136,7 +136,9 @@ impl TravelTime for LearnedTravelTime {
 /// `2 * smoothing + 1` steps (the model's per-step offsets carry noise that a tracker would
 /// follow); after the last visit the trajectory holds its position. With `legwise`, the
 /// candidates are generated one leg at a time with verified best-of-N
-/// ([`GeneratorModel::generate_legwise`]).
+/// ([`GeneratorModel::generate_legwise`]). With `retime` (the default) each candidate's path is
+/// re-timed to the schedule before smoothing ([`crate::retime_to_schedule`]): the model says
+/// where to go, the schedule when to be there.
 #[derive(Clone)]
 pub struct LearnedGenerator {
     model: Arc<GeneratorModel>,
@@ -153,6 +155,8 @@ pub struct LearnedGenerator {
     pub legwise: bool,
     /// Extra sampling rounds for a leg none of whose candidates passes (leg-wise only).
     pub leg_retries: usize,
+    /// Re-time each candidate's path to the schedule ([`crate::retime_to_schedule`]).
+    pub retime: bool,
 }
 
 impl LearnedGenerator {
@@ -167,6 +171,7 @@ impl LearnedGenerator {
             smoothing: 2,
             legwise: false,
             leg_retries: 2,
+            retime: true,
         }
     }
 
@@ -324,15 +329,18 @@ impl TrajectoryGenerator for LearnedGenerator {
         Ok(out
             .into_iter()
             .map(|raw| {
-                // Smoothing can cut a corner into an obstacle: keep the raw points then.
-                let smoothed = smooth(&raw, self.smoothing);
-                let mut points = if req.maze.first_collision(&smoothed).is_some()
-                    && req.maze.first_collision(&raw).is_none()
-                {
-                    raw
+                let legs = if self.retime {
+                    crate::retime::legs_of(req)
                 } else {
-                    smoothed
+                    None
                 };
+                let mut points = smooth_and_retime(
+                    req.maze,
+                    &raw,
+                    self.smoothing,
+                    legs.as_deref(),
+                    req.speed_bound,
+                );
                 let last = *points.last().unwrap_or(&req.start);
                 points.resize((req.horizon + 1).max(points.len()), last);
                 Generated {
@@ -341,6 +349,37 @@ impl TrajectoryGenerator for LearnedGenerator {
                 }
             })
             .collect())
+    }
+}
+
+/// What the learned generator makes of a raw rollout: smoothed by [`smooth`] (the raw points
+/// kept where smoothing would cut into an obstacle), then, with `legs`, re-timed to them
+/// ([`crate::retime_legs`], after smoothing so that the speed bound is checked on the steps the
+/// robot is asked to follow rather than on the model's per-step noise) and smoothed once more,
+/// since the warp changes pace at each knot (unless that collides). A path the warp cannot use
+/// (its first leg never reached) stays as smoothed.
+pub fn smooth_and_retime(
+    maze: &Maze,
+    raw: &[[f64; 2]],
+    smoothing: usize,
+    legs: Option<&[crate::TimedLeg]>,
+    speed_bound: f64,
+) -> Vec<[f64; 2]> {
+    let smoothed = smooth(raw, smoothing);
+    let points = if maze.first_collision(&smoothed).is_some() && maze.first_collision(raw).is_none()
+    {
+        raw.to_vec()
+    } else {
+        smoothed
+    };
+    let Some(warped) = legs.and_then(|l| crate::retime_legs(maze, l, speed_bound, &points)) else {
+        return points;
+    };
+    let again = smooth(&warped, smoothing);
+    if maze.first_collision(&again).is_some() {
+        warped
+    } else {
+        again
     }
 }
 

@@ -42,6 +42,7 @@ mod learned;
 mod outcome;
 mod pipeline;
 mod planner;
+mod retime;
 mod schedule;
 mod seams;
 mod serde_text;
@@ -52,13 +53,16 @@ pub use builder::PlannerBuilder;
 pub use error::{BuildError, ExecuteError, GenerationError, PlanError, ScheduleError, Shortfall};
 pub use execute::{Execution, Robot, Tracked, execute, score};
 #[cfg(feature = "learned")]
-pub use learned::{LearnedGenerator, LearnedModels, LearnedTravelTime, request_task, smooth};
+pub use learned::{
+    LearnedGenerator, LearnedModels, LearnedTravelTime, request_task, smooth, smooth_and_retime,
+};
 pub use outcome::{Attempt, AttemptOutcome, RejectReason, Rejection};
 pub use pipeline::{Pipeline, SelectorKind, UnknownName};
 pub use planner::{
     DEFAULT_MAX_HORIZON, DEFAULT_PRIMARY_MARGIN, PipelineParts, Plan, Planner, PlannerConfig,
     StageTimings,
 };
+pub use retime::{TimedLeg, retime_legs, retime_to_schedule};
 pub use schedule::{Hurry, Schedule, ScheduleOptions, TravelOverrides, schedule};
 pub use seams::{
     AvoidWindow, BfsTravelTime, DEFAULT_SPEED_BOUND, Generated, GenerationRequest,

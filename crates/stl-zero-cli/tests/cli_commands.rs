@@ -262,7 +262,49 @@ fn train_and_eval_run_on_a_tiny_dataset() {
         "16",
         "--layers",
         "1",
+        "--pace",
+        "0.5,2",
+        "--smoothness",
+        "0.25",
+        "--size-buckets",
     ]));
+    // The card keeps the re-timing range, the smoothness weight and the batching it was
+    // trained with, and its command says them.
+    let card: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("g.json")).unwrap()).unwrap();
+    assert_eq!(
+        card["training"]["hindsight"]["pace"],
+        serde_json::json!([0.5, 2.0])
+    );
+    assert_eq!(card["training"]["smoothness"], serde_json::json!(0.25));
+    assert_eq!(card["training"]["size_buckets"], serde_json::json!(true));
+    assert!(
+        card["command"]
+            .as_str()
+            .unwrap()
+            .contains("--pace 0.5,2 --smoothness 0.25 --size-buckets")
+    );
+    for (flag, value, says) in [
+        ("--pace", "2,0.5", "positive, ordered"),
+        ("--pace", "fast", "positive, ordered"),
+        ("--smoothness", "NaN", "finite weight"),
+    ] {
+        fails_with(
+            &stl_zero(&[
+                "train",
+                "generator",
+                "--data",
+                s(&data),
+                "--out",
+                s(&g),
+                "--steps",
+                "1",
+                flag,
+                value,
+            ]),
+            &[says],
+        );
+    }
     let text = ok(&stl_zero(&[
         "eval",
         "generator",

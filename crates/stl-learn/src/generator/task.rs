@@ -153,6 +153,26 @@ pub struct HindsightConfig {
     /// so that the model learns to arrive and stop, as the planner's last visit needs.
     #[serde(default)]
     pub stop_end_probability: f64,
+    /// Range of the pace factor a segment is re-timed by before its sub-tasks are cut (the same
+    /// path `pace` times as fast: 2 covers it in half the steps), drawn uniformly, so that one
+    /// path appears at several paces and the scheduled times, not the map, say how fast to go.
+    /// The default `(1, 1)` (no re-timing) is what the committed model was trained with, so that
+    /// its command reproduces it; records from before re-timing read the same.
+    #[serde(default = "no_pace")]
+    pub pace: (f64, f64),
+    /// Fastest step a re-timed segment may take, metres per step (a faster pace is cut back to
+    /// it): the offline data's top cruise, so that re-timed paths stay within what both vehicles
+    /// were observed to track.
+    #[serde(default = "default_pace_speed_cap")]
+    pub pace_speed_cap: f64,
+}
+
+fn no_pace() -> (f64, f64) {
+    (1.0, 1.0)
+}
+
+fn default_pace_speed_cap() -> f64 {
+    stl_dynamics::DatasetConfig::default().speed.1
 }
 
 impl Default for HindsightConfig {
@@ -167,6 +187,8 @@ impl Default for HindsightConfig {
             avoid_probability: 0.5,
             until_probability: 0.15,
             stop_end_probability: 0.5,
+            pace: no_pace(),
+            pace_speed_cap: default_pace_speed_cap(),
         }
     }
 }
@@ -203,10 +225,20 @@ pub fn hindsight_task(
             s0 = ends[rng.random_range(0..ends.len())] - len;
         }
     }
-    let mut seg: Vec<[f64; 2]> = positions[s0..=s0 + len]
+    let seg: Vec<[f64; 2]> = positions[s0..=s0 + len]
         .iter()
         .map(|p| [f64::from(p[0]), f64::from(p[1])])
         .collect();
+    let (lo, hi) = cfg.pace;
+    let pace = if lo < hi {
+        rng.random_range(lo..=hi)
+    } else {
+        lo
+    };
+    // A slower pace may not stretch the segment past the longest one.
+    let pace = pace.max(len as f64 / cfg.max_steps.max(1) as f64);
+    let mut seg = retime(&seg, pace, cfg.pace_speed_cap, cfg.min_steps);
+    let len = seg.len() - 1;
     // Keypoints: the end, plus up to max_keypoints - 1 earlier ones at least 4 steps apart.
     let mut keys = vec![len];
     for _ in 1..cfg.max_keypoints.max(1) {
@@ -301,6 +333,43 @@ pub fn hindsight_task(
     Some((task, seg))
 }
 
+/// `path` (one point per step) covered `pace` times as fast, by linear interpolation along its
+/// steps: point `t` of the result is the path at step `t * pace`. The pace is cut back so that
+/// no step is longer than `max_step` (when the path already has a longer step, no faster than
+/// it is) and so that at least `min_steps` steps remain; a pace that is not positive and finite
+/// leaves the path as it is. The last point is always the path's last point.
+pub fn retime(path: &[[f64; 2]], pace: f64, max_step: f64, min_steps: usize) -> Vec<[f64; 2]> {
+    let n = path.len();
+    if n < 2 || !(pace.is_finite() && pace > 0.0) {
+        return path.to_vec();
+    }
+    let longest = path
+        .windows(2)
+        .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+        .fold(0.0, f64::max);
+    let mut pace = pace;
+    if longest > 0.0 && pace > 1.0 && longest * pace > max_step {
+        pace = (max_step / longest).max(1.0);
+    }
+    let len = (n - 1) as f64;
+    if min_steps > 0 && len / pace < min_steps as f64 {
+        pace = pace.min(len / min_steps as f64);
+    }
+    if (pace - 1.0).abs() < 1e-9 || pace <= 0.0 {
+        return path.to_vec();
+    }
+    let steps = (len / pace).round().max(1.0) as usize;
+    (0..=steps)
+        .map(|t| {
+            let u = (t as f64 * len / steps as f64).min(len);
+            let i = (u.floor() as usize).min(n - 2);
+            let f = u - i as f64;
+            let (a, b) = (path[i], path[i + 1]);
+            [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])]
+        })
+        .collect()
+}
+
 /// The world centre of a rectangle of cells.
 pub fn rect_centre(maze: &Maze, r: &CellRect) -> [f64; 2] {
     let (a, b) = (maze.centre_of(r.min()), maze.centre_of(r.max()));
@@ -359,17 +428,21 @@ mod tests {
         Maze::from_text("#######\n#.....#\n#.....#\n#.....#\n#######", 12.0).unwrap()
     }
 
-    #[test]
-    fn hindsight_tasks_are_met_by_their_own_trajectory() {
-        let maze = open();
-        // Back and forth along the middle row, 1 m per step.
-        let path: Vec<[f32; 2]> = (0..200)
+    /// Back and forth along the middle row of [`open`], 1 m per step.
+    fn back_and_forth() -> Vec<[f32; 2]> {
+        (0..200)
             .map(|t| {
                 let u = (t % 96) as f32;
                 let x = if u < 48.0 { 18.0 + u } else { 114.0 - u };
                 [x, 30.0]
             })
-            .collect();
+            .collect()
+    }
+
+    #[test]
+    fn hindsight_tasks_are_met_by_their_own_trajectory() {
+        let maze = open();
+        let path = back_and_forth();
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let mut kinds = std::collections::BTreeSet::new();
         for _ in 0..200 {
@@ -383,6 +456,59 @@ mod tests {
             assert!(starts.windows(2).all(|w| w[0] <= w[1]));
         }
         assert_eq!(kinds.len(), 4, "every kind appears: {kinds:?}");
+    }
+
+    #[test]
+    fn retiming_keeps_the_path_and_scales_the_steps() {
+        // 0, 1, ..., 12 m along x: 12 steps of 1 m.
+        let path: Vec<[f64; 2]> = (0..=12).map(|i| [f64::from(i), 5.0]).collect();
+        // Twice as fast: 6 steps of 2 m, the same end.
+        let fast = retime(&path, 2.0, 3.0, 4);
+        assert_eq!(fast.len(), 7);
+        assert!(
+            fast.iter()
+                .enumerate()
+                .all(|(t, p)| (p[0] - 2.0 * t as f64).abs() < 1e-12)
+        );
+        // Half as fast: 24 steps of 0.5 m.
+        let slow = retime(&path, 0.5, 3.0, 4);
+        assert_eq!(slow.len(), 25);
+        assert!((slow[3][0] - 1.5).abs() < 1e-12 && slow[24] == [12.0, 5.0]);
+        // The speed cap (3 m per step) cuts a pace of 4 back to 3.
+        let capped = retime(&path, 4.0, 3.0, 2);
+        assert_eq!(capped.len(), 5);
+        // At least min_steps remain: a pace of 4 with 6 steps asked gives 6 of 2 m.
+        assert_eq!(retime(&path, 4.0, 10.0, 6).len(), 7);
+        // Bad paces leave the path alone; a still path stays still.
+        assert_eq!(retime(&path, f64::NAN, 3.0, 4), path);
+        assert_eq!(retime(&path, -1.0, 3.0, 4), path);
+        let still = vec![[1.0, 1.0]; 9];
+        assert!(retime(&still, 2.0, 3.0, 2).iter().all(|p| *p == [1.0, 1.0]));
+    }
+
+    #[test]
+    fn re_timed_tasks_span_the_pace_range() {
+        let maze = open();
+        let path = back_and_forth();
+        let cfg = HindsightConfig {
+            stay_probability: 0.0,
+            pace: (0.6, 1.8),
+            ..HindsightConfig::default()
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let mut speeds = Vec::new();
+        for _ in 0..200 {
+            let (task, seg) = hindsight_task(&maze, &path, &cfg, &mut rng).unwrap();
+            assert!(task.met_by(&maze, &seg));
+            let v = (seg[1][0] - seg[0][0]).abs();
+            assert!(v <= cfg.pace_speed_cap + 1e-9, "{v}");
+            speeds.push(v);
+        }
+        // The source moves 1 m per step; re-timed segments go at 0.6 to 1.8 m per step.
+        let (lo, hi) = speeds
+            .iter()
+            .fold((f64::MAX, 0f64), |(a, b), v| (a.min(*v), b.max(*v)));
+        assert!(lo < 0.8 && hi > 1.5, "{lo} .. {hi}");
     }
 
     #[test]

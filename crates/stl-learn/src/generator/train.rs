@@ -45,6 +45,18 @@ pub struct GenTrainConfig {
     pub holdout: usize,
     /// Seed of the weights and of the sampling.
     pub seed: u64,
+    /// Weight of the smoothness term: the mean squared second difference of the position error
+    /// along each token's steps (the predicted acceleration's error against the truth's), added
+    /// to the position loss. 0 by default (the committed model's setting) and in records from
+    /// before the term.
+    #[serde(default)]
+    pub smoothness: f64,
+    /// Draw each minibatch from maps of one size (the size of a random training trajectory's
+    /// map): a batch is padded to its largest map, so mixing sizes would make every batch cost
+    /// what the largest map costs. `false` by default (the committed model was trained without,
+    /// and its command must reproduce it) and in records from before it.
+    #[serde(default)]
+    pub size_buckets: bool,
 }
 
 impl Default for GenTrainConfig {
@@ -61,6 +73,8 @@ impl Default for GenTrainConfig {
             eval_tasks: 96,
             holdout: 5,
             seed: 0,
+            smoothness: 0.0,
+            size_buckets: false,
         }
     }
 }
@@ -190,13 +204,51 @@ fn prepare(
 }
 
 /// Mean squared position error (cell units) of `pred` `[B, G, 2k]` against the targets, over
-/// the real (not padded) steps.
-fn l2_loss(pred: Tensor<3>, target: Vec<f32>, weight: Vec<f32>, device: &Device) -> Tensor<1> {
+/// the real (not padded) steps, plus `smoothness` times the mean squared second difference of
+/// that error along each token's steps ([`second_difference`]).
+fn l2_loss(
+    pred: Tensor<3>,
+    target: Vec<f32>,
+    weight: Vec<f32>,
+    smoothness: f64,
+    device: &Device,
+) -> Tensor<1> {
     let shape = pred.dims();
     let n = weight.iter().sum::<f32>().max(1.0) / 2.0;
     let target = Tensor::<3>::from_data(TensorData::new(target, shape), device);
     let weight = Tensor::<3>::from_data(TensorData::new(weight, shape), device);
-    ((pred - target).powi_scalar(2) * weight).sum() / f64::from(n)
+    let err = pred - target;
+    let position = (err.clone().powi_scalar(2) * weight.clone()).sum() / f64::from(n);
+    if smoothness <= 0.0 {
+        return position;
+    }
+    let [b, g, w] = shape;
+    let k = w / 2;
+    let d = Tensor::<2>::from_data(TensorData::new(second_difference(k), [k, k]), device);
+    // [B, G, 2k] -> [B*G, k, 2]: steps along the middle axis, then D (k x k) along it.
+    let e = err.reshape([b * g, k, 2]);
+    let dd = d.unsqueeze::<3>().expand([b * g, k, k]).matmul(e);
+    let wt = weight.reshape([b * g, k, 2]);
+    let rough = (dd.powi_scalar(2) * wt).sum() / f64::from(n);
+    position + rough * smoothness
+}
+
+/// The `k x k` matrix (row-major) of second differences along a token's steps, the step before
+/// the token and the one before that counted as exact: row `j` gives
+/// `e[j] - 2 e[j-1] + e[j-2]` with `e[-1] = e[-2] = 0`. On position errors it is the error of
+/// the predicted accelerations (the fed positions cancel).
+pub fn second_difference(k: usize) -> Vec<f32> {
+    let mut m = vec![0f32; k * k];
+    for j in 0..k {
+        m[j * k + j] = 1.0;
+        if j >= 1 {
+            m[j * k + j - 1] = -2.0;
+        }
+        if j >= 2 {
+            m[j * k + j - 2] = 1.0;
+        }
+    }
+    m
 }
 
 /// Hindsight samples and the maps they index.
@@ -210,13 +262,16 @@ pub struct Minibatch<'a> {
 
 /// The loss of one minibatch at scheduled-sampling probability `epsilon`, on the device of
 /// `net`; `inner` is the same weights without autodiff for the first (prediction) pass.
-/// At `epsilon = 0` it is exactly the teacher-forced loss.
+/// At `epsilon = 0` it is exactly the teacher-forced loss; `smoothness` weighs the
+/// acceleration-error term ([`GenTrainConfig::smoothness`]).
+#[allow(clippy::too_many_arguments)]
 pub fn minibatch_loss(
     net: &TrajectoryTransformer,
     inner: Option<&TrajectoryTransformer>,
     batch: Minibatch<'_>,
     cfg: &GeneratorConfig,
     epsilon: f64,
+    smoothness: f64,
     rng: &mut ChaCha8Rng,
     device: &Device,
 ) -> Tensor<1> {
@@ -267,7 +322,7 @@ pub fn minibatch_loss(
     let ctx = context_batch(&items, cfg, device);
     let (f, e) = traj_tensors(feats, pe, samples.len(), g, cfg, device);
     let pred = net.forward(&ctx, f, e);
-    l2_loss(pred, target, weight, device)
+    l2_loss(pred, target, weight, smoothness, device)
 }
 
 /// Closed-loop quality of generated trajectories against hindsight samples.
@@ -303,6 +358,13 @@ pub struct GenMetrics {
     /// Legs never entered (counted with the error of arriving after the last step).
     #[serde(default)]
     pub arrival_never: usize,
+    /// Median of `|arrival - scheduled|` over the legs that were entered only, steps: how
+    /// well the pace is kept where the path is right.
+    #[serde(default)]
+    pub arrival_reached_median: f64,
+    /// Its 90th percentile, steps.
+    #[serde(default)]
+    pub arrival_reached_p90: f64,
 }
 
 /// Per-leg arrival error of `points` on `task`, steps (positive: late): for each reach or stay
@@ -368,11 +430,15 @@ pub fn score(maps: &[Maze], samples: &[GenSample], trajs: &[Vec<[f64; 2]>]) -> G
         return m;
     }
     let mut arrival: Vec<f64> = Vec::new();
+    let mut reached: Vec<f64> = Vec::new();
     for (s, pts) in samples.iter().zip(trajs) {
         let maze = &maps[s.map];
         for (time, e) in arrival_errors(maze, &s.task, pts) {
             match e {
-                Some(e) => arrival.push(e.unsigned_abs() as f64),
+                Some(e) => {
+                    arrival.push(e.unsigned_abs() as f64);
+                    reached.push(e.unsigned_abs() as f64);
+                }
                 None => {
                     m.arrival_never += 1;
                     arrival.push(pts.len().saturating_sub(time) as f64);
@@ -410,6 +476,8 @@ pub fn score(maps: &[Maze], samples: &[GenSample], trajs: &[Vec<[f64; 2]>]) -> G
     m.arrival_legs = arrival.len();
     m.arrival_median = quantile(&mut arrival, 0.5);
     m.arrival_p90 = quantile(&mut arrival, 0.9);
+    m.arrival_reached_median = quantile(&mut reached, 0.5);
+    m.arrival_reached_p90 = quantile(&mut reached, 0.9);
     m
 }
 
@@ -490,6 +558,14 @@ pub fn train_generator(
         )));
     }
     let val = validation_samples(data, cfg);
+    // The map of each usable training trajectory (so a size is drawn as often as its data).
+    let train_maps: Vec<usize> = data
+        .trajectories
+        .iter()
+        .filter(|t| !is_holdout(t.map, cfg.holdout) && t.positions.len() > cfg.hindsight.min_steps)
+        .map(|t| t.map as usize)
+        .collect();
+    let dims = |m: &Maze| (m.rows(), m.cols());
     let ad = device.clone().autodiff();
     ad.seed(cfg.seed);
     let mut net = cfg.model.init(&ad);
@@ -501,11 +577,20 @@ pub fn train_generator(
     let mut last_val = None;
     for step in 1..=cfg.steps {
         let eps = cfg.epsilon_at(step);
+        let size = if cfg.size_buckets {
+            let m = train_maps[rng.random_range(0..train_maps.len())];
+            Some(dims(&data.maps[m]))
+        } else {
+            None
+        };
         let batch = hindsight_samples_for(
             data,
             &cfg.hindsight,
             cfg.batch.max(1),
-            |m| !is_holdout(m, cfg.holdout),
+            |m| {
+                !is_holdout(m, cfg.holdout)
+                    && size.is_none_or(|d| dims(&data.maps[m as usize]) == d)
+            },
             &mut rng,
         );
         let inner = (eps > 0.0).then(|| net.valid());
@@ -518,6 +603,7 @@ pub fn train_generator(
             },
             &cfg.model,
             eps,
+            cfg.smoothness,
             &mut rng,
             &ad,
         );

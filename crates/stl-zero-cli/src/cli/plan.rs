@@ -123,6 +123,9 @@ pub struct ModelArgs {
     /// candidate (leg-wise best-of-N).
     #[arg(long)]
     legwise: bool,
+    /// Keep the Transformer's own timing instead of re-timing its paths to the schedule.
+    #[arg(long)]
+    no_retime: bool,
 }
 
 impl Default for ModelArgs {
@@ -136,6 +139,7 @@ impl Default for ModelArgs {
             speed_bound: stl_plan::DEFAULT_SPEED_BOUND,
             candidates: None,
             legwise: false,
+            no_retime: false,
         }
     }
 }
@@ -186,7 +190,7 @@ pub(crate) fn planner_parts(
         if let Some(stem) = &models.generator_model {
             learned.generator = Arc::new(LearnedGenerator::load(stem, "flex")?);
         }
-        if models.candidates.is_some() || models.legwise {
+        if models.candidates.is_some() || models.legwise || models.no_retime {
             let mut g = (*learned.generator).clone();
             if let Some(n) = models.candidates {
                 if n == 0 {
@@ -199,6 +203,7 @@ pub(crate) fn planner_parts(
                 g.candidates = n;
             }
             g.legwise = models.legwise;
+            g.retime = !models.no_retime;
             learned.generator = Arc::new(g);
         }
         PlannerBuilder::pipeline_with(pipeline, &learned)
@@ -223,8 +228,8 @@ pub(crate) fn planner_parts(
     if models.generator_model.is_some() {
         return Err(CliError::NoLearnedModels("generator-model"));
     }
-    if models.candidates.is_some() || models.legwise {
-        return Err(CliError::NoLearnedModels("candidates/legwise"));
+    if models.candidates.is_some() || models.legwise || models.no_retime {
+        return Err(CliError::NoLearnedModels("candidates/legwise/no-retime"));
     }
     models.apply(PlannerBuilder::pipeline(pipeline)?)
 }

@@ -93,9 +93,36 @@ pub struct TrainGenArgs {
     /// Most keypoints (reach or stay sub-tasks) per hindsight task.
     #[arg(long, default_value_t = 3)]
     max_keypoints: usize,
+    /// Range of the pace factor hindsight segments are re-timed by (`LO,HI`; `1,1`: none, the
+    /// committed model's setting; measured: `0.6,1.8`).
+    #[arg(long, default_value = "1,1")]
+    pace: String,
+    /// Weight of the smoothness (acceleration error) term of the loss; 0 leaves it out.
+    #[arg(long, default_value_t = 0.0)]
+    smoothness: f64,
+    /// Draw each minibatch from maps of one size (much faster on mixed sizes; off reproduces
+    /// the committed model).
+    #[arg(long)]
+    size_buckets: bool,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+}
+
+/// `0.6,1.8` as a positive, ordered pace range.
+pub fn parse_pace(text: &str) -> Result<(f64, f64), CliError> {
+    let bad = || CliError::BadValue {
+        flag: "pace",
+        value: text.to_string(),
+        problem: "is not two positive, ordered factors such as 0.6,1.8".into(),
+    };
+    let (a, b) = text.split_once(',').ok_or_else(bad)?;
+    let a: f64 = a.trim().parse().map_err(|_| bad())?;
+    let b: f64 = b.trim().parse().map_err(|_| bad())?;
+    if !(a.is_finite() && b.is_finite() && a > 0.0 && a <= b) {
+        return Err(bad());
+    }
+    Ok((a, b))
 }
 
 /// Arguments of `eval generator`.
@@ -123,6 +150,16 @@ pub struct EvalGenArgs {
     /// Candidates per leg with `--legwise`.
     #[arg(long, default_value_t = 4)]
     candidates: usize,
+    /// Re-time the tasks' segments by a pace factor from this range (`LO,HI`) instead of the
+    /// range the model was trained with (its card's), so that models trained on different
+    /// ranges meet the same tasks; `1,1` is the offline data's own pace.
+    #[arg(long)]
+    pace: Option<String>,
+    /// Score what the planner's learned generator makes of each rollout: smoothed and re-timed
+    /// to the sub-tasks' scheduled steps (`stl_plan::smooth_and_retime`), rather than the raw
+    /// model output.
+    #[arg(long)]
+    retime: bool,
 }
 
 /// Arguments of `train time-predictor`.
@@ -311,6 +348,14 @@ pub fn parse_quantiles(text: &str) -> Result<Vec<f64>, CliError> {
 }
 
 fn run_train_generator(a: TrainGenArgs) -> Result<(), CliError> {
+    let pace = parse_pace(&a.pace)?;
+    if !(a.smoothness.is_finite() && a.smoothness >= 0.0) {
+        return Err(CliError::BadValue {
+            flag: "smoothness",
+            value: a.smoothness.to_string(),
+            problem: "must be a finite weight of 0 or more".into(),
+        });
+    }
     let data = load_data(&a.data)?;
     let dev = device(&a.device)?;
     let cfg = GenTrainConfig {
@@ -323,8 +368,11 @@ fn run_train_generator(a: TrainGenArgs) -> Result<(), CliError> {
         },
         hindsight: stl_learn::HindsightConfig {
             max_keypoints: a.max_keypoints.max(1),
+            pace,
             ..stl_learn::HindsightConfig::default()
         },
+        smoothness: a.smoothness,
+        size_buckets: a.size_buckets,
         steps: a.steps,
         batch: a.batch,
         epsilon: a.epsilon,
@@ -345,7 +393,7 @@ fn run_train_generator(a: TrainGenArgs) -> Result<(), CliError> {
     })?;
     pb.finish_and_clear();
     let command = format!(
-        "stl-zero train generator --data {} --out {} --device {} --steps {} --batch {} --epsilon {} --steps-per-token {} --d-model {} --layers {}{} --max-keypoints {} --seed {}",
+        "stl-zero train generator --data {} --out {} --device {} --steps {} --batch {} --epsilon {} --steps-per-token {} --d-model {} --layers {}{} --max-keypoints {} --pace {} --smoothness {}{} --seed {}",
         a.data.display(),
         a.out.display(),
         a.device,
@@ -357,6 +405,13 @@ fn run_train_generator(a: TrainGenArgs) -> Result<(), CliError> {
         a.layers,
         if a.no_guidance { " --no-guidance" } else { "" },
         a.max_keypoints,
+        a.pace,
+        a.smoothness,
+        if a.size_buckets {
+            " --size-buckets"
+        } else {
+            ""
+        },
         a.seed
     );
     let card = GeneratorCard {
@@ -389,6 +444,9 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
     let dev = device(&a.device)?;
     let (model, card) = load_generator(&a.model, None, &dev)?;
     let mut cfg = card.training.unwrap_or_default();
+    if let Some(p) = &a.pace {
+        cfg.hindsight.pace = parse_pace(p)?;
+    }
     cfg.eval_tasks = a.tasks;
     cfg.seed = a.seed;
     cfg.holdout = 1; // every map of this dataset
@@ -397,9 +455,9 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
     sizes.sort_unstable();
     sizes.dedup();
     println!(
-        "| map size | trajectory | tasks | ADE (cells) | FDE (cells) | collision-free % | sub-tasks met % | both % | reach / stay / avoid / until met % (count) | arrival error median / p90, steps (legs, never) |"
+        "| map size | trajectory | tasks | ADE (cells) | FDE (cells) | collision-free % | sub-tasks met % | both % | reach / stay / avoid / until met % (count) | arrival error median / p90, steps (legs, never) | reached legs only: median / p90 |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     let t = std::time::Instant::now();
     let nominal = if a.legwise {
         let options = stl_learn::LegwiseOptions {
@@ -418,6 +476,30 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
             .collect()
     } else {
         rollouts(&model, &data.maps, &samples, &dev)
+    };
+    let nominal: Vec<Vec<[f64; 2]>> = if a.retime {
+        // The planner's smoothing, from the generator it would build around this model.
+        let smoothing = stl_plan::LearnedGenerator::new(model.clone(), dev.clone()).smoothing;
+        nominal
+            .iter()
+            .zip(&samples)
+            .map(|(raw, s)| {
+                let legs = task_legs(&s.task);
+                let mut pts = stl_plan::smooth_and_retime(
+                    &data.maps[s.map],
+                    raw,
+                    smoothing,
+                    Some(&legs),
+                    stl_plan::DEFAULT_SPEED_BOUND,
+                );
+                // Held at its last point to the task's length, as the planner does.
+                let last = *pts.last().unwrap_or(&s.task.start);
+                pts.resize(pts.len().max(s.task.steps + 1), last);
+                pts
+            })
+            .collect()
+    } else {
+        nominal
     };
     let ms = t.elapsed().as_secs_f64() * 1e3 / samples.len().max(1) as f64;
     let executed: Vec<Vec<Vec<[f64; 2]>>> = DynamicsKind::ALL
@@ -456,7 +538,7 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
                 .map(|k| format!("{:.0} ({})", 100.0 * m.kind_met[k], m.kind_count[k]))
                 .collect();
             println!(
-                "| {name} | {} | {} | {:.3} | {:.3} | {:.1} | {:.1} | {:.1} | {} | {:.0} / {:.0} ({}, {}) |",
+                "| {name} | {} | {} | {:.3} | {:.3} | {:.1} | {:.1} | {:.1} | {} | {:.0} / {:.0} ({}, {}) | {:.0} / {:.0} |",
                 what.to_uppercase(),
                 m.samples,
                 m.ade,
@@ -468,7 +550,9 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
                 m.arrival_median,
                 m.arrival_p90,
                 m.arrival_legs,
-                m.arrival_never
+                m.arrival_never,
+                m.arrival_reached_median,
+                m.arrival_reached_p90
             );
         }
     }
@@ -482,6 +566,28 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
         samples.len()
     );
     Ok(())
+}
+
+/// The reach and stay sub-tasks of `task` as legs to re-time, in order of their scheduled
+/// steps: a reach arrives and leaves at its step, a stay leaves at its window's end.
+fn task_legs(task: &stl_learn::GenTask) -> Vec<stl_plan::TimedLeg> {
+    let mut legs: Vec<&stl_learn::generator::SubTask> = task
+        .subtasks
+        .iter()
+        .filter(|s| s.kind.has_target())
+        .collect();
+    legs.sort_by_key(|s| (s.time, s.window.0));
+    legs.iter()
+        .map(|s| stl_plan::TimedLeg {
+            rect: s.rect,
+            target: s.target,
+            arrive_by: s.time,
+            depart: match s.kind {
+                stl_learn::generator::SubTaskKind::Stay => s.window.1.max(s.time),
+                _ => s.time,
+            },
+        })
+        .collect()
 }
 
 pub fn run_eval(cmd: EvalCommand) -> Result<(), CliError> {
