@@ -38,6 +38,8 @@ pub use data::{
 pub use error::DynamicsError;
 pub use format::{DatasetReader, FORMAT_VERSION, MAGIC, Record, read_dataset, write_dataset};
 pub use model::{DoubleIntegrator, Dynamics, Unicycle, wrap_angle};
-pub use reference::{SpeedProfile, follow_polyline, follow_polyline_from};
+pub use reference::{
+    SpeedProfile, follow_polyline, follow_polyline_from, longest_step, point_at_step,
+};
 pub use rollout::{Collision, DynamicsKind, Rollout, Vehicle, rollout};
 pub use track::{KanayamaTracker, PdTracker, Tracker, initial_heading};

@@ -27,6 +27,36 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (b[0] - a[0]).hypot(b[1] - a[1])
 }
 
+/// The point of `path` (one point per step, not empty) at fractional step `u`: linear between
+/// steps, clamped to the ends.
+///
+/// ```
+/// use stl_dynamics::point_at_step;
+/// let path = [[0.0, 0.0], [2.0, 0.0], [2.0, 4.0]];
+/// assert_eq!(point_at_step(&path, 0.5), [1.0, 0.0]);
+/// assert_eq!(point_at_step(&path, 1.25), [2.0, 1.0]);
+/// assert_eq!(point_at_step(&path, 7.0), [2.0, 4.0]);
+/// ```
+pub fn point_at_step(path: &[[f64; 2]], u: f64) -> [f64; 2] {
+    let last = path.len() - 1;
+    let u = u.clamp(0.0, last as f64);
+    let i = (u.floor() as usize).min(last.saturating_sub(1));
+    let f = u - i as f64;
+    let (a, b) = (path[i], path[(i + 1).min(last)]);
+    [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])]
+}
+
+/// The longest step of `path` (one point per step), metres; 0 for fewer than two points.
+///
+/// ```
+/// assert_eq!(stl_dynamics::longest_step(&[[0.0, 0.0], [3.0, 4.0], [3.0, 5.0]]), 5.0);
+/// ```
+pub fn longest_step(path: &[[f64; 2]]) -> f64 {
+    path.windows(2)
+        .map(|w| dist(w[0], w[1]))
+        .fold(0.0, f64::max)
+}
+
 /// Samples the polyline `points` at one point per step, starting and ending at rest: speed
 /// rises by at most `accel` per step, never exceeds `cruise`, and slows to the corner speed at
 /// turns and to rest at the end. The first sample is `points[0]`, the last is the last point.

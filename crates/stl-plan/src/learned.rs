@@ -128,6 +128,9 @@ impl TravelTime for LearnedTravelTime {
     }
 }
 
+/// Half-width of [`LearnedGenerator`]'s moving average by default, steps.
+pub const DEFAULT_SMOOTHING: usize = 2;
+
 /// The trajectory Transformer behind the generator seam: a request becomes timed sub-tasks
 /// (reach, stay, until corridors, avoid windows), the model rolls out `candidates` trajectories
 /// in one batch (the first the mean prediction, the others sampled with Gaussian noise of
@@ -168,7 +171,7 @@ impl LearnedGenerator {
             candidates: 4,
             noise: 0.08,
             seed: 0,
-            smoothing: 2,
+            smoothing: DEFAULT_SMOOTHING,
             legwise: false,
             leg_retries: 2,
             retime: true,
@@ -326,14 +329,15 @@ impl TrajectoryGenerator for LearnedGenerator {
                 .collect();
             self.model.generate(&items, &noise, self.seed, &self.device)
         };
+        // The request's visits as legs to re-time, once for every candidate.
+        let legs = if self.retime {
+            crate::retime::legs_of(req)
+        } else {
+            None
+        };
         Ok(out
             .into_iter()
             .map(|raw| {
-                let legs = if self.retime {
-                    crate::retime::legs_of(req)
-                } else {
-                    None
-                };
                 let mut points = smooth_and_retime(
                     req.maze,
                     &raw,

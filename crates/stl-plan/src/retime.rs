@@ -5,6 +5,7 @@
 //! gets there changes. Any generator's output can be re-timed; the learned generator does it by
 //! default because the Transformer's legs keep the map's route but not the schedule's clock.
 
+use stl_dynamics::{longest_step, point_at_step};
 use stl_maze::{CellRect, Maze};
 
 use crate::seams::GenerationRequest;
@@ -23,18 +24,17 @@ pub struct TimedLeg {
     pub depart: usize,
 }
 
-/// Where the path meets each leg: the step closest to the leg's target among those from the
-/// first entry into its region for as long as the path stays inside (`near`), and the last
-/// step of that stretch (`leave`). `None` from the first leg the path never enters.
-fn landmarks(maze: &Maze, legs: &[TimedLeg], path: &[[f64; 2]]) -> Vec<Option<(usize, usize)>> {
+/// Where the path meets each leg, in order, up to the first leg it never enters: the step
+/// closest to the leg's target among those from the first entry into its region for as long as
+/// the path stays inside (`near`), and the last step of that stretch (`leave`).
+fn landmarks(maze: &Maze, legs: &[TimedLeg], path: &[[f64; 2]]) -> Vec<(usize, usize)> {
     let inside =
         |t: usize, rect: &CellRect| maze.cell_of(path[t]).is_some_and(|c| rect.contains(c));
     let mut from = 0;
     let mut out = Vec::with_capacity(legs.len());
     for v in legs {
         let Some(enter) = (from..path.len()).find(|&t| inside(t, &v.rect)) else {
-            out.extend(std::iter::repeat_n(None, legs.len() - out.len()));
-            return out;
+            break;
         };
         let leave = (enter..path.len())
             .take_while(|&t| inside(t, &v.rect))
@@ -44,28 +44,10 @@ fn landmarks(maze: &Maze, legs: &[TimedLeg], path: &[[f64; 2]]) -> Vec<Option<(u
         let near = (enter..=leave)
             .min_by(|&a, &b| dist(a).total_cmp(&dist(b)))
             .unwrap_or(enter);
-        out.push(Some((near, leave)));
+        out.push((near, leave));
         from = near;
     }
     out
-}
-
-/// The point of `path` at fractional step `u` (linear between steps, clamped to the ends).
-fn at(path: &[[f64; 2]], u: f64) -> [f64; 2] {
-    let last = path.len() - 1;
-    let u = u.clamp(0.0, last as f64);
-    let i = (u.floor() as usize).min(last.saturating_sub(1));
-    let f = u - i as f64;
-    let (a, b) = (path[i], path[(i + 1).min(last)]);
-    [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])]
-}
-
-/// The longest step of `path` between steps `a` and `b`.
-fn longest_step(path: &[[f64; 2]], a: usize, b: usize) -> f64 {
-    path[a..=b.min(path.len() - 1)]
-        .windows(2)
-        .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
-        .fold(0.0, f64::max)
 }
 
 /// `path` (one point per step from the request's start) re-timed to `req`'s visits: knots
@@ -131,32 +113,28 @@ pub fn retime_legs(
         return None;
     }
     let marks = landmarks(maze, legs, path);
-    marks.first().copied().flatten()?;
+    if marks.is_empty() {
+        return None;
+    }
     let bound = speed_bound.max(1e-9);
     // Knots (new step, path step), increasing in both.
     let mut knots: Vec<(usize, usize)> = vec![(0, 0)];
-    let mut missed = false;
-    for (v, m) in legs.iter().zip(&marks) {
-        let Some((near, leave)) = *m else {
-            missed = true;
-            break;
-        };
+    for (v, &(near, leave)) in legs.iter().zip(&marks) {
         let &(t0, p0) = knots.last().expect("non-empty");
         if near > p0 {
             // The leg takes its scheduled steps: a late one is hurried, an early one slowed,
             // never past the speed bound (then it arrives as early as the bound allows).
-            let fastest = (longest_step(path, p0, near) * (near - p0) as f64 / bound).ceil();
+            let fastest = (longest_step(&path[p0..=near]) * (near - p0) as f64 / bound).ceil();
             let scheduled = v.arrive_by.saturating_sub(t0);
             let steps = scheduled.max(fastest as usize).max(1);
             knots.push((t0 + steps, near));
         } else {
             knots.push((v.arrive_by.max(t0), near));
         }
+        // A stay: inside until the departure (`leave` is `near` when the path only touches).
         let &(t1, _) = knots.last().expect("non-empty");
-        if v.depart > t1 && leave > near {
+        if v.depart > t1 {
             knots.push((v.depart, leave));
-        } else if v.depart > t1 {
-            knots.push((v.depart, near));
         }
     }
     let end = knots.last().expect("non-empty").0;
@@ -173,9 +151,9 @@ pub fn retime_legs(
         } else {
             pb as f64
         };
-        out.push(at(path, u));
+        out.push(point_at_step(path, u));
     }
-    if missed {
+    if marks.len() < legs.len() {
         // The legs after the last one reached keep the path's own pace from there.
         let from = knots.last().expect("non-empty").1;
         out.extend_from_slice(&path[(from + 1).min(path.len())..]);

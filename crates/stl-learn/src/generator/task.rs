@@ -343,10 +343,7 @@ pub fn retime(path: &[[f64; 2]], pace: f64, max_step: f64, min_steps: usize) -> 
     if n < 2 || !(pace.is_finite() && pace > 0.0) {
         return path.to_vec();
     }
-    let longest = path
-        .windows(2)
-        .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
-        .fold(0.0, f64::max);
+    let longest = stl_dynamics::longest_step(path);
     let mut pace = pace;
     if longest > 0.0 && pace > 1.0 && longest * pace > max_step {
         pace = (max_step / longest).max(1.0);
@@ -355,18 +352,12 @@ pub fn retime(path: &[[f64; 2]], pace: f64, max_step: f64, min_steps: usize) -> 
     if min_steps > 0 && len / pace < min_steps as f64 {
         pace = pace.min(len / min_steps as f64);
     }
-    if (pace - 1.0).abs() < 1e-9 || pace <= 0.0 {
+    if (pace - 1.0).abs() < 1e-9 {
         return path.to_vec();
     }
     let steps = (len / pace).round().max(1.0) as usize;
     (0..=steps)
-        .map(|t| {
-            let u = (t as f64 * len / steps as f64).min(len);
-            let i = (u.floor() as usize).min(n - 2);
-            let f = u - i as f64;
-            let (a, b) = (path[i], path[i + 1]);
-            [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])]
-        })
+        .map(|t| stl_dynamics::point_at_step(path, (t as f64 * len / steps as f64).min(len)))
         .collect()
 }
 

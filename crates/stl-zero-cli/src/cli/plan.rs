@@ -145,6 +145,12 @@ impl Default for ModelArgs {
 }
 
 impl ModelArgs {
+    /// Whether a flag changes the Transformer's generation settings (the learned pipelines'
+    /// only).
+    fn tunes_generator(&self) -> bool {
+        self.candidates.is_some() || self.legwise || self.no_retime
+    }
+
     /// The options every pipeline shares, applied to `builder`.
     fn apply(&self, mut builder: PlannerBuilder) -> Result<PlannerBuilder, CliError> {
         if !(self.speed_bound.is_finite() && self.speed_bound > 0.0) {
@@ -190,7 +196,7 @@ pub(crate) fn planner_parts(
         if let Some(stem) = &models.generator_model {
             learned.generator = Arc::new(LearnedGenerator::load(stem, "flex")?);
         }
-        if models.candidates.is_some() || models.legwise || models.no_retime {
+        if models.tunes_generator() {
             let mut g = (*learned.generator).clone();
             if let Some(n) = models.candidates {
                 if n == 0 {
@@ -228,7 +234,7 @@ pub(crate) fn planner_parts(
     if models.generator_model.is_some() {
         return Err(CliError::NoLearnedModels("generator-model"));
     }
-    if models.candidates.is_some() || models.legwise || models.no_retime {
+    if models.tunes_generator() {
         return Err(CliError::NoLearnedModels("candidates/legwise/no-retime"));
     }
     models.apply(PlannerBuilder::pipeline(pipeline)?)

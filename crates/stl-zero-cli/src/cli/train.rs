@@ -478,8 +478,6 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
         rollouts(&model, &data.maps, &samples, &dev)
     };
     let nominal: Vec<Vec<[f64; 2]>> = if a.retime {
-        // The planner's smoothing, from the generator it would build around this model.
-        let smoothing = stl_plan::LearnedGenerator::new(model.clone(), dev.clone()).smoothing;
         nominal
             .iter()
             .zip(&samples)
@@ -488,7 +486,7 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
                 let mut pts = stl_plan::smooth_and_retime(
                     &data.maps[s.map],
                     raw,
-                    smoothing,
+                    stl_plan::DEFAULT_SMOOTHING,
                     Some(&legs),
                     stl_plan::DEFAULT_SPEED_BOUND,
                 );
