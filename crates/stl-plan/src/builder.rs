@@ -175,6 +175,13 @@ impl PlannerBuilder {
         self
     }
 
+    /// [`PlannerConfig::fallback_times`]: which travel estimates schedule the fallback
+    /// generator.
+    pub fn fallback_times(mut self, times: crate::FallbackTimes) -> Self {
+        self.config.fallback_times = times;
+        self
+    }
+
     /// [`PlannerConfig::primary_margin`], metres (negative values count as 0).
     pub fn primary_margin(mut self, margin: f64) -> Self {
         self.config.primary_margin = margin.max(0.0);

@@ -60,8 +60,8 @@ pub use learned::{
 pub use outcome::{Attempt, AttemptOutcome, RejectReason, Rejection};
 pub use pipeline::{Pipeline, SelectorKind, UnknownName};
 pub use planner::{
-    DEFAULT_MAX_HORIZON, DEFAULT_PRIMARY_MARGIN, PipelineParts, Plan, Planner, PlannerConfig,
-    StageTimings,
+    DEFAULT_MAX_HORIZON, DEFAULT_PRIMARY_MARGIN, FallbackTimes, PipelineParts, Plan, Planner,
+    PlannerConfig, StageTimings,
 };
 pub use retime::{TimedLeg, retime_legs, retime_to_schedule};
 pub use schedule::{Hurry, Schedule, ScheduleOptions, TravelOverrides, schedule};

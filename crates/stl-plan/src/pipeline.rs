@@ -25,7 +25,8 @@ pub enum Pipeline {
     Plain,
     /// The paper's pipeline: learned travel times (BFS estimates when they leave no schedule),
     /// the Transformer (the geometric generator when no candidate passes the nominal check with
-    /// [`crate::DEFAULT_PRIMARY_MARGIN`]).
+    /// [`crate::DEFAULT_PRIMARY_MARGIN`]; it is scheduled with BFS times first, as in
+    /// [`Pipeline::Plain`], see [`crate::FallbackTimes`]).
     Learned,
     /// BFS travel times, the Transformer with the geometric fallback.
     LearnedBfs,
@@ -115,7 +116,7 @@ fn expected(names: &[&str]) -> String {
 }
 
 /// The one of `all` whose name is `name`.
-fn by_name<T: Copy, const N: usize>(
+pub(crate) fn by_name<T: Copy, const N: usize>(
     all: [T; N],
     name_of: fn(T) -> &'static str,
     what: &'static str,

@@ -53,6 +53,63 @@ pub struct PlannerConfig {
     /// never read from the dynamics, which the planner does not know.
     #[serde(default = "default_speed_bound")]
     pub speed_bound: f64,
+    /// Which travel estimates schedule the fallback generator's attempts when a travel
+    /// fallback is set (no effect without one, or without a fallback generator).
+    #[serde(default)]
+    pub fallback_times: FallbackTimes,
+}
+
+/// Which travel estimates schedule the fallback generator's attempts.
+///
+/// Behind the paper's pipeline stand two fallbacks, BFS travel times and the geometric
+/// generator: together they are the plain planner. With [`FallbackTimes::Own`] (the default)
+/// the geometric generator is scheduled as the plain planner schedules it, so the pipeline's
+/// last resort is the plain planner's plan of the branch, not a geometric path paced by
+/// learned times that were meant for the Transformer (measured: those paths run legs at the
+/// speed bound, which the tracker of a robot whose top speed it is cannot recover from).
+///
+/// ```
+/// use stl_plan::{FallbackTimes, PlannerConfig};
+/// assert_eq!(PlannerConfig::default().fallback_times, FallbackTimes::Own);
+/// assert_eq!("shared".parse::<FallbackTimes>(), Ok(FallbackTimes::Shared));
+/// assert!("bfs".parse::<FallbackTimes>().is_err());
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FallbackTimes {
+    /// The primary generator's schedule: the main estimates, their fallback when they leave
+    /// no schedule.
+    Shared,
+    /// The travel fallback's estimates first, the main ones when those leave no schedule.
+    #[default]
+    Own,
+}
+
+impl FallbackTimes {
+    /// Both settings.
+    pub const ALL: [FallbackTimes; 2] = [FallbackTimes::Shared, FallbackTimes::Own];
+
+    /// Its name: `shared` or `own`.
+    pub fn name(self) -> &'static str {
+        match self {
+            FallbackTimes::Shared => "shared",
+            FallbackTimes::Own => "own",
+        }
+    }
+}
+
+impl std::fmt::Display for FallbackTimes {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for FallbackTimes {
+    type Err = crate::pipeline::UnknownName;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        crate::pipeline::by_name(FallbackTimes::ALL, FallbackTimes::name, "fallback times", s)
+    }
 }
 
 fn default_speed_bound() -> f64 {
@@ -73,6 +130,7 @@ impl Default for PlannerConfig {
             primary_margin: 0.0,
             schedulable_first: false,
             speed_bound: DEFAULT_SPEED_BOUND,
+            fallback_times: FallbackTimes::default(),
         }
     }
 }
@@ -213,6 +271,24 @@ struct BranchPlan {
     generator_fallback: bool,
     travel: &'static str,
     travel_fallback: bool,
+}
+
+/// Which of the planner's travel estimates a schedule tries first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum TimesOrder {
+    /// The main estimates, their fallback when they leave no schedule.
+    MainFirst,
+    /// The fallback's (when set), the main ones when those leave no schedule.
+    FallbackFirst,
+}
+
+/// One generator's try at a branch: the generator, the margin its trajectories must keep and
+/// the order of the travel estimates that schedule it.
+#[derive(Clone, Copy)]
+struct GeneratorAttempt<'a> {
+    generator: &'a dyn TrajectoryGenerator,
+    margin: f64,
+    order: TimesOrder,
 }
 
 /// What the nominal check of every branch shares: the original formula's monitor, its horizon,
@@ -513,21 +589,32 @@ impl Planner {
         let d = decompose(branch);
         timings.schedule_us += micros(t);
         let d = d.map_err(|error| AttemptOutcome::NotDecomposable { error })?;
-        let mut generators: Vec<(&dyn TrajectoryGenerator, f64, bool)> = Vec::new();
+        // (generator, margin, is it the fallback, its travel estimates' order)
+        let mut generators: Vec<(&dyn TrajectoryGenerator, f64, bool, TimesOrder)> = Vec::new();
+        let fallback_order = match self.config.fallback_times {
+            FallbackTimes::Shared => TimesOrder::MainFirst,
+            FallbackTimes::Own => TimesOrder::FallbackFirst,
+        };
         match &self.fallback {
             Some(f) => {
                 generators.push((
                     self.generator.as_ref(),
                     self.config.primary_margin.max(0.0),
                     false,
+                    TimesOrder::MainFirst,
                 ));
-                generators.push((f.as_ref(), 0.0, true));
+                generators.push((f.as_ref(), 0.0, true, fallback_order));
             }
-            None => generators.push((self.generator.as_ref(), 0.0, false)),
+            None => generators.push((self.generator.as_ref(), 0.0, false, TimesOrder::MainFirst)),
         }
         let mut rejections = Vec::new();
-        for (generator, margin, is_fallback) in generators {
-            match self.try_generator(maze, start, &d, check, generator, margin, timings) {
+        for (generator, margin, is_fallback, order) in generators {
+            let attempt = GeneratorAttempt {
+                generator,
+                margin,
+                order,
+            };
+            match self.try_generator(maze, start, &d, check, attempt, timings) {
                 Ok(mut plan) => {
                     plan.generator_fallback = is_fallback;
                     return Ok(plan);
@@ -550,6 +637,20 @@ impl Planner {
         start: Start,
         overrides: &TravelOverrides,
     ) -> Result<(Schedule, &'static str, bool), RejectReason> {
+        self.schedule_in_order(d, maze, start, overrides, TimesOrder::MainFirst)
+    }
+
+    /// Schedules with the main estimates and their fallback, in `order`: the second is tried
+    /// when the first leaves no schedule. Says which were used and whether they were the
+    /// fallback's; the failure reported is the main estimates'.
+    fn schedule_in_order(
+        &self,
+        d: &Decomposition,
+        maze: &Maze,
+        start: Start,
+        overrides: &TravelOverrides,
+        order: TimesOrder,
+    ) -> Result<(Schedule, &'static str, bool), RejectReason> {
         let options = ScheduleOptions {
             max_horizon: self.config.max_horizon,
             speed_bound: self.config.speed_bound,
@@ -558,6 +659,14 @@ impl Planner {
         let with = |travel: &dyn TravelTime| {
             schedule(d, maze, start.position, travel, overrides, &options)
         };
+        if let (TimesOrder::FallbackFirst, Some(fallback)) = (order, &self.travel_fallback) {
+            if let Ok(s) = with(fallback.as_ref()) {
+                return Ok((s, fallback.name(), true));
+            }
+            return with(self.travel.as_ref())
+                .map(|s| (s, self.travel.name(), false))
+                .map_err(|cause| RejectReason::NoSchedule { cause });
+        }
         match with(self.travel.as_ref()) {
             Ok(s) => Ok((s, self.travel.name(), false)),
             Err(cause) => match &self.travel_fallback {
@@ -571,15 +680,13 @@ impl Planner {
 
     /// Schedule, generate and check with one generator, re-scheduling with the real leg
     /// durations while legs arrive late.
-    #[allow(clippy::too_many_arguments)]
     fn try_generator(
         &self,
         maze: &Maze,
         start: Start,
         d: &Decomposition,
         check: &NominalCheck<'_>,
-        generator: &dyn TrajectoryGenerator,
-        margin: f64,
+        attempt: GeneratorAttempt<'_>,
         timings: &mut StageTimings,
     ) -> Result<BranchPlan, RejectReason> {
         let NominalCheck {
@@ -587,11 +694,16 @@ impl Planner {
             horizon,
             clearance,
         } = *check;
+        let GeneratorAttempt {
+            generator,
+            margin,
+            order,
+        } = attempt;
         let mut overrides = TravelOverrides::new();
         let mut last_failure = None;
         for _round in 0..=self.config.repair_rounds {
             let t = Instant::now();
-            let scheduled = self.schedule_with_fallback(d, maze, start, &overrides);
+            let scheduled = self.schedule_in_order(d, maze, start, &overrides, order);
             timings.schedule_us += micros(t);
             // A repair that leaves no schedule is reported as the failure that asked for it.
             let (sched, travel, travel_fallback) = match (scheduled, last_failure.take()) {

@@ -5,7 +5,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use stl_dynamics::{DynamicsKind, Vehicle};
 use stl_maze::Maze;
 use stl_plan::{
-    AttemptOutcome, BfsTravelTime, Generated, GenerationError, GenerationRequest,
+    AttemptOutcome, BfsTravelTime, FallbackTimes, Generated, GenerationError, GenerationRequest,
     GeometricGenerator, PlanError, Planner, RejectReason, ScheduleError, TrajectoryGenerator,
     TravelTime,
 };
@@ -592,4 +592,83 @@ fn a_mission_with_forty_either_or_stages_is_ranked_lazily_and_planned() {
         let exec = planner.execute(&plan, &m, &Vehicle::new(kind)).unwrap();
         assert!(exec.success, "{kind:?}: rho {}", exec.executed_robustness);
     }
+}
+
+/// Estimates of 40 steps for every leg: inside `F[0,60]`, longer than BFS's for the open map.
+struct Patient;
+
+impl TravelTime for Patient {
+    fn name(&self) -> &'static str {
+        "patient"
+    }
+    fn estimate(&self, _: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<f64>> {
+        vec![Some(40.0); pairs.len()]
+    }
+}
+
+#[test]
+fn the_geometric_fallback_is_the_plain_planners_plan_with_its_own_times() {
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let (start, text) = (centre(&m, 3, 4), "F[0,60] in(B)");
+    // A primary generator that never keeps a margin of 7 m, so the fallback makes the plan.
+    let with = |times: FallbackTimes, margin: f64| {
+        Planner::builder()
+            .travel(Patient)
+            .travel_fallback(BfsTravelTime::default())
+            .generator(Renamed(GeometricGenerator::default()))
+            .fallback(GeometricGenerator::default())
+            .primary_margin(margin)
+            .fallback_times(times)
+            .build()
+            .plan_text(&m, start, text)
+            .unwrap()
+    };
+    let plain = Planner::plain().plan_text(&m, start, text).unwrap();
+    let own = with(FallbackTimes::Own, 7.0);
+    assert_eq!(
+        (own.parts.generator.as_str(), own.parts.generator_fallback),
+        ("geometric", true)
+    );
+    assert_eq!(
+        (own.parts.travel.as_str(), own.parts.travel_fallback),
+        ("bfs", true)
+    );
+    assert_eq!(own.schedule, plain.schedule);
+    assert_eq!(own.nominal, plain.nominal);
+    // Shared: the fallback follows the primary's schedule, paced by the patient 40 steps,
+    // not the plain planner's.
+    let shared = with(FallbackTimes::Shared, 7.0);
+    assert_eq!(shared.parts.travel, "patient");
+    assert!(shared.schedule.visits[0].arrive_by >= 40);
+    assert_ne!(shared.schedule, plain.schedule);
+    // The primary generator is scheduled with the main estimates either way.
+    for times in FallbackTimes::ALL {
+        let primary = with(times, 1.0);
+        assert_eq!(
+            (
+                primary.parts.generator.as_str(),
+                primary.parts.travel.as_str()
+            ),
+            ("renamed", "patient")
+        );
+    }
+}
+
+#[test]
+fn own_fallback_times_that_leave_no_schedule_give_way_to_the_main_ones() {
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let plan = Planner::builder()
+        .travel_fallback(Slow)
+        .generator(Renamed(GeometricGenerator::default()))
+        .fallback(GeometricGenerator::default())
+        .primary_margin(7.0)
+        .fallback_times(FallbackTimes::Own)
+        .build()
+        .plan_text(&m, centre(&m, 3, 4), "F[0,60] in(B)")
+        .unwrap();
+    assert!(plan.parts.generator_fallback);
+    assert_eq!(
+        (plan.parts.travel.as_str(), plan.parts.travel_fallback),
+        ("bfs", false)
+    );
 }

@@ -114,4 +114,18 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
     ]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown pipeline `fancy`"));
+    let out = plan(&[
+        "--start",
+        "66,54",
+        "--formula",
+        "F[0,80] in(A)",
+        "--fallback-times",
+        "bfs",
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("unknown fallback times `bfs` (expected shared or own)"),
+        "{err}"
+    );
 }

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::Args;
 use serde::Serialize;
 use stl_dynamics::Vehicle;
-use stl_plan::{Execution, Pipeline, Plan, PlannerBuilder, SelectorKind};
+use stl_plan::{Execution, FallbackTimes, Pipeline, Plan, PlannerBuilder, SelectorKind};
 
 use super::dataset::dynamics_kind;
 use crate::error::CliError;
@@ -126,6 +126,11 @@ pub struct ModelArgs {
     /// Keep the Transformer's own timing instead of re-timing its paths to the schedule.
     #[arg(long)]
     no_retime: bool,
+    /// Which travel estimates schedule the geometric fallback of the default pipeline: `own`
+    /// (its BFS times first, as the plain planner schedules it) or `shared` (the Transformer's
+    /// schedule, learned times first).
+    #[arg(long, default_value_t = FallbackTimes::default())]
+    fallback_times: FallbackTimes,
 }
 
 impl Default for ModelArgs {
@@ -140,6 +145,7 @@ impl Default for ModelArgs {
             candidates: None,
             legwise: false,
             no_retime: false,
+            fallback_times: FallbackTimes::default(),
         }
     }
 }
@@ -165,7 +171,8 @@ impl ModelArgs {
         }
         Ok(builder
             .schedulable_first(self.schedulable_first)
-            .speed_bound(self.speed_bound))
+            .speed_bound(self.speed_bound)
+            .fallback_times(self.fallback_times))
     }
 }
 
