@@ -642,7 +642,7 @@ impl Planner {
 
     /// Schedules with the main estimates and their fallback, in `order`: the second is tried
     /// when the first leaves no schedule. Says which were used and whether they were the
-    /// fallback's; the failure reported is the main estimates'.
+    /// fallback's; when neither fits, the failure reported is the one tried last.
     fn schedule_in_order(
         &self,
         d: &Decomposition,
@@ -659,22 +659,21 @@ impl Planner {
         let with = |travel: &dyn TravelTime| {
             schedule(d, maze, start.position, travel, overrides, &options)
         };
-        if let (TimesOrder::FallbackFirst, Some(fallback)) = (order, &self.travel_fallback) {
-            if let Ok(s) = with(fallback.as_ref()) {
-                return Ok((s, fallback.name(), true));
+        let main: (&dyn TravelTime, bool) = (self.travel.as_ref(), false);
+        let (first, second) = match (order, self.travel_fallback.as_deref()) {
+            (_, None) => (main, None),
+            (TimesOrder::MainFirst, Some(f)) => (main, Some((f, true))),
+            (TimesOrder::FallbackFirst, Some(f)) => ((f, true), Some(main)),
+        };
+        let found = |(travel, is_fallback): (&dyn TravelTime, bool)| {
+            with(travel).map(|s| (s, travel.name(), is_fallback))
+        };
+        match (found(first), second) {
+            (Ok(s), _) => Ok(s),
+            (Err(cause), None) => Err(RejectReason::NoSchedule { cause }),
+            (Err(_), Some(second)) => {
+                found(second).map_err(|cause| RejectReason::NoSchedule { cause })
             }
-            return with(self.travel.as_ref())
-                .map(|s| (s, self.travel.name(), false))
-                .map_err(|cause| RejectReason::NoSchedule { cause });
-        }
-        match with(self.travel.as_ref()) {
-            Ok(s) => Ok((s, self.travel.name(), false)),
-            Err(cause) => match &self.travel_fallback {
-                Some(fallback) => with(fallback.as_ref())
-                    .map(|s| (s, fallback.name(), true))
-                    .map_err(|cause| RejectReason::NoSchedule { cause }),
-                None => Err(RejectReason::NoSchedule { cause }),
-            },
         }
     }
 
