@@ -16,7 +16,9 @@ pub mod time;
 pub use burn::prelude::Device;
 pub use device::{available_devices, device};
 pub use error::LearnError;
-pub use generator::infer::{GeneratorModel, LegwiseOptions};
+pub use generator::infer::{
+    DEFAULT_LEG_NOISE, DEFAULT_SAMPLING_NOISE, GeneratorModel, LegwiseOptions,
+};
 pub use generator::model::{GeneratorConfig, TrajectoryTransformer};
 pub use generator::record::{
     GENERATOR_KIND, GeneratorCard, load_generator, load_generator_bytes, save_generator,

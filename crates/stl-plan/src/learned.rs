@@ -148,8 +148,11 @@ pub struct LearnedGenerator {
     device: Device,
     /// Trajectories generated per request.
     pub candidates: usize,
-    /// Standard deviation of the sampled candidates' offsets, in cells per step.
+    /// Standard deviation of the sampled candidates' offsets, in cells per step, when whole
+    /// trajectories are generated ([`stl_learn::DEFAULT_SAMPLING_NOISE`]).
     pub noise: f64,
+    /// The same when legs are generated one at a time ([`stl_learn::DEFAULT_LEG_NOISE`]).
+    pub leg_noise: f64,
     /// Seed of the sampling.
     pub seed: u64,
     /// Half-width of the moving average, steps (0: the raw model output).
@@ -169,7 +172,8 @@ impl LearnedGenerator {
             model: Arc::new(model),
             device,
             candidates: 4,
-            noise: 0.08,
+            noise: stl_learn::DEFAULT_SAMPLING_NOISE,
+            leg_noise: stl_learn::DEFAULT_LEG_NOISE,
             seed: 0,
             smoothing: DEFAULT_SMOOTHING,
             legwise: false,
@@ -317,7 +321,7 @@ impl TrajectoryGenerator for LearnedGenerator {
         let out = if self.legwise {
             let options = stl_learn::LegwiseOptions {
                 candidates: n,
-                noise: self.noise,
+                noise: self.leg_noise,
                 retries: self.leg_retries,
             };
             self.model

@@ -254,8 +254,13 @@ impl Start {
 /// the profile's).
 pub(crate) const NOMINAL_ACCEL: f64 = 0.5;
 
-/// The default planner's [`PlannerConfig::primary_margin`], metres.
-pub const DEFAULT_PRIMARY_MARGIN: f64 = 1.0;
+/// The default planner's [`PlannerConfig::primary_margin`], metres. Measured with the default
+/// models (`stl-zero bench --margin M`, standard split): at 1 m a few Transformer plans that
+/// pass by a hair (robustness 1.0-1.5) execute below zero with the unicycle (standard U 99.5%,
+/// M 98.8% against the plain planner's 99.7 and 98.9%); 1.5 m is level with or above plain on
+/// every split but the dynamic one and costs 0.7-1.5 points of the Transformer's share; 2 m
+/// costs 1.3-1.8 points more for one more task met.
+pub const DEFAULT_PRIMARY_MARGIN: f64 = 1.5;
 
 fn micros(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e6

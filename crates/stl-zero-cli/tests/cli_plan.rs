@@ -128,4 +128,19 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
         err.contains("unknown fallback times `bfs` (expected shared or own)"),
         "{err}"
     );
+    let out = plan(&[
+        "--start",
+        "66,54",
+        "--formula",
+        "F[0,80] in(A)",
+        "--noise=-1",
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    let expected = if cfg!(feature = "learned") {
+        "--noise: `-1` is not a standard deviation (a number >= 0)"
+    } else {
+        "--candidates/legwise/noise/no-retime cannot be used"
+    };
+    assert!(err.contains(expected), "{err}");
 }

@@ -381,11 +381,25 @@ pub struct LegwiseOptions {
     pub retries: usize,
 }
 
+/// The default standard deviation of whole-trajectory candidates' offsets, cells per step.
+/// Measured (`stl-zero bench --pipeline transformer-bfs --noise S`, standard split, DI, 4
+/// candidates, U / M / L): 0.01 76 / 60 / 53%, 0.03 81 / 69 / 62%, 0.05 85 / 74 / 66%, 0.08 85 /
+/// 70 / 60%, 0.2 75 / 57 / 47%; 0.05 also beats 0.08 on the rooms and large splits. Too little
+/// noise and the candidates are copies of the mean; too much and a whole autoregressive
+/// rollout drifts.
+pub const DEFAULT_SAMPLING_NOISE: f64 = 0.05;
+
+/// The default standard deviation of leg-wise candidates' offsets, cells per step: more than
+/// a whole trajectory's, since a leg is short and each is verified before the next. Measured
+/// with 16 candidates per leg, standard split, DI: 0.08 96.4 / 91.0 / 82.4%, 0.05 92.5 / 88.5 /
+/// 82.6%.
+pub const DEFAULT_LEG_NOISE: f64 = 0.08;
+
 impl Default for LegwiseOptions {
     fn default() -> Self {
         LegwiseOptions {
             candidates: 4,
-            noise: 0.08,
+            noise: DEFAULT_LEG_NOISE,
             retries: 2,
         }
     }

@@ -103,7 +103,7 @@ pub struct ModelArgs {
     #[arg(long)]
     generator_model: Option<PathBuf>,
     /// Margin (m) the Transformer's trajectory must keep when the fallback stands behind it
-    /// (robustness above it, that far from obstacles); default 1.
+    /// (robustness above it, that far from obstacles); default 1.5.
     #[arg(long)]
     margin: Option<f64>,
     /// Try first the branches whose sub-tasks can be scheduled with the travel estimates
@@ -123,6 +123,10 @@ pub struct ModelArgs {
     /// candidate (leg-wise best-of-N).
     #[arg(long)]
     legwise: bool,
+    /// Standard deviation (cells per step) of the Transformer's sampled candidates' offsets;
+    /// default 0.05 for whole trajectories, 0.08 with `--legwise`.
+    #[arg(long)]
+    noise: Option<f64>,
     /// Keep the Transformer's own timing instead of re-timing its paths to the schedule.
     #[arg(long)]
     no_retime: bool,
@@ -144,6 +148,7 @@ impl Default for ModelArgs {
             speed_bound: stl_plan::DEFAULT_SPEED_BOUND,
             candidates: None,
             legwise: false,
+            noise: None,
             no_retime: false,
             fallback_times: FallbackTimes::default(),
         }
@@ -154,7 +159,7 @@ impl ModelArgs {
     /// Whether a flag changes the Transformer's generation settings (the learned pipelines'
     /// only).
     fn tunes_generator(&self) -> bool {
-        self.candidates.is_some() || self.legwise || self.no_retime
+        self.candidates.is_some() || self.legwise || self.no_retime || self.noise.is_some()
     }
 
     /// The options every pipeline shares, applied to `builder`.
@@ -215,6 +220,20 @@ pub(crate) fn planner_parts(
                 }
                 g.candidates = n;
             }
+            if let Some(noise) = models.noise {
+                if !(noise.is_finite() && noise >= 0.0) {
+                    return Err(CliError::BadValue {
+                        flag: "noise",
+                        value: noise.to_string(),
+                        problem: "is not a standard deviation (a number >= 0)".into(),
+                    });
+                }
+                if models.legwise {
+                    g.leg_noise = noise;
+                } else {
+                    g.noise = noise;
+                }
+            }
             g.legwise = models.legwise;
             g.retime = !models.no_retime;
             learned.generator = Arc::new(g);
@@ -242,7 +261,9 @@ pub(crate) fn planner_parts(
         return Err(CliError::NoLearnedModels("generator-model"));
     }
     if models.tunes_generator() {
-        return Err(CliError::NoLearnedModels("candidates/legwise/no-retime"));
+        return Err(CliError::NoLearnedModels(
+            "candidates/legwise/noise/no-retime",
+        ));
     }
     models.apply(PlannerBuilder::pipeline(pipeline)?)
 }
