@@ -80,6 +80,7 @@ impl PlannerBuilder {
     pub fn pipeline_with(pipeline: Pipeline, models: &crate::learned::LearnedModels) -> Self {
         let mut b = Self::new();
         b.pipeline = Some(pipeline);
+        b.config.resample_rounds = pipeline.resample_rounds();
         if pipeline.learned_travel() {
             b.travel = models.travel.clone();
         }
@@ -179,6 +180,12 @@ impl PlannerBuilder {
     /// generator.
     pub fn fallback_times(mut self, times: crate::FallbackTimes) -> Self {
         self.config.fallback_times = times;
+        self
+    }
+
+    /// [`PlannerConfig::resample_rounds`]: extra sampling rounds for a sampling generator.
+    pub fn resample_rounds(mut self, rounds: usize) -> Self {
+        self.config.resample_rounds = rounds;
         self
     }
 

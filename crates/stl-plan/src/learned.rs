@@ -305,6 +305,15 @@ impl TrajectoryGenerator for LearnedGenerator {
             .ok_or(GenerationError::Empty)
     }
 
+    fn resamples(&self) -> bool {
+        let noise = if self.legwise {
+            self.leg_noise
+        } else {
+            self.noise
+        };
+        noise > 0.0
+    }
+
     fn candidates(&self, req: &GenerationRequest<'_>) -> Result<Vec<Generated>, GenerationError> {
         let task = request_task(req)?;
         task.validate(req.maze)
@@ -318,6 +327,11 @@ impl TrajectoryGenerator for LearnedGenerator {
             });
         }
         let n = self.candidates.max(1);
+        // Attempt 0 draws with the generator's own seed (and its first candidate is the mean
+        // rollout); a later attempt draws other samples, all of them noisy.
+        let seed = self
+            .seed
+            .wrapping_add((req.attempt as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
         let out = if self.legwise {
             let options = stl_learn::LegwiseOptions {
                 candidates: n,
@@ -325,13 +339,19 @@ impl TrajectoryGenerator for LearnedGenerator {
                 retries: self.leg_retries,
             };
             self.model
-                .generate_legwise(req.maze, &task, &options, self.seed, &self.device)
+                .generate_legwise(req.maze, &task, &options, seed, &self.device)
         } else {
             let items: Vec<(&Maze, &GenTask)> = (0..n).map(|_| (req.maze, &task)).collect();
             let noise: Vec<f64> = (0..n)
-                .map(|i| if i == 0 { 0.0 } else { self.noise })
+                .map(|i| {
+                    if i == 0 && req.attempt == 0 {
+                        0.0
+                    } else {
+                        self.noise
+                    }
+                })
                 .collect();
-            self.model.generate(&items, &noise, self.seed, &self.device)
+            self.model.generate(&items, &noise, seed, &self.device)
         };
         // The request's visits as legs to re-time, once for every candidate.
         let legs = if self.retime {

@@ -76,6 +76,26 @@ impl Pipeline {
     pub fn has_fallback(self) -> bool {
         matches!(self, Pipeline::Learned | Pipeline::LearnedBfs)
     }
+
+    /// Its [`crate::PlannerConfig::resample_rounds`]: 2 for the Transformer alone, whose draws
+    /// are the only chance of a branch; 0 where the geometric fallback stands behind it, whose
+    /// plan is cheaper than another draw. Measured (standard split, DI, U / M / L): the
+    /// Transformer alone meets 85.0 / 74.4 / 66.2% with 0 rounds, 92.5 / 81.1 / 73.2% with 1,
+    /// 94.5 / 86.6 / 77.2% with 2; the default pipeline's share of Transformer plans goes from
+    /// 82.0 / 73.7 / 63.8% to 90.3 / 80.7 / 71.4% with 1, but its planning time on 9x9 from
+    /// 7.9-8.7 to 12.1-13.2 ms (release, one core), past its 10 ms budget.
+    ///
+    /// ```
+    /// use stl_plan::Pipeline;
+    /// assert_eq!(Pipeline::TransformerBfs.resample_rounds(), 2);
+    /// assert_eq!(Pipeline::Learned.resample_rounds(), 0);
+    /// ```
+    pub fn resample_rounds(self) -> usize {
+        match self {
+            Pipeline::Transformer | Pipeline::TransformerBfs => 2,
+            Pipeline::Plain | Pipeline::Learned | Pipeline::LearnedBfs => 0,
+        }
+    }
 }
 
 impl Default for Pipeline {

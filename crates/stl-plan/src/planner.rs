@@ -36,6 +36,12 @@ pub struct PlannerConfig {
     pub max_horizon: usize,
     /// Rounds of re-scheduling with the generated legs' real durations.
     pub repair_rounds: usize,
+    /// Extra rounds of sampling, for a generator that resamples
+    /// ([`crate::TrajectoryGenerator::resamples`]), when no candidate passes and no leg ran
+    /// late (so that a repair would not change the request). 0 by default; a named pipeline
+    /// sets its own ([`crate::Pipeline::resample_rounds`]).
+    #[serde(default)]
+    pub resample_rounds: usize,
     /// Semantics for the checks.
     pub monitor: MonitorOptions,
     /// Margin (metres) that a trajectory of the primary generator must keep when a fallback
@@ -126,6 +132,7 @@ impl Default for PlannerConfig {
             branch_budget: 3,
             max_horizon: DEFAULT_MAX_HORIZON,
             repair_rounds: 3,
+            resample_rounds: 0,
             monitor: MonitorOptions::default(),
             primary_margin: 0.0,
             schedulable_first: false,
@@ -705,7 +712,9 @@ impl Planner {
         } = attempt;
         let mut overrides = TravelOverrides::new();
         let mut last_failure = None;
-        for _round in 0..=self.config.repair_rounds {
+        // Rounds spent on repairs and on resampling; `draw` numbers the draws of one request.
+        let (mut repairs, mut resamples, mut draw) = (0, 0, 0);
+        loop {
             let t = Instant::now();
             let scheduled = self.schedule_in_order(d, maze, start, &overrides, order);
             timings.schedule_us += micros(t);
@@ -723,6 +732,7 @@ impl Planner {
                 avoid: &sched.avoid,
                 horizon: horizon.max(d.horizon()),
                 speed_bound: self.config.speed_bound,
+                attempt: draw,
             };
             let t = Instant::now();
             let candidates = generator.candidates(&request);
@@ -800,7 +810,16 @@ impl Planner {
                 prev = Some(v.key);
                 prev_depart = v.depart.max(arrived);
             }
-            if !late {
+            // A late leg is repaired (the next round schedules with its real duration); a
+            // request that would not change is asked again only of a sampling generator.
+            if late && repairs < self.config.repair_rounds {
+                // A repaired request is a new one: its first draw is attempt 0 again.
+                repairs += 1;
+                draw = 0;
+            } else if !late && generator.resamples() && resamples < self.config.resample_rounds {
+                resamples += 1;
+                draw += 1;
+            } else {
                 break;
             }
         }

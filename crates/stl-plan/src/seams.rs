@@ -291,6 +291,11 @@ pub struct GenerationRequest<'a> {
     /// The fastest cruise a leg may use to keep its schedule, metres per step
     /// ([`crate::PlannerConfig::speed_bound`]).
     pub speed_bound: f64,
+    /// How many times the planner has asked before for this same request (0 the first; a
+    /// request repaired with real leg durations starts again at 0): a generator that samples
+    /// ([`TrajectoryGenerator::resamples`]) draws other candidates for another attempt, so
+    /// that asking again is not asking for the same.
+    pub attempt: usize,
 }
 
 /// A generated nominal trajectory.
@@ -318,6 +323,13 @@ pub trait TrajectoryGenerator: Send + Sync {
     ) -> Result<Vec<Generated>, GenerationError> {
         Ok(vec![self.generate(request)?])
     }
+
+    /// Whether another [`GenerationRequest::attempt`] at the same request can give other
+    /// candidates (a sampling generator); the planner then spends
+    /// [`crate::PlannerConfig::resample_rounds`] on it when none passes. False by default.
+    fn resamples(&self) -> bool {
+        false
+    }
 }
 
 /// A shared generator (one model serving many planners).
@@ -335,6 +347,10 @@ impl<T: TrajectoryGenerator + ?Sized> TrajectoryGenerator for std::sync::Arc<T> 
         request: &GenerationRequest<'_>,
     ) -> Result<Vec<Generated>, GenerationError> {
         (**self).candidates(request)
+    }
+
+    fn resamples(&self) -> bool {
+        (**self).resamples()
     }
 }
 

@@ -43,6 +43,15 @@ fn the_committed_models_load_and_make_the_default_planner() {
         planner.config().primary_margin,
         stl_plan::DEFAULT_PRIMARY_MARGIN
     );
+    assert_eq!(
+        planner.config().fallback_times,
+        stl_plan::FallbackTimes::Own
+    );
+    // Each pipeline carries its own resampling rounds (the Transformer alone gets more).
+    for p in Pipeline::ALL {
+        let rounds = Planner::for_pipeline(p).unwrap().config().resample_rounds;
+        assert_eq!(rounds, p.resample_rounds(), "{p}");
+    }
     // Whichever generator's trajectory passes, the plan is checked and executable.
     let text = "F[0,60] (in(A) | in(E)) & G[0,80] !in(C)";
     let plan = planner.plan_text(&m, centre(&m, 2, 2), text).unwrap();
@@ -125,6 +134,7 @@ fn a_request_becomes_sorted_timed_subtasks() {
         avoid: &avoid,
         horizon: 150,
         speed_bound: stl_plan::DEFAULT_SPEED_BOUND,
+        attempt: 0,
     };
     let task = request_task(&req).unwrap();
     // Generation stops at the last departure; avoid windows are cut there, later ones dropped.
@@ -182,6 +192,7 @@ fn candidates_are_a_batch_of_full_length_trajectories() {
         avoid: &[],
         horizon: 90,
         speed_bound: stl_plan::DEFAULT_SPEED_BOUND,
+        attempt: 0,
     };
     let c = generator.candidates(&req).unwrap();
     assert_eq!(c.len(), generator.candidates);
@@ -197,6 +208,16 @@ fn candidates_are_a_batch_of_full_length_trajectories() {
         "sampled candidates differ from the mean"
     );
     assert_eq!(c[0], generator.generate(&req).unwrap());
+    // Another attempt draws other candidates (none of them the mean), the same attempt the
+    // same ones; a generator without noise has nothing to draw.
+    let again = GenerationRequest { attempt: 1, ..req };
+    let d = generator.candidates(&again).unwrap();
+    assert_eq!(d, generator.candidates(&again).unwrap());
+    assert!(d.iter().all(|g| c.iter().all(|h| g.points != h.points)));
+    assert!(generator.resamples());
+    let mut quiet = generator.clone();
+    quiet.noise = 0.0;
+    assert!(!quiet.resamples());
 }
 
 #[test]

@@ -672,3 +672,80 @@ fn own_fallback_times_that_leave_no_schedule_give_way_to_the_main_ones() {
         ("bfs", false)
     );
 }
+
+/// A "sampling" generator whose first attempt cuts straight through the walls; later attempts
+/// are the geometric generator's. Counts its calls.
+struct SecondDrawGood {
+    calls: AtomicUsize,
+    samples: bool,
+}
+
+impl TrajectoryGenerator for SecondDrawGood {
+    fn name(&self) -> &'static str {
+        "second-draw"
+    }
+    fn generate(&self, req: &GenerationRequest<'_>) -> Result<Generated, GenerationError> {
+        self.calls.fetch_add(1, Ordering::SeqCst);
+        if req.attempt == 0 {
+            let goal = req.visits[0].target;
+            let points = (0..=req.horizon)
+                .map(|k| {
+                    let t = (k as f64 / 20.0).min(1.0);
+                    let s = req.start;
+                    [s[0] + t * (goal[0] - s[0]), s[1] + t * (goal[1] - s[1])]
+                })
+                .collect();
+            return Ok(Generated {
+                points,
+                arrivals: vec![20],
+            });
+        }
+        GeometricGenerator::default().generate(req)
+    }
+    fn resamples(&self) -> bool {
+        self.samples
+    }
+}
+
+#[test]
+fn a_sampling_generator_is_asked_again_before_the_fallback() {
+    // From (1,4) the straight line to A crosses the wall in column 3.
+    let m = Maze::from_text("#######\n#A.#..#\n#..#..#\n#.....#\n#######", 12.0).unwrap();
+    let (start, text) = (centre(&m, 1, 4), "F[0,80] in(A)");
+    let plan_with = |samples: bool, rounds: usize| {
+        let g = std::sync::Arc::new(SecondDrawGood {
+            calls: AtomicUsize::new(0),
+            samples,
+        });
+        let plan = Planner::builder()
+            .generator(g.clone())
+            .fallback(GeometricGenerator::default())
+            .resample_rounds(rounds)
+            .build()
+            .plan_text(&m, start, text)
+            .unwrap();
+        (plan, g.calls.load(Ordering::SeqCst))
+    };
+    // Asked again, the second draw passes: the primary generator makes the plan.
+    let (plan, calls) = plan_with(true, 1);
+    assert_eq!(
+        (
+            plan.parts.generator.as_str(),
+            plan.parts.generator_fallback,
+            calls
+        ),
+        ("second-draw", false, 2)
+    );
+    // No resampling round, or a generator that does not sample: one call, then the fallback.
+    for (samples, rounds) in [(true, 0), (false, 1)] {
+        let (plan, calls) = plan_with(samples, rounds);
+        assert_eq!(
+            (
+                plan.parts.generator.as_str(),
+                plan.parts.generator_fallback,
+                calls
+            ),
+            ("geometric", true, 1)
+        );
+    }
+}

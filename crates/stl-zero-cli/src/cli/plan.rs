@@ -135,6 +135,11 @@ pub struct ModelArgs {
     /// schedule, learned times first).
     #[arg(long, default_value_t = FallbackTimes::default())]
     fallback_times: FallbackTimes,
+    /// Extra rounds of sampling the Transformer gets for a branch when none of its candidates
+    /// passes the nominal check (and no leg ran late); default the pipeline's (2 for the
+    /// Transformer alone, 0 where the geometric fallback stands behind it).
+    #[arg(long)]
+    resample_rounds: Option<usize>,
 }
 
 impl Default for ModelArgs {
@@ -151,6 +156,7 @@ impl Default for ModelArgs {
             noise: None,
             no_retime: false,
             fallback_times: FallbackTimes::default(),
+            resample_rounds: None,
         }
     }
 }
@@ -173,6 +179,9 @@ impl ModelArgs {
         }
         if let Some(m) = self.margin {
             builder = builder.primary_margin(m);
+        }
+        if let Some(rounds) = self.resample_rounds {
+            builder = builder.resample_rounds(rounds);
         }
         Ok(builder
             .schedulable_first(self.schedulable_first)
