@@ -294,13 +294,14 @@ enum TimesOrder {
     FallbackFirst,
 }
 
-/// One generator's try at a branch: the generator, the margin its trajectories must keep and
-/// the order of the travel estimates that schedule it.
+/// The part a generator plays for a branch: the primary or the fallback, the margin its
+/// trajectories must keep and the order of the travel estimates that schedule it.
 #[derive(Clone, Copy)]
-struct GeneratorAttempt<'a> {
+struct GeneratorRole<'a> {
     generator: &'a dyn TrajectoryGenerator,
     margin: f64,
     order: TimesOrder,
+    is_fallback: bool,
 }
 
 /// What the nominal check of every branch shares: the original formula's monitor, its horizon,
@@ -601,38 +602,39 @@ impl Planner {
         let d = decompose(branch);
         timings.schedule_us += micros(t);
         let d = d.map_err(|error| AttemptOutcome::NotDecomposable { error })?;
-        // (generator, margin, is it the fallback, its travel estimates' order)
-        let mut generators: Vec<(&dyn TrajectoryGenerator, f64, bool, TimesOrder)> = Vec::new();
-        let fallback_order = match self.config.fallback_times {
-            FallbackTimes::Shared => TimesOrder::MainFirst,
-            FallbackTimes::Own => TimesOrder::FallbackFirst,
+        let primary = GeneratorRole {
+            generator: self.generator.as_ref(),
+            margin: 0.0,
+            order: TimesOrder::MainFirst,
+            is_fallback: false,
         };
-        match &self.fallback {
-            Some(f) => {
-                generators.push((
-                    self.generator.as_ref(),
-                    self.config.primary_margin.max(0.0),
-                    false,
-                    TimesOrder::MainFirst,
-                ));
-                generators.push((f.as_ref(), 0.0, true, fallback_order));
-            }
-            None => generators.push((self.generator.as_ref(), 0.0, false, TimesOrder::MainFirst)),
-        }
+        let roles = match &self.fallback {
+            Some(f) => vec![
+                GeneratorRole {
+                    margin: self.config.primary_margin.max(0.0),
+                    ..primary
+                },
+                GeneratorRole {
+                    generator: f.as_ref(),
+                    margin: 0.0,
+                    order: match self.config.fallback_times {
+                        FallbackTimes::Shared => TimesOrder::MainFirst,
+                        FallbackTimes::Own => TimesOrder::FallbackFirst,
+                    },
+                    is_fallback: true,
+                },
+            ],
+            None => vec![primary],
+        };
         let mut rejections = Vec::new();
-        for (generator, margin, is_fallback, order) in generators {
-            let attempt = GeneratorAttempt {
-                generator,
-                margin,
-                order,
-            };
-            match self.try_generator(maze, start, &d, check, attempt, timings) {
+        for role in roles {
+            match self.try_generator(maze, start, &d, check, role, timings) {
                 Ok(mut plan) => {
-                    plan.generator_fallback = is_fallback;
+                    plan.generator_fallback = role.is_fallback;
                     return Ok(plan);
                 }
                 Err(reason) => rejections.push(Rejection {
-                    generator: generator.name().to_string(),
+                    generator: role.generator.name().to_string(),
                     reason,
                 }),
             }
@@ -697,7 +699,7 @@ impl Planner {
         start: Start,
         d: &Decomposition,
         check: &NominalCheck<'_>,
-        attempt: GeneratorAttempt<'_>,
+        role: GeneratorRole<'_>,
         timings: &mut StageTimings,
     ) -> Result<BranchPlan, RejectReason> {
         let NominalCheck {
@@ -705,11 +707,12 @@ impl Planner {
             horizon,
             clearance,
         } = *check;
-        let GeneratorAttempt {
+        let GeneratorRole {
             generator,
             margin,
             order,
-        } = attempt;
+            ..
+        } = role;
         let mut overrides = TravelOverrides::new();
         let mut last_failure = None;
         // Rounds spent on repairs and on resampling; `draw` numbers the draws of one request.
