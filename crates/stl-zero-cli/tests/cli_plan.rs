@@ -104,43 +104,23 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
         assert_eq!(c["generator"], "geometric");
     }
     assert!(v["nominal_robustness"].as_f64().unwrap() > 0.0);
-    let out = plan(&[
-        "--start",
-        "66,54",
-        "--formula",
-        "F[0,80] in(A)",
-        "--pipeline",
-        "fancy",
-    ]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown pipeline `fancy`"));
-    let out = plan(&[
-        "--start",
-        "66,54",
-        "--formula",
-        "F[0,80] in(A)",
-        "--fallback-times",
-        "bfs",
-    ]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("unknown fallback times `bfs` (expected shared or own)"),
-        "{err}"
-    );
-    let out = plan(&[
-        "--start",
-        "66,54",
-        "--formula",
-        "F[0,80] in(A)",
-        "--noise=-1",
-    ]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    let expected = if cfg!(feature = "learned") {
+    // Bad values, each with the error that names it.
+    let noise = if cfg!(feature = "learned") {
         "--noise: `-1` is not a standard deviation (a number >= 0)"
     } else {
         "--candidates/legwise/noise/no-retime cannot be used"
     };
-    assert!(err.contains(expected), "{err}");
+    for (flag, says) in [
+        ("--pipeline=fancy", "unknown pipeline `fancy`"),
+        (
+            "--fallback-times=bfs",
+            "unknown fallback times `bfs` (expected shared or own)",
+        ),
+        ("--noise=-1", noise),
+    ] {
+        let out = plan(&["--start", "66,54", "--formula", "F[0,80] in(A)", flag]);
+        assert!(!out.status.success(), "{flag}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(says), "{flag}: {err}");
+    }
 }

@@ -190,12 +190,7 @@ impl GeneratorModel {
     ) -> Vec<Vec<[f64; 2]>> {
         let k = self.config.steps_per_token.max(1);
         let n = options.candidates.max(1);
-        let mut legs: Vec<&SubTask> = task
-            .subtasks
-            .iter()
-            .filter(|s| s.kind.has_target())
-            .collect();
-        legs.sort_by_key(|s| (s.time, s.window.0));
+        let legs = task.legs();
         // Leg ends on token boundaries, increasing, the last at the task's end.
         let mut ends: Vec<(usize, Option<&SubTask>)> = Vec::new();
         for s in legs {

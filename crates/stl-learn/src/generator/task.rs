@@ -86,6 +86,18 @@ pub struct GenTask {
 }
 
 impl GenTask {
+    /// The legs: its reach and stay sub-tasks (those with a target), in order of their
+    /// scheduled step (then window start).
+    pub fn legs(&self) -> Vec<&SubTask> {
+        let mut legs: Vec<&SubTask> = self
+            .subtasks
+            .iter()
+            .filter(|s| s.kind.has_target())
+            .collect();
+        legs.sort_by_key(|s| (s.time, s.window.0));
+        legs
+    }
+
     /// Puts the sub-tasks in the order the model was trained on: by window start, then kind.
     pub fn sort(&mut self) {
         self.subtasks

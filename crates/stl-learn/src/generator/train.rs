@@ -376,14 +376,9 @@ pub fn arrival_errors(
     task: &GenTask,
     points: &[[f64; 2]],
 ) -> Vec<(usize, Option<i64>)> {
-    let mut legs: Vec<&super::task::SubTask> = task
-        .subtasks
-        .iter()
-        .filter(|s| s.kind.has_target())
-        .collect();
-    legs.sort_by_key(|s| (s.time, s.window.0));
     let mut from = 0;
-    legs.iter()
+    task.legs()
+        .iter()
         .map(|s| {
             let t = (from..points.len())
                 .find(|&t| maze.cell_of(points[t]).is_some_and(|c| s.rect.contains(c)));

@@ -569,13 +569,8 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
 /// The reach and stay sub-tasks of `task` as legs to re-time, in order of their scheduled
 /// steps: a reach arrives and leaves at its step, a stay leaves at its window's end.
 fn task_legs(task: &stl_learn::GenTask) -> Vec<stl_plan::TimedLeg> {
-    let mut legs: Vec<&stl_learn::generator::SubTask> = task
-        .subtasks
+    task.legs()
         .iter()
-        .filter(|s| s.kind.has_target())
-        .collect();
-    legs.sort_by_key(|s| (s.time, s.window.0));
-    legs.iter()
         .map(|s| stl_plan::TimedLeg {
             rect: s.rect,
             target: s.target,
