@@ -182,6 +182,16 @@ impl LearnedGenerator {
         }
     }
 
+    /// The noise its candidates are sampled with: [`LearnedGenerator::leg_noise`] leg-wise,
+    /// [`LearnedGenerator::noise`] otherwise.
+    fn sampling_noise(&self) -> f64 {
+        if self.legwise {
+            self.leg_noise
+        } else {
+            self.noise
+        }
+    }
+
     /// Loads a record (`STEM.bpk` and `STEM.json`) onto the device called `device`.
     pub fn load(stem: &Path, device: &str) -> Result<Self, LearnError> {
         let device = stl_learn::device(device)?;
@@ -306,12 +316,7 @@ impl TrajectoryGenerator for LearnedGenerator {
     }
 
     fn resamples(&self) -> bool {
-        let noise = if self.legwise {
-            self.leg_noise
-        } else {
-            self.noise
-        };
-        noise > 0.0
+        self.sampling_noise() > 0.0
     }
 
     fn candidates(&self, req: &GenerationRequest<'_>) -> Result<Vec<Generated>, GenerationError> {
@@ -335,7 +340,7 @@ impl TrajectoryGenerator for LearnedGenerator {
         let out = if self.legwise {
             let options = stl_learn::LegwiseOptions {
                 candidates: n,
-                noise: self.leg_noise,
+                noise: self.sampling_noise(),
                 retries: self.leg_retries,
             };
             self.model
@@ -347,7 +352,7 @@ impl TrajectoryGenerator for LearnedGenerator {
                     if i == 0 && req.attempt == 0 {
                         0.0
                     } else {
-                        self.noise
+                        self.sampling_noise()
                     }
                 })
                 .collect();
