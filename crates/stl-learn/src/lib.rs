@@ -17,7 +17,8 @@ pub use burn::prelude::Device;
 pub use device::{available_devices, device};
 pub use error::LearnError;
 pub use generator::infer::{
-    DEFAULT_LEG_NOISE, DEFAULT_SAMPLING_NOISE, GeneratorModel, LegwiseOptions,
+    CHAINED_HISTORY_TOKENS, DEFAULT_LEG_NOISE, DEFAULT_SAMPLING_NOISE, GeneratorModel,
+    LegwiseOptions,
 };
 pub use generator::model::{GeneratorConfig, TrajectoryTransformer};
 pub use generator::record::{

@@ -614,6 +614,15 @@ fn arrival_errors_by_hand() {
         stl_learn::arrival_errors(&maze, &task_late, &points)[0],
         (3, Some(-1))
     );
+    // Inside cell 4 from step 5 on: scheduled at step 7 it is on time (its first entry, two
+    // steps before, does not make it early), and the leg after it is looked for from step 7.
+    let mut task_inside = task.clone();
+    task_inside.subtasks[1].time = 7;
+    task_inside.subtasks[2] = reach(3, 8);
+    assert_eq!(
+        stl_learn::arrival_errors(&maze, &task_inside, &points),
+        vec![(2, Some(0)), (7, Some(0)), (8, None)]
+    );
     // Scored: errors 0 and 1 on the reached legs; the leg never reached counts as arriving
     // after the last step (9 points - step 6 = 3). Nearest-rank quantiles of [0, 1, 3]:
     // median 1, p90 3; of the reached legs alone [0, 1]: median 0, p90 1.
@@ -632,5 +641,114 @@ fn arrival_errors_by_hand() {
     assert_eq!(
         (m.arrival_reached_median, m.arrival_reached_p90),
         (0.0, 1.0)
+    );
+}
+
+#[test]
+fn the_demonstrations_score_zero_arrival_error() {
+    // A hindsight task's step is a moment its demonstration was inside the cell, so the
+    // demonstration is on time on every leg (by first entry it would score several steps early).
+    let d = data();
+    let s = samples(&d, 40, 3);
+    let truths: Vec<Vec<[f64; 2]>> = s.iter().map(|x| x.truth.clone()).collect();
+    let m = stl_learn::generator::train::score(&d.maps, &s, &truths);
+    assert!(m.arrival_legs >= 40, "{}", m.arrival_legs);
+    assert_eq!(m.arrival_never, 0);
+    assert_eq!((m.arrival_median, m.arrival_p90), (0.0, 0.0));
+    assert_eq!(m.valid, 1.0);
+    for x in &s {
+        assert!(
+            stl_learn::arrival_errors(&d.maps[x.map], &x.task, &x.truth)
+                .iter()
+                .all(|(_, e)| *e == Some(0))
+        );
+    }
+}
+
+#[test]
+fn shielded_rollouts_never_cross_a_wall_and_free_ones_are_unchanged() {
+    let _serial = serial();
+    let d = data();
+    let cfg = small();
+    // An untrained model wanders: its raw rollouts run into walls, the shielded ones never.
+    let m = model(&cfg, 11);
+    let s = samples(&d, 12, 23);
+    let items = items_of(&d, &s);
+    let noise = vec![0.3; items.len()];
+    let raw = m.generate(&items, &noise, 4, &dev());
+    let shielded = m.generate_shielded(&items, &noise, 4, &dev());
+    let crossing =
+        |maze: &Maze, pts: &[[f64; 2]]| pts.windows(2).any(|w| !maze.segment_free(w[0], w[1]));
+    assert!(
+        items
+            .iter()
+            .zip(&raw)
+            .any(|((maze, _), pts)| crossing(maze, pts)),
+        "the unshielded rollouts should hit a wall somewhere"
+    );
+    for ((maze, task), pts) in items.iter().zip(&shielded) {
+        assert_eq!(pts.len(), task.steps + 1);
+        assert_eq!(pts[0], task.start);
+        assert!(!crossing(maze, pts));
+    }
+    // A rollout that stays free is left as it was: on an open map the two agree.
+    let open = Maze::from_text(&vec![".".repeat(9); 9].join("\n"), 12.0).unwrap();
+    let task = GenTask {
+        start: open.centre_of(stl_maze::Cell::new(4, 4)),
+        subtasks: Vec::new(),
+        steps: 6,
+    };
+    let few = [(&open, &task)];
+    let a = m.generate(&few, &[0.0], 1, &dev());
+    let b = m.generate_shielded(&few, &[0.0], 1, &dev());
+    if a[0].windows(2).all(|w| open.segment_free(w[0], w[1])) {
+        assert_eq!(a, b);
+    }
+}
+
+#[test]
+fn chained_generation_restarts_at_each_leg_and_with_one_leg_is_the_plain_rollout() {
+    let _serial = serial();
+    let d = data();
+    let cfg = small();
+    let m = model(&cfg, 5);
+    let k = cfg.steps_per_token;
+    let s = samples(&d, 30, 8);
+    let noise = [0.0, 0.1, 0.1];
+    let one = s
+        .iter()
+        .find(|x| x.task.legs().len() == 1)
+        .expect("one leg");
+    let maze = &d.maps[one.map];
+    let copies = vec![(maze, &one.task); noise.len()];
+    assert_eq!(
+        m.generate_chained(maze, &one.task, &noise, 3, false, &dev()),
+        m.generate(&copies, &noise, 3, &dev())
+    );
+    // With two legs far enough apart, the first leg is the plain rollout's and the rest differs
+    // (a fresh context sees only what is left); every row keeps its length and start.
+    let two = s
+        .iter()
+        .find(|x| {
+            let legs = x.task.legs();
+            legs.len() == 2
+                && legs[0].kind == stl_learn::generator::SubTaskKind::Reach
+                && legs[0].time + 3 * k < legs[1].time
+        })
+        .expect("two legs");
+    let maze = &d.maps[two.map];
+    let copies = vec![(maze, &two.task); noise.len()];
+    let chained = m.generate_chained(maze, &two.task, &noise, 3, false, &dev());
+    let plain = m.generate(&copies, &noise, 3, &dev());
+    let leg = two.task.legs()[0];
+    let first_end = (leg.time + k).min(leg.window.1).div_ceil(k) * k;
+    assert_eq!(chained[0][..=first_end], plain[0][..=first_end]);
+    assert_ne!(chained[0], plain[0]);
+    for row in &chained {
+        assert_eq!((row.len(), row[0]), (two.task.steps + 1, two.task.start));
+    }
+    assert_eq!(
+        chained,
+        m.generate_chained(maze, &two.task, &noise, 3, false, &dev())
     );
 }

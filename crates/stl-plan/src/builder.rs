@@ -75,7 +75,10 @@ impl PlannerBuilder {
         Err(BuildError::LearnedUnavailable(pipeline))
     }
 
-    /// The parts of `pipeline` around the given learned models.
+    /// The parts of `pipeline` around the given learned models; the generator runs with the
+    /// pipeline's candidates per request ([`Pipeline::candidates`]) and resampling rounds
+    /// ([`Pipeline::resample_rounds`]). To keep a generator's own settings, give it with
+    /// [`PlannerBuilder::generator`] afterwards.
     #[cfg(feature = "learned")]
     pub fn pipeline_with(pipeline: Pipeline, models: &crate::learned::LearnedModels) -> Self {
         let mut b = Self::new();
@@ -85,7 +88,9 @@ impl PlannerBuilder {
             b.travel = models.travel.clone();
         }
         if pipeline.learned_generator() {
-            b.generator = models.generator.clone();
+            let mut generator = (*models.generator).clone();
+            generator.candidates = pipeline.candidates();
+            b.generator = Arc::new(generator);
         }
         if pipeline.has_fallback() {
             b.fallback = Some(Arc::new(GeometricGenerator::default()));

@@ -159,6 +159,17 @@ pub struct LearnedGenerator {
     pub smoothing: usize,
     /// Generate leg by leg, keeping each leg's best verified candidate.
     pub legwise: bool,
+    /// Generate whole trajectories one leg at a time, each leg from a fresh context primed
+    /// with the path's last tokens ([`GeneratorModel::generate_chained`]), so that long tasks
+    /// stay within the horizons the model trained on (whole-trajectory mode only).
+    pub chained: bool,
+    /// Shield the rollout's steps (the default): one that would cross a wall slides along it
+    /// or holds, and the model continues from there ([`GeneratorModel::generate_shielded`];
+    /// whole-trajectory modes). Measured with the Transformer alone (16 candidates, 4
+    /// resampling rounds, DI, U / M / L): standard split 98.3 / 94.9 / 90.0% against 98.4 /
+    /// 94.5 / 88.2% unshielded; with 4 candidates, large split (100 tasks) 54 / 40 / 34%
+    /// against 52 / 37 / 16%.
+    pub shield: bool,
     /// Extra sampling rounds for a leg none of whose candidates passes (leg-wise only).
     pub leg_retries: usize,
     /// Re-time each candidate's path to the schedule ([`crate::retime_to_schedule`]).
@@ -177,6 +188,8 @@ impl LearnedGenerator {
             seed: 0,
             smoothing: DEFAULT_SMOOTHING,
             legwise: false,
+            chained: false,
+            shield: true,
             leg_retries: 2,
             retime: true,
         }
@@ -346,7 +359,6 @@ impl TrajectoryGenerator for LearnedGenerator {
             self.model
                 .generate_legwise(req.maze, &task, &options, seed, &self.device)
         } else {
-            let items: Vec<(&Maze, &GenTask)> = (0..n).map(|_| (req.maze, &task)).collect();
             let noise: Vec<f64> = (0..n)
                 .map(|i| {
                     if i == 0 && req.attempt == 0 {
@@ -356,7 +368,24 @@ impl TrajectoryGenerator for LearnedGenerator {
                     }
                 })
                 .collect();
-            self.model.generate(&items, &noise, seed, &self.device)
+            if self.chained {
+                self.model.generate_chained(
+                    req.maze,
+                    &task,
+                    &noise,
+                    seed,
+                    self.shield,
+                    &self.device,
+                )
+            } else {
+                let items: Vec<(&Maze, &GenTask)> = (0..n).map(|_| (req.maze, &task)).collect();
+                if self.shield {
+                    self.model
+                        .generate_shielded(&items, &noise, seed, &self.device)
+                } else {
+                    self.model.generate(&items, &noise, seed, &self.device)
+                }
+            }
         };
         // The request's visits as legs to re-time, once for every candidate.
         let legs = if self.retime {

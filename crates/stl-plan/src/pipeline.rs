@@ -77,23 +77,44 @@ impl Pipeline {
         matches!(self, Pipeline::Learned | Pipeline::LearnedBfs)
     }
 
-    /// Its [`crate::PlannerConfig::resample_rounds`]: 2 for the Transformer alone, whose draws
+    /// Its [`crate::PlannerConfig::resample_rounds`]: 4 for the Transformer alone, whose draws
     /// are the only chance of a branch; 0 where the geometric fallback stands behind it, whose
     /// plan is cheaper than another draw. Measured (standard split, DI, U / M / L): the
     /// Transformer alone meets 85.0 / 74.4 / 66.2% with 0 rounds, 92.5 / 81.1 / 73.2% with 1,
-    /// 94.5 / 86.6 / 77.2% with 2; the default pipeline's share of Transformer plans goes from
-    /// 82.0 / 73.7 / 63.8% to 90.3 / 80.7 / 71.4% with 1, but its planning time on 9x9 from
-    /// 7.9-8.7 to 12.1-13.2 ms (release, one core), past its 10 ms budget.
+    /// 94.5 / 86.6 / 77.2% with 2, 95.5 / 88.7 / 80.5% with 4 and 95.9 / 89.7 / 82.3% with 8
+    /// (at twice the planning time of 4 on L); the default pipeline's share of Transformer
+    /// plans goes from 82.0 / 73.7 / 63.8% to 90.3 / 80.7 / 71.4% with 1, but its planning time
+    /// on 9x9 from 7.9-8.7 to 12.1-13.2 ms (release, one core), past its 10 ms budget.
     ///
     /// ```
     /// use stl_plan::Pipeline;
-    /// assert_eq!(Pipeline::TransformerBfs.resample_rounds(), 2);
+    /// assert_eq!(Pipeline::TransformerBfs.resample_rounds(), 4);
     /// assert_eq!(Pipeline::Learned.resample_rounds(), 0);
     /// ```
     pub fn resample_rounds(self) -> usize {
         match self {
-            Pipeline::Transformer | Pipeline::TransformerBfs => 2,
+            Pipeline::Transformer | Pipeline::TransformerBfs => 4,
             Pipeline::Plain | Pipeline::Learned | Pipeline::LearnedBfs => 0,
+        }
+    }
+
+    /// The Transformer's candidates per request in this pipeline
+    /// ([`crate::LearnedGenerator::candidates`]; the plain pipeline has no Transformer): 16
+    /// for the Transformer alone, 4 where the geometric fallback stands behind it. One batch
+    /// of 16 costs less than four rounds of 4, but more than the default pipeline's time budget
+    /// allows on 9x9 maps. Measured (standard split, DI, U / M / L, 4 resampling rounds): the
+    /// Transformer alone meets 95.5 / 88.7 / 80.5% with 4 candidates, 98.4 / 94.5 / 88.2% with
+    /// 16.
+    ///
+    /// ```
+    /// use stl_plan::Pipeline;
+    /// assert_eq!(Pipeline::TransformerBfs.candidates(), 16);
+    /// assert_eq!(Pipeline::Learned.candidates(), 4);
+    /// ```
+    pub fn candidates(self) -> usize {
+        match self {
+            Pipeline::Transformer | Pipeline::TransformerBfs => 16,
+            Pipeline::Plain | Pipeline::Learned | Pipeline::LearnedBfs => 4,
         }
     }
 }

@@ -315,7 +315,16 @@ fn train_and_eval_run_on_a_tiny_dataset() {
         "--tasks",
         "4",
     ]));
-    assert!(!text.is_empty());
+    // The demonstrations' own row first: a perfect generator's scores (ADE 0, all met, on time).
+    let truth = text
+        .lines()
+        .find(|l| l.starts_with("| all | TRUTH |"))
+        .expect("a TRUTH row");
+    assert!(
+        truth.contains("| 0.000 | 0.000 | 100.0 | 100.0 | 100.0 |") && truth.ends_with("| 0 / 0 |"),
+        "{truth}"
+    );
+    assert!(text.contains("| all | NOMINAL |"), "{text}");
     // A file that is not a dataset.
     let junk = dir.join("junk.stlz");
     std::fs::write(&junk, "hello").unwrap();

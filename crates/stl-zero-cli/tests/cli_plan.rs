@@ -108,7 +108,7 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
     let noise = if cfg!(feature = "learned") {
         "--noise: `-1` is not a standard deviation (a number >= 0)"
     } else {
-        "--candidates/legwise/noise/no-retime cannot be used"
+        "--candidates/legwise/chained/no-shield/noise/no-retime cannot be used"
     };
     for (flag, says) in [
         ("--pipeline=fancy", "unknown pipeline `fancy`"),
@@ -123,4 +123,38 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(says), "{flag}: {err}");
     }
+}
+
+#[cfg(feature = "learned")]
+#[test]
+fn the_transformer_alone_plans_whole_chained_and_unshielded() {
+    // Two visits: chained generation restarts the model after the first, so its trajectory
+    // differs from the whole rollout's; each is the Transformer's, checked and met.
+    let formula = "F[0,60] in(A) & F[60,160] in(B)";
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "--start",
+            "66,54",
+            "--formula",
+            formula,
+            "--pipeline",
+            "transformer-bfs",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        let out = plan(&args);
+        assert!(
+            out.status.success(),
+            "{extra:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["parts"]["generator"], "transformer", "{extra:?}");
+        assert!(v["nominal_robustness"].as_f64().unwrap() > 0.0, "{extra:?}");
+        v["nominal"].clone()
+    };
+    let whole = run(&[]);
+    assert_ne!(whole, run(&["--chained"]));
+    // No step of this plan needed the shield: without it the plan is the same.
+    assert_eq!(whole, run(&["--no-shield"]));
 }

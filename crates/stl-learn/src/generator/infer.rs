@@ -19,6 +19,11 @@ pub struct GeneratorModel {
     pub config: GeneratorConfig,
 }
 
+/// Tokens of its own history a chained rollout is primed with at each restart
+/// ([`GeneratorModel::generate_chained`]): two tokens (8 steps with 4 steps per token) show the
+/// model the speed and heading it has.
+pub const CHAINED_HISTORY_TOKENS: usize = 2;
+
 /// One standard normal draw (Box-Muller).
 fn normal(rng: &mut ChaCha8Rng) -> f64 {
     let u: f64 = rng.random_range(f64::EPSILON..1.0);
@@ -27,6 +32,7 @@ fn normal(rng: &mut ChaCha8Rng) -> f64 {
 }
 
 /// Turns `[B, G, 2k]` offsets (cell units) of token `g` into positions after `fed[i][g*k]`.
+#[allow(clippy::too_many_arguments)]
 fn push_offsets(
     fed: &mut [Vec<[f64; 2]>],
     offsets: &[f32],
@@ -34,6 +40,7 @@ fn push_offsets(
     k: usize,
     cells: &[f64],
     noise: &[f64],
+    shield: Option<&[&Maze]>,
     rng: &mut ChaCha8Rng,
 ) {
     for (i, f) in fed.iter_mut().enumerate() {
@@ -45,9 +52,30 @@ fn push_offsets(
                 dx += noise[i] * normal(rng);
                 dy += noise[i] * normal(rng);
             }
-            f.push([last[0] + dx * cells[i], last[1] + dy * cells[i]]);
+            let q = [last[0] + dx * cells[i], last[1] + dy * cells[i]];
+            let q = match shield {
+                Some(maps) => shielded(maps[i], f[g * k + j], q),
+                None => q,
+            };
+            f.push(q);
         }
     }
+}
+
+/// Where a shielded step from `p` towards `q` lands: `q` when the segment is free, else the
+/// free one of the two axis-aligned slides (along the wall it would cross) nearer `q`, else
+/// `p` (the step held). The walls of a grid map are axis-aligned, so a slide keeps the motion
+/// along the corridor that the model meant.
+fn shielded(maze: &Maze, p: [f64; 2], q: [f64; 2]) -> [f64; 2] {
+    if maze.segment_free(p, q) {
+        return q;
+    }
+    let d = |a: &[f64; 2]| (a[0] - q[0]).hypot(a[1] - q[1]);
+    [[q[0], p[1]], [p[0], q[1]]]
+        .into_iter()
+        .filter(|s| maze.segment_free(p, *s))
+        .min_by(|a, b| d(a).total_cmp(&d(b)))
+        .unwrap_or(p)
 }
 
 fn to_vec(t: Tensor<3>) -> Vec<f32> {
@@ -92,7 +120,7 @@ impl GeneratorModel {
         seed: u64,
         device: &Device,
     ) -> Vec<Vec<[f64; 2]>> {
-        self.run(items, noise, seed, device, true)
+        self.run(items, noise, seed, device, true, false)
     }
 
     /// The same trajectories from a full pass over the whole prefix at every token (no cache):
@@ -104,7 +132,92 @@ impl GeneratorModel {
         seed: u64,
         device: &Device,
     ) -> Vec<Vec<[f64; 2]>> {
-        self.run(items, noise, seed, device, false)
+        self.run(items, noise, seed, device, false, false)
+    }
+
+    /// [`GeneratorModel::generate`] with a shield: a step whose segment would cross a wall
+    /// slides along it (or holds), and the model continues from where the step landed, so
+    /// that the drift of a long rollout does not carry it through walls (constrained
+    /// decoding; the model's offsets are otherwise unchanged).
+    pub fn generate_shielded(
+        &self,
+        items: &[(&Maze, &GenTask)],
+        noise: &[f64],
+        seed: u64,
+        device: &Device,
+    ) -> Vec<Vec<[f64; 2]>> {
+        self.run(items, noise, seed, device, true, true)
+    }
+
+    /// Whole trajectories of one task generated one leg at a time, each leg from a fresh
+    /// context: at the end of a leg the task is [`GenTask::rebased`] to what is left, starting
+    /// [`CHAINED_HISTORY_TOKENS`] tokens back (those tokens fed as the model's own history, so
+    /// that it knows the speed it has), and the next leg is rolled out from there. The model
+    /// then never sees a step count or a sub-task list longer than one leg's plus the history,
+    /// which keeps long tasks (several visits, large maps) within the horizons it trained on.
+    /// One row per entry of `noise` (as in [`GeneratorModel::generate`]: 0 is the mean
+    /// prediction), all rows in one batch, `task.steps + 1` points each; seeded by `seed`.
+    /// With one leg it is [`GeneratorModel::generate`] of `noise.len()` copies of the task.
+    ///
+    /// ```
+    /// use stl_learn::generator::{SubTask, SubTaskKind};
+    /// use stl_learn::{GenTask, GeneratorConfig, GeneratorModel, device};
+    /// use stl_maze::{Cell, CellRect, Maze};
+    /// let maze = Maze::from_text("#####\n#...#\n#.#.#\n#...#\n#####", 12.0).unwrap();
+    /// let dev = device("flex").unwrap();
+    /// let config = GeneratorConfig { d_model: 16, heads: 2, layers: 1, ..Default::default() };
+    /// let model = GeneratorModel { net: config.init(&dev), config }; // untrained
+    /// let reach = |c: Cell, time: usize| SubTask {
+    ///     kind: SubTaskKind::Reach, rect: CellRect::single(c), target: maze.centre_of(c),
+    ///     window: (time - 2, time + 2), time,
+    /// };
+    /// let task = GenTask {
+    ///     start: maze.centre_of(Cell::new(1, 1)),
+    ///     subtasks: vec![reach(Cell::new(3, 3), 20), reach(Cell::new(1, 3), 40)],
+    ///     steps: 42,
+    /// };
+    /// let out = model.generate_chained(&maze, &task, &[0.0, 0.1], 7, false, &dev);
+    /// assert_eq!((out.len(), out[0].len()), (2, 43));
+    /// assert_eq!(out[0][0], task.start);
+    /// ```
+    pub fn generate_chained(
+        &self,
+        maze: &Maze,
+        task: &GenTask,
+        noise: &[f64],
+        seed: u64,
+        shield: bool,
+        device: &Device,
+    ) -> Vec<Vec<[f64; 2]>> {
+        let k = self.config.steps_per_token.max(1);
+        let rows = noise.len().max(1);
+        let noise: Vec<f64> = (0..rows)
+            .map(|i| noise.get(i).copied().unwrap_or(0.0))
+            .collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut fed: Vec<Vec<[f64; 2]>> = vec![vec![task.start]; rows];
+        for (end, _) in leg_ends(task, k) {
+            // Every row has the same length, a whole number of tokens.
+            let now = fed[0].len() - 1;
+            let base = now.saturating_sub(CHAINED_HISTORY_TOKENS * k);
+            let rest: Vec<GenTask> = fed
+                .iter()
+                .map(|f| task.rebased(base, now, f[base]))
+                .collect();
+            let items: Vec<(&Maze, &GenTask)> = rest.iter().map(|t| (maze, t)).collect();
+            let mut roll = Rollout::new(self, &items, device);
+            roll.shield = shield;
+            roll.prime(fed.iter().map(|f| f[base..].to_vec()).collect());
+            roll.advance((end - base).div_ceil(k), &noise, &mut rng);
+            for (f, r) in fed.iter_mut().zip(roll.fed) {
+                f.truncate(base);
+                f.extend(r);
+            }
+        }
+        for f in &mut fed {
+            f.truncate(task.steps + 1);
+        }
+        fed
     }
 
     fn run(
@@ -114,6 +227,7 @@ impl GeneratorModel {
         seed: u64,
         device: &Device,
         cached: bool,
+        shield: bool,
     ) -> Vec<Vec<[f64; 2]>> {
         if items.is_empty() {
             return Vec::new();
@@ -163,7 +277,9 @@ impl GeneratorModel {
                     to_vec(out)
                 }
             };
-            push_offsets(&mut fed, &offsets, g, k, &cells, &noise, &mut rng);
+            let maps: Vec<&Maze> = items.iter().map(|(m, _)| *m).collect();
+            let shield = shield.then_some(maps.as_slice());
+            push_offsets(&mut fed, &offsets, g, k, &cells, &noise, shield, &mut rng);
         }
         for (f, (_, t)) in fed.iter_mut().zip(items) {
             f.truncate(t.steps + 1);
@@ -190,21 +306,7 @@ impl GeneratorModel {
     ) -> Vec<Vec<[f64; 2]>> {
         let k = self.config.steps_per_token.max(1);
         let n = options.candidates.max(1);
-        let legs = task.legs();
-        // Leg ends on token boundaries, increasing, the last at the task's end.
-        let mut ends: Vec<(usize, Option<&SubTask>)> = Vec::new();
-        for s in legs {
-            let end = match s.kind {
-                SubTaskKind::Stay => s.window.1,
-                _ => (s.time + k).min(s.window.1),
-            };
-            let end = end.div_ceil(k) * k;
-            let last = ends.last().map_or(0, |e| e.0);
-            if end > last && end < task.steps {
-                ends.push((end, Some(s)));
-            }
-        }
-        ends.push((task.steps, None));
+        let ends = leg_ends(task, k);
         let items: Vec<(&Maze, &GenTask)> = (0..n).map(|_| (maze, task)).collect();
         let mut roll = Rollout::new(self, &items, device);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -255,6 +357,26 @@ impl GeneratorModel {
     }
 }
 
+/// Where the legs of `task` end, on token boundaries of `k` steps, increasing (a reach a token
+/// after its scheduled step, a stay at its last step), each with its leg; the last at the
+/// task's end, with none.
+fn leg_ends(task: &GenTask, k: usize) -> Vec<(usize, Option<&SubTask>)> {
+    let mut ends: Vec<(usize, Option<&SubTask>)> = Vec::new();
+    for s in task.legs() {
+        let end = match s.kind {
+            SubTaskKind::Stay => s.window.1,
+            _ => (s.time + k).min(s.window.1),
+        };
+        let end = end.div_ceil(k) * k;
+        let last = ends.last().map_or(0, |e| e.0);
+        if end > last && end < task.steps {
+            ends.push((end, Some(s)));
+        }
+    }
+    ends.push((task.steps, None));
+    ends
+}
+
 /// One candidate of a leg: its score, its row in the batch, its points and the sampling round
 /// it came from (a retry's candidates come from another rollout state than the first round's).
 struct Candidate {
@@ -278,6 +400,10 @@ struct Rollout<'a> {
     fed: Vec<Vec<[f64; 2]>>,
     cache: super::model::KvCache,
     cells: Vec<f64>,
+    /// Each row's map, for the shield.
+    maps: Vec<&'a Maze>,
+    /// Whether steps are shielded ([`GeneratorModel::generate_shielded`]).
+    shield: bool,
     device: &'a Device,
 }
 
@@ -298,7 +424,27 @@ impl<'a> Rollout<'a> {
             fed: items.iter().map(|(_, t)| vec![t.start]).collect(),
             cache: model.net.prefill(&ctx),
             cells: items.iter().map(|(m, _)| m.cell_size()).collect(),
+            maps: items.iter().map(|(m, _)| *m).collect(),
+            shield: false,
             device,
+        }
+    }
+
+    /// Feeds `history` (a whole number of tokens per row, from each row's task start, all rows
+    /// as long) through the model as if it had generated it, so that the next token continues it.
+    fn prime(&mut self, history: Vec<Vec<[f64; 2]>>) {
+        let cfg = &self.model.config;
+        let k = cfg.steps_per_token.max(1);
+        let b = history.len();
+        self.fed = history;
+        for g in 0..(self.fed[0].len() - 1) / k {
+            let (mut f, mut p) = (Vec::new(), Vec::new());
+            for (fz, fd) in self.feat.iter().zip(&self.fed) {
+                fz.token(fd, g, &mut f, &mut p);
+            }
+            let (f, p) = traj_tensors(f, p, b, 1, cfg, self.device);
+            // The prediction is not needed: the step fills the cache.
+            let _ = self.model.net.step(&mut self.cache, f, p);
         }
     }
 
@@ -315,7 +461,17 @@ impl<'a> Rollout<'a> {
             }
             let (f, p) = traj_tensors(f, p, b, 1, cfg, self.device);
             let offsets = to_vec(self.model.net.step(&mut self.cache, f, p));
-            push_offsets(&mut self.fed, &offsets, g, k, &self.cells, noise, rng);
+            let shield = self.shield.then_some(self.maps.as_slice());
+            push_offsets(
+                &mut self.fed,
+                &offsets,
+                g,
+                k,
+                &self.cells,
+                noise,
+                shield,
+                rng,
+            );
             g += 1;
         }
     }
@@ -404,7 +560,8 @@ impl Default for LegwiseOptions {
 #[derive(Clone, Copy, Debug)]
 struct LegScore {
     ok: bool,
-    /// `|arrival - scheduled|` at the leg's target, steps (the leg's length when not reached).
+    /// `|arrival - scheduled|` at the leg's target (the in-window step inside it nearest the
+    /// scheduled one), steps; the leg's length when not reached.
     lateness: f64,
     /// Smallest distance to an obstacle over the leg's new points, metres.
     clearance: f64,
@@ -435,7 +592,10 @@ fn leg_score(
     let mut ok = maze.first_collision(points).is_none() && constraints_kept(maze, task, points);
     let lateness = match leg {
         Some(s) => {
-            let arrival = (from.max(s.window.0)..=s.window.1.min(last)).find(|&t| inside(s, t));
+            // The in-window step nearest the scheduled one, as `arrival_errors` measures it.
+            let arrival = (from.max(s.window.0)..=s.window.1.min(last))
+                .filter(|&t| inside(s, t))
+                .min_by_key(|&t| t.abs_diff(s.time));
             let met = match s.kind {
                 SubTaskKind::Stay => s.met_by(maze, points),
                 _ => arrival.is_some(),

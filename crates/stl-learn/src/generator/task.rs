@@ -104,6 +104,50 @@ impl GenTask {
             .sort_by_key(|s| (s.window.0, s.kind, s.window.1, s.time));
     }
 
+    /// What is left of the task for a trajectory restarted at step `base` from `start`, its
+    /// steps counted from there: the legs scheduled at or after step `now` (a reach) or still
+    /// open then (a stay), the avoid windows and corridors that reach `base`, every window and
+    /// scheduled step moved `base` earlier (clipped at 0). Used to generate one leg at a time
+    /// from a fresh context, so that the model never runs past the horizons it trained on.
+    ///
+    /// ```
+    /// use stl_learn::GenTask;
+    /// use stl_learn::generator::{SubTask, SubTaskKind};
+    /// use stl_maze::{Cell, CellRect};
+    /// let reach = |time: usize| SubTask {
+    ///     kind: SubTaskKind::Reach, rect: CellRect::single(Cell::new(0, 0)),
+    ///     target: [6.0, 6.0], window: (time - 2, time + 2), time,
+    /// };
+    /// let task = GenTask { start: [6.0, 6.0], subtasks: vec![reach(10), reach(30)], steps: 32 };
+    /// let rest = task.rebased(12, 16, [18.0, 6.0]);
+    /// assert_eq!(rest.subtasks.len(), 1);
+    /// assert_eq!((rest.subtasks[0].time, rest.subtasks[0].window, rest.steps), (18, (16, 20), 20));
+    /// assert_eq!(rest.start, [18.0, 6.0]);
+    /// ```
+    pub fn rebased(&self, base: usize, now: usize, start: [f64; 2]) -> GenTask {
+        let subtasks = self
+            .subtasks
+            .iter()
+            .filter(|s| match s.kind {
+                SubTaskKind::Reach => s.time >= now,
+                SubTaskKind::Stay => s.window.1 >= now,
+                SubTaskKind::Avoid | SubTaskKind::Until => s.window.1 >= base,
+            })
+            .map(|s| SubTask {
+                window: (s.window.0.saturating_sub(base), s.window.1 - base),
+                time: s.time.saturating_sub(base),
+                ..s.clone()
+            })
+            .collect();
+        let mut task = GenTask {
+            start,
+            subtasks,
+            steps: self.steps.saturating_sub(base),
+        };
+        task.sort();
+        task
+    }
+
     /// Whether `points` meet every sub-task.
     pub fn met_by(&self, maze: &Maze, points: &[[f64; 2]]) -> bool {
         self.subtasks.iter().all(|s| s.met_by(maze, points))

@@ -368,9 +368,15 @@ pub struct GenMetrics {
 }
 
 /// Per-leg arrival error of `points` on `task`, steps (positive: late): for each reach or stay
-/// sub-task in order of its scheduled step, the first step at or after the previous leg's
-/// arrival at which the trajectory is inside the region, minus the scheduled step; a leg never
-/// entered is `None`. Each with the leg's scheduled step, in that order.
+/// sub-task in order of its scheduled step, the step nearest the scheduled one, at or after the
+/// previous leg's, at which the trajectory is inside the region, minus the scheduled step (0
+/// when it is inside at that step; the earlier of two equally near); a leg never entered from
+/// there on is `None`. Each with the leg's scheduled step, in that order.
+///
+/// Nearest rather than first entry, because a hindsight task's step is a moment its
+/// demonstration was inside the cell, not the moment it entered: measured by first entry the
+/// demonstrations themselves scored a median of 4 steps and a 90th percentile of 12 on unseen
+/// maps (`stl-zero eval generator`, its `TRUTH` row); measured this way they score 0.
 pub fn arrival_errors(
     maze: &Maze,
     task: &GenTask,
@@ -381,7 +387,8 @@ pub fn arrival_errors(
         .iter()
         .map(|s| {
             let t = (from..points.len())
-                .find(|&t| maze.cell_of(points[t]).is_some_and(|c| s.rect.contains(c)));
+                .filter(|&t| maze.cell_of(points[t]).is_some_and(|c| s.rect.contains(c)))
+                .min_by_key(|&t| t.abs_diff(s.time));
             if let Some(t) = t {
                 from = t;
             }

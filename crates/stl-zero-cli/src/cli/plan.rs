@@ -116,13 +116,22 @@ pub struct ModelArgs {
     /// region's edge rather than its target).
     #[arg(long, default_value_t = stl_plan::DEFAULT_SPEED_BOUND)]
     speed_bound: f64,
-    /// Trajectories the Transformer samples per request (per leg with `--legwise`); default 4.
+    /// Trajectories the Transformer samples per request (per leg with `--legwise`); default the
+    /// pipeline's (16 for the Transformer alone, 4 where the geometric fallback stands behind it).
     #[arg(long)]
     candidates: Option<usize>,
     /// Generate with the Transformer one leg at a time, keeping each leg's best verified
     /// candidate (leg-wise best-of-N).
     #[arg(long)]
     legwise: bool,
+    /// Generate whole trajectories with the Transformer one leg at a time, each leg from a
+    /// fresh context primed with the path's last tokens (chained generation).
+    #[arg(long)]
+    chained: bool,
+    /// Do not shield the Transformer's steps (by default a step that would cross a wall slides
+    /// along it or holds, and the model continues from there).
+    #[arg(long)]
+    no_shield: bool,
     /// Standard deviation (cells per step) of the Transformer's sampled candidates' offsets;
     /// default 0.05 for whole trajectories, 0.08 with `--legwise`.
     #[arg(long)]
@@ -136,7 +145,7 @@ pub struct ModelArgs {
     #[arg(long, default_value_t = FallbackTimes::default())]
     fallback_times: FallbackTimes,
     /// Extra rounds of sampling the Transformer gets for a branch when none of its candidates
-    /// passes the nominal check (and no leg ran late); default the pipeline's (2 for the
+    /// passes the nominal check (and no leg ran late); default the pipeline's (4 for the
     /// Transformer alone, 0 where the geometric fallback stands behind it).
     #[arg(long)]
     resample_rounds: Option<usize>,
@@ -153,6 +162,8 @@ impl Default for ModelArgs {
             speed_bound: stl_plan::DEFAULT_SPEED_BOUND,
             candidates: None,
             legwise: false,
+            chained: false,
+            no_shield: false,
             noise: None,
             no_retime: false,
             fallback_times: FallbackTimes::default(),
@@ -165,7 +176,12 @@ impl ModelArgs {
     /// Whether a flag changes the Transformer's generation settings (the learned pipelines'
     /// only).
     fn tunes_generator(&self) -> bool {
-        self.candidates.is_some() || self.legwise || self.no_retime || self.noise.is_some()
+        self.candidates.is_some()
+            || self.legwise
+            || self.chained
+            || self.no_shield
+            || self.no_retime
+            || self.noise.is_some()
     }
 
     /// The options every pipeline shares, applied to `builder`.
@@ -217,18 +233,20 @@ pub(crate) fn planner_parts(
         if let Some(stem) = &models.generator_model {
             learned.generator = Arc::new(LearnedGenerator::load(stem, "flex")?);
         }
-        if models.tunes_generator() {
+        let builder = PlannerBuilder::pipeline_with(pipeline, &learned);
+        if models.tunes_generator() && pipeline.learned_generator() {
             let mut g = (*learned.generator).clone();
-            if let Some(n) = models.candidates {
-                if n == 0 {
+            g.candidates = match models.candidates {
+                Some(0) => {
                     return Err(CliError::BadValue {
                         flag: "candidates",
-                        value: n.to_string(),
+                        value: "0".into(),
                         problem: "must be at least 1".into(),
                     });
                 }
-                g.candidates = n;
-            }
+                Some(n) => n,
+                None => pipeline.candidates(),
+            };
             if let Some(noise) = models.noise {
                 if !(noise.is_finite() && noise >= 0.0) {
                     return Err(CliError::BadValue {
@@ -244,10 +262,13 @@ pub(crate) fn planner_parts(
                 }
             }
             g.legwise = models.legwise;
+            g.chained = models.chained;
+            g.shield = !models.no_shield;
             g.retime = !models.no_retime;
-            learned.generator = Arc::new(g);
+            builder.generator(g)
+        } else {
+            builder
         }
-        PlannerBuilder::pipeline_with(pipeline, &learned)
     } else {
         PlannerBuilder::pipeline(pipeline)?
     };
@@ -271,7 +292,7 @@ pub(crate) fn planner_parts(
     }
     if models.tunes_generator() {
         return Err(CliError::NoLearnedModels(
-            "candidates/legwise/noise/no-retime",
+            "candidates/legwise/chained/no-shield/noise/no-retime",
         ));
     }
     models.apply(PlannerBuilder::pipeline(pipeline)?)

@@ -523,10 +523,15 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
             .collect();
         let subset: Vec<_> = idx.iter().map(|&i| samples[i].clone()).collect();
         let name = size.map_or("all".to_string(), |z| format!("{z}x{z}"));
-        let mut rows = vec![(
-            "nominal",
-            idx.iter().map(|&i| nominal[i].clone()).collect::<Vec<_>>(),
-        )];
+        // The demonstrations the tasks were cut from, scored the same way: the reference a
+        // perfect generator would reach (ADE 0, every sub-task met, arrival error 0).
+        let mut rows = vec![
+            ("truth", subset.iter().map(|s| s.truth.clone()).collect()),
+            (
+                "nominal",
+                idx.iter().map(|&i| nominal[i].clone()).collect::<Vec<_>>(),
+            ),
+        ];
         for (k, ex) in DynamicsKind::ALL.iter().zip(&executed) {
             rows.push((k.short(), idx.iter().map(|&i| ex[i].clone()).collect()));
         }
