@@ -120,7 +120,7 @@ impl GeneratorModel {
         seed: u64,
         device: &Device,
     ) -> Vec<Vec<[f64; 2]>> {
-        self.run(items, noise, seed, device, true, false)
+        self.cached(items, noise, seed, false, device)
     }
 
     /// The same trajectories from a full pass over the whole prefix at every token (no cache):
@@ -132,7 +132,33 @@ impl GeneratorModel {
         seed: u64,
         device: &Device,
     ) -> Vec<Vec<[f64; 2]>> {
-        self.run(items, noise, seed, device, false, false)
+        if items.is_empty() {
+            return Vec::new();
+        }
+        let cfg = &self.config;
+        let k = cfg.steps_per_token.max(1);
+        let b = items.len();
+        let mut fed: Vec<Vec<[f64; 2]>> = items.iter().map(|(_, t)| vec![t.start]).collect();
+        let noise = row_noise(noise, b);
+        let cells: Vec<f64> = items.iter().map(|(m, _)| m.cell_size()).collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let feat: Vec<TokenFeaturizer<'_>> = items
+            .iter()
+            .map(|(m, t)| TokenFeaturizer::new(m, t, cfg))
+            .collect();
+        let ctx = context_batch(items, cfg, device);
+        for g in 0..token_count(items, k) {
+            let (mut f, mut p) = (Vec::new(), Vec::new());
+            for (fz, fd) in feat.iter().zip(&fed) {
+                for h in 0..=g {
+                    fz.token(fd, h, &mut f, &mut p);
+                }
+            }
+            let (f, p) = traj_tensors(f, p, b, g + 1, cfg, device);
+            let offsets = to_vec(self.net.forward(&ctx, f, p).narrow(1, g, 1));
+            push_offsets(&mut fed, &offsets, g, k, &cells, &noise, None, &mut rng);
+        }
+        truncated(fed, items)
     }
 
     /// [`GeneratorModel::generate`] with a shield: a step whose segment would cross a wall
@@ -146,7 +172,7 @@ impl GeneratorModel {
         seed: u64,
         device: &Device,
     ) -> Vec<Vec<[f64; 2]>> {
-        self.run(items, noise, seed, device, true, true)
+        self.cached(items, noise, seed, true, device)
     }
 
     /// Whole trajectories of one task generated one leg at a time, each leg from a fresh
@@ -191,9 +217,7 @@ impl GeneratorModel {
     ) -> Vec<Vec<[f64; 2]>> {
         let k = self.config.steps_per_token.max(1);
         let rows = noise.len().max(1);
-        let noise: Vec<f64> = (0..rows)
-            .map(|i| noise.get(i).copied().unwrap_or(0.0))
-            .collect();
+        let noise = row_noise(noise, rows);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut fed: Vec<Vec<[f64; 2]>> = vec![vec![task.start]; rows];
         for (end, _) in leg_ends(task, k) {
@@ -220,71 +244,26 @@ impl GeneratorModel {
         fed
     }
 
-    fn run(
+    /// The cached rollout of [`GeneratorModel::generate`] (and, with `shield`,
+    /// [`GeneratorModel::generate_shielded`]): one [`Rollout`] of every item to its last token.
+    fn cached(
         &self,
         items: &[(&Maze, &GenTask)],
         noise: &[f64],
         seed: u64,
-        device: &Device,
-        cached: bool,
         shield: bool,
+        device: &Device,
     ) -> Vec<Vec<[f64; 2]>> {
-        if items.is_empty() {
-            return Vec::new();
+        let tokens = token_count(items, self.config.steps_per_token.max(1));
+        if tokens == 0 {
+            return items.iter().map(|(_, t)| vec![t.start]).collect();
         }
-        let cfg = &self.config;
-        let k = cfg.steps_per_token.max(1);
-        let b = items.len();
-        let g_max = items
-            .iter()
-            .map(|(_, t)| t.steps.div_ceil(k))
-            .max()
-            .unwrap_or(0);
-        let mut fed: Vec<Vec<[f64; 2]>> = items.iter().map(|(_, t)| vec![t.start]).collect();
-        if g_max == 0 {
-            return fed;
-        }
-        let noise: Vec<f64> = (0..b)
-            .map(|i| noise.get(i).copied().unwrap_or(0.0))
-            .collect();
-        let cells: Vec<f64> = items.iter().map(|(m, _)| m.cell_size()).collect();
+        let noise = row_noise(noise, items.len());
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let feat: Vec<TokenFeaturizer<'_>> = items
-            .iter()
-            .map(|(m, t)| TokenFeaturizer::new(m, t, cfg))
-            .collect();
-        let ctx = context_batch(items, cfg, device);
-        let mut cache = cached.then(|| self.net.prefill(&ctx));
-        for g in 0..g_max {
-            let offsets = match cache.as_mut() {
-                Some(cache) => {
-                    let (mut f, mut p) = (Vec::new(), Vec::new());
-                    for (fz, fd) in feat.iter().zip(&fed) {
-                        fz.token(fd, g, &mut f, &mut p);
-                    }
-                    let (f, p) = traj_tensors(f, p, b, 1, cfg, device);
-                    to_vec(self.net.step(cache, f, p))
-                }
-                None => {
-                    let (mut f, mut p) = (Vec::new(), Vec::new());
-                    for (fz, fd) in feat.iter().zip(&fed) {
-                        for h in 0..=g {
-                            fz.token(fd, h, &mut f, &mut p);
-                        }
-                    }
-                    let (f, p) = traj_tensors(f, p, b, g + 1, cfg, device);
-                    let out = self.net.forward(&ctx, f, p).narrow(1, g, 1);
-                    to_vec(out)
-                }
-            };
-            let maps: Vec<&Maze> = items.iter().map(|(m, _)| *m).collect();
-            let shield = shield.then_some(maps.as_slice());
-            push_offsets(&mut fed, &offsets, g, k, &cells, &noise, shield, &mut rng);
-        }
-        for (f, (_, t)) in fed.iter_mut().zip(items) {
-            f.truncate(t.steps + 1);
-        }
-        fed
+        let mut roll = Rollout::new(self, items, device);
+        roll.shield = shield;
+        roll.advance(tokens, &noise, &mut rng);
+        truncated(roll.fed, items)
     }
 
     /// Leg-wise generation with verified best-of-N: one leg (up to a reach's scheduled step or
@@ -355,6 +334,30 @@ impl GeneratorModel {
         }
         Vec::new()
     }
+}
+
+/// `noise` for `rows` rows: the given values, 0 (the mean prediction) for rows past its end.
+fn row_noise(noise: &[f64], rows: usize) -> Vec<f64> {
+    (0..rows)
+        .map(|i| noise.get(i).copied().unwrap_or(0.0))
+        .collect()
+}
+
+/// Tokens of `k` steps that cover the longest of `items`' tasks.
+fn token_count(items: &[(&Maze, &GenTask)], k: usize) -> usize {
+    items
+        .iter()
+        .map(|(_, t)| t.steps.div_ceil(k))
+        .max()
+        .unwrap_or(0)
+}
+
+/// Each row of `fed` cut to its task's `steps + 1` points.
+fn truncated(mut fed: Vec<Vec<[f64; 2]>>, items: &[(&Maze, &GenTask)]) -> Vec<Vec<[f64; 2]>> {
+    for (f, (_, t)) in fed.iter_mut().zip(items) {
+        f.truncate(t.steps + 1);
+    }
+    fed
 }
 
 /// Where the legs of `task` end, on token boundaries of `k` steps, increasing (a reach a token
@@ -433,34 +436,32 @@ impl<'a> Rollout<'a> {
     /// Feeds `history` (a whole number of tokens per row, from each row's task start, all rows
     /// as long) through the model as if it had generated it, so that the next token continues it.
     fn prime(&mut self, history: Vec<Vec<[f64; 2]>>) {
-        let cfg = &self.model.config;
-        let k = cfg.steps_per_token.max(1);
-        let b = history.len();
+        let k = self.model.config.steps_per_token.max(1);
         self.fed = history;
         for g in 0..(self.fed[0].len() - 1) / k {
-            let (mut f, mut p) = (Vec::new(), Vec::new());
-            for (fz, fd) in self.feat.iter().zip(&self.fed) {
-                fz.token(fd, g, &mut f, &mut p);
-            }
-            let (f, p) = traj_tensors(f, p, b, 1, cfg, self.device);
             // The prediction is not needed: the step fills the cache.
-            let _ = self.model.net.step(&mut self.cache, f, p);
+            let _ = self.step(g);
         }
+    }
+
+    /// Feeds token `g` of every row (from the points fed so far) through the cached model and
+    /// returns the predicted offsets, `[B, 1, 2k]`.
+    fn step(&mut self, g: usize) -> Tensor<3> {
+        let cfg = &self.model.config;
+        let (mut f, mut p) = (Vec::new(), Vec::new());
+        for (fz, fd) in self.feat.iter().zip(&self.fed) {
+            fz.token(fd, g, &mut f, &mut p);
+        }
+        let (f, p) = traj_tensors(f, p, self.fed.len(), 1, cfg, self.device);
+        self.model.net.step(&mut self.cache, f, p)
     }
 
     /// Generates tokens until `tokens` have been fed.
     fn advance(&mut self, tokens: usize, noise: &[f64], rng: &mut ChaCha8Rng) {
-        let cfg = &self.model.config;
-        let k = cfg.steps_per_token.max(1);
-        let b = self.fed.len();
+        let k = self.model.config.steps_per_token.max(1);
         let mut g = (self.fed[0].len() - 1) / k;
         while g < tokens {
-            let (mut f, mut p) = (Vec::new(), Vec::new());
-            for (fz, fd) in self.feat.iter().zip(&self.fed) {
-                fz.token(fd, g, &mut f, &mut p);
-            }
-            let (f, p) = traj_tensors(f, p, b, 1, cfg, self.device);
-            let offsets = to_vec(self.model.net.step(&mut self.cache, f, p));
+            let offsets = to_vec(self.step(g));
             let shield = self.shield.then_some(self.maps.as_slice());
             push_offsets(
                 &mut self.fed,
