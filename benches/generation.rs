@@ -1,6 +1,8 @@
 //! Trajectory generation: a 128-step trajectory (32 tokens of 4 steps) on a 9x9 and a 15x15
-//! maze with three sub-tasks, with the key/value cache and with a full pass per token, for one
-//! candidate and a batch of four; and the same with 2 steps per token (64 tokens).
+//! maze with three sub-tasks, with the key/value cache (the plain-loop context pass and step of
+//! `stl_learn::generator::decode`, which every rollout uses) and with a full pass per token
+//! (burn's forward, the reference), for one candidate and a batch of four; and the same with 2
+//! steps per token (64 tokens).
 //!
 //! Run (dev profile, whose dependencies are optimised, so burn is not rebuilt):
 //! `cargo bench --profile dev --workspace --bench generation`.

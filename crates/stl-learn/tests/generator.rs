@@ -752,3 +752,94 @@ fn chained_generation_restarts_at_each_leg_and_with_one_leg_is_the_plain_rollout
         m.generate_chained(maze, &two.task, &noise, 3, false, &dev())
     );
 }
+
+#[test]
+fn the_plain_context_pass_and_step_match_burns_cached_ones() {
+    let _serial = serial();
+    let d = data();
+    let cfg = small();
+    let m = model(&cfg, 8);
+    // Three tasks on maps of different sizes and sub-task counts: the context has padding,
+    // which both steps must ignore.
+    let mut s = samples(&d, 40, 29);
+    let mut sizes = Vec::new();
+    s.retain(|x| {
+        let key = (d.maps[x.map].cols(), x.task.subtasks.len());
+        let fresh = !sizes.contains(&key);
+        sizes.push(key);
+        fresh
+    });
+    s.truncate(3);
+    let items = items_of(&d, &s);
+    let ctx = context_batch(&items, &cfg, &dev());
+    assert!(ctx.pad.iter().any(|&p| p), "the batch should have padding");
+    let g = 6;
+    let (f, p) = teacher_features(&d, &s, &cfg, g);
+    let (fw, dm) = (cfg.widths().traj, cfg.d_model);
+    let mut reference = m.net.prefill(&ctx);
+    let weights = m.net.decode_weights();
+    let mut plain = weights.prefill(&ctx);
+    assert_eq!((plain.rows(), plain.len()), (3, ctx.len()));
+    let mut largest = 0.0f32;
+    for h in 0..g {
+        let (mut fh, mut ph) = (Vec::new(), Vec::new());
+        for r in 0..3 {
+            fh.extend_from_slice(&f[(r * g + h) * fw..(r * g + h + 1) * fw]);
+            ph.extend_from_slice(&p[(r * g + h) * dm..(r * g + h + 1) * dm]);
+        }
+        let (tf, tp) = traj_tensors(fh.clone(), ph.clone(), 3, 1, &cfg, &dev());
+        let want = values(m.net.step(&mut reference, tf, tp));
+        let got = weights.step(&mut plain, &fh, &ph);
+        assert_eq!(want.len(), got.len());
+        assert_eq!(want.len(), 3 * 2 * cfg.steps_per_token);
+        for (a, b) in want.iter().zip(&got) {
+            assert!(
+                (a - b).abs() < 1e-4 * (1.0 + a.abs()),
+                "token {h}: {a} vs {b}"
+            );
+            largest = largest.max(a.abs());
+        }
+    }
+    assert!(largest > 1e-2, "outputs too small to compare: {largest}");
+    assert_eq!(plain.len(), ctx.len() + g);
+    // Keeping a row copies its cache to every row: the next step then gives every row the
+    // kept row's output for the same token.
+    plain.keep_row(1);
+    let (fh, ph): (Vec<f32>, Vec<f32>) = (
+        f[(g - 1) * fw..g * fw].repeat(3),
+        p[(g - 1) * dm..g * dm].repeat(3),
+    );
+    let out = weights.step(&mut plain, &fh, &ph);
+    let k2 = 2 * cfg.steps_per_token;
+    assert_eq!(out[..k2], out[k2..2 * k2]);
+    assert_eq!(out[..k2], out[2 * k2..]);
+}
+
+#[test]
+fn the_generation_steps_erf_is_within_5e_7_of_the_correctly_rounded_one() {
+    use stl_learn::generator::decode::erf;
+    let mut worst = 0.0f32;
+    for i in -80_000..=80_000 {
+        let x = i as f32 * 1e-4;
+        worst = worst.max((erf(x) - libm::erff(x)).abs());
+    }
+    assert!(worst < 5e-7, "{worst}");
+    assert_eq!(erf(0.0), 0.0);
+    assert_eq!((erf(10.0), erf(-10.0)), (1.0, -1.0));
+    assert!(erf(-0.5) < 0.0 && (erf(-0.5) + erf(0.5)).abs() < 1e-7);
+}
+
+#[test]
+fn the_generation_steps_exp_is_within_3e_7_relative_of_the_libraries() {
+    use stl_learn::generator::decode::exp;
+    let mut worst = 0.0f32;
+    for i in 0..=870_000 {
+        let x = -(i as f32) * 1e-4;
+        let want = x.exp();
+        worst = worst.max((exp(x) - want).abs() / want);
+    }
+    assert!(worst < 3e-7, "{worst}");
+    assert_eq!(exp(0.0), 1.0);
+    assert_eq!(exp(f32::NEG_INFINITY), 0.0);
+    assert_eq!(exp(-200.0), 0.0);
+}

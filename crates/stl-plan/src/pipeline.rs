@@ -78,42 +78,50 @@ impl Pipeline {
     }
 
     /// Its [`crate::PlannerConfig::resample_rounds`]: 4 for the Transformer alone, whose draws
-    /// are the only chance of a branch; 0 where the geometric fallback stands behind it, whose
-    /// plan is cheaper than another draw. Measured (standard split, DI, U / M / L): the
-    /// Transformer alone meets 85.0 / 74.4 / 66.2% with 0 rounds, 92.5 / 81.1 / 73.2% with 1,
-    /// 94.5 / 86.6 / 77.2% with 2, 95.5 / 88.7 / 80.5% with 4 and 95.9 / 89.7 / 82.3% with 8
-    /// (at twice the planning time of 4 on L); the default pipeline's share of Transformer
-    /// plans goes from 82.0 / 73.7 / 63.8% to 90.3 / 80.7 / 71.4% with 1, but its planning time
-    /// on 9x9 from 7.9-8.7 to 12.1-13.2 ms (release, one core), past its 10 ms budget.
+    /// are the only chance of a branch; 1 where the geometric fallback stands behind it and
+    /// the default pipeline's time budget (10 ms per task on 9x9) allows one more batch.
+    /// Measured (standard split, DI, U / M / L): the Transformer alone meets 85.0 / 74.4 /
+    /// 66.2% with 0 rounds, 92.5 / 81.1 / 73.2% with 1, 94.5 / 86.6 / 77.2% with 2, 95.5 /
+    /// 88.7 / 80.5% with 4 and 95.9 / 89.7 / 82.3% with 8 (at twice the planning time of 4 on
+    /// L). In the default pipeline one round raises the Transformer's share of the plans from
+    /// 82.1 / 73.2 / 64.4% to 92.3 / 83.3 / 73.6% and loses no task on the standard, tight,
+    /// rooms and large splits; with the generation step in plain loops
+    /// (`stl_learn::generator::decode`) it costs 0.70 / 0.72 / 0.87x the planning time that 0
+    /// rounds cost with burn's step (release, one core, alternated runs; `docs/results.md`).
+    /// Two rounds raise the share further but lose three tasks of the tight split.
     ///
     /// ```
     /// use stl_plan::Pipeline;
     /// assert_eq!(Pipeline::TransformerBfs.resample_rounds(), 4);
-    /// assert_eq!(Pipeline::Learned.resample_rounds(), 0);
+    /// assert_eq!(Pipeline::Learned.resample_rounds(), 1);
+    /// assert_eq!(Pipeline::Plain.resample_rounds(), 0);
     /// ```
     pub fn resample_rounds(self) -> usize {
         match self {
             Pipeline::Transformer | Pipeline::TransformerBfs => 4,
-            Pipeline::Plain | Pipeline::Learned | Pipeline::LearnedBfs => 0,
+            Pipeline::Learned | Pipeline::LearnedBfs => 1,
+            Pipeline::Plain => 0,
         }
     }
 
     /// The Transformer's candidates per request in this pipeline
-    /// ([`crate::LearnedGenerator::candidates`]; the plain pipeline has no Transformer): 16
-    /// for the Transformer alone, 4 where the geometric fallback stands behind it. One batch
-    /// of 16 costs less than four rounds of 4, but more than the default pipeline's time budget
-    /// allows on 9x9 maps. Measured (standard split, DI, U / M / L, 4 resampling rounds): the
-    /// Transformer alone meets 95.5 / 88.7 / 80.5% with 4 candidates, 98.4 / 94.5 / 88.2% with
-    /// 16.
+    /// ([`crate::LearnedGenerator::candidates`]; the plain pipeline has no Transformer): 32
+    /// for the Transformer alone, 4 where the geometric fallback stands behind it. A larger
+    /// first batch helps more than more rounds (a round is drawn only when no leg ran late),
+    /// but costs more than the default pipeline's time budget allows on 9x9 maps. Measured
+    /// with the committed model (standard split, DI, U / M / L, 4 resampling rounds, shielded):
+    /// the Transformer alone meets 98.8 / 96.4 / 92.0% with 16 candidates (8 rounds: 98.9 /
+    /// 96.6 / 92.8%), 99.4 / 97.5 / 93.7% with 32 and 99.8 / 98.1 / 95.1% with 64, at about
+    /// 30, 45 and 100 ms per task on L.
     ///
     /// ```
     /// use stl_plan::Pipeline;
-    /// assert_eq!(Pipeline::TransformerBfs.candidates(), 16);
+    /// assert_eq!(Pipeline::TransformerBfs.candidates(), 32);
     /// assert_eq!(Pipeline::Learned.candidates(), 4);
     /// ```
     pub fn candidates(self) -> usize {
         match self {
-            Pipeline::Transformer | Pipeline::TransformerBfs => 16,
+            Pipeline::Transformer | Pipeline::TransformerBfs => 32,
             Pipeline::Plain | Pipeline::Learned | Pipeline::LearnedBfs => 4,
         }
     }

@@ -42,6 +42,7 @@ pub fn plane_encoding(cells: [f64; 2], d: usize) -> Vec<f32> {
 }
 
 /// What the model sees of a map: cell units and occupancy with the outside as obstacle.
+#[derive(Clone)]
 pub struct MapView<'a> {
     maze: &'a Maze,
 }
@@ -104,6 +105,7 @@ impl<'a> MapView<'a> {
 
 /// Guidance toward one sub-task's region: a BFS field from its target cell over the map with
 /// the task's avoid regions blocked.
+#[derive(Clone)]
 pub struct Guidance {
     kind: SubTaskKind,
     window: (usize, usize),
@@ -400,6 +402,7 @@ pub fn context_batch(
 }
 
 /// Host-side features of one task for its trajectory tokens.
+#[derive(Clone)]
 pub struct TokenFeaturizer<'a> {
     view: MapView<'a>,
     guidance: Vec<Guidance>,

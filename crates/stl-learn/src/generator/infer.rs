@@ -6,6 +6,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use stl_maze::Maze;
 
+use super::decode::{DecodeCache, DecodeWeights};
 use super::features::{TokenFeaturizer, context_batch, traj_tensors};
 use super::model::{GeneratorConfig, TrajectoryTransformer};
 use super::task::{GenTask, SubTask, SubTaskKind};
@@ -393,7 +394,7 @@ struct Candidate {
 #[derive(Clone)]
 struct RolloutState {
     fed: Vec<Vec<[f64; 2]>>,
-    cache: super::model::KvCache,
+    cache: DecodeCache,
 }
 
 /// A batch rolled out token by token, which can stop, keep one row and go on.
@@ -401,13 +402,14 @@ struct Rollout<'a> {
     model: &'a GeneratorModel,
     feat: Vec<TokenFeaturizer<'a>>,
     fed: Vec<Vec<[f64; 2]>>,
-    cache: super::model::KvCache,
+    /// The step's weights, read out of the model once per rollout.
+    weights: DecodeWeights,
+    cache: DecodeCache,
     cells: Vec<f64>,
     /// Each row's map, for the shield.
     maps: Vec<&'a Maze>,
     /// Whether steps are shielded ([`GeneratorModel::generate_shielded`]).
     shield: bool,
-    device: &'a Device,
 }
 
 impl<'a> Rollout<'a> {
@@ -417,19 +419,34 @@ impl<'a> Rollout<'a> {
         device: &'a Device,
     ) -> Self {
         let cfg = &model.config;
-        let ctx = context_batch(items, cfg, device);
-        Rollout {
-            model,
-            feat: items
+        let weights = model.net.decode_weights();
+        // Candidates of one task are copies of one item: their context pass and BFS guidance
+        // are computed once and shared (the rows differ only in their sampling noise).
+        let copies = items.iter().all(|(m, t)| {
+            std::ptr::eq(*m, items[0].0) && (std::ptr::eq(*t, items[0].1) || *t == items[0].1)
+        });
+        let (cache, feat) = if copies && items.len() > 1 {
+            let one = TokenFeaturizer::new(items[0].0, items[0].1, cfg);
+            let mut cache = weights.prefill(&context_batch(&items[..1], cfg, device));
+            cache.repeat_row(items.len());
+            (cache, vec![one; items.len()])
+        } else {
+            let ctx = context_batch(items, cfg, device);
+            let feat = items
                 .iter()
                 .map(|(m, t)| TokenFeaturizer::new(m, t, cfg))
-                .collect(),
+                .collect();
+            (weights.prefill(&ctx), feat)
+        };
+        Rollout {
+            model,
+            feat,
             fed: items.iter().map(|(_, t)| vec![t.start]).collect(),
-            cache: model.net.prefill(&ctx),
+            cache,
+            weights,
             cells: items.iter().map(|(m, _)| m.cell_size()).collect(),
             maps: items.iter().map(|(m, _)| *m).collect(),
             shield: false,
-            device,
         }
     }
 
@@ -445,15 +462,13 @@ impl<'a> Rollout<'a> {
     }
 
     /// Feeds token `g` of every row (from the points fed so far) through the cached model and
-    /// returns the predicted offsets, `[B, 1, 2k]`.
-    fn step(&mut self, g: usize) -> Tensor<3> {
-        let cfg = &self.model.config;
+    /// returns the predicted offsets, `B x 2k`.
+    fn step(&mut self, g: usize) -> Vec<f32> {
         let (mut f, mut p) = (Vec::new(), Vec::new());
         for (fz, fd) in self.feat.iter().zip(&self.fed) {
             fz.token(fd, g, &mut f, &mut p);
         }
-        let (f, p) = traj_tensors(f, p, self.fed.len(), 1, cfg, self.device);
-        self.model.net.step(&mut self.cache, f, p)
+        self.weights.step(&mut self.cache, &f, &p)
     }
 
     /// Generates tokens until `tokens` have been fed.
@@ -461,7 +476,7 @@ impl<'a> Rollout<'a> {
         let k = self.model.config.steps_per_token.max(1);
         let mut g = (self.fed[0].len() - 1) / k;
         while g < tokens {
-            let offsets = to_vec(self.step(g));
+            let offsets = self.step(g);
             let shield = self.shield.then_some(self.maps.as_slice());
             push_offsets(
                 &mut self.fed,

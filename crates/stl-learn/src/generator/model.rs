@@ -15,6 +15,9 @@ use burn::tensor::Distribution;
 use burn::tensor::activation::{gelu, softmax};
 use serde::{Deserialize, Serialize};
 
+use super::decode::{
+    ContextWeights, DecodeBlock, DecodeWeights, Dense, LAYER_NORM_EPSILON, Norm, values,
+};
 use super::features::ContextBatch;
 
 /// Sizes of the generator. Saved beside the weights and checked on load.
@@ -87,6 +90,11 @@ impl GeneratorConfig {
         let w = self.widths();
         let d = self.d_model;
         let lin = |i: usize, o: usize| LinearConfig::new(i, o).init(device);
+        let norm = || {
+            LayerNormConfig::new(d)
+                .with_epsilon(LAYER_NORM_EPSILON)
+                .init(device)
+        };
         let emb = |n: usize| {
             Param::from_tensor(Tensor::random(
                 [n, d],
@@ -105,15 +113,15 @@ impl GeneratorConfig {
             slots: emb(self.max_subtasks.max(1)),
             blocks: (0..self.layers.max(1))
                 .map(|_| Block {
-                    norm1: LayerNormConfig::new(d).init(device),
+                    norm1: norm(),
                     qkv: lin(d, 3 * d),
                     out: lin(d, d),
-                    norm2: LayerNormConfig::new(d).init(device),
+                    norm2: norm(),
                     ff1: lin(d, self.d_ff),
                     ff2: lin(self.d_ff, d),
                 })
                 .collect(),
-            norm: LayerNormConfig::new(d).init(device),
+            norm: norm(),
             head: lin(d, 2 * self.steps_per_token),
             heads: self.heads.max(1),
         }
@@ -320,6 +328,39 @@ impl TrajectoryTransformer {
             x = b.forward(x, mask.clone(), self.heads);
         }
         self.head.forward(self.norm.forward(x.narrow(1, c, g)))
+    }
+
+    /// The weights of [`DecodeWeights::step`], read out once per model.
+    pub fn decode_weights(&self) -> DecodeWeights {
+        let d = self.types.dims()[1];
+        DecodeWeights {
+            traj: Dense::from_linear(&self.traj),
+            traj_type: values(self.type_row(4).reshape([d])),
+            blocks: self
+                .blocks
+                .iter()
+                .map(|b| DecodeBlock {
+                    norm1: Norm::from_layer_norm(&b.norm1),
+                    qkv: Dense::from_linear(&b.qkv),
+                    out: Dense::from_linear(&b.out),
+                    norm2: Norm::from_layer_norm(&b.norm2),
+                    ff1: Dense::from_linear(&b.ff1),
+                    ff2: Dense::from_linear(&b.ff2),
+                })
+                .collect(),
+            norm: Norm::from_layer_norm(&self.norm),
+            head: Dense::from_linear(&self.head),
+            heads: self.heads,
+            context: ContextWeights {
+                start: Dense::from_linear(&self.start),
+                patch: Dense::from_linear(&self.patch),
+                region: Dense::from_linear(&self.region),
+                time1: Dense::from_linear(&self.time1),
+                time2: Dense::from_linear(&self.time2),
+                types: values(self.types.val()),
+                slots: values(self.slots.val()),
+            },
+        }
     }
 
     /// Runs the context through the blocks once and returns the cache for [`Self::step`].

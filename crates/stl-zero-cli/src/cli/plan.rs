@@ -117,7 +117,7 @@ pub struct ModelArgs {
     #[arg(long, default_value_t = stl_plan::DEFAULT_SPEED_BOUND)]
     speed_bound: f64,
     /// Trajectories the Transformer samples per request (per leg with `--legwise`); default the
-    /// pipeline's (16 for the Transformer alone, 4 where the geometric fallback stands behind it).
+    /// pipeline's (32 for the Transformer alone, 4 where the geometric fallback stands behind it).
     #[arg(long)]
     candidates: Option<usize>,
     /// Generate with the Transformer one leg at a time, keeping each leg's best verified
@@ -146,7 +146,7 @@ pub struct ModelArgs {
     fallback_times: FallbackTimes,
     /// Extra rounds of sampling the Transformer gets for a branch when none of its candidates
     /// passes the nominal check (and no leg ran late); default the pipeline's (4 for the
-    /// Transformer alone, 0 where the geometric fallback stands behind it).
+    /// Transformer alone, 1 where the geometric fallback stands behind it).
     #[arg(long)]
     resample_rounds: Option<usize>,
 }

@@ -1,0 +1,544 @@
+//! The context pass and the per-token step of the trained Transformer in plain `f32` loops,
+//! for generation.
+//!
+//! Why not burn: a generation step feeds one token per row of a small batch (4-32 rows, 64
+//! wide) through three blocks, some seventy tensor operations of a few hundred numbers each.
+//! In burn each of them allocates and dispatches, and the key/value cache is concatenated
+//! anew at every token; measured with `perf` on the default pipeline, that overhead (with the
+//! GELU's `erff`) took more of the step's time than the arithmetic. Here the weights are read
+//! out of the burn module once per rollout ([`DecodeWeights`]), the cache grows in place
+//! ([`DecodeCache`]) and a step is a handful of loops, compiled a second time for AVX2 + FMA
+//! and picked at run time. The arithmetic is burn's up to rounding: the same layer norm, the
+//! GELU with an `erf` within 5e-7 of the correctly rounded one ([`erf`]), the softmax over
+//! the unmasked keys with an `exp` within 3e-7 relative ([`exp`]). Training, the time
+//! predictor and the reference stay in burn:
+//! [`super::model::TrajectoryTransformer::prefill`] and
+//! [`super::model::TrajectoryTransformer::step`], which this module is tested against.
+
+use burn::nn::{LayerNorm, Linear};
+use burn::prelude::*;
+
+use super::features::ContextBatch;
+
+/// The epsilon of every layer norm of the generator (burn's default, set explicitly in
+/// [`super::model::GeneratorConfig::init`] so that the two cannot drift apart).
+pub const LAYER_NORM_EPSILON: f64 = 1e-5;
+
+/// A tensor's values as `f32`, in order (a copy when they already are `f32`, which is what
+/// makes reading a model's weights out per rollout cheap).
+pub(crate) fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    let data = t.into_data().convert::<f32>();
+    match data.try_to_vec::<f32>() {
+        Ok(v) => v,
+        Err(_) => data.iter::<f32>().collect(),
+    }
+}
+
+/// A linear layer: `y = x W + b`, `W` row-major `[input, output]` as burn stores it.
+#[derive(Clone, Debug)]
+pub(crate) struct Dense {
+    w: Vec<f32>,
+    b: Vec<f32>,
+    input: usize,
+    output: usize,
+}
+
+impl Dense {
+    pub(crate) fn from_linear(l: &Linear) -> Self {
+        let [input, output] = l.weight.dims();
+        let b = l
+            .bias
+            .as_ref()
+            .map_or_else(|| vec![0.0; output], |b| values(b.val()));
+        Dense {
+            w: values(l.weight.val()),
+            b,
+            input,
+            output,
+        }
+    }
+
+    /// `rows` inputs of `self.input` values each into `out` (`rows * self.output` values).
+    /// Blocks of [`LANES`] outputs are summed in a fixed-size accumulator, which the compiler
+    /// keeps in vector registers over the whole input row; `FUSED` uses fused multiply-adds
+    /// (only where the CPU has them, see [`DecodeWeights::step`]).
+    #[inline(always)]
+    fn apply<const FUSED: bool>(&self, x: &[f32], rows: usize, out: &mut Vec<f32>) {
+        let (input, output) = (self.input, self.output);
+        out.clear();
+        out.resize(rows * output, 0.0);
+        for r in 0..rows {
+            let xr = &x[r * input..(r + 1) * input];
+            let yr = &mut out[r * output..(r + 1) * output];
+            let mut c = 0;
+            while c + LANES <= output {
+                let mut acc = [0.0f32; LANES];
+                acc.copy_from_slice(&self.b[c..c + LANES]);
+                for (i, &a) in xr.iter().enumerate() {
+                    let w = &self.w[i * output + c..i * output + c + LANES];
+                    for (s, &wi) in acc.iter_mut().zip(w) {
+                        *s = madd::<FUSED>(a, wi, *s);
+                    }
+                }
+                yr[c..c + LANES].copy_from_slice(&acc);
+                c += LANES;
+            }
+            for (o, y) in yr.iter_mut().enumerate().skip(c) {
+                let mut s = self.b[o];
+                for (i, &a) in xr.iter().enumerate() {
+                    s = madd::<FUSED>(a, self.w[i * output + o], s);
+                }
+                *y = s;
+            }
+        }
+    }
+}
+
+/// Outputs summed together in [`Dense::apply`]: four 8-wide vector registers.
+const LANES: usize = 32;
+
+/// `a . b`, summed in eight lanes (one vector register) and then across them.
+#[inline(always)]
+fn dot<const FUSED: bool>(a: &[f32], b: &[f32]) -> f32 {
+    let mut acc = [0.0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail: f32 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for l in 0..8 {
+            acc[l] = madd::<FUSED>(x[l], y[l], acc[l]);
+        }
+    }
+    acc.iter().sum::<f32>() + tail
+}
+
+/// `a * b + c`, fused when `FUSED`.
+#[inline(always)]
+fn madd<const FUSED: bool>(a: f32, b: f32, c: f32) -> f32 {
+    if FUSED { a.mul_add(b, c) } else { a * b + c }
+}
+
+/// A layer norm over the last axis: population variance, `epsilon`, scale and shift.
+#[derive(Clone, Debug)]
+pub(crate) struct Norm {
+    gamma: Vec<f32>,
+    beta: Vec<f32>,
+}
+
+impl Norm {
+    pub(crate) fn from_layer_norm(n: &LayerNorm) -> Self {
+        let gamma = values(n.gamma.val());
+        let beta = n
+            .beta
+            .as_ref()
+            .map_or_else(|| vec![0.0; gamma.len()], |b| values(b.val()));
+        Norm { gamma, beta }
+    }
+
+    #[inline(always)]
+    fn apply(&self, x: &[f32], out: &mut Vec<f32>) {
+        let d = self.gamma.len();
+        out.clear();
+        for row in x.chunks(d) {
+            let mean = row.iter().sum::<f32>() / d as f32;
+            let var = row.iter().map(|v| (v - mean) * (v - mean)).sum::<f32>() / d as f32;
+            let inv = 1.0 / (var + LAYER_NORM_EPSILON as f32).sqrt();
+            out.extend(
+                row.iter()
+                    .zip(self.gamma.iter().zip(&self.beta))
+                    .map(|(v, (g, b))| (v - mean) * inv * g + b),
+            );
+        }
+    }
+}
+
+/// One block's weights.
+#[derive(Clone, Debug)]
+pub(crate) struct DecodeBlock {
+    pub(crate) norm1: Norm,
+    pub(crate) qkv: Dense,
+    pub(crate) out: Dense,
+    pub(crate) norm2: Norm,
+    pub(crate) ff1: Dense,
+    pub(crate) ff2: Dense,
+}
+
+/// The weights a generation step needs, read out of a [`super::model::TrajectoryTransformer`]
+/// by [`super::model::TrajectoryTransformer::decode_weights`].
+#[derive(Clone, Debug)]
+pub struct DecodeWeights {
+    pub(crate) traj: Dense,
+    /// The trajectory tokens' type embedding, `d` values.
+    pub(crate) traj_type: Vec<f32>,
+    pub(crate) blocks: Vec<DecodeBlock>,
+    pub(crate) norm: Norm,
+    pub(crate) head: Dense,
+    pub(crate) heads: usize,
+    pub(crate) context: ContextWeights,
+}
+
+/// The context embedding's weights (start, map patches, regions, times) and the learned type
+/// and slot embeddings, `TYPES x d` and `max_subtasks x d`.
+#[derive(Clone, Debug)]
+pub(crate) struct ContextWeights {
+    pub(crate) start: Dense,
+    pub(crate) patch: Dense,
+    pub(crate) region: Dense,
+    pub(crate) time1: Dense,
+    pub(crate) time2: Dense,
+    pub(crate) types: Vec<f32>,
+    pub(crate) slots: Vec<f32>,
+}
+
+/// One block's cached keys and values: per row, `len` tokens of `d` values (heads side by
+/// side, as the `qkv` layer writes them), grown in place.
+#[derive(Clone, Debug, Default)]
+struct LayerKv {
+    k: Vec<Vec<f32>>,
+    v: Vec<Vec<f32>>,
+}
+
+/// The key/value cache of a generation in progress: per block and row, every token fed so
+/// far; and which of them are padding (context slots a task does not use).
+#[derive(Clone, Debug)]
+pub struct DecodeCache {
+    layers: Vec<LayerKv>,
+    /// Per row, per cached token, `true` = padding.
+    pad: Vec<Vec<bool>>,
+}
+
+impl DecodeCache {
+    /// Rows in the batch.
+    pub fn rows(&self) -> usize {
+        self.pad.len()
+    }
+
+    /// Cached tokens per row.
+    pub fn len(&self) -> usize {
+        self.pad.first().map_or(0, Vec::len)
+    }
+
+    /// Whether nothing is cached.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// A cache of one row made `rows` copies of it (candidates of one task share a context).
+    pub fn repeat_row(&mut self, rows: usize) {
+        for l in &mut self.layers {
+            l.k.truncate(1);
+            l.v.truncate(1);
+            l.k.resize(rows, l.k.first().cloned().unwrap_or_default());
+            l.v.resize(rows, l.v.first().cloned().unwrap_or_default());
+        }
+        self.pad.truncate(1);
+        self.pad
+            .resize(rows, self.pad.first().cloned().unwrap_or_default());
+    }
+
+    /// Every row continues from row `i`'s cache (leg-wise generation keeps one candidate).
+    pub fn keep_row(&mut self, i: usize) {
+        for l in &mut self.layers {
+            for x in [&mut l.k, &mut l.v] {
+                let row = x[i].clone();
+                for r in x.iter_mut() {
+                    r.clone_from(&row);
+                }
+            }
+        }
+        let row = self.pad[i].clone();
+        for p in &mut self.pad {
+            p.clone_from(&row);
+        }
+    }
+}
+
+/// Whether the CPU has AVX2 and FMA, for which the loops of [`DecodeWeights`] are also
+/// compiled (detected at run time; the standard library caches the answer).
+#[cfg(target_arch = "x86_64")]
+fn fast_cpu() -> bool {
+    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+}
+
+/// `e^x` for `x <= 0` (the softmax's shifted scores and the `erf` fit's exponent; `-inf` and
+/// anything below -87 give 0, which `e^-87` = 1.6e-38 nearly is): `x = n ln 2 + r` with `|r| <= ln 2 / 2` (ln 2 in two parts, so that `r` is exact), a degree-6 Taylor
+/// polynomial for `e^r` (relative error below 2e-7) and `2^n` written into the exponent bits.
+/// No branch and no call, so that the loops over the scores vectorise, which `f32::exp` (a
+/// call into the C library per value) does not: the softmax's `exp` took 9% of the default
+/// pipeline's planning time. A test holds it within 3e-7 relative of `f32::exp`.
+#[inline(always)]
+pub fn exp(x: f32) -> f32 {
+    let y = x.clamp(-87.0, 0.0);
+    let n = (y * std::f32::consts::LOG2_E).round();
+    // ln 2 in two parts (Cody and Waite): `n * LN2_HI` is exact, so `r` keeps its bits.
+    const LN2_HI: f32 = 0.693_359_4;
+    const LN2_LO: f32 = -2.121_944_4e-4;
+    let r = (y - n * LN2_HI) - n * LN2_LO;
+    let p = 1.0
+        + r * (1.0
+            + r * (0.5
+                + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
+    let scale = f32::from_bits(((n as i32 + 127) as u32) << 23);
+    // Below -87 the scale would leave the normal range; such weights are 0 in f32 anyway.
+    if x < -87.0 { 0.0 } else { p * scale }
+}
+
+/// The GELU of burn (`x / 2 (1 + erf(x / sqrt 2))`, not the tanh approximation).
+#[inline(always)]
+fn gelu(x: f32) -> f32 {
+    0.5 * x * (1.0 + erf(x / std::f32::consts::SQRT_2))
+}
+
+/// The error function from the Chebyshev fit of `erfc` in Numerical Recipes (`erfcc`,
+/// fractional error below 1.2e-7 everywhere): one `exp` and a polynomial, about half the time
+/// of the correctly rounded `erff` that burn-flex calls, which took a seventh of the planning
+/// time of the default pipeline. A test holds it within 5e-7 of `libm::erff`.
+#[inline(always)]
+pub fn erf(x: f32) -> f32 {
+    let z = x.abs();
+    let t = 1.0 / (1.0 + 0.5 * z);
+    let p = -1.265_512_2
+        + t * (1.000_023_7
+            + t * (0.374_091_96
+                + t * (0.096_784_18
+                    + t * (-0.186_288_06
+                        + t * (0.278_868_07
+                            + t * (-1.135_204
+                                + t * (1.488_515_9 + t * (-0.822_152_23 + t * 0.170_872_77))))))));
+    let erfc = t * exp(-z * z + p);
+    if x >= 0.0 { 1.0 - erfc } else { erfc - 1.0 }
+}
+
+impl DecodeWeights {
+    /// Token width.
+    pub fn d_model(&self) -> usize {
+        self.traj.output
+    }
+
+    /// Runs the context tokens of `ctx` through the blocks once (each sees every context token
+    /// of its row but the padding) and returns the cache for [`DecodeWeights::step`], the same
+    /// as [`super::model::TrajectoryTransformer::prefill`].
+    pub fn prefill(&self, ctx: &ContextBatch) -> DecodeCache {
+        #[cfg(target_arch = "x86_64")]
+        if fast_cpu() {
+            // SAFETY: the CPU has the features `prefill_avx2` is compiled for.
+            return unsafe { self.prefill_avx2(ctx) };
+        }
+        self.prefill_with::<false>(ctx)
+    }
+
+    /// Feeds one trajectory token per row (`feats` `rows x F`, `pe` `rows x d`, row-major)
+    /// through the blocks, attending over the cache (which it joins) and itself, and returns
+    /// the head's output per row (`rows x 2k`: offsets in cell units from the row's last fed
+    /// position), the same as [`super::model::TrajectoryTransformer::step`].
+    ///
+    /// On an x86-64 CPU with AVX2 and FMA (detected at run time) the loops are compiled for
+    /// them; elsewhere for the baseline instruction set. The two differ only in rounding.
+    pub fn step(&self, cache: &mut DecodeCache, feats: &[f32], pe: &[f32]) -> Vec<f32> {
+        #[cfg(target_arch = "x86_64")]
+        if fast_cpu() {
+            // SAFETY: the CPU has the features `step_avx2` is compiled for.
+            return unsafe { self.step_avx2(cache, feats, pe) };
+        }
+        self.step_with::<false>(cache, feats, pe)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn prefill_avx2(&self, ctx: &ContextBatch) -> DecodeCache {
+        self.prefill_with::<true>(ctx)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn step_avx2(&self, cache: &mut DecodeCache, feats: &[f32], pe: &[f32]) -> Vec<f32> {
+        self.step_with::<true>(cache, feats, pe)
+    }
+
+    #[inline(always)]
+    fn prefill_with<const FUSED: bool>(&self, ctx: &ContextBatch) -> DecodeCache {
+        let (rows, p, s) = ctx.shape;
+        let c = ctx.len();
+        let d = self.d_model();
+        let w = &self.context;
+        let (mut start, mut patches, mut regions, mut t1, mut times) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        w.start
+            .apply::<FUSED>(&values(ctx.start.clone()), rows, &mut start);
+        w.patch
+            .apply::<FUSED>(&values(ctx.patches.clone()), rows * p, &mut patches);
+        w.region
+            .apply::<FUSED>(&values(ctx.regions.clone()), rows * s, &mut regions);
+        w.time1
+            .apply::<FUSED>(&values(ctx.times.clone()), rows * s, &mut t1);
+        for v in &mut t1 {
+            *v = gelu(*v);
+        }
+        w.time2.apply::<FUSED>(&t1, rows * s, &mut times);
+        let (patch_pe, region_pe, time_pe) = (
+            values(ctx.patch_pe.clone()),
+            values(ctx.region_pe.clone()),
+            values(ctx.time_pe.clone()),
+        );
+        let ty = |t: usize| &w.types[t * d..(t + 1) * d];
+        let slot = |j: usize| &w.slots[j * d..(j + 1) * d];
+        // The tokens in the order of `embed_context`: start, patches, regions, times.
+        let mut x = Vec::with_capacity(rows * c * d);
+        for r in 0..rows {
+            let sum = |x: &mut Vec<f32>, parts: &[&[f32]]| {
+                x.extend((0..d).map(|i| parts.iter().map(|q| q[i]).sum::<f32>()));
+            };
+            sum(&mut x, &[&start[r * d..(r + 1) * d], ty(0)]);
+            for j in 0..p {
+                let at = (r * p + j) * d..(r * p + j + 1) * d;
+                sum(&mut x, &[&patches[at.clone()], &patch_pe[at], ty(1)]);
+            }
+            for j in 0..s {
+                let at = (r * s + j) * d..(r * s + j + 1) * d;
+                sum(
+                    &mut x,
+                    &[&regions[at.clone()], &region_pe[at], slot(j), ty(2)],
+                );
+            }
+            for j in 0..s {
+                let at = (r * s + j) * d..(r * s + j + 1) * d;
+                sum(&mut x, &[&times[at.clone()], &time_pe[at], slot(j), ty(3)]);
+            }
+        }
+        let mut cache = DecodeCache {
+            layers: vec![
+                LayerKv {
+                    k: vec![Vec::new(); rows],
+                    v: vec![Vec::new(); rows],
+                };
+                self.blocks.len()
+            ],
+            pad: vec![Vec::new(); rows],
+        };
+        self.blocks_with::<FUSED>(&mut cache, x, c, &ctx.pad, false);
+        cache
+    }
+
+    #[inline(always)]
+    fn step_with<const FUSED: bool>(
+        &self,
+        cache: &mut DecodeCache,
+        feats: &[f32],
+        pe: &[f32],
+    ) -> Vec<f32> {
+        let rows = cache.rows();
+        let d = self.d_model();
+        let mut x = Vec::new();
+        self.traj.apply::<FUSED>(feats, rows, &mut x);
+        for (r, xr) in x.chunks_mut(d).enumerate() {
+            for ((v, p), t) in xr
+                .iter_mut()
+                .zip(&pe[r * d..(r + 1) * d])
+                .zip(&self.traj_type)
+            {
+                *v += p + t;
+            }
+        }
+        let x = self.blocks_with::<FUSED>(cache, x, 1, &vec![false; rows], true);
+        let mut n = Vec::new();
+        self.norm.apply(&x, &mut n);
+        let mut out = Vec::new();
+        self.head.apply::<FUSED>(&n, rows, &mut out);
+        out
+    }
+
+    /// Feeds `x` (`rows x n` new tokens of `d` values, with `pad` `rows x n`) through the
+    /// blocks, their keys and values joining the cache; a new token attends over the cached
+    /// tokens and the new ones up to itself (`causal`) or all of them, never over padding.
+    /// Returns the new tokens after the last block.
+    #[inline(always)]
+    fn blocks_with<const FUSED: bool>(
+        &self,
+        cache: &mut DecodeCache,
+        mut x: Vec<f32>,
+        n: usize,
+        pad: &[bool],
+        causal: bool,
+    ) -> Vec<f32> {
+        let rows = cache.rows();
+        let d = self.d_model();
+        let h = self.heads.max(1);
+        let dh = d / h;
+        let scale = 1.0 / (dh as f32).sqrt();
+        let base = cache.len();
+        for (r, p) in cache.pad.iter_mut().enumerate() {
+            p.extend_from_slice(&pad[r * n..(r + 1) * n]);
+        }
+        let (mut nx, mut qkv, mut ctx, mut y, mut hid) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut scores = Vec::new();
+        for (blk, kv) in self.blocks.iter().zip(&mut cache.layers) {
+            blk.norm1.apply(&x, &mut nx);
+            blk.qkv.apply::<FUSED>(&nx, rows * n, &mut qkv);
+            ctx.clear();
+            ctx.resize(rows * n * d, 0.0);
+            for r in 0..rows {
+                for j in 0..n {
+                    let t = &qkv[(r * n + j) * 3 * d..(r * n + j + 1) * 3 * d];
+                    kv.k[r].extend_from_slice(&t[d..2 * d]);
+                    kv.v[r].extend_from_slice(&t[2 * d..]);
+                }
+                let (keys, vals) = (&kv.k[r], &kv.v[r]);
+                for j in 0..n {
+                    let t = &qkv[(r * n + j) * 3 * d..(r * n + j + 1) * 3 * d];
+                    let seen = if causal { base + j + 1 } else { base + n };
+                    let blocked = &cache.pad[r][..seen];
+                    for head in 0..h {
+                        let q = &t[head * dh..(head + 1) * dh];
+                        scores.clear();
+                        let mut top = f32::NEG_INFINITY;
+                        for (s, &b) in blocked.iter().enumerate() {
+                            let sc = if b {
+                                f32::NEG_INFINITY
+                            } else {
+                                let key = &keys[s * d + head * dh..s * d + (head + 1) * dh];
+                                dot::<FUSED>(q, key) * scale
+                            };
+                            top = top.max(sc);
+                            scores.push(sc);
+                        }
+                        for sc in &mut scores {
+                            *sc = exp(*sc - top);
+                        }
+                        let total: f32 = scores.iter().sum();
+                        let at = (r * n + j) * d + head * dh;
+                        let c = &mut ctx[at..at + dh];
+                        for (s, &w) in scores.iter().enumerate() {
+                            if w == 0.0 {
+                                continue;
+                            }
+                            let w = w / total;
+                            let val = &vals[s * d + head * dh..s * d + (head + 1) * dh];
+                            for (o, v) in c.iter_mut().zip(val) {
+                                *o = madd::<FUSED>(w, *v, *o);
+                            }
+                        }
+                    }
+                }
+            }
+            blk.out.apply::<FUSED>(&ctx, rows * n, &mut y);
+            for (a, b) in x.iter_mut().zip(&y) {
+                *a += b;
+            }
+            blk.norm2.apply(&x, &mut nx);
+            blk.ff1.apply::<FUSED>(&nx, rows * n, &mut hid);
+            for v in &mut hid {
+                *v = gelu(*v);
+            }
+            blk.ff2.apply::<FUSED>(&hid, rows * n, &mut y);
+            for (a, b) in x.iter_mut().zip(&y) {
+                *a += b;
+            }
+        }
+        x
+    }
+}
