@@ -327,6 +327,19 @@ fn cached_generation_equals_uncached() {
             assert!((p[0] - q[0]).abs() < 1e-3 && (p[1] - q[1]).abs() < 1e-3);
         }
     }
+    // Copies of one task (candidates) share one context pass and one featurizer; the shared
+    // path computes what the full pass per token computes.
+    let copies = [items[1], items[1], items[1]];
+    let a2 = m.generate(&copies, &noise, 5, &dev());
+    let b2 = m.generate_uncached(&copies, &noise, 5, &dev());
+    for (x, y) in a2.iter().zip(&b2) {
+        assert_eq!(x.len(), y.len());
+        for (p, q) in x.iter().zip(y) {
+            assert!((p[0] - q[0]).abs() < 1e-3 && (p[1] - q[1]).abs() < 1e-3);
+        }
+    }
+    assert_eq!(a2[0], a2[2], "the two noiseless copies roll out alike");
+    assert_ne!(a2[0], a2[1]);
     // Noise gives another candidate; no noise is deterministic.
     let again = m.generate(&items, &noise, 5, &dev());
     assert_eq!(a, again);

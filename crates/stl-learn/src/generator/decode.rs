@@ -338,6 +338,38 @@ impl DecodeWeights {
     ///
     /// On an x86-64 CPU with AVX2 and FMA (detected at run time) the loops are compiled for
     /// them; elsewhere for the baseline instruction set. The two differ only in rounding.
+    ///
+    /// ```
+    /// use stl_learn::generator::features::{TokenFeaturizer, context_batch};
+    /// use stl_learn::generator::{SubTask, SubTaskKind};
+    /// use stl_learn::{GenTask, GeneratorConfig, device};
+    /// use stl_maze::{Cell, CellRect, Maze};
+    /// let maze = Maze::from_text("#####\n#...#\n#.#.#\n#...#\n#####", 12.0).unwrap();
+    /// let dev = device("flex").unwrap();
+    /// let cfg = GeneratorConfig { d_model: 16, heads: 2, layers: 1, ..Default::default() };
+    /// let net = cfg.init(&dev); // untrained
+    /// let goal = Cell::new(3, 3);
+    /// let task = GenTask {
+    ///     start: maze.centre_of(Cell::new(1, 1)),
+    ///     subtasks: vec![SubTask {
+    ///         kind: SubTaskKind::Reach,
+    ///         rect: CellRect::single(goal),
+    ///         target: maze.centre_of(goal),
+    ///         window: (20, 24),
+    ///         time: 22,
+    ///     }],
+    ///     steps: 22,
+    /// };
+    /// // The context once, then the first trajectory token (fed: the start alone).
+    /// let weights = net.decode_weights();
+    /// let mut cache = weights.prefill(&context_batch(&[(&maze, &task)], &cfg, &dev));
+    /// let context = cache.len();
+    /// let (mut feats, mut pe) = (Vec::new(), Vec::new());
+    /// TokenFeaturizer::new(&maze, &task, &cfg).token(&[task.start], 0, &mut feats, &mut pe);
+    /// let offsets = weights.step(&mut cache, &feats, &pe);
+    /// assert_eq!(offsets.len(), 2 * cfg.steps_per_token); // k offsets (x, y), cell units
+    /// assert_eq!(cache.len(), context + 1);
+    /// ```
     pub fn step(&self, cache: &mut DecodeCache, feats: &[f32], pe: &[f32]) -> Vec<f32> {
         #[cfg(target_arch = "x86_64")]
         if fast_cpu() {
