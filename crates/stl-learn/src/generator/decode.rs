@@ -156,6 +156,10 @@ impl Norm {
     }
 }
 
+/// The type of trajectory tokens, the last of the type embedding's rows (as in
+/// [`super::model::TrajectoryTransformer::embed_traj`]).
+const TRAJ_TYPE: usize = 4;
+
 /// One block's weights.
 #[derive(Clone, Debug)]
 pub(crate) struct DecodeBlock {
@@ -172,8 +176,6 @@ pub(crate) struct DecodeBlock {
 #[derive(Clone, Debug)]
 pub struct DecodeWeights {
     pub(crate) traj: Dense,
-    /// The trajectory tokens' type embedding, `d` values.
-    pub(crate) traj_type: Vec<f32>,
     pub(crate) blocks: Vec<DecodeBlock>,
     pub(crate) norm: Norm,
     pub(crate) head: Dense,
@@ -319,6 +321,12 @@ impl DecodeWeights {
         self.traj.output
     }
 
+    /// The learned embedding of token type `t` (start, patch, region, time, trajectory).
+    fn type_row(&self, t: usize) -> &[f32] {
+        let d = self.d_model();
+        &self.context.types[t * d..(t + 1) * d]
+    }
+
     /// Runs the context tokens of `ctx` through the blocks once (each sees every context token
     /// of its row but the padding) and returns the cache for [`DecodeWeights::step`], the same
     /// as [`super::model::TrajectoryTransformer::prefill`].
@@ -416,7 +424,6 @@ impl DecodeWeights {
             values(ctx.region_pe.clone()),
             values(ctx.time_pe.clone()),
         );
-        let ty = |t: usize| &w.types[t * d..(t + 1) * d];
         let slot = |j: usize| &w.slots[j * d..(j + 1) * d];
         // The tokens in the order of `embed_context`: start, patches, regions, times.
         let mut x = Vec::with_capacity(rows * c * d);
@@ -424,21 +431,32 @@ impl DecodeWeights {
             let sum = |x: &mut Vec<f32>, parts: &[&[f32]]| {
                 x.extend((0..d).map(|i| parts.iter().map(|q| q[i]).sum::<f32>()));
             };
-            sum(&mut x, &[&start[r * d..(r + 1) * d], ty(0)]);
+            sum(&mut x, &[&start[r * d..(r + 1) * d], self.type_row(0)]);
             for j in 0..p {
                 let at = (r * p + j) * d..(r * p + j + 1) * d;
-                sum(&mut x, &[&patches[at.clone()], &patch_pe[at], ty(1)]);
+                sum(
+                    &mut x,
+                    &[&patches[at.clone()], &patch_pe[at], self.type_row(1)],
+                );
             }
             for j in 0..s {
                 let at = (r * s + j) * d..(r * s + j + 1) * d;
                 sum(
                     &mut x,
-                    &[&regions[at.clone()], &region_pe[at], slot(j), ty(2)],
+                    &[
+                        &regions[at.clone()],
+                        &region_pe[at],
+                        slot(j),
+                        self.type_row(2),
+                    ],
                 );
             }
             for j in 0..s {
                 let at = (r * s + j) * d..(r * s + j + 1) * d;
-                sum(&mut x, &[&times[at.clone()], &time_pe[at], slot(j), ty(3)]);
+                sum(
+                    &mut x,
+                    &[&times[at.clone()], &time_pe[at], slot(j), self.type_row(3)],
+                );
             }
         }
         let mut cache = DecodeCache {
@@ -470,7 +488,7 @@ impl DecodeWeights {
             for ((v, p), t) in xr
                 .iter_mut()
                 .zip(&pe[r * d..(r + 1) * d])
-                .zip(&self.traj_type)
+                .zip(self.type_row(TRAJ_TYPE))
             {
                 *v += p + t;
             }

@@ -6,7 +6,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use stl_maze::Maze;
 
-use super::decode::{DecodeCache, DecodeWeights};
+use super::decode::{DecodeCache, DecodeWeights, values};
 use super::features::{TokenFeaturizer, context_batch, traj_tensors};
 use super::model::{GeneratorConfig, TrajectoryTransformer};
 use super::task::{GenTask, SubTask, SubTaskKind};
@@ -77,10 +77,6 @@ fn shielded(maze: &Maze, p: [f64; 2], q: [f64; 2]) -> [f64; 2] {
         .filter(|s| maze.segment_free(p, *s))
         .min_by(|a, b| d(a).total_cmp(&d(b)))
         .unwrap_or(p)
-}
-
-fn to_vec(t: Tensor<3>) -> Vec<f32> {
-    t.into_data().try_to_vec::<f32>().unwrap_or_default()
 }
 
 impl GeneratorModel {
@@ -156,7 +152,7 @@ impl GeneratorModel {
                 }
             }
             let (f, p) = traj_tensors(f, p, b, g + 1, cfg, device);
-            let offsets = to_vec(self.net.forward(&ctx, f, p).narrow(1, g, 1));
+            let offsets = values(self.net.forward(&ctx, f, p).narrow(1, g, 1));
             push_offsets(&mut fed, &offsets, g, k, &cells, &noise, None, &mut rng);
         }
         truncated(fed, items)

@@ -1,7 +1,8 @@
 //! The map-conditioned autoregressive Transformer trajectory generator (the paper's Sec. V-C):
 //! tasks as timed sub-tasks ([`task`]), host-side token features ([`features`]), the model
-//! ([`model`]), its generation step in plain loops ([`decode`]), cached generation ([`infer`]), training with scheduled sampling ([`train`]) and
-//! records ([`record`]).
+//! ([`model`]), its context pass and generation step in plain loops ([`decode`]), cached
+//! generation ([`infer`]), training with scheduled sampling ([`train`]) and records
+//! ([`record`]).
 
 pub mod decode;
 pub mod features;

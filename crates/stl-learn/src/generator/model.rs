@@ -164,22 +164,6 @@ impl KvCache {
     pub fn is_empty(&self) -> bool {
         self.len == 0
     }
-
-    /// Replaces every sample's cache by sample `i`'s, so that all rows continue from one kept
-    /// candidate (leg-wise generation).
-    pub fn keep_row(&mut self, i: usize) {
-        let (b, len) = (self.batch, self.len);
-        for lc in &mut self.layers {
-            if let Some((k, v)) = lc.kv.take() {
-                lc.kv = Some((
-                    k.narrow(0, i, 1).repeat_dim(0, b),
-                    v.narrow(0, i, 1).repeat_dim(0, b),
-                ));
-            }
-        }
-        let row = self.pad[i * len..(i + 1) * len].to_vec();
-        self.pad = row.repeat(b);
-    }
 }
 
 fn split_heads(x: Tensor<3>, h: usize) -> Tensor<4> {
@@ -330,12 +314,11 @@ impl TrajectoryTransformer {
         self.head.forward(self.norm.forward(x.narrow(1, c, g)))
     }
 
-    /// The weights of [`DecodeWeights::step`], read out once per model.
+    /// The weights of [`DecodeWeights::prefill`] and [`DecodeWeights::step`], copied out of
+    /// the module (each rollout reads them once).
     pub fn decode_weights(&self) -> DecodeWeights {
-        let d = self.types.dims()[1];
         DecodeWeights {
             traj: Dense::from_linear(&self.traj),
-            traj_type: values(self.type_row(4).reshape([d])),
             blocks: self
                 .blocks
                 .iter()
