@@ -45,6 +45,10 @@ pub struct TaskResult {
     /// Dynamic tasks: those of them whose event came when the robot could still stop.
     #[serde(default)]
     pub avoidable_blocked_steps: usize,
+    /// Dynamic tasks: events that waited for the robot to leave a cell they block
+    /// ([`stl_plan::OnRobot::Wait`]).
+    #[serde(default)]
+    pub waited_events: usize,
 }
 
 impl TaskResult {
@@ -65,6 +69,7 @@ impl TaskResult {
             replan_us: Vec::new(),
             blocked_steps: 0,
             avoidable_blocked_steps: 0,
+            waited_events: 0,
         }
     }
 }
@@ -112,6 +117,9 @@ pub struct BenchRow {
     /// Dynamic tasks: those of them that a robot able to stop in time would have avoided.
     #[serde(default)]
     pub avoidable_blocked_steps: usize,
+    /// Dynamic tasks: events, over all tasks, that waited for the robot to leave a cell.
+    #[serde(default)]
+    pub waited_events: usize,
 }
 
 fn fnv(s: &str) -> u64 {
@@ -239,6 +247,7 @@ fn run_dynamic(
                     r.planning_us = total;
                     r.blocked_steps = run.blocked_steps.len();
                     r.avoidable_blocked_steps = run.avoidable_blocked_steps.len();
+                    r.waited_events = run.events.iter().filter(|e| e.step > e.due).count();
                     r.success = run.outcome == SimulationOutcome::Met;
                     if !r.success {
                         r.failure = Some(match (&run.outcome, run.collision) {
@@ -346,6 +355,7 @@ fn summarise(
         ),
         blocked_steps: r.iter().map(|x| x.blocked_steps).sum(),
         avoidable_blocked_steps: r.iter().map(|x| x.avoidable_blocked_steps).sum(),
+        waited_events: r.iter().map(|x| x.waited_events).sum(),
     }
 }
 
@@ -363,14 +373,14 @@ pub fn median_p95(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
 /// The closed-loop columns of dynamic rows as Markdown.
 pub fn dynamic_table(rows: &[BenchRow]) -> String {
     let mut s = String::from(
-        "| pipeline | scale | dynamics | selector | tasks | success % (95% CI) | replans per task | replan ms median / p95 | steps in closed cells (avoidable) |\n|---|---|---|---|---|---|---|---|---|\n",
+        "| pipeline | scale | dynamics | selector | tasks | success % (95% CI) | replans per task | replan ms median / p95 | steps in closed cells (avoidable) | events that waited |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         let latency = r
             .replan_ms
             .map_or("-".to_string(), |(m, p)| format!("{m:.3} / {p:.3}"));
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {:.1} +- {:.1} | {:.2} | {latency} | {} ({}) |\n",
+            "| {} | {} | {} | {} | {} | {:.1} +- {:.1} | {:.2} | {latency} | {} ({}) | {} |\n",
             r.pipeline,
             r.scale,
             r.dynamics.to_uppercase(),
@@ -380,7 +390,8 @@ pub fn dynamic_table(rows: &[BenchRow]) -> String {
             r.ci95,
             r.mean_replans,
             r.blocked_steps,
-            r.avoidable_blocked_steps
+            r.avoidable_blocked_steps,
+            r.waited_events
         ));
     }
     s

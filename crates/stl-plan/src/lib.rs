@@ -72,6 +72,7 @@ pub use seams::{
 };
 pub use signal::{needs_clearance, trajectory_signal, trajectory_signal_on};
 pub use simulate::{
-    AppliedEvent, Executor, Replan, ReplanReason, ReplanResult, SimulateError, SimulateOptions,
-    Simulation, SimulationOutcome, StopReason, satisfied_on_changing_map, simulate,
+    AppliedEvent, Executor, OnRobot, Replan, ReplanReason, ReplanResult, SimulateError,
+    SimulateOptions, Simulation, SimulationOutcome, StopReason, satisfied_on_changing_map,
+    simulate,
 };

@@ -420,6 +420,16 @@ impl Planner {
         self.plan_moving(maze, start, [0.0, 0.0], formula)
     }
 
+    /// The margin `plan` was accepted with: [`PlannerConfig::primary_margin`] for a plan of
+    /// the primary generator with a fallback behind it, 0 otherwise.
+    pub(crate) fn margin_of(&self, plan: &Plan) -> f64 {
+        if self.fallback.is_some() && !plan.parts.generator_fallback {
+            self.config.primary_margin.max(0.0)
+        } else {
+            0.0
+        }
+    }
+
     /// Plans for a formula tree from `start` for a robot already moving at `velocity` (metres
     /// per step, as observed, e.g. when replanning mid-leg): the first leg's travel times are
     /// credited with the head start and the geometric generator's first leg starts at that

@@ -31,6 +31,8 @@ pub struct SimulateOptions {
     /// Make the first plan on the map as it will be after the last event (the planner is told
     /// the future: the upper bound a replanning robot is compared with). Implies no replanning.
     pub foresight: bool,
+    /// What to do with an event that would block the cell the robot stands in at its step.
+    pub on_robot: OnRobot,
 }
 
 impl Default for SimulateOptions {
@@ -39,12 +41,30 @@ impl Default for SimulateOptions {
             max_replans: 16,
             replan: true,
             foresight: false,
+            on_robot: OnRobot::Refuse,
         }
     }
 }
 
+/// What a run does with a map event that would block the cell the robot stands in at the
+/// event's step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OnRobot {
+    /// Refuse it with [`SimulateError::EventOnRobot`]: the event source should have known
+    /// where the robot is.
+    #[default]
+    Refuse,
+    /// Hold it back until the robot has left every cell it blocks (an obstacle cannot appear
+    /// where the robot is; a door waits for the robot to pass): it takes effect at the first
+    /// such step, and events after it wait behind it. Events scripted against one robot's
+    /// timing (a benchmark's, drawn along its demonstration) stay meaningful for a robot that
+    /// drives the same path earlier. A robot that never leaves is still refused.
+    Wait,
+}
+
 /// Why the rest of the nominal trajectory failed its check after an event.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum ReplanReason {
     /// It crosses a blocked cell at this step.
@@ -54,6 +74,17 @@ pub enum ReplanReason {
     },
     /// Followed to its end it no longer meets the formula (a moved target, a closed branch).
     FormulaAtRisk,
+    /// It still meets the formula, but no longer with the margin it was accepted with
+    /// ([`crate::PlannerConfig::primary_margin`]): robustness or clearance from the obstacles
+    /// at or below it. A replan that finds nothing keeps the old plan.
+    ThinMargin {
+        /// Robustness of what the formula still asks, along the rest of the plan.
+        robustness: f64,
+        /// The rest of the plan's least distance from the obstacles, metres.
+        clearance: f64,
+        /// The margin, metres.
+        margin: f64,
+    },
 }
 
 /// Why the robot stopped and held its position.
@@ -83,6 +114,12 @@ pub enum ReplanResult {
         /// The branch (of the progressed formula).
         branch: String,
     },
+    /// No new plan, but the old one still meets the formula (it was replanned for a
+    /// [`ReplanReason::ThinMargin`]): the robot keeps following it.
+    Kept {
+        /// Why no new plan came.
+        reason: StopReason,
+    },
     /// No plan: the robot holds its position from this step.
     Stopped {
         /// Why.
@@ -111,8 +148,11 @@ pub struct Replan {
 /// An event as the run met it.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct AppliedEvent {
-    /// Its step.
+    /// The step it took effect at.
     pub step: usize,
+    /// The step it was given for: earlier than `step` when it waited for the robot to leave
+    /// a cell it blocks ([`OnRobot::Wait`]).
+    pub due: usize,
     /// The change (flattened in JSON, as in the events file).
     #[serde(flatten)]
     pub change: MapChange,
@@ -289,6 +329,28 @@ fn holds_from(
     Monitor::new(rest, maze, options.clone())?.satisfied(&signal)
 }
 
+/// Robustness of `rest` (a formula over the steps from `k` on) on `points` from `k`, with the
+/// map `maze`.
+fn robustness_from(
+    options: &MonitorOptions,
+    rest: &Formula,
+    points: &[[f64; 2]],
+    maze: &Maze,
+    k: usize,
+) -> Result<f64, StlError> {
+    match rest {
+        Formula::True => return Ok(f64::INFINITY),
+        Formula::False => return Ok(f64::NEG_INFINITY),
+        _ => {}
+    }
+    let points = padded(points.to_vec(), k + rest.horizon() + 1);
+    let signal = tail(
+        &trajectory_signal_on(maze, &points, needs_clearance(rest))?,
+        k,
+    )?;
+    Monitor::new(rest, maze, options.clone())?.robustness(&signal)
+}
+
 /// Whether `formula` holds on `points` when the map changes: `maps` are `(step, map)` pairs
 /// in step order, the first at step 0, each in force from its step until the next one's; every
 /// step's atoms see the map in force then (Boolean semantics with `options`).
@@ -365,7 +427,15 @@ pub fn simulate(
             replan: false,
             ..*options
         };
-        Executor::following(first.nominal, planner, maze, formula, robot, options)?
+        let margin = planner.margin_of(&first);
+        Executor::following(
+            (first.nominal, margin),
+            planner,
+            maze,
+            formula,
+            robot,
+            options,
+        )?
     } else {
         Executor::new(planner, maze, start, formula, robot, *options)?
     };
@@ -383,6 +453,8 @@ pub struct Executor<'a> {
     formula: &'a Formula,
     robot: &'a dyn Robot,
     options: SimulateOptions,
+    /// The margin the plan being followed was accepted with ([`Planner::margin_of`]).
+    margin: f64,
     horizon: usize,
     reference: Vec<[f64; 2]>,
     executed: Vec<[f64; 2]>,
@@ -403,12 +475,20 @@ impl<'a> Executor<'a> {
         options: SimulateOptions,
     ) -> Result<Self, SimulateError> {
         let first = planner.plan(maze, start, formula)?;
-        Self::following(first.nominal, planner, maze, formula, robot, options)
+        let margin = planner.margin_of(&first);
+        Self::following(
+            (first.nominal, margin),
+            planner,
+            maze,
+            formula,
+            robot,
+            options,
+        )
     }
 
-    /// Starts following `nominal` on `maze` (a plan made elsewhere).
+    /// Starts following `nominal` on `maze` (a plan made elsewhere, accepted with `margin`).
     fn following(
-        nominal: Vec<[f64; 2]>,
+        (nominal, margin): (Vec<[f64; 2]>, f64),
         planner: &'a Planner,
         maze: &Maze,
         formula: &'a Formula,
@@ -423,6 +503,7 @@ impl<'a> Executor<'a> {
             formula,
             robot,
             options,
+            margin,
             horizon,
             reference,
             executed,
@@ -450,38 +531,63 @@ impl<'a> Executor<'a> {
     /// before the previous event's step, or one that blocks the robot's own cell is an error
     /// (and the run is as before).
     pub fn apply(&mut self, event: &MapEvent) -> Result<&AppliedEvent, SimulateError> {
-        let k = event.step;
+        let due = event.step;
         let index = self.events.len();
-        if let Some(prev) = self.events.last()
-            && prev.step > k
+        let previous = self.events.last().map(|e| (e.due, e.step));
+        if let Some((prev_due, _)) = previous
+            && prev_due > due
         {
             return Err(SimulateError::OutOfOrder {
                 index,
-                step: k,
-                previous: prev.step,
+                step: due,
+                previous: prev_due,
             });
         }
-        if k >= self.reference.len() {
-            self.reference = padded(std::mem::take(&mut self.reference), k + 1);
-            self.executed = self.robot.follow(&self.reference)?;
-        }
-        let here = self.executed[k.min(self.executed.len() - 1)];
         let now = self.timeline.now();
-        if let Some(cell) = now.cell_of(here)
-            && event.change.blocked_cells().contains(&cell)
-        {
-            return Err(SimulateError::EventOnRobot {
-                index,
-                step: k,
-                cell,
-            });
-        }
         let mut m = now.clone();
         m.apply(&event.change).map_err(|source| MazeError::Event {
             index,
-            step: k,
+            step: due,
             source: Box::new(source),
         })?;
+        // An event waits behind one that waited for the robot.
+        let first = due.max(previous.map_or(0, |(_, step)| step));
+        let mut k = first;
+        let blocked = event.change.blocked_cells();
+        loop {
+            if k >= self.reference.len() {
+                self.reference = padded(std::mem::take(&mut self.reference), k + 1);
+                self.executed = self.robot.follow(&self.reference)?;
+            }
+            let last = self.executed.len() - 1;
+            let here = self.executed[k.min(last)];
+            let now = self.timeline.now();
+            let on_robot = now.cell_of(here).filter(|c| blocked.contains(c));
+            let Some(cell) = on_robot else {
+                // Having waited, the step into this one must clear the new obstacle too (the
+                // robot leaving its cell across a corner of it).
+                let crosses = k > first && {
+                    let before = self.executed[(k - 1).min(last)];
+                    now.segment_free(before, here) && !m.segment_free(before, here)
+                };
+                if !crosses {
+                    break;
+                }
+                k += 1;
+                continue;
+            };
+            // Waiting only helps while the robot still moves: once it holds its last
+            // position it never leaves.
+            if self.options.on_robot == OnRobot::Refuse || k >= last {
+                return Err(SimulateError::EventOnRobot {
+                    index,
+                    step: due,
+                    cell,
+                });
+            }
+            k += 1;
+        }
+        let here = self.executed[k.min(self.executed.len() - 1)];
         match self.timeline.pieces.last_mut() {
             Some((s, last)) if *s == k => *last = m,
             _ => self.timeline.pieces.push((k, m)),
@@ -508,6 +614,7 @@ impl<'a> Executor<'a> {
         };
         self.events.push(AppliedEvent {
             step: k,
+            due,
             change: event.change.clone(),
             plan_still_good: reason.is_none(),
             within_stopping_distance,
@@ -531,8 +638,27 @@ impl<'a> Executor<'a> {
         if let Some(s) = now.first_collision(&ahead[k..]) {
             return Ok(Some(ReplanReason::Collision { step: s + k }));
         }
-        let holds = holds_from(&self.planner.config().monitor, rest, &ahead, now, k)?;
-        Ok((!holds).then_some(ReplanReason::FormulaAtRisk))
+        let monitor = &self.planner.config().monitor;
+        if !holds_from(monitor, rest, &ahead, now, k)? {
+            return Ok(Some(ReplanReason::FormulaAtRisk));
+        }
+        // A plan accepted with a margin keeps being held to it: one that still passes by a
+        // hair on the new map is what tracking errors undo.
+        if self.margin > 0.0 {
+            let robustness = robustness_from(monitor, rest, &ahead, now, k)?;
+            let clearance = ahead[k..]
+                .iter()
+                .map(|p| now.obstacle_distance(*p))
+                .fold(f64::INFINITY, f64::min);
+            if robustness <= self.margin || clearance < self.margin {
+                return Ok(Some(ReplanReason::ThinMargin {
+                    robustness,
+                    clearance,
+                    margin: self.margin,
+                }));
+            }
+        }
+        Ok(None)
     }
 
     /// Replans at step `k` for `rest`, the progression that `started` began timing.
@@ -557,10 +683,25 @@ impl<'a> Executor<'a> {
                 .map_err(|error| StopReason::NoPlan { error }),
         };
         let micros = t.elapsed().as_secs_f64() * 1e6;
+        if let (ReplanReason::ThinMargin { .. }, Err(why)) = (reason, &planned) {
+            // The old plan still holds: keep it rather than stop.
+            self.replans.push(Replan {
+                step: k,
+                event: index,
+                reason,
+                remaining: rest,
+                result: ReplanResult::Kept {
+                    reason: why.clone(),
+                },
+                micros,
+            });
+            return Ok(());
+        }
         self.reference.truncate(k);
         let result = match planned {
             Ok(plan) => {
                 self.reference.extend_from_slice(&plan.nominal);
+                self.margin = self.planner.margin_of(&plan);
                 self.stop = None;
                 ReplanResult::Planned {
                     branch: plan.branch.to_string(),

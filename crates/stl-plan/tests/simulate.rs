@@ -1,12 +1,16 @@
 //! Closed-loop execution on maps that change: replanning with the formula's remaining
 //! obligations, the no-replanning baseline, safe stops, and the errors bad events get.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use stl_core::parse;
 use stl_dynamics::{DynamicsKind, Vehicle};
 use stl_maze::{Cell, CellRect, MapChange, MapEvent, MapEvents, Maze, MazeError};
+
 use stl_plan::{
-    Planner, ReplanReason, ReplanResult, SimulateError, SimulateOptions, SimulationOutcome,
-    StopReason, simulate,
+    Generated, GenerationError, GenerationRequest, GeometricGenerator, OnRobot, Planner,
+    ReplanReason, ReplanResult, SimulateError, SimulateOptions, SimulationOutcome, StopReason,
+    TrajectoryGenerator, simulate,
 };
 
 /// Two targets: A at the end of the top corridor, B at the end of the bottom one; the only way
@@ -242,4 +246,152 @@ fn a_planner_told_the_future_takes_the_open_corridor_from_the_start() {
             .iter()
             .all(|p| m.cell_of(*p) != Some(Cell::new(1, 3)))
     );
+}
+
+#[test]
+fn an_event_on_the_robot_waits_until_it_has_left_the_cell() {
+    let m = Maze::from_text(LOOP, 12.0).unwrap();
+    let f = parse("F[0,80] in(B)").unwrap();
+    let start = at(&m, 3, 1);
+    // The robot's own cell at step 0, then a cell it never needs, due before the first one
+    // can take effect.
+    let ev = events(vec![(0, block(&[(3, 1)])), (1, block(&[(1, 1)]))]);
+    let wait = SimulateOptions {
+        on_robot: OnRobot::Wait,
+        ..SimulateOptions::default()
+    };
+    let run = run_with(&m, start, &f, &ev, &wait).unwrap();
+    let (first, second) = (&run.events[0], &run.events[1]);
+    assert_eq!((first.due, second.due), (0, 1));
+    assert!(first.step > 0, "{first:?}");
+    // It took effect once the robot's last step had cleared the cell, and not before: the
+    // robot stood in it until the step before that step's start.
+    let inside = |t: usize| m.cell_of(run.executed[t]) == Some(Cell::new(3, 1));
+    let k = first.step;
+    assert!(k >= 2 && (0..k - 1).all(inside) && !inside(k - 1) && !inside(k));
+    // The second waited behind it.
+    assert_eq!(second.step, first.step);
+    assert_eq!(run.outcome, SimulationOutcome::Met);
+    assert!(run.collision.is_none() && run.blocked_steps.is_empty());
+    // Refused by default, as before.
+    assert!(matches!(
+        run_with(&m, start, &f, &ev, &SimulateOptions::default()),
+        Err(SimulateError::EventOnRobot {
+            index: 0,
+            step: 0,
+            ..
+        })
+    ));
+    // An event that never finds the robot gone is still refused: a formula that keeps the
+    // robot where it starts.
+    let stay = parse("G[0,30] !in(B)").unwrap();
+    let parked = run_with(
+        &m,
+        start,
+        &stay,
+        &events(vec![(2, block(&[(3, 1)]))]),
+        &wait,
+    );
+    assert!(
+        matches!(
+            parked,
+            Err(SimulateError::EventOnRobot {
+                index: 0,
+                step: 2,
+                ..
+            })
+        ),
+        "{parked:?}"
+    );
+}
+
+/// The geometric generator on the first call of those sharing `calls`: every later request
+/// fails.
+struct OnceGeometric {
+    calls: Arc<AtomicUsize>,
+    inner: GeometricGenerator,
+}
+
+impl TrajectoryGenerator for OnceGeometric {
+    fn name(&self) -> &'static str {
+        "once-geometric"
+    }
+    fn generate(&self, req: &GenerationRequest<'_>) -> Result<Generated, GenerationError> {
+        if self.calls.fetch_add(1, Ordering::SeqCst) > 0 {
+            return Err(GenerationError::Empty);
+        }
+        self.inner.generate(req)
+    }
+}
+
+/// A room with B in its far corner; from (1,1) the geometric path to B passes within 1.5 m of
+/// cell (3,5) without touching it.
+const ROOM: &str = "#######\n#.....#\n#.....#\n#.....#\n#....B#\n#######";
+
+#[test]
+fn a_plan_held_to_a_margin_is_replanned_when_a_block_comes_close() {
+    let m = Maze::from_text(ROOM, 12.0).unwrap();
+    let f = parse("F[0,60] in(B)").unwrap();
+    let start = at(&m, 1, 1);
+    let ev = events(vec![(3, block(&[(3, 5)]))]);
+    // Without a fallback a plan needs only to pass: the plain planner keeps its plan.
+    let plain = run(&m, start, &f, &ev).unwrap();
+    assert!(plain.replans.is_empty() && plain.events[0].plan_still_good);
+    assert_eq!(plain.outcome, SimulationOutcome::Met);
+    // With a fallback behind it the primary's plan was accepted 1.5 m clear of every
+    // obstacle, and is held to that after the event.
+    let held = Planner::builder()
+        .generator(GeometricGenerator::default())
+        .fallback(GeometricGenerator::default())
+        .primary_margin(1.5)
+        .build();
+    let run = simulate(
+        &held,
+        &m,
+        start,
+        &f,
+        &ev,
+        &di(),
+        &SimulateOptions::default(),
+    )
+    .unwrap();
+    let r = &run.replans[0];
+    assert!(
+        matches!(
+            r.reason,
+            ReplanReason::ThinMargin { margin, robustness, clearance }
+                if margin == 1.5 && robustness > 1.5 && clearance < 1.5
+        ),
+        "{r:?}"
+    );
+    assert!(matches!(r.result, ReplanResult::Planned { .. }), "{r:?}");
+    assert_eq!(run.outcome, SimulationOutcome::Met);
+    // A replan that finds nothing keeps the old plan, which still holds, instead of stopping.
+    let calls = Arc::new(AtomicUsize::new(0));
+    let once = || OnceGeometric {
+        calls: Arc::clone(&calls),
+        inner: GeometricGenerator::default(),
+    };
+    let failing = Planner::builder()
+        .generator(once())
+        .fallback(once())
+        .primary_margin(1.5)
+        .build();
+    let run = simulate(
+        &failing,
+        &m,
+        start,
+        &f,
+        &ev,
+        &di(),
+        &SimulateOptions::default(),
+    )
+    .unwrap();
+    assert!(
+        matches!(run.replans[0].result, ReplanResult::Kept { .. }),
+        "{:?}",
+        run.replans
+    );
+    assert_eq!(run.reference, plain.reference);
+    assert_eq!(run.outcome, SimulationOutcome::Met);
 }

@@ -104,7 +104,7 @@ pub fn render_svg(
 /// A closed-loop run on a changing map: the map after the last event, the cells the events
 /// blocked (red cross) or freed (dashed outline), the reference the robot followed (dashed),
 /// the executed path (solid), the start (green) and each replan point (orange: a new plan,
-/// black: a stop).
+/// grey: the old plan kept, black: a stop).
 pub fn render_simulation_svg(initial: &Maze, run: &stl_plan::Simulation, title: &str) -> String {
     let verdict = match &run.outcome {
         stl_plan::SimulationOutcome::Met => "met".to_string(),
@@ -152,6 +152,7 @@ pub fn render_simulation_svg(initial: &Maze, run: &stl_plan::Simulation, title: 
         let p = run.executed[r.step.min(run.executed.len() - 1)];
         let colour = match r.result {
             stl_plan::ReplanResult::Planned { .. } => "#f28c28",
+            stl_plan::ReplanResult::Kept { .. } => "#8a8a8a",
             stl_plan::ReplanResult::Stopped { .. } => "#111111",
         };
         out.push_str(&view.dot(p, 6.0, colour));

@@ -95,6 +95,30 @@ fn bad_event_files_say_what_is_wrong() {
         err.contains("blocks the robot's own cell (row 1, col 1)"),
         "{err}"
     );
+    // Told to wait, the block takes effect once the robot has left the cell.
+    let out = simulate(&["--events", on_robot.to_str().unwrap(), "--on-robot", "wait"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("(due at step 0, waited for the robot to leave)")
+            && text.trim_end().ends_with("-> MET"),
+        "{text}"
+    );
+    let out = simulate(&[
+        "--events",
+        on_robot.to_str().unwrap(),
+        "--on-robot",
+        "later",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("later") && err.contains("on-robot"),
+        "{err}"
+    );
     let junk = dir.join("junk.json");
     std::fs::write(&junk, r#"{"events": [{"step": 1, "kind": "teleport"}]}"#).unwrap();
     let out = simulate(&["--events", junk.to_str().unwrap()]);

@@ -12,6 +12,7 @@ use stl_plan::{
 
 use super::dataset::dynamics_kind;
 use super::plan::{ModelArgs, OutputArgs, TaskArgs, parse_point, planner_parts};
+use super::suite::on_robot;
 use crate::error::CliError;
 use crate::map_file::load_map;
 use crate::picture::render_simulation_svg;
@@ -34,6 +35,10 @@ pub struct SimulateArgs {
     /// Follow the first plan whatever happens (the no-replanning baseline).
     #[arg(long)]
     no_replan: bool,
+    /// An event that would block the robot's own cell at its step: `refuse` it (an error)
+    /// or let it `wait` until the robot has left the cell.
+    #[arg(long, default_value = "refuse")]
+    on_robot: String,
     #[command(flatten)]
     output: OutputArgs,
 }
@@ -51,6 +56,7 @@ pub fn run(args: SimulateArgs) -> Result<(), CliError> {
         .build();
     let options = SimulateOptions {
         replan: !args.no_replan,
+        on_robot: on_robot(&args.on_robot)?,
         ..SimulateOptions::default()
     };
     let run = simulate(
@@ -75,8 +81,13 @@ pub fn run(args: SimulateArgs) -> Result<(), CliError> {
 fn print_text(formula: &stl_core::Formula, robot: &str, run: &Simulation) {
     println!("formula:  {formula}");
     for (k, e) in run.events.iter().enumerate() {
+        let waited = if e.step > e.due {
+            format!(" (due at step {}, waited for the robot to leave)", e.due)
+        } else {
+            String::new()
+        };
         println!(
-            "event {k} at step {}: {} -> {}",
+            "event {k} at step {}{waited}: {} -> {}",
             e.step,
             e.change,
             if e.plan_still_good {
@@ -89,9 +100,19 @@ fn print_text(formula: &stl_core::Formula, robot: &str, run: &Simulation) {
             let why = match r.reason {
                 ReplanReason::Collision { step } => format!("collision at step {step}"),
                 ReplanReason::FormulaAtRisk => "formula at risk".to_string(),
+                ReplanReason::ThinMargin {
+                    robustness,
+                    clearance,
+                    margin,
+                } => format!(
+                    "margin {margin} m no longer kept: robustness {robustness:.2}, clearance {clearance:.2} m"
+                ),
             };
             let what = match &r.result {
                 ReplanResult::Planned { branch } => format!("new plan, branch {branch}"),
+                ReplanResult::Kept { reason } => {
+                    format!("old plan kept ({})", stop_text(reason))
+                }
                 ReplanResult::Stopped { reason } => format!("STOP: {}", stop_text(reason)),
             };
             println!(

@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use stl_bench::harness::{BenchRow, dynamic_table, markdown_table, run_suite, template_table};
 use stl_bench::suite::{SUITE_VERSION, Split, Suite, generate_split};
 use stl_maze::MapPreset;
-use stl_plan::{Pipeline, SelectorKind, SimulateOptions};
+use stl_plan::{OnRobot, Pipeline, SelectorKind, SimulateOptions};
 
 use super::dataset::dynamics_kind;
 use super::progress::bar;
@@ -117,11 +117,32 @@ pub struct BenchArgs {
     /// plan made on the final map: the upper bound).
     #[arg(long, default_value = "replan")]
     mode: String,
+    /// Dynamic tasks: an event that would block the robot's own cell at its step is
+    /// `refuse`d (the run fails) or `wait`s until the robot has left the cell (the split's
+    /// events are drawn 3 steps ahead of its demonstration, which a faster robot overtakes).
+    #[arg(long, default_value = "refuse")]
+    on_robot: String,
 }
 
-/// The closed-loop settings called `mode`.
-fn dynamic_mode(mode: &str) -> Result<SimulateOptions, CliError> {
-    let base = SimulateOptions::default();
+/// What `--on-robot` names.
+pub(crate) fn on_robot(value: &str) -> Result<OnRobot, CliError> {
+    match value {
+        "refuse" => Ok(OnRobot::Refuse),
+        "wait" => Ok(OnRobot::Wait),
+        other => Err(CliError::BadValue {
+            flag: "on-robot",
+            value: other.to_string(),
+            problem: "is not refuse or wait".into(),
+        }),
+    }
+}
+
+/// The closed-loop settings called `mode`, events on the robot handled as `on_robot` says.
+fn dynamic_mode(mode: &str, on_robot: OnRobot) -> Result<SimulateOptions, CliError> {
+    let base = SimulateOptions {
+        on_robot,
+        ..SimulateOptions::default()
+    };
     match mode {
         "replan" => Ok(base),
         "no-replan" => Ok(SimulateOptions {
@@ -141,7 +162,7 @@ fn dynamic_mode(mode: &str) -> Result<SimulateOptions, CliError> {
 }
 
 pub fn run_bench(args: BenchArgs) -> Result<(), CliError> {
-    let dynamic = dynamic_mode(&args.mode)?;
+    let dynamic = dynamic_mode(&args.mode, on_robot(&args.on_robot)?)?;
     let selectors = match args.selector.as_str() {
         "all" => SelectorKind::ALL.to_vec(),
         other => vec![other.parse::<SelectorKind>()?],
