@@ -77,7 +77,8 @@ impl PlannerBuilder {
 
     /// The parts of `pipeline` around the given learned models; the generator runs with the
     /// pipeline's candidates per request ([`Pipeline::candidates`]) and resampling rounds
-    /// ([`Pipeline::resample_rounds`]). To keep a generator's own settings, give it with
+    /// ([`Pipeline::resample_rounds`]), with the leg-wise Transformer behind it where the
+    /// pipeline has one ([`Pipeline::legwise_fallback`]). To keep a generator's own settings, give it with
     /// [`PlannerBuilder::generator`] afterwards.
     #[cfg(feature = "learned")]
     pub fn pipeline_with(pipeline: Pipeline, models: &crate::learned::LearnedModels) -> Self {
@@ -91,6 +92,11 @@ impl PlannerBuilder {
             let mut generator = (*models.generator).clone();
             generator.candidates = pipeline.candidates();
             b.generator = Arc::new(generator);
+        }
+        if let Some(per_leg) = pipeline.legwise_fallback() {
+            // The same model again, leg by leg: a fallback with no margin asked of the
+            // primary (`primary_margin` stays 0), since no geometric plan stands behind it.
+            b.fallback = Some(Arc::new(models.generator.as_legwise(per_leg)));
         }
         if pipeline.has_fallback() {
             b.fallback = Some(Arc::new(GeometricGenerator::default()));

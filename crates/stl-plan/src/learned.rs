@@ -195,6 +195,20 @@ impl LearnedGenerator {
         }
     }
 
+    /// The same model generating one leg at a time, `candidates` per leg, its legs not
+    /// re-timed (the leg-wise selection already keeps the candidate nearest each leg's
+    /// schedule; re-timing cost 1-2.5 points there). What stands behind the whole-trajectory
+    /// Transformer in the Transformer-alone pipelines ([`crate::Pipeline::legwise_fallback`]).
+    pub fn as_legwise(&self, candidates: usize) -> Self {
+        LearnedGenerator {
+            candidates: candidates.max(1),
+            legwise: true,
+            chained: false,
+            retime: false,
+            ..self.clone()
+        }
+    }
+
     /// The noise its candidates are sampled with: [`LearnedGenerator::leg_noise`] leg-wise,
     /// [`LearnedGenerator::noise`] otherwise.
     fn sampling_noise(&self) -> f64 {
@@ -318,7 +332,11 @@ fn arrivals(req: &GenerationRequest<'_>, points: &[[f64; 2]]) -> Vec<usize> {
 
 impl TrajectoryGenerator for LearnedGenerator {
     fn name(&self) -> &'static str {
-        "transformer"
+        if self.legwise {
+            "transformer-legwise"
+        } else {
+            "transformer"
+        }
     }
 
     fn generate(&self, request: &GenerationRequest<'_>) -> Result<Generated, GenerationError> {

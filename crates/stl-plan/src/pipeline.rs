@@ -30,9 +30,12 @@ pub enum Pipeline {
     Learned,
     /// BFS travel times, the Transformer with the geometric fallback.
     LearnedBfs,
-    /// Learned travel times and the Transformer, no fallback of either kind.
+    /// Learned travel times and the Transformer, no fallback of either kind from the plain
+    /// planner: whole trajectories first, then the same model leg by leg
+    /// ([`Pipeline::legwise_fallback`]).
     Transformer,
-    /// BFS travel times and the Transformer, no fallback generator.
+    /// BFS travel times and the Transformer (whole trajectories, then leg by leg), no
+    /// geometric fallback.
     TransformerBfs,
 }
 
@@ -72,7 +75,8 @@ impl Pipeline {
         self != Pipeline::Plain
     }
 
-    /// Whether a fallback stands behind its learned parts.
+    /// Whether a fallback of the plain planner's (the geometric generator) stands behind its
+    /// learned parts.
     pub fn has_fallback(self) -> bool {
         matches!(self, Pipeline::Learned | Pipeline::LearnedBfs)
     }
@@ -123,6 +127,28 @@ impl Pipeline {
         match self {
             Pipeline::Transformer | Pipeline::TransformerBfs => 32,
             Pipeline::Plain | Pipeline::Learned | Pipeline::LearnedBfs => 4,
+        }
+    }
+
+    /// Candidates per leg of the leg-wise Transformer that stands behind the whole-trajectory
+    /// one when every whole-trajectory candidate and resampling round fails
+    /// ([`crate::LearnedGenerator::as_legwise`]): 16 for the Transformer alone, which has no
+    /// geometric fallback (the same model, asked one leg at a time from where the last good
+    /// leg ended); `None` elsewhere. Measured with the committed model (standard split,
+    /// 1100 tasks per scale, U / M / L): the Transformer alone meets 99.6 / 98.2 / 95.6% (DI)
+    /// and 99.6 / 97.5 / 95.5% (UNI) with it, 99.4 / 97.5 / 93.7% and 99.4 / 96.8 / 93.6%
+    /// without, losing no task, at 83 against 54 ms per task on L (`docs/results.md`, issue
+    /// 13, sixth round).
+    ///
+    /// ```
+    /// use stl_plan::Pipeline;
+    /// assert_eq!(Pipeline::TransformerBfs.legwise_fallback(), Some(16));
+    /// assert_eq!(Pipeline::Learned.legwise_fallback(), None);
+    /// ```
+    pub fn legwise_fallback(self) -> Option<usize> {
+        match self {
+            Pipeline::Transformer | Pipeline::TransformerBfs => Some(16),
+            Pipeline::Plain | Pipeline::Learned | Pipeline::LearnedBfs => None,
         }
     }
 }

@@ -393,6 +393,11 @@ impl Planner {
         self.generator.name()
     }
 
+    /// The fallback generator's name, if one stands behind the main generator.
+    pub fn fallback_name(&self) -> Option<&'static str> {
+        self.fallback.as_ref().map(|f| f.name())
+    }
+
     /// The same planner trying at most `budget` branches (at least 1).
     pub fn with_budget(mut self, budget: usize) -> Self {
         self.config.branch_budget = budget.max(1);

@@ -7,8 +7,8 @@ use stl_dynamics::{DynamicsKind, Vehicle};
 use stl_learn::generator::SubTaskKind;
 use stl_maze::{Cell, Maze};
 use stl_plan::{
-    AvoidWindow, GenerationRequest, LearnedGenerator, LearnedModels, Pipeline, Planner,
-    TrajectoryGenerator, TravelTime, Visit, request_task,
+    AvoidWindow, Generated, GenerationError, GenerationRequest, LearnedGenerator, LearnedModels,
+    Pipeline, Planner, TrajectoryGenerator, TravelTime, Visit, request_task,
 };
 
 const OPEN: &str = "\
@@ -47,11 +47,25 @@ fn the_committed_models_load_and_make_the_default_planner() {
         planner.config().fallback_times,
         stl_plan::FallbackTimes::Own
     );
-    // Each pipeline carries its own resampling rounds (the Transformer alone gets more).
+    // Each pipeline carries its own resampling rounds (the Transformer alone gets more), and
+    // its own fallback: the geometric generator behind the default, the same Transformer leg
+    // by leg behind the Transformer alone, which asks no margin of its first try.
     for p in Pipeline::ALL {
-        let rounds = Planner::for_pipeline(p).unwrap().config().resample_rounds;
-        assert_eq!(rounds, p.resample_rounds(), "{p}");
+        let planner = Planner::for_pipeline(p).unwrap();
+        assert_eq!(planner.config().resample_rounds, p.resample_rounds(), "{p}");
+        let fallback = match p {
+            Pipeline::Plain => None,
+            Pipeline::Learned | Pipeline::LearnedBfs => Some("geometric"),
+            Pipeline::Transformer | Pipeline::TransformerBfs => Some("transformer-legwise"),
+        };
+        assert_eq!(planner.fallback_name(), fallback, "{p}");
+        if p.legwise_fallback().is_some() {
+            assert_eq!(planner.config().primary_margin, 0.0, "{p}");
+        }
     }
+    let legwise = generator.as_legwise(16);
+    assert!(legwise.legwise && !legwise.retime && !legwise.chained);
+    assert_eq!((legwise.candidates, generator.candidates), (16, 4));
     // Whichever generator's trajectory passes, the plan is checked and executable.
     let text = "F[0,60] (in(A) | in(E)) & G[0,80] !in(C)";
     let plan = planner.plan_text(&m, centre(&m, 2, 2), text).unwrap();
@@ -68,9 +82,47 @@ fn the_committed_models_load_and_make_the_default_planner() {
     assert!(exec.success, "rho {}", exec.executed_robustness);
 }
 
+/// A generator whose trajectories never leave the start.
+struct Standing;
+
+impl TrajectoryGenerator for Standing {
+    fn name(&self) -> &'static str {
+        "standing"
+    }
+    fn generate(&self, req: &GenerationRequest<'_>) -> Result<Generated, GenerationError> {
+        Ok(Generated {
+            points: vec![req.start; req.horizon + 1],
+            arrivals: vec![0; req.visits.len()],
+        })
+    }
+}
+
+#[test]
+fn the_legwise_transformer_plans_when_the_first_generator_fails() {
+    let generator = LearnedModels::embedded().unwrap().generator;
+    let planner = Planner::builder()
+        .generator(Standing)
+        .fallback(generator.as_legwise(16))
+        .build();
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let plan = planner
+        .plan_text(&m, centre(&m, 3, 4), "F[0,60] in(B)")
+        .unwrap();
+    assert_eq!(plan.parts.generator, "transformer-legwise");
+    assert!(plan.parts.generator_fallback && plan.nominal_robustness > 0.0);
+    // Alone, the first generator plans nothing.
+    let alone = Planner::builder().generator(Standing).build();
+    assert!(
+        alone
+            .plan_text(&m, centre(&m, 3, 4), "F[0,60] in(B)")
+            .is_err()
+    );
+}
+
 #[test]
 fn the_transformer_alone_plans_simple_tasks_with_no_fallback() {
-    // Pipeline::TransformerBfs has no fallback generator: a passing plan is the Transformer's.
+    // Pipeline::TransformerBfs has no geometric fallback: a passing plan is the Transformer's,
+    // here its first, whole-trajectory try.
     let planner = Planner::for_pipeline(Pipeline::TransformerBfs).unwrap();
     let m = Maze::from_text(OPEN, 12.0).unwrap();
     for (start, text) in [

@@ -157,4 +157,6 @@ fn the_transformer_alone_plans_whole_chained_and_unshielded() {
     assert_ne!(whole, run(&["--chained"]));
     // No step of this plan needed the shield: without it the plan is the same.
     assert_eq!(whole, run(&["--no-shield"]));
+    // The whole trajectory passed: without the leg-wise second try the plan is the same.
+    assert_eq!(whole, run(&["--legwise-fallback", "0"]));
 }

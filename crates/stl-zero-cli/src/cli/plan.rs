@@ -81,9 +81,10 @@ pub struct PlanArgs {
     #[command(flatten)]
     task: TaskArgs,
     /// The planner: `learned` (the paper's pipeline with the default models: time predictor
-    /// with BFS estimates as its fallback, Transformer with the geometric generator as its), `plain` (BFS times, geometric generator),
-    /// `learned-bfs` (BFS times, Transformer, fallback), `transformer` (learned times,
-    /// Transformer, no fallback) or `transformer-bfs` (BFS times, Transformer, no fallback).
+    /// with BFS estimates as its fallback, Transformer with the geometric generator as its),
+    /// `plain` (BFS times, geometric generator), `learned-bfs` (BFS times, Transformer,
+    /// geometric fallback), `transformer` (learned times, the Transformer alone: whole
+    /// trajectories, then leg by leg) or `transformer-bfs` (BFS times, the Transformer alone).
     #[arg(long, default_value_t = Pipeline::default())]
     pipeline: Pipeline,
     #[command(flatten)]
@@ -149,6 +150,12 @@ pub struct ModelArgs {
     /// Transformer alone, 1 where the geometric fallback stands behind it).
     #[arg(long)]
     resample_rounds: Option<usize>,
+    /// The Transformer-alone pipelines: candidates per leg when the Transformer is asked again
+    /// leg by leg after every whole-trajectory draw failed; 0: no second try. Default the
+    /// pipeline's (16). With `--legwise` the first try is leg-wise already and nothing stands
+    /// behind it.
+    #[arg(long)]
+    legwise_fallback: Option<usize>,
 }
 
 impl Default for ModelArgs {
@@ -168,6 +175,7 @@ impl Default for ModelArgs {
             no_retime: false,
             fallback_times: FallbackTimes::default(),
             resample_rounds: None,
+            legwise_fallback: None,
         }
     }
 }
@@ -233,7 +241,14 @@ pub(crate) fn planner_parts(
         if let Some(stem) = &models.generator_model {
             learned.generator = Arc::new(LearnedGenerator::load(stem, "flex")?);
         }
-        let builder = PlannerBuilder::pipeline_with(pipeline, &learned);
+        let mut builder = PlannerBuilder::pipeline_with(pipeline, &learned);
+        if pipeline.legwise_fallback().is_some() {
+            builder = match (models.legwise, models.legwise_fallback) {
+                (true, _) | (false, Some(0)) => builder.no_fallback(),
+                (false, Some(n)) => builder.fallback(learned.generator.as_legwise(n)),
+                (false, None) => builder,
+            };
+        }
         if models.tunes_generator() && pipeline.learned_generator() {
             let mut g = (*learned.generator).clone();
             g.candidates = match models.candidates {

@@ -100,8 +100,9 @@ pub struct BenchArgs {
     /// The planner: `plain` (BFS times, geometric generator), `learned` (the default models:
     /// time predictor with BFS estimates as fallback, Transformer with the geometric generator
     /// as fallback), `learned-bfs` (BFS times, Transformer,
-    /// geometric fallback), `transformer` (learned times, Transformer, no fallback) or
-    /// `transformer-bfs` (BFS times, Transformer, no fallback).
+    /// geometric fallback), `transformer` (learned times, the Transformer alone: whole
+    /// trajectories, then leg by leg, no geometric fallback) or `transformer-bfs` (BFS times,
+    /// the Transformer alone).
     #[arg(long, default_value_t = Pipeline::Plain)]
     pipeline: Pipeline,
     #[command(flatten)]
