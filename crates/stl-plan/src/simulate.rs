@@ -317,16 +317,26 @@ fn holds_from(
     k: usize,
 ) -> Result<bool, StlError> {
     match rest {
-        Formula::True => return Ok(true),
-        Formula::False => return Ok(false),
-        _ => {}
+        Formula::True => Ok(true),
+        Formula::False => Ok(false),
+        _ => Monitor::new(rest, maze, options.clone())?
+            .satisfied(&rest_signal(rest, points, maze, k)?),
     }
+}
+
+/// The signal of `points` from step `k` on, as long as `rest` looks ahead (the last point
+/// held), with the map `maze`.
+fn rest_signal(
+    rest: &Formula,
+    points: &[[f64; 2]],
+    maze: &Maze,
+    k: usize,
+) -> Result<Signal, StlError> {
     let points = padded(points.to_vec(), k + rest.horizon() + 1);
-    let signal = tail(
+    tail(
         &trajectory_signal_on(maze, &points, needs_clearance(rest))?,
         k,
-    )?;
-    Monitor::new(rest, maze, options.clone())?.satisfied(&signal)
+    )
 }
 
 /// Robustness of `rest` (a formula over the steps from `k` on) on `points` from `k`, with the
@@ -339,16 +349,11 @@ fn robustness_from(
     k: usize,
 ) -> Result<f64, StlError> {
     match rest {
-        Formula::True => return Ok(f64::INFINITY),
-        Formula::False => return Ok(f64::NEG_INFINITY),
-        _ => {}
+        Formula::True => Ok(f64::INFINITY),
+        Formula::False => Ok(f64::NEG_INFINITY),
+        _ => Monitor::new(rest, maze, options.clone())?
+            .robustness(&rest_signal(rest, points, maze, k)?),
     }
-    let points = padded(points.to_vec(), k + rest.horizon() + 1);
-    let signal = tail(
-        &trajectory_signal_on(maze, &points, needs_clearance(rest))?,
-        k,
-    )?;
-    Monitor::new(rest, maze, options.clone())?.robustness(&signal)
 }
 
 /// Whether `formula` holds on `points` when the map changes: `maps` are `(step, map)` pairs
@@ -429,7 +434,8 @@ pub fn simulate(
         };
         let margin = planner.margin_of(&first);
         Executor::following(
-            (first.nominal, margin),
+            first.nominal,
+            margin,
             planner,
             maze,
             formula,
@@ -477,7 +483,8 @@ impl<'a> Executor<'a> {
         let first = planner.plan(maze, start, formula)?;
         let margin = planner.margin_of(&first);
         Self::following(
-            (first.nominal, margin),
+            first.nominal,
+            margin,
             planner,
             maze,
             formula,
@@ -488,7 +495,8 @@ impl<'a> Executor<'a> {
 
     /// Starts following `nominal` on `maze` (a plan made elsewhere, accepted with `margin`).
     fn following(
-        (nominal, margin): (Vec<[f64; 2]>, f64),
+        nominal: Vec<[f64; 2]>,
+        margin: f64,
         planner: &'a Planner,
         maze: &Maze,
         formula: &'a Formula,
@@ -529,7 +537,8 @@ impl<'a> Executor<'a> {
     /// Applies `event` at its step: updates the map, checks the rest of the plan, and replans
     /// when the check fails. Events must come in step order; one the map cannot take, one
     /// before the previous event's step, or one that blocks the robot's own cell is an error
-    /// (and the run is as before).
+    /// (and the run is as before), unless [`SimulateOptions::on_robot`] lets it wait until the
+    /// robot has left the cell ([`AppliedEvent::step`] then says when it took effect).
     pub fn apply(&mut self, event: &MapEvent) -> Result<&AppliedEvent, SimulateError> {
         let due = event.step;
         let index = self.events.len();

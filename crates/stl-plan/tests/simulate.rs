@@ -345,16 +345,19 @@ fn a_plan_held_to_a_margin_is_replanned_when_a_block_comes_close() {
         .fallback(GeometricGenerator::default())
         .primary_margin(1.5)
         .build();
-    let run = simulate(
-        &held,
-        &m,
-        start,
-        &f,
-        &ev,
-        &di(),
-        &SimulateOptions::default(),
-    )
-    .unwrap();
+    let run_with_planner = |planner: &Planner| {
+        simulate(
+            planner,
+            &m,
+            start,
+            &f,
+            &ev,
+            &di(),
+            &SimulateOptions::default(),
+        )
+        .unwrap()
+    };
+    let run = run_with_planner(&held);
     let r = &run.replans[0];
     assert!(
         matches!(
@@ -377,16 +380,7 @@ fn a_plan_held_to_a_margin_is_replanned_when_a_block_comes_close() {
         .fallback(once())
         .primary_margin(1.5)
         .build();
-    let run = simulate(
-        &failing,
-        &m,
-        start,
-        &f,
-        &ev,
-        &di(),
-        &SimulateOptions::default(),
-    )
-    .unwrap();
+    let run = run_with_planner(&failing);
     assert!(
         matches!(run.replans[0].result, ReplanResult::Kept { .. }),
         "{:?}",
