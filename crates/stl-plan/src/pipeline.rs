@@ -113,7 +113,8 @@ impl Pipeline {
     /// for the Transformer alone, 4 where the geometric fallback stands behind it. A larger
     /// first batch helps more than more rounds (a round is drawn only when no leg ran late),
     /// but costs more than the default pipeline's time budget allows on 9x9 maps. Measured
-    /// with the committed model (standard split, DI, U / M / L, 4 resampling rounds, shielded):
+    /// with the model committed before 2026-12-14's sixth round of issue 13 (standard split,
+    /// DI, U / M / L, 4 resampling rounds, shielded, no leg-wise second try):
     /// the Transformer alone meets 98.8 / 96.4 / 92.0% with 16 candidates (8 rounds: 98.9 /
     /// 96.6 / 92.8%), 99.4 / 97.5 / 93.7% with 32 and 99.8 / 98.1 / 95.1% with 64, at about
     /// 30, 45 and 100 ms per task on L.
@@ -134,11 +135,12 @@ impl Pipeline {
     /// one when every whole-trajectory candidate and resampling round fails
     /// ([`crate::LearnedGenerator::as_legwise`]): 16 for the Transformer alone, which has no
     /// geometric fallback (the same model, asked one leg at a time from where the last good
-    /// leg ended); `None` elsewhere. Measured with the committed model (standard split,
-    /// 1100 tasks per scale, U / M / L): the Transformer alone meets 99.6 / 98.2 / 95.6% (DI)
-    /// and 99.6 / 97.5 / 95.5% (UNI) with it, 99.4 / 97.5 / 93.7% and 99.4 / 96.8 / 93.6%
-    /// without, losing no task, at 83 against 54 ms per task on L (`docs/results.md`, issue
-    /// 13, sixth round).
+    /// leg ended); `None` elsewhere. Measured (standard split, 1100 tasks per scale, U / M /
+    /// L): with the previous model the Transformer alone met 99.6 / 98.2 / 95.6% (DI) and
+    /// 99.6 / 97.5 / 95.5% (UNI) with it, 99.4 / 97.5 / 93.7% and 99.4 / 96.8 / 93.6%
+    /// without, losing no task, at 83 against 54 ms per task on L; 4 or 8 per leg gave 94.6
+    /// and 94.8% on L (DI). With the committed model: 99.7 / 98.6 / 96.0% (DI), 99.5 / 98.5 /
+    /// 95.5% (UNI) (`docs/results.md`, issue 13, sixth round).
     ///
     /// ```
     /// use stl_plan::Pipeline;
