@@ -78,8 +78,8 @@ impl PlannerBuilder {
     /// The parts of `pipeline` around the given learned models; the generator runs with the
     /// pipeline's candidates per request ([`Pipeline::candidates`]) and resampling rounds
     /// ([`Pipeline::resample_rounds`]), with the leg-wise Transformer behind it where the
-    /// pipeline has one ([`Pipeline::legwise_fallback`]). To keep a generator's own settings, give it with
-    /// [`PlannerBuilder::generator`] afterwards.
+    /// pipeline has one ([`Pipeline::legwise_fallback`]). To keep a generator's own settings,
+    /// give it with [`PlannerBuilder::generator`] afterwards.
     #[cfg(feature = "learned")]
     pub fn pipeline_with(pipeline: Pipeline, models: &crate::learned::LearnedModels) -> Self {
         let mut b = Self::new();

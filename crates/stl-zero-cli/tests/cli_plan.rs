@@ -70,6 +70,24 @@ fn bad_input_fails_with_a_message() {
     let out = plan(&["--start", "66,54", "--formula", "F[0,80] in(Q)"]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown region `Q`"));
+    // A leg-wise second try only stands behind the Transformer alone.
+    let out = plan(&[
+        "--start",
+        "66,54",
+        "--formula",
+        "F[0,80] in(A)",
+        "--pipeline",
+        "plain",
+        "--legwise-fallback",
+        "8",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success()
+            && err.contains("--legwise-fallback: `8`")
+            && err.contains("not plain"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -193,6 +193,20 @@ impl ModelArgs {
     }
 
     /// The options every pipeline shares, applied to `builder`.
+    /// `--legwise-fallback` on a pipeline that has no leg-wise second try is an error.
+    fn check_legwise_fallback(&self, pipeline: Pipeline) -> Result<(), CliError> {
+        match self.legwise_fallback {
+            Some(n) if pipeline.legwise_fallback().is_none() => Err(CliError::BadValue {
+                flag: "legwise-fallback",
+                value: n.to_string(),
+                problem: format!(
+                    "applies to the transformer and transformer-bfs pipelines only, not {pipeline}"
+                ),
+            }),
+            _ => Ok(()),
+        }
+    }
+
     fn apply(&self, mut builder: PlannerBuilder) -> Result<PlannerBuilder, CliError> {
         if !(self.speed_bound.is_finite() && self.speed_bound > 0.0) {
             return Err(CliError::BadValue {
@@ -236,6 +250,7 @@ pub(crate) fn planner_parts(
 ) -> Result<PlannerBuilder, CliError> {
     use std::sync::Arc;
     use stl_plan::{LearnedGenerator, LearnedModels, LearnedTravelTime};
+    models.check_legwise_fallback(pipeline)?;
     let mut builder = if pipeline.needs_learned() {
         let mut learned = LearnedModels::embedded()?;
         if let Some(stem) = &models.generator_model {
@@ -299,6 +314,7 @@ pub(crate) fn planner_parts(
     pipeline: Pipeline,
     models: &ModelArgs,
 ) -> Result<PlannerBuilder, CliError> {
+    models.check_legwise_fallback(pipeline)?;
     if models.time_model.is_some() {
         return Err(CliError::NoLearnedModels("time-model"));
     }
