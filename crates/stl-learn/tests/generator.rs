@@ -319,25 +319,23 @@ fn cached_generation_equals_uncached() {
     let s = samples(&d, 3, 17);
     let items = items_of(&d, &s);
     let noise = [0.0, 0.2, 0.0];
-    let a = m.generate(&items, &noise, 5, &dev());
-    let b = m.generate_uncached(&items, &noise, 5, &dev());
-    for (x, y) in a.iter().zip(&b) {
-        assert_eq!(x.len(), y.len());
-        for (p, q) in x.iter().zip(y) {
-            assert!((p[0] - q[0]).abs() < 1e-3 && (p[1] - q[1]).abs() < 1e-3);
+    // The cached rollout (returned) agrees with the full pass per token, point for point
+    // within 1e-3.
+    let cached_agreeing = |items: &[_]| {
+        let a = m.generate(items, &noise, 5, &dev());
+        let b = m.generate_uncached(items, &noise, 5, &dev());
+        for (x, y) in a.iter().zip(&b) {
+            assert_eq!(x.len(), y.len());
+            for (p, q) in x.iter().zip(y) {
+                assert!((p[0] - q[0]).abs() < 1e-3 && (p[1] - q[1]).abs() < 1e-3);
+            }
         }
-    }
+        a
+    };
+    let a = cached_agreeing(&items);
     // Copies of one task (candidates) share one context pass and one featurizer; the shared
     // path computes what the full pass per token computes.
-    let copies = [items[1], items[1], items[1]];
-    let a2 = m.generate(&copies, &noise, 5, &dev());
-    let b2 = m.generate_uncached(&copies, &noise, 5, &dev());
-    for (x, y) in a2.iter().zip(&b2) {
-        assert_eq!(x.len(), y.len());
-        for (p, q) in x.iter().zip(y) {
-            assert!((p[0] - q[0]).abs() < 1e-3 && (p[1] - q[1]).abs() < 1e-3);
-        }
-    }
+    let a2 = cached_agreeing(&[items[1], items[1], items[1]]);
     assert_eq!(a2[0], a2[2], "the two noiseless copies roll out alike");
     assert_ne!(a2[0], a2[1]);
     // Noise gives another candidate; no noise is deterministic.

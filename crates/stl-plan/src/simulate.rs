@@ -339,23 +339,6 @@ fn rest_signal(
     )
 }
 
-/// Robustness of `rest` (a formula over the steps from `k` on) on `points` from `k`, with the
-/// map `maze`.
-fn robustness_from(
-    options: &MonitorOptions,
-    rest: &Formula,
-    points: &[[f64; 2]],
-    maze: &Maze,
-    k: usize,
-) -> Result<f64, StlError> {
-    match rest {
-        Formula::True => Ok(f64::INFINITY),
-        Formula::False => Ok(f64::NEG_INFINITY),
-        _ => Monitor::new(rest, maze, options.clone())?
-            .robustness(&rest_signal(rest, points, maze, k)?),
-    }
-}
-
 /// Whether `formula` holds on `points` when the map changes: `maps` are `(step, map)` pairs
 /// in step order, the first at step 0, each in force from its step until the next one's; every
 /// step's atoms see the map in force then (Boolean semantics with `options`).
@@ -647,14 +630,28 @@ impl<'a> Executor<'a> {
         if let Some(s) = now.first_collision(&ahead[k..]) {
             return Ok(Some(ReplanReason::Collision { step: s + k }));
         }
-        let monitor = &self.planner.config().monitor;
-        if !holds_from(monitor, rest, &ahead, now, k)? {
+        // One monitor and one signal serve the verdict and, for a plan held to a margin, its
+        // robustness (`None`: nothing is left to meet).
+        let judged = match rest {
+            Formula::True => None,
+            Formula::False => return Ok(Some(ReplanReason::FormulaAtRisk)),
+            _ => Some((
+                Monitor::new(rest, now, self.planner.config().monitor.clone())?,
+                rest_signal(rest, &ahead, now, k)?,
+            )),
+        };
+        if let Some((monitor, signal)) = &judged
+            && !monitor.satisfied(signal)?
+        {
             return Ok(Some(ReplanReason::FormulaAtRisk));
         }
         // A plan accepted with a margin keeps being held to it: one that still passes by a
         // hair on the new map is what tracking errors undo.
         if self.margin > 0.0 {
-            let robustness = robustness_from(monitor, rest, &ahead, now, k)?;
+            let robustness = match &judged {
+                Some((monitor, signal)) => monitor.robustness(signal)?,
+                None => f64::INFINITY,
+            };
             let clearance = ahead[k..]
                 .iter()
                 .map(|p| now.obstacle_distance(*p))
