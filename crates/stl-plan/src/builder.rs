@@ -7,7 +7,7 @@ use stl_branch::{BranchSelector, HeuristicSelector};
 use crate::error::BuildError;
 use crate::pipeline::{Pipeline, SelectorKind};
 #[cfg(feature = "learned")]
-use crate::planner::DEFAULT_PRIMARY_MARGIN;
+use crate::planner::{DEFAULT_PRIMARY_MARGIN, DEFAULT_PRIMARY_TIME_MARGIN};
 use crate::planner::{Planner, PlannerConfig};
 use crate::seams::{BfsTravelTime, GeometricGenerator, TrajectoryGenerator, TravelTime};
 
@@ -101,6 +101,7 @@ impl PlannerBuilder {
         if pipeline.has_fallback() {
             b.fallback = Some(Arc::new(GeometricGenerator::default()));
             b.config.primary_margin = DEFAULT_PRIMARY_MARGIN;
+            b.config.primary_time_margin = DEFAULT_PRIMARY_TIME_MARGIN;
         }
         if pipeline == Pipeline::Learned {
             b.travel_fallback = Some(Arc::new(BfsTravelTime::default()));
@@ -203,6 +204,12 @@ impl PlannerBuilder {
     /// [`PlannerConfig::primary_margin`], metres (negative values count as 0).
     pub fn primary_margin(mut self, margin: f64) -> Self {
         self.config.primary_margin = margin.max(0.0);
+        self
+    }
+
+    /// [`PlannerConfig::primary_time_margin`], steps (0: off).
+    pub fn primary_time_margin(mut self, steps: usize) -> Self {
+        self.config.primary_time_margin = steps;
         self
     }
 

@@ -48,6 +48,7 @@ mod seams;
 mod serde_text;
 mod signal;
 mod simulate;
+mod time_shift;
 
 pub use builder::PlannerBuilder;
 pub use error::{BuildError, ExecuteError, GenerationError, PlanError, ScheduleError, Shortfall};
@@ -60,8 +61,8 @@ pub use learned::{
 pub use outcome::{Attempt, AttemptOutcome, RejectReason, Rejection};
 pub use pipeline::{Pipeline, SelectorKind, UnknownName};
 pub use planner::{
-    DEFAULT_MAX_HORIZON, DEFAULT_PRIMARY_MARGIN, FallbackTimes, PipelineParts, Plan, Planner,
-    PlannerConfig, StageTimings,
+    DEFAULT_MAX_HORIZON, DEFAULT_PRIMARY_MARGIN, DEFAULT_PRIMARY_TIME_MARGIN, FallbackTimes,
+    PipelineParts, Plan, Planner, PlannerConfig, StageTimings,
 };
 pub use retime::{TimedLeg, retime_legs, retime_to_schedule};
 pub use schedule::{Hurry, Schedule, ScheduleOptions, TravelOverrides, schedule};
@@ -76,3 +77,4 @@ pub use simulate::{
     SimulateOptions, Simulation, SimulationOutcome, StopReason, satisfied_on_changing_map,
     simulate,
 };
+pub use time_shift::time_shifted;

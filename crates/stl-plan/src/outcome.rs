@@ -125,6 +125,14 @@ pub enum RejectReason {
         /// The margin, metres.
         margin: f64,
     },
+    /// Robustness and clearance are fine, but shifted in time (by the primary's time margin)
+    /// the trajectory no longer meets the formula.
+    FailsTimeShift {
+        /// Steps shifted: positive later, negative earlier.
+        shift: isize,
+        /// Robustness of the shifted trajectory.
+        robustness: f64,
+    },
     /// The formula could not be evaluated on the trajectory.
     Check {
         /// The monitor's error.
@@ -152,6 +160,17 @@ impl std::fmt::Display for RejectReason {
             }
             RejectReason::TooCloseToObstacle { margin } => {
                 write!(f, "nominal trajectory within {margin} m of an obstacle")
+            }
+            RejectReason::FailsTimeShift { shift, robustness } => {
+                let (n, way) = (
+                    shift.unsigned_abs(),
+                    if *shift > 0 { "later" } else { "earlier" },
+                );
+                let steps = if n == 1 { "step" } else { "steps" };
+                write!(
+                    f,
+                    "nominal trajectory {n} {steps} {way} has robustness {robustness:.3}, not positive"
+                )
             }
             RejectReason::Check { error } => write!(f, "check failed: {error}"),
         }

@@ -21,6 +21,7 @@ use crate::schedule::{Schedule, ScheduleOptions, TravelOverrides, schedule};
 use crate::seams::{DEFAULT_SPEED_BOUND, GenerationRequest, TrajectoryGenerator, TravelTime};
 use crate::serde_text;
 use crate::signal::{needs_clearance, trajectory_signal_on};
+use crate::time_shift::time_shifted;
 
 /// Planner settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -49,6 +50,16 @@ pub struct PlannerConfig {
     /// far from obstacles, so that tracking errors do not undo a barely passing plan. The
     /// fallback's (or a lone generator's) trajectories need only pass (margin 0).
     pub primary_margin: f64,
+    /// Time margin, steps, that a trajectory of the primary generator must keep when a fallback
+    /// generator stands behind it: shifted this many steps later and this many earlier
+    /// ([`crate::time_shifted`]) it must still meet the formula (robustness above 0). A
+    /// tracker runs a little behind or ahead of its reference, and the spatial margin does not
+    /// see a plan that meets a window only at its edge or stays in a region by driving through
+    /// it. 0: off (the fallback's and a lone generator's trajectories are never shifted).
+    /// Checked when a plan is made (and when it is replanned); after a map event a plan is
+    /// held to its spatial margin only.
+    #[serde(default)]
+    pub primary_time_margin: usize,
     /// Schedulable-first ranking: before trying branches, move those whose sub-tasks cannot be
     /// scheduled with the planner's own travel estimates (and their fallback) behind the others,
     /// keeping the selector's order within each group, so that a budget of one goes to a branch
@@ -135,6 +146,7 @@ impl Default for PlannerConfig {
             resample_rounds: 0,
             monitor: MonitorOptions::default(),
             primary_margin: 0.0,
+            primary_time_margin: 0,
             schedulable_first: false,
             speed_bound: DEFAULT_SPEED_BOUND,
             fallback_times: FallbackTimes::default(),
@@ -269,8 +281,35 @@ pub(crate) const NOMINAL_ACCEL: f64 = 0.5;
 /// costs 1.3-1.8 points more for one more task met.
 pub const DEFAULT_PRIMARY_MARGIN: f64 = 1.5;
 
+/// The default planner's [`PlannerConfig::primary_time_margin`], steps. Measured with the
+/// default models (every split, both dynamics, events refused and waiting): 1 step loses no
+/// task and wins three whose Transformer plans met a window only at its edge (standard U with
+/// the unicycle then level with plain); 2 steps loses four on the dynamic split.
+pub const DEFAULT_PRIMARY_TIME_MARGIN: usize = 1;
+
 fn micros(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e6
+}
+
+/// Why `points` fails the time margin: the first shift (later, then earlier, by
+/// `time_margin` steps) whose robustness is not above 0; `None` when both pass or the margin
+/// is 0.
+fn shift_failure(
+    points: &[[f64; 2]],
+    time_margin: usize,
+    robustness_of: &mut impl FnMut(&[[f64; 2]]) -> Result<f64, RejectReason>,
+) -> Result<Option<RejectReason>, RejectReason> {
+    if time_margin == 0 {
+        return Ok(None);
+    }
+    let steps = time_margin as isize;
+    for shift in [steps, -steps] {
+        let robustness = robustness_of(&time_shifted(points, shift))?;
+        if robustness <= 0.0 {
+            return Ok(Some(RejectReason::FailsTimeShift { shift, robustness }));
+        }
+    }
+    Ok(None)
 }
 
 /// A branch's accepted result: the schedule, the passing nominal trajectory, its robustness,
@@ -300,6 +339,8 @@ enum TimesOrder {
 struct GeneratorRole<'a> {
     generator: &'a dyn TrajectoryGenerator,
     margin: f64,
+    /// Steps the trajectory is shifted both ways and must still pass ([`time_shifted`]).
+    time_margin: usize,
     order: TimesOrder,
     is_fallback: bool,
 }
@@ -620,6 +661,7 @@ impl Planner {
         let primary = GeneratorRole {
             generator: self.generator.as_ref(),
             margin: 0.0,
+            time_margin: 0,
             order: TimesOrder::MainFirst,
             is_fallback: false,
         };
@@ -627,11 +669,13 @@ impl Planner {
             Some(f) => vec![
                 GeneratorRole {
                     margin: self.config.primary_margin.max(0.0),
+                    time_margin: self.config.primary_time_margin,
                     ..primary
                 },
                 GeneratorRole {
                     generator: f.as_ref(),
                     margin: 0.0,
+                    time_margin: 0,
                     order: match self.config.fallback_times {
                         FallbackTimes::Shared => TimesOrder::MainFirst,
                         FallbackTimes::Own => TimesOrder::FallbackFirst,
@@ -725,6 +769,7 @@ impl Planner {
         let GeneratorRole {
             generator,
             margin,
+            time_margin,
             order,
             ..
         } = role;
@@ -765,19 +810,22 @@ impl Planner {
                 Err(error) => return Err(RejectReason::Generation { error }),
             };
             let t = Instant::now();
-            let mut best: Option<(f64, usize)> = None;
+            let mut passing: Vec<(f64, usize)> = Vec::new();
             let mut first_failure = None;
             // The candidates are checked against one formula: one workspace for all of them.
             let mut ws = Workspace::default();
+            let mut robustness_of = |points: &[[f64; 2]]| {
+                trajectory_signal_on(maze, points, clearance)
+                    .and_then(|s| Ok(monitor.robustness_trace_with(&s, &mut ws)?[0]))
+                    .map_err(|error| RejectReason::Check { error })
+            };
             for (i, c) in candidates.iter().enumerate() {
                 let collision = maze.first_collision(&c.points);
-                let rho = trajectory_signal_on(maze, &c.points, clearance)
-                    .and_then(|s| Ok(monitor.robustness_trace_with(&s, &mut ws)?[0]));
-                let rho = match rho {
+                let rho = match robustness_of(&c.points) {
                     Ok(r) => r,
-                    Err(error) => {
+                    Err(reason) => {
                         timings.check_us += micros(t);
-                        return Err(RejectReason::Check { error });
+                        return Err(reason);
                     }
                 };
                 let clear = margin == 0.0
@@ -785,9 +833,7 @@ impl Planner {
                         .iter()
                         .all(|p| maze.obstacle_distance(*p) >= margin);
                 if collision.is_none() && rho > margin && clear {
-                    if best.is_none_or(|(b, _)| rho > b) {
-                        best = Some((rho, i));
-                    }
+                    passing.push((rho, i));
                 } else if first_failure.is_none() {
                     first_failure = Some(match collision {
                         Some(step) => RejectReason::Collision { step },
@@ -797,6 +843,26 @@ impl Planner {
                         },
                         None => RejectReason::TooCloseToObstacle { margin },
                     });
+                }
+            }
+            // The time margin, from the most robust candidate down: the first that still
+            // passes shifted both ways is the best that keeps it (the shifts cost two more
+            // checks per candidate, so only as many candidates as needed pay them).
+            passing.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+            let mut best = None;
+            for &(rho, i) in &passing {
+                match shift_failure(&candidates[i].points, time_margin, &mut robustness_of) {
+                    Ok(None) => {
+                        best = Some((rho, i));
+                        break;
+                    }
+                    Ok(Some(failure)) => {
+                        first_failure.get_or_insert(failure);
+                    }
+                    Err(reason) => {
+                        timings.check_us += micros(t);
+                        return Err(reason);
+                    }
                 }
             }
             timings.check_us += micros(t);

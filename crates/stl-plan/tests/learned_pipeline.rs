@@ -44,6 +44,10 @@ fn the_committed_models_load_and_make_the_default_planner() {
         stl_plan::DEFAULT_PRIMARY_MARGIN
     );
     assert_eq!(
+        planner.config().primary_time_margin,
+        stl_plan::DEFAULT_PRIMARY_TIME_MARGIN
+    );
+    assert_eq!(
         planner.config().fallback_times,
         stl_plan::FallbackTimes::Own
     );
@@ -61,6 +65,7 @@ fn the_committed_models_load_and_make_the_default_planner() {
         assert_eq!(planner.fallback_name(), fallback, "{p}");
         if p.legwise_fallback().is_some() {
             assert_eq!(planner.config().primary_margin, 0.0, "{p}");
+            assert_eq!(planner.config().primary_time_margin, 0, "{p}");
         }
     }
     let legwise = generator.as_legwise(16);

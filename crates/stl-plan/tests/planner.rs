@@ -466,6 +466,90 @@ fn the_primary_generator_needs_its_margin_when_a_fallback_stands_behind() {
     assert_eq!(plan.parts.generator, "renamed");
 }
 
+/// Six steps where it starts, then the centre of cell (1, 5) for six more: it stays in its
+/// start's region for steps 0-5 and not a step longer.
+struct LeavesAfterFive;
+
+impl TrajectoryGenerator for LeavesAfterFive {
+    fn name(&self) -> &'static str {
+        "leaves-after-five"
+    }
+    fn generate(&self, req: &GenerationRequest<'_>) -> Result<Generated, GenerationError> {
+        let mut points = vec![req.start; 6];
+        points.extend([[66.0, 18.0]; 6]);
+        Ok(Generated {
+            points,
+            arrivals: vec![0; req.visits.len()],
+        })
+    }
+}
+
+/// Goes to the centre of cell (1, 5) at once and stays.
+struct Elsewhere;
+
+impl TrajectoryGenerator for Elsewhere {
+    fn name(&self) -> &'static str {
+        "elsewhere"
+    }
+    fn generate(&self, req: &GenerationRequest<'_>) -> Result<Generated, GenerationError> {
+        Ok(Generated {
+            points: vec![[66.0, 18.0]; req.horizon + 1],
+            arrivals: vec![0; req.visits.len()],
+        })
+    }
+}
+
+#[test]
+fn a_plan_that_leaves_at_the_window_s_last_step_fails_the_time_margin() {
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    assert_eq!(centre(&m, 1, 5), [66.0, 18.0]);
+    // Starting at B's centre (cell (1, 7), x in [84, 96]), G[0,5] in(B) holds with robustness
+    // 6 (half a cell), above the 1.5 m margin. One step earlier the trajectory stands at cell
+    // (1, 5) at step 5, 84 - 66 = 18 m outside B; one step later it still holds.
+    let text = "G[0,5] in(B)";
+    let planner = |time_margin: usize, fallback: Option<&str>| {
+        let b = Planner::builder()
+            .generator(LeavesAfterFive)
+            .primary_margin(1.5)
+            .primary_time_margin(time_margin);
+        match fallback {
+            Some("elsewhere") => b.fallback(Elsewhere),
+            Some(_) => b.fallback(StandStill),
+            None => b,
+        }
+        .build()
+    };
+    let start = centre(&m, 1, 7);
+    let Err(PlanError::NoPlan { attempts }) =
+        planner(1, Some("elsewhere")).plan_text(&m, start, text)
+    else {
+        panic!("both generators fail");
+    };
+    let AttemptOutcome::Rejected { rejections } = &attempts[0].outcome else {
+        panic!("{attempts:?}");
+    };
+    assert!(
+        matches!(rejections[0].reason, RejectReason::FailsTimeShift { shift: -1, robustness } if (robustness + 18.0).abs() < 1e-9),
+        "{rejections:?}"
+    );
+    assert_eq!(
+        rejections[0].reason.to_string(),
+        "nominal trajectory 1 step earlier has robustness -18.000, not positive"
+    );
+    // The fallback is not shifted: standing in B makes the plan.
+    let plan = planner(1, Some("stand-still"))
+        .plan_text(&m, start, text)
+        .unwrap();
+    assert_eq!(plan.parts.generator, "stand-still");
+    assert!(plan.parts.generator_fallback);
+    // Without the time margin, or without a fallback behind it, the primary's plan stands.
+    for p in [planner(0, Some("stand-still")), planner(3, None)] {
+        let plan = p.plan_text(&m, start, text).unwrap();
+        assert_eq!(plan.parts.generator, "leaves-after-five");
+        assert!((plan.nominal_robustness - 6.0).abs() < 1e-9);
+    }
+}
+
 /// Travel estimates far too long for any window.
 struct Slow;
 

@@ -107,6 +107,11 @@ pub struct ModelArgs {
     /// (robustness above it, that far from obstacles); default 1.5.
     #[arg(long)]
     margin: Option<f64>,
+    /// Time margin (steps) the Transformer's trajectory must keep when the fallback stands
+    /// behind it: shifted that many steps later and earlier it must still meet the formula;
+    /// 0: off; default 1.
+    #[arg(long)]
+    time_margin: Option<usize>,
     /// Try first the branches whose sub-tasks can be scheduled with the travel estimates
     /// (schedulable-first ranking); off: the selector's order alone.
     #[arg(long)]
@@ -165,6 +170,7 @@ impl Default for ModelArgs {
             time_model: None,
             generator_model: None,
             margin: None,
+            time_margin: None,
             schedulable_first: false,
             speed_bound: stl_plan::DEFAULT_SPEED_BOUND,
             candidates: None,
@@ -217,6 +223,9 @@ impl ModelArgs {
         }
         if let Some(m) = self.margin {
             builder = builder.primary_margin(m);
+        }
+        if let Some(steps) = self.time_margin {
+            builder = builder.primary_time_margin(steps);
         }
         if let Some(rounds) = self.resample_rounds {
             builder = builder.resample_rounds(rounds);
