@@ -6,7 +6,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use stl_dynamics::{DynamicsKind, Vehicle};
 use stl_plan::{
-    PlanError, Planner, PlannerBuilder, SelectorKind, SimulateOptions, SimulationOutcome, simulate,
+    AttemptOutcome, PlanError, Planner, PlannerBuilder, SelectorKind, SimulateOptions,
+    SimulationOutcome, simulate,
 };
 
 use crate::suite::{BenchTask, Suite, Template};
@@ -34,6 +35,10 @@ pub struct TaskResult {
     pub generator: Option<String>,
     /// Whether that was the fallback generator.
     pub generator_fallback: bool,
+    /// The generators the plan's branch tried before the one that made it, each as
+    /// `generator: reason` ([`stl_plan::AttemptOutcome::Accepted`]): why the fallback was needed.
+    #[serde(default)]
+    pub passed_over: Vec<String>,
     /// Why it failed, if it did.
     pub failure: Option<String>,
     /// Dynamic tasks: the time of each replanning, microseconds.
@@ -65,6 +70,7 @@ impl TaskResult {
             branches_tried: 0,
             generator: None,
             generator_fallback: false,
+            passed_over: Vec::new(),
             failure: None,
             replan_us: Vec::new(),
             blocked_steps: 0,
@@ -184,6 +190,11 @@ pub fn run_task(
     );
     result.generator = Some(plan.parts.generator.clone());
     result.generator_fallback = plan.parts.generator_fallback;
+    if let Some(AttemptOutcome::Accepted { passed_over, .. }) =
+        plan.attempts.last().map(|a| &a.outcome)
+    {
+        result.passed_over = passed_over.iter().map(|r| r.to_string()).collect();
+    }
     kinds
         .iter()
         .map(|&kind| {

@@ -542,19 +542,27 @@ fn leg_wise_generation_with_one_candidate_is_the_mean_rollout_and_legs_share_the
     let cfg = small();
     let m = model(&cfg, 6);
     let s = samples(&d, 4, 23);
-    let one = stl_learn::LegwiseOptions {
-        candidates: 1,
-        noise: 0.1,
-        retries: 0,
-    };
-    for x in &s {
-        let maze = &d.maps[x.map];
-        let whole = m.generate(&[(maze, &x.task)], &[0.0], 0, &dev());
-        let legwise = m.generate_legwise(maze, &x.task, &one, 0, &dev());
-        assert_eq!(legwise.len(), 1);
-        assert_eq!(legwise[0].len(), x.task.steps + 1);
-        for (p, q) in legwise[0].iter().zip(&whole[0]) {
-            assert!((p[0] - q[0]).abs() < 1e-6 && (p[1] - q[1]).abs() < 1e-6);
+    for shield in [false, true] {
+        let one = stl_learn::LegwiseOptions {
+            candidates: 1,
+            noise: 0.1,
+            retries: 0,
+            shield,
+        };
+        for x in &s {
+            let maze = &d.maps[x.map];
+            let items = [(maze, &x.task)];
+            let whole = if shield {
+                m.generate_shielded(&items, &[0.0], 0, &dev())
+            } else {
+                m.generate(&items, &[0.0], 0, &dev())
+            };
+            let legwise = m.generate_legwise(maze, &x.task, &one, 0, &dev());
+            assert_eq!(legwise.len(), 1);
+            assert_eq!(legwise[0].len(), x.task.steps + 1);
+            for (p, q) in legwise[0].iter().zip(&whole[0]) {
+                assert!((p[0] - q[0]).abs() < 1e-6 && (p[1] - q[1]).abs() < 1e-6);
+            }
         }
     }
     // Several candidates: the final ones differ only after the last kept leg.
@@ -562,6 +570,7 @@ fn leg_wise_generation_with_one_candidate_is_the_mean_rollout_and_legs_share_the
         candidates: 3,
         noise: 0.3,
         retries: 1,
+        shield: false,
     };
     let x = s
         .iter()
@@ -701,6 +710,19 @@ fn shielded_rollouts_never_cross_a_wall_and_free_ones_are_unchanged() {
         assert_eq!(pts.len(), task.steps + 1);
         assert_eq!(pts[0], task.start);
         assert!(!crossing(maze, pts));
+    }
+    // Leg by leg too: every candidate of the shielded leg-wise rollouts stays off the walls.
+    let legwise = stl_learn::LegwiseOptions {
+        candidates: 3,
+        noise: 0.3,
+        retries: 1,
+        shield: true,
+    };
+    for (maze, task) in &items {
+        for pts in m.generate_legwise(maze, task, &legwise, 4, &dev()) {
+            assert_eq!(pts.len(), task.steps + 1);
+            assert!(!crossing(maze, &pts));
+        }
     }
     // A rollout that stays free is left as it was: on an open map the two agree.
     let open = Maze::from_text(&vec![".".repeat(9); 9].join("\n"), 12.0).unwrap();

@@ -373,6 +373,7 @@ impl TrajectoryGenerator for LearnedGenerator {
                 candidates: n,
                 noise: self.sampling_noise(),
                 retries: self.leg_retries,
+                shield: self.shield,
             };
             self.model
                 .generate_legwise(req.maze, &task, &options, seed, &self.device)

@@ -28,6 +28,10 @@ pub enum AttemptOutcome {
     Accepted {
         /// The generator whose trajectory the plan is.
         generator: String,
+        /// The generators tried on this branch before it, each with why its trajectories were
+        /// not accepted (the primary's, when the fallback made the plan): what kept the plan
+        /// from the first generator.
+        passed_over: Vec<Rejection>,
     },
     /// The selector ruled the branch out before planning.
     RuledOut {
@@ -62,7 +66,16 @@ impl AttemptOutcome {
 impl std::fmt::Display for AttemptOutcome {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            AttemptOutcome::Accepted { generator } => write!(f, "ok ({generator})"),
+            AttemptOutcome::Accepted {
+                generator,
+                passed_over,
+            } => {
+                write!(f, "ok ({generator}")?;
+                for r in passed_over {
+                    write!(f, "; after {r}")?;
+                }
+                f.write_str(")")
+            }
             AttemptOutcome::RuledOut { reason } => write!(f, "ruled out: {reason}"),
             AttemptOutcome::NotDecomposable { error } => write!(f, "{error}"),
             AttemptOutcome::Rejected { rejections } => {

@@ -322,6 +322,8 @@ struct BranchPlan {
     generator_fallback: bool,
     travel: &'static str,
     travel_fallback: bool,
+    /// The generators that failed on the branch before this one, with why.
+    passed_over: Vec<Rejection>,
 }
 
 /// Which of the planner's travel estimates a schedule tries first.
@@ -584,6 +586,7 @@ impl Planner {
                         branch_index: candidate.index,
                         outcome: AttemptOutcome::Accepted {
                             generator: found.generator.to_string(),
+                            passed_over: found.passed_over,
                         },
                     });
                     timings.total_us = micros(t0);
@@ -690,6 +693,7 @@ impl Planner {
             match self.try_generator(maze, start, &d, check, role, timings) {
                 Ok(mut plan) => {
                     plan.generator_fallback = role.is_fallback;
+                    plan.passed_over = rejections;
                     return Ok(plan);
                 }
                 Err(reason) => rejections.push(Rejection {
@@ -876,6 +880,7 @@ impl Planner {
                     generator_fallback: false,
                     travel,
                     travel_fallback,
+                    passed_over: Vec::new(),
                 });
             }
             last_failure = first_failure;

@@ -171,7 +171,8 @@ fn the_nominal_check_rejects_a_colliding_trajectory_and_tries_the_next_branch() 
     assert_eq!(
         plan.attempts[1].outcome,
         AttemptOutcome::Accepted {
-            generator: "bad-first".into()
+            generator: "bad-first".into(),
+            passed_over: Vec::new(),
         }
     );
     assert_ne!(plan.branch, plan.attempts[0].branch);
@@ -542,6 +543,21 @@ fn a_plan_that_leaves_at_the_window_s_last_step_fails_the_time_margin() {
         .unwrap();
     assert_eq!(plan.parts.generator, "stand-still");
     assert!(plan.parts.generator_fallback);
+    // The accepted attempt says why the primary was passed over.
+    let AttemptOutcome::Accepted { passed_over, .. } = &plan.attempts[0].outcome else {
+        panic!("{:?}", plan.attempts);
+    };
+    assert_eq!(passed_over.len(), 1);
+    assert_eq!(passed_over[0].generator, "leaves-after-five");
+    assert!(matches!(
+        passed_over[0].reason,
+        RejectReason::FailsTimeShift { shift: -1, .. }
+    ));
+    assert_eq!(
+        plan.attempts[0].outcome.to_string(),
+        "ok (stand-still; after leaves-after-five: nominal trajectory 1 step earlier has \
+         robustness -18.000, not positive)"
+    );
     // Without the time margin, or without a fallback behind it, the primary's plan stands.
     for p in [planner(0, Some("stand-still")), planner(3, None)] {
         let plan = p.plan_text(&m, start, text).unwrap();

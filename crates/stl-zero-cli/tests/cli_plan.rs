@@ -145,6 +145,33 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
 
 #[cfg(feature = "learned")]
 #[test]
+fn a_plan_by_the_fallback_says_why_the_transformer_was_passed_over() {
+    // No trajectory in a 9x9 maze of 12 m cells keeps 100 m of robustness and clearance.
+    let args = [
+        "--start",
+        "66,54",
+        "--formula",
+        "F[0,80] (in(A) | in(B))",
+        "--margin",
+        "100",
+        "--time-margin",
+        "2",
+    ];
+    let out = plan(&args);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    assert!(text.contains("passed over: transformer: "), "{text}");
+    assert!(text.contains("from the geometric generator"), "{text}");
+    let out = plan(&[&args[..], &["--json"]].concat());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let outcome = &v["attempts"][0]["outcome"];
+    assert_eq!(outcome["kind"], "accepted");
+    assert_eq!(outcome["generator"], "geometric");
+    assert_eq!(outcome["passed_over"][0]["generator"], "transformer");
+}
+
+#[cfg(feature = "learned")]
+#[test]
 fn the_transformer_alone_plans_whole_chained_and_unshielded() {
     // Two visits: chained generation restarts the model after the first, so its trajectory
     // differs from the whole rollout's; each is the Transformer's, checked and met.

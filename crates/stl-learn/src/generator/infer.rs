@@ -270,8 +270,10 @@ impl GeneratorModel {
     /// nearest its scheduled arrival, then farthest from obstacles. A leg whose candidates all
     /// fail is sampled again (`retries` times) before the best failing one is kept. The batch's
     /// key/value cache is carried from leg to leg (the kept row copied to every row), so the
-    /// cost is that of one rollout of `candidates` plus the retries. Returns the final leg's
-    /// candidates (of every sampling round it took), best first.
+    /// cost is that of one rollout of `candidates` plus the retries. With
+    /// [`LegwiseOptions::shield`] the steps are shielded as in
+    /// [`GeneratorModel::generate_shielded`]. Returns the final leg's candidates (of every
+    /// sampling round it took), best first.
     pub fn generate_legwise(
         &self,
         maze: &Maze,
@@ -285,6 +287,7 @@ impl GeneratorModel {
         let ends = leg_ends(task, k);
         let items: Vec<(&Maze, &GenTask)> = (0..n).map(|_| (maze, task)).collect();
         let mut roll = Rollout::new(self, &items, device);
+        roll.shield = options.shield;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         for (j, &(end, leg)) in ends.iter().enumerate() {
             let from = roll.fed[0].len() - 1;
@@ -542,6 +545,14 @@ pub struct LegwiseOptions {
     pub noise: f64,
     /// Extra rounds of sampling for a leg none of whose candidates passes.
     pub retries: usize,
+    /// Shield the steps as [`GeneratorModel::generate_shielded`] does: a step whose segment
+    /// would cross a wall slides along it or holds (on by default).
+    #[serde(default = "shield_by_default")]
+    pub shield: bool,
+}
+
+fn shield_by_default() -> bool {
+    true
 }
 
 /// The default standard deviation of whole-trajectory candidates' offsets, cells per step.
@@ -564,6 +575,7 @@ impl Default for LegwiseOptions {
             candidates: 4,
             noise: DEFAULT_LEG_NOISE,
             retries: 2,
+            shield: true,
         }
     }
 }

@@ -5,7 +5,9 @@ use std::path::PathBuf;
 use clap::Args;
 use serde::Serialize;
 use stl_dynamics::Vehicle;
-use stl_plan::{Execution, FallbackTimes, Pipeline, Plan, PlannerBuilder, SelectorKind};
+use stl_plan::{
+    AttemptOutcome, Execution, FallbackTimes, Pipeline, Plan, PlannerBuilder, SelectorKind,
+};
 
 use super::dataset::dynamics_kind;
 use crate::error::CliError;
@@ -420,6 +422,13 @@ fn print_text(plan: &Plan, exec: &Execution) {
         println!("attempts:");
         for a in &plan.attempts {
             println!("  {} -> {}", a.branch, a.outcome);
+        }
+    } else if let Some(AttemptOutcome::Accepted { passed_over, .. }) =
+        plan.attempts.last().map(|a| &a.outcome)
+    {
+        // One attempt, but a fallback made the plan: say what kept it from the first generator.
+        for r in passed_over {
+            println!("passed over: {r}");
         }
     }
     println!(

@@ -462,6 +462,8 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
     let nominal = if a.legwise {
         let options = stl_learn::LegwiseOptions {
             candidates: a.candidates.max(1),
+            // The model's own steps, unshielded, as in the whole-trajectory rows.
+            shield: false,
             ..stl_learn::LegwiseOptions::default()
         };
         samples
