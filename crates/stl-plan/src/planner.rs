@@ -56,8 +56,7 @@ pub struct PlannerConfig {
     /// tracker runs a little behind or ahead of its reference, and the spatial margin does not
     /// see a plan that meets a window only at its edge or stays in a region by driving through
     /// it. 0: off (the fallback's and a lone generator's trajectories are never shifted).
-    /// Checked when a plan is made (and when it is replanned); after a map event a plan is
-    /// held to its spatial margin only.
+    /// Held after map events as the spatial margin is ([`crate::ReplanReason::TimeMarginLost`]).
     #[serde(default)]
     pub primary_time_margin: usize,
     /// Schedulable-first ranking: before trying branches, move those whose sub-tasks cannot be
@@ -312,6 +311,16 @@ fn shift_failure(
     Ok(None)
 }
 
+/// The margins a plan was accepted with, which a run keeps holding it to after map events.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct HeldMargin {
+    /// Robustness and clearance from the obstacles, metres ([`PlannerConfig::primary_margin`]).
+    pub(crate) metres: f64,
+    /// Steps the plan may be shifted either way and still pass
+    /// ([`PlannerConfig::primary_time_margin`]).
+    pub(crate) steps: usize,
+}
+
 /// A branch's accepted result: the schedule, the passing nominal trajectory, its robustness,
 /// and which parts made it.
 struct BranchPlan {
@@ -468,13 +477,17 @@ impl Planner {
         self.plan_moving(maze, start, [0.0, 0.0], formula)
     }
 
-    /// The margin `plan` was accepted with: [`PlannerConfig::primary_margin`] for a plan of
-    /// the primary generator with a fallback behind it, 0 otherwise.
-    pub(crate) fn margin_of(&self, plan: &Plan) -> f64 {
+    /// The margins `plan` was accepted with: [`PlannerConfig::primary_margin`] and
+    /// [`PlannerConfig::primary_time_margin`] for a plan of the primary generator with a
+    /// fallback behind it, none otherwise.
+    pub(crate) fn margin_of(&self, plan: &Plan) -> HeldMargin {
         if self.fallback.is_some() && !plan.parts.generator_fallback {
-            self.config.primary_margin.max(0.0)
+            HeldMargin {
+                metres: self.config.primary_margin.max(0.0),
+                steps: self.config.primary_time_margin,
+            }
         } else {
-            0.0
+            HeldMargin::default()
         }
     }
 

@@ -17,8 +17,9 @@ use thiserror::Error;
 
 use crate::error::PlanError;
 use crate::execute::Robot;
-use crate::planner::{NOMINAL_ACCEL, Planner};
+use crate::planner::{HeldMargin, NOMINAL_ACCEL, Planner};
 use crate::signal::{needs_clearance, trajectory_signal_on};
+use crate::time_shift::time_shifted;
 
 /// Settings of a simulation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -85,6 +86,26 @@ pub enum ReplanReason {
         /// The margin, metres.
         margin: f64,
     },
+    /// It still meets the formula, but no longer with the time margin it was accepted with
+    /// ([`crate::PlannerConfig::primary_time_margin`]): the rest of the plan shifted `shift`
+    /// steps (positive later) fails. A replan that finds nothing keeps the old plan.
+    TimeMarginLost {
+        /// Steps shifted: positive later, negative earlier.
+        shift: isize,
+        /// Robustness of what the formula still asks, along the shifted rest of the plan.
+        robustness: f64,
+    },
+}
+
+impl ReplanReason {
+    /// Whether the old plan still meets the formula (only a margin was lost), so that it is
+    /// kept when no new plan comes.
+    pub fn plan_still_holds(&self) -> bool {
+        matches!(
+            self,
+            ReplanReason::ThinMargin { .. } | ReplanReason::TimeMarginLost { .. }
+        )
+    }
 }
 
 /// Why the robot stopped and held its position.
@@ -442,8 +463,8 @@ pub struct Executor<'a> {
     formula: &'a Formula,
     robot: &'a dyn Robot,
     options: SimulateOptions,
-    /// The margin the plan being followed was accepted with ([`Planner::margin_of`]).
-    margin: f64,
+    /// The margins the plan being followed was accepted with ([`Planner::margin_of`]).
+    margin: HeldMargin,
     horizon: usize,
     reference: Vec<[f64; 2]>,
     executed: Vec<[f64; 2]>,
@@ -479,7 +500,7 @@ impl<'a> Executor<'a> {
     /// Starts following `nominal` on `maze` (a plan made elsewhere, accepted with `margin`).
     fn following(
         nominal: Vec<[f64; 2]>,
-        margin: f64,
+        margin: HeldMargin,
         planner: &'a Planner,
         maze: &Maze,
         formula: &'a Formula,
@@ -647,7 +668,8 @@ impl<'a> Executor<'a> {
         }
         // A plan accepted with a margin keeps being held to it: one that still passes by a
         // hair on the new map is what tracking errors undo.
-        if self.margin > 0.0 {
+        let margin = self.margin.metres;
+        if margin > 0.0 {
             let robustness = match &judged {
                 Some((monitor, signal)) => monitor.robustness(signal)?,
                 None => f64::INFINITY,
@@ -656,12 +678,24 @@ impl<'a> Executor<'a> {
                 .iter()
                 .map(|p| now.obstacle_distance(*p))
                 .fold(f64::INFINITY, f64::min);
-            if robustness <= self.margin || clearance < self.margin {
+            if robustness <= margin || clearance < margin {
                 return Ok(Some(ReplanReason::ThinMargin {
                     robustness,
                     clearance,
-                    margin: self.margin,
+                    margin,
                 }));
+            }
+        }
+        // And to its time margin: the rest of the plan (the executed prefix stays as it was)
+        // shifted later and earlier must still pass.
+        if let (Some((monitor, _)), steps @ 1..) = (&judged, self.margin.steps) {
+            for shift in [steps as isize, -(steps as isize)] {
+                let mut shifted = self.executed[..k].to_vec();
+                shifted.extend(time_shifted(&ahead[k..], shift));
+                let robustness = monitor.robustness(&rest_signal(rest, &shifted, now, k)?)?;
+                if robustness <= 0.0 {
+                    return Ok(Some(ReplanReason::TimeMarginLost { shift, robustness }));
+                }
             }
         }
         Ok(None)
@@ -689,7 +723,7 @@ impl<'a> Executor<'a> {
                 .map_err(|error| StopReason::NoPlan { error }),
         };
         let micros = t.elapsed().as_secs_f64() * 1e6;
-        if let (ReplanReason::ThinMargin { .. }, Err(why)) = (reason, &planned) {
+        if let (true, Err(why)) = (reason.plan_still_holds(), &planned) {
             // The old plan still holds: keep it rather than stop.
             self.replans.push(Replan {
                 step: k,

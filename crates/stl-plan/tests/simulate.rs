@@ -305,6 +305,66 @@ fn an_event_on_the_robot_waits_until_it_has_left_the_cell() {
     );
 }
 
+/// Six steps where it starts, then the centre of cell (1, 5) for the rest.
+struct LeavesAfterFive;
+
+impl TrajectoryGenerator for LeavesAfterFive {
+    fn name(&self) -> &'static str {
+        "leaves-after-five"
+    }
+    fn generate(&self, req: &GenerationRequest<'_>) -> Result<Generated, GenerationError> {
+        let mut points = vec![req.start; 6];
+        points.resize(req.horizon.max(11) + 1, [66.0, 18.0]);
+        Ok(Generated {
+            points,
+            arrivals: vec![6; req.visits.len()],
+        })
+    }
+}
+
+#[test]
+fn a_plan_held_to_a_time_margin_is_replanned_when_an_event_leaves_it_on_the_edge() {
+    // One corridor: the robot starts in S at (1, 7); B is P at (1, 5).
+    let m = Maze::from_text("#########\n#....B..#\n#########", 12.0).unwrap();
+    let (s, p) = (at(&m, 1, 7), at(&m, 1, 5));
+    assert_eq!(p, [66.0, 18.0]);
+    let f = parse("F[0,20] in(B)").unwrap();
+    // The primary's plan stands in S for steps 0-5 and at P from step 6: it meets B with time
+    // to spare. At step 5 B moves to S: the plan is in S at step 5 and not a step longer, so
+    // the rest still passes, but shifted one step earlier it is at P, 18 m from S's cell.
+    let ev = events(vec![(
+        5,
+        MapChange::MoveRegion {
+            region: "B".into(),
+            to: CellRect::single(Cell::new(1, 7)),
+        },
+    )]);
+    let planner = |steps: usize| {
+        Planner::builder()
+            .generator(LeavesAfterFive)
+            .fallback(GeometricGenerator::default())
+            .primary_margin(1.5)
+            .primary_time_margin(steps)
+            .build()
+    };
+    let run_with = |planner: &Planner| {
+        simulate(planner, &m, s, &f, &ev, &di(), &SimulateOptions::default()).unwrap()
+    };
+    let held = run_with(&planner(1));
+    assert_eq!(held.replans.len(), 1, "{:?}", held.replans);
+    let r = &held.replans[0];
+    assert!(
+        matches!(r.reason, ReplanReason::TimeMarginLost { shift: -1, robustness } if (robustness + 18.0).abs() < 1e-9),
+        "{r:?}"
+    );
+    assert!(r.reason.plan_still_holds());
+    assert!(matches!(r.result, ReplanResult::Planned { .. }), "{r:?}");
+    // Without the time margin the plan is kept as it was.
+    let free = run_with(&planner(0));
+    assert!(free.replans.is_empty(), "{:?}", free.replans);
+    assert!(free.events[0].plan_still_good);
+}
+
 /// The geometric generator on the first call of those sharing `calls`: every later request
 /// fails.
 struct OnceGeometric {

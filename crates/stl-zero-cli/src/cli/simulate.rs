@@ -107,6 +107,9 @@ fn print_text(formula: &stl_core::Formula, robot: &str, run: &Simulation) {
                 } => format!(
                     "margin {margin} m no longer kept: robustness {robustness:.2}, clearance {clearance:.2} m"
                 ),
+                ReplanReason::TimeMarginLost { shift, robustness } => format!(
+                    "time margin no longer kept: shifted {shift:+} steps, robustness {robustness:.2}"
+                ),
             };
             let what = match &r.result {
                 ReplanResult::Planned { branch } => format!("new plan, branch {branch}"),
