@@ -1,5 +1,8 @@
 //! The planner end to end on hand-made maps.
 
+mod common;
+use common::LeavesAfterFive;
+
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use stl_dynamics::{DynamicsKind, Vehicle};
@@ -465,24 +468,6 @@ fn the_primary_generator_needs_its_margin_when_a_fallback_stands_behind() {
         .plan_text(&m, centre(&m, 3, 4), text)
         .unwrap();
     assert_eq!(plan.parts.generator, "renamed");
-}
-
-/// Six steps where it starts, then the centre of cell (1, 5) for six more: it stays in its
-/// start's region for steps 0-5 and not a step longer.
-struct LeavesAfterFive;
-
-impl TrajectoryGenerator for LeavesAfterFive {
-    fn name(&self) -> &'static str {
-        "leaves-after-five"
-    }
-    fn generate(&self, req: &GenerationRequest<'_>) -> Result<Generated, GenerationError> {
-        let mut points = vec![req.start; 6];
-        points.extend([[66.0, 18.0]; 6]);
-        Ok(Generated {
-            points,
-            arrivals: vec![0; req.visits.len()],
-        })
-    }
 }
 
 /// Goes to the centre of cell (1, 5) at once and stays.

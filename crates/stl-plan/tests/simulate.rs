@@ -1,6 +1,9 @@
 //! Closed-loop execution on maps that change: replanning with the formula's remaining
 //! obligations, the no-replanning baseline, safe stops, and the errors bad events get.
 
+mod common;
+use common::LeavesAfterFive;
+
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use stl_core::parse;
@@ -303,23 +306,6 @@ fn an_event_on_the_robot_waits_until_it_has_left_the_cell() {
         ),
         "{parked:?}"
     );
-}
-
-/// Six steps where it starts, then the centre of cell (1, 5) for the rest.
-struct LeavesAfterFive;
-
-impl TrajectoryGenerator for LeavesAfterFive {
-    fn name(&self) -> &'static str {
-        "leaves-after-five"
-    }
-    fn generate(&self, req: &GenerationRequest<'_>) -> Result<Generated, GenerationError> {
-        let mut points = vec![req.start; 6];
-        points.resize(req.horizon.max(11) + 1, [66.0, 18.0]);
-        Ok(Generated {
-            points,
-            arrivals: vec![6; req.visits.len()],
-        })
-    }
 }
 
 #[test]
