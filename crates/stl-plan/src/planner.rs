@@ -21,7 +21,7 @@ use crate::schedule::{Schedule, ScheduleOptions, TravelOverrides, schedule};
 use crate::seams::{DEFAULT_SPEED_BOUND, GenerationRequest, TrajectoryGenerator, TravelTime};
 use crate::serde_text;
 use crate::signal::{needs_clearance, trajectory_signal_on};
-use crate::time_shift::time_shifted;
+use crate::time_shift::{failing_shift, time_shifted};
 
 /// Planner settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -288,27 +288,6 @@ pub const DEFAULT_PRIMARY_TIME_MARGIN: usize = 1;
 
 fn micros(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e6
-}
-
-/// Why `points` fails the time margin: the first shift (later, then earlier, by
-/// `time_margin` steps) whose robustness is not above 0; `None` when both pass or the margin
-/// is 0.
-fn shift_failure(
-    points: &[[f64; 2]],
-    time_margin: usize,
-    robustness_of: &mut impl FnMut(&[[f64; 2]]) -> Result<f64, RejectReason>,
-) -> Result<Option<RejectReason>, RejectReason> {
-    if time_margin == 0 {
-        return Ok(None);
-    }
-    let steps = time_margin as isize;
-    for shift in [steps, -steps] {
-        let robustness = robustness_of(&time_shifted(points, shift))?;
-        if robustness <= 0.0 {
-            return Ok(Some(RejectReason::FailsTimeShift { shift, robustness }));
-        }
-    }
-    Ok(None)
 }
 
 /// The margins a plan was accepted with, which a run keeps holding it to after map events.
@@ -868,13 +847,15 @@ impl Planner {
             passing.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
             let mut best = None;
             for &(rho, i) in &passing {
-                match shift_failure(&candidates[i].points, time_margin, &mut robustness_of) {
+                let shifted = |shift| robustness_of(&time_shifted(&candidates[i].points, shift));
+                match failing_shift(time_margin, shifted) {
                     Ok(None) => {
                         best = Some((rho, i));
                         break;
                     }
-                    Ok(Some(failure)) => {
-                        first_failure.get_or_insert(failure);
+                    Ok(Some((shift, robustness))) => {
+                        first_failure
+                            .get_or_insert(RejectReason::FailsTimeShift { shift, robustness });
                     }
                     Err(reason) => {
                         timings.check_us += micros(t);

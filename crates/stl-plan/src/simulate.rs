@@ -19,7 +19,7 @@ use crate::error::PlanError;
 use crate::execute::Robot;
 use crate::planner::{HeldMargin, NOMINAL_ACCEL, Planner};
 use crate::signal::{needs_clearance, trajectory_signal_on};
-use crate::time_shift::time_shifted;
+use crate::time_shift::{failing_shift, time_shifted};
 
 /// Settings of a simulation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -688,14 +688,14 @@ impl<'a> Executor<'a> {
         }
         // And to its time margin: the rest of the plan (the executed prefix stays as it was)
         // shifted later and earlier must still pass.
-        if let (Some((monitor, _)), steps @ 1..) = (&judged, self.margin.steps) {
-            for shift in [steps as isize, -(steps as isize)] {
+        if let Some((monitor, _)) = &judged {
+            let shifted_rest = |shift| {
                 let mut shifted = self.executed[..k].to_vec();
                 shifted.extend(time_shifted(&ahead[k..], shift));
-                let robustness = monitor.robustness(&rest_signal(rest, &shifted, now, k)?)?;
-                if robustness <= 0.0 {
-                    return Ok(Some(ReplanReason::TimeMarginLost { shift, robustness }));
-                }
+                monitor.robustness(&rest_signal(rest, &shifted, now, k)?)
+            };
+            if let Some((shift, robustness)) = failing_shift(self.margin.steps, shifted_rest)? {
+                return Ok(Some(ReplanReason::TimeMarginLost { shift, robustness }));
             }
         }
         Ok(None)

@@ -22,10 +22,48 @@ pub fn time_shifted(points: &[[f64; 2]], shift: isize) -> Vec<[f64; 2]> {
         .collect()
 }
 
+/// The first of the two shifts, `steps` later then `steps` earlier, under which the shifted
+/// trajectory's robustness (`robustness_of(shift)`) is not above 0, with that robustness;
+/// `None` when both pass or `steps` is 0. The one rule of the time margin, for the planner's
+/// check of a candidate and for a run's check of the rest of its plan after a map event.
+pub(crate) fn failing_shift<E>(
+    steps: usize,
+    mut robustness_of: impl FnMut(isize) -> Result<f64, E>,
+) -> Result<Option<(isize, f64)>, E> {
+    if steps == 0 {
+        return Ok(None);
+    }
+    let steps = steps as isize;
+    for shift in [steps, -steps] {
+        let robustness = robustness_of(shift)?;
+        if robustness <= 0.0 {
+            return Ok(Some((shift, robustness)));
+        }
+    }
+    Ok(None)
+}
+
 #[cfg(test)]
 mod tests {
-    use super::time_shifted;
+    use super::{failing_shift, time_shifted};
     use proptest::prelude::*;
+
+    #[test]
+    fn the_first_failing_shift_is_the_later_one_and_none_at_zero_steps() {
+        let asked = |robustness: [f64; 2]| {
+            let mut shifts = Vec::new();
+            let found = failing_shift::<()>(2, |shift| {
+                shifts.push(shift);
+                Ok(robustness[usize::from(shift < 0)])
+            });
+            (found, shifts)
+        };
+        assert_eq!(asked([1.0, 0.5]), (Ok(None), vec![2, -2]));
+        assert_eq!(asked([0.0, -1.0]), (Ok(Some((2, 0.0))), vec![2]));
+        assert_eq!(asked([1.0, -1.0]), (Ok(Some((-2, -1.0))), vec![2, -2]));
+        let never = failing_shift::<()>(0, |_| panic!("no shift at 0 steps"));
+        assert_eq!(never, Ok(None));
+    }
 
     fn path() -> impl Strategy<Value = Vec<[f64; 2]>> {
         prop::collection::vec(prop::array::uniform2(-50.0..50.0f64), 1..40)

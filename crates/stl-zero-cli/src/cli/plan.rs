@@ -200,7 +200,6 @@ impl ModelArgs {
             || self.noise.is_some()
     }
 
-    /// The options every pipeline shares, applied to `builder`.
     /// `--legwise-fallback` on a pipeline that has no leg-wise second try is an error.
     fn check_legwise_fallback(&self, pipeline: Pipeline) -> Result<(), CliError> {
         match self.legwise_fallback {
@@ -215,6 +214,7 @@ impl ModelArgs {
         }
     }
 
+    /// The options every pipeline shares, applied to `builder`.
     fn apply(&self, mut builder: PlannerBuilder) -> Result<PlannerBuilder, CliError> {
         if !(self.speed_bound.is_finite() && self.speed_bound > 0.0) {
             return Err(CliError::BadValue {
