@@ -18,7 +18,7 @@ pub use device::{available_devices, device};
 pub use error::LearnError;
 pub use generator::infer::{
     CHAINED_HISTORY_TOKENS, DEFAULT_LEG_NOISE, DEFAULT_SAMPLING_NOISE, GeneratorModel,
-    LegwiseOptions,
+    LegwiseOptions, RolloutOptions,
 };
 pub use generator::model::{GeneratorConfig, TrajectoryTransformer};
 pub use generator::record::{
@@ -27,7 +27,7 @@ pub use generator::record::{
 pub use generator::task::{GenTask, HindsightConfig, hindsight_task};
 pub use generator::train::{
     GenMetrics, GenProgress, GenSample, GenTrainConfig, GenTrainReport, arrival_errors, evaluate,
-    hindsight_samples_for, rollouts, score, train_generator, validation_samples,
+    hindsight_samples_for, rollouts, rollouts_with, score, train_generator, validation_samples,
 };
 pub use time::model::{MapQueries, TimeBatch, TimePredictor, TimePredictorConfig, sample_at};
 pub use time::record::{ModelCard, load_time_model, load_time_model_bytes, save_time_model};

@@ -876,3 +876,74 @@ fn the_generation_steps_exp_is_within_3e_7_relative_of_the_libraries() {
     assert_eq!(exp(f32::NEG_INFINITY), 0.0);
     assert_eq!(exp(-200.0), 0.0);
 }
+
+#[test]
+fn an_overrunning_rollout_goes_on_only_for_legs_not_yet_entered() {
+    let _serial = serial();
+    let d = data();
+    let cfg = small();
+    let m = model(&cfg, 5);
+    let k = cfg.steps_per_token;
+    let s = samples(&d, 30, 8);
+    let noise = [0.0, 0.1];
+    let x = s
+        .iter()
+        .find(|x| !x.task.legs().is_empty())
+        .expect("a task with a leg");
+    let maze = &d.maps[x.map];
+    let copies = vec![(maze, &x.task); noise.len()];
+    let shielded = m.generate_shielded(&copies, &noise, 3, &dev());
+    let with = |shield: bool, overrun: f64| {
+        let options = stl_learn::RolloutOptions { shield, overrun };
+        m.generate_with(&copies, &noise, 3, &options, &dev())
+    };
+    // No overrun: the plain and shielded rollouts, point for point.
+    assert_eq!(with(true, 0.0), shielded);
+    assert_eq!(with(false, 0.0), m.generate(&copies, &noise, 3, &dev()));
+    // With one, each row starts as the rollout cut at the task's steps, and is longer only
+    // if that rollout had not entered every leg by then, by at most the overrun.
+    let cap = (2 * x.task.steps).div_ceil(k) * k;
+    let over = with(true, 1.0);
+    for (row, cut) in over.iter().zip(&shielded) {
+        assert_eq!(row[..cut.len()], cut[..]);
+        assert!(row.len() <= cap + 1, "{} > {}", row.len(), cap + 1);
+        if x.task.met_by(maze, cut) {
+            assert_eq!(row.len(), cut.len());
+        }
+    }
+    // The untrained model does not get to its legs in time here: the rows went on.
+    assert!(over.iter().any(|row| row.len() > x.task.steps + 1));
+    // Mean rollouts (no noise) do not depend on the rest of the batch, also as rows that
+    // need no more steps leave it: two different tasks in one batch, each as it is alone.
+    let y = s
+        .iter()
+        .find(|y| !y.task.legs().is_empty() && y.task != x.task)
+        .expect("a second task");
+    let options = stl_learn::RolloutOptions {
+        shield: true,
+        overrun: 1.0,
+    };
+    let pair = [(maze, &x.task), (&d.maps[y.map], &y.task)];
+    let both = m.generate_with(&pair, &[0.0, 0.0], 3, &options, &dev());
+    for (i, item) in pair.iter().enumerate() {
+        let alone = m.generate_with(std::slice::from_ref(item), &[0.0], 3, &options, &dev());
+        assert_eq!(both[i], alone[0], "row {i}");
+    }
+    assert_ne!(both[0].len(), both[1].len());
+    // A task whose one leg holds the start is entered at step 0: nothing to overrun.
+    let mut here = x.task.clone();
+    here.subtasks.retain(|s| s.kind.has_target());
+    here.subtasks.truncate(1);
+    let start_cell = maze.cell_of(here.start).unwrap();
+    here.subtasks[0].rect = stl_maze::CellRect::single(start_cell);
+    here.subtasks[0].target = maze.centre_of(start_cell);
+    let copies = vec![(maze, &here); noise.len()];
+    let options = stl_learn::RolloutOptions {
+        shield: true,
+        overrun: 1.0,
+    };
+    assert_eq!(
+        m.generate_with(&copies, &noise, 3, &options, &dev()),
+        m.generate_shielded(&copies, &noise, 3, &dev())
+    );
+}

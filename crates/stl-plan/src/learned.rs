@@ -131,6 +131,10 @@ impl TravelTime for LearnedTravelTime {
 /// Half-width of [`LearnedGenerator`]'s moving average by default, steps.
 pub const DEFAULT_SMOOTHING: usize = 2;
 
+/// [`LearnedGenerator::overrun`] by default: a rollout may go on for half its steps again
+/// while a visit is not yet reached.
+pub const DEFAULT_OVERRUN: f64 = 0.5;
+
 /// The trajectory Transformer behind the generator seam: a request becomes timed sub-tasks
 /// (reach, stay, until corridors, avoid windows), the model rolls out `candidates` trajectories
 /// in one batch (the first the mean prediction, the others sampled with Gaussian noise of
@@ -174,6 +178,16 @@ pub struct LearnedGenerator {
     pub leg_retries: usize,
     /// Re-time each candidate's path to the schedule ([`crate::retime_to_schedule`]).
     pub retime: bool,
+    /// How far past the last scheduled step a whole-trajectory rollout may go on while a
+    /// visit is not yet reached, as a fraction of the steps ([`stl_learn::RolloutOptions`];
+    /// [`DEFAULT_OVERRUN`]; 0: cut at the last scheduled step). The model drives at its
+    /// own pace whatever the schedule asks, on long legs often slower than the schedule; the
+    /// re-timing then hurries the late leg to its scheduled arrival (within the speed
+    /// bound). Whole-trajectory mode only, not chained. Measured in `docs/results.md`
+    /// (issue 13, eighth round): 0.5 against 0 raises the Transformer's share of the default's
+    /// plans on the standard split from 93.4 / 83.5 / 75.6% to 96.4 / 89.7 / 83.1%; 1 and 2
+    /// add at most half a point.
+    pub overrun: f64,
 }
 
 impl LearnedGenerator {
@@ -192,6 +206,7 @@ impl LearnedGenerator {
             shield: true,
             leg_retries: 2,
             retime: true,
+            overrun: DEFAULT_OVERRUN,
         }
     }
 
@@ -398,12 +413,12 @@ impl TrajectoryGenerator for LearnedGenerator {
                 )
             } else {
                 let items: Vec<(&Maze, &GenTask)> = (0..n).map(|_| (req.maze, &task)).collect();
-                if self.shield {
-                    self.model
-                        .generate_shielded(&items, &noise, seed, &self.device)
-                } else {
-                    self.model.generate(&items, &noise, seed, &self.device)
-                }
+                let options = stl_learn::RolloutOptions {
+                    shield: self.shield,
+                    overrun: self.overrun,
+                };
+                self.model
+                    .generate_with(&items, &noise, seed, &options, &self.device)
             }
         };
         // The request's visits as legs to re-time, once for every candidate.
@@ -423,6 +438,10 @@ impl TrajectoryGenerator for LearnedGenerator {
                     req.speed_bound,
                 );
                 let last = *points.last().unwrap_or(&req.start);
+                if self.overrun > 0.0 {
+                    // What re-timing left past the horizon (a path that missed a visit).
+                    points.truncate(req.horizon + 1);
+                }
                 points.resize((req.horizon + 1).max(points.len()), last);
                 Generated {
                     arrivals: arrivals(req, &points),

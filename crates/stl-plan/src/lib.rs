@@ -55,8 +55,8 @@ pub use error::{BuildError, ExecuteError, GenerationError, PlanError, ScheduleEr
 pub use execute::{Execution, Robot, Tracked, execute, score};
 #[cfg(feature = "learned")]
 pub use learned::{
-    DEFAULT_SMOOTHING, LearnedGenerator, LearnedModels, LearnedTravelTime, request_task, smooth,
-    smooth_and_retime,
+    DEFAULT_OVERRUN, DEFAULT_SMOOTHING, LearnedGenerator, LearnedModels, LearnedTravelTime,
+    request_task, smooth, smooth_and_retime,
 };
 pub use outcome::{Attempt, AttemptOutcome, RejectReason, Rejection};
 pub use pipeline::{Pipeline, SelectorKind, UnknownName};

@@ -257,9 +257,12 @@ fn candidates_are_a_batch_of_full_length_trajectories() {
         assert_eq!(g.points.len(), 91);
         assert_eq!(g.points[0], req.start);
         assert_eq!(g.arrivals.len(), 1);
-        // Generated up to the last visit (step 40), then held.
-        assert!(g.points[40..].iter().all(|p| *p == g.points[40]));
+        // Generated up to the last visit (step 40), or on by up to half as many steps again
+        // while B is not reached (the overrun), then held.
+        assert!(g.points[60..].iter().all(|p| *p == g.points[60]));
     }
+    // The mean rollout gets to B in time: generated up to step 40, then held.
+    assert!(c[0].points[40..].iter().all(|p| *p == c[0].points[40]));
     assert_ne!(
         c[0].points, c[1].points,
         "sampled candidates differ from the mean"

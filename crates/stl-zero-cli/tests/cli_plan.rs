@@ -126,7 +126,12 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
     let noise = if cfg!(feature = "learned") {
         "--noise: `-1` is not a standard deviation (a number >= 0)"
     } else {
-        "--candidates/legwise/chained/no-shield/noise/no-retime cannot be used"
+        "--candidates/legwise/chained/no-shield/noise/no-retime/overrun cannot be used"
+    };
+    let overrun = if cfg!(feature = "learned") {
+        "--overrun: `-0.5` is not a fraction of the steps (a number >= 0)"
+    } else {
+        "--candidates/legwise/chained/no-shield/noise/no-retime/overrun cannot be used"
     };
     for (flag, says) in [
         ("--pipeline=fancy", "unknown pipeline `fancy`"),
@@ -135,6 +140,7 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
             "unknown fallback times `bfs` (expected shared or own)",
         ),
         ("--noise=-1", noise),
+        ("--overrun=-0.5", overrun),
     ] {
         let out = plan(&["--start", "66,54", "--formula", "F[0,80] in(A)", flag]);
         assert!(!out.status.success(), "{flag}");
@@ -200,8 +206,48 @@ fn the_transformer_alone_plans_whole_chained_and_unshielded() {
     };
     let whole = run(&[]);
     assert_ne!(whole, run(&["--chained"]));
-    // No step of this plan needed the shield: without it the plan is the same.
-    assert_eq!(whole, run(&["--no-shield"]));
+    // No step of this plan, cut at its last scheduled step, needed the shield: without it the
+    // plan is the same. (Some of the candidates that go on past it for B do need it.)
+    let cut = run(&["--overrun", "0"]);
+    assert_eq!(cut, run(&["--overrun", "0", "--no-shield"]));
     // The whole trajectory passed: without the leg-wise second try the plan is the same.
     assert_eq!(whole, run(&["--legwise-fallback", "0"]));
+}
+
+#[cfg(feature = "learned")]
+#[test]
+fn a_transformer_path_that_gets_to_c_late_is_re_timed_to_its_window() {
+    // A by step 40, then C (the map's far corner) by step 80. The model drives at the offline
+    // data's pace: cut at step 80 its path is short of C, while a rollout that goes on until C
+    // is reached, re-timed, meets the window.
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "--start",
+            "66,54",
+            "--formula",
+            "F[32,40] in(A) & F[70,80] in(C)",
+            "--pipeline",
+            "transformer-bfs",
+            "--legwise-fallback",
+            "0",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        plan(&args)
+    };
+    let out = run(&[]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["parts"]["generator"], "transformer");
+    assert!(v["nominal_robustness"].as_f64().unwrap() > 0.0);
+    // The nominal trajectory ends at the horizon, the overrun cut off.
+    assert_eq!(v["nominal"].as_array().unwrap().len(), 81);
+    let out = run(&["--overrun", "0"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("transformer: nominal robustness -"), "{err}");
 }

@@ -242,6 +242,20 @@ impl DecodeCache {
             .resize(rows, self.pad.first().cloned().unwrap_or_default());
     }
 
+    /// Only the rows whose flag in `keep` is set stay, in their order (a row that needs no
+    /// more tokens leaves the batch).
+    pub fn retain_rows(&mut self, keep: &[bool]) {
+        fn filter<T>(v: &mut Vec<T>, keep: &[bool]) {
+            let mut flags = keep.iter();
+            v.retain(|_| flags.next().copied().unwrap_or(false));
+        }
+        for l in &mut self.layers {
+            filter(&mut l.k, keep);
+            filter(&mut l.v, keep);
+        }
+        filter(&mut self.pad, keep);
+    }
+
     /// Every row continues from row `i`'s cache (leg-wise generation keeps one candidate).
     pub fn keep_row(&mut self, i: usize) {
         for l in &mut self.layers {

@@ -117,7 +117,7 @@ impl GeneratorModel {
         seed: u64,
         device: &Device,
     ) -> Vec<Vec<[f64; 2]>> {
-        self.cached(items, noise, seed, false, device)
+        self.generate_with(items, noise, seed, &RolloutOptions::default(), device)
     }
 
     /// The same trajectories from a full pass over the whole prefix at every token (no cache):
@@ -169,7 +169,133 @@ impl GeneratorModel {
         seed: u64,
         device: &Device,
     ) -> Vec<Vec<[f64; 2]>> {
-        self.cached(items, noise, seed, true, device)
+        let options = RolloutOptions {
+            shield: true,
+            overrun: 0.0,
+        };
+        self.generate_with(items, noise, seed, &options, device)
+    }
+
+    /// [`GeneratorModel::generate`] with [`RolloutOptions`]: shielded steps, and a rollout
+    /// that goes on past `task.steps` while a row has not yet entered every leg's region (its
+    /// reach and stay sub-tasks, in order), by up to `overrun` times the task's steps. A row
+    /// that entered them all by `task.steps` keeps `task.steps + 1` points, as without the
+    /// overrun; one that entered its last leg later keeps its points up to that token; one
+    /// that never did keeps all. With `overrun` 0 it is [`GeneratorModel::generate`] (or
+    /// [`GeneratorModel::generate_shielded`]) point for point.
+    ///
+    /// The model drives at its own pace, which on long legs is often slower
+    /// than a schedule at a faster cruise: cut at the last scheduled step, such a path ends
+    /// short of its target, while a path that gets there late can be re-timed to the schedule
+    /// by whoever asked for it (`stl_plan::retime_to_schedule`).
+    ///
+    /// ```
+    /// use stl_learn::generator::{SubTask, SubTaskKind};
+    /// use stl_learn::{GenTask, GeneratorConfig, GeneratorModel, RolloutOptions, device};
+    /// use stl_maze::{Cell, CellRect, Maze};
+    /// let maze = Maze::from_text("#####\n#...#\n#.#.#\n#...#\n#####", 12.0).unwrap();
+    /// let dev = device("flex").unwrap();
+    /// let config = GeneratorConfig { d_model: 16, heads: 2, layers: 1, ..Default::default() };
+    /// let model = GeneratorModel { net: config.init(&dev), config }; // untrained
+    /// let goal = Cell::new(3, 3);
+    /// let task = GenTask {
+    ///     start: maze.centre_of(Cell::new(1, 1)),
+    ///     subtasks: vec![SubTask {
+    ///         kind: SubTaskKind::Reach,
+    ///         rect: CellRect::single(goal),
+    ///         target: maze.centre_of(goal),
+    ///         window: (6, 10),
+    ///         time: 8,
+    ///     }],
+    ///     steps: 8,
+    /// };
+    /// let options = RolloutOptions { shield: true, overrun: 1.0 };
+    /// let out = model.generate_with(&[(&maze, &task)], &[0.0], 7, &options, &dev);
+    /// // 8 steps, or up to 8 more (whole tokens of 4) while the goal is not reached.
+    /// assert!((9..=17).contains(&out[0].len()));
+    /// ```
+    ///
+    /// All three are one rollout of every item to its last token (one context pass and one
+    /// cached step per token), then, with an overrun, token by token while a row has legs
+    /// left to enter.
+    pub fn generate_with(
+        &self,
+        items: &[(&Maze, &GenTask)],
+        noise: &[f64],
+        seed: u64,
+        options: &RolloutOptions,
+        device: &Device,
+    ) -> Vec<Vec<[f64; 2]>> {
+        let k = self.config.steps_per_token.max(1);
+        let tokens = token_count(items, k);
+        if tokens == 0 {
+            return items.iter().map(|(_, t)| vec![t.start]).collect();
+        }
+        let noise = row_noise(noise, items.len());
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut roll = Rollout::new(self, items, device);
+        roll.shield = options.shield;
+        roll.advance(tokens, &noise, &mut rng);
+        let most = items
+            .iter()
+            .map(|(_, t)| (t.steps + overrun_steps(t.steps, options.overrun)).div_ceil(k))
+            .max()
+            .unwrap_or(tokens);
+        if most <= tokens {
+            return truncated(roll.fed, items);
+        }
+        let mut progress: Vec<LegProgress> =
+            items.iter().map(|(m, t)| LegProgress::new(m, t)).collect();
+        // Each row's last step: what the overrun allows, in whole tokens.
+        let caps: Vec<usize> = items
+            .iter()
+            .map(|(_, t)| (t.steps + overrun_steps(t.steps, options.overrun)).div_ceil(k) * k)
+            .collect();
+        // The rows still rolled out (their indices in `items`), and the points of those done.
+        let mut active: Vec<usize> = (0..items.len()).collect();
+        let mut noise = noise;
+        let mut done: Vec<Vec<[f64; 2]>> = vec![Vec::new(); items.len()];
+        let mut g = tokens;
+        loop {
+            let fed = g * k;
+            let keep: Vec<bool> = active
+                .iter()
+                .zip(&roll.fed)
+                .map(|(&i, f)| {
+                    progress[i].update(f);
+                    !progress[i].settled(fed, k) && fed < caps[i]
+                })
+                .collect();
+            if keep.iter().any(|&x| !x) {
+                // A row that needs no more steps leaves the batch, so that the others' steps
+                // cost only their own rows.
+                for (j, &i) in active.iter().enumerate() {
+                    if !keep[j] {
+                        done[i] = std::mem::take(&mut roll.fed[j]);
+                    }
+                }
+                retain_flagged(&mut active, &keep);
+                retain_flagged(&mut noise, &keep);
+                roll.retain_rows(&keep);
+            }
+            if active.is_empty() {
+                break;
+            }
+            g += 1;
+            roll.advance(g, &noise, &mut rng);
+        }
+        done.into_iter()
+            .zip(items.iter().zip(progress.iter().zip(&caps)))
+            .map(|(mut f, ((_, t), (p, &cap)))| {
+                let end = match p.entered_last {
+                    Some(e) if e <= t.steps => t.steps,
+                    Some(e) => (e.div_ceil(k) + SETTLE_TOKENS) * k,
+                    None => cap,
+                };
+                f.truncate(end.min(cap) + 1);
+                f
+            })
+            .collect()
     }
 
     /// Whole trajectories of one task generated one leg at a time, each leg from a fresh
@@ -239,28 +365,6 @@ impl GeneratorModel {
             f.truncate(task.steps + 1);
         }
         fed
-    }
-
-    /// The cached rollout of [`GeneratorModel::generate`] (and, with `shield`,
-    /// [`GeneratorModel::generate_shielded`]): one [`Rollout`] of every item to its last token.
-    fn cached(
-        &self,
-        items: &[(&Maze, &GenTask)],
-        noise: &[f64],
-        seed: u64,
-        shield: bool,
-        device: &Device,
-    ) -> Vec<Vec<[f64; 2]>> {
-        let tokens = token_count(items, self.config.steps_per_token.max(1));
-        if tokens == 0 {
-            return items.iter().map(|(_, t)| vec![t.start]).collect();
-        }
-        let noise = row_noise(noise, items.len());
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut roll = Rollout::new(self, items, device);
-        roll.shield = shield;
-        roll.advance(tokens, &noise, &mut rng);
-        truncated(roll.fed, items)
     }
 
     /// Leg-wise generation with verified best-of-N: one leg (up to a reach's scheduled step or
@@ -491,6 +595,15 @@ impl<'a> Rollout<'a> {
         }
     }
 
+    /// Only the rows whose flag in `keep` is set go on, in their order.
+    fn retain_rows(&mut self, keep: &[bool]) {
+        retain_flagged(&mut self.feat, keep);
+        retain_flagged(&mut self.fed, keep);
+        retain_flagged(&mut self.cells, keep);
+        retain_flagged(&mut self.maps, keep);
+        self.cache.retain_rows(keep);
+    }
+
     /// Every row continues from row `i`.
     fn keep(&mut self, i: usize) {
         let row = self.fed[i].clone();
@@ -534,6 +647,84 @@ fn constraints_kept(maze: &Maze, task: &GenTask, points: &[[f64; 2]]) -> bool {
                 _ => true,
             }
     })
+}
+
+/// Keeps the entries of `v` whose flag in `keep` is set (an entry past the flags is dropped).
+fn retain_flagged<T>(v: &mut Vec<T>, keep: &[bool]) {
+    let mut flags = keep.iter();
+    v.retain(|_| flags.next().copied().unwrap_or(false));
+}
+
+/// Steps a rollout of `steps` may go on past them with an overrun of `overrun` (a fraction of
+/// the steps; 0 or less, or not a number: none).
+fn overrun_steps(steps: usize, overrun: f64) -> usize {
+    if overrun.is_finite() && overrun > 0.0 {
+        (steps as f64 * overrun).ceil() as usize
+    } else {
+        0
+    }
+}
+
+/// Tokens an overrunning rollout goes on after a row entered its last leg's region: enough for
+/// the model's path to get from the region's edge to near its target.
+const SETTLE_TOKENS: usize = 4;
+
+/// How far a row of an overrunning rollout has got through its task's legs: the next leg to
+/// enter, the step the search goes on from, and the step it entered the last one.
+struct LegProgress<'a> {
+    maze: &'a Maze,
+    steps: usize,
+    legs: Vec<&'a SubTask>,
+    next: usize,
+    from: usize,
+    entered_last: Option<usize>,
+}
+
+impl<'a> LegProgress<'a> {
+    fn new(maze: &'a Maze, task: &'a GenTask) -> Self {
+        let legs = task.legs();
+        LegProgress {
+            maze,
+            steps: task.steps,
+            entered_last: legs.is_empty().then_some(0),
+            legs,
+            next: 0,
+            from: 0,
+        }
+    }
+
+    /// Whether the row needs no more steps at `fed` steps generated: it entered its last leg
+    /// within its task's steps, or [`SETTLE_TOKENS`] tokens of `k` steps before `fed`, so that
+    /// its path gets into the region and not just onto its edge.
+    fn settled(&self, fed: usize, k: usize) -> bool {
+        self.entered_last
+            .is_some_and(|e| e <= self.steps || e + SETTLE_TOKENS * k <= fed)
+    }
+
+    /// Scans the points not seen yet (each leg entered after the previous one's entry).
+    fn update(&mut self, points: &[[f64; 2]]) {
+        while self.next < self.legs.len() && self.from < points.len() {
+            let leg = self.legs[self.next];
+            if inside_at(self.maze, leg, points, self.from) {
+                self.next += 1;
+                if self.next == self.legs.len() {
+                    self.entered_last = Some(self.from);
+                }
+            } else {
+                self.from += 1;
+            }
+        }
+    }
+}
+
+/// Settings of [`GeneratorModel::generate_with`]: the whole-trajectory rollouts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RolloutOptions {
+    /// Shield the steps ([`GeneratorModel::generate_shielded`]).
+    pub shield: bool,
+    /// How far past the task's steps the rollout may go on while a leg is not yet entered,
+    /// as a fraction of the steps (0: not at all).
+    pub overrun: f64,
 }
 
 /// Settings of [`GeneratorModel::generate_legwise`].
@@ -640,5 +831,75 @@ fn leg_score(
         ok,
         lateness,
         clearance,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use stl_maze::{Cell, CellRect};
+
+    fn reach(maze: &Maze, cell: Cell, time: usize) -> SubTask {
+        SubTask {
+            kind: SubTaskKind::Reach,
+            rect: CellRect::single(cell),
+            target: maze.centre_of(cell),
+            window: (time, time),
+            time,
+        }
+    }
+
+    #[test]
+    fn leg_progress_enters_the_legs_in_order_and_settles_after_the_last() {
+        // A corridor of cell size 10: cell (1, c) spans x in [10c, 10c + 10).
+        let maze = Maze::from_text("#######\n#.....#\n#######", 10.0).unwrap();
+        let task = GenTask {
+            start: [15.0, 15.0],
+            // B (col 2) is scheduled before A (col 4): the order is by time.
+            subtasks: vec![
+                reach(&maze, Cell::new(1, 4), 8),
+                reach(&maze, Cell::new(1, 2), 4),
+            ],
+            steps: 8,
+        };
+        // 5 m per step to the right: col 2 at step 1, col 4 at step 5 (x = 40).
+        let path: Vec<[f64; 2]> = (0..=12).map(|t| [15.0 + 5.0 * t as f64, 15.0]).collect();
+        let mut p = LegProgress::new(&maze, &task);
+        p.update(&path[..=4]);
+        assert_eq!((p.next, p.entered_last), (1, None));
+        assert!(!p.settled(4, 4));
+        p.update(&path);
+        assert_eq!((p.next, p.entered_last), (2, Some(5)));
+        // Entered within the task's 8 steps: settled at once.
+        assert!(p.settled(8, 4));
+        // Entered late (a task of 4 steps): settled 4 tokens of 4 steps after the entry.
+        let short = GenTask {
+            steps: 4,
+            ..task.clone()
+        };
+        let mut q = LegProgress::new(&maze, &short);
+        q.update(&path);
+        assert!(!q.settled(20, 4));
+        assert!(q.settled(21, 4));
+        // The other order is never completed: col 4 (A first) lies past col 2.
+        let reversed = GenTask {
+            subtasks: vec![
+                reach(&maze, Cell::new(1, 4), 4),
+                reach(&maze, Cell::new(1, 2), 8),
+            ],
+            ..task
+        };
+        let mut r = LegProgress::new(&maze, &reversed);
+        r.update(&path);
+        assert_eq!((r.next, r.entered_last), (1, None));
+    }
+
+    #[test]
+    fn overrun_steps_are_a_rounded_up_fraction_and_none_for_bad_values() {
+        assert_eq!(overrun_steps(10, 0.5), 5);
+        assert_eq!(overrun_steps(11, 0.5), 6);
+        assert_eq!(overrun_steps(10, 0.0), 0);
+        assert_eq!(overrun_steps(10, -1.0), 0);
+        assert_eq!(overrun_steps(10, f64::NAN), 0);
     }
 }

@@ -14,7 +14,7 @@ use stl_dynamics::Dataset;
 use stl_maze::Maze;
 
 use super::features::{TokenFeaturizer, context_batch, traj_tensors};
-use super::infer::GeneratorModel;
+use super::infer::{GeneratorModel, RolloutOptions};
 use super::model::{GeneratorConfig, TrajectoryTransformer};
 use super::task::{GenTask, HindsightConfig, hindsight_task};
 use crate::error::LearnError;
@@ -414,10 +414,22 @@ pub fn rollouts(
     samples: &[GenSample],
     device: &Device,
 ) -> Vec<Vec<[f64; 2]>> {
+    rollouts_with(model, maps, samples, &RolloutOptions::default(), device)
+}
+
+/// [`rollouts`] with [`RolloutOptions`] ([`GeneratorModel::generate_with`]): shielded steps, or
+/// rollouts that go on past a task's steps while a leg is not yet entered.
+pub fn rollouts_with(
+    model: &GeneratorModel,
+    maps: &[Maze],
+    samples: &[GenSample],
+    options: &RolloutOptions,
+    device: &Device,
+) -> Vec<Vec<[f64; 2]>> {
     let mut out = Vec::with_capacity(samples.len());
     for chunk in samples.chunks(32) {
         let items: Vec<(&Maze, &GenTask)> = chunk.iter().map(|s| (&maps[s.map], &s.task)).collect();
-        out.extend(model.generate(&items, &[], 0, device));
+        out.extend(model.generate_with(&items, &[], 0, options, device));
     }
     out
 }

@@ -147,6 +147,11 @@ pub struct ModelArgs {
     /// Keep the Transformer's own timing instead of re-timing its paths to the schedule.
     #[arg(long)]
     no_retime: bool,
+    /// How far past the last scheduled step the Transformer's whole-trajectory rollout may go
+    /// on while a visit is not yet reached, as a fraction of the steps (the re-timing then
+    /// hurries the late leg to its schedule); default 0.5; 0: cut at the last scheduled step.
+    #[arg(long)]
+    overrun: Option<f64>,
     /// Which travel estimates schedule the geometric fallback of the default pipeline: `own`
     /// (its BFS times first, as the plain planner schedules it) or `shared` (the Transformer's
     /// schedule, learned times first).
@@ -181,6 +186,7 @@ impl Default for ModelArgs {
             no_shield: false,
             noise: None,
             no_retime: false,
+            overrun: None,
             fallback_times: FallbackTimes::default(),
             resample_rounds: None,
             legwise_fallback: None,
@@ -198,6 +204,7 @@ impl ModelArgs {
             || self.no_shield
             || self.no_retime
             || self.noise.is_some()
+            || self.overrun.is_some()
     }
 
     /// `--legwise-fallback` on a pipeline that has no leg-wise second try is an error.
@@ -302,6 +309,16 @@ pub(crate) fn planner_parts(
                     g.noise = noise;
                 }
             }
+            if let Some(overrun) = models.overrun {
+                if !(overrun.is_finite() && overrun >= 0.0) {
+                    return Err(CliError::BadValue {
+                        flag: "overrun",
+                        value: overrun.to_string(),
+                        problem: "is not a fraction of the steps (a number >= 0)".into(),
+                    });
+                }
+                g.overrun = overrun;
+            }
             g.legwise = models.legwise;
             g.chained = models.chained;
             g.shield = !models.no_shield;
@@ -334,7 +351,7 @@ pub(crate) fn planner_parts(
     }
     if models.tunes_generator() {
         return Err(CliError::NoLearnedModels(
-            "candidates/legwise/chained/no-shield/noise/no-retime",
+            "candidates/legwise/chained/no-shield/noise/no-retime/overrun",
         ));
     }
     models.apply(PlannerBuilder::pipeline(pipeline)?)

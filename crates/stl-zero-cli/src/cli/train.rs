@@ -7,7 +7,7 @@ use clap::{Args, Subcommand};
 use stl_dynamics::{Dataset, DynamicsKind, Vehicle, hindsight_samples, read_dataset};
 use stl_learn::{
     GenTrainConfig, GeneratorCard, GeneratorConfig, ModelCard, TrainConfig, device,
-    fit_calibration, load_generator, load_time_model, metrics, model_metrics, rollouts,
+    fit_calibration, load_generator, load_time_model, metrics, model_metrics, rollouts_with,
     save_generator, save_time_model, score, train_generator, train_time_predictor,
     validation_samples,
 };
@@ -160,6 +160,12 @@ pub struct EvalGenArgs {
     /// model output.
     #[arg(long)]
     retime: bool,
+    /// Let each whole-trajectory rollout go on past its task's last step, while a leg is not
+    /// yet entered, by up to this fraction of the steps (as the planner's learned generator
+    /// does, `stl_plan::DEFAULT_OVERRUN`); with `--retime` the re-timed path is then cut at
+    /// the task's last step. 0 (the default): rollouts end at the task's last step.
+    #[arg(long, default_value_t = 0.0)]
+    overrun: f64,
 }
 
 /// Arguments of `train time-predictor`.
@@ -440,6 +446,13 @@ fn run_train_generator(a: TrainGenArgs) -> Result<(), CliError> {
 }
 
 fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
+    if !(a.overrun.is_finite() && a.overrun >= 0.0) {
+        return Err(CliError::BadValue {
+            flag: "overrun",
+            value: a.overrun.to_string(),
+            problem: "is not a fraction of the steps (a number >= 0)".into(),
+        });
+    }
     let data = load_data(&a.data)?;
     let dev = device(&a.device)?;
     let (model, card) = load_generator(&a.model, None, &dev)?;
@@ -477,7 +490,12 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
             })
             .collect()
     } else {
-        rollouts(&model, &data.maps, &samples, &dev)
+        let options = stl_learn::RolloutOptions {
+            // The model's own steps, unshielded, as in earlier rounds' rows.
+            shield: false,
+            overrun: a.overrun,
+        };
+        rollouts_with(&model, &data.maps, &samples, &options, &dev)
     };
     let nominal: Vec<Vec<[f64; 2]>> = if a.retime {
         nominal
@@ -492,8 +510,12 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
                     Some(&legs),
                     stl_plan::DEFAULT_SPEED_BOUND,
                 );
-                // Held at its last point to the task's length, as the planner does.
+                // Held at its last point to the task's length, and what an overrun left
+                // past it cut, as the planner does.
                 let last = *pts.last().unwrap_or(&s.task.start);
+                if a.overrun > 0.0 {
+                    pts.truncate(s.task.steps + 1);
+                }
                 pts.resize(pts.len().max(s.task.steps + 1), last);
                 pts
             })
