@@ -185,8 +185,8 @@ pub struct LearnedGenerator {
     /// re-timing then hurries the late leg to its scheduled arrival (within the speed
     /// bound). Whole-trajectory mode only, not chained. Measured in `docs/results.md`
     /// (issue 13, eighth round): 0.5 against 0 raises the Transformer's share of the default's
-    /// plans on the standard split from 93.4 / 83.5 / 75.6% to 96.4 / 89.7 / 83.1%; 1 and 2
-    /// add at most half a point.
+    /// plans on the standard split from 93.4 / 83.5 / 75.6% to 96.4 / 89.7 / 83.1% (one resampling
+    /// round); 1 and 2 add at most half a point.
     pub overrun: f64,
 }
 

@@ -82,8 +82,8 @@ impl Pipeline {
     }
 
     /// Its [`crate::PlannerConfig::resample_rounds`]: 4 for the Transformer alone, whose draws
-    /// are the only chance of a branch; 1 where the geometric fallback stands behind it and
-    /// the default pipeline's time budget (10 ms per task on 9x9) allows one more batch.
+    /// are the only chance of a branch; 2 where the geometric fallback stands behind it and
+    /// the default pipeline's time budget (10 ms per task on 9x9) allows two more batches.
     /// Measured (standard split, DI, U / M / L): the Transformer alone meets 85.0 / 74.4 /
     /// 66.2% with 0 rounds, 92.5 / 81.1 / 73.2% with 1, 94.5 / 86.6 / 77.2% with 2, 95.5 /
     /// 88.7 / 80.5% with 4 and 95.9 / 89.7 / 82.3% with 8 (at twice the planning time of 4 on
@@ -92,18 +92,22 @@ impl Pipeline {
     /// rooms and large splits; with the generation step in plain loops
     /// (`stl_learn::generator::decode`) it costs 0.70 / 0.72 / 0.87x the planning time that 0
     /// rounds cost with burn's step (release, one core, alternated runs; `docs/results.md`).
-    /// Two rounds raise the share further but lose three tasks of the tight split.
+    /// Two rounds raised the share further but lost three tasks of the tight split; since
+    /// the Transformer's rollouts run on to late targets ([`crate::LearnedGenerator::overrun`])
+    /// two rounds lose none against one on the standard, tight, rooms, large and dynamic
+    /// splits and raise the share to 97.3 / 91.4 / 85.4% (from 96.4 / 89.7 / 83.1%) at
+    /// 6.7-8.1 ms per task on L (6.1-7.2 with one round; issue 13, eighth round).
     ///
     /// ```
     /// use stl_plan::Pipeline;
     /// assert_eq!(Pipeline::TransformerBfs.resample_rounds(), 4);
-    /// assert_eq!(Pipeline::Learned.resample_rounds(), 1);
+    /// assert_eq!(Pipeline::Learned.resample_rounds(), 2);
     /// assert_eq!(Pipeline::Plain.resample_rounds(), 0);
     /// ```
     pub fn resample_rounds(self) -> usize {
         match self {
             Pipeline::Transformer | Pipeline::TransformerBfs => 4,
-            Pipeline::Learned | Pipeline::LearnedBfs => 1,
+            Pipeline::Learned | Pipeline::LearnedBfs => 2,
             Pipeline::Plain => 0,
         }
     }

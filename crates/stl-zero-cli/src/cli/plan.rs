@@ -159,7 +159,7 @@ pub struct ModelArgs {
     fallback_times: FallbackTimes,
     /// Extra rounds of sampling the Transformer gets for a branch when none of its candidates
     /// passes the nominal check (and no leg ran late); default the pipeline's (4 for the
-    /// Transformer alone, 1 where the geometric fallback stands behind it).
+    /// Transformer alone, 2 where the geometric fallback stands behind it).
     #[arg(long)]
     resample_rounds: Option<usize>,
     /// The Transformer-alone pipelines: candidates per leg when the Transformer is asked again
