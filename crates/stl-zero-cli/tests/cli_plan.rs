@@ -250,4 +250,14 @@ fn a_transformer_path_that_gets_to_c_late_is_re_timed_to_its_window() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("transformer: nominal robustness -"), "{err}");
+    // Leg-wise legs end at their scheduled steps: an overrun there is a typed error.
+    let out = run(&["--legwise", "--overrun", "1"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(
+            "--overrun: `1` applies to whole-trajectory rollouts, not with --legwise or --chained"
+        ),
+        "{err}"
+    );
 }

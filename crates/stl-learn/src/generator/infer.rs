@@ -236,21 +236,16 @@ impl GeneratorModel {
         let mut roll = Rollout::new(self, items, device);
         roll.shield = options.shield;
         roll.advance(tokens, &noise, &mut rng);
-        let most = items
-            .iter()
-            .map(|(_, t)| (t.steps + overrun_steps(t.steps, options.overrun)).div_ceil(k))
-            .max()
-            .unwrap_or(tokens);
-        if most <= tokens {
-            return truncated(roll.fed, items);
-        }
-        let mut progress: Vec<LegProgress> =
-            items.iter().map(|(m, t)| LegProgress::new(m, t)).collect();
         // Each row's last step: what the overrun allows, in whole tokens.
         let caps: Vec<usize> = items
             .iter()
             .map(|(_, t)| (t.steps + overrun_steps(t.steps, options.overrun)).div_ceil(k) * k)
             .collect();
+        if caps.iter().all(|&c| c <= tokens * k) {
+            return truncated(roll.fed, items);
+        }
+        let mut progress: Vec<LegProgress> =
+            items.iter().map(|(m, t)| LegProgress::new(m, t)).collect();
         // The rows still rolled out (their indices in `items`), and the points of those done.
         let mut active: Vec<usize> = (0..items.len()).collect();
         let mut noise = noise;

@@ -317,6 +317,15 @@ pub(crate) fn planner_parts(
                         problem: "is not a fraction of the steps (a number >= 0)".into(),
                     });
                 }
+                if models.legwise || models.chained {
+                    return Err(CliError::BadValue {
+                        flag: "overrun",
+                        value: overrun.to_string(),
+                        problem:
+                            "applies to whole-trajectory rollouts, not with --legwise or --chained"
+                                .into(),
+                    });
+                }
                 g.overrun = overrun;
             }
             g.legwise = models.legwise;

@@ -453,6 +453,13 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
             problem: "is not a fraction of the steps (a number >= 0)".into(),
         });
     }
+    if a.overrun > 0.0 && a.legwise {
+        return Err(CliError::BadValue {
+            flag: "overrun",
+            value: a.overrun.to_string(),
+            problem: "applies to whole-trajectory rollouts, not with --legwise".into(),
+        });
+    }
     let data = load_data(&a.data)?;
     let dev = device(&a.device)?;
     let (model, card) = load_generator(&a.model, None, &dev)?;
