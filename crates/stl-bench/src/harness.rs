@@ -6,8 +6,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use stl_dynamics::{DynamicsKind, Vehicle};
 use stl_plan::{
-    AttemptOutcome, PlanError, Planner, PlannerBuilder, SelectorKind, SimulateOptions,
-    SimulationOutcome, simulate,
+    PlanError, Planner, PlannerBuilder, SelectorKind, SimulateOptions, SimulationOutcome, simulate,
 };
 
 use crate::suite::{BenchTask, Suite, Template};
@@ -190,11 +189,7 @@ pub fn run_task(
     );
     result.generator = Some(plan.parts.generator.clone());
     result.generator_fallback = plan.parts.generator_fallback;
-    if let Some(AttemptOutcome::Accepted { passed_over, .. }) =
-        plan.attempts.last().map(|a| &a.outcome)
-    {
-        result.passed_over = passed_over.iter().map(|r| r.to_string()).collect();
-    }
+    result.passed_over = plan.passed_over().iter().map(|r| r.to_string()).collect();
     kinds
         .iter()
         .map(|&kind| {

@@ -430,19 +430,14 @@ impl TrajectoryGenerator for LearnedGenerator {
         Ok(out
             .into_iter()
             .map(|raw| {
-                let mut points = smooth_and_retime(
+                let retimed = smooth_and_retime(
                     req.maze,
                     &raw,
                     self.smoothing,
                     legs.as_deref(),
                     req.speed_bound,
                 );
-                let last = *points.last().unwrap_or(&req.start);
-                if self.overrun > 0.0 {
-                    // What re-timing left past the horizon (a path that missed a visit).
-                    points.truncate(req.horizon + 1);
-                }
-                points.resize((req.horizon + 1).max(points.len()), last);
+                let points = fit_to_length(retimed, req.horizon + 1, req.start, self.overrun > 0.0);
                 Generated {
                     arrivals: arrivals(req, &points),
                     points,
@@ -481,6 +476,32 @@ pub fn smooth_and_retime(
     } else {
         again
     }
+}
+
+/// `points` made at least `len` long, held at their last point (`start` when empty); with
+/// `cut`, what lies past `len` is dropped (what re-timing left of an overrun: a path that missed
+/// a visit). The learned generator's candidates and `eval generator --retime` use the same rule.
+///
+/// ```
+/// use stl_plan::fit_to_length;
+/// let p = vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]];
+/// assert_eq!(fit_to_length(p.clone(), 4, [9.0, 9.0], false), [p.clone(), vec![[2.0, 0.0]]].concat());
+/// assert_eq!(fit_to_length(p.clone(), 2, [9.0, 9.0], false), p);
+/// assert_eq!(fit_to_length(p.clone(), 2, [9.0, 9.0], true), p[..2].to_vec());
+/// assert_eq!(fit_to_length(Vec::new(), 2, [9.0, 9.0], false), vec![[9.0, 9.0]; 2]);
+/// ```
+pub fn fit_to_length(
+    mut points: Vec<[f64; 2]>,
+    len: usize,
+    start: [f64; 2],
+    cut: bool,
+) -> Vec<[f64; 2]> {
+    let last = *points.last().unwrap_or(&start);
+    if cut {
+        points.truncate(len);
+    }
+    points.resize(len.max(points.len()), last);
+    points
 }
 
 /// Centred moving average of half-width `w` (windows clipped at the ends), the start kept.

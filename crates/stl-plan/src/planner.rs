@@ -222,6 +222,17 @@ pub struct Plan {
     pub parts: PipelineParts,
 }
 
+impl Plan {
+    /// The generators passed over on the accepted branch before the one that made the plan,
+    /// each with why ([`AttemptOutcome::Accepted`]); empty when the first generator made it.
+    pub fn passed_over(&self) -> &[Rejection] {
+        match self.attempts.last().map(|a| &a.outcome) {
+            Some(AttemptOutcome::Accepted { passed_over, .. }) => passed_over,
+            _ => &[],
+        }
+    }
+}
+
 /// The zero-shot planner. The planner never sees the dynamics that will execute its plan.
 ///
 /// Build one with [`Planner::plain`], [`Planner::for_pipeline`], [`Planner::paper`] (feature
@@ -328,9 +339,9 @@ enum TimesOrder {
 #[derive(Clone, Copy)]
 struct GeneratorRole<'a> {
     generator: &'a dyn TrajectoryGenerator,
-    margin: f64,
-    /// Steps the trajectory is shifted both ways and must still pass ([`time_shifted`]).
-    time_margin: usize,
+    /// What its trajectories must keep: robustness and clearance, metres, and steps shifted
+    /// both ways ([`time_shifted`]).
+    margins: HeldMargin,
     order: TimesOrder,
     is_fallback: bool,
 }
@@ -461,12 +472,18 @@ impl Planner {
     /// fallback behind it, none otherwise.
     pub(crate) fn margin_of(&self, plan: &Plan) -> HeldMargin {
         if self.fallback.is_some() && !plan.parts.generator_fallback {
-            HeldMargin {
-                metres: self.config.primary_margin.max(0.0),
-                steps: self.config.primary_time_margin,
-            }
+            self.primary_margins()
         } else {
             HeldMargin::default()
+        }
+    }
+
+    /// The margins the primary generator's trajectories must keep when a fallback stands
+    /// behind it ([`PlannerConfig::primary_margin`], [`PlannerConfig::primary_time_margin`]).
+    fn primary_margins(&self) -> HeldMargin {
+        HeldMargin {
+            metres: self.config.primary_margin.max(0.0),
+            steps: self.config.primary_time_margin,
         }
     }
 
@@ -655,22 +672,19 @@ impl Planner {
         let d = d.map_err(|error| AttemptOutcome::NotDecomposable { error })?;
         let primary = GeneratorRole {
             generator: self.generator.as_ref(),
-            margin: 0.0,
-            time_margin: 0,
+            margins: HeldMargin::default(),
             order: TimesOrder::MainFirst,
             is_fallback: false,
         };
         let roles = match &self.fallback {
             Some(f) => vec![
                 GeneratorRole {
-                    margin: self.config.primary_margin.max(0.0),
-                    time_margin: self.config.primary_time_margin,
+                    margins: self.primary_margins(),
                     ..primary
                 },
                 GeneratorRole {
                     generator: f.as_ref(),
-                    margin: 0.0,
-                    time_margin: 0,
+                    margins: HeldMargin::default(),
                     order: match self.config.fallback_times {
                         FallbackTimes::Shared => TimesOrder::MainFirst,
                         FallbackTimes::Own => TimesOrder::FallbackFirst,
@@ -764,8 +778,11 @@ impl Planner {
         } = *check;
         let GeneratorRole {
             generator,
-            margin,
-            time_margin,
+            margins:
+                HeldMargin {
+                    metres: margin,
+                    steps: time_margin,
+                },
             order,
             ..
         } = role;

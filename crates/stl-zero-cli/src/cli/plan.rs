@@ -5,9 +5,7 @@ use std::path::PathBuf;
 use clap::Args;
 use serde::Serialize;
 use stl_dynamics::Vehicle;
-use stl_plan::{
-    AttemptOutcome, Execution, FallbackTimes, Pipeline, Plan, PlannerBuilder, SelectorKind,
-};
+use stl_plan::{Execution, FallbackTimes, Pipeline, Plan, PlannerBuilder, SelectorKind};
 
 use super::dataset::dynamics_kind;
 use crate::error::CliError;
@@ -310,13 +308,7 @@ pub(crate) fn planner_parts(
                 }
             }
             if let Some(overrun) = models.overrun {
-                if !(overrun.is_finite() && overrun >= 0.0) {
-                    return Err(CliError::BadValue {
-                        flag: "overrun",
-                        value: overrun.to_string(),
-                        problem: "is not a fraction of the steps (a number >= 0)".into(),
-                    });
-                }
+                check_overrun(overrun)?;
                 if models.legwise || models.chained {
                     return Err(CliError::BadValue {
                         flag: "overrun",
@@ -364,6 +356,19 @@ pub(crate) fn planner_parts(
         ));
     }
     models.apply(PlannerBuilder::pipeline(pipeline)?)
+}
+
+/// `--overrun F`: a fraction of the steps, a number >= 0.
+pub(crate) fn check_overrun(overrun: f64) -> Result<(), CliError> {
+    if overrun.is_finite() && overrun >= 0.0 {
+        Ok(())
+    } else {
+        Err(CliError::BadValue {
+            flag: "overrun",
+            value: overrun.to_string(),
+            problem: "is not a fraction of the steps (a number >= 0)".into(),
+        })
+    }
 }
 
 /// `X,Y` to a point.
@@ -449,11 +454,9 @@ fn print_text(plan: &Plan, exec: &Execution) {
         for a in &plan.attempts {
             println!("  {} -> {}", a.branch, a.outcome);
         }
-    } else if let Some(AttemptOutcome::Accepted { passed_over, .. }) =
-        plan.attempts.last().map(|a| &a.outcome)
-    {
+    } else {
         // One attempt, but a fallback made the plan: say what kept it from the first generator.
-        for r in passed_over {
+        for r in plan.passed_over() {
             println!("passed over: {r}");
         }
     }

@@ -446,13 +446,7 @@ fn run_train_generator(a: TrainGenArgs) -> Result<(), CliError> {
 }
 
 fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
-    if !(a.overrun.is_finite() && a.overrun >= 0.0) {
-        return Err(CliError::BadValue {
-            flag: "overrun",
-            value: a.overrun.to_string(),
-            problem: "is not a fraction of the steps (a number >= 0)".into(),
-        });
-    }
+    super::plan::check_overrun(a.overrun)?;
     if a.overrun > 0.0 && a.legwise {
         return Err(CliError::BadValue {
             flag: "overrun",
@@ -510,21 +504,15 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
             .zip(&samples)
             .map(|(raw, s)| {
                 let legs = task_legs(&s.task);
-                let mut pts = stl_plan::smooth_and_retime(
+                let retimed = stl_plan::smooth_and_retime(
                     &data.maps[s.map],
                     raw,
                     stl_plan::DEFAULT_SMOOTHING,
                     Some(&legs),
                     stl_plan::DEFAULT_SPEED_BOUND,
                 );
-                // Held at its last point to the task's length, and what an overrun left
-                // past it cut, as the planner does.
-                let last = *pts.last().unwrap_or(&s.task.start);
-                if a.overrun > 0.0 {
-                    pts.truncate(s.task.steps + 1);
-                }
-                pts.resize(pts.len().max(s.task.steps + 1), last);
-                pts
+                // To the task's length, as the planner does.
+                stl_plan::fit_to_length(retimed, s.task.steps + 1, s.task.start, a.overrun > 0.0)
             })
             .collect()
     } else {
