@@ -76,8 +76,8 @@ impl PlannerBuilder {
     }
 
     /// The parts of `pipeline` around the given learned models; the generator runs with the
-    /// pipeline's candidates per request ([`Pipeline::candidates`]) and resampling rounds
-    /// ([`Pipeline::resample_rounds`]), with the leg-wise Transformer behind it where the
+    /// pipeline's candidates per request ([`Pipeline::candidates`]), chaining and waypoints
+    /// ([`Pipeline::chaining`]) and resampling rounds ([`Pipeline::resample_rounds`]), with the leg-wise Transformer behind it where the
     /// pipeline has one ([`Pipeline::legwise_fallback`]). To keep a generator's own settings,
     /// give it with [`PlannerBuilder::generator`] afterwards.
     #[cfg(feature = "learned")]
@@ -91,6 +91,7 @@ impl PlannerBuilder {
         if pipeline.learned_generator() {
             let mut generator = (*models.generator).clone();
             generator.candidates = pipeline.candidates();
+            (generator.chaining, generator.waypoints) = pipeline.chaining();
             b.generator = Arc::new(generator);
         }
         if let Some(per_leg) = pipeline.legwise_fallback() {

@@ -12,6 +12,7 @@ use stl_learn::{
 };
 use stl_maze::Maze;
 
+use crate::chaining::Chaining;
 use crate::error::{BuildError, GenerationError};
 use crate::seams::{Generated, GenerationRequest, TrajectoryGenerator, TravelTime};
 
@@ -163,10 +164,10 @@ pub struct LearnedGenerator {
     pub smoothing: usize,
     /// Generate leg by leg, keeping each leg's best verified candidate.
     pub legwise: bool,
-    /// Generate whole trajectories one leg at a time, each leg from a fresh context primed
-    /// with the path's last tokens ([`GeneratorModel::generate_chained`]), so that long tasks
-    /// stay within the horizons the model trained on (whole-trajectory mode only).
-    pub chained: bool,
+    /// When whole trajectories are generated one leg at a time, each leg from a fresh context
+    /// primed with the path's last tokens ([`GeneratorModel::generate_chained`]), so that long
+    /// tasks stay within the horizons the model trained on (whole-trajectory mode only).
+    pub chaining: Chaining,
     /// Shield the rollout's steps (the default): one that would cross a wall slides along it
     /// or holds, and the model continues from there ([`GeneratorModel::generate_shielded`];
     /// whole-trajectory modes). Measured with the Transformer alone (16 candidates, 4
@@ -188,6 +189,11 @@ pub struct LearnedGenerator {
     /// plans on the standard split from 93.4 / 83.5 / 75.6% to 96.4 / 89.7 / 83.1% (one resampling
     /// round); 1 and 2 add at most half a point.
     pub overrun: f64,
+    /// Longest leg, in scheduled steps, the model is asked for: a longer one is split at
+    /// waypoints on its shortest path ([`GenTask::with_waypoints`]); 0: legs are left whole.
+    /// With chained generation every leg is split; otherwise only while the task with its
+    /// waypoints fits the model's sub-task context.
+    pub waypoints: usize,
 }
 
 impl LearnedGenerator {
@@ -202,11 +208,12 @@ impl LearnedGenerator {
             seed: 0,
             smoothing: DEFAULT_SMOOTHING,
             legwise: false,
-            chained: false,
+            chaining: Chaining::Never,
             shield: true,
             leg_retries: 2,
             retime: true,
             overrun: DEFAULT_OVERRUN,
+            waypoints: 0,
         }
     }
 
@@ -218,7 +225,7 @@ impl LearnedGenerator {
         LearnedGenerator {
             candidates: candidates.max(1),
             legwise: true,
-            chained: false,
+            chaining: Chaining::Never,
             retime: false,
             ..self.clone()
         }
@@ -258,6 +265,33 @@ impl LearnedGenerator {
     /// The model.
     pub fn model(&self) -> &GeneratorModel {
         &self.model
+    }
+
+    /// What the model is asked for `task`, and whether it is rolled out chained: the task
+    /// with its long legs split at waypoints ([`LearnedGenerator::waypoints`]) and whether
+    /// [`LearnedGenerator::chaining`] chains it. A whole trajectory (and a leg-wise one) is
+    /// rolled out with every sub-task in the model's context, so there the split is kept only
+    /// while it fits; chained generation starts each piece from a fresh context holding what
+    /// is left.
+    fn prepared(&self, maze: &Maze, task: GenTask) -> (GenTask, bool) {
+        let split = if self.waypoints > 0 {
+            task.with_waypoints(maze, self.waypoints)
+        } else {
+            task.clone()
+        };
+        let long = split.subtasks.len() > task.subtasks.len()
+            || split.legs().len() > stl_learn::CHAINED_LOOKAHEAD_LEGS;
+        let chained = !self.legwise
+            && match self.chaining {
+                Chaining::Never => false,
+                Chaining::Long => long,
+                Chaining::Always => true,
+            };
+        if chained || split.subtasks.len() <= self.model.config.max_subtasks {
+            (split, chained)
+        } else {
+            (task, false)
+        }
     }
 }
 
@@ -377,6 +411,7 @@ impl TrajectoryGenerator for LearnedGenerator {
                 max: self.model.config.max_subtasks,
             });
         }
+        let (task, chained) = self.prepared(req.maze, task);
         let n = self.candidates.max(1);
         // Attempt 0 draws with the generator's own seed (and its first candidate is the mean
         // rollout); a later attempt draws other samples, all of them noisy.
@@ -402,7 +437,7 @@ impl TrajectoryGenerator for LearnedGenerator {
                     }
                 })
                 .collect();
-            if self.chained {
+            if chained {
                 self.model.generate_chained(
                     req.maze,
                     &task,

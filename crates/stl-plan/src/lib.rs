@@ -35,6 +35,7 @@
 #![warn(missing_docs)]
 
 mod builder;
+mod chaining;
 mod error;
 mod execute;
 #[cfg(feature = "learned")]
@@ -51,6 +52,7 @@ mod simulate;
 mod time_shift;
 
 pub use builder::PlannerBuilder;
+pub use chaining::Chaining;
 pub use error::{BuildError, ExecuteError, GenerationError, PlanError, ScheduleError, Shortfall};
 pub use execute::{Execution, Robot, Tracked, execute, score};
 #[cfg(feature = "learned")]

@@ -1,6 +1,7 @@
 //! Named planner configurations: the [`Pipeline`]s the command line and the benchmark harness
 //! offer, and the branch selectors by name ([`SelectorKind`]).
 
+use crate::chaining::Chaining;
 use std::fmt;
 use std::str::FromStr;
 
@@ -132,6 +133,32 @@ impl Pipeline {
         match self {
             Pipeline::Transformer | Pipeline::TransformerBfs => 32,
             Pipeline::Plain | Pipeline::Learned | Pipeline::LearnedBfs => 4,
+        }
+    }
+
+    /// When this pipeline's Transformer generates a whole trajectory one leg at a time
+    /// ([`crate::LearnedGenerator::chaining`]), and the longest leg, in scheduled steps, it is
+    /// asked for before the leg is split at waypoints ([`crate::LearnedGenerator::waypoints`];
+    /// 0: never split). The Transformer alone chains long tasks and splits legs of more than
+    /// 50 steps; where the geometric fallback stands behind it, it rolls out every task whole
+    /// and leaves its legs whole. Measured (`docs/results.md`, issue 13, ninth round; large
+    /// split, first 100 tasks per scale, DI, U / M / L): the Transformer alone meets 78 / 65
+    /// / 62% rolling out whole, 93 / 89 / 83% with every task chained and legs of at most 80
+    /// steps, 96 / 93 / 84% with at most 50, and the same, task for task, chaining only the
+    /// long tasks (standard split 99.6 / 98.7 / 98.2%, rooms 99.0 / 96.3 / 92.3%). Behind the fallback, chaining and waypoints (80) raise the
+    /// Transformer's share of the default's plans on the large split (61.3 / 57.6 / 41.1% ->
+    /// 67.3 / 62.6 / 50.8%) but lower it on the rooms split's L (66.2 -> 61.8%) and the tight
+    /// split (94.6 / 84.8 / 79.4% -> 93.9 / 83.9 / 77.3%), and cost more time on 9x9 maps.
+    ///
+    /// ```
+    /// use stl_plan::{Chaining, Pipeline};
+    /// assert_eq!(Pipeline::TransformerBfs.chaining(), (Chaining::Long, 50));
+    /// assert_eq!(Pipeline::Learned.chaining(), (Chaining::Never, 0));
+    /// ```
+    pub fn chaining(self) -> (Chaining, usize) {
+        match self {
+            Pipeline::Transformer | Pipeline::TransformerBfs => (Chaining::Long, 50),
+            Pipeline::Plain | Pipeline::Learned | Pipeline::LearnedBfs => (Chaining::Never, 0),
         }
     }
 

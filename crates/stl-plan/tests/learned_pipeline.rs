@@ -69,7 +69,7 @@ fn the_committed_models_load_and_make_the_default_planner() {
         }
     }
     let legwise = generator.as_legwise(16);
-    assert!(legwise.legwise && !legwise.retime && !legwise.chained);
+    assert!(legwise.legwise && !legwise.retime && legwise.chaining == stl_plan::Chaining::Never);
     assert_eq!((legwise.candidates, generator.candidates), (16, 4));
     // Whichever generator's trajectory passes, the plan is checked and executable.
     let text = "F[0,60] (in(A) | in(E)) & G[0,80] !in(C)";

@@ -126,12 +126,12 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
     let noise = if cfg!(feature = "learned") {
         "--noise: `-1` is not a standard deviation (a number >= 0)"
     } else {
-        "--candidates/legwise/chained/no-shield/noise/no-retime/overrun cannot be used"
+        "--candidates/legwise/chaining/no-shield/noise/no-retime/overrun/waypoints cannot be used"
     };
     let overrun = if cfg!(feature = "learned") {
         "--overrun: `-0.5` is not a fraction of the steps (a number >= 0)"
     } else {
-        "--candidates/legwise/chained/no-shield/noise/no-retime/overrun cannot be used"
+        "--candidates/legwise/chaining/no-shield/noise/no-retime/overrun/waypoints cannot be used"
     };
     for (flag, says) in [
         ("--pipeline=fancy", "unknown pipeline `fancy`"),
@@ -204,14 +204,26 @@ fn the_transformer_alone_plans_whole_chained_and_unshielded() {
         assert!(v["nominal_robustness"].as_f64().unwrap() > 0.0, "{extra:?}");
         v["nominal"].clone()
     };
-    let whole = run(&[]);
-    assert_ne!(whole, run(&["--chained"]));
+    // The Transformer alone splits B's leg (about 100 steps) at waypoints and chains the
+    // task; rolled out whole, with its legs left whole, it makes another plan.
+    let whole_flags = ["--chaining", "never", "--waypoints", "0"];
+    let whole = run(&whole_flags);
+    assert_ne!(whole, run(&[]));
+    assert_ne!(whole, run(&["--chaining", "always", "--waypoints", "0"]));
+    // Two legs, neither split: not a long task, so `long` rolls it out whole.
+    assert_eq!(whole, run(&["--chaining", "long", "--waypoints", "0"]));
     // No step of this plan, cut at its last scheduled step, needed the shield: without it the
     // plan is the same. (Some of the candidates that go on past it for B do need it.)
-    let cut = run(&["--overrun", "0"]);
-    assert_eq!(cut, run(&["--overrun", "0", "--no-shield"]));
+    let cut = run(&[&whole_flags[..], &["--overrun", "0"]].concat());
+    assert_eq!(
+        cut,
+        run(&[&whole_flags[..], &["--overrun", "0", "--no-shield"]].concat())
+    );
     // The whole trajectory passed: without the leg-wise second try the plan is the same.
-    assert_eq!(whole, run(&["--legwise-fallback", "0"]));
+    assert_eq!(
+        whole,
+        run(&[&whole_flags[..], &["--legwise-fallback", "0"]].concat())
+    );
 }
 
 #[cfg(feature = "learned")]
@@ -256,8 +268,65 @@ fn a_transformer_path_that_gets_to_c_late_is_re_timed_to_its_window() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         err.contains(
-            "--overrun: `1` applies to whole-trajectory rollouts, not with --legwise or --chained"
+            "--overrun: `1` applies to whole-trajectory rollouts, not with --legwise or --chaining always"
         ),
+        "{err}"
+    );
+}
+
+#[cfg(feature = "learned")]
+#[test]
+fn a_long_leg_split_at_waypoints_and_chained_gets_the_transformer_there() {
+    // On a 21x21 maze (a large-split map), E next to the start, then A 48 cells on in about
+    // 300 steps: one leg longer than any the model trained on (160 steps). Four candidates,
+    // no second round: the whole rollout, the waypoints alone and chaining alone each miss
+    // A; split at waypoints and chained, the Transformer gets there.
+    let map = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/data/maze21.txt"
+    );
+    let run = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_stl-zero"))
+            .args(["plan", "--map", map, "--start", "150,210", "--formula"])
+            .arg("F[18,32] in(E) & F[268,382] in(A)")
+            .args(["--pipeline", "transformer-bfs", "--legwise-fallback", "0"])
+            .args(["--candidates", "4", "--resample-rounds", "0", "--json"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    for extra in [
+        &["--chaining", "never", "--waypoints", "0"][..],
+        &["--chaining", "never", "--waypoints", "80"],
+        &["--chaining", "always", "--waypoints", "0"],
+    ] {
+        let out = run(extra);
+        assert!(!out.status.success(), "{extra:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("transformer: nominal robustness -"),
+            "{extra:?}: {err}"
+        );
+    }
+    // The pipeline's own settings (long tasks chained, legs of at most 50 steps) make it too.
+    for extra in [&["--chaining", "long", "--waypoints", "80"][..], &[]] {
+        let out = run(extra);
+        assert!(
+            out.status.success(),
+            "{extra:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["parts"]["generator"], "transformer");
+        assert!(v["nominal_robustness"].as_f64().unwrap() > 0.0);
+        assert_eq!(v["success"], true);
+        assert_eq!(v["nominal"].as_array().unwrap().len(), 383);
+    }
+    // A bad value is clap's typed error, naming the choices.
+    let out = run(&["--chaining", "sometimes"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("unknown chaining `sometimes` (expected never, long or always)"),
         "{err}"
     );
 }

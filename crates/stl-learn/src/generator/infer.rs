@@ -25,6 +25,12 @@ pub struct GeneratorModel {
 /// model the speed and heading it has.
 pub const CHAINED_HISTORY_TOKENS: usize = 2;
 
+/// Legs a chained rollout shows the model at each restart ([`GenTask::first_legs`]): the most
+/// keypoints of the hindsight tasks it trained on ([`crate::HindsightConfig::max_keypoints`] by
+/// default), so that a sequence of four visits, or a leg split at waypoints, does not ask it for
+/// more legs at once than it saw.
+pub const CHAINED_LOOKAHEAD_LEGS: usize = 3;
+
 /// One standard normal draw (Box-Muller).
 fn normal(rng: &mut ChaCha8Rng) -> f64 {
     let u: f64 = rng.random_range(f64::EPSILON..1.0);
@@ -296,9 +302,11 @@ impl GeneratorModel {
     /// Whole trajectories of one task generated one leg at a time, each leg from a fresh
     /// context: at the end of a leg the task is [`GenTask::rebased`] to what is left, starting
     /// [`CHAINED_HISTORY_TOKENS`] tokens back (those tokens fed as the model's own history, so
-    /// that it knows the speed it has), and the next leg is rolled out from there. The model
-    /// then never sees a step count or a sub-task list longer than one leg's plus the history,
-    /// which keeps long tasks (several visits, large maps) within the horizons it trained on.
+    /// that it knows the speed it has), and the next leg is rolled out from there; the context
+    /// shows the next [`CHAINED_LOOKAHEAD_LEGS`] legs ([`GenTask::first_legs`]). The model then
+    /// never sees a step count longer than one leg's plus the history, nor more legs than its
+    /// training tasks had, which keeps long tasks (several visits, large maps) within what it
+    /// trained on; with legs split at waypoints ([`GenTask::with_waypoints`]) also long legs.
     /// One row per entry of `noise` (as in [`GeneratorModel::generate`]: 0 is the mean
     /// prediction), all rows in one batch, `task.steps + 1` points each; seeded by `seed`.
     /// With one leg it is [`GeneratorModel::generate`] of `noise.len()` copies of the task.
@@ -344,7 +352,10 @@ impl GeneratorModel {
             let base = now.saturating_sub(CHAINED_HISTORY_TOKENS * k);
             let rest: Vec<GenTask> = fed
                 .iter()
-                .map(|f| task.rebased(base, now, f[base]))
+                .map(|f| {
+                    task.rebased(base, now, f[base])
+                        .first_legs(CHAINED_LOOKAHEAD_LEGS)
+                })
                 .collect();
             let items: Vec<(&Maze, &GenTask)> = rest.iter().map(|t| (maze, t)).collect();
             let mut roll = Rollout::new(self, &items, device);

@@ -7,6 +7,11 @@ use stl_maze::{Cell, CellRect, Maze};
 
 use crate::error::LearnError;
 
+/// Steps either side of a waypoint's scheduled step in its window ([`GenTask::with_waypoints`]):
+/// the widest reach window of the hindsight tasks the model trained on
+/// ([`HindsightConfig::reach_slack`] by default).
+pub const WAYPOINT_SLACK: usize = 8;
+
 /// What a sub-task asks of its region during its window.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -151,6 +156,159 @@ impl GenTask {
     /// Whether `points` meet every sub-task.
     pub fn met_by(&self, maze: &Maze, points: &[[f64; 2]]) -> bool {
         self.subtasks.iter().all(|s| s.met_by(maze, points))
+    }
+
+    /// The task cut to its first `n` legs (reach and stay, in [`GenTask::legs`] order) and the
+    /// avoid windows and corridors that open before the last of them is over; unchanged when it
+    /// has at most `n` legs (or `n` is 0). What a chained rollout shows the model of the rest
+    /// of a long task: it trained on tasks of at most [`HindsightConfig::max_keypoints`] legs.
+    ///
+    /// ```
+    /// use stl_learn::GenTask;
+    /// use stl_learn::generator::{SubTask, SubTaskKind};
+    /// use stl_maze::{Cell, CellRect};
+    /// let sub = |kind, time: usize| SubTask {
+    ///     kind, rect: CellRect::single(Cell::new(0, 0)),
+    ///     target: [6.0, 6.0], window: (time - 2, time + 2), time,
+    /// };
+    /// let reach = |time| sub(SubTaskKind::Reach, time);
+    /// let task = GenTask {
+    ///     start: [6.0, 6.0],
+    ///     subtasks: vec![reach(10), sub(SubTaskKind::Avoid, 15), reach(20), sub(SubTaskKind::Avoid, 35), reach(40)],
+    ///     steps: 42,
+    /// };
+    /// let cut = task.first_legs(2);
+    /// let times: Vec<usize> = cut.subtasks.iter().map(|s| s.time).collect();
+    /// assert_eq!(times, [10, 15, 20]); // the avoid window opening at 33 is after the second leg
+    /// assert_eq!(task.first_legs(3), task);
+    /// ```
+    pub fn first_legs(&self, n: usize) -> GenTask {
+        let legs = self.legs();
+        if n == 0 || legs.len() <= n {
+            return self.clone();
+        }
+        let kept: Vec<&SubTask> = legs[..n].to_vec();
+        let last = kept[n - 1];
+        let over = match last.kind {
+            SubTaskKind::Stay => last.window.1,
+            _ => last.time,
+        };
+        let subtasks = self
+            .subtasks
+            .iter()
+            .filter(|s| {
+                if s.kind.has_target() {
+                    kept.iter().any(|k| std::ptr::eq(*k, *s))
+                } else {
+                    s.window.0 <= over
+                }
+            })
+            .cloned()
+            .collect();
+        GenTask {
+            subtasks,
+            ..self.clone()
+        }
+    }
+
+    /// The task with every leg that is scheduled to take more than `max_steps` steps split
+    /// into pieces of at most that many: a reach of one cell is added at each split, on a
+    /// shortest path of cells from the previous leg's target (or the start) to this leg's,
+    /// at the step and the cell its share of the leg's time and path gives it, with a window
+    /// of [`WAYPOINT_SLACK`] steps either side. The model trained on segments of at most
+    /// [`HindsightConfig::max_steps`] steps; on a large map one leg can be scheduled over
+    /// several hundred, and the waypoints keep each piece within what it saw (with
+    /// [`crate::GeneratorModel::generate_chained`], which starts each piece afresh, also its
+    /// step counts). The path keeps out of the avoid regions whose windows overlap the leg
+    /// where it can. A leg behind a corridor (until) is left whole, and so is one whose path
+    /// is not found; `max_steps` 0 changes nothing.
+    ///
+    /// ```
+    /// use stl_learn::GenTask;
+    /// use stl_learn::generator::{SubTask, SubTaskKind};
+    /// use stl_maze::{Cell, CellRect, Maze};
+    /// let maze = Maze::from_text("#######\n#.....#\n#####.#\n#.....#\n#######", 10.0).unwrap();
+    /// let goal = Cell::new(3, 1);
+    /// let task = GenTask {
+    ///     start: maze.centre_of(Cell::new(1, 1)),
+    ///     subtasks: vec![SubTask {
+    ///         kind: SubTaskKind::Reach, rect: CellRect::single(goal), target: maze.centre_of(goal),
+    ///         window: (90, 100), time: 100,
+    ///     }],
+    ///     steps: 100,
+    /// };
+    /// // 10 cells in 100 steps, split in two: the waypoint is the path's 5th cell, at step 50.
+    /// let split = task.with_waypoints(&maze, 60);
+    /// assert_eq!(split.subtasks.len(), 2);
+    /// let w = &split.subtasks[0];
+    /// assert_eq!((w.rect, w.time, w.window), (CellRect::single(Cell::new(2, 5)), 50, (42, 58)));
+    /// assert_eq!(task.with_waypoints(&maze, 100), task);
+    /// ```
+    pub fn with_waypoints(&self, maze: &Maze, max_steps: usize) -> GenTask {
+        if max_steps == 0 {
+            return self.clone();
+        }
+        let mut added = Vec::new();
+        let (mut from, mut departs) = (self.start, 0usize);
+        for leg in self.legs() {
+            let span = leg.time.saturating_sub(departs);
+            let pieces = span.div_ceil(max_steps);
+            let cornered = self.subtasks.iter().any(|s| {
+                s.kind == SubTaskKind::Until && s.window.1 >= departs && s.window.0 <= leg.time
+            });
+            if pieces > 1
+                && !cornered
+                && let Some(path) = self.leg_path(maze, from, leg.target, (departs, leg.time))
+            {
+                let cells = path.len() - 1;
+                for j in 1..pieces {
+                    let c = path[cells * j / pieces];
+                    if c == path[0] || c == path[cells] || leg.rect.contains(c) {
+                        continue;
+                    }
+                    let t = departs + span * j / pieces;
+                    added.push(SubTask {
+                        kind: SubTaskKind::Reach,
+                        rect: CellRect::single(c),
+                        target: maze.centre_of(c),
+                        window: (t.saturating_sub(WAYPOINT_SLACK), t + WAYPOINT_SLACK),
+                        time: t,
+                    });
+                }
+            }
+            from = leg.target;
+            departs = match leg.kind {
+                SubTaskKind::Stay => leg.window.1,
+                _ => leg.time,
+            };
+        }
+        let mut task = self.clone();
+        task.subtasks.extend(added);
+        task.sort();
+        task
+    }
+
+    /// A shortest path of cells from `from` to `to` that keeps out of the avoid regions open
+    /// during `span` where it can (over the plain map where it cannot).
+    fn leg_path(
+        &self,
+        maze: &Maze,
+        from: [f64; 2],
+        to: [f64; 2],
+        span: (usize, usize),
+    ) -> Option<Vec<Cell>> {
+        let (a, b) = (maze.cell_of(from)?, maze.cell_of(to)?);
+        let mut avoiding = maze.clone();
+        for s in self.subtasks.iter().filter(|s| {
+            s.kind == SubTaskKind::Avoid && s.window.1 >= span.0 && s.window.0 <= span.1
+        }) {
+            for c in s.rect.cells().filter(|c| *c != a && *c != b) {
+                let _ = avoiding.set_obstacle(c, true);
+            }
+        }
+        [&avoiding, maze]
+            .into_iter()
+            .find_map(|m| m.bfs(a).ok()?.path_to(m, b))
     }
 
     /// Checks the task against `maze`: the start in a free cell, every box inside the map, every
@@ -556,6 +714,181 @@ mod tests {
             .iter()
             .fold((f64::MAX, 0f64), |(a, b), v| (a.min(*v), b.max(*v)));
         assert!(lo < 0.8 && hi > 1.5, "{lo} .. {hi}");
+    }
+
+    fn reach(maze: &Maze, c: Cell, time: usize) -> SubTask {
+        SubTask {
+            kind: SubTaskKind::Reach,
+            rect: CellRect::single(c),
+            target: maze.centre_of(c),
+            window: (time - 4, time + 4),
+            time,
+        }
+    }
+
+    #[test]
+    fn long_legs_get_waypoints_on_a_shortest_path_around_open_avoid_regions() {
+        // Two ways from the left end of the top row to the right end: along the top row
+        // (6 cells) or down and back up (10 cells).
+        let maze = Maze::from_text(
+            "#########\n#.......#\n#.#####.#\n#.......#\n#########",
+            10.0,
+        )
+        .unwrap();
+        let (a, b) = (Cell::new(1, 1), Cell::new(1, 7));
+        let task = GenTask {
+            start: maze.centre_of(a),
+            subtasks: vec![reach(&maze, b, 90)],
+            steps: 90,
+        };
+        // Three pieces of 30 steps: the top row's 2nd and 4th cells, at steps 30 and 60.
+        let split = task.with_waypoints(&maze, 30);
+        let got: Vec<(Cell, usize, (usize, usize))> = split
+            .subtasks
+            .iter()
+            .map(|s| (s.rect.min(), s.time, s.window))
+            .collect();
+        assert_eq!(
+            got,
+            [
+                (Cell::new(1, 3), 30, (22, 38)),
+                (Cell::new(1, 5), 60, (52, 68)),
+                (b, 90, (86, 94))
+            ]
+        );
+        // An avoid region on the top row, open during the leg: the waypoints go round it.
+        let avoid = SubTask {
+            kind: SubTaskKind::Avoid,
+            rect: CellRect::single(Cell::new(1, 4)),
+            target: maze.centre_of(Cell::new(1, 4)),
+            window: (0, 90),
+            time: 0,
+        };
+        let mut around = task.clone();
+        around.subtasks.push(avoid.clone());
+        let split = around.with_waypoints(&maze, 30);
+        let cells: Vec<Cell> = split
+            .subtasks
+            .iter()
+            .filter(|s| s.kind == SubTaskKind::Reach && s.rect.min() != b)
+            .map(|s| s.rect.min())
+            .collect();
+        // 10 cells down and round: the 3rd and the 6th.
+        assert_eq!(cells, [Cell::new(3, 2), Cell::new(3, 5)]);
+        // Opening after the leg, it does not count.
+        let mut closed = task.clone();
+        closed.subtasks.push(SubTask {
+            window: (91, 95),
+            time: 91,
+            ..avoid
+        });
+        let split = closed.with_waypoints(&maze, 30);
+        assert!(
+            split
+                .subtasks
+                .iter()
+                .any(|s| s.rect.min() == Cell::new(1, 3))
+        );
+        // A leg behind a corridor stays whole; so does every leg with a long enough limit, or 0.
+        let mut corridor = task.clone();
+        corridor.subtasks.push(SubTask {
+            kind: SubTaskKind::Until,
+            rect: CellRect::new(Cell::new(1, 1), Cell::new(1, 7)).unwrap(),
+            target: maze.centre_of(Cell::new(1, 4)),
+            window: (0, 89),
+            time: 89,
+        });
+        corridor.sort();
+        assert_eq!(corridor.with_waypoints(&maze, 30), corridor);
+        assert_eq!(task.with_waypoints(&maze, 90), task);
+        assert_eq!(task.with_waypoints(&maze, 0), task);
+    }
+
+    #[test]
+    fn waypoints_keep_every_sub_task_and_sit_inside_their_legs() {
+        let maze = open();
+        let path = back_and_forth();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut split_some = 0;
+        for _ in 0..200 {
+            let (task, seg) =
+                hindsight_task(&maze, &path, &HindsightConfig::default(), &mut rng).unwrap();
+            let split = task.with_waypoints(&maze, 20);
+            for s in &task.subtasks {
+                assert!(split.subtasks.contains(s), "{s:?} lost");
+            }
+            let added: Vec<&SubTask> = split
+                .subtasks
+                .iter()
+                .filter(|s| !task.subtasks.contains(s))
+                .collect();
+            split_some += usize::from(!added.is_empty());
+            let legs = task.legs();
+            for w in added {
+                assert_eq!(w.kind, SubTaskKind::Reach);
+                assert_eq!(w.rect.min(), w.rect.max());
+                assert!(maze.is_free(w.rect.min()));
+                assert!(w.window.0 <= w.time && w.time <= w.window.1);
+                // Strictly between the leg it splits and the one before.
+                let next = legs
+                    .iter()
+                    .find(|l| l.time > w.time)
+                    .expect("a leg after it");
+                assert!(legs.iter().all(|l| l.time != w.time));
+                assert!(w.time < next.time);
+            }
+            // The task's own trajectory still meets every original sub-task.
+            assert!(task.met_by(&maze, &seg));
+            let starts: Vec<usize> = split.subtasks.iter().map(|s| s.window.0).collect();
+            assert!(starts.windows(2).all(|w| w[0] <= w[1]));
+        }
+        assert!(split_some > 20, "{split_some}");
+    }
+
+    #[test]
+    fn the_first_legs_keep_the_constraints_that_open_before_they_end() {
+        let maze = open();
+        let (a, b, c) = (Cell::new(1, 1), Cell::new(3, 5), Cell::new(1, 5));
+        let stay = SubTask {
+            kind: SubTaskKind::Stay,
+            window: (20, 30),
+            ..reach(&maze, b, 20)
+        };
+        let avoid = |open: usize| SubTask {
+            kind: SubTaskKind::Avoid,
+            rect: CellRect::single(Cell::new(2, 3)),
+            target: maze.centre_of(Cell::new(2, 3)),
+            window: (open, open + 5),
+            time: open,
+        };
+        let mut task = GenTask {
+            start: maze.centre_of(Cell::new(2, 1)),
+            subtasks: vec![
+                reach(&maze, a, 10),
+                stay,
+                avoid(28),
+                avoid(31),
+                reach(&maze, c, 50),
+            ],
+            steps: 50,
+        };
+        task.sort();
+        // Two legs end when the stay does (30): the avoid window opening at 28 is kept, not 31's.
+        let cut = task.first_legs(2);
+        let opens: Vec<(SubTaskKind, usize)> =
+            cut.subtasks.iter().map(|s| (s.kind, s.window.0)).collect();
+        assert_eq!(
+            opens,
+            [
+                (SubTaskKind::Reach, 6),
+                (SubTaskKind::Stay, 20),
+                (SubTaskKind::Avoid, 28)
+            ]
+        );
+        assert_eq!((cut.start, cut.steps), (task.start, task.steps));
+        assert_eq!(task.first_legs(1).legs().len(), 1);
+        assert_eq!(task.first_legs(3), task);
+        assert_eq!(task.first_legs(0), task);
     }
 
     #[test]

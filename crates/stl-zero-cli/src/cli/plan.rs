@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::Args;
 use serde::Serialize;
 use stl_dynamics::Vehicle;
-use stl_plan::{Execution, FallbackTimes, Pipeline, Plan, PlannerBuilder, SelectorKind};
+use stl_plan::{Chaining, Execution, FallbackTimes, Pipeline, Plan, PlannerBuilder, SelectorKind};
 
 use super::dataset::dynamics_kind;
 use crate::error::CliError;
@@ -130,10 +130,13 @@ pub struct ModelArgs {
     /// candidate (leg-wise best-of-N).
     #[arg(long)]
     legwise: bool,
-    /// Generate whole trajectories with the Transformer one leg at a time, each leg from a
-    /// fresh context primed with the path's last tokens (chained generation).
+    /// When the Transformer generates a whole trajectory one leg at a time, each leg from a
+    /// fresh context primed with the path's last tokens (chained generation): `never`, `long`
+    /// (a task with more than three legs or a leg split at `--waypoints`) or `always`; default
+    /// the pipeline's (`long` for the Transformer alone, `never` where the geometric fallback
+    /// stands behind it).
     #[arg(long)]
-    chained: bool,
+    chaining: Option<Chaining>,
     /// Do not shield the Transformer's steps (by default a step that would cross a wall slides
     /// along it or holds, and the model continues from there).
     #[arg(long)]
@@ -150,6 +153,11 @@ pub struct ModelArgs {
     /// hurries the late leg to its schedule); default 0.5; 0: cut at the last scheduled step.
     #[arg(long)]
     overrun: Option<f64>,
+    /// Longest leg (scheduled steps) the Transformer is asked for: longer legs are split at
+    /// waypoints on their shortest path; 0: legs are left whole; default the pipeline's (50
+    /// for the Transformer alone, 0 where the geometric fallback stands behind it).
+    #[arg(long)]
+    waypoints: Option<usize>,
     /// Which travel estimates schedule the geometric fallback of the default pipeline: `own`
     /// (its BFS times first, as the plain planner schedules it) or `shared` (the Transformer's
     /// schedule, learned times first).
@@ -180,11 +188,12 @@ impl Default for ModelArgs {
             speed_bound: stl_plan::DEFAULT_SPEED_BOUND,
             candidates: None,
             legwise: false,
-            chained: false,
+            chaining: None,
             no_shield: false,
             noise: None,
             no_retime: false,
             overrun: None,
+            waypoints: None,
             fallback_times: FallbackTimes::default(),
             resample_rounds: None,
             legwise_fallback: None,
@@ -198,11 +207,12 @@ impl ModelArgs {
     fn tunes_generator(&self) -> bool {
         self.candidates.is_some()
             || self.legwise
-            || self.chained
+            || self.chaining.is_some()
             || self.no_shield
             || self.no_retime
             || self.noise.is_some()
             || self.overrun.is_some()
+            || self.waypoints.is_some()
     }
 
     /// `--legwise-fallback` on a pipeline that has no leg-wise second try is an error.
@@ -309,19 +319,21 @@ pub(crate) fn planner_parts(
             }
             if let Some(overrun) = models.overrun {
                 check_overrun(overrun)?;
-                if models.legwise || models.chained {
+                if models.legwise || models.chaining == Some(Chaining::Always) {
                     return Err(CliError::BadValue {
                         flag: "overrun",
                         value: overrun.to_string(),
-                        problem:
-                            "applies to whole-trajectory rollouts, not with --legwise or --chained"
-                                .into(),
+                        problem: "applies to whole-trajectory rollouts, not with --legwise or \
+                                  --chaining always"
+                            .into(),
                     });
                 }
                 g.overrun = overrun;
             }
+            let (chaining, waypoints) = pipeline.chaining();
+            g.chaining = models.chaining.unwrap_or(chaining);
+            g.waypoints = models.waypoints.unwrap_or(waypoints);
             g.legwise = models.legwise;
-            g.chained = models.chained;
             g.shield = !models.no_shield;
             g.retime = !models.no_retime;
             builder.generator(g)
@@ -352,7 +364,7 @@ pub(crate) fn planner_parts(
     }
     if models.tunes_generator() {
         return Err(CliError::NoLearnedModels(
-            "candidates/legwise/chained/no-shield/noise/no-retime/overrun",
+            "candidates/legwise/chaining/no-shield/noise/no-retime/overrun/waypoints",
         ));
     }
     models.apply(PlannerBuilder::pipeline(pipeline)?)
