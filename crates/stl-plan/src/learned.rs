@@ -274,23 +274,23 @@ impl LearnedGenerator {
     /// while it fits; chained generation starts each piece from a fresh context holding what
     /// is left.
     fn prepared(&self, maze: &Maze, task: GenTask) -> (GenTask, bool) {
-        let split = if self.waypoints > 0 {
-            task.with_waypoints(maze, self.waypoints)
-        } else {
-            task.clone()
-        };
-        let long = split.subtasks.len() > task.subtasks.len()
-            || split.legs().len() > stl_learn::CHAINED_LOOKAHEAD_LEGS;
+        // Without waypoints the task is asked as it is (no copy on the default's path).
+        let split = (self.waypoints > 0)
+            .then(|| task.with_waypoints(maze, self.waypoints))
+            .filter(|s| s.subtasks.len() > task.subtasks.len());
+        let legs = split.as_ref().unwrap_or(&task).legs().len();
+        let long = split.is_some() || legs > stl_learn::CHAINED_LOOKAHEAD_LEGS;
         let chained = !self.legwise
             && match self.chaining {
                 Chaining::Never => false,
                 Chaining::Long => long,
                 Chaining::Always => true,
             };
-        if chained || split.subtasks.len() <= self.model.config.max_subtasks {
-            (split, chained)
-        } else {
-            (task, false)
+        match split {
+            Some(s) if chained || s.subtasks.len() <= self.model.config.max_subtasks => {
+                (s, chained)
+            }
+            _ => (task, chained),
         }
     }
 }

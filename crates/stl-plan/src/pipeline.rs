@@ -145,10 +145,11 @@ impl Pipeline {
     /// split, first 100 tasks per scale, DI, U / M / L): the Transformer alone meets 78 / 65
     /// / 62% rolling out whole, 93 / 89 / 83% with every task chained and legs of at most 80
     /// steps, 96 / 93 / 84% with at most 50, and the same, task for task, chaining only the
-    /// long tasks (standard split 99.6 / 98.7 / 98.2%, rooms 99.0 / 96.3 / 92.3%). Behind the fallback, chaining and waypoints (80) raise the
-    /// Transformer's share of the default's plans on the large split (61.3 / 57.6 / 41.1% ->
-    /// 67.3 / 62.6 / 50.8%) but lower it on the rooms split's L (66.2 -> 61.8%) and the tight
-    /// split (94.6 / 84.8 / 79.4% -> 93.9 / 83.9 / 77.3%), and cost more time on 9x9 maps.
+    /// long tasks (standard split 99.6 / 98.7 / 98.2%, rooms 99.0 / 96.3 / 92.3%). Behind the
+    /// fallback, chaining and waypoints (80) raise the Transformer's share of the default's
+    /// plans on the large split (61.3 / 57.6 / 41.1% -> 67.3 / 62.6 / 50.8%) but lower it on
+    /// the rooms split's L (66.2 -> 61.8%) and the tight split (94.6 / 84.8 / 79.4% -> 93.9 /
+    /// 83.9 / 77.3%), and cost more time on 9x9 maps.
     ///
     /// ```
     /// use stl_plan::{Chaining, Pipeline};

@@ -245,15 +245,11 @@ impl DecodeCache {
     /// Only the rows whose flag in `keep` is set stay, in their order (a row that needs no
     /// more tokens leaves the batch).
     pub fn retain_rows(&mut self, keep: &[bool]) {
-        fn filter<T>(v: &mut Vec<T>, keep: &[bool]) {
-            let mut flags = keep.iter();
-            v.retain(|_| flags.next().copied().unwrap_or(false));
-        }
         for l in &mut self.layers {
-            filter(&mut l.k, keep);
-            filter(&mut l.v, keep);
+            retain_flagged(&mut l.k, keep);
+            retain_flagged(&mut l.v, keep);
         }
-        filter(&mut self.pad, keep);
+        retain_flagged(&mut self.pad, keep);
     }
 
     /// Every row continues from row `i`'s cache (leg-wise generation keeps one candidate).
@@ -605,4 +601,11 @@ impl DecodeWeights {
         }
         x
     }
+}
+
+/// Keeps the entries of `v` whose flag in `keep` is set (an entry past the flags is dropped):
+/// the rows of a batch that go on, for the cache here and the rollout's own rows.
+pub(super) fn retain_flagged<T>(v: &mut Vec<T>, keep: &[bool]) {
+    let mut flags = keep.iter();
+    v.retain(|_| flags.next().copied().unwrap_or(false));
 }

@@ -6,7 +6,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use stl_maze::Maze;
 
-use super::decode::{DecodeCache, DecodeWeights, values};
+use super::decode::{DecodeCache, DecodeWeights, retain_flagged, values};
 use super::features::{TokenFeaturizer, context_batch, traj_tensors};
 use super::model::{GeneratorConfig, TrajectoryTransformer};
 use super::task::{GenTask, SubTask, SubTaskKind};
@@ -653,12 +653,6 @@ fn constraints_kept(maze: &Maze, task: &GenTask, points: &[[f64; 2]]) -> bool {
                 _ => true,
             }
     })
-}
-
-/// Keeps the entries of `v` whose flag in `keep` is set (an entry past the flags is dropped).
-fn retain_flagged<T>(v: &mut Vec<T>, keep: &[bool]) {
-    let mut flags = keep.iter();
-    v.retain(|_| flags.next().copied().unwrap_or(false));
 }
 
 /// Steps a rollout of `steps` may go on past them with an overrun of `overrun` (a fraction of

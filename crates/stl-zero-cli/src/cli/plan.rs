@@ -318,16 +318,11 @@ pub(crate) fn planner_parts(
                 }
             }
             if let Some(overrun) = models.overrun {
-                check_overrun(overrun)?;
-                if models.legwise || models.chaining == Some(Chaining::Always) {
-                    return Err(CliError::BadValue {
-                        flag: "overrun",
-                        value: overrun.to_string(),
-                        problem: "applies to whole-trajectory rollouts, not with --legwise or \
-                                  --chaining always"
-                            .into(),
-                    });
-                }
+                let not_whole = models.legwise || models.chaining == Some(Chaining::Always);
+                check_overrun(
+                    overrun,
+                    not_whole.then_some("--legwise or --chaining always"),
+                )?;
                 g.overrun = overrun;
             }
             let (chaining, waypoints) = pipeline.chaining();
@@ -370,17 +365,21 @@ pub(crate) fn planner_parts(
     models.apply(PlannerBuilder::pipeline(pipeline)?)
 }
 
-/// `--overrun F`: a fraction of the steps, a number >= 0.
-pub(crate) fn check_overrun(overrun: f64) -> Result<(), CliError> {
-    if overrun.is_finite() && overrun >= 0.0 {
-        Ok(())
+/// `--overrun F`: a fraction of the steps, a number >= 0, and asked only of whole-trajectory
+/// rollouts: `conflict` names the flags that make them otherwise, when they are given.
+pub(crate) fn check_overrun(overrun: f64, conflict: Option<&str>) -> Result<(), CliError> {
+    let problem = if !(overrun.is_finite() && overrun >= 0.0) {
+        "is not a fraction of the steps (a number >= 0)".to_string()
+    } else if let Some(flags) = conflict {
+        format!("applies to whole-trajectory rollouts, not with {flags}")
     } else {
-        Err(CliError::BadValue {
-            flag: "overrun",
-            value: overrun.to_string(),
-            problem: "is not a fraction of the steps (a number >= 0)".into(),
-        })
-    }
+        return Ok(());
+    };
+    Err(CliError::BadValue {
+        flag: "overrun",
+        value: overrun.to_string(),
+        problem,
+    })
 }
 
 /// `X,Y` to a point.
