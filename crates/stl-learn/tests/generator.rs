@@ -739,6 +739,19 @@ fn shielded_rollouts_never_cross_a_wall_and_free_ones_are_unchanged() {
     }
 }
 
+/// A sample of two legs, the first a reach more than three tokens of `k` steps before the
+/// second: a chained rollout restarts between them.
+fn two_legs_apart(s: &[stl_learn::GenSample], k: usize) -> &stl_learn::GenSample {
+    s.iter()
+        .find(|x| {
+            let legs = x.task.legs();
+            legs.len() == 2
+                && legs[0].kind == stl_learn::generator::SubTaskKind::Reach
+                && legs[0].time + 3 * k < legs[1].time
+        })
+        .expect("two legs")
+}
+
 #[test]
 fn chained_generation_restarts_at_each_leg_and_with_one_leg_is_the_plain_rollout() {
     let _serial = serial();
@@ -760,15 +773,7 @@ fn chained_generation_restarts_at_each_leg_and_with_one_leg_is_the_plain_rollout
     );
     // With two legs far enough apart, the first leg is the plain rollout's and the rest differs
     // (a fresh context sees only what is left); every row keeps its length and start.
-    let two = s
-        .iter()
-        .find(|x| {
-            let legs = x.task.legs();
-            legs.len() == 2
-                && legs[0].kind == stl_learn::generator::SubTaskKind::Reach
-                && legs[0].time + 3 * k < legs[1].time
-        })
-        .expect("two legs");
+    let two = two_legs_apart(&s, k);
     let maze = &d.maps[two.map];
     let copies = vec![(maze, &two.task); noise.len()];
     let chained = m.generate_chained(maze, &two.task, &noise, 3, false, &dev());
@@ -784,6 +789,64 @@ fn chained_generation_restarts_at_each_leg_and_with_one_leg_is_the_plain_rollout
         chained,
         m.generate_chained(maze, &two.task, &noise, 3, false, &dev())
     );
+}
+
+#[test]
+fn a_chained_rollout_with_an_overrun_goes_on_past_a_late_piece_and_no_further_than_its_cap() {
+    let _serial = serial();
+    let d = data();
+    let cfg = small();
+    let m = model(&cfg, 5);
+    let k = cfg.steps_per_token;
+    let s = samples(&d, 30, 8);
+    let two = two_legs_apart(&s, k);
+    let maze = &d.maps[two.map];
+    let noise = [0.0, 0.1, 0.1];
+    let with = |shield: bool, overrun: f64| {
+        let options = stl_learn::RolloutOptions { shield, overrun };
+        m.generate_chained_with(maze, &two.task, &noise, 3, &options, &dev())
+    };
+    // No overrun: the chained rollout, point for point, shielded or not.
+    for shield in [false, true] {
+        assert_eq!(
+            with(shield, 0.0),
+            m.generate_chained(maze, &two.task, &noise, 3, shield, &dev())
+        );
+    }
+    // With one, the first piece is the same up to its scheduled end; a row is at most the
+    // overrun longer (whole tokens), and the untrained model, late, goes on.
+    let on_time = m.generate_chained(maze, &two.task, &noise, 3, true, &dev());
+    let over = with(true, 1.0);
+    let leg = two.task.legs()[0];
+    let first_end = (leg.time + k).min(leg.window.1).div_ceil(k) * k;
+    let cap = (2 * two.task.steps).div_ceil(k) * k;
+    for (row, cut) in over.iter().zip(&on_time) {
+        assert_eq!(row[..=first_end], cut[..=first_end]);
+        assert_eq!(row[0], two.task.start);
+        assert!(row.len() <= cap + 1, "{} > {}", row.len(), cap + 1);
+    }
+    assert!(over.iter().any(|row| row.len() > two.task.steps + 1));
+    assert_eq!(over, with(true, 1.0));
+    // The mean row does not depend on the others: alone it is the same, and where it met
+    // every leg on time without the overrun it is that rollout.
+    let options = stl_learn::RolloutOptions {
+        shield: true,
+        overrun: 1.0,
+    };
+    let alone = m.generate_chained_with(maze, &two.task, &[0.0], 3, &options, &dev());
+    assert_eq!(alone[0], over[0]);
+    let legs = two.task.legs();
+    let entered = |t: usize, leg: usize| {
+        maze.cell_of(on_time[0][t])
+            .is_some_and(|c| legs[leg].rect.contains(c))
+    };
+    let first = (0..=first_end).find(|&t| entered(t, 0));
+    let second = (first_end..=two.task.steps).find(|&t| entered(t, 1));
+    if first.is_some() && second.is_some() {
+        assert_eq!(over[0], on_time[0]);
+    } else {
+        assert!(over[0].len() >= on_time[0].len());
+    }
 }
 
 #[test]

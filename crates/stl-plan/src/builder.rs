@@ -92,6 +92,7 @@ impl PlannerBuilder {
             let mut generator = (*models.generator).clone();
             generator.candidates = pipeline.candidates();
             (generator.chaining, generator.waypoints) = pipeline.chaining();
+            generator.chained_overrun = pipeline.chained_overrun();
             b.generator = Arc::new(generator);
         }
         if let Some(per_leg) = pipeline.legwise_fallback() {

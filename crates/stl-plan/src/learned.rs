@@ -184,11 +184,23 @@ pub struct LearnedGenerator {
     /// [`DEFAULT_OVERRUN`]; 0: cut at the last scheduled step). The model drives at its
     /// own pace whatever the schedule asks, on long legs often slower than the schedule; the
     /// re-timing then hurries the late leg to its scheduled arrival (within the speed
-    /// bound). Whole-trajectory mode only, not chained. Measured in `docs/results.md`
+    /// bound). Whole-trajectory mode only, not chained ([`LearnedGenerator::chained_overrun`]
+    /// is a chained rollout's). Measured in `docs/results.md`
     /// (issue 13, eighth round): 0.5 against 0 raises the Transformer's share of the default's
     /// plans on the standard split from 93.4 / 83.5 / 75.6% to 96.4 / 89.7 / 83.1% (one resampling
     /// round); 1 and 2 add at most half a point.
     pub overrun: f64,
+    /// How far the pieces of a chained rollout ([`LearnedGenerator::chaining`]) may go on past
+    /// their scheduled ends, all together, while a piece's legs are not entered, as a fraction
+    /// of the task's steps ([`GeneratorModel::generate_chained_with`]: the rest of a late row's
+    /// task is shifted by what it is late, and the re-timing hurries it back to the schedule);
+    /// 0 (the default): each piece ends at its scheduled end. Measured (`docs/results.md`,
+    /// issue 13, tenth round): behind the geometric fallback, 0.5 raises the Transformer's
+    /// share of the default's plans (large split 67.3 / 62.6 / 50.8% -> 75.4 / 69.4 / 52.5%,
+    /// standard 96.9 / 91.4 / 85.0% -> 98.1 / 92.7 / 90.0%); the Transformer alone meets
+    /// fewer large-split tasks with it (95 / 91 / 76% against 97 / 93 / 82%), late pieces of
+    /// long tasks adding up past what the re-timing can hurry ([`crate::Pipeline::chained_overrun`]).
+    pub chained_overrun: f64,
     /// Longest leg, in scheduled steps, the model is asked for: a longer one is split at
     /// waypoints on its shortest path ([`GenTask::with_waypoints`]); 0: legs are left whole.
     /// With chained generation every leg is split; otherwise only while the task with its
@@ -213,6 +225,7 @@ impl LearnedGenerator {
             leg_retries: 2,
             retime: true,
             overrun: DEFAULT_OVERRUN,
+            chained_overrun: 0.0,
             waypoints: 0,
         }
     }
@@ -438,24 +451,30 @@ impl TrajectoryGenerator for LearnedGenerator {
                 })
                 .collect();
             if chained {
-                self.model.generate_chained(
+                let options = stl_learn::RolloutOptions {
+                    shield: self.shield,
+                    overrun: self.chained_overrun,
+                };
+                self.model.generate_chained_with(
                     req.maze,
                     &task,
                     &noise,
                     seed,
-                    self.shield,
+                    &options,
                     &self.device,
                 )
             } else {
-                let items: Vec<(&Maze, &GenTask)> = (0..n).map(|_| (req.maze, &task)).collect();
                 let options = stl_learn::RolloutOptions {
                     shield: self.shield,
                     overrun: self.overrun,
                 };
+                let items: Vec<(&Maze, &GenTask)> = (0..n).map(|_| (req.maze, &task)).collect();
                 self.model
                     .generate_with(&items, &noise, seed, &options, &self.device)
             }
         };
+        // A path that may have run on past its steps is cut at the horizon once re-timed.
+        let cut = self.overrun > 0.0 || self.chained_overrun > 0.0;
         // The request's visits as legs to re-time, once for every candidate.
         let legs = if self.retime {
             crate::retime::legs_of(req)
@@ -472,7 +491,7 @@ impl TrajectoryGenerator for LearnedGenerator {
                     legs.as_deref(),
                     req.speed_bound,
                 );
-                let points = fit_to_length(retimed, req.horizon + 1, req.start, self.overrun > 0.0);
+                let points = fit_to_length(retimed, req.horizon + 1, req.start, cut);
                 Generated {
                     arrivals: arrivals(req, &points),
                     points,

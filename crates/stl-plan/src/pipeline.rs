@@ -139,27 +139,52 @@ impl Pipeline {
     /// When this pipeline's Transformer generates a whole trajectory one leg at a time
     /// ([`crate::LearnedGenerator::chaining`]), and the longest leg, in scheduled steps, it is
     /// asked for before the leg is split at waypoints ([`crate::LearnedGenerator::waypoints`];
-    /// 0: never split). The Transformer alone chains long tasks and splits legs of more than
-    /// 50 steps; where the geometric fallback stands behind it, it rolls out every task whole
-    /// and leaves its legs whole. Measured (`docs/results.md`, issue 13, ninth round; large
-    /// split, first 100 tasks per scale, DI, U / M / L): the Transformer alone meets 78 / 65
-    /// / 62% rolling out whole, 93 / 89 / 83% with every task chained and legs of at most 80
-    /// steps, 96 / 93 / 84% with at most 50, and the same, task for task, chaining only the
-    /// long tasks (standard split 99.6 / 98.7 / 98.2%, rooms 99.0 / 96.3 / 92.3%). Behind the
-    /// fallback, chaining and waypoints (80) raise the Transformer's share of the default's
-    /// plans on the large split (61.3 / 57.6 / 41.1% -> 67.3 / 62.6 / 50.8%) but lower it on
-    /// the rooms split's L (66.2 -> 61.8%) and the tight split (94.6 / 84.8 / 79.4% -> 93.9 /
-    /// 83.9 / 77.3%), and cost more time on 9x9 maps.
+    /// 0: never split). Every Transformer pipeline chains long tasks; the Transformer alone
+    /// splits legs of more than 50 steps, the pipelines with the geometric fallback behind it
+    /// legs of more than 80 (cheaper on 9x9 maps). Measured (`docs/results.md`, issue 13,
+    /// ninth and tenth rounds; U / M / L, DI): on the large split (first 100 tasks per scale)
+    /// the Transformer alone meets 78 / 65 / 62% rolling out whole and 97 / 93 / 82%
+    /// chaining long tasks with legs of at most 50 steps. Behind the fallback, chaining long
+    /// tasks with legs of at most 80 steps, their pieces free to run on past their ends
+    /// ([`Pipeline::chained_overrun`]), raises the Transformer's share of the default's
+    /// plans from 97.3 / 91.4 / 85.4% to 98.0 / 93.0 / 90.2% on the standard split and from
+    /// 61.3 / 57.6 / 41.1% to 76.4 / 71.4 / 52.2% on the large one, with the same success.
     ///
     /// ```
     /// use stl_plan::{Chaining, Pipeline};
     /// assert_eq!(Pipeline::TransformerBfs.chaining(), (Chaining::Long, 50));
-    /// assert_eq!(Pipeline::Learned.chaining(), (Chaining::Never, 0));
+    /// assert_eq!(Pipeline::Learned.chaining(), (Chaining::Long, 80));
+    /// assert_eq!(Pipeline::Plain.chaining(), (Chaining::Never, 0));
     /// ```
     pub fn chaining(self) -> (Chaining, usize) {
         match self {
             Pipeline::Transformer | Pipeline::TransformerBfs => (Chaining::Long, 50),
-            Pipeline::Plain | Pipeline::Learned | Pipeline::LearnedBfs => (Chaining::Never, 0),
+            Pipeline::Learned | Pipeline::LearnedBfs => (Chaining::Long, 80),
+            // No Transformer: nothing to chain.
+            Pipeline::Plain => (Chaining::Never, 0),
+        }
+    }
+
+    /// How far the pieces of this pipeline's chained rollouts may run on past their scheduled
+    /// ends, all together, as a fraction of the task's steps
+    /// ([`crate::LearnedGenerator::chained_overrun`]): half the steps (as a whole rollout's
+    /// overrun) where the geometric fallback stands behind the Transformer, none for the
+    /// Transformer alone. Measured (`docs/results.md`, issue 13, tenth round; DI, U / M / L):
+    /// behind the fallback it raises the Transformer's share of the default's plans on the
+    /// large split from 67.3 / 62.6 / 50.8% to 75.4 / 69.4 / 52.5% and on the rooms split
+    /// from 81.1 / 72.3 / 61.8% to 82.6 / 76.6 / 69.1% (a context per row both); the
+    /// Transformer alone meets 95 / 91 / 76% of the large split with it, 97 / 93 / 82%
+    /// without (one context per piece both).
+    ///
+    /// ```
+    /// use stl_plan::Pipeline;
+    /// assert_eq!(Pipeline::Learned.chained_overrun(), 0.5);
+    /// assert_eq!(Pipeline::TransformerBfs.chained_overrun(), 0.0);
+    /// ```
+    pub fn chained_overrun(self) -> f64 {
+        match self {
+            Pipeline::Learned | Pipeline::LearnedBfs => 0.5,
+            Pipeline::Plain | Pipeline::Transformer | Pipeline::TransformerBfs => 0.0,
         }
     }
 

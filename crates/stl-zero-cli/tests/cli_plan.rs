@@ -126,12 +126,17 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
     let noise = if cfg!(feature = "learned") {
         "--noise: `-1` is not a standard deviation (a number >= 0)"
     } else {
-        "--candidates/legwise/chaining/no-shield/noise/no-retime/overrun/waypoints cannot be used"
+        "--candidates/legwise/chaining/no-shield/noise/no-retime/overrun/chained-overrun/waypoints cannot be used"
     };
     let overrun = if cfg!(feature = "learned") {
         "--overrun: `-0.5` is not a fraction of the steps (a number >= 0)"
     } else {
-        "--candidates/legwise/chaining/no-shield/noise/no-retime/overrun/waypoints cannot be used"
+        "--candidates/legwise/chaining/no-shield/noise/no-retime/overrun/chained-overrun/waypoints cannot be used"
+    };
+    let chained = if cfg!(feature = "learned") {
+        "--chained-overrun: `-1` is not a fraction of the steps (a number >= 0)"
+    } else {
+        overrun
     };
     for (flag, says) in [
         ("--pipeline=fancy", "unknown pipeline `fancy`"),
@@ -141,6 +146,7 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
         ),
         ("--noise=-1", noise),
         ("--overrun=-0.5", overrun),
+        ("--chained-overrun=-1", chained),
     ] {
         let out = plan(&["--start", "66,54", "--formula", "F[0,80] in(A)", flag]);
         assert!(!out.status.success(), "{flag}");
@@ -270,6 +276,72 @@ fn a_transformer_path_that_gets_to_c_late_is_re_timed_to_its_window() {
         err.contains(
             "--overrun: `1` applies to whole-trajectory rollouts, not with --legwise or --chaining always"
         ),
+        "{err}"
+    );
+}
+
+#[cfg(feature = "learned")]
+#[test]
+fn the_default_chains_four_visits_and_each_piece_may_run_on_past_its_end() {
+    // U5-0023 of the standard split: four visits on a 5x5 maze in 84 steps. Rolled out whole
+    // (more legs than the model trained on), or chained with every piece cut at its
+    // scheduled end, the Transformer's plan fails the check and the geometric fallback plans;
+    // chained with each piece free to run on while its target is not entered (the default),
+    // the Transformer's plan is taken and met.
+    let map = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/data/maze5-u5-0023.txt"
+    );
+    let run = |extra: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_stl-zero"))
+            .args(["plan", "--map", map, "--start", "18,18", "--formula"])
+            .arg("F[2,10] in(A) & F[17,31] in(B) & F[37,57] in(E) & F[56,84] (in(D) | in(C))")
+            .args(["--json"])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{extra:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["success"], true, "{extra:?}");
+        v
+    };
+    for extra in [&["--chaining", "never"][..], &["--chained-overrun", "0"]] {
+        let v = run(extra);
+        assert_eq!(v["parts"]["generator"], "geometric", "{extra:?}");
+        let over = &v["attempts"][0]["outcome"]["passed_over"][0];
+        assert_eq!(over["generator"], "transformer", "{extra:?}");
+        assert!(
+            over["reason"]["robustness"].as_f64().unwrap() < 0.0,
+            "{extra:?}"
+        );
+    }
+    let v = run(&[]);
+    assert_eq!(v["parts"]["generator"], "transformer");
+    assert!(v["nominal_robustness"].as_f64().unwrap() > 1.5);
+    // The re-timed plan ends at the horizon, what ran late taken out.
+    assert_eq!(v["nominal"].as_array().unwrap().len(), 85);
+    // The pieces' overrun is a chained rollout's: with no chaining it is a typed error.
+    let out = Command::new(env!("CARGO_BIN_EXE_stl-zero"))
+        .args([
+            "plan",
+            "--map",
+            map,
+            "--start",
+            "18,18",
+            "--formula",
+            "F[0,40] in(A)",
+        ])
+        .args(["--chaining", "never", "--chained-overrun", "1"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--chained-overrun: `1` applies to chained rollouts, not with --legwise or --chaining never"),
         "{err}"
     );
 }

@@ -252,51 +252,7 @@ impl GeneratorModel {
         }
         let mut progress: Vec<LegProgress> =
             items.iter().map(|(m, t)| LegProgress::new(m, t)).collect();
-        // The rows still rolled out (their indices in `items`), and the points of those done.
-        let mut active: Vec<usize> = (0..items.len()).collect();
-        let mut noise = noise;
-        let mut done: Vec<Vec<[f64; 2]>> = vec![Vec::new(); items.len()];
-        let mut g = tokens;
-        loop {
-            let fed = g * k;
-            let keep: Vec<bool> = active
-                .iter()
-                .zip(&roll.fed)
-                .map(|(&i, f)| {
-                    progress[i].update(f);
-                    !progress[i].settled(fed, k) && fed < caps[i]
-                })
-                .collect();
-            if keep.iter().any(|&x| !x) {
-                // A row that needs no more steps leaves the batch, so that the others' steps
-                // cost only their own rows.
-                for (j, &i) in active.iter().enumerate() {
-                    if !keep[j] {
-                        done[i] = std::mem::take(&mut roll.fed[j]);
-                    }
-                }
-                retain_flagged(&mut active, &keep);
-                retain_flagged(&mut noise, &keep);
-                roll.retain_rows(&keep);
-            }
-            if active.is_empty() {
-                break;
-            }
-            g += 1;
-            roll.advance(g, &noise, &mut rng);
-        }
-        done.into_iter()
-            .zip(items.iter().zip(progress.iter().zip(&caps)))
-            .map(|(mut f, ((_, t), (p, &cap)))| {
-                let end = match p.entered_last {
-                    Some(e) if e <= t.steps => t.steps,
-                    Some(e) => (e.div_ceil(k) + SETTLE_TOKENS) * k,
-                    None => cap,
-                };
-                f.truncate(end.min(cap) + 1);
-                f
-            })
-            .collect()
+        roll_on(&mut roll, &mut progress, &caps, &noise, &mut rng)
     }
 
     /// Whole trajectories of one task generated one leg at a time, each leg from a fresh
@@ -309,7 +265,9 @@ impl GeneratorModel {
     /// trained on; with legs split at waypoints ([`GenTask::with_waypoints`]) also long legs.
     /// One row per entry of `noise` (as in [`GeneratorModel::generate`]: 0 is the mean
     /// prediction), all rows in one batch, `task.steps + 1` points each; seeded by `seed`.
-    /// With one leg it is [`GeneratorModel::generate`] of `noise.len()` copies of the task.
+    /// Each piece has one context for all rows, the rest of the task from the first row's
+    /// point, and each row is primed with its own history. With one leg it is
+    /// [`GeneratorModel::generate`] of `noise.len()` copies of the task.
     ///
     /// ```
     /// use stl_learn::generator::{SubTask, SubTaskKind};
@@ -341,34 +299,117 @@ impl GeneratorModel {
         shield: bool,
         device: &Device,
     ) -> Vec<Vec<[f64; 2]>> {
+        let options = RolloutOptions {
+            shield,
+            overrun: 0.0,
+        };
+        self.generate_chained_with(maze, task, noise, seed, &options, device)
+    }
+
+    /// [`GeneratorModel::generate_chained`] with [`RolloutOptions`]: with an overrun, each
+    /// piece goes on past its scheduled end while a row has not yet entered the piece's legs
+    /// (as [`GeneratorModel::generate_with`] does for the whole trajectory), one token past
+    /// the entry, and the rest of the task is shifted by what the row is late, so that each
+    /// later leg keeps its scheduled duration. A row's pieces together run on by at most
+    /// `overrun` times the task's steps (in whole tokens), so a row has `task.steps + 1` points
+    /// when every piece was on time and at most that many more; re-timing to the schedule
+    /// (`stl_plan::retime_to_schedule`) takes out what is late. With `overrun` 0 it is
+    /// [`GeneratorModel::generate_chained`] point for point.
+    ///
+    /// ```
+    /// use stl_learn::generator::{SubTask, SubTaskKind};
+    /// use stl_learn::{GenTask, GeneratorConfig, GeneratorModel, RolloutOptions, device};
+    /// use stl_maze::{Cell, CellRect, Maze};
+    /// let maze = Maze::from_text("#####\n#...#\n#.#.#\n#...#\n#####", 12.0).unwrap();
+    /// let dev = device("flex").unwrap();
+    /// let config = GeneratorConfig { d_model: 16, heads: 2, layers: 1, ..Default::default() };
+    /// let model = GeneratorModel { net: config.init(&dev), config }; // untrained
+    /// let reach = |c: Cell, time: usize| SubTask {
+    ///     kind: SubTaskKind::Reach, rect: CellRect::single(c), target: maze.centre_of(c),
+    ///     window: (time - 2, time + 2), time,
+    /// };
+    /// let task = GenTask {
+    ///     start: maze.centre_of(Cell::new(1, 1)),
+    ///     subtasks: vec![reach(Cell::new(3, 3), 20), reach(Cell::new(1, 3), 40)],
+    ///     steps: 42,
+    /// };
+    /// let options = RolloutOptions { shield: true, overrun: 0.5 };
+    /// let out = model.generate_chained_with(&maze, &task, &[0.0, 0.1], 7, &options, &dev);
+    /// // 42 steps, or up to 21 more while the legs are entered late (64 in whole tokens of 4).
+    /// assert!(out.iter().all(|row| row[0] == task.start && (43..=65).contains(&row.len())));
+    /// ```
+    pub fn generate_chained_with(
+        &self,
+        maze: &Maze,
+        task: &GenTask,
+        noise: &[f64],
+        seed: u64,
+        options: &RolloutOptions,
+        device: &Device,
+    ) -> Vec<Vec<[f64; 2]>> {
         let k = self.config.steps_per_token.max(1);
         let rows = noise.len().max(1);
         let noise = row_noise(noise, rows);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let budget = overrun_steps(task.steps, options.overrun);
         let mut fed: Vec<Vec<[f64; 2]>> = vec![vec![task.start]; rows];
-        for (end, _) in leg_ends(task, k) {
-            // Every row has the same length, a whole number of tokens.
-            let now = fed[0].len() - 1;
-            let base = now.saturating_sub(CHAINED_HISTORY_TOKENS * k);
-            let rest: Vec<GenTask> = fed
-                .iter()
-                .map(|f| {
-                    task.rebased(base, now, f[base])
-                        .first_legs(CHAINED_LOOKAHEAD_LEGS)
-                })
-                .collect();
-            let items: Vec<(&Maze, &GenTask)> = rest.iter().map(|t| (maze, t)).collect();
+        let ends = leg_ends(task, k);
+        // The task's step at which the piece starts (the last one's scheduled end): every row
+        // has got there, some of them late, on token boundaries.
+        let mut now = 0;
+        for (j, &(end, _)) in ends.iter().enumerate() {
+            let history = (now / k).min(CHAINED_HISTORY_TOKENS) * k;
+            let base = now - history;
+            // Each row's own step for `base`: its points go on from there, what it is late
+            // shifts its rest of the task.
+            let from: Vec<usize> = fed.iter().map(|f| f.len() - 1 - history).collect();
+            // One context for every row: the rest of the task from the first row's point.
+            // The rows' rests differ only in where they start (each primed with its own
+            // history), and one context pass per piece instead of one per row is what makes
+            // chaining affordable on large maps (the pass is most of a piece's cost there);
+            // measured level with a context per row (docs/results.md, issue 13, tenth round).
+            let rest = task
+                .rebased(base, now, fed[0][from[0]])
+                .first_legs(CHAINED_LOOKAHEAD_LEGS);
+            let items: Vec<(&Maze, &GenTask)> = vec![(maze, &rest); rows];
             let mut roll = Rollout::new(self, &items, device);
-            roll.shield = shield;
-            roll.prime(fed.iter().map(|f| f[base..].to_vec()).collect());
-            roll.advance((end - base).div_ceil(k), &noise, &mut rng);
-            for (f, r) in fed.iter_mut().zip(roll.fed) {
-                f.truncate(base);
+            roll.shield = options.shield;
+            roll.prime(
+                fed.iter()
+                    .zip(&from)
+                    .map(|(f, &at)| f[at..].to_vec())
+                    .collect(),
+            );
+            let piece = end - base;
+            roll.advance(piece.div_ceil(k), &noise, &mut rng);
+            let pieces = if budget == 0 {
+                roll.fed
+            } else {
+                let last = j + 1 == ends.len();
+                let mut progress: Vec<LegProgress> = (0..rows)
+                    .map(|_| LegProgress::piece(maze, &rest, k, (history, piece), last))
+                    .collect();
+                // What is left of the row's budget, so that all its pieces together run on by
+                // at most the budget (in whole tokens, as a whole rollout's cap).
+                let caps: Vec<usize> = fed
+                    .iter()
+                    .map(|f| {
+                        let late = f.len() - 1 - now;
+                        (piece + budget).saturating_sub(late).div_ceil(k) * k
+                    })
+                    .collect();
+                roll_on(&mut roll, &mut progress, &caps, &noise, &mut rng)
+            };
+            for ((f, r), &at) in fed.iter_mut().zip(pieces).zip(&from) {
+                f.truncate(at);
                 f.extend(r);
             }
+            now = end;
         }
-        for f in &mut fed {
-            f.truncate(task.steps + 1);
+        if budget == 0 {
+            for f in &mut fed {
+                f.truncate(task.steps + 1);
+            }
         }
         fed
     }
@@ -476,11 +517,7 @@ fn truncated(mut fed: Vec<Vec<[f64; 2]>>, items: &[(&Maze, &GenTask)]) -> Vec<Ve
 fn leg_ends(task: &GenTask, k: usize) -> Vec<(usize, Option<&SubTask>)> {
     let mut ends: Vec<(usize, Option<&SubTask>)> = Vec::new();
     for s in task.legs() {
-        let end = match s.kind {
-            SubTaskKind::Stay => s.window.1,
-            _ => (s.time + k).min(s.window.1),
-        };
-        let end = end.div_ceil(k) * k;
+        let end = leg_end(s, k);
         let last = ends.last().map_or(0, |e| e.0);
         if end > last && end < task.steps {
             ends.push((end, Some(s)));
@@ -488,6 +525,64 @@ fn leg_ends(task: &GenTask, k: usize) -> Vec<(usize, Option<&SubTask>)> {
     }
     ends.push((task.steps, None));
     ends
+}
+
+/// Where a leg of a chained or leg-wise rollout ends, on a token boundary of `k` steps: a reach
+/// a token after its scheduled step (within its window), a stay at its last step.
+fn leg_end(s: &SubTask, k: usize) -> usize {
+    let end = match s.kind {
+        SubTaskKind::Stay => s.window.1,
+        _ => (s.time + k).min(s.window.1),
+    };
+    end.div_ceil(k) * k
+}
+
+/// Rolls `roll` on token by token from where it is while a row has not settled
+/// ([`LegProgress::settled`]) and is short of its cap (`caps`, steps); a row that is done
+/// leaves the batch, so that the others' steps cost only their own rows. Returns every row's
+/// points up to its end ([`LegProgress::end`]), in order.
+fn roll_on(
+    roll: &mut Rollout<'_>,
+    progress: &mut [LegProgress<'_>],
+    caps: &[usize],
+    noise: &[f64],
+    rng: &mut ChaCha8Rng,
+) -> Vec<Vec<[f64; 2]>> {
+    let k = roll.model.config.steps_per_token.max(1);
+    // The rows still rolled out (their indices), and the points of those done.
+    let mut active: Vec<usize> = (0..progress.len()).collect();
+    let mut noise = noise.to_vec();
+    let mut done: Vec<Vec<[f64; 2]>> = vec![Vec::new(); progress.len()];
+    let mut g = (roll.fed[0].len() - 1) / k;
+    loop {
+        let fed = g * k;
+        let keep: Vec<bool> = active
+            .iter()
+            .zip(&roll.fed)
+            .map(|(&i, f)| {
+                progress[i].update(f);
+                !progress[i].settled(fed, k) && fed < caps[i]
+            })
+            .collect();
+        if keep.iter().any(|&x| !x) {
+            for (j, &i) in active.iter().enumerate() {
+                if !keep[j] {
+                    done[i] = std::mem::take(&mut roll.fed[j]);
+                }
+            }
+            retain_flagged(&mut active, &keep);
+            retain_flagged(&mut noise, &keep);
+            roll.retain_rows(&keep);
+        }
+        if active.is_empty() {
+            for ((f, p), &cap) in done.iter_mut().zip(progress.iter()).zip(caps) {
+                f.truncate(p.end(cap, k) + 1);
+            }
+            return done;
+        }
+        g += 1;
+        roll.advance(g, &noise, rng);
+    }
 }
 
 /// One candidate of a leg: its score, its row in the batch, its points and the sampling round
@@ -673,14 +768,18 @@ const SETTLE_TOKENS: usize = 4;
 /// enter, the step the search goes on from, and the step it entered the last one.
 struct LegProgress<'a> {
     maze: &'a Maze,
+    /// The steps the row is scheduled to take.
     steps: usize,
     legs: Vec<&'a SubTask>,
     next: usize,
     from: usize,
     entered_last: Option<usize>,
+    /// Tokens the row goes on after a late entry into its last leg.
+    settle: usize,
 }
 
 impl<'a> LegProgress<'a> {
+    /// A whole trajectory's progress: every leg of `task`.
     fn new(maze: &'a Maze, task: &'a GenTask) -> Self {
         let legs = task.legs();
         LegProgress {
@@ -690,15 +789,58 @@ impl<'a> LegProgress<'a> {
             legs,
             next: 0,
             from: 0,
+            settle: SETTLE_TOKENS,
+        }
+    }
+
+    /// A piece of a chained rollout of `task` (rebased, so that the piece's history starts at
+    /// step 0) from step `span.0` to its scheduled end `span.1`: the legs that end within the
+    /// piece ([`leg_end`] with `k` steps per token), or with `last` every leg left. A piece
+    /// goes on one token past a late entry (the next piece heads on from there), the last
+    /// [`SETTLE_TOKENS`] as a whole rollout.
+    fn piece(
+        maze: &'a Maze,
+        task: &'a GenTask,
+        k: usize,
+        span: (usize, usize),
+        last: bool,
+    ) -> Self {
+        let legs: Vec<&SubTask> = task
+            .legs()
+            .into_iter()
+            .filter(|s| {
+                let end = leg_end(s, k);
+                end > span.0 && (last || end <= span.1)
+            })
+            .collect();
+        LegProgress {
+            maze,
+            steps: span.1,
+            entered_last: legs.is_empty().then_some(0),
+            legs,
+            next: 0,
+            from: span.0,
+            settle: if last { SETTLE_TOKENS } else { 1 },
         }
     }
 
     /// Whether the row needs no more steps at `fed` steps generated: it entered its last leg
-    /// within its task's steps, or [`SETTLE_TOKENS`] tokens of `k` steps before `fed`, so that
-    /// its path gets into the region and not just onto its edge.
+    /// within its scheduled steps, or `settle` tokens of `k` steps before `fed`, so that its
+    /// path gets into the region and not just onto its edge.
     fn settled(&self, fed: usize, k: usize) -> bool {
         self.entered_last
-            .is_some_and(|e| e <= self.steps || e + SETTLE_TOKENS * k <= fed)
+            .is_some_and(|e| e <= self.steps || e + self.settle * k <= fed)
+    }
+
+    /// The row's last step once it is done, at most `cap`: its scheduled steps if it entered
+    /// its last leg by then, `settle` tokens past a late entry, `cap` if it never entered.
+    fn end(&self, cap: usize, k: usize) -> usize {
+        let end = match self.entered_last {
+            Some(e) if e <= self.steps => self.steps,
+            Some(e) => (e.div_ceil(k) + self.settle) * k,
+            None => cap,
+        };
+        end.min(cap)
     }
 
     /// Scans the points not seen yet (each leg entered after the previous one's entry).

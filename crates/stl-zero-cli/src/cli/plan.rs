@@ -133,8 +133,7 @@ pub struct ModelArgs {
     /// When the Transformer generates a whole trajectory one leg at a time, each leg from a
     /// fresh context primed with the path's last tokens (chained generation): `never`, `long`
     /// (a task with more than three legs or a leg split at `--waypoints`) or `always`; default
-    /// the pipeline's (`long` for the Transformer alone, `never` where the geometric fallback
-    /// stands behind it).
+    /// the pipeline's (`long`).
     #[arg(long)]
     chaining: Option<Chaining>,
     /// Do not shield the Transformer's steps (by default a step that would cross a wall slides
@@ -153,9 +152,16 @@ pub struct ModelArgs {
     /// hurries the late leg to its schedule); default 0.5; 0: cut at the last scheduled step.
     #[arg(long)]
     overrun: Option<f64>,
+    /// How far the pieces of a chained rollout may go on past their scheduled ends, all
+    /// together, while a piece's legs are not entered, as a fraction of the task's steps (the
+    /// rest is shifted by what is late, and the re-timing hurries it back); default the
+    /// pipeline's (0.5 where the geometric fallback stands behind the Transformer, 0 for the
+    /// Transformer alone); 0: each piece ends at its scheduled end.
+    #[arg(long)]
+    chained_overrun: Option<f64>,
     /// Longest leg (scheduled steps) the Transformer is asked for: longer legs are split at
     /// waypoints on their shortest path; 0: legs are left whole; default the pipeline's (50
-    /// for the Transformer alone, 0 where the geometric fallback stands behind it).
+    /// for the Transformer alone, 80 where the geometric fallback stands behind it).
     #[arg(long)]
     waypoints: Option<usize>,
     /// Which travel estimates schedule the geometric fallback of the default pipeline: `own`
@@ -193,6 +199,7 @@ impl Default for ModelArgs {
             noise: None,
             no_retime: false,
             overrun: None,
+            chained_overrun: None,
             waypoints: None,
             fallback_times: FallbackTimes::default(),
             resample_rounds: None,
@@ -212,6 +219,7 @@ impl ModelArgs {
             || self.no_retime
             || self.noise.is_some()
             || self.overrun.is_some()
+            || self.chained_overrun.is_some()
             || self.waypoints.is_some()
     }
 
@@ -320,10 +328,24 @@ pub(crate) fn planner_parts(
             if let Some(overrun) = models.overrun {
                 let not_whole = models.legwise || models.chaining == Some(Chaining::Always);
                 check_overrun(
+                    "overrun",
                     overrun,
-                    not_whole.then_some("--legwise or --chaining always"),
+                    not_whole.then_some(
+                        "whole-trajectory rollouts, not with --legwise or --chaining always",
+                    ),
                 )?;
                 g.overrun = overrun;
+            }
+            g.chained_overrun = pipeline.chained_overrun();
+            if let Some(overrun) = models.chained_overrun {
+                let not_chained = models.legwise || models.chaining == Some(Chaining::Never);
+                check_overrun(
+                    "chained-overrun",
+                    overrun,
+                    not_chained
+                        .then_some("chained rollouts, not with --legwise or --chaining never"),
+                )?;
+                g.chained_overrun = overrun;
             }
             let (chaining, waypoints) = pipeline.chaining();
             g.chaining = models.chaining.unwrap_or(chaining);
@@ -359,24 +381,29 @@ pub(crate) fn planner_parts(
     }
     if models.tunes_generator() {
         return Err(CliError::NoLearnedModels(
-            "candidates/legwise/chaining/no-shield/noise/no-retime/overrun/waypoints",
+            "candidates/legwise/chaining/no-shield/noise/no-retime/overrun/chained-overrun/waypoints",
         ));
     }
     models.apply(PlannerBuilder::pipeline(pipeline)?)
 }
 
-/// `--overrun F`: a fraction of the steps, a number >= 0, and asked only of whole-trajectory
-/// rollouts: `conflict` names the flags that make them otherwise, when they are given.
-pub(crate) fn check_overrun(overrun: f64, conflict: Option<&str>) -> Result<(), CliError> {
+/// `--overrun F` or `--chained-overrun F` (`flag`): a fraction of the steps, a number >= 0,
+/// and asked only of the rollouts it applies to: `conflict` says which those are and the
+/// flags that make them otherwise, when they are given.
+pub(crate) fn check_overrun(
+    flag: &'static str,
+    overrun: f64,
+    conflict: Option<&str>,
+) -> Result<(), CliError> {
     let problem = if !(overrun.is_finite() && overrun >= 0.0) {
         "is not a fraction of the steps (a number >= 0)".to_string()
-    } else if let Some(flags) = conflict {
-        format!("applies to whole-trajectory rollouts, not with {flags}")
+    } else if let Some(rollouts) = conflict {
+        format!("applies to {rollouts}")
     } else {
         return Ok(());
     };
     Err(CliError::BadValue {
-        flag: "overrun",
+        flag,
         value: overrun.to_string(),
         problem,
     })

@@ -448,7 +448,11 @@ fn run_train_generator(a: TrainGenArgs) -> Result<(), CliError> {
 fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
     // Its default is 0, which leg-wise rollouts take too.
     let not_whole = a.overrun > 0.0 && a.legwise;
-    super::plan::check_overrun(a.overrun, not_whole.then_some("--legwise"))?;
+    super::plan::check_overrun(
+        "overrun",
+        a.overrun,
+        not_whole.then_some("whole-trajectory rollouts, not with --legwise"),
+    )?;
     let data = load_data(&a.data)?;
     let dev = device(&a.device)?;
     let (model, card) = load_generator(&a.model, None, &dev)?;
