@@ -76,8 +76,8 @@ impl PlannerBuilder {
     }
 
     /// The parts of `pipeline` around the given learned models; the generator runs with the
-    /// pipeline's candidates per request ([`Pipeline::candidates`]), chaining and waypoints
-    /// ([`Pipeline::chaining`]) and resampling rounds ([`Pipeline::resample_rounds`]), with the leg-wise Transformer behind it where the
+    /// pipeline's generation settings ([`crate::LearnedGenerator::for_pipeline`]) and resampling
+    /// rounds ([`Pipeline::resample_rounds`]), with the leg-wise Transformer behind it where the
     /// pipeline has one ([`Pipeline::legwise_fallback`]). To keep a generator's own settings,
     /// give it with [`PlannerBuilder::generator`] afterwards.
     #[cfg(feature = "learned")]
@@ -89,11 +89,7 @@ impl PlannerBuilder {
             b.travel = models.travel.clone();
         }
         if pipeline.learned_generator() {
-            let mut generator = (*models.generator).clone();
-            generator.candidates = pipeline.candidates();
-            (generator.chaining, generator.waypoints) = pipeline.chaining();
-            generator.chained_overrun = pipeline.chained_overrun();
-            b.generator = Arc::new(generator);
+            b.generator = Arc::new(models.generator.for_pipeline(pipeline));
         }
         if let Some(per_leg) = pipeline.legwise_fallback() {
             // The same model again, leg by leg: a fallback with no margin asked of the

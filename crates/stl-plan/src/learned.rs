@@ -230,6 +230,20 @@ impl LearnedGenerator {
         }
     }
 
+    /// The same model with `pipeline`'s generation settings: its candidates per request
+    /// ([`crate::Pipeline::candidates`]), chaining and waypoints ([`crate::Pipeline::chaining`])
+    /// and chained pieces' overrun ([`crate::Pipeline::chained_overrun`]).
+    pub fn for_pipeline(&self, pipeline: crate::Pipeline) -> Self {
+        let (chaining, waypoints) = pipeline.chaining();
+        LearnedGenerator {
+            candidates: pipeline.candidates(),
+            chaining,
+            waypoints,
+            chained_overrun: pipeline.chained_overrun(),
+            ..self.clone()
+        }
+    }
+
     /// The same model generating one leg at a time, `candidates` per leg, its legs not
     /// re-timed (the leg-wise selection already keeps the candidate nearest each leg's
     /// schedule; re-timing cost 1-2.5 points there). What stands behind the whole-trajectory

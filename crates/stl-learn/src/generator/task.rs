@@ -62,6 +62,14 @@ pub struct SubTask {
 }
 
 impl SubTask {
+    /// The step a leg is over: a stay's last step, a reach's scheduled step.
+    pub(crate) fn over(&self) -> usize {
+        match self.kind {
+            SubTaskKind::Stay => self.window.1,
+            _ => self.time,
+        }
+    }
+
     /// Whether `points` (one per step from step 0) meet this sub-task on `maze`.
     pub fn met_by(&self, maze: &Maze, points: &[[f64; 2]]) -> bool {
         let inside = |t: usize| {
@@ -134,8 +142,7 @@ impl GenTask {
             .subtasks
             .iter()
             .filter(|s| match s.kind {
-                SubTaskKind::Reach => s.time >= now,
-                SubTaskKind::Stay => s.window.1 >= now,
+                SubTaskKind::Reach | SubTaskKind::Stay => s.over() >= now,
                 SubTaskKind::Avoid | SubTaskKind::Until => s.window.1 >= base,
             })
             .map(|s| SubTask {
@@ -188,11 +195,7 @@ impl GenTask {
             return self.clone();
         }
         let kept: Vec<&SubTask> = legs[..n].to_vec();
-        let last = kept[n - 1];
-        let over = match last.kind {
-            SubTaskKind::Stay => last.window.1,
-            _ => last.time,
-        };
+        let over = kept[n - 1].over();
         let subtasks = self
             .subtasks
             .iter()
@@ -277,10 +280,7 @@ impl GenTask {
                 }
             }
             from = leg.target;
-            departs = match leg.kind {
-                SubTaskKind::Stay => leg.window.1,
-                _ => leg.time,
-            };
+            departs = leg.over();
         }
         let mut task = self.clone();
         task.subtasks.extend(added);

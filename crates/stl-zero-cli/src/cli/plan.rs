@@ -299,8 +299,9 @@ pub(crate) fn planner_parts(
             };
         }
         if models.tunes_generator() && pipeline.learned_generator() {
-            let mut g = (*learned.generator).clone();
-            g.candidates = match models.candidates {
+            // The pipeline's settings, then what the flags change.
+            let mut g = learned.generator.for_pipeline(pipeline);
+            match models.candidates {
                 Some(0) => {
                     return Err(CliError::BadValue {
                         flag: "candidates",
@@ -308,9 +309,9 @@ pub(crate) fn planner_parts(
                         problem: "must be at least 1".into(),
                     });
                 }
-                Some(n) => n,
-                None => pipeline.candidates(),
-            };
+                Some(n) => g.candidates = n,
+                None => {}
+            }
             if let Some(noise) = models.noise {
                 if !(noise.is_finite() && noise >= 0.0) {
                     return Err(CliError::BadValue {
@@ -336,7 +337,6 @@ pub(crate) fn planner_parts(
                 )?;
                 g.overrun = overrun;
             }
-            g.chained_overrun = pipeline.chained_overrun();
             if let Some(overrun) = models.chained_overrun {
                 let not_chained = models.legwise || models.chaining == Some(Chaining::Never);
                 check_overrun(
@@ -347,9 +347,12 @@ pub(crate) fn planner_parts(
                 )?;
                 g.chained_overrun = overrun;
             }
-            let (chaining, waypoints) = pipeline.chaining();
-            g.chaining = models.chaining.unwrap_or(chaining);
-            g.waypoints = models.waypoints.unwrap_or(waypoints);
+            if let Some(chaining) = models.chaining {
+                g.chaining = chaining;
+            }
+            if let Some(waypoints) = models.waypoints {
+                g.waypoints = waypoints;
+            }
             g.legwise = models.legwise;
             g.shield = !models.no_shield;
             g.retime = !models.no_retime;
