@@ -206,7 +206,16 @@ pub struct LearnedGenerator {
     /// With chained generation every leg is split; otherwise only while the task with its
     /// waypoints fits the model's sub-task context.
     pub waypoints: usize,
+    /// How many times the candidates of the previous draw a resampling round draws (1: every
+    /// draw the same [`LearnedGenerator::candidates`]): draw `k` of a request samples
+    /// `candidates * resample_growth^k`, at most [`MAX_CANDIDATES`]. A task whose first batch
+    /// passes pays for that batch alone; one that needs more rounds gets more samples in each.
+    pub resample_growth: usize,
 }
+
+/// The most candidates one draw of [`LearnedGenerator`] samples, whatever its
+/// [`LearnedGenerator::resample_growth`].
+pub const MAX_CANDIDATES: usize = 256;
 
 impl LearnedGenerator {
     /// A generator around a loaded model.
@@ -227,6 +236,7 @@ impl LearnedGenerator {
             overrun: DEFAULT_OVERRUN,
             chained_overrun: 0.0,
             waypoints: 0,
+            resample_growth: 1,
         }
     }
 
@@ -240,6 +250,7 @@ impl LearnedGenerator {
             chaining,
             waypoints,
             chained_overrun: pipeline.chained_overrun(),
+            resample_growth: pipeline.resample_growth(),
             ..self.clone()
         }
     }
@@ -256,6 +267,35 @@ impl LearnedGenerator {
             retime: false,
             ..self.clone()
         }
+    }
+
+    /// The candidates draw `attempt` of a request samples: [`LearnedGenerator::candidates`]
+    /// times [`LearnedGenerator::resample_growth`] to the power `attempt`, at least 1 and at
+    /// most [`MAX_CANDIDATES`] (or `candidates`, where that is more).
+    ///
+    /// ```
+    /// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+    /// let mut g = stl_plan::LearnedGenerator::embedded()?;
+    /// g.candidates = 4;
+    /// g.resample_growth = 2;
+    /// assert_eq!([0, 1, 2].map(|a| g.draw_size(a)), [4, 8, 16]);
+    /// assert_eq!(g.draw_size(40), stl_plan::MAX_CANDIDATES);
+    /// g.resample_growth = 1;
+    /// assert_eq!(g.draw_size(3), 4);
+    /// # Ok(())
+    /// # }
+    /// ```
+    pub fn draw_size(&self, attempt: usize) -> usize {
+        let n = self.candidates.max(1);
+        let cap = MAX_CANDIDATES.max(n);
+        let mut size = n;
+        for _ in 0..attempt {
+            size = size.saturating_mul(self.resample_growth.max(1));
+            if size >= cap {
+                return cap;
+            }
+        }
+        size
     }
 
     /// The noise its candidates are sampled with: [`LearnedGenerator::leg_noise`] leg-wise,
@@ -439,7 +479,7 @@ impl TrajectoryGenerator for LearnedGenerator {
             });
         }
         let (task, chained) = self.prepared(req.maze, task);
-        let n = self.candidates.max(1);
+        let n = self.draw_size(req.attempt);
         // Attempt 0 draws with the generator's own seed (and its first candidate is the mean
         // rollout); a later attempt draws other samples, all of them noisy.
         let seed = self

@@ -58,7 +58,7 @@ pub use execute::{Execution, Robot, Tracked, execute, score};
 #[cfg(feature = "learned")]
 pub use learned::{
     DEFAULT_OVERRUN, DEFAULT_SMOOTHING, LearnedGenerator, LearnedModels, LearnedTravelTime,
-    fit_to_length, request_task, smooth, smooth_and_retime,
+    MAX_CANDIDATES, fit_to_length, request_task, smooth, smooth_and_retime,
 };
 pub use outcome::{Attempt, AttemptOutcome, RejectReason, Rejection};
 pub use pipeline::{Pipeline, SelectorKind, UnknownName};

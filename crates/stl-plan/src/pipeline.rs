@@ -97,7 +97,9 @@ impl Pipeline {
     /// the Transformer's rollouts run on to late targets ([`crate::LearnedGenerator::overrun`])
     /// two rounds lose none against one on the standard, tight, rooms, large and dynamic
     /// splits and raise the share to 97.3 / 91.4 / 85.4% (from 96.4 / 89.7 / 83.1%) at
-    /// 6.7-8.1 ms per task on L (6.1-7.2 with one round; issue 13, eighth round).
+    /// 6.7-8.1 ms per task on L (6.1-7.2 with one round; issue 13, eighth round). Each round
+    /// draws more candidates than the last where the fallback stands behind the Transformer
+    /// ([`Pipeline::resample_growth`]).
     ///
     /// ```
     /// use stl_plan::Pipeline;
@@ -133,6 +135,30 @@ impl Pipeline {
         match self {
             Pipeline::Transformer | Pipeline::TransformerBfs => 32,
             Pipeline::Plain | Pipeline::Learned | Pipeline::LearnedBfs => 4,
+        }
+    }
+
+    /// How many times the previous draw's candidates each of this pipeline's resampling
+    /// rounds draws ([`crate::LearnedGenerator::resample_growth`]): 4 where the geometric
+    /// fallback stands behind the Transformer (draws of 4, 16 and 64 candidates: a task whose
+    /// first batch passes, most of them on 9x9 maps, pays for that batch alone), 1 for the
+    /// Transformer alone (32 every round). Measured (`docs/results.md`, issue 13, eleventh
+    /// round; DI, U / M / L): the Transformer's share of the default's plans on the rooms
+    /// split rises from 82.5 / 76.4 / 68.8% (growth 1) to 86.8 / 81.1 / 76.0% (2), 89.1 /
+    /// 84.4 / 79.7% (3) and 90.5 / 85.4 / 82.0% (4), on the standard split from 98.0 / 93.0
+    /// / 90.2% to 99.0 / 96.5 / 95.2% (4), with no run lost on the standard, tight and rooms
+    /// splits. The Transformer alone meets 97 / 92 / 83% of the large split's first 100
+    /// tasks with growth 2 and two rounds, 97 / 93 / 82% as committed.
+    ///
+    /// ```
+    /// use stl_plan::Pipeline;
+    /// assert_eq!(Pipeline::Learned.resample_growth(), 4);
+    /// assert_eq!(Pipeline::TransformerBfs.resample_growth(), 1);
+    /// ```
+    pub fn resample_growth(self) -> usize {
+        match self {
+            Pipeline::Learned | Pipeline::LearnedBfs => 4,
+            Pipeline::Plain | Pipeline::Transformer | Pipeline::TransformerBfs => 1,
         }
     }
 

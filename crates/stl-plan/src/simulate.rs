@@ -56,9 +56,11 @@ pub enum OnRobot {
     /// where the robot is.
     #[default]
     Refuse,
-    /// Hold it back until the robot has left every cell it blocks (an obstacle cannot appear
-    /// where the robot is; a door waits for the robot to pass): it takes effect at the first
-    /// such step, and events after it wait behind it. Events scripted against one robot's
+    /// Hold it back until the robot has left every cell it blocks and its step into the
+    /// event's step crosses none of them (an obstacle cannot appear where the robot is; a door
+    /// waits for the robot to pass; the motion into a step is judged on that step's map,
+    /// [`Simulation::collision`]): it takes effect at the first such step, and events after
+    /// it wait behind it. Events scripted against one robot's
     /// timing (a benchmark's, drawn along its demonstration) stay meaningful for a robot that
     /// drives the same path earlier. A robot that never leaves is still refused.
     Wait,
@@ -291,6 +293,24 @@ fn tail(s: &Signal, from: usize) -> Result<Signal, StlError> {
         .map(|n| s.require(n).map(|c| c[from..].to_vec()))
         .collect::<Result<Vec<_>, _>>()?;
     Signal::new(names, cols)
+}
+
+/// The cell of `blocked` that the step from `before` to `here` crosses, where the map `now`
+/// lets it pass: the cell the robot left, or one whose corner it cut.
+fn crossed_cell(
+    now: &Maze,
+    blocked: &[stl_maze::Cell],
+    before: [f64; 2],
+    here: [f64; 2],
+) -> Option<stl_maze::Cell> {
+    if !now.segment_free(before, here) {
+        // Already through a wall of the map in force: `finish`'s collision, not the event's.
+        return None;
+    }
+    blocked.iter().copied().find(|c| {
+        let mut one = now.clone();
+        one.apply(&MapChange::Block { cells: vec![*c] }).is_ok() && !one.segment_free(before, here)
+    })
 }
 
 /// `points` held at their last point until there are at least `n`.
@@ -575,19 +595,21 @@ impl<'a> Executor<'a> {
             let last = self.executed.len() - 1;
             let here = self.executed[k.min(last)];
             let now = self.timeline.now();
-            let on_robot = now.cell_of(here).filter(|c| blocked.contains(c));
+            // A waiting event also waits while the robot's step into k crosses a cell it
+            // blocks: `finish` judges the motion into a step on the map of that step, so a
+            // block that came as the robot left the cell would count as the robot's collision.
+            // Refused events keep to the cell the robot stands in.
+            let wait = self.options.on_robot == OnRobot::Wait;
+            let crossed = || {
+                let before = self.executed[k.saturating_sub(1).min(last)];
+                crossed_cell(now, blocked, before, here)
+            };
+            let on_robot = now
+                .cell_of(here)
+                .filter(|c| blocked.contains(c))
+                .or_else(|| (wait && k > 0).then(crossed).flatten());
             let Some(cell) = on_robot else {
-                // Having waited, the step into this one must clear the new obstacle too (the
-                // robot leaving its cell across a corner of it).
-                let crosses = k > first && {
-                    let before = self.executed[(k - 1).min(last)];
-                    now.segment_free(before, here) && !m.segment_free(before, here)
-                };
-                if !crosses {
-                    break;
-                }
-                k += 1;
-                continue;
+                break;
             };
             // Waiting only helps while the robot still moves: once it holds its last
             // position it never leaves.

@@ -278,6 +278,20 @@ fn candidates_are_a_batch_of_full_length_trajectories() {
     let mut quiet = generator.clone();
     quiet.noise = 0.0;
     assert!(!quiet.resamples());
+    // With growth each later draw samples more: 4, then 8, then 16, and the first draw is the
+    // same batch as without it (the same seed, the same noise).
+    let mut growing = generator.clone();
+    growing.resample_growth = 2;
+    assert_eq!(growing.candidates(&req).unwrap(), c);
+    let wider = growing.candidates(&again).unwrap();
+    assert_eq!(wider.len(), 8);
+    assert_eq!(
+        growing
+            .candidates(&GenerationRequest { attempt: 2, ..req })
+            .unwrap()
+            .len(),
+        16
+    );
 }
 
 #[test]

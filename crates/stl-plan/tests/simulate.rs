@@ -309,6 +309,40 @@ fn an_event_on_the_robot_waits_until_it_has_left_the_cell() {
 }
 
 #[test]
+fn a_waiting_block_that_comes_as_the_robot_leaves_its_cell_waits_a_step() {
+    let m = Maze::from_text(LOOP, 12.0).unwrap();
+    let f = parse("F[0,80] in(B)").unwrap();
+    let start = at(&m, 3, 1);
+    let calm = run(&m, start, &f, &events(vec![])).unwrap();
+    let inside = |t: usize| m.cell_of(calm.executed[t]) == Some(Cell::new(3, 1));
+    // The first step outside the start cell: the step into it crossed the cell.
+    let k = (1..calm.executed.len()).find(|&t| !inside(t)).unwrap();
+    assert!(inside(k - 1));
+    let ev = events(vec![(k, block(&[(3, 1)]))]);
+    // The step into k is judged on the map of step k: refused events keep to the cell the
+    // robot stands in, so this one takes effect and the run collides as the block comes ...
+    let refused = run(&m, start, &f, &ev).unwrap();
+    assert_eq!(refused.events[0].step, k);
+    assert_eq!(refused.collision, Some(k - 1));
+    assert_eq!(refused.outcome, SimulationOutcome::Violated);
+    // ... and held back by a step when events wait for the robot, after which the run is
+    // the calm one, collision-free and met.
+    let wait = SimulateOptions {
+        on_robot: OnRobot::Wait,
+        ..SimulateOptions::default()
+    };
+    let waited = run_with(&m, start, &f, &ev, &wait).unwrap();
+    assert_eq!((waited.events[0].due, waited.events[0].step), (k, k + 1));
+    assert_eq!(waited.executed, calm.executed);
+    assert!(waited.collision.is_none() && waited.blocked_steps.is_empty());
+    assert_eq!(waited.outcome, SimulationOutcome::Met);
+    // A step later the block is behind the robot: it takes effect when it is due.
+    let later = run(&m, start, &f, &events(vec![(k + 1, block(&[(3, 1)]))])).unwrap();
+    assert_eq!(later.events[0].step, k + 1);
+    assert_eq!(later.outcome, SimulationOutcome::Met);
+}
+
+#[test]
 fn a_plan_held_to_a_time_margin_is_replanned_when_an_event_leaves_it_on_the_edge() {
     // One corridor: the robot starts in S at (1, 7); B is P at (1, 5).
     let m = Maze::from_text("#########\n#....B..#\n#########", 12.0).unwrap();

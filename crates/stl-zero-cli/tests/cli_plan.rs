@@ -126,15 +126,25 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
     let noise = if cfg!(feature = "learned") {
         "--noise: `-1` is not a standard deviation (a number >= 0)"
     } else {
-        "--candidates/legwise/chaining/no-shield/noise/no-retime/overrun/chained-overrun/waypoints cannot be used"
+        "--candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/overrun/chained-overrun/waypoints cannot be used"
     };
     let overrun = if cfg!(feature = "learned") {
         "--overrun: `-0.5` is not a fraction of the steps (a number >= 0)"
     } else {
-        "--candidates/legwise/chaining/no-shield/noise/no-retime/overrun/chained-overrun/waypoints cannot be used"
+        "--candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/overrun/chained-overrun/waypoints cannot be used"
     };
     let chained = if cfg!(feature = "learned") {
         "--chained-overrun: `-1` is not a fraction of the steps (a number >= 0)"
+    } else {
+        overrun
+    };
+    let growth = if cfg!(feature = "learned") {
+        "--resample-growth: `0` must be at least 1 (1: every round draws the same number)"
+    } else {
+        overrun
+    };
+    let candidates = if cfg!(feature = "learned") {
+        "--candidates: `0` must be at least 1"
     } else {
         overrun
     };
@@ -147,6 +157,8 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
         ("--noise=-1", noise),
         ("--overrun=-0.5", overrun),
         ("--chained-overrun=-1", chained),
+        ("--resample-growth=0", growth),
+        ("--candidates=0", candidates),
     ] {
         let out = plan(&["--start", "66,54", "--formula", "F[0,80] in(A)", flag]);
         assert!(!out.status.success(), "{flag}");

@@ -126,6 +126,11 @@ pub struct ModelArgs {
     /// pipeline's (32 for the Transformer alone, 4 where the geometric fallback stands behind it).
     #[arg(long)]
     candidates: Option<usize>,
+    /// How many times the previous draw's candidates each resampling round of the Transformer
+    /// draws (1: the same number every round); default the pipeline's (4 where the geometric
+    /// fallback stands behind it: draws of 4, 16 and 64; 1 for the Transformer alone).
+    #[arg(long)]
+    resample_growth: Option<usize>,
     /// Generate with the Transformer one leg at a time, keeping each leg's best verified
     /// candidate (leg-wise best-of-N).
     #[arg(long)]
@@ -193,6 +198,7 @@ impl Default for ModelArgs {
             schedulable_first: false,
             speed_bound: stl_plan::DEFAULT_SPEED_BOUND,
             candidates: None,
+            resample_growth: None,
             legwise: false,
             chaining: None,
             no_shield: false,
@@ -213,6 +219,7 @@ impl ModelArgs {
     /// only).
     fn tunes_generator(&self) -> bool {
         self.candidates.is_some()
+            || self.resample_growth.is_some()
             || self.legwise
             || self.chaining.is_some()
             || self.no_shield
@@ -301,16 +308,12 @@ pub(crate) fn planner_parts(
         if models.tunes_generator() && pipeline.learned_generator() {
             // The pipeline's settings, then what the flags change.
             let mut g = learned.generator.for_pipeline(pipeline);
-            match models.candidates {
-                Some(0) => {
-                    return Err(CliError::BadValue {
-                        flag: "candidates",
-                        value: "0".into(),
-                        problem: "must be at least 1".into(),
-                    });
-                }
-                Some(n) => g.candidates = n,
-                None => {}
+            if let Some(n) = at_least_one("candidates", models.candidates, "")? {
+                g.candidates = n;
+            }
+            let same = " (1: every round draws the same number)";
+            if let Some(k) = at_least_one("resample-growth", models.resample_growth, same)? {
+                g.resample_growth = k;
             }
             if let Some(noise) = models.noise {
                 if !(noise.is_finite() && noise >= 0.0) {
@@ -384,10 +387,28 @@ pub(crate) fn planner_parts(
     }
     if models.tunes_generator() {
         return Err(CliError::NoLearnedModels(
-            "candidates/legwise/chaining/no-shield/noise/no-retime/overrun/chained-overrun/waypoints",
+            "candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/overrun/chained-overrun/waypoints",
         ));
     }
     models.apply(PlannerBuilder::pipeline(pipeline)?)
+}
+
+/// A count `flag` was given, if it was, when it is at least 1; 0 is an error whose problem
+/// ends with `hint`.
+#[cfg(feature = "learned")]
+fn at_least_one(
+    flag: &'static str,
+    value: Option<usize>,
+    hint: &str,
+) -> Result<Option<usize>, CliError> {
+    match value {
+        Some(0) => Err(CliError::BadValue {
+            flag,
+            value: "0".into(),
+            problem: format!("must be at least 1{hint}"),
+        }),
+        other => Ok(other),
+    }
 }
 
 /// `--overrun F` or `--chained-overrun F` (`flag`): a fraction of the steps, a number >= 0,

@@ -36,7 +36,8 @@ pub struct SimulateArgs {
     #[arg(long)]
     no_replan: bool,
     /// An event that would block the robot's own cell at its step: `refuse` it (an error)
-    /// or let it `wait` until the robot has left the cell.
+    /// or let it `wait` until the robot has left the cell (and its step into the event's step
+    /// no longer crosses it).
     #[arg(long, default_value = "refuse")]
     on_robot: String,
     #[command(flatten)]
