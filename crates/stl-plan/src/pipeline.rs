@@ -139,25 +139,28 @@ impl Pipeline {
     }
 
     /// How many times the previous draw's candidates each of this pipeline's resampling
-    /// rounds draws ([`crate::LearnedGenerator::resample_growth`]): 4 where the geometric
-    /// fallback stands behind the Transformer (draws of 4, 16 and 64 candidates: a task whose
+    /// rounds draws ([`crate::LearnedGenerator::resample_growth`]): 2 where the geometric
+    /// fallback stands behind the Transformer (draws of 4, 8 and 16 candidates: a task whose
     /// first batch passes, most of them on 9x9 maps, pays for that batch alone), 1 for the
     /// Transformer alone (32 every round). Measured (`docs/results.md`, issue 13, eleventh
     /// round; DI, U / M / L): the Transformer's share of the default's plans on the rooms
     /// split rises from 82.5 / 76.4 / 68.8% (growth 1) to 86.8 / 81.1 / 76.0% (2), 89.1 /
     /// 84.4 / 79.7% (3) and 90.5 / 85.4 / 82.0% (4), on the standard split from 98.0 / 93.0
-    /// / 90.2% to 99.0 / 96.5 / 95.2% (4), with no run lost on the standard, tight and rooms
-    /// splits. The Transformer alone meets 97 / 92 / 83% of the large split's first 100
-    /// tasks with growth 2 and two rounds, 97 / 93 / 82% as committed.
+    /// / 90.2% to 99.1 / 95.4 / 93.3% (2) and 99.0 / 96.5 / 95.2% (4). The planning time
+    /// per task over all 1100 tasks of the standard split's L (9x9 maps, one core) rises from
+    /// 5.2 ms to 6.8 (2), 8.9 (3) and 9.7-10.0 ms (4): growth 4 would leave the default no
+    /// margin within its 10 ms budget. The Transformer alone meets 97 / 92 / 83% of the
+    /// large split's first 100 tasks with growth 2 and two rounds, 97 / 93 / 82% as
+    /// committed, in two thirds of the time.
     ///
     /// ```
     /// use stl_plan::Pipeline;
-    /// assert_eq!(Pipeline::Learned.resample_growth(), 4);
+    /// assert_eq!(Pipeline::Learned.resample_growth(), 2);
     /// assert_eq!(Pipeline::TransformerBfs.resample_growth(), 1);
     /// ```
     pub fn resample_growth(self) -> usize {
         match self {
-            Pipeline::Learned | Pipeline::LearnedBfs => 4,
+            Pipeline::Learned | Pipeline::LearnedBfs => 2,
             Pipeline::Plain | Pipeline::Transformer | Pipeline::TransformerBfs => 1,
         }
     }

@@ -127,8 +127,8 @@ pub struct ModelArgs {
     #[arg(long)]
     candidates: Option<usize>,
     /// How many times the previous draw's candidates each resampling round of the Transformer
-    /// draws (1: the same number every round); default the pipeline's (4 where the geometric
-    /// fallback stands behind it: draws of 4, 16 and 64; 1 for the Transformer alone).
+    /// draws (1: the same number every round); default the pipeline's (2 where the geometric
+    /// fallback stands behind it: draws of 4, 8 and 16; 1 for the Transformer alone).
     #[arg(long)]
     resample_growth: Option<usize>,
     /// Generate with the Transformer one leg at a time, keeping each leg's best verified
