@@ -148,8 +148,9 @@ impl Pipeline {
     /// 84.4 / 79.7% (3) and 90.5 / 85.4 / 82.0% (4), on the standard split from 98.0 / 93.0
     /// / 90.2% to 99.1 / 95.4 / 93.3% (2) and 99.0 / 96.5 / 95.2% (4). The planning time
     /// per task over all 1100 tasks of the standard split's L (9x9 maps, one core) rises from
-    /// 5.2 ms to 6.8 (2), 8.9 (3) and 9.7-10.0 ms (4): growth 4 would leave the default no
-    /// margin within its 10 ms budget. The Transformer alone meets 97 / 92 / 83% of the
+    /// 3.8 ms to 4.9 (2), 6.2 (3) and 7.0 ms (4) on a quiet machine, from 5.2 to 6.8, 8.9 and
+    /// 9.7-10.0 ms beside two benchmarks: growth 4 would leave the default's 10 ms budget no
+    /// margin under load, and its slowest task takes 143 ms (63 ms at growth 2). The Transformer alone meets 97 / 92 / 83% of the
     /// large split's first 100 tasks with growth 2 and two rounds, 97 / 93 / 82% as
     /// committed, in two thirds of the time.
     ///

@@ -61,13 +61,41 @@ impl Dense {
     /// `rows` inputs of `self.input` values each into `out` (`rows * self.output` values).
     /// Blocks of [`LANES`] outputs are summed in a fixed-size accumulator, which the compiler
     /// keeps in vector registers over the whole input row; `FUSED` uses fused multiply-adds
-    /// (only where the CPU has them, see [`DecodeWeights::step`]).
+    /// (only where the CPU has them, see [`DecodeWeights::step`]). Rows go two at a time, so
+    /// that each block of weights loaded serves both (the loads, not the multiply-adds, bound
+    /// a batch's step); every output is summed in the same order as one row alone, so the
+    /// result does not depend on the batch.
     #[inline(always)]
     fn apply<const FUSED: bool>(&self, x: &[f32], rows: usize, out: &mut Vec<f32>) {
         let (input, output) = (self.input, self.output);
         out.clear();
         out.resize(rows * output, 0.0);
-        for r in 0..rows {
+        let mut r = 0;
+        while r + 2 <= rows {
+            let x0 = &x[r * input..(r + 1) * input];
+            let x1 = &x[(r + 1) * input..(r + 2) * input];
+            let (y0, y1) = out[r * output..(r + 2) * output].split_at_mut(output);
+            let mut c = 0;
+            while c + LANES <= output {
+                let mut a0 = [0.0f32; LANES];
+                a0.copy_from_slice(&self.b[c..c + LANES]);
+                let mut a1 = a0;
+                for (i, (&u, &v)) in x0.iter().zip(x1).enumerate() {
+                    let w = &self.w[i * output + c..i * output + c + LANES];
+                    for ((s0, s1), &wi) in a0.iter_mut().zip(a1.iter_mut()).zip(w) {
+                        *s0 = madd::<FUSED>(u, wi, *s0);
+                        *s1 = madd::<FUSED>(v, wi, *s1);
+                    }
+                }
+                y0[c..c + LANES].copy_from_slice(&a0);
+                y1[c..c + LANES].copy_from_slice(&a1);
+                c += LANES;
+            }
+            self.tail::<FUSED>(x0, c, y0);
+            self.tail::<FUSED>(x1, c, y1);
+            r += 2;
+        }
+        if r < rows {
             let xr = &x[r * input..(r + 1) * input];
             let yr = &mut out[r * output..(r + 1) * output];
             let mut c = 0;
@@ -83,13 +111,20 @@ impl Dense {
                 yr[c..c + LANES].copy_from_slice(&acc);
                 c += LANES;
             }
-            for (o, y) in yr.iter_mut().enumerate().skip(c) {
-                let mut s = self.b[o];
-                for (i, &a) in xr.iter().enumerate() {
-                    s = madd::<FUSED>(a, self.w[i * output + o], s);
-                }
-                *y = s;
+            self.tail::<FUSED>(xr, c, yr);
+        }
+    }
+
+    /// The outputs from `from` on (fewer than [`LANES`]) of one row, one at a time.
+    #[inline(always)]
+    fn tail<const FUSED: bool>(&self, xr: &[f32], from: usize, yr: &mut [f32]) {
+        let output = self.output;
+        for (o, y) in yr.iter_mut().enumerate().skip(from) {
+            let mut s = self.b[o];
+            for (i, &a) in xr.iter().enumerate() {
+                s = madd::<FUSED>(a, self.w[i * output + o], s);
             }
+            *y = s;
         }
     }
 }
