@@ -102,6 +102,10 @@ pub struct BenchRow {
     pub mean_robustness: f64,
     /// Mean total planning time, milliseconds.
     pub mean_planning_ms: f64,
+    /// The 99th percentile and the largest total planning time, milliseconds (`None` for no
+    /// tasks): a pipeline with later, larger draws pays for them on its slowest tasks.
+    #[serde(default)]
+    pub planning_ms_tail: Option<(f64, f64)>,
     /// Mean branch-selection time, milliseconds.
     pub mean_selection_ms: f64,
     /// Mean branches tried.
@@ -349,6 +353,7 @@ fn summarise(
         ci95: 100.0 * wilson_half_width(successes, n),
         mean_robustness: mean(&mut planned.iter().filter_map(|x| x.executed_robustness)),
         mean_planning_ms: mean(&mut r.iter().map(|x| x.planning_us / 1000.0)),
+        planning_ms_tail: p99_max(r.iter().map(|x| x.planning_us / 1000.0)),
         mean_selection_ms: mean(&mut r.iter().map(|x| x.selection_us / 1000.0)),
         mean_branches_tried: mean(&mut r.iter().map(|x| x.branches_tried as f64)),
         primary_share: 100.0 * planned.iter().filter(|x| !x.generator_fallback).count() as f64
@@ -366,14 +371,41 @@ fn summarise(
 }
 
 /// The median and the 95th percentile (nearest rank) of `values`; `None` when empty.
+///
+/// ```
+/// use stl_bench::harness::median_p95;
+/// assert_eq!(median_p95((1..=20).map(f64::from)), Some((10.0, 19.0)));
+/// assert_eq!(median_p95([7.0].into_iter()), Some((7.0, 7.0)));
+/// assert_eq!(median_p95(std::iter::empty()), None);
+/// ```
 pub fn median_p95(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
+    let v = sorted(values)?;
+    Some((nearest_rank(&v, 0.5), nearest_rank(&v, 0.95)))
+}
+
+/// The 99th percentile (nearest rank) and the largest of `values`; `None` when empty.
+///
+/// ```
+/// use stl_bench::harness::p99_max;
+/// assert_eq!(p99_max((1..=200).rev().map(f64::from)), Some((198.0, 200.0)));
+/// assert_eq!(p99_max([3.0, 1.0].into_iter()), Some((3.0, 3.0)));
+/// assert_eq!(p99_max(std::iter::empty()), None);
+/// ```
+pub fn p99_max(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
+    let v = sorted(values)?;
+    Some((nearest_rank(&v, 0.99), v[v.len() - 1]))
+}
+
+/// `values` in ascending order; `None` when there are none.
+fn sorted(values: impl Iterator<Item = f64>) -> Option<Vec<f64>> {
     let mut v: Vec<f64> = values.collect();
-    if v.is_empty() {
-        return None;
-    }
     v.sort_by(f64::total_cmp);
-    let rank = |q: f64| v[((q * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1];
-    Some((rank(0.5), rank(0.95)))
+    (!v.is_empty()).then_some(v)
+}
+
+/// The `q` quantile of the ascending, non-empty `v` by nearest rank.
+fn nearest_rank(v: &[f64], q: f64) -> f64 {
+    v[((q * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1]
 }
 
 /// The closed-loop columns of dynamic rows as Markdown.
@@ -406,11 +438,14 @@ pub fn dynamic_table(rows: &[BenchRow]) -> String {
 /// Table I as Markdown.
 pub fn markdown_table(rows: &[BenchRow]) -> String {
     let mut s = String::from(
-        "| pipeline | scale | dynamics | selector | budget | tasks | success % (95% CI) | mean robustness | planning ms | selection ms | branches tried | primary generator % |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| pipeline | scale | dynamics | selector | budget | tasks | success % (95% CI) | mean robustness | planning ms | planning ms p99 / max | selection ms | branches tried | primary generator % |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
+        let tail = r
+            .planning_ms_tail
+            .map_or("-".to_string(), |(p, m)| format!("{p:.2} / {m:.2}"));
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {:.1} +- {:.1} | {:.2} | {:.3} | {:.4} | {:.2} | {:.1} |\n",
+            "| {} | {} | {} | {} | {} | {} | {:.1} +- {:.1} | {:.2} | {:.3} | {tail} | {:.4} | {:.2} | {:.1} |\n",
             r.pipeline,
             r.scale,
             r.dynamics.to_uppercase(),

@@ -74,6 +74,29 @@ fn suite_then_bench_gives_table_rows() {
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(v["rows"].as_array().unwrap().len(), 3);
     assert_eq!(v["results"][0].as_array().unwrap().len(), 9);
+    // The planning time's tail beside its mean: the 99th percentile of 9 tasks is the
+    // slowest, the largest of the rows' tasks' own times.
+    assert!(
+        table.contains("| planning ms | planning ms p99 / max |"),
+        "{table}"
+    );
+    for (row, results) in v["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(v["results"].as_array().unwrap())
+    {
+        let tail = row["planning_ms_tail"].as_array().unwrap();
+        let (p99, max) = (tail[0].as_f64().unwrap(), tail[1].as_f64().unwrap());
+        let slowest = results
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|t| t["planning_us"].as_f64().unwrap() / 1000.0)
+            .fold(0.0, f64::max);
+        assert_eq!((p99, max), (slowest, slowest));
+        assert!(max >= row["mean_planning_ms"].as_f64().unwrap());
+    }
     // A folder without suite files, and a bad selector.
     fails_with(
         &stl_zero(&["bench", "--suite", s(&scratch("empty"))]),
