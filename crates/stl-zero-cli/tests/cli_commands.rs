@@ -94,7 +94,8 @@ fn suite_then_bench_gives_table_rows() {
             .iter()
             .map(|t| t["planning_us"].as_f64().unwrap() / 1000.0)
             .fold(0.0, f64::max);
-        assert_eq!((p99, max), (slowest, slowest));
+        // serde_json reads a float back to within an ulp (without its `float_roundtrip`).
+        assert!((p99 - slowest).abs() < 1e-9 && (max - slowest).abs() < 1e-9);
         assert!(max >= row["mean_planning_ms"].as_f64().unwrap());
     }
     // A folder without suite files, and a bad selector.
