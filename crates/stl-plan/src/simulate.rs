@@ -295,24 +295,6 @@ fn tail(s: &Signal, from: usize) -> Result<Signal, StlError> {
     Signal::new(names, cols)
 }
 
-/// The cell of `blocked` that the step from `before` to `here` crosses, where the map `now`
-/// lets it pass: the cell the robot left, or one whose corner it cut.
-fn crossed_cell(
-    now: &Maze,
-    blocked: &[stl_maze::Cell],
-    before: [f64; 2],
-    here: [f64; 2],
-) -> Option<stl_maze::Cell> {
-    if !now.segment_free(before, here) {
-        // Already through a wall of the map in force: `finish`'s collision, not the event's.
-        return None;
-    }
-    blocked.iter().copied().find(|c| {
-        let mut one = now.clone();
-        one.apply(&MapChange::Block { cells: vec![*c] }).is_ok() && !one.segment_free(before, here)
-    })
-}
-
 /// `points` held at their last point until there are at least `n`.
 fn padded(mut points: Vec<[f64; 2]>, n: usize) -> Vec<[f64; 2]> {
     if let Some(&last) = points.last() {
@@ -595,21 +577,22 @@ impl<'a> Executor<'a> {
             let last = self.executed.len() - 1;
             let here = self.executed[k.min(last)];
             let now = self.timeline.now();
-            // A waiting event also waits while the robot's step into k crosses a cell it
-            // blocks: `finish` judges the motion into a step on the map of that step, so a
-            // block that came as the robot left the cell would count as the robot's collision.
-            // Refused events keep to the cell the robot stands in.
-            let wait = self.options.on_robot == OnRobot::Wait;
-            let crossed = || {
-                let before = self.executed[k.saturating_sub(1).min(last)];
-                crossed_cell(now, blocked, before, here)
-            };
-            let on_robot = now
-                .cell_of(here)
-                .filter(|c| blocked.contains(c))
-                .or_else(|| (wait && k > 0).then(crossed).flatten());
+            let on_robot = now.cell_of(here).filter(|c| blocked.contains(c));
             let Some(cell) = on_robot else {
-                break;
+                // A waiting event also waits while the robot's step into k crosses a cell it
+                // blocks (leaving its cell, or across a corner of one): `finish` judges the
+                // motion into a step on the map of that step, so a block that came as the
+                // robot left the cell would count as the robot's collision. Refused events
+                // keep to the cell the robot stands in.
+                let crosses = self.options.on_robot == OnRobot::Wait && k > 0 && {
+                    let before = self.executed[(k - 1).min(last)];
+                    now.segment_free(before, here) && !m.segment_free(before, here)
+                };
+                if !crosses {
+                    break;
+                }
+                k += 1;
+                continue;
             };
             // Waiting only helps while the robot still moves: once it holds its last
             // position it never leaves.
