@@ -752,6 +752,13 @@ fn two_legs_apart(s: &[stl_learn::GenSample], k: usize) -> &stl_learn::GenSample
         .expect("two legs")
 }
 
+/// Where a chained rollout of `task` ends its first piece, `k` steps a token: a token after the
+/// first leg's scheduled step, within its window, on a token boundary.
+fn first_piece_end(task: &stl_learn::GenTask, k: usize) -> usize {
+    let leg = task.legs()[0];
+    (leg.time + k).min(leg.window.1).div_ceil(k) * k
+}
+
 #[test]
 fn chained_generation_restarts_at_each_leg_and_with_one_leg_is_the_plain_rollout() {
     let _serial = serial();
@@ -778,8 +785,7 @@ fn chained_generation_restarts_at_each_leg_and_with_one_leg_is_the_plain_rollout
     let copies = vec![(maze, &two.task); noise.len()];
     let chained = m.generate_chained(maze, &two.task, &noise, 3, false, &dev());
     let plain = m.generate(&copies, &noise, 3, &dev());
-    let leg = two.task.legs()[0];
-    let first_end = (leg.time + k).min(leg.window.1).div_ceil(k) * k;
+    let first_end = first_piece_end(&two.task, k);
     assert_eq!(chained[0][..=first_end], plain[0][..=first_end]);
     assert_ne!(chained[0], plain[0]);
     for row in &chained {
@@ -817,8 +823,7 @@ fn a_chained_rollout_with_an_overrun_goes_on_past_a_late_piece_and_no_further_th
     // overrun longer (whole tokens), and the untrained model, late, goes on.
     let on_time = m.generate_chained(maze, &two.task, &noise, 3, true, &dev());
     let over = with(true, 1.0);
-    let leg = two.task.legs()[0];
-    let first_end = (leg.time + k).min(leg.window.1).div_ceil(k) * k;
+    let first_end = first_piece_end(&two.task, k);
     let cap = (2 * two.task.steps).div_ceil(k) * k;
     for (row, cut) in over.iter().zip(&on_time) {
         assert_eq!(row[..=first_end], cut[..=first_end]);

@@ -2,10 +2,16 @@
 
 use std::process::Command;
 
+/// `stl-zero plan` on the shipped 9x9 map.
 fn plan(args: &[&str]) -> std::process::Output {
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/data/maze9.txt");
+    plan_on("maze9.txt", args)
+}
+
+/// `stl-zero plan` on `map` of `examples/data`.
+fn plan_on(map: &str, args: &[&str]) -> std::process::Output {
+    let path = format!("{}/../../examples/data/{map}", env!("CARGO_MANIFEST_DIR"));
     Command::new(env!("CARGO_BIN_EXE_stl-zero"))
-        .args(["plan", "--map", root])
+        .args(["plan", "--map", &path])
         .args(args)
         .output()
         .unwrap()
@@ -300,18 +306,15 @@ fn the_default_chains_four_visits_and_each_piece_may_run_on_past_its_end() {
     // scheduled end, the Transformer's plan fails the check and the geometric fallback plans;
     // chained with each piece free to run on while its target is not entered (the default),
     // the Transformer's plan is taken and met.
-    let map = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../examples/data/maze5-u5-0023.txt"
-    );
+    let map = "maze5-u5-0023.txt";
+    let formula = "F[2,10] in(A) & F[17,31] in(B) & F[37,57] in(E) & F[56,84] (in(D) | in(C))";
     let run = |extra: &[&str]| {
-        let out = Command::new(env!("CARGO_BIN_EXE_stl-zero"))
-            .args(["plan", "--map", map, "--start", "18,18", "--formula"])
-            .arg("F[2,10] in(A) & F[17,31] in(B) & F[37,57] in(E) & F[56,84] (in(D) | in(C))")
-            .args(["--json"])
-            .args(extra)
-            .output()
-            .unwrap();
+        let args = [
+            &["--start", "18,18", "--formula", formula, "--json"][..],
+            extra,
+        ]
+        .concat();
+        let out = plan_on(map, &args);
         assert!(
             out.status.success(),
             "{extra:?}: {}",
@@ -337,19 +340,19 @@ fn the_default_chains_four_visits_and_each_piece_may_run_on_past_its_end() {
     // The re-timed plan ends at the horizon, what ran late taken out.
     assert_eq!(v["nominal"].as_array().unwrap().len(), 85);
     // The pieces' overrun is a chained rollout's: with no chaining it is a typed error.
-    let out = Command::new(env!("CARGO_BIN_EXE_stl-zero"))
-        .args([
-            "plan",
-            "--map",
-            map,
+    let out = plan_on(
+        map,
+        &[
             "--start",
             "18,18",
             "--formula",
             "F[0,40] in(A)",
-        ])
-        .args(["--chaining", "never", "--chained-overrun", "1"])
-        .output()
-        .unwrap();
+            "--chaining",
+            "never",
+            "--chained-overrun",
+            "1",
+        ],
+    );
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -365,19 +368,20 @@ fn a_long_leg_split_at_waypoints_and_chained_gets_the_transformer_there() {
     // 300 steps: one leg longer than any the model trained on (160 steps). Four candidates,
     // no second round: the whole rollout, the waypoints alone and chaining alone each miss
     // A; split at waypoints and chained, the Transformer gets there.
-    let map = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../examples/data/maze21.txt"
-    );
     let run = |extra: &[&str]| {
-        Command::new(env!("CARGO_BIN_EXE_stl-zero"))
-            .args(["plan", "--map", map, "--start", "150,210", "--formula"])
-            .arg("F[18,32] in(E) & F[268,382] in(A)")
-            .args(["--pipeline", "transformer-bfs", "--legwise-fallback", "0"])
-            .args(["--candidates", "4", "--resample-rounds", "0", "--json"])
-            .args(extra)
-            .output()
-            .unwrap()
+        let args = [
+            &[
+                "--start",
+                "150,210",
+                "--formula",
+                "F[18,32] in(E) & F[268,382] in(A)",
+            ][..],
+            &["--pipeline", "transformer-bfs", "--legwise-fallback", "0"],
+            &["--candidates", "4", "--resample-rounds", "0", "--json"],
+            extra,
+        ]
+        .concat();
+        plan_on("maze21.txt", &args)
     };
     for extra in [
         &["--chaining", "never", "--waypoints", "0"][..],
