@@ -809,7 +809,11 @@ fn a_chained_rollout_with_an_overrun_goes_on_past_a_late_piece_and_no_further_th
     let maze = &d.maps[two.map];
     let noise = [0.0, 0.1, 0.1];
     let with = |shield: bool, overrun: f64| {
-        let options = stl_learn::RolloutOptions { shield, overrun };
+        let options = stl_learn::RolloutOptions {
+            shield,
+            overrun,
+            ..Default::default()
+        };
         m.generate_chained_with(maze, &two.task, &noise, 3, &options, &dev())
     };
     // No overrun: the chained rollout, point for point, shielded or not.
@@ -837,6 +841,7 @@ fn a_chained_rollout_with_an_overrun_goes_on_past_a_late_piece_and_no_further_th
     let options = stl_learn::RolloutOptions {
         shield: true,
         overrun: 1.0,
+        ..Default::default()
     };
     let alone = m.generate_chained_with(maze, &two.task, &[0.0], 3, &options, &dev());
     assert_eq!(alone[0], over[0]);
@@ -962,7 +967,11 @@ fn an_overrunning_rollout_goes_on_only_for_legs_not_yet_entered() {
     let copies = vec![(maze, &x.task); noise.len()];
     let shielded = m.generate_shielded(&copies, &noise, 3, &dev());
     let with = |shield: bool, overrun: f64| {
-        let options = stl_learn::RolloutOptions { shield, overrun };
+        let options = stl_learn::RolloutOptions {
+            shield,
+            overrun,
+            ..Default::default()
+        };
         m.generate_with(&copies, &noise, 3, &options, &dev())
     };
     // No overrun: the plain and shielded rollouts, point for point.
@@ -990,6 +999,7 @@ fn an_overrunning_rollout_goes_on_only_for_legs_not_yet_entered() {
     let options = stl_learn::RolloutOptions {
         shield: true,
         overrun: 1.0,
+        ..Default::default()
     };
     let pair = [(maze, &x.task), (&d.maps[y.map], &y.task)];
     let both = m.generate_with(&pair, &[0.0, 0.0], 3, &options, &dev());
@@ -1009,6 +1019,7 @@ fn an_overrunning_rollout_goes_on_only_for_legs_not_yet_entered() {
     let options = stl_learn::RolloutOptions {
         shield: true,
         overrun: 1.0,
+        ..Default::default()
     };
     assert_eq!(
         m.generate_with(&copies, &noise, 3, &options, &dev()),

@@ -211,6 +211,9 @@ pub struct LearnedGenerator {
     /// `candidates * resample_growth^k`, at most [`MAX_CANDIDATES`]. A task whose first batch
     /// passes pays for that batch alone; one that needs more rounds gets more samples in each.
     pub resample_growth: usize,
+    /// In a chained rollout, the candidates that missed a piece go on from copies of those
+    /// that met it ([`stl_learn::RolloutOptions::select_pieces`]).
+    pub select_pieces: bool,
 }
 
 /// The most candidates one draw of [`LearnedGenerator`] samples, whatever its
@@ -237,6 +240,7 @@ impl LearnedGenerator {
             chained_overrun: 0.0,
             waypoints: 0,
             resample_growth: 1,
+            select_pieces: false,
         }
     }
 
@@ -251,6 +255,7 @@ impl LearnedGenerator {
             waypoints,
             chained_overrun: pipeline.chained_overrun(),
             resample_growth: pipeline.resample_growth(),
+            select_pieces: pipeline.select_pieces(),
             ..self.clone()
         }
     }
@@ -508,6 +513,7 @@ impl TrajectoryGenerator for LearnedGenerator {
                 let options = stl_learn::RolloutOptions {
                     shield: self.shield,
                     overrun: self.chained_overrun,
+                    select_pieces: self.select_pieces,
                 };
                 self.model.generate_chained_with(
                     req.maze,
@@ -521,6 +527,7 @@ impl TrajectoryGenerator for LearnedGenerator {
                 let options = stl_learn::RolloutOptions {
                     shield: self.shield,
                     overrun: self.overrun,
+                    ..Default::default()
                 };
                 let items: Vec<(&Maze, &GenTask)> = (0..n).map(|_| (req.maze, &task)).collect();
                 self.model

@@ -169,29 +169,31 @@ impl Pipeline {
     /// When this pipeline's Transformer generates a whole trajectory one leg at a time
     /// ([`crate::LearnedGenerator::chaining`]), and the longest leg, in scheduled steps, it is
     /// asked for before the leg is split at waypoints ([`crate::LearnedGenerator::waypoints`];
-    /// 0: never split). Every Transformer pipeline chains long tasks; the Transformer alone
-    /// splits legs of more than 50 steps, the pipelines with the geometric fallback behind it
-    /// legs of more than 80 (cheaper on 9x9 maps). Measured (`docs/results.md`, issue 13,
-    /// ninth and tenth rounds; U / M / L, DI): on the large split (first 100 tasks per scale)
-    /// the Transformer alone meets 78 / 65 / 62% rolling out whole and 97 / 93 / 82%
-    /// chaining long tasks with legs of at most 50 steps. Behind the fallback, chaining long
-    /// tasks with legs of at most 80 steps, their pieces free to run on past their ends
-    /// ([`Pipeline::chained_overrun`]), raises the Transformer's share of the default's
-    /// plans from 97.3 / 91.4 / 85.4% to 98.0 / 93.0 / 90.2% on the standard split and from
-    /// 61.3 / 57.6 / 41.1% to 76.4 / 71.4 / 52.2% on the large one, with the same success.
+    /// 0: never split). Every Transformer pipeline chains long tasks and splits legs of more
+    /// than 30 steps, so that a long task becomes short pieces, each verified before the next
+    /// ([`Pipeline::select_pieces`]). Measured (`docs/results.md`, issue 13, twelfth round; DI,
+    /// U / M / L, pieces selected): the Transformer's share of the default's plans on the rooms
+    /// split is 88.9 / 85.3 / 82.1% with legs of at most 80 steps, 92.0 / 89.9 / 85.0% with 50,
+    /// 94.2 / 90.1 / 87.5% with 40, 94.8 / 92.3 / 89.1% with 30 and 96.2 / 92.6 / 89.7% with 20
+    /// (which loses a run against plain); on the tight split 97.3 / 89.1 / 83.4% (80), 97.3 /
+    /// 90.9 / 88.8% (40) and 97.4 / 92.6 / 90.5% (30); with legs entered ahead of their piece
+    /// counted, on the large split's first 100 tasks 91 / 89 / 68.7% with 30 and 93 / 88 /
+    /// 70.7% with 40. The Transformer alone meets 99.5 / 98.8 / 98.4% of the rooms split with
+    /// 30 and 99.3 / 98.5 / 98.5% with 50.
     ///
     /// ```
     /// use stl_plan::{Chaining, Pipeline};
-    /// assert_eq!(Pipeline::TransformerBfs.chaining(), (Chaining::Long, 50));
-    /// assert_eq!(Pipeline::Learned.chaining(), (Chaining::Long, 80));
+    /// assert_eq!(Pipeline::TransformerBfs.chaining(), (Chaining::Long, 30));
+    /// assert_eq!(Pipeline::Learned.chaining(), (Chaining::Long, 30));
     /// assert_eq!(Pipeline::Plain.chaining(), (Chaining::Never, 0));
     /// ```
     pub fn chaining(self) -> (Chaining, usize) {
         match self {
-            Pipeline::Transformer | Pipeline::TransformerBfs => (Chaining::Long, 50),
-            Pipeline::Learned | Pipeline::LearnedBfs => (Chaining::Long, 80),
-            // No Transformer: nothing to chain.
             Pipeline::Plain => (Chaining::Never, 0),
+            Pipeline::Learned
+            | Pipeline::LearnedBfs
+            | Pipeline::Transformer
+            | Pipeline::TransformerBfs => (Chaining::Long, 30),
         }
     }
 
@@ -216,6 +218,22 @@ impl Pipeline {
             Pipeline::Learned | Pipeline::LearnedBfs => 0.5,
             Pipeline::Plain | Pipeline::Transformer | Pipeline::TransformerBfs => 0.0,
         }
+    }
+
+    /// Whether this pipeline's chained rollouts continue the candidates that missed a piece
+    /// from copies of those that met it ([`crate::LearnedGenerator::select_pieces`]): every
+    /// pipeline with a Transformer. Measured (`docs/results.md`, issue 13, twelfth round; DI,
+    /// U / M / L): with legs of at most 30 steps, the Transformer's share of the default's
+    /// plans on the large split's first 100 tasks is 91 / 89 / 68.7% with pieces selected and
+    /// 89 / 80 / 65.7% without.
+    ///
+    /// ```
+    /// use stl_plan::Pipeline;
+    /// assert!(Pipeline::Learned.select_pieces() && Pipeline::TransformerBfs.select_pieces());
+    /// assert!(!Pipeline::Plain.select_pieces());
+    /// ```
+    pub fn select_pieces(self) -> bool {
+        self.learned_generator()
     }
 
     /// Candidates per leg of the leg-wise Transformer that stands behind the whole-trajectory

@@ -311,3 +311,68 @@ fn smoothing_keeps_lines_and_the_start_and_damps_zigzags() {
     // Interior points average three alternating values: 0, 1, 0 -> 1/3 and 1, 0, 1 -> 2/3.
     assert!((s[4][1] - 2.0 / 3.0).abs() < 1e-12 && (s[5][1] - 1.0 / 3.0).abs() < 1e-12);
 }
+
+const MAZE9: &str = include_str!("../../../examples/data/maze9.txt");
+
+#[test]
+fn a_chained_rollout_continues_the_rows_that_missed_a_piece_from_those_that_met_it() {
+    use stl_learn::generator::SubTask;
+    use stl_learn::{GenTask, RolloutOptions};
+    use stl_maze::CellRect;
+    let generator = LearnedGenerator::embedded().expect("embedded generator loads");
+    let model = generator.model();
+    let k = model.config.steps_per_token;
+    let maze = Maze::from_text(MAZE9, 12.0).unwrap();
+    let reach = |r: usize, c: usize, time: usize| SubTask {
+        kind: SubTaskKind::Reach,
+        rect: CellRect::single(Cell::new(r, c)),
+        target: centre(&maze, r, c),
+        window: (time - 4, time + 4),
+        time,
+    };
+    // A to B around the wall between them, then down to C.
+    let task = GenTask {
+        start: centre(&maze, 1, 1),
+        subtasks: vec![reach(1, 7, 64), reach(7, 1, 130)],
+        steps: 130,
+    };
+    let noise = [0.0, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1];
+    let dev = stl_learn::device("flex").unwrap();
+    let with = |select_pieces: bool| {
+        let options = RolloutOptions {
+            shield: true,
+            select_pieces,
+            ..Default::default()
+        };
+        model.generate_chained_with(&maze, &task, &noise, 11, &options, &dev)
+    };
+    let (own, selected) = (with(false), with(true));
+    // The first piece ends a token after B's scheduled step.
+    let end = (64 + k).div_ceil(k) * k;
+    let met: Vec<bool> = own
+        .iter()
+        .map(|row| {
+            let piece = &row[..=end];
+            maze.first_collision(piece).is_none()
+                && piece
+                    .iter()
+                    .any(|p| maze.cell_of(*p) == Some(Cell::new(1, 7)))
+        })
+        .collect();
+    // The seed gives both kinds: rows that met the piece and rows that did not.
+    assert!(met.contains(&true) && met.contains(&false), "{met:?}");
+    for (i, row) in selected.iter().enumerate() {
+        if met[i] {
+            assert_eq!(row[..=end], own[i][..=end], "row {i} met the piece");
+        } else {
+            let donor = (0..own.len()).find(|&j| met[j] && own[j][..=end] == row[..=end]);
+            assert!(
+                donor.is_some(),
+                "row {i} goes on from no row that met the piece"
+            );
+        }
+        assert_eq!((row.len(), row[0]), (task.steps + 1, task.start));
+    }
+    assert_ne!(selected, own);
+    assert_eq!(selected, with(true));
+}

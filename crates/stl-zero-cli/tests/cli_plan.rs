@@ -132,12 +132,12 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
     let noise = if cfg!(feature = "learned") {
         "--noise: `-1` is not a standard deviation (a number >= 0)"
     } else {
-        "--candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/overrun/chained-overrun/waypoints cannot be used"
+        "--candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/overrun/chained-overrun/select-pieces/waypoints cannot be used"
     };
     let overrun = if cfg!(feature = "learned") {
         "--overrun: `-0.5` is not a fraction of the steps (a number >= 0)"
     } else {
-        "--candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/overrun/chained-overrun/waypoints cannot be used"
+        "--candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/overrun/chained-overrun/select-pieces/waypoints cannot be used"
     };
     let chained = if cfg!(feature = "learned") {
         "--chained-overrun: `-1` is not a fraction of the steps (a number >= 0)"
@@ -253,9 +253,10 @@ fn the_transformer_alone_plans_whole_chained_and_unshielded() {
 #[cfg(feature = "learned")]
 #[test]
 fn a_transformer_path_that_gets_to_c_late_is_re_timed_to_its_window() {
-    // A by step 40, then C (the map's far corner) by step 80. The model drives at the offline
-    // data's pace: cut at step 80 its path is short of C, while a rollout that goes on until C
-    // is reached, re-timed, meets the window.
+    // A by step 40, then C (the map's far corner) by step 80, rolled out whole (its legs left
+    // whole, not chained). The model drives at the offline data's pace: cut at step 80 its
+    // path is short of C, while a rollout that goes on until C is reached, re-timed, meets
+    // the window.
     let run = |extra: &[&str]| {
         let mut args = vec![
             "--start",
@@ -265,6 +266,8 @@ fn a_transformer_path_that_gets_to_c_late_is_re_timed_to_its_window() {
             "--pipeline",
             "transformer-bfs",
             "--legwise-fallback",
+            "0",
+            "--waypoints",
             "0",
             "--json",
         ];
@@ -396,7 +399,8 @@ fn a_long_leg_split_at_waypoints_and_chained_gets_the_transformer_there() {
             "{extra:?}: {err}"
         );
     }
-    // The pipeline's own settings (long tasks chained, legs of at most 50 steps) make it too.
+    // The pipeline's own settings (long tasks chained, legs of at most 30 steps, pieces
+    // selected) make it too.
     for extra in [&["--chaining", "long", "--waypoints", "80"][..], &[]] {
         let out = run(extra);
         assert!(

@@ -178,6 +178,7 @@ impl GeneratorModel {
         let options = RolloutOptions {
             shield: true,
             overrun: 0.0,
+            ..Default::default()
         };
         self.generate_with(items, noise, seed, &options, device)
     }
@@ -215,7 +216,7 @@ impl GeneratorModel {
     ///     }],
     ///     steps: 8,
     /// };
-    /// let options = RolloutOptions { shield: true, overrun: 1.0 };
+    /// let options = RolloutOptions { shield: true, overrun: 1.0, ..Default::default() };
     /// let out = model.generate_with(&[(&maze, &task)], &[0.0], 7, &options, &dev);
     /// // 8 steps, or up to 8 more (whole tokens of 4) while the goal is not reached.
     /// assert!((9..=17).contains(&out[0].len()));
@@ -301,7 +302,7 @@ impl GeneratorModel {
     ) -> Vec<Vec<[f64; 2]>> {
         let options = RolloutOptions {
             shield,
-            overrun: 0.0,
+            ..Default::default()
         };
         self.generate_chained_with(maze, task, noise, seed, &options, device)
     }
@@ -333,7 +334,7 @@ impl GeneratorModel {
     ///     subtasks: vec![reach(Cell::new(3, 3), 20), reach(Cell::new(1, 3), 40)],
     ///     steps: 42,
     /// };
-    /// let options = RolloutOptions { shield: true, overrun: 0.5 };
+    /// let options = RolloutOptions { shield: true, overrun: 0.5, ..Default::default() };
     /// let out = model.generate_chained_with(&maze, &task, &[0.0, 0.1], 7, &options, &dev);
     /// // 42 steps, or up to 21 more while the legs are entered late (64 in whole tokens of 4).
     /// assert!(out.iter().all(|row| row[0] == task.start && (43..=65).contains(&row.len())));
@@ -381,28 +382,54 @@ impl GeneratorModel {
                     .collect(),
             );
             let piece = end - base;
+            let last = j + 1 == ends.len();
+            // The piece's legs each row entered before the piece (ahead of their schedule, on
+            // the way to a later one): they count as entered, so that a row ahead is not taken
+            // for one that missed them.
+            let early: Vec<usize> = fed
+                .iter()
+                .zip(&from)
+                .map(|(f, &at)| entered_before(maze, task, k, now, &f[..=at]))
+                .collect();
+            // What is left of each row's budget, so that all its pieces together run on by at
+            // most the budget (in whole tokens, as a whole rollout's cap).
+            let caps: Vec<usize> = fed
+                .iter()
+                .map(|f| {
+                    let late = f.len() - 1 - now;
+                    (piece + budget).saturating_sub(late).div_ceil(k) * k
+                })
+                .collect();
             roll.advance(piece.div_ceil(k), &noise, &mut rng);
             let pieces = if budget == 0 {
                 roll.fed
             } else {
-                let last = j + 1 == ends.len();
-                let mut progress: Vec<LegProgress> = (0..rows)
-                    .map(|_| LegProgress::piece(maze, &rest, k, (history, piece), last))
-                    .collect();
-                // What is left of the row's budget, so that all its pieces together run on by
-                // at most the budget (in whole tokens, as a whole rollout's cap).
-                let caps: Vec<usize> = fed
+                let mut progress: Vec<LegProgress> = early
                     .iter()
-                    .map(|f| {
-                        let late = f.len() - 1 - now;
-                        (piece + budget).saturating_sub(late).div_ceil(k) * k
+                    .map(|&n| {
+                        let mut p = LegProgress::piece(maze, &rest, k, (history, piece), last);
+                        p.skip(n);
+                        p
                     })
                     .collect();
                 roll_on(&mut roll, &mut progress, &caps, &noise, &mut rng)
             };
+            // Which rows met the piece (judged before the pieces join their rows' histories).
+            let met: Vec<bool> = if options.select_pieces && !last {
+                pieces
+                    .iter()
+                    .zip(&early)
+                    .map(|(p, &n)| piece_met(maze, &rest, k, (history, piece), n, p))
+                    .collect()
+            } else {
+                Vec::new()
+            };
             for ((f, r), &at) in fed.iter_mut().zip(pieces).zip(&from) {
                 f.truncate(at);
                 f.extend(r);
+            }
+            if !met.is_empty() {
+                continue_from_met(&mut fed, &met);
             }
             now = end;
         }
@@ -535,6 +562,58 @@ fn leg_end(s: &SubTask, k: usize) -> usize {
         _ => (s.time + k).min(s.window.1),
     };
     end.div_ceil(k) * k
+}
+
+/// Whether `points`, a chained rollout's piece from step `span.0` (the piece's history) of
+/// its rebased task `rest` to the piece's scheduled end `span.1`, met the piece: collision-free,
+/// every leg that ends within the piece entered in order ([`LegProgress::piece`]; the first
+/// `early` of them before the piece, [`entered_before`]), the avoid windows kept and the
+/// corridors held.
+fn piece_met(
+    maze: &Maze,
+    rest: &GenTask,
+    k: usize,
+    span: (usize, usize),
+    early: usize,
+    points: &[[f64; 2]],
+) -> bool {
+    let mut progress = LegProgress::piece(maze, rest, k, span, false);
+    progress.skip(early);
+    progress.update(points);
+    progress.entered_last.is_some()
+        && maze.first_collision(points).is_none()
+        && constraints_kept(maze, rest, points)
+}
+
+/// How many legs of `task` that end after step `now` (the piece's, [`leg_end`] with `k` steps
+/// per token) a row whose points so far are `points` entered, in order, after every leg before
+/// them: a row ahead of its schedule reaches the next piece's first legs in the last one.
+fn entered_before(maze: &Maze, task: &GenTask, k: usize, now: usize, points: &[[f64; 2]]) -> usize {
+    let before = task
+        .legs()
+        .iter()
+        .take_while(|s| leg_end(s, k) <= now)
+        .count();
+    let mut progress = LegProgress::new(maze, task);
+    progress.update(points);
+    progress.next.saturating_sub(before)
+}
+
+/// Every row that did not meet its piece (`met`) goes on from a copy of one that did: the rows
+/// that met it in turn, the least late (fewest points) first, so that the batch's later
+/// pieces are sampled from paths that can still make the task. Nothing changes when every row
+/// or none met it.
+fn continue_from_met(fed: &mut [Vec<[f64; 2]>], met: &[bool]) {
+    let mut donors: Vec<usize> = (0..fed.len()).filter(|&i| met[i]).collect();
+    if donors.is_empty() || donors.len() == fed.len() {
+        return;
+    }
+    // Stable: rows as late keep their order.
+    donors.sort_by_key(|&i| fed[i].len());
+    let failed = (0..fed.len()).filter(|&i| !met[i]);
+    for (i, donor) in failed.zip(donors.iter().cycle()) {
+        fed[i] = fed[*donor].clone();
+    }
 }
 
 /// Rolls `roll` on token by token from where it is while a row has not settled
@@ -824,6 +903,17 @@ impl<'a> LegProgress<'a> {
         }
     }
 
+    /// Counts the first `n` legs as entered before the piece's first step (at most every leg).
+    fn skip(&mut self, n: usize) {
+        let n = n.min(self.legs.len());
+        if n > self.next {
+            self.next = n;
+            if n == self.legs.len() {
+                self.entered_last = Some(self.from);
+            }
+        }
+    }
+
     /// Whether the row needs no more steps at `fed` steps generated: it entered its last leg
     /// within its scheduled steps, or `settle` tokens of `k` steps before `fed`, so that its
     /// path gets into the region and not just onto its edge.
@@ -867,6 +957,13 @@ pub struct RolloutOptions {
     /// How far past the task's steps the rollout may go on while a leg is not yet entered,
     /// as a fraction of the steps (0: not at all).
     pub overrun: f64,
+    /// In a chained rollout ([`GeneratorModel::generate_chained_with`]), the rows that missed
+    /// a piece (a leg not entered, a collision, an avoid window or corridor broken) go on
+    /// from copies of rows that met it, so that the batch's samples are spent on the paths
+    /// that can still make the task: verified best-of-N between pieces. Off: every row goes
+    /// on from its own piece.
+    #[serde(default)]
+    pub select_pieces: bool,
 }
 
 /// Settings of [`GeneratorModel::generate_legwise`].
@@ -991,21 +1088,35 @@ mod tests {
         }
     }
 
+    /// A corridor of cell size 10 between walls: cell (1, c) spans x in [10c, 10c + 10).
+    fn corridor() -> Maze {
+        Maze::from_text("#######\n#.....#\n#######", 10.0).unwrap()
+    }
+
+    /// A task from the corridor's first cell: a reach of column `c` at step `t` per pair.
+    fn corridor_task(maze: &Maze, reaches: &[(usize, usize)], steps: usize) -> GenTask {
+        GenTask {
+            start: [15.0, 15.0],
+            subtasks: reaches
+                .iter()
+                .map(|&(c, t)| reach(maze, Cell::new(1, c), t))
+                .collect(),
+            steps,
+        }
+    }
+
+    /// Steps `0..=last` along the corridor at 5 m per step from its first cell's centre.
+    fn rightwards(last: usize) -> Vec<[f64; 2]> {
+        (0..=last).map(|t| [15.0 + 5.0 * t as f64, 15.0]).collect()
+    }
+
     #[test]
     fn leg_progress_enters_the_legs_in_order_and_settles_after_the_last() {
-        // A corridor of cell size 10: cell (1, c) spans x in [10c, 10c + 10).
-        let maze = Maze::from_text("#######\n#.....#\n#######", 10.0).unwrap();
-        let task = GenTask {
-            start: [15.0, 15.0],
-            // B (col 2) is scheduled before A (col 4): the order is by time.
-            subtasks: vec![
-                reach(&maze, Cell::new(1, 4), 8),
-                reach(&maze, Cell::new(1, 2), 4),
-            ],
-            steps: 8,
-        };
-        // 5 m per step to the right: col 2 at step 1, col 4 at step 5 (x = 40).
-        let path: Vec<[f64; 2]> = (0..=12).map(|t| [15.0 + 5.0 * t as f64, 15.0]).collect();
+        let maze = corridor();
+        // B (col 2) is scheduled before A (col 4): the order is by time.
+        let task = corridor_task(&maze, &[(4, 8), (2, 4)], 8);
+        // Col 2 at step 1, col 4 at step 5 (x = 40).
+        let path = rightwards(12);
         let mut p = LegProgress::new(&maze, &task);
         p.update(&path[..=4]);
         assert_eq!((p.next, p.entered_last), (1, None));
@@ -1024,16 +1135,99 @@ mod tests {
         assert!(!q.settled(20, 4));
         assert!(q.settled(21, 4));
         // The other order is never completed: col 4 (A first) lies past col 2.
-        let reversed = GenTask {
-            subtasks: vec![
-                reach(&maze, Cell::new(1, 4), 4),
-                reach(&maze, Cell::new(1, 2), 8),
-            ],
-            ..task
-        };
+        let reversed = corridor_task(&maze, &[(4, 4), (2, 8)], 8);
         let mut r = LegProgress::new(&maze, &reversed);
         r.update(&path);
         assert_eq!((r.next, r.entered_last), (1, None));
+    }
+
+    #[test]
+    fn rows_that_missed_a_piece_go_on_from_those_that_met_it_least_late_first() {
+        // Rows told apart by their first x and their length (lateness).
+        let row = |x: f64, len: usize| vec![[x, 0.0]; len];
+        let fed = vec![
+            row(0.0, 5),
+            row(1.0, 3),
+            row(2.0, 4),
+            row(3.0, 6),
+            row(4.0, 2),
+        ];
+        let mut out = fed.clone();
+        continue_from_met(&mut out, &[true, false, true, false, false]);
+        // Donors by length: row 2 (4 points), then row 0 (5); the failed rows 1, 3 and 4 take
+        // them in turn.
+        assert_eq!(
+            out,
+            vec![
+                fed[0].clone(),
+                fed[2].clone(),
+                fed[2].clone(),
+                fed[0].clone(),
+                fed[2].clone()
+            ]
+        );
+        // Every row met, or none: nothing changes.
+        for met in [[true; 5], [false; 5]] {
+            let mut same = fed.clone();
+            continue_from_met(&mut same, &met);
+            assert_eq!(same, fed);
+        }
+    }
+
+    #[test]
+    fn a_piece_is_met_when_its_legs_are_entered_without_collision_or_broken_avoid() {
+        let maze = corridor();
+        let task = corridor_task(&maze, &[(3, 4), (5, 12)], 12);
+        // Col 3 (x in [30, 40)) at steps 3 and 4.
+        let right = rightwards(8);
+        // A piece of 8 steps (k = 4) holds the first leg only (its end: step 8).
+        assert!(piece_met(&maze, &task, 4, (0, 8), 0, &right));
+        // Standing still misses it.
+        assert!(!piece_met(&maze, &task, 4, (0, 8), 0, &[[15.0, 15.0]; 9]));
+        // Entering it, then stepping into the wall beside the corridor: a collision.
+        let mut through = right.clone();
+        through[6] = [35.0, 5.0];
+        assert!(!piece_met(&maze, &task, 4, (0, 8), 0, &through));
+        // An avoid window over col 3 at steps 3-4 is broken by the same path.
+        let avoid = SubTask {
+            kind: SubTaskKind::Avoid,
+            window: (3, 4),
+            ..reach(&maze, Cell::new(1, 3), 3)
+        };
+        let avoiding = GenTask {
+            subtasks: [task.subtasks.clone(), vec![avoid]].concat(),
+            ..task.clone()
+        };
+        assert!(!piece_met(&maze, &avoiding, 4, (0, 8), 0, &right));
+    }
+
+    #[test]
+    fn legs_entered_ahead_of_their_piece_count_as_entered() {
+        // Legs at cols 2, 4 and 5, scheduled at steps 4, 12 and 20 (each leg ends at its step:
+        // windows of one step, tokens of 4).
+        let maze = corridor();
+        let task = corridor_task(&maze, &[(2, 4), (4, 12), (5, 20)], 20);
+        // Col 2 at step 1, col 4 at step 5, col 5 at step 7, far ahead.
+        let path = rightwards(8);
+        // At the piece from step 4 the first leg is behind; the row has entered both others.
+        assert_eq!(entered_before(&maze, &task, 4, 4, &path), 2);
+        assert_eq!(entered_before(&maze, &task, 4, 4, &path[..=3]), 0);
+        assert_eq!(entered_before(&maze, &task, 4, 0, &path[..=5]), 2);
+        // The piece of steps 0-12 holds the first two legs: both entered before it, it is
+        // settled from its first step; one of them, not yet.
+        let mut p = LegProgress::piece(&maze, &task, 4, (0, 12), false);
+        p.skip(2);
+        assert_eq!((p.next, p.entered_last), (2, Some(0)));
+        assert!(p.settled(0, 4));
+        let mut q = LegProgress::piece(&maze, &task, 4, (0, 12), false);
+        q.skip(1);
+        assert_eq!((q.next, q.entered_last), (1, None));
+        // More than the piece holds: every leg.
+        q.skip(7);
+        assert_eq!((q.next, q.entered_last), (2, Some(0)));
+        // A piece met only through its early entries: standing still at its start.
+        assert!(piece_met(&maze, &task, 4, (0, 12), 2, &[path[0]; 13]));
+        assert!(!piece_met(&maze, &task, 4, (0, 12), 1, &[path[0]; 13]));
     }
 
     #[test]

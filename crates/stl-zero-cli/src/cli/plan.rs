@@ -164,9 +164,13 @@ pub struct ModelArgs {
     /// Transformer alone); 0: each piece ends at its scheduled end.
     #[arg(long)]
     chained_overrun: Option<f64>,
+    /// In a chained rollout, whether the candidates that missed a piece (a leg not entered, a
+    /// collision, an avoid window or corridor broken) go on from copies of those that met it:
+    /// `true` or `false`; default the pipeline's (`true`).
+    #[arg(long)]
+    select_pieces: Option<bool>,
     /// Longest leg (scheduled steps) the Transformer is asked for: longer legs are split at
-    /// waypoints on their shortest path; 0: legs are left whole; default the pipeline's (50
-    /// for the Transformer alone, 80 where the geometric fallback stands behind it).
+    /// waypoints on their shortest path; 0: legs are left whole; default the pipeline's (30).
     #[arg(long)]
     waypoints: Option<usize>,
     /// Which travel estimates schedule the geometric fallback of the default pipeline: `own`
@@ -206,6 +210,7 @@ impl Default for ModelArgs {
             no_retime: false,
             overrun: None,
             chained_overrun: None,
+            select_pieces: None,
             waypoints: None,
             fallback_times: FallbackTimes::default(),
             resample_rounds: None,
@@ -227,6 +232,7 @@ impl ModelArgs {
             || self.noise.is_some()
             || self.overrun.is_some()
             || self.chained_overrun.is_some()
+            || self.select_pieces.is_some()
             || self.waypoints.is_some()
     }
 
@@ -353,6 +359,9 @@ pub(crate) fn planner_parts(
             if let Some(chaining) = models.chaining {
                 g.chaining = chaining;
             }
+            if let Some(select) = models.select_pieces {
+                g.select_pieces = select;
+            }
             if let Some(waypoints) = models.waypoints {
                 g.waypoints = waypoints;
             }
@@ -387,7 +396,7 @@ pub(crate) fn planner_parts(
     }
     if models.tunes_generator() {
         return Err(CliError::NoLearnedModels(
-            "candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/overrun/chained-overrun/waypoints",
+            "candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/overrun/chained-overrun/select-pieces/waypoints",
         ));
     }
     models.apply(PlannerBuilder::pipeline(pipeline)?)

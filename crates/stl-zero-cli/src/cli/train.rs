@@ -494,6 +494,7 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
             // The model's own steps, unshielded, as in earlier rounds' rows.
             shield: false,
             overrun: a.overrun,
+            ..Default::default()
         };
         rollouts_with(&model, &data.maps, &samples, &options, &dev)
     };
