@@ -150,9 +150,15 @@ impl Pipeline {
     /// per task over all 1100 tasks of the standard split's L (9x9 maps, one core) rises from
     /// 3.8 ms to 4.9 (2), 6.2 (3) and 7.0 ms (4) on a quiet machine, from 5.2 to 6.8, 8.9 and
     /// 9.7-10.0 ms beside two benchmarks: growth 4 would leave the default's 10 ms budget no
-    /// margin under load, and its slowest task takes 143 ms (63 ms at growth 2). The Transformer alone meets 97 / 92 / 83% of the
-    /// large split's first 100 tasks with growth 2 and two rounds, 97 / 93 / 82% as
-    /// committed, in two thirds of the time.
+    /// margin under load, and its slowest task takes 143 ms (63 ms at growth 2). With legs of
+    /// at most 30 steps and pieces selected ([`Pipeline::chaining`],
+    /// [`Pipeline::select_pieces`]; twelfth round) growth 3 raises the share on the rooms split
+    /// from 94.8 / 92.4 / 89.0% to 96.3 / 92.7 / 90.6% and on the tight split from 97.4 / 92.6
+    /// / 90.4% to 98.1 / 94.4 / 91.0% for 5.1 against 4.5 ms per task on the standard split's
+    /// L, but loses runs on the dynamic split that growth 2 keeps (events waiting, M with the
+    /// unicycle: 97.9 against plain's 98.1%, growth 2 98.1%). The Transformer alone meets 97 /
+    /// 92 / 83% of the large split's first 100 tasks with growth 2 and two rounds, 97 / 93 /
+    /// 82% with growth 1 and four, in two thirds of the time (eleventh round).
     ///
     /// ```
     /// use stl_plan::Pipeline;

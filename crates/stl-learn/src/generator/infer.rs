@@ -314,8 +314,11 @@ impl GeneratorModel {
     /// later leg keeps its scheduled duration. A row's pieces together run on by at most
     /// `overrun` times the task's steps (in whole tokens), so a row has `task.steps + 1` points
     /// when every piece was on time and at most that many more; re-timing to the schedule
-    /// (`stl_plan::retime_to_schedule`) takes out what is late. With `overrun` 0 it is
-    /// [`GeneratorModel::generate_chained`] point for point.
+    /// (`stl_plan::retime_to_schedule`) takes out what is late. A leg a row entered in an
+    /// earlier piece, ahead of its schedule, counts as entered. With
+    /// [`RolloutOptions::select_pieces`], after each piece but the last the rows that missed it
+    /// go on from copies of rows that met it (verified best-of-N between pieces). With
+    /// `overrun` 0 and no selection it is [`GeneratorModel::generate_chained`] point for point.
     ///
     /// ```
     /// use stl_learn::generator::{SubTask, SubTaskKind};
