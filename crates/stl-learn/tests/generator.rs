@@ -828,7 +828,10 @@ fn a_chained_rollout_with_an_overrun_goes_on_past_a_late_piece_and_no_further_th
     let on_time = m.generate_chained(maze, &two.task, &noise, 3, true, &dev());
     let over = with(true, 1.0);
     let first_end = first_piece_end(&two.task, k);
-    let cap = (2 * two.task.steps).div_ceil(k) * k;
+    // The task's steps, the budget (all of them again) in whole tokens, and less than a token
+    // where the last piece does not end on a token boundary.
+    let steps = two.task.steps;
+    let cap = steps + steps.div_ceil(k) * k + k - 1;
     for (row, cut) in over.iter().zip(&on_time) {
         assert_eq!(row[..=first_end], cut[..=first_end]);
         assert_eq!(row[0], two.task.start);

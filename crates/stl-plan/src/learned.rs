@@ -193,8 +193,9 @@ pub struct LearnedGenerator {
     /// How far the pieces of a chained rollout ([`LearnedGenerator::chaining`]) may go on past
     /// their scheduled ends, all together, while a piece's legs are not entered, as a fraction
     /// of the task's steps ([`GeneratorModel::generate_chained_with`]: the rest of a late row's
-    /// task is shifted by what it is late, and the re-timing hurries it back to the schedule);
-    /// 0 (the default): each piece ends at its scheduled end. Measured (`docs/results.md`,
+    /// task is shifted by what it is late, and the re-timing hurries it back to the schedule;
+    /// no piece runs on by more than its own scheduled steps); 0 (the default): each piece
+    /// ends at its scheduled end. Measured (`docs/results.md`,
     /// issue 13, tenth round): behind the geometric fallback, 0.5 raises the Transformer's
     /// share of the default's plans (large split 67.3 / 62.6 / 50.8% -> 75.4 / 69.4 / 52.5%,
     /// standard 96.9 / 91.4 / 85.0% -> 98.1 / 92.7 / 90.0%); the Transformer alone meets

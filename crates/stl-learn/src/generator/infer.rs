@@ -312,8 +312,11 @@ impl GeneratorModel {
     /// (as [`GeneratorModel::generate_with`] does for the whole trajectory), one token past
     /// the entry, and the rest of the task is shifted by what the row is late, so that each
     /// later leg keeps its scheduled duration. A row's pieces together run on by at most
-    /// `overrun` times the task's steps (in whole tokens), so a row has `task.steps + 1` points
-    /// when every piece was on time and at most that many more; re-timing to the schedule
+    /// `overrun` times the task's steps, and each piece by at most its own scheduled steps (in
+    /// whole tokens), so a row has `task.steps + 1` points when every piece was on time and at
+    /// most the budget in whole tokens more, plus less than a token where the last piece does
+    /// not end on a token boundary; a piece that a row misses altogether leaves the rest of its
+    /// budget to the later pieces. Re-timing to the schedule
     /// (`stl_plan::retime_to_schedule`) takes out what is late. A leg a row entered in an
     /// earlier piece, ahead of its schedule, counts as entered. With
     /// [`RolloutOptions::select_pieces`], after each piece but the last the rows that missed it
@@ -339,8 +342,9 @@ impl GeneratorModel {
     /// };
     /// let options = RolloutOptions { shield: true, overrun: 0.5, ..Default::default() };
     /// let out = model.generate_chained_with(&maze, &task, &[0.0, 0.1], 7, &options, &dev);
-    /// // 42 steps, or up to 21 more while the legs are entered late (64 in whole tokens of 4).
-    /// assert!(out.iter().all(|row| row[0] == task.start && (43..=65).contains(&row.len())));
+    /// // 42 steps, or up to 21 more while the legs are entered late: 24 in whole tokens of 4,
+    /// // and up to 3 where the last piece (steps 16 to 42) is rounded up to whole tokens.
+    /// assert!(out.iter().all(|row| row[0] == task.start && (43..=70).contains(&row.len())));
     /// ```
     pub fn generate_chained_with(
         &self,
@@ -395,12 +399,15 @@ impl GeneratorModel {
                 .map(|(f, &at)| entered_before(maze, task, k, now, &f[..=at]))
                 .collect();
             // What is left of each row's budget, so that all its pieces together run on by at
-            // most the budget (in whole tokens, as a whole rollout's cap).
+            // most the budget (in whole tokens, as a whole rollout's cap), and at most the
+            // piece's own steps: a row that misses a piece (wandering past a waypoint it
+            // skipped) would otherwise spend all of it there and leave every later piece late
+            // (RL17-0005 of the rooms split; docs/results.md, issue 13, twelfth round).
             let caps: Vec<usize> = fed
                 .iter()
                 .map(|f| {
                     let late = f.len() - 1 - now;
-                    (piece + budget).saturating_sub(late).div_ceil(k) * k
+                    piece_cap(piece, end - now, budget.saturating_sub(late), k)
                 })
                 .collect();
             roll.advance(piece.div_ceil(k), &noise, &mut rng);
@@ -565,6 +572,14 @@ fn leg_end(s: &SubTask, k: usize) -> usize {
         _ => (s.time + k).min(s.window.1),
     };
     end.div_ceil(k) * k
+}
+
+/// The last step (from the piece's history start) a row of a chained rollout may roll its
+/// piece of `piece` steps (`own` of them its own, the rest history) on to, with `left` steps of
+/// its overrun budget left: at most the budget, at most the piece's own steps again, in whole
+/// tokens of `k` steps.
+fn piece_cap(piece: usize, own: usize, left: usize, k: usize) -> usize {
+    (piece + left.min(own)).div_ceil(k) * k
 }
 
 /// Whether `points`, a chained rollout's piece from step `span.0` (the piece's history) of
@@ -1231,6 +1246,16 @@ mod tests {
         // A piece met only through its early entries: standing still at its start.
         assert!(piece_met(&maze, &task, 4, (0, 12), 2, &[path[0]; 13]));
         assert!(!piece_met(&maze, &task, 4, (0, 12), 1, &[path[0]; 13]));
+    }
+
+    #[test]
+    fn a_piece_runs_on_by_at_most_its_own_steps_and_what_is_left_of_the_budget() {
+        // A piece of 36 steps, 28 its own after 8 of history, tokens of 4.
+        assert_eq!(piece_cap(36, 28, 100, 4), 64);
+        assert_eq!(piece_cap(36, 28, 10, 4), 48);
+        assert_eq!(piece_cap(36, 28, 0, 4), 36);
+        // Rounded up to a whole token.
+        assert_eq!(piece_cap(30, 30, 3, 4), 36);
     }
 
     #[test]
