@@ -231,7 +231,9 @@ impl Pipeline {
     /// pipeline with a Transformer. Measured (`docs/results.md`, issue 13, twelfth round; DI,
     /// U / M / L): with legs of at most 30 steps, the Transformer's share of the default's
     /// plans on the large split's first 100 tasks is 91 / 89 / 68.7% with pieces selected and
-    /// 89 / 80 / 65.7% without.
+    /// 89 / 80 / 65.7% without, on the rooms split 94.8 / 92.4 / 89.0% and 94.1 / 87.0 /
+    /// 82.1%; with each piece's overrun capped at its own steps as committed, 94 / 88 / 73.7%
+    /// and 95.2 / 91.9 / 90.8%.
     ///
     /// ```
     /// use stl_plan::Pipeline;
