@@ -246,8 +246,10 @@ impl LearnedGenerator {
     }
 
     /// The same model with `pipeline`'s generation settings: its candidates per request
-    /// ([`crate::Pipeline::candidates`]), chaining and waypoints ([`crate::Pipeline::chaining`])
-    /// and chained pieces' overrun ([`crate::Pipeline::chained_overrun`]).
+    /// ([`crate::Pipeline::candidates`]), chaining and waypoints ([`crate::Pipeline::chaining`]),
+    /// chained pieces' overrun ([`crate::Pipeline::chained_overrun`]), draws that grow
+    /// ([`crate::Pipeline::resample_growth`]) and pieces selected
+    /// ([`crate::Pipeline::select_pieces`]).
     pub fn for_pipeline(&self, pipeline: crate::Pipeline) -> Self {
         let (chaining, waypoints) = pipeline.chaining();
         LearnedGenerator {

@@ -393,27 +393,29 @@ impl GeneratorModel {
             // The piece's legs each row entered before the piece (ahead of their schedule, on
             // the way to a later one): they count as entered, so that a row ahead is not taken
             // for one that missed them.
+            let before = legs_over_by(task, k, now);
             let early: Vec<usize> = fed
                 .iter()
                 .zip(&from)
-                .map(|(f, &at)| entered_before(maze, task, k, now, &f[..=at]))
-                .collect();
-            // What is left of each row's budget, so that all its pieces together run on by at
-            // most the budget (in whole tokens, as a whole rollout's cap), and at most the
-            // piece's own steps: a row that misses a piece (wandering past a waypoint it
-            // skipped) would otherwise spend all of it there and leave every later piece late
-            // (RL17-0005 of the rooms split; docs/results.md, issue 13, twelfth round).
-            let caps: Vec<usize> = fed
-                .iter()
-                .map(|f| {
-                    let late = f.len() - 1 - now;
-                    piece_cap(piece, end - now, budget.saturating_sub(late), k)
-                })
+                .map(|(f, &at)| entered_before(maze, task, before, &f[..=at]))
                 .collect();
             roll.advance(piece.div_ceil(k), &noise, &mut rng);
             let pieces = if budget == 0 {
                 roll.fed
             } else {
+                // What is left of each row's budget, so that all its pieces together run on by
+                // at most the budget (in whole tokens, as a whole rollout's cap), and at most
+                // the piece's own steps: a row that misses a piece (wandering past a waypoint
+                // it skipped) would otherwise spend all of it there and leave every later
+                // piece late (RL17-0005 of the rooms split; docs/results.md, issue 13, twelfth
+                // round).
+                let caps: Vec<usize> = fed
+                    .iter()
+                    .map(|f| {
+                        let late = f.len() - 1 - now;
+                        piece_cap(piece, end - now, budget.saturating_sub(late), k)
+                    })
+                    .collect();
                 let mut progress: Vec<LegProgress> = early
                     .iter()
                     .map(|&n| {
@@ -603,15 +605,19 @@ fn piece_met(
         && constraints_kept(maze, rest, points)
 }
 
-/// How many legs of `task` that end after step `now` (the piece's, [`leg_end`] with `k` steps
-/// per token) a row whose points so far are `points` entered, in order, after every leg before
-/// them: a row ahead of its schedule reaches the next piece's first legs in the last one.
-fn entered_before(maze: &Maze, task: &GenTask, k: usize, now: usize, points: &[[f64; 2]]) -> usize {
-    let before = task
-        .legs()
+/// How many of `task`'s first legs end by step `now` ([`leg_end`] with `k` steps per token):
+/// those of the pieces before the one that starts there.
+fn legs_over_by(task: &GenTask, k: usize, now: usize) -> usize {
+    task.legs()
         .iter()
         .take_while(|s| leg_end(s, k) <= now)
-        .count();
+        .count()
+}
+
+/// How many legs of `task` after its first `before` ([`legs_over_by`]: the later pieces') a
+/// row whose points so far are `points` entered, in order, after every leg before them: a row
+/// ahead of its schedule reaches the next piece's first legs in the last one.
+fn entered_before(maze: &Maze, task: &GenTask, before: usize, points: &[[f64; 2]]) -> usize {
     let mut progress = LegProgress::new(maze, task);
     progress.update(points);
     progress.next.saturating_sub(before)
@@ -1228,9 +1234,11 @@ mod tests {
         // Col 2 at step 1, col 4 at step 5, col 5 at step 7, far ahead.
         let path = rightwards(8);
         // At the piece from step 4 the first leg is behind; the row has entered both others.
-        assert_eq!(entered_before(&maze, &task, 4, 4, &path), 2);
-        assert_eq!(entered_before(&maze, &task, 4, 4, &path[..=3]), 0);
-        assert_eq!(entered_before(&maze, &task, 4, 0, &path[..=5]), 2);
+        assert_eq!(legs_over_by(&task, 4, 4), 1);
+        assert_eq!(legs_over_by(&task, 4, 0), 0);
+        assert_eq!(entered_before(&maze, &task, 1, &path), 2);
+        assert_eq!(entered_before(&maze, &task, 1, &path[..=3]), 0);
+        assert_eq!(entered_before(&maze, &task, 0, &path[..=5]), 2);
         // The piece of steps 0-12 holds the first two legs: both entered before it, it is
         // settled from its first step; one of them, not yet.
         let mut p = LegProgress::piece(&maze, &task, 4, (0, 12), false);
