@@ -132,6 +132,11 @@ impl TravelTime for LearnedTravelTime {
 /// Half-width of [`LearnedGenerator`]'s moving average by default, steps.
 pub const DEFAULT_SMOOTHING: usize = 2;
 
+/// [`LearnedGenerator::clearance`] by default, metres: half a metre more than the planner's
+/// default margin ([`crate::DEFAULT_PRIMARY_MARGIN`], `--margin`), so that the smoothing after
+/// the move does not bring a point back under it.
+pub const DEFAULT_CLEARANCE: f64 = crate::DEFAULT_PRIMARY_MARGIN + 0.5;
+
 /// [`LearnedGenerator::overrun`] by default: a rollout may go on for half its steps again
 /// while a visit is not yet reached.
 pub const DEFAULT_OVERRUN: f64 = 0.5;
@@ -179,6 +184,11 @@ pub struct LearnedGenerator {
     pub leg_retries: usize,
     /// Re-time each candidate's path to the schedule ([`crate::retime_to_schedule`]).
     pub retime: bool,
+    /// How far, in metres, each candidate's points are moved clear of the walls where the map
+    /// allows ([`keep_clear`], [`DEFAULT_CLEARANCE`]; 0: off). The shield lets the model slide
+    /// along a wall, and on long tasks some point of nearly every candidate came within the
+    /// planner's margin of one (`docs/results.md`, issue 13, thirteenth round).
+    pub clearance: f64,
     /// How far past the last scheduled step a whole-trajectory rollout may go on while a
     /// visit is not yet reached, as a fraction of the steps ([`stl_learn::RolloutOptions`];
     /// [`DEFAULT_OVERRUN`]; 0: cut at the last scheduled step). The model drives at its
@@ -237,6 +247,7 @@ impl LearnedGenerator {
             shield: true,
             leg_retries: 2,
             retime: true,
+            clearance: DEFAULT_CLEARANCE,
             overrun: DEFAULT_OVERRUN,
             chained_overrun: 0.0,
             waypoints: 0,
@@ -554,6 +565,8 @@ impl TrajectoryGenerator for LearnedGenerator {
                     self.smoothing,
                     legs.as_deref(),
                     req.speed_bound,
+                    req.start_velocity[0].hypot(req.start_velocity[1]),
+                    self.clearance,
                 );
                 let points = fit_to_length(retimed, req.horizon + 1, req.start, cut);
                 Generated {
@@ -566,8 +579,10 @@ impl TrajectoryGenerator for LearnedGenerator {
 }
 
 /// What the learned generator makes of a raw rollout: smoothed by [`smooth`] (the raw points
-/// kept where smoothing would cut into an obstacle), then, with `legs`, re-timed to them
-/// ([`crate::retime_legs`], after smoothing so that the speed bound is checked on the steps the
+/// kept where smoothing would cut into an obstacle) and its points moved `clearance` metres
+/// clear of the walls where the map allows ([`keep_clear`]; again at the end), then, with
+/// `legs`, re-timed to them for a
+/// robot that starts at `start_speed` ([`crate::retime_legs`], after smoothing so that the speed bound is checked on the steps the
 /// robot is asked to follow rather than on the model's per-step noise) and smoothed once more,
 /// since the warp changes pace at each knot (unless that collides). A path the warp cannot use
 /// (its first leg never reached) stays as smoothed.
@@ -577,6 +592,8 @@ pub fn smooth_and_retime(
     smoothing: usize,
     legs: Option<&[crate::TimedLeg]>,
     speed_bound: f64,
+    start_speed: f64,
+    clearance: f64,
 ) -> Vec<[f64; 2]> {
     let smoothed = smooth(raw, smoothing);
     let points = if maze.first_collision(&smoothed).is_some() && maze.first_collision(raw).is_none()
@@ -585,14 +602,71 @@ pub fn smooth_and_retime(
     } else {
         smoothed
     };
-    let Some(warped) = legs.and_then(|l| crate::retime_legs(maze, l, speed_bound, &points)) else {
+    let points = keep_clear(maze, &points, clearance);
+    let Some(warped) =
+        legs.and_then(|l| crate::retime_legs(maze, l, speed_bound, start_speed, &points))
+    else {
         return points;
     };
     let again = smooth(&warped, smoothing);
-    if maze.first_collision(&again).is_some() {
+    let out = if maze.first_collision(&again).is_some() {
         warped
     } else {
         again
+    };
+    keep_clear(maze, &out, clearance)
+}
+
+/// `points` with each point but the first (the robot's) that lies nearer an obstacle than
+/// `keep` metres moved straight away from the nearest one, out to `keep` where the map allows
+/// (up to three moves, each only if it gains clearance: in a passage narrower than `2 * keep`
+/// a point settles between the walls), so that a path that slid along a wall (the shield's
+/// doing: the model's steps that would cross one) keeps a clearance a tracker can use. The
+/// direction is the clearance's gradient, by central differences of
+/// [`Maze::obstacle_distance`]. Unchanged when the moved path would cross a wall where
+/// `points` does not, or when `keep` is not positive.
+///
+/// ```
+/// use stl_maze::Maze;
+/// use stl_plan::keep_clear;
+/// let maze = Maze::from_text("#####\n#...#\n#####", 10.0).unwrap(); // free: y in 10..20
+/// let path = [[15.0, 15.0], [20.0, 10.5], [25.0, 15.0]];
+/// let out = keep_clear(&maze, &path, 2.0);
+/// assert_eq!(out[0], path[0]);
+/// assert!((out[1][1] - 12.0).abs() < 1e-6 && (out[1][0] - 20.0).abs() < 1e-6);
+/// assert_eq!(out[2], path[2]);
+/// ```
+pub fn keep_clear(maze: &Maze, points: &[[f64; 2]], keep: f64) -> Vec<[f64; 2]> {
+    if keep.is_nan() || keep <= 0.0 {
+        return points.to_vec();
+    }
+    let mut out = points.to_vec();
+    let e = 0.05;
+    let clearance = |p: [f64; 2]| maze.obstacle_distance(p);
+    for p in out.iter_mut().skip(1) {
+        for _ in 0..3 {
+            let d = clearance(*p);
+            if d >= keep || d <= 0.0 {
+                break;
+            }
+            let gx = clearance([p[0] + e, p[1]]) - clearance([p[0] - e, p[1]]);
+            let gy = clearance([p[0], p[1] + e]) - clearance([p[0], p[1] - e]);
+            let g = gx.hypot(gy);
+            if g < 1e-9 {
+                break;
+            }
+            let q = [p[0] + gx / g * (keep - d), p[1] + gy / g * (keep - d)];
+            if clearance(q) > d {
+                *p = q;
+            } else {
+                break;
+            }
+        }
+    }
+    if maze.first_collision(&out).is_some() && maze.first_collision(points).is_none() {
+        points.to_vec()
+    } else {
+        out
     }
 }
 
@@ -622,7 +696,10 @@ pub fn fit_to_length(
     points
 }
 
-/// Centred moving average of half-width `w` (windows clipped at the ends), the start kept.
+/// Centred moving average of half-width `w`, the start kept: near the start the half-width
+/// shrinks to the steps there are before the point (so a path that sets off from rest is not
+/// pulled ahead of itself: clipped there, the first step came out half again as long, past
+/// the speed bound on a hurried start); near the end the windows are clipped.
 pub fn smooth(points: &[[f64; 2]], w: usize) -> Vec<[f64; 2]> {
     if w == 0 || points.len() < 3 {
         return points.to_vec();
@@ -630,7 +707,8 @@ pub fn smooth(points: &[[f64; 2]], w: usize) -> Vec<[f64; 2]> {
     let n = points.len();
     let mut out: Vec<[f64; 2]> = (0..n)
         .map(|t| {
-            let (a, b) = (t.saturating_sub(w), (t + w).min(n - 1));
+            let h = w.min(t);
+            let (a, b) = (t - h, (t + h).min(n - 1));
             let k = (b - a + 1) as f64;
             let s = points[a..=b]
                 .iter()

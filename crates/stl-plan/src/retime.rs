@@ -1,13 +1,15 @@
-//! Re-timing a generated path to its schedule: a monotone, piecewise-linear warp of the path's
-//! time axis that puts each visit's closest approach to its target at the visit's scheduled
-//! arrival, keeps stays inside their regions until the scheduled departure, and never asks a
-//! step longer than the speed bound. The path (where to go) stays the generator's; only when it
-//! gets there changes. Any generator's output can be re-timed; the learned generator does it by
+//! Re-timing a generated path to its schedule: a monotone warp of the path's time axis that
+//! puts each visit's closest approach to its target at the visit's scheduled arrival, keeps
+//! stays inside their regions until the scheduled departure, and never asks a step longer than
+//! the speed bound, nor more than half of it through a sharp turn, nor a start faster than the
+//! nominal acceleration allows. The path (where to go) stays the generator's; only when it gets
+//! there changes. Any generator's output can be re-timed; the learned generator does it by
 //! default because the Transformer's legs keep the map's route but not the schedule's clock.
 
-use stl_dynamics::{longest_step, point_at_step};
+use stl_dynamics::point_at_step;
 use stl_maze::{CellRect, Maze};
 
+use crate::planner::NOMINAL_ACCEL;
 use crate::seams::GenerationRequest;
 
 /// One visit as the warp sees it: the region's cells, where to go in it, the scheduled arrival
@@ -52,11 +54,14 @@ fn landmarks(maze: &Maze, legs: &[TimedLeg], path: &[[f64; 2]]) -> Vec<(usize, u
 
 /// `path` (one point per step from the request's start) re-timed to `req`'s visits: knots
 /// `(new step, path step)` at each visit's closest approach and, for a stay, at the end of the
-/// path's stretch inside the region (to its `depart`), linear between: each leg takes the steps
-/// its schedule gives it, a leg the path covers late hurried and one it covers early slowed; a
-/// leg that would need steps longer than `req.speed_bound` arrives as early as the bound allows
-/// instead, and the later knots move with it. After the last knot the path holds its point there;
-/// when the path misses a visit, the legs up to it are re-timed and the rest of the path
+/// path's stretch inside the region (to its `depart`). Each leg takes the steps its schedule
+/// gives it, a leg the path covers late hurried and one it covers early slowed, evenly (the
+/// path's own pace scaled) except where that would take a step past `req.speed_bound`, a turn
+/// past what the bound allows there (half of it through 90 degrees) or the start past what the
+/// nominal acceleration reaches from `req.start_velocity`; such steps keep their limit while
+/// the others share the rest, and a leg that cannot keep its schedule so arrives as early as
+/// those limits allow instead, the later knots moving with it. A stay is linear. After the last
+/// knot the path holds its point there; when the path misses a visit, the legs up to it are re-timed and the rest of the path
 /// follows at its own pace. `None` when the path misses the first visit, a visit's region is
 /// not on the map, or the path is too short to warp (the caller keeps the path as it is).
 ///
@@ -83,7 +88,8 @@ fn landmarks(maze: &Maze, legs: &[TimedLeg], path: &[[f64; 2]]) -> Vec<(usize, u
 /// assert_eq!(warped.len(), 21);
 /// ```
 pub fn retime_to_schedule(req: &GenerationRequest<'_>, path: &[[f64; 2]]) -> Option<Vec<[f64; 2]>> {
-    retime_legs(req.maze, &legs_of(req)?, req.speed_bound, path)
+    let start_speed = req.start_velocity[0].hypot(req.start_velocity[1]);
+    retime_legs(req.maze, &legs_of(req)?, req.speed_bound, start_speed, path)
 }
 
 /// The request's visits as legs; `None` when a visit's region is not on the map.
@@ -102,12 +108,14 @@ pub(crate) fn legs_of(req: &GenerationRequest<'_>) -> Option<Vec<TimedLeg>> {
 }
 
 /// [`retime_to_schedule`] on legs given by their regions' cells (for paths that were not asked
-/// for through a [`GenerationRequest`], such as a generator's evaluation tasks): the same warp,
-/// `None` under the same conditions or when `legs` is empty.
+/// for through a [`GenerationRequest`], such as a generator's evaluation tasks), for a robot
+/// that starts at `start_speed` (metres per step; 0 at rest): the same warp, `None` under the
+/// same conditions or when `legs` is empty.
 pub fn retime_legs(
     maze: &Maze,
     legs: &[TimedLeg],
     speed_bound: f64,
+    start_speed: f64,
     path: &[[f64; 2]],
 ) -> Option<Vec<[f64; 2]>> {
     if path.len() < 2 || legs.is_empty() {
@@ -118,41 +126,69 @@ pub fn retime_legs(
         return None;
     }
     let bound = speed_bound.max(1e-9);
-    // Knots (new step, path step), increasing in both.
+    let limits = PaceLimits {
+        bound,
+        turn_reach: TURN_REACH_CELLS * maze.cell_size(),
+        start_speed: if start_speed.is_finite() {
+            start_speed.max(0.0)
+        } else {
+            0.0
+        },
+        accel: NOMINAL_ACCEL,
+    };
+    let need = step_needs(path, &limits);
+    // Knots (new step, path step), increasing in both, and whether the stretch that ends at
+    // each knot is a leg (paced by `leg_pace`) rather than a stay (linear).
     let mut knots: Vec<(usize, usize)> = vec![(0, 0)];
+    let mut paced: Vec<bool> = vec![false];
     for (v, &(near, leave)) in legs.iter().zip(&marks) {
         let &(t0, p0) = knots.last().expect("non-empty");
         if near > p0 {
             // The leg takes its scheduled steps: a late one is hurried, an early one slowed,
-            // never past the speed bound (then it arrives as early as the bound allows).
-            let fastest = (longest_step(&path[p0..=near]) * (near - p0) as f64 / bound).ceil();
+            // never past a step's limit (then it arrives as early as the limits allow). The
+            // limits are kept step by step (`step_needs`, `leg_pace`), so that one long step of
+            // the path no longer slows the whole leg, as the even warp's did: a 450-step leg
+            // with one step of 3.6 m was stretched by a fifth and missed its window (XL41-0030
+            // of the large split; docs/results.md, issue 13, thirteenth round).
+            let needed: f64 = need[p0..near].iter().sum();
+            let fastest = (needed - 1e-9).ceil().max(0.0) as usize;
             let scheduled = v.arrive_by.saturating_sub(t0);
-            let steps = scheduled.max(fastest as usize).max(1);
+            let steps = scheduled.max(fastest).max(1);
             knots.push((t0 + steps, near));
+            paced.push(true);
         } else {
             knots.push((v.arrive_by.max(t0), near));
+            paced.push(false);
         }
         // A stay: inside until the departure (`leave` is `near` when the path only touches).
         let &(t1, _) = knots.last().expect("non-empty");
         if v.depart > t1 {
             knots.push((v.depart, leave));
+            paced.push(false);
         }
     }
     let end = knots.last().expect("non-empty").0;
     let mut out = Vec::with_capacity(end + 1);
-    let mut k = 0;
-    for t in 0..=end {
-        while k + 2 < knots.len() && t > knots[k + 1].0 {
-            k += 1;
+    out.push(point_at_step(path, 0.0));
+    for k in 1..knots.len() {
+        let ((ta, pa), (tb, pb)) = (knots[k - 1], knots[k]);
+        if tb == ta {
+            continue;
         }
-        let (ta, pa) = knots[k];
-        let (tb, pb) = knots[(k + 1).min(knots.len() - 1)];
-        let u = if tb > ta {
-            pa as f64 + (pb as f64 - pa as f64) * (t.clamp(ta, tb) - ta) as f64 / (tb - ta) as f64
+        let steps = tb - ta;
+        if paced[k] {
+            let pace = leg_pace(&need[pa..pb], steps);
+            out.extend(
+                pace.into_iter()
+                    .skip(1)
+                    .map(|u| point_at_step(path, pa as f64 + u)),
+            );
         } else {
-            pb as f64
-        };
-        out.push(point_at_step(path, u));
+            out.extend((1..=steps).map(|s| {
+                let u = pa as f64 + (pb as f64 - pa as f64) * s as f64 / steps as f64;
+                point_at_step(path, u)
+            }));
+        }
     }
     if marks.len() < legs.len() {
         // The legs after the last one reached keep the path's own pace from there.
@@ -160,6 +196,131 @@ pub fn retime_legs(
         out.extend_from_slice(&path[(from + 1).min(path.len())..]);
     }
     Some(out)
+}
+
+fn step_length(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (b[0] - a[0]).hypot(b[1] - a[1])
+}
+
+/// How fast a warped path may go, in metres per step.
+struct PaceLimits {
+    /// On a straight stretch.
+    bound: f64,
+    /// How far before and after a step its turn is measured (metres).
+    turn_reach: f64,
+    /// The robot's speed at the path's start.
+    start_speed: f64,
+    /// Speed gained per step from the start.
+    accel: f64,
+}
+
+/// The share of new steps each step of `path` needs at the least: its length over the fastest
+/// it may be covered. That is the bound on a straight stretch, down to `CORNER_SHARE` of it
+/// through a turn of 90 degrees or more (gentler turns in between; the turn measured as the
+/// change of heading from `turn_reach` metres before the step to as far after it), and near
+/// the start no more than the robot gets to from its start speed at the nominal acceleration.
+/// So that a hurried leg slows through its turns and sets off as a tracker can (the nominal
+/// reference's corner speed is half its cruise, `stl_dynamics::SpeedProfile`), rather than
+/// taking both at the bound: a robot at rest asked for the bound at once lagged the reference
+/// by 6 m and met a wall (RM13-0642 of the rooms split, docs/results.md, issue 13, thirteenth
+/// round).
+fn step_needs(path: &[[f64; 2]], limits: &PaceLimits) -> Vec<f64> {
+    let (bound, reach) = (limits.bound, limits.turn_reach);
+    let n = path.len() - 1;
+    let mut arc = Vec::with_capacity(n + 1);
+    arc.push(0.0);
+    for w in path.windows(2) {
+        arc.push(arc.last().expect("non-empty") + step_length(w[0], w[1]));
+    }
+    let (mut back, mut ahead) = (0, 0);
+    (0..n)
+        .map(|i| {
+            let len = arc[i + 1] - arc[i];
+            let mid = arc[i] + 0.5 * len;
+            while back < i && arc[back + 1] <= mid - reach {
+                back += 1;
+            }
+            ahead = ahead.max(i + 1);
+            while ahead < n && arc[ahead] < mid + reach {
+                ahead += 1;
+            }
+            let m = point_at_step(path, i as f64 + 0.5);
+            let (a, b) = (path[back], path[ahead]);
+            let (u, v) = ([m[0] - a[0], m[1] - a[1]], [b[0] - m[0], b[1] - m[1]]);
+            let (lu, lv) = (u[0].hypot(u[1]), v[0].hypot(v[1]));
+            let share = if lu > 1e-9 && lv > 1e-9 {
+                let cos = (u[0] * v[0] + u[1] * v[1]) / (lu * lv);
+                (cos.clamp(-1.0, 1.0).acos() / std::f64::consts::FRAC_PI_2).min(1.0)
+            } else {
+                0.0
+            };
+            let turn = bound * (1.0 - (1.0 - CORNER_SHARE) * share);
+            let start = (limits.start_speed.powi(2) + 2.0 * limits.accel * mid).sqrt();
+            len / turn.min(start).max(1e-9)
+        })
+        .collect()
+}
+
+/// The fastest through a turn of 90 degrees or more, as a share of the speed bound: the
+/// nominal reference's corner speed over its cruise.
+const CORNER_SHARE: f64 = 0.5;
+
+/// How far before and after a step its turn is measured, in cells: one cell (12 m on the
+/// suites' maps) covers the braking from the bound to the corner speed (under 7 m at the
+/// nominal acceleration), so a hurried leg slows before its turns, not in them. Half a cell
+/// lost 5 runs against the plain pipeline on the rooms split's L, one cell 1 (docs/results.md,
+/// issue 13, thirteenth round).
+const TURN_REACH_CELLS: f64 = 1.0;
+
+/// Where along a leg (a fractional index into its path steps) the warped path is at each of
+/// `steps + 1` new steps, from 0 to the leg's last point, given each path step's `need` (the
+/// least share of new steps it may take, `step_needs`): every path step gets the same share
+/// (the leg's own pace, sped up or slowed evenly) except those that need more, which get their
+/// need, the others sharing the rest evenly. So no step is faster than its need allows
+/// whenever `steps` is at least the needs' sum, and the warp is the even one wherever that one
+/// kept every need.
+fn leg_pace(need: &[f64], steps: usize) -> Vec<f64> {
+    let n = need.len();
+    // The even share `c` such that the shares max(c, need) sum to `steps`: with the `m`
+    // largest needs above it, c = (steps - their sum) / (n - m).
+    let mut sorted = need.to_vec();
+    sorted.sort_by(|a, b| b.total_cmp(a));
+    let total = steps as f64;
+    let mut top = 0.0;
+    let mut even = total / n as f64;
+    for (m, &largest) in sorted.iter().enumerate() {
+        even = (total - top) / (n - m) as f64;
+        if largest <= even {
+            break;
+        }
+        top += largest;
+        if m + 1 == n {
+            even = 0.0;
+        }
+    }
+    let share: Vec<f64> = need.iter().map(|&d| d.max(even)).collect();
+    // Rounding: the shares are scaled to sum to `steps` exactly.
+    let sum: f64 = share.iter().sum();
+    let scale = if sum > 0.0 { total / sum } else { 1.0 };
+    let mut out = Vec::with_capacity(steps + 1);
+    let (mut i, mut at) = (0, 0.0);
+    for s in 0..=steps {
+        let s = s as f64;
+        while i < n && at + share[i] * scale <= s && i + 1 < n {
+            at += share[i] * scale;
+            i += 1;
+        }
+        let d = share[i] * scale;
+        let f = if d > 0.0 {
+            ((s - at) / d).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        out.push(i as f64 + f);
+    }
+    // The leg's end exactly (the shares' sums carry rounding).
+    out[steps] = n as f64;
+    out
 }
 
 #[cfg(test)]
@@ -194,11 +355,14 @@ mod tests {
         }
     }
 
+    /// A request from x = 15 for a robot already moving east at 3 m per step, so that the
+    /// start's acceleration ramp does not enter the figures worked out by hand (it has a test
+    /// of its own).
     fn request<'a>(maze: &'a Maze, visits: &'a [Visit], bound: f64) -> GenerationRequest<'a> {
         GenerationRequest {
             maze,
             start: [15.0, 15.0],
-            start_velocity: [0.0, 0.0],
+            start_velocity: [3.0, 0.0],
             visits,
             avoid: &[],
             horizon: 10,
@@ -262,6 +426,112 @@ mod tests {
             .map(|w| (w[1][0] - w[0][0]).abs())
             .fold(0.0, f64::max);
         assert!(longest <= 3.0 + 1e-9, "{longest}");
+    }
+
+    #[test]
+    fn one_long_step_no_longer_slows_the_whole_leg() {
+        let maze = corridor();
+        // x = 15, 18, 19, ..., 75: one step of 3 m, then 57 of 1 m (60 m in 58 steps). The
+        // bound of 3 m per step allows the leg in 20 steps; an even warp would have needed 58
+        // (its longest step, 3 m, at the bound).
+        let path: Vec<[f64; 2]> = std::iter::once([15.0, 15.0])
+            .chain((18..=75).map(|x| [x as f64, 15.0]))
+            .collect();
+        let visits = [visit(&maze, "b", Cell::new(1, 7), 10, 10)];
+        let out = retime_to_schedule(&request(&maze, &visits, 3.0), &path).unwrap();
+        assert_eq!(out.len(), 21);
+        assert_eq!(out[20], [75.0, 15.0]);
+        // Every step at the bound: the long one alone, then three of the short ones at a time.
+        assert!(
+            out.windows(2)
+                .all(|w| (w[1][0] - w[0][0] - 3.0).abs() < 1e-9 && w[1][1] == 15.0),
+            "{out:?}"
+        );
+    }
+
+    #[test]
+    fn a_hurried_leg_slows_through_its_turn() {
+        // An L-shaped corridor: east along row 1, then south down column 3.
+        let mut maze = Maze::from_text("#####\n#...#\n###.#\n###.#\n#####", 10.0).unwrap();
+        let goal = Cell::new(3, 3);
+        maze.add_region(Region {
+            name: "g".into(),
+            label: "g".into(),
+            rect: CellRect::single(goal),
+        })
+        .unwrap();
+        let (a, corner, b) = (
+            maze.centre_of(Cell::new(1, 1)),
+            maze.centre_of(Cell::new(1, 3)),
+            maze.centre_of(goal),
+        );
+        // 1 m per step: 20 m to the corner, 20 m from it.
+        let lerp =
+            |p: [f64; 2], q: [f64; 2], f: f64| [p[0] + f * (q[0] - p[0]), p[1] + f * (q[1] - p[1])];
+        let path: Vec<[f64; 2]> = (0..=20)
+            .map(|t| lerp(a, corner, t as f64 / 20.0))
+            .chain((1..=20).map(|t| lerp(corner, b, t as f64 / 20.0)))
+            .collect();
+        let visits = [visit(&maze, "g", goal, 5, 5)];
+        let req = GenerationRequest {
+            start: a,
+            ..request(&maze, &visits, 3.0)
+        };
+        let out = retime_to_schedule(&req, &path).unwrap();
+        assert_eq!(*out.last().unwrap(), b);
+        let len = |w: &[[f64; 2]]| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
+        let near = |p: [f64; 2]| (p[0] - corner[0]).hypot(p[1] - corner[1]) < 2.0;
+        // Within 2 m of the corner the heading turns by 80 to 90 degrees between a cell before
+        // and a cell after: little over half the bound (an even warp would take the turn at
+        // the bound, 3 m per step).
+        for w in out.windows(2).filter(|w| near(w[0]) || near(w[1])) {
+            assert!(len(w) <= 1.7, "{} m through the turn: {out:?}", len(w));
+        }
+        // Never past the bound, and near it on the straight start (more than a cell from the
+        // turn; the leg's whole steps leave a little slack, shared by the straight steps).
+        assert!(out.windows(2).all(|w| len(w) <= 3.0 + 1e-9));
+        assert!(len(&out[..2]) > 2.5, "{out:?}");
+        // Later than 40 m at the bound allows (14 steps), sooner than the path's own 40.
+        assert!((15..40).contains(&(out.len() - 1)), "{}", out.len());
+    }
+
+    #[test]
+    fn a_hurried_leg_from_rest_sets_off_at_the_nominal_acceleration() {
+        let maze = corridor();
+        let visits = [visit(&maze, "b", Cell::new(1, 7), 10, 10)];
+        let req = GenerationRequest {
+            start_velocity: [0.0, 0.0],
+            ..request(&maze, &visits, 3.0)
+        };
+        let out = retime_to_schedule(&req, &slow_path()).unwrap();
+        let speed: Vec<f64> = out.windows(2).map(|w| w[1][0] - w[0][0]).collect();
+        // At 0.5 m per step per step from rest the speed at s metres is sqrt(s): under 1 m on
+        // the first step (the path's first metre, at its middle sqrt(0.5)), rising to the bound.
+        assert!(speed[0] > 0.0 && speed[0] < 1.0, "{speed:?}");
+        assert!(speed.windows(2).take(5).all(|w| w[1] > w[0]), "{speed:?}");
+        assert!(speed.iter().all(|&v| v <= 3.0 + 1e-9));
+        assert!((speed.last().unwrap() - 3.0).abs() < 0.2, "{speed:?}");
+        // Later than the 20 steps of 60 m at the bound, as the ramp costs, but not by much.
+        assert!((22..=27).contains(&(out.len() - 1)), "{}", out.len());
+    }
+
+    #[test]
+    fn leg_pace_gives_a_step_what_it_needs_and_shares_the_rest_evenly() {
+        // Needs 1, 0.2, 0.2, 0.2: in 4 steps every step gets 1 (the even warp); in 2 steps
+        // the first gets its 1 and the other three a third each.
+        assert_eq!(
+            leg_pace(&[1.0, 0.2, 0.2, 0.2], 4),
+            [0.0, 1.0, 2.0, 3.0, 4.0]
+        );
+        let p = leg_pace(&[1.0, 0.2, 0.2, 0.2], 2);
+        assert_eq!(p.len(), 3);
+        assert!((p[1] - 1.0).abs() < 1e-9 && p[2] == 4.0, "{p:?}");
+        // Slower than every need: even.
+        let p = leg_pace(&[0.5, 0.1], 4);
+        assert!(
+            (p[1] - 0.5).abs() < 1e-9 && (p[2] - 1.0).abs() < 1e-9 && p[4] == 2.0,
+            "{p:?}"
+        );
     }
 
     #[test]

@@ -300,7 +300,9 @@ fn smoothing_keeps_lines_and_the_start_and_damps_zigzags() {
     let line: Vec<[f64; 2]> = (0..10).map(|t| [2.0 * t as f64, 1.0]).collect();
     let s = smooth(&line, 2);
     assert_eq!(s[0], line[0]);
-    for t in 2..8 {
+    // From the start on: the windows near it shrink to stay centred, so a line keeps its
+    // first steps (a window clipped on one side would pull point 1 ahead to x = 3).
+    for t in 0..8 {
         assert!((s[t][0] - line[t][0]).abs() < 1e-12 && (s[t][1] - 1.0).abs() < 1e-12);
     }
     assert_eq!(smooth(&line, 0), line);
@@ -375,4 +377,42 @@ fn a_chained_rollout_continues_the_rows_that_missed_a_piece_from_those_that_met_
     }
     assert_ne!(selected, own);
     assert_eq!(selected, with(true));
+}
+
+proptest::proptest! {
+    /// On random walks through maze9's free cells: `keep_clear` keeps the start, never takes a
+    /// point nearer a wall than it was, and never makes a free path collide.
+    #[test]
+    fn keep_clear_never_loses_clearance_nor_crosses_a_wall(
+        seed in 0u64..1000,
+        keep in 0.5f64..3.0,
+    ) {
+        use stl_plan::keep_clear;
+        let maze = Maze::from_text(MAZE9, 12.0).unwrap();
+        // A random walk of jittered points from a free cell's centre, cut where it first
+        // crosses a wall (the generator's paths are collision-free before this step).
+        let mut state = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let mut next = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((state >> 33) as f64 / (1u64 << 31) as f64) - 0.5
+        };
+        let start = maze.centre_of(Cell::new(1, 1));
+        let mut path = vec![start];
+        for _ in 0..60 {
+            let p = *path.last().unwrap();
+            let q = [p[0] + 6.0 * next(), p[1] + 6.0 * next()];
+            if !maze.segment_free(p, q) {
+                break;
+            }
+            path.push(q);
+        }
+        let out = keep_clear(&maze, &path, keep);
+        proptest::prop_assert_eq!(out.len(), path.len());
+        proptest::prop_assert_eq!(out[0], path[0]);
+        proptest::prop_assert!(maze.first_collision(&out).is_none());
+        for (p, q) in path.iter().zip(&out) {
+            let (before, after) = (maze.obstacle_distance(*p), maze.obstacle_distance(*q));
+            proptest::prop_assert!(after >= before - 1e-9, "{p:?} -> {q:?}: {before} -> {after}");
+        }
+    }
 }

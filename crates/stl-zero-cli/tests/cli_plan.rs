@@ -132,12 +132,12 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
     let noise = if cfg!(feature = "learned") {
         "--noise: `-1` is not a standard deviation (a number >= 0)"
     } else {
-        "--candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/overrun/chained-overrun/select-pieces/waypoints cannot be used"
+        "--candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/clearance/overrun/chained-overrun/select-pieces/waypoints cannot be used"
     };
     let overrun = if cfg!(feature = "learned") {
         "--overrun: `-0.5` is not a fraction of the steps (a number >= 0)"
     } else {
-        "--candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/overrun/chained-overrun/select-pieces/waypoints cannot be used"
+        "--candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/clearance/overrun/chained-overrun/select-pieces/waypoints cannot be used"
     };
     let chained = if cfg!(feature = "learned") {
         "--chained-overrun: `-1` is not a fraction of the steps (a number >= 0)"
@@ -154,6 +154,11 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
     } else {
         overrun
     };
+    let clearance = if cfg!(feature = "learned") {
+        "--clearance: `-2` is not a distance (metres, >= 0)"
+    } else {
+        overrun
+    };
     for (flag, says) in [
         ("--pipeline=fancy", "unknown pipeline `fancy`"),
         (
@@ -165,6 +170,7 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
         ("--chained-overrun=-1", chained),
         ("--resample-growth=0", growth),
         ("--candidates=0", candidates),
+        ("--clearance=-2", clearance),
     ] {
         let out = plan(&["--start", "66,54", "--formula", "F[0,80] in(A)", flag]);
         assert!(!out.status.success(), "{flag}");
@@ -253,16 +259,17 @@ fn the_transformer_alone_plans_whole_chained_and_unshielded() {
 #[cfg(feature = "learned")]
 #[test]
 fn a_transformer_path_that_gets_to_c_late_is_re_timed_to_its_window() {
-    // A by step 40, then C (the map's far corner) by step 80, rolled out whole (its legs left
-    // whole, not chained). The model drives at the offline data's pace: cut at step 80 its
+    // A by step 40, then C (the map's far corner) by step 86, rolled out whole (its legs left
+    // whole, not chained). The model drives at the offline data's pace: cut at step 86 its
     // path is short of C, while a rollout that goes on until C is reached, re-timed, meets
-    // the window.
+    // the window (by step 80 it does not: setting off from rest at the nominal acceleration
+    // and slowing through the turns, the re-timed path needs a few steps more).
     let run = |extra: &[&str]| {
         let mut args = vec![
             "--start",
             "66,54",
             "--formula",
-            "F[32,40] in(A) & F[70,80] in(C)",
+            "F[32,40] in(A) & F[70,86] in(C)",
             "--pipeline",
             "transformer-bfs",
             "--legwise-fallback",
@@ -284,7 +291,7 @@ fn a_transformer_path_that_gets_to_c_late_is_re_timed_to_its_window() {
     assert_eq!(v["parts"]["generator"], "transformer");
     assert!(v["nominal_robustness"].as_f64().unwrap() > 0.0);
     // The nominal trajectory ends at the horizon, the overrun cut off.
-    assert_eq!(v["nominal"].as_array().unwrap().len(), 81);
+    assert_eq!(v["nominal"].as_array().unwrap().len(), 87);
     let out = run(&["--overrun", "0"]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);

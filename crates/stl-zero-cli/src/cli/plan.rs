@@ -152,6 +152,10 @@ pub struct ModelArgs {
     /// Keep the Transformer's own timing instead of re-timing its paths to the schedule.
     #[arg(long)]
     no_retime: bool,
+    /// How far (m) the Transformer's points are moved clear of the walls where the map allows
+    /// (its shield lets it slide along them); 0: off; default 2.
+    #[arg(long)]
+    clearance: Option<f64>,
     /// How far past the last scheduled step the Transformer's whole-trajectory rollout may go
     /// on while a visit is not yet reached, as a fraction of the steps (the re-timing then
     /// hurries the late leg to its schedule); default 0.5; 0: cut at the last scheduled step.
@@ -208,6 +212,7 @@ impl Default for ModelArgs {
             no_shield: false,
             noise: None,
             no_retime: false,
+            clearance: None,
             overrun: None,
             chained_overrun: None,
             select_pieces: None,
@@ -229,6 +234,7 @@ impl ModelArgs {
             || self.chaining.is_some()
             || self.no_shield
             || self.no_retime
+            || self.clearance.is_some()
             || self.noise.is_some()
             || self.overrun.is_some()
             || self.chained_overrun.is_some()
@@ -322,18 +328,16 @@ pub(crate) fn planner_parts(
                 g.resample_growth = k;
             }
             if let Some(noise) = models.noise {
-                if !(noise.is_finite() && noise >= 0.0) {
-                    return Err(CliError::BadValue {
-                        flag: "noise",
-                        value: noise.to_string(),
-                        problem: "is not a standard deviation (a number >= 0)".into(),
-                    });
-                }
+                non_negative("noise", noise, "a standard deviation (a number >= 0)")?;
                 if models.legwise {
                     g.leg_noise = noise;
                 } else {
                     g.noise = noise;
                 }
+            }
+            if let Some(clearance) = models.clearance {
+                non_negative("clearance", clearance, "a distance (metres, >= 0)")?;
+                g.clearance = clearance;
             }
             if let Some(overrun) = models.overrun {
                 let not_whole = models.legwise || models.chaining == Some(Chaining::Always);
@@ -396,7 +400,7 @@ pub(crate) fn planner_parts(
     }
     if models.tunes_generator() {
         return Err(CliError::NoLearnedModels(
-            "candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/overrun/chained-overrun/select-pieces/waypoints",
+            "candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/clearance/overrun/chained-overrun/select-pieces/waypoints",
         ));
     }
     models.apply(PlannerBuilder::pipeline(pipeline)?)
@@ -417,6 +421,21 @@ fn at_least_one(
             problem: format!("must be at least 1{hint}"),
         }),
         other => Ok(other),
+    }
+}
+
+/// `value` of `flag` when it is finite and not negative; otherwise the error that says it is
+/// not `what`.
+#[cfg(feature = "learned")]
+fn non_negative(flag: &'static str, value: f64, what: &str) -> Result<(), CliError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(CliError::BadValue {
+            flag,
+            value: value.to_string(),
+            problem: format!("is not {what}"),
+        })
     }
 }
 

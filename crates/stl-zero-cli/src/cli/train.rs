@@ -510,6 +510,9 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
                     stl_plan::DEFAULT_SMOOTHING,
                     Some(&legs),
                     stl_plan::DEFAULT_SPEED_BOUND,
+                    // The executed rollouts below start at rest.
+                    0.0,
+                    stl_plan::DEFAULT_CLEARANCE,
                 );
                 // To the task's length, as the planner does.
                 stl_plan::fit_to_length(retimed, s.task.steps + 1, s.task.start, a.overrun > 0.0)
