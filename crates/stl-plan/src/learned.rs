@@ -147,11 +147,12 @@ pub const DEFAULT_OVERRUN: f64 = 0.5;
 /// `noise` cells per step), and the planner keeps the candidate with the best nominal
 /// robustness. The generated points are smoothed by a centred moving average of
 /// `2 * smoothing + 1` steps (the model's per-step offsets carry noise that a tracker would
-/// follow); after the last visit the trajectory holds its position. With `legwise`, the
-/// candidates are generated one leg at a time with verified best-of-N
+/// follow) and moved `clearance` metres clear of the walls where the map allows
+/// ([`keep_clear`]); after the last visit the trajectory holds its position. With `legwise`,
+/// the candidates are generated one leg at a time with verified best-of-N
 /// ([`GeneratorModel::generate_legwise`]). With `retime` (the default) each candidate's path is
-/// re-timed to the schedule before smoothing ([`crate::retime_to_schedule`]): the model says
-/// where to go, the schedule when to be there.
+/// re-timed to the schedule ([`crate::retime_to_schedule`], between the smoothing passes,
+/// [`smooth_and_retime`]): the model says where to go, the schedule when to be there.
 #[derive(Clone)]
 pub struct LearnedGenerator {
     model: Arc<GeneratorModel>,
