@@ -133,8 +133,10 @@ impl TravelTime for LearnedTravelTime {
 pub const DEFAULT_SMOOTHING: usize = 2;
 
 /// [`LearnedGenerator::clearance`] by default, metres: half a metre more than the planner's
-/// default margin ([`crate::DEFAULT_PRIMARY_MARGIN`], `--margin`), so that the smoothing after
-/// the move does not bring a point back under it.
+/// default margin ([`crate::DEFAULT_PRIMARY_MARGIN`], `--margin`), so that a moved point
+/// passes the margin check with room to spare. Measured (`docs/results.md`, issue 13,
+/// thirteenth round; the default's share of Transformer plans on the large split's L, first
+/// 300 tasks): 1.5 m 90.6%, 2 m and 3 m 91.6%; rooms and tight within 0.1 points of each other.
 pub const DEFAULT_CLEARANCE: f64 = crate::DEFAULT_PRIMARY_MARGIN + 0.5;
 
 /// [`LearnedGenerator::overrun`] by default: a rollout may go on for half its steps again
@@ -581,12 +583,13 @@ impl TrajectoryGenerator for LearnedGenerator {
 
 /// What the learned generator makes of a raw rollout: smoothed by [`smooth`] (the raw points
 /// kept where smoothing would cut into an obstacle) and its points moved `clearance` metres
-/// clear of the walls where the map allows ([`keep_clear`]; again at the end), then, with
-/// `legs`, re-timed to them for a
-/// robot that starts at `start_speed` ([`crate::retime_legs`], after smoothing so that the speed bound is checked on the steps the
-/// robot is asked to follow rather than on the model's per-step noise) and smoothed once more,
-/// since the warp changes pace at each knot (unless that collides). A path the warp cannot use
-/// (its first leg never reached) stays as smoothed.
+/// clear of the walls where the map allows ([`keep_clear`]), then, with `legs`, re-timed to
+/// them for a robot that starts at `start_speed` ([`crate::retime_legs`], after smoothing so
+/// that the speed bound is checked on the steps the robot is asked to follow rather than on
+/// the model's per-step noise), smoothed once more, since the warp changes pace at each knot
+/// (unless that collides), and moved clear again (a move shifts a point by at most what it
+/// lacked of the clearance, so a step's length changes little). A path the warp cannot use (its
+/// first leg never reached) stays as smoothed and moved.
 pub fn smooth_and_retime(
     maze: &Maze,
     raw: &[[f64; 2]],
