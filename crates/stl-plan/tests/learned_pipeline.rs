@@ -384,23 +384,17 @@ proptest::proptest! {
     /// point nearer a wall than it was, and never makes a free path collide.
     #[test]
     fn keep_clear_never_loses_clearance_nor_crosses_a_wall(
-        seed in 0u64..1000,
+        steps in proptest::collection::vec((-3.0f64..3.0, -3.0f64..3.0), 1..60),
         keep in 0.5f64..3.0,
     ) {
         use stl_plan::keep_clear;
         let maze = Maze::from_text(MAZE9, 12.0).unwrap();
-        // A random walk of jittered points from a free cell's centre, cut where it first
-        // crosses a wall (the generator's paths are collision-free before this step).
-        let mut state = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        let mut next = || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((state >> 33) as f64 / (1u64 << 31) as f64) - 0.5
-        };
-        let start = maze.centre_of(Cell::new(1, 1));
-        let mut path = vec![start];
-        for _ in 0..60 {
+        // A random walk from a free cell's centre, cut where it would first cross a wall (the
+        // generator's paths are collision-free before this step).
+        let mut path = vec![maze.centre_of(Cell::new(1, 1))];
+        for (dx, dy) in steps {
             let p = *path.last().unwrap();
-            let q = [p[0] + 6.0 * next(), p[1] + 6.0 * next()];
+            let q = [p[0] + dx, p[1] + dy];
             if !maze.segment_free(p, q) {
                 break;
             }
