@@ -137,12 +137,16 @@ pub fn retime_legs(
         accel: NOMINAL_ACCEL,
     };
     let need = step_needs(path, &limits);
-    // Knots (new step, path step), increasing in both, and whether the stretch that ends at
-    // each knot is a leg (paced by `leg_pace`) rather than a stay (linear).
-    let mut knots: Vec<(usize, usize)> = vec![(0, 0)];
-    let mut paced: Vec<bool> = vec![false];
+    // Knots, increasing in both steps.
+    let mut knots = vec![Knot {
+        step: 0,
+        at: 0,
+        stretch: Stretch::Linear,
+    }];
     for (v, &(near, leave)) in legs.iter().zip(&marks) {
-        let &(t0, p0) = knots.last().expect("non-empty");
+        let Knot {
+            step: t0, at: p0, ..
+        } = *knots.last().expect("non-empty");
         if near > p0 {
             // The leg takes its scheduled steps: a late one is hurried, an early one slowed,
             // never past a step's limit (then it arrives as early as the limits allow). The
@@ -154,29 +158,38 @@ pub fn retime_legs(
             let fastest = (needed - 1e-9).ceil().max(0.0) as usize;
             let scheduled = v.arrive_by.saturating_sub(t0);
             let steps = scheduled.max(fastest).max(1);
-            knots.push((t0 + steps, near));
-            paced.push(true);
+            knots.push(Knot {
+                step: t0 + steps,
+                at: near,
+                stretch: Stretch::Paced,
+            });
         } else {
-            knots.push((v.arrive_by.max(t0), near));
-            paced.push(false);
+            knots.push(Knot {
+                step: v.arrive_by.max(t0),
+                at: near,
+                stretch: Stretch::Linear,
+            });
         }
         // A stay: inside until the departure (`leave` is `near` when the path only touches).
-        let &(t1, _) = knots.last().expect("non-empty");
+        let t1 = knots.last().expect("non-empty").step;
         if v.depart > t1 {
-            knots.push((v.depart, leave));
-            paced.push(false);
+            knots.push(Knot {
+                step: v.depart,
+                at: leave,
+                stretch: Stretch::Linear,
+            });
         }
     }
-    let end = knots.last().expect("non-empty").0;
+    let end = knots.last().expect("non-empty").step;
     let mut out = Vec::with_capacity(end + 1);
     out.push(point_at_step(path, 0.0));
-    for k in 1..knots.len() {
-        let ((ta, pa), (tb, pb)) = (knots[k - 1], knots[k]);
+    for w in knots.windows(2) {
+        let ((ta, pa), (tb, pb)) = ((w[0].step, w[0].at), (w[1].step, w[1].at));
         if tb == ta {
             continue;
         }
         let steps = tb - ta;
-        if paced[k] {
+        if w[1].stretch == Stretch::Paced {
             let pace = leg_pace(&need[pa..pb], steps);
             out.extend(
                 pace.into_iter()
@@ -192,10 +205,28 @@ pub fn retime_legs(
     }
     if marks.len() < legs.len() {
         // The legs after the last one reached keep the path's own pace from there.
-        let from = knots.last().expect("non-empty").1;
+        let from = knots.last().expect("non-empty").at;
         out.extend_from_slice(&path[(from + 1).min(path.len())..]);
     }
     Some(out)
+}
+
+/// A knot of the warp: the new step `step` shows the path at its step `at`.
+#[derive(Clone, Copy)]
+struct Knot {
+    step: usize,
+    at: usize,
+    /// How the stretch from the knot before to this one is warped.
+    stretch: Stretch,
+}
+
+/// How a stretch between two knots is warped.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Stretch {
+    /// A leg: step by step within each step's limit ([`leg_pace`]).
+    Paced,
+    /// Evenly (a stay, or a knot that does not move the path on).
+    Linear,
 }
 
 fn step_length(a: [f64; 2], b: [f64; 2]) -> f64 {
