@@ -559,6 +559,7 @@ impl TrajectoryGenerator for LearnedGenerator {
         } else {
             None
         };
+        let start_speed = req.start_speed();
         Ok(out
             .into_iter()
             .map(|raw| {
@@ -568,7 +569,7 @@ impl TrajectoryGenerator for LearnedGenerator {
                     self.smoothing,
                     legs.as_deref(),
                     req.speed_bound,
-                    req.start_velocity[0].hypot(req.start_velocity[1]),
+                    start_speed,
                     self.clearance,
                 );
                 let points = fit_to_length(retimed, req.horizon + 1, req.start, cut);

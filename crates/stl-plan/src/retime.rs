@@ -88,8 +88,13 @@ fn landmarks(maze: &Maze, legs: &[TimedLeg], path: &[[f64; 2]]) -> Vec<(usize, u
 /// assert_eq!(warped.len(), 21);
 /// ```
 pub fn retime_to_schedule(req: &GenerationRequest<'_>, path: &[[f64; 2]]) -> Option<Vec<[f64; 2]>> {
-    let start_speed = req.start_velocity[0].hypot(req.start_velocity[1]);
-    retime_legs(req.maze, &legs_of(req)?, req.speed_bound, start_speed, path)
+    retime_legs(
+        req.maze,
+        &legs_of(req)?,
+        req.speed_bound,
+        req.start_speed(),
+        path,
+    )
 }
 
 /// The request's visits as legs; `None` when a visit's region is not on the map.

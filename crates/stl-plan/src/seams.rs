@@ -298,6 +298,13 @@ pub struct GenerationRequest<'a> {
     pub attempt: usize,
 }
 
+impl GenerationRequest<'_> {
+    /// The robot's speed at the start, metres per step.
+    pub fn start_speed(&self) -> f64 {
+        self.start_velocity[0].hypot(self.start_velocity[1])
+    }
+}
+
 /// A generated nominal trajectory.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Generated {

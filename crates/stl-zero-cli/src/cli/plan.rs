@@ -442,23 +442,21 @@ fn non_negative(flag: &'static str, value: f64, what: &str) -> Result<(), CliErr
 /// `--overrun F` or `--chained-overrun F` (`flag`): a fraction of the steps, a number >= 0,
 /// and asked only of the rollouts it applies to: `conflict` says which those are and the
 /// flags that make them otherwise, when they are given.
+#[cfg(feature = "learned")]
 pub(crate) fn check_overrun(
     flag: &'static str,
     overrun: f64,
     conflict: Option<&str>,
 ) -> Result<(), CliError> {
-    let problem = if !(overrun.is_finite() && overrun >= 0.0) {
-        "is not a fraction of the steps (a number >= 0)".to_string()
-    } else if let Some(rollouts) = conflict {
-        format!("applies to {rollouts}")
-    } else {
-        return Ok(());
-    };
-    Err(CliError::BadValue {
-        flag,
-        value: overrun.to_string(),
-        problem,
-    })
+    non_negative(flag, overrun, "a fraction of the steps (a number >= 0)")?;
+    match conflict {
+        Some(rollouts) => Err(CliError::BadValue {
+            flag,
+            value: overrun.to_string(),
+            problem: format!("applies to {rollouts}"),
+        }),
+        None => Ok(()),
+    }
 }
 
 /// `X,Y` to a point.
