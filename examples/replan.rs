@@ -43,7 +43,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     )?;
     for step in 0..=formula.horizon() {
         if let Some(change) = sensor(step) {
-            let applied = run.apply(&MapEvent { step, change })?;
+            let applied = run.apply(&MapEvent::new(step, change))?;
             println!(
                 "step {step}: {} ({})",
                 applied.change,

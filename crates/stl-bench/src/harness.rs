@@ -53,6 +53,10 @@ pub struct TaskResult {
     /// ([`stl_plan::OnRobot::Wait`]).
     #[serde(default)]
     pub waited_events: usize,
+    /// Dynamic tasks: events the robot's reaching their trigger cell brought forward
+    /// ([`stl_plan::EventTiming::Progress`]).
+    #[serde(default)]
+    pub triggered_events: usize,
 }
 
 impl TaskResult {
@@ -75,6 +79,7 @@ impl TaskResult {
             blocked_steps: 0,
             avoidable_blocked_steps: 0,
             waited_events: 0,
+            triggered_events: 0,
         }
     }
 }
@@ -129,6 +134,10 @@ pub struct BenchRow {
     /// Dynamic tasks: events, over all tasks, that waited for the robot to leave a cell.
     #[serde(default)]
     pub waited_events: usize,
+    /// Dynamic tasks: events, over all tasks, that the robot's reaching their trigger cell
+    /// brought forward.
+    #[serde(default)]
+    pub triggered_events: usize,
 }
 
 fn fnv(s: &str) -> u64 {
@@ -258,6 +267,7 @@ fn run_dynamic(
                     r.blocked_steps = run.blocked_steps.len();
                     r.avoidable_blocked_steps = run.avoidable_blocked_steps.len();
                     r.waited_events = run.events.iter().filter(|e| e.step > e.due).count();
+                    r.triggered_events = run.events.iter().filter(|e| e.triggered).count();
                     r.success = run.outcome == SimulationOutcome::Met;
                     if !r.success {
                         r.failure = Some(match (&run.outcome, run.collision) {
@@ -367,6 +377,7 @@ fn summarise(
         blocked_steps: r.iter().map(|x| x.blocked_steps).sum(),
         avoidable_blocked_steps: r.iter().map(|x| x.avoidable_blocked_steps).sum(),
         waited_events: r.iter().map(|x| x.waited_events).sum(),
+        triggered_events: r.iter().map(|x| x.triggered_events).sum(),
     }
 }
 
@@ -411,14 +422,14 @@ fn nearest_rank(v: &[f64], q: f64) -> f64 {
 /// The closed-loop columns of dynamic rows as Markdown.
 pub fn dynamic_table(rows: &[BenchRow]) -> String {
     let mut s = String::from(
-        "| pipeline | scale | dynamics | selector | tasks | success % (95% CI) | replans per task | replan ms median / p95 | steps in closed cells (avoidable) | events that waited |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        "| pipeline | scale | dynamics | selector | tasks | success % (95% CI) | replans per task | replan ms median / p95 | steps in closed cells (avoidable) | events that waited | events triggered early |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         let latency = r
             .replan_ms
             .map_or("-".to_string(), |(m, p)| format!("{m:.3} / {p:.3}"));
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {:.1} +- {:.1} | {:.2} | {latency} | {} ({}) | {} |\n",
+            "| {} | {} | {} | {} | {} | {:.1} +- {:.1} | {:.2} | {latency} | {} ({}) | {} | {} |\n",
             r.pipeline,
             r.scale,
             r.dynamics.to_uppercase(),
@@ -429,7 +440,8 @@ pub fn dynamic_table(rows: &[BenchRow]) -> String {
             r.mean_replans,
             r.blocked_steps,
             r.avoidable_blocked_steps,
-            r.waited_events
+            r.waited_events,
+            r.triggered_events
         ));
     }
     s

@@ -14,7 +14,9 @@
 //! more than the nominal cruise and are still feasible by construction; the dynamic one meets 1
 //! to 3 map events while it drives (a cell ahead of it closes, or a remaining target moves) and
 //! re-routes, so its tasks carry those events and stay feasible after each of them (and, without
-//! them, on the initial map).
+//! them, on the initial map). Each event also names the cell the demonstration stood in at its
+//! step as its trigger ([`MapEvent::trigger`]): a robot that drives the same way faster meets it
+//! where the demonstration did instead of closer to the closed cell or past it.
 
 use rand::seq::{IndexedRandom, SliceRandom};
 use rand::{Rng, SeedableRng};
@@ -81,7 +83,8 @@ pub enum Split {
     /// The speed bound ([`stl_plan::DEFAULT_SPEED_BOUND`]), corners scaled alike.
     Tight,
     /// The nominal cruise, with 1 to 3 map events (cells blocked on the demonstration's path
-    /// ahead of it) that the demonstration re-routes around.
+    /// ahead of it) that the demonstration re-routes around, each triggered by the cell the
+    /// demonstration stood in at its step.
     Dynamic,
     /// The nominal cruise on a map family the learned models never trained on: rooms of 3 x 3
     /// cells joined by one-cell doors ([`rooms_with_doors`]), 9x9 (U), 13x13 (M), 17x17 (L).
@@ -341,6 +344,8 @@ fn demonstrate(
     let mut maps = vec![(0usize, maze.clone())];
     let mut events = Vec::new();
     let mut earliest = 3;
+    // The step of the event before (a trigger fires no earlier).
+    let mut since = 0;
     for _ in 0..draw.wanted {
         let done = entries(&|t| map_in_force(&maps, t), &executed, visits)?;
         let last_entry = *done.last()?;
@@ -400,10 +405,16 @@ fn demonstrate(
         let Some((change, m, tail)) = chosen else {
             break;
         };
+        let trigger = trigger_cell(now, &executed, since, k);
         reference.truncate(k);
         reference.extend(tail);
         executed = di.execute(&reference, None).ok()?.positions();
-        events.push(MapEvent { step: k, change });
+        let event = MapEvent::new(k, change);
+        events.push(match trigger {
+            Some(cell) => event.with_trigger(cell),
+            None => event,
+        });
+        since = k;
         maps.push((k, m));
         earliest = k + 5;
     }
@@ -420,6 +431,21 @@ fn demonstrate(
         events,
         undisturbed,
     })
+}
+
+/// The trigger of an event at step `k` of a demonstration that executed `executed` (the
+/// previous event at step `since`): the cell it stands in at `k`, so that a robot driving the
+/// same way meets the event where the demonstration did, however fast it drives. None when
+/// the demonstration stood in that cell before without leaving it since `since` (its start
+/// cell, say) or had been in it before since `since` (a path that comes back): a robot would
+/// then meet the trigger at another point of its progress.
+fn trigger_cell(maze: &Maze, executed: &[[f64; 2]], since: usize, k: usize) -> Option<Cell> {
+    let cell = maze.cell_of(executed[k])?;
+    let inside = |t: usize| maze.cell_of(executed[t]) == Some(cell);
+    // The step it entered the cell it holds at k.
+    let entered = (since..=k).rev().take_while(|&t| inside(t)).last()?;
+    let came_back = (since..entered).any(inside);
+    (entered > since && !came_back).then_some(cell)
 }
 
 /// A demonstration's run.
@@ -854,6 +880,7 @@ mod tests {
 
     #[test]
     fn dynamic_tasks_carry_one_to_three_events_that_apply_in_order() {
+        let (mut triggered, mut total) = (0, 0);
         for preset in MapPreset::ALL {
             let s = generate_split(preset, Split::Dynamic, 18, 4);
             assert_eq!(s.tasks.len(), 18, "{preset:?}");
@@ -864,8 +891,27 @@ mod tests {
                 // Never at the very start, and at least 5 steps apart.
                 let steps: Vec<usize> = t.events.events().iter().map(|e| e.step).collect();
                 assert!(steps[0] >= 3 && steps.windows(2).all(|w| w[1] >= w[0] + 5));
+                // A trigger is a free cell of the map as it is by then, never one its event
+                // closes (the robot stands in it when the event comes).
+                let maps = timeline(&t.maze, &t.events).unwrap();
+                for e in t.events.events() {
+                    if let Some(c) = e.trigger {
+                        assert!(map_in_force(&maps, e.step - 1).is_free(c), "{}", t.id);
+                        assert!(!e.change.blocked_cells().contains(&c), "{}", t.id);
+                    }
+                }
+                triggered += t
+                    .events
+                    .events()
+                    .iter()
+                    .filter(|e| e.trigger.is_some())
+                    .count();
+                total += n;
             }
         }
+        // Most events have one (those the demonstration met in a cell it had stood in since
+        // the event before, its start cell say, have none).
+        assert!(2 * triggered > total, "{triggered} of {total}");
         // The other splits have none.
         assert!(
             generate_split(MapPreset::M7, Split::Standard, 9, 4)
@@ -873,6 +919,21 @@ mod tests {
                 .iter()
                 .all(|t| t.events.is_empty())
         );
+    }
+
+    #[test]
+    fn a_trigger_is_the_cell_entered_last_and_none_where_the_run_stood_or_came_back() {
+        let maze = Maze::from_text("#####\n#...#\n#####", 10.0).unwrap();
+        let (a, b) = ([15.0, 15.0], [25.0, 15.0]);
+        // In (1, 1) for steps 0-2, (1, 2) for 3-5, back in (1, 1) for 6-8, (1, 2) for 9-10.
+        let run: Vec<[f64; 2]> = [a, a, a, b, b, b, a, a, a, b, b].to_vec();
+        let at = |since, k| trigger_cell(&maze, &run, since, k);
+        assert_eq!(at(0, 1), None, "the start cell");
+        assert_eq!(at(0, 4), Some(Cell::new(1, 2)));
+        assert_eq!(at(0, 7), None, "back in the start cell");
+        assert_eq!(at(0, 10), None, "(1, 2) entered twice since step 0");
+        assert_eq!(at(6, 10), Some(Cell::new(1, 2)), "once since step 6");
+        assert_eq!(at(6, 7), None, "stood in (1, 1) since step 6");
     }
 
     #[test]

@@ -81,14 +81,55 @@ impl std::fmt::Display for MapChange {
     }
 }
 
-/// A change that takes effect at a step of the execution.
+/// A change that takes effect at a step of the execution, or earlier when the robot reaches
+/// its trigger cell first.
+///
+/// A trigger ties an event to where the robot is rather than to the clock alone (a door that
+/// closes as the robot comes into the hall before it): scripted against one robot's timing,
+/// such an event meets a robot that drives the same way faster at the same place instead of
+/// closer to the change. The JSON form adds `"trigger": {"row": R, "col": C}` to the event.
+///
+/// ```
+/// use stl_maze::{Cell, MapChange, MapEvent};
+/// let e = MapEvent::new(40, MapChange::Block { cells: vec![Cell::new(1, 5)] })
+///     .with_trigger(Cell::new(1, 2));
+/// let text = serde_json::to_string(&e).unwrap();
+/// assert_eq!(
+///     text,
+///     r#"{"step":40,"trigger":{"row":1,"col":2},"kind":"block","cells":[{"row":1,"col":5}]}"#
+/// );
+/// assert_eq!(serde_json::from_str::<MapEvent>(&text).unwrap(), e);
+/// ```
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MapEvent {
-    /// The step from which the change holds.
+    /// The step from which the change holds (its latest step when it has a trigger).
     pub step: usize,
+    /// A cell that brings the change forward: it holds from the first step before `step` at
+    /// which the robot stands in this cell (and no earlier than the event before it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trigger: Option<Cell>,
     /// The change.
     #[serde(flatten)]
     pub change: MapChange,
+}
+
+impl MapEvent {
+    /// `change` at `step`, with no trigger.
+    pub fn new(step: usize, change: MapChange) -> Self {
+        MapEvent {
+            step,
+            trigger: None,
+            change,
+        }
+    }
+
+    /// The same event, brought forward when the robot reaches `cell` before its step.
+    pub fn with_trigger(self, cell: Cell) -> Self {
+        MapEvent {
+            trigger: Some(cell),
+            ..self
+        }
+    }
 }
 
 /// Timed map changes in step order (events of the same step keep their order). The JSON
@@ -136,18 +177,42 @@ impl MapEvents {
         self.events.is_empty()
     }
 
-    /// Applies every event to a copy of `maze` in order; the first that cannot apply is an
-    /// error that names it ([`MazeError::Event`]). Returns the final map.
+    /// Applies every event to a copy of `maze` in order; the first that cannot apply (or whose
+    /// trigger cell lies outside the map) is an error that names it ([`MazeError::Event`]).
+    /// Returns the final map.
     pub fn validate(&self, maze: &Maze) -> Result<Maze, MazeError> {
         let mut m = maze.clone();
         for (index, e) in self.events.iter().enumerate() {
-            m.apply(&e.change).map_err(|source| MazeError::Event {
+            let named = |source| MazeError::Event {
                 index,
                 step: e.step,
                 source: Box::new(source),
-            })?;
+            };
+            if let Some(cell) = e.trigger {
+                m.check_inside(cell).map_err(named)?;
+            }
+            m.apply(&e.change).map_err(named)?;
         }
         Ok(m)
+    }
+
+    /// Whether any event has a trigger cell.
+    pub fn has_triggers(&self) -> bool {
+        self.events.iter().any(|e| e.trigger.is_some())
+    }
+
+    /// The same events without their triggers: each at its step (the scripted timing).
+    pub fn untriggered(&self) -> MapEvents {
+        MapEvents {
+            events: self
+                .events
+                .iter()
+                .map(|e| MapEvent {
+                    trigger: None,
+                    ..e.clone()
+                })
+                .collect(),
+        }
     }
 }
 

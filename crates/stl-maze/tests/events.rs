@@ -9,22 +9,19 @@ fn maze() -> Maze {
 #[test]
 fn events_round_trip_through_json_in_step_order() {
     let events = MapEvents::new(vec![
-        MapEvent {
-            step: 9,
-            change: MapChange::RemoveRegion { region: "B".into() },
-        },
-        MapEvent {
-            step: 3,
-            change: MapChange::Block {
+        MapEvent::new(9, MapChange::RemoveRegion { region: "B".into() }),
+        MapEvent::new(
+            3,
+            MapChange::Block {
                 cells: vec![Cell::new(0, 2), Cell::new(1, 2)],
             },
-        },
-        MapEvent {
-            step: 3,
-            change: MapChange::Free {
+        ),
+        MapEvent::new(
+            3,
+            MapChange::Free {
                 cells: vec![Cell::new(1, 1)],
             },
-        },
+        ),
     ]);
     let steps: Vec<usize> = events.events().iter().map(|e| e.step).collect();
     assert_eq!(steps, [3, 3, 9]);
@@ -96,19 +93,19 @@ fn bad_events_are_typed_errors_and_change_nothing() {
     assert_eq!(n, m);
     // In a list, the error names the event.
     let events = MapEvents::new(vec![
-        MapEvent {
-            step: 2,
-            change: MapChange::Free {
+        MapEvent::new(
+            2,
+            MapChange::Free {
                 cells: vec![Cell::new(1, 1)],
             },
-        },
-        MapEvent {
-            step: 4,
-            change: MapChange::MoveRegion {
+        ),
+        MapEvent::new(
+            4,
+            MapChange::MoveRegion {
                 region: "Q".into(),
                 to: CellRect::single(Cell::new(1, 1)),
             },
-        },
+        ),
     ]);
     let e = events.validate(&m).unwrap_err();
     assert!(
@@ -130,4 +127,38 @@ fn bad_events_are_typed_errors_and_change_nothing() {
     let bad = r#"{"events": [{"step": 1, "kind": "add_region", "region": "C",
         "rect": {"min": {"row": 2, "col": 2}, "max": {"row": 1, "col": 1}}}]}"#;
     assert!(serde_json::from_str::<MapEvents>(bad).is_err());
+}
+
+#[test]
+fn a_trigger_round_trips_and_one_outside_the_map_is_named() {
+    let text = r#"{"events": [
+        {"step": 6, "kind": "block", "cells": [{"row": 1, "col": 3}]},
+        {"step": 9, "trigger": {"row": 2, "col": 1}, "kind": "remove_region", "region": "B"}]}"#;
+    let events: MapEvents = serde_json::from_str(text).unwrap();
+    assert_eq!(events.events()[0].trigger, None);
+    assert_eq!(events.events()[1].trigger, Some(Cell::new(2, 1)));
+    assert!(events.has_triggers());
+    let back: MapEvents = serde_json::from_str(&serde_json::to_string(&events).unwrap()).unwrap();
+    assert_eq!(back, events);
+    // Without triggers: the same steps and changes, and nothing else.
+    let plain = events.untriggered();
+    assert!(!plain.has_triggers());
+    assert_eq!(plain.events()[1].step, 9);
+    assert_eq!(plain.events()[1].change, events.events()[1].change);
+    // A trigger cell must lie on the map (3 x 4): the error names the event.
+    let bad = MapEvents::new(vec![
+        MapEvent::new(
+            2,
+            MapChange::Free {
+                cells: vec![Cell::new(1, 1)],
+            },
+        ),
+        MapEvent::new(5, MapChange::RemoveRegion { region: "B".into() })
+            .with_trigger(Cell::new(3, 0)),
+    ]);
+    let e = bad.validate(&maze()).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "map event 1 (step 5): cell (row 3, col 0) lies outside the 3 x 4 map"
+    );
 }

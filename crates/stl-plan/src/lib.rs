@@ -76,8 +76,8 @@ pub use seams::{
 };
 pub use signal::{needs_clearance, trajectory_signal, trajectory_signal_on};
 pub use simulate::{
-    AppliedEvent, Executor, OnRobot, Replan, ReplanReason, ReplanResult, SimulateError,
-    SimulateOptions, Simulation, SimulationOutcome, StopReason, satisfied_on_changing_map,
-    simulate,
+    AppliedEvent, EventTiming, Executor, OnRobot, Replan, ReplanReason, ReplanResult,
+    SimulateError, SimulateOptions, Simulation, SimulationOutcome, StopReason,
+    satisfied_on_changing_map, simulate,
 };
 pub use time_shift::time_shifted;

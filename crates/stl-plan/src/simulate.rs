@@ -34,6 +34,8 @@ pub struct SimulateOptions {
     pub foresight: bool,
     /// What to do with an event that would block the cell the robot stands in at its step.
     pub on_robot: OnRobot,
+    /// Whether events with a trigger cell come when the robot reaches it.
+    pub event_timing: EventTiming,
 }
 
 impl Default for SimulateOptions {
@@ -43,8 +45,23 @@ impl Default for SimulateOptions {
             replan: true,
             foresight: false,
             on_robot: OnRobot::Refuse,
+            event_timing: EventTiming::Progress,
         }
     }
+}
+
+/// When a map event with a trigger cell ([`MapEvent::trigger`]) takes effect.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EventTiming {
+    /// At the first step before its own at which the robot stands in the trigger cell (no
+    /// earlier than the event before it), else at its step: the event keeps to the robot's
+    /// progress, so a robot that drives the scripted way faster meets it where the script's
+    /// robot did.
+    #[default]
+    Progress,
+    /// At its step, triggers ignored: the script's clock alone.
+    Step,
 }
 
 /// What a run does with a map event that would block the cell the robot stands in at the
@@ -174,8 +191,11 @@ pub struct AppliedEvent {
     /// The step it took effect at.
     pub step: usize,
     /// The step it was given for: earlier than `step` when it waited for the robot to leave
-    /// a cell it blocks ([`OnRobot::Wait`]).
+    /// a cell it blocks ([`OnRobot::Wait`]), later when the robot reached its trigger cell
+    /// first ([`EventTiming::Progress`]).
     pub due: usize,
+    /// Whether the robot's reaching its trigger cell brought it forward.
+    pub triggered: bool,
     /// The change (flattened in JSON, as in the events file).
     #[serde(flatten)]
     pub change: MapChange,
@@ -409,10 +429,10 @@ pub fn satisfied_on_changing_map(
 /// use stl_dynamics::{DynamicsKind, Vehicle};
 /// // Two ways to B; the short one (row 1) closes at step 4.
 /// let maze = Maze::from_text("#######\n#....B#\n#.###.#\n#.....#\n#######", 12.0).unwrap();
-/// let events = MapEvents::new(vec![MapEvent {
-///     step: 4,
-///     change: MapChange::Block { cells: vec![Cell::new(1, 3)] },
-/// }]);
+/// let events = MapEvents::new(vec![MapEvent::new(
+///     4,
+///     MapChange::Block { cells: vec![Cell::new(1, 3)] },
+/// )]);
 /// let start = maze.centre_of(Cell::new(1, 1));
 /// let formula = stl_core::parse("F[0,80] in(B)").unwrap();
 /// let robot = Vehicle::new(DynamicsKind::DoubleIntegrator);
@@ -540,11 +560,15 @@ impl<'a> Executor<'a> {
         &self.executed
     }
 
-    /// Applies `event` at its step: updates the map, checks the rest of the plan, and replans
-    /// when the check fails. Events must come in step order; one the map cannot take, one
-    /// before the previous event's step, or one that blocks the robot's own cell is an error
-    /// (and the run is as before), unless [`SimulateOptions::on_robot`] lets it wait until the
-    /// robot has left the cell ([`AppliedEvent::step`] then says when it took effect).
+    /// Applies `event` at its step (or earlier, at the first step the robot stands in its
+    /// trigger cell, with [`EventTiming::Progress`]): updates the map, checks the rest of the
+    /// plan, and replans when the check fails. Events must come in step order; one the map
+    /// cannot take, one before the previous event's step, or one that blocks the robot's own
+    /// cell is an error (and the run is as before), unless [`SimulateOptions::on_robot`] lets
+    /// it wait until the robot has left the cell ([`AppliedEvent::step`] then says when it took
+    /// effect). A triggered event also waits while the robot's step into it crosses a cell it
+    /// blocks, whatever `on_robot` says: the robot it was scripted along never had a cell
+    /// close as it left it.
     pub fn apply(&mut self, event: &MapEvent) -> Result<&AppliedEvent, SimulateError> {
         let due = event.step;
         let index = self.events.len();
@@ -565,8 +589,17 @@ impl<'a> Executor<'a> {
             step: due,
             source: Box::new(source),
         })?;
-        // An event waits behind one that waited for the robot.
-        let first = due.max(previous.map_or(0, |(_, step)| step));
+        // An event waits behind one that waited for the robot, and a trigger brings it no
+        // earlier than the event before it.
+        let earliest = previous.map_or(0, |(_, step)| step);
+        let triggered_at = match (self.options.event_timing, event.trigger) {
+            (EventTiming::Progress, Some(cell)) => (earliest..due).find(|&s| {
+                let here = self.executed[s.min(self.executed.len() - 1)];
+                now.cell_of(here) == Some(cell)
+            }),
+            _ => None,
+        };
+        let first = triggered_at.unwrap_or(due.max(earliest));
         let mut k = first;
         let blocked = event.change.blocked_cells();
         loop {
@@ -583,8 +616,11 @@ impl<'a> Executor<'a> {
                 // blocks (leaving its cell, or across a corner of one): `finish` judges the
                 // motion into a step on the map of that step, so a block that came as the
                 // robot left the cell would count as the robot's collision. Refused events
-                // keep to the cell the robot stands in.
-                let crosses = self.options.on_robot == OnRobot::Wait && k > 0 && {
+                // keep to the cell the robot stands in, unless a trigger brought them forward:
+                // that keeps to the robot's progress, and the script's robot never crossed a
+                // cell at the step it closed.
+                let waits = self.options.on_robot == OnRobot::Wait || triggered_at.is_some();
+                let crosses = waits && k > 0 && {
                     let before = self.executed[(k - 1).min(last)];
                     now.segment_free(before, here) && !m.segment_free(before, here)
                 };
@@ -633,6 +669,7 @@ impl<'a> Executor<'a> {
         self.events.push(AppliedEvent {
             step: k,
             due,
+            triggered: triggered_at.is_some(),
             change: event.change.clone(),
             plan_still_good: reason.is_none(),
             within_stopping_distance,

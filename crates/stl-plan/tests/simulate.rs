@@ -11,9 +11,9 @@ use stl_dynamics::{DynamicsKind, Vehicle};
 use stl_maze::{Cell, CellRect, MapChange, MapEvent, MapEvents, Maze, MazeError};
 
 use stl_plan::{
-    Generated, GenerationError, GenerationRequest, GeometricGenerator, OnRobot, Planner,
-    ReplanReason, ReplanResult, SimulateError, SimulateOptions, SimulationOutcome, StopReason,
-    TrajectoryGenerator, simulate,
+    EventTiming, Generated, GenerationError, GenerationRequest, GeometricGenerator, OnRobot,
+    Planner, ReplanReason, ReplanResult, SimulateError, SimulateOptions, SimulationOutcome,
+    StopReason, TrajectoryGenerator, simulate,
 };
 
 /// Two targets: A at the end of the top corridor, B at the end of the bottom one; the only way
@@ -40,7 +40,7 @@ fn at(m: &Maze, row: usize, col: usize) -> [f64; 2] {
 fn events(list: Vec<(usize, MapChange)>) -> MapEvents {
     MapEvents::new(
         list.into_iter()
-            .map(|(step, change)| MapEvent { step, change })
+            .map(|(step, change)| MapEvent::new(step, change))
             .collect(),
     )
 }
@@ -306,6 +306,91 @@ fn an_event_on_the_robot_waits_until_it_has_left_the_cell() {
         ),
         "{parked:?}"
     );
+}
+
+/// `change` due at `step`, brought forward by the robot's reaching `trigger`.
+fn triggered(step: usize, change: MapChange, trigger: (usize, usize)) -> MapEvent {
+    MapEvent::new(step, change).with_trigger(Cell::new(trigger.0, trigger.1))
+}
+
+/// The first step at which `run` stands in `cell`.
+fn first_in(m: &Maze, run: &stl_plan::Simulation, cell: (usize, usize)) -> usize {
+    let cell = Cell::new(cell.0, cell.1);
+    (0..run.executed.len())
+        .find(|&t| m.cell_of(run.executed[t]) == Some(cell))
+        .expect("the robot passes the cell")
+}
+
+#[test]
+fn a_triggered_event_comes_when_the_robot_reaches_its_cell() {
+    let m = Maze::from_text(FORK, 12.0).unwrap();
+    let f = parse("F[0,90] in(A) | F[0,90] in(B)").unwrap();
+    let start = at(&m, 1, 1);
+    let calm = run(&m, start, &f, &events(vec![])).unwrap();
+    let s = first_in(&m, &calm, (1, 3));
+    assert!(s > 1 && s < 60 && first_in(&m, &calm, (1, 7)) < 60);
+    // The corridor to A closes at step 60, or when the robot reaches (1, 3) before that.
+    let ev = MapEvents::new(vec![triggered(60, block(&[(1, 5)]), (1, 3))]);
+    let run = run(&m, start, &f, &ev).unwrap();
+    let e = &run.events[0];
+    assert_eq!((e.step, e.due, e.triggered), (s, 60, true));
+    // The robot turns back for B, which it then meets.
+    assert_eq!(run.replans.len(), 1);
+    assert_eq!(run.replans[0].step, s);
+    assert_eq!(run.outcome, SimulationOutcome::Met);
+    // By the clock alone the block comes at 60, when the robot already stands in A.
+    let step = SimulateOptions {
+        event_timing: EventTiming::Step,
+        ..SimulateOptions::default()
+    };
+    let clock = run_with(&m, start, &f, &ev, &step).unwrap();
+    let e = &clock.events[0];
+    assert_eq!((e.step, e.due, e.triggered), (60, 60, false));
+    assert!(e.plan_still_good && clock.replans.is_empty());
+    assert_eq!(clock.executed, calm.executed);
+}
+
+#[test]
+fn a_trigger_brings_an_event_no_earlier_than_the_one_before() {
+    let m = Maze::from_text(FORK, 12.0).unwrap();
+    let f = parse("F[0,90] in(A)").unwrap();
+    let start = at(&m, 1, 1);
+    // The robot stands in (1, 1) at step 0 and has left it by step 10: the second event's
+    // trigger cell is never reached from the first event's step on, the third's never.
+    let calm = run(&m, start, &f, &events(vec![])).unwrap();
+    assert!(m.cell_of(calm.executed[10]) != Some(Cell::new(1, 1)));
+    let ev = MapEvents::new(vec![
+        MapEvent::new(10, block(&[(3, 5)])),
+        triggered(50, block(&[(3, 3)]), (1, 1)),
+        triggered(70, block(&[(3, 1)]), (3, 8)),
+    ]);
+    let run = run(&m, start, &f, &ev).unwrap();
+    let steps: Vec<(usize, bool)> = run.events.iter().map(|e| (e.step, e.triggered)).collect();
+    assert_eq!(steps, [(10, false), (50, false), (70, false)]);
+    assert_eq!(run.outcome, SimulationOutcome::Met);
+}
+
+#[test]
+fn a_triggered_block_of_the_cell_the_robot_leaves_waits_a_step() {
+    let m = Maze::from_text(FORK, 12.0).unwrap();
+    let f = parse("F[0,90] in(A)").unwrap();
+    let start = at(&m, 1, 1);
+    let calm = run(&m, start, &f, &events(vec![])).unwrap();
+    // The step the robot enters (1, 3) starts in (1, 2).
+    let s = first_in(&m, &calm, (1, 3));
+    assert_eq!(m.cell_of(calm.executed[s - 1]), Some(Cell::new(1, 2)));
+    // Closing (1, 2) at that step: by the clock the step into it crosses the closed cell ...
+    let at_s = events(vec![(s, block(&[(1, 2)]))]);
+    assert_eq!(run(&m, start, &f, &at_s).unwrap().collision, Some(s - 1));
+    // ... brought forward to it by a trigger, it waits (even where events on the robot are
+    // refused) until the robot's step no longer crosses it.
+    let ev = MapEvents::new(vec![triggered(s + 20, block(&[(1, 2)]), (1, 3))]);
+    let run = run(&m, start, &f, &ev).unwrap();
+    let e = &run.events[0];
+    assert_eq!((e.step, e.due, e.triggered), (s + 1, s + 20, true));
+    assert!(run.collision.is_none() && run.blocked_steps.is_empty());
+    assert_eq!(run.executed, calm.executed);
+    assert_eq!(run.outcome, SimulationOutcome::Met);
 }
 
 #[test]

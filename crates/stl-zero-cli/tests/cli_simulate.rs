@@ -125,3 +125,39 @@ fn bad_event_files_say_what_is_wrong() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("JSON") && err.contains("teleport"), "{err}");
 }
+
+#[test]
+fn a_triggered_event_comes_when_the_robot_reaches_its_cell() {
+    let dir = std::env::temp_dir().join(format!("stl-zero-sim-trigger-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let events = dir.join("triggered.json");
+    // The corridor to A closes at step 30, or as the robot reaches (1, 3).
+    std::fs::write(
+        &events,
+        r#"{"events": [{"step": 30, "trigger": {"row": 1, "col": 3}, "kind": "block",
+            "cells": [{"row": 1, "col": 5}]}]}"#,
+    )
+    .unwrap();
+    let events = events.to_str().unwrap();
+    let out = simulate(&["--events", events]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("(due at step 30, the robot reached its trigger cell)")
+            && text.contains("new plan, branch")
+            && text.trim_end().ends_with("-> MET"),
+        "{text}"
+    );
+    // By the clock alone it comes when the robot already stands in A.
+    let out = simulate(&["--events", events, "--event-timing", "step"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("event 0 at step 30: block (row 1, col 5) -> plan still good"),
+        "{text}"
+    );
+    let out = simulate(&["--events", events, "--event-timing", "soon"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("--event-timing: `soon` is not progress or step"),
+        "{err}"
+    );
+}

@@ -12,7 +12,7 @@ use stl_plan::{
 
 use super::dataset::dynamics_kind;
 use super::plan::{ModelArgs, OutputArgs, TaskArgs, parse_point, planner_parts};
-use super::suite::on_robot;
+use super::suite::{event_timing, on_robot};
 use crate::error::CliError;
 use crate::map_file::load_map;
 use crate::picture::render_simulation_svg;
@@ -40,6 +40,10 @@ pub struct SimulateArgs {
     /// no longer crosses it).
     #[arg(long, default_value = "refuse")]
     on_robot: String,
+    /// An event with a trigger cell comes when the robot reaches that cell, at its step at the
+    /// latest (`progress`), or at its step whatever the robot does (`step`).
+    #[arg(long, default_value = "progress")]
+    event_timing: String,
     #[command(flatten)]
     output: OutputArgs,
 }
@@ -58,6 +62,7 @@ pub fn run(args: SimulateArgs) -> Result<(), CliError> {
     let options = SimulateOptions {
         replan: !args.no_replan,
         on_robot: on_robot(&args.on_robot)?,
+        event_timing: event_timing(&args.event_timing)?,
         ..SimulateOptions::default()
     };
     let run = simulate(
@@ -84,6 +89,11 @@ fn print_text(formula: &stl_core::Formula, robot: &str, run: &Simulation) {
     for (k, e) in run.events.iter().enumerate() {
         let waited = if e.step > e.due {
             format!(" (due at step {}, waited for the robot to leave)", e.due)
+        } else if e.triggered {
+            format!(
+                " (due at step {}, the robot reached its trigger cell)",
+                e.due
+            )
         } else {
             String::new()
         };

@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use stl_bench::harness::{BenchRow, dynamic_table, markdown_table, run_suite, template_table};
 use stl_bench::suite::{SUITE_VERSION, Split, Suite, generate_split};
 use stl_maze::MapPreset;
-use stl_plan::{OnRobot, Pipeline, SelectorKind, SimulateOptions};
+use stl_plan::{EventTiming, OnRobot, Pipeline, SelectorKind, SimulateOptions};
 
 use super::dataset::dynamics_kind;
 use super::progress::bar;
@@ -120,9 +120,28 @@ pub struct BenchArgs {
     mode: String,
     /// Dynamic tasks: an event that would block the robot's own cell at its step is
     /// `refuse`d (the run fails) or `wait`s until the robot has left the cell (the split's
-    /// events are drawn 3 steps ahead of its demonstration, which a faster robot overtakes).
+    /// events are drawn 3 steps ahead of its demonstration, on its route: a robot behind it
+    /// or on another route may stand there).
     #[arg(long, default_value = "refuse")]
     on_robot: String,
+    /// Dynamic tasks: an event with a trigger cell comes when the robot reaches that cell, at
+    /// its step at the latest (`progress`: the split's events keep to the robot's progress
+    /// along its demonstration), or at its step whatever the robot does (`step`).
+    #[arg(long, default_value = "progress")]
+    event_timing: String,
+}
+
+/// What `--event-timing` names.
+pub(crate) fn event_timing(value: &str) -> Result<EventTiming, CliError> {
+    match value {
+        "progress" => Ok(EventTiming::Progress),
+        "step" => Ok(EventTiming::Step),
+        other => Err(CliError::BadValue {
+            flag: "event-timing",
+            value: other.to_string(),
+            problem: "is not progress or step".into(),
+        }),
+    }
 }
 
 /// What `--on-robot` names.
@@ -138,10 +157,16 @@ pub(crate) fn on_robot(value: &str) -> Result<OnRobot, CliError> {
     }
 }
 
-/// The closed-loop settings called `mode`, events on the robot handled as `on_robot` says.
-fn dynamic_mode(mode: &str, on_robot: OnRobot) -> Result<SimulateOptions, CliError> {
+/// The closed-loop settings called `mode`, events on the robot handled as `on_robot` says
+/// and timed as `event_timing` says.
+fn dynamic_mode(
+    mode: &str,
+    on_robot: OnRobot,
+    event_timing: EventTiming,
+) -> Result<SimulateOptions, CliError> {
     let base = SimulateOptions {
         on_robot,
+        event_timing,
         ..SimulateOptions::default()
     };
     match mode {
@@ -163,7 +188,11 @@ fn dynamic_mode(mode: &str, on_robot: OnRobot) -> Result<SimulateOptions, CliErr
 }
 
 pub fn run_bench(args: BenchArgs) -> Result<(), CliError> {
-    let dynamic = dynamic_mode(&args.mode, on_robot(&args.on_robot)?)?;
+    let dynamic = dynamic_mode(
+        &args.mode,
+        on_robot(&args.on_robot)?,
+        event_timing(&args.event_timing)?,
+    )?;
     let selectors = match args.selector.as_str() {
         "all" => SelectorKind::ALL.to_vec(),
         other => vec![other.parse::<SelectorKind>()?],
