@@ -187,6 +187,14 @@ pub struct LearnedGenerator {
     pub leg_retries: usize,
     /// Re-time each candidate's path to the schedule ([`crate::retime_to_schedule`]).
     pub retime: bool,
+    /// Ask the model for each visit as soon as a brisk pace gets there and a stay in the region
+    /// until the schedule's time ([`eager_visits`]), as the geometric generator drives at the
+    /// nominal cruise and holds at its targets, instead of for the scheduled arrival itself:
+    /// given far more steps than a leg needs, the model fills them with a detour (DL9-0128 of
+    /// the dynamic split: three cells to A in 125 steps, by way of five other cells), and a
+    /// robot that took one is far from its targets when the map changes. Whole-trajectory
+    /// modes (the leg-wise one keeps the schedule's arrivals).
+    pub eager: bool,
     /// How far, in metres, each candidate's points are moved clear of the walls where the map
     /// allows ([`keep_clear`], [`DEFAULT_CLEARANCE`]; 0: off). The shield lets the model slide
     /// along a wall, and on long tasks some point of nearly every candidate came within the
@@ -250,6 +258,7 @@ impl LearnedGenerator {
             shield: true,
             leg_retries: 2,
             retime: true,
+            eager: true,
             clearance: DEFAULT_CLEARANCE,
             overrun: DEFAULT_OVERRUN,
             chained_overrun: 0.0,
@@ -287,6 +296,7 @@ impl LearnedGenerator {
             legwise: true,
             chaining: Chaining::Never,
             retime: false,
+            eager: false,
             ..self.clone()
         }
     }
@@ -448,6 +458,78 @@ pub fn request_task(req: &GenerationRequest<'_>) -> Result<GenTask, GenerationEr
     Ok(task)
 }
 
+/// How long [`LearnedGenerator::eager`] asks a leg to take at the most, as a multiple of its
+/// BFS travel time at the nominal cruise ([`crate::BfsTravelTime`]). Measured (DI, U / M / L;
+/// `docs/results.md`, issue 13, fourteenth round): at 1 the large split's L (first 300) kept
+/// 89.9% of the default's plans for the Transformer, at 1.25 92.6% and at 1.5 91.9%; on the
+/// dynamic split with events waiting 1.25 was level with plain or above in every cell, 1 and
+/// 1.5 below on M UNI.
+pub const EAGER_PACE: f64 = 1.25;
+
+/// The request's visits as [`LearnedGenerator::eager`] asks the model for them: each arrival
+/// no later than [`EAGER_PACE`] times the leg's BFS travel time at the nominal cruise after the
+/// visit before (and never later than scheduled, nor inside a window that keeps the robot out
+/// of the visit's region), and a stay in the region from there until the
+/// scheduled arrival or departure, whichever is later; the next leg sets off then, as
+/// scheduled.
+///
+/// ```
+/// use stl_maze::{Cell, CellRect, Maze, Region};
+/// use stl_plan::{GenerationRequest, Visit, eager_visits};
+/// let mut maze = Maze::from_text("#######\n#.....#\n#######", 10.0).unwrap();
+/// let rect = CellRect::single(Cell::new(1, 5));
+/// maze.add_region(Region { name: "goal".into(), label: "goal".into(), rect }).unwrap();
+/// let target = maze.centre_of(Cell::new(1, 5));
+/// let visit = Visit {
+///     task: 0, key: 0, region: "goal".into(), target, anchor: 90,
+///     arrive_by: 90, depart: 90, corridor: None,
+/// };
+/// let req = GenerationRequest {
+///     maze: &maze, start: [15.0, 15.0], start_velocity: [0.0, 0.0],
+///     visits: std::slice::from_ref(&visit), avoid: &[], horizon: 100, speed_bound: 3.0,
+///     attempt: 0,
+/// };
+/// // 40 m at the nominal 2 m/step plus 4 steps of ramps: 24 steps, asked for in 30, then a
+/// // stay until the scheduled step 90.
+/// let eager = eager_visits(&req);
+/// assert_eq!((eager[0].arrive_by, eager[0].depart), (30, 90));
+/// ```
+pub fn eager_visits(req: &GenerationRequest<'_>) -> Vec<crate::Visit> {
+    let mut from = req.start;
+    let pairs: Vec<([f64; 2], [f64; 2])> = req
+        .visits
+        .iter()
+        .map(|v| {
+            let leg = (from, v.target);
+            from = v.target;
+            leg
+        })
+        .collect();
+    let travel = crate::BfsTravelTime::default().estimate(req.maze, &pairs);
+    let mut prev = 0usize;
+    req.visits
+        .iter()
+        .zip(travel)
+        .map(|(v, t)| {
+            let mut v = v.clone();
+            let held = v.depart.max(v.arrive_by);
+            if let Some(t) = t {
+                let mut soonest = prev + (EAGER_PACE * t).ceil() as usize;
+                // Not into the region while it is to be avoided.
+                for a in req.avoid.iter().filter(|a| a.region == v.region) {
+                    if a.window.end() < v.arrive_by {
+                        soonest = soonest.max(a.window.end() + 1);
+                    }
+                }
+                v.arrive_by = v.arrive_by.min(soonest);
+            }
+            v.depart = held;
+            prev = held;
+            v
+        })
+        .collect()
+}
+
 /// The step each visit's region was first entered (after the previous visit's), or the
 /// trajectory's length when never.
 fn arrivals(req: &GenerationRequest<'_>, points: &[[f64; 2]]) -> Vec<usize> {
@@ -489,6 +571,19 @@ impl TrajectoryGenerator for LearnedGenerator {
     }
 
     fn candidates(&self, req: &GenerationRequest<'_>) -> Result<Vec<Generated>, GenerationError> {
+        // The eager request ([`eager_visits`]); its visits live as long as `req` is used.
+        let early;
+        let eager;
+        let req = if self.eager && !self.legwise {
+            early = eager_visits(req);
+            eager = GenerationRequest {
+                visits: &early,
+                ..req.clone()
+            };
+            &eager
+        } else {
+            req
+        };
         let task = request_task(req)?;
         task.validate(req.maze)
             .map_err(|e| GenerationError::InvalidTask {
@@ -755,5 +850,85 @@ impl LearnedModels {
             generator: Arc::new(generator),
         };
         Ok(MODELS.get_or_init(|| loaded).clone())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{AvoidWindow, Visit};
+    use stl_core::Interval;
+    use stl_maze::{Cell, CellRect, Region};
+
+    /// A corridor of 9 free cells of 10 m, regions a at column 3 and b at column 7.
+    fn corridor() -> Maze {
+        let mut maze = Maze::from_text("###########\n#.........#\n###########", 10.0).unwrap();
+        for (name, col) in [("a", 3), ("b", 7)] {
+            let rect = CellRect::single(Cell::new(1, col));
+            let region = Region {
+                name: name.into(),
+                label: name.into(),
+                rect,
+            };
+            maze.add_region(region).unwrap();
+        }
+        maze
+    }
+
+    fn visit(maze: &Maze, region: &str, col: usize, arrive_by: usize, depart: usize) -> Visit {
+        Visit {
+            task: 0,
+            key: 0,
+            region: region.into(),
+            target: maze.centre_of(Cell::new(1, col)),
+            anchor: arrive_by,
+            arrive_by,
+            depart,
+            corridor: None,
+        }
+    }
+
+    #[test]
+    fn eager_visits_come_at_a_brisk_pace_and_stay_until_the_schedule() {
+        let maze = corridor();
+        // From column 1: a is 20 m away (10 + 4 = 14 steps at the nominal cruise and its
+        // ramps, asked for in 18), b 40 m further (24 steps, asked for in 30).
+        let visits = [visit(&maze, "a", 3, 60, 70), visit(&maze, "b", 7, 150, 150)];
+        let avoid = [];
+        let req = GenerationRequest {
+            maze: &maze,
+            start: maze.centre_of(Cell::new(1, 1)),
+            start_velocity: [0.0, 0.0],
+            visits: &visits,
+            avoid: &avoid,
+            horizon: 150,
+            speed_bound: 3.0,
+            attempt: 0,
+        };
+        let eager = eager_visits(&req);
+        // a from step 18, held until its departure at 70; b 30 steps after that, held to 150.
+        let times: Vec<(usize, usize)> = eager.iter().map(|v| (v.arrive_by, v.depart)).collect();
+        assert_eq!(times, [(18, 70), (100, 150)]);
+        // A schedule with no slack is asked for as it is.
+        let tight = [visit(&maze, "a", 3, 10, 10), visit(&maze, "b", 7, 30, 30)];
+        let req_tight = GenerationRequest {
+            visits: &tight,
+            ..req.clone()
+        };
+        let times: Vec<(usize, usize)> = eager_visits(&req_tight)
+            .iter()
+            .map(|v| (v.arrive_by, v.depart))
+            .collect();
+        assert_eq!(times, [(10, 10), (30, 30)]);
+        // A region to be kept out of until step 40 is not asked for before step 41.
+        let avoid = [AvoidWindow {
+            region: "a".into(),
+            window: Interval::new(0, 40).unwrap(),
+        }];
+        let req_avoid = GenerationRequest {
+            avoid: &avoid,
+            ..req
+        };
+        assert_eq!(eager_visits(&req_avoid)[0].arrive_by, 41);
     }
 }

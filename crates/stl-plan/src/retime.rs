@@ -1,8 +1,8 @@
 //! Re-timing a generated path to its schedule: a monotone warp of the path's time axis that
 //! puts each visit's closest approach to its target at the visit's scheduled arrival, keeps
 //! stays inside their regions until the scheduled departure, and never asks a step longer than
-//! the speed bound, nor more than half of it through a sharp turn, nor a start faster than the
-//! nominal acceleration allows. The path (where to go) stays the generator's; only when it gets
+//! the speed bound, nor more than half of it through a sharp turn, nor a start (or a stop at a
+//! stay, or a start from one) faster than the nominal acceleration allows. The path (where to go) stays the generator's; only when it gets
 //! there changes. Any generator's output can be re-timed; the learned generator does it by
 //! default because the Transformer's legs keep the map's route but not the schedule's clock.
 
@@ -58,7 +58,8 @@ fn landmarks(maze: &Maze, legs: &[TimedLeg], path: &[[f64; 2]]) -> Vec<(usize, u
 /// gives it, a leg the path covers late hurried and one it covers early slowed, evenly (the
 /// path's own pace scaled) except where that would take a step past `req.speed_bound`, a turn
 /// past what the bound allows there (half of it through 90 degrees) or the start past what the
-/// nominal acceleration reaches from `req.start_velocity`; such steps keep their limit while
+/// nominal acceleration reaches from `req.start_velocity` (or, for a leg into or out of a stay,
+/// from rest and to rest); such steps keep their limit while
 /// the others share the rest, and a leg that cannot keep its schedule so arrives as early as
 /// those limits allow instead, the later knots moving with it. A stay is linear. After the last
 /// knot the path holds its point there; when the path misses a visit, the legs up to it are re-timed and the rest of the path
@@ -148,18 +149,26 @@ pub fn retime_legs(
         at: 0,
         stretch: Stretch::Linear,
     }];
+    // Whether the leg being placed sets off from a hold (the stay before it).
+    let mut from_rest = false;
+    // The needs of each paced leg, with its ramps out of and into holds, by its end knot.
+    let mut paced: Vec<Vec<f64>> = Vec::new();
     for (v, &(near, leave)) in legs.iter().zip(&marks) {
         let Knot {
             step: t0, at: p0, ..
         } = *knots.last().expect("non-empty");
+        // A leg into a stay comes to rest there; one out of a stay sets off from rest.
+        let to_rest = v.depart > v.arrive_by;
         if near > p0 {
+            let leg_need = with_ramps(path, &need[p0..near], p0, from_rest, to_rest, NOMINAL_ACCEL);
+            let needed: f64 = leg_need.iter().sum();
+            paced.push(leg_need);
             // The leg takes its scheduled steps: a late one is hurried, an early one slowed,
             // never past a step's limit (then it arrives as early as the limits allow). The
             // limits are kept step by step (`step_needs`, `leg_pace`), so that one long step of
             // the path no longer slows the whole leg, as the even warp's did: a 450-step leg
             // with one step of 3.6 m was stretched by a fifth and missed its window (XL41-0030
             // of the large split; docs/results.md, issue 13, thirteenth round).
-            let needed: f64 = need[p0..near].iter().sum();
             let fastest = (needed - 1e-9).ceil().max(0.0) as usize;
             let scheduled = v.arrive_by.saturating_sub(t0);
             let steps = scheduled.max(fastest).max(1);
@@ -177,6 +186,7 @@ pub fn retime_legs(
         }
         // A stay: inside until the departure (`leave` is `near` when the path only touches).
         let t1 = knots.last().expect("non-empty").step;
+        from_rest = v.depart > t1;
         if v.depart > t1 {
             knots.push(Knot {
                 step: v.depart,
@@ -185,6 +195,7 @@ pub fn retime_legs(
             });
         }
     }
+    let mut paced = paced.into_iter();
     let end = knots.last().expect("non-empty").step;
     let mut out = Vec::with_capacity(end + 1);
     out.push(point_at_step(path, 0.0));
@@ -195,7 +206,8 @@ pub fn retime_legs(
         }
         let steps = tb - ta;
         if w[1].stretch == Stretch::Paced {
-            let pace = leg_pace(&need[pa..pb], steps);
+            let leg_need = paced.next().unwrap_or_else(|| need[pa..pb].to_vec());
+            let pace = leg_pace(&leg_need, steps);
             out.extend(
                 pace.into_iter()
                     .skip(1)
@@ -214,6 +226,43 @@ pub fn retime_legs(
         out.extend_from_slice(&path[(from + 1).min(path.len())..]);
     }
     Some(out)
+}
+
+/// `need` (the needs of `path`'s steps from `from` on) with the ramps of a leg that sets off
+/// from rest (`from_rest`) or comes to rest at its end (`to_rest`): no step faster than the
+/// nominal acceleration `accel` reaches over the arc from the leg's start, or brakes from over
+/// the arc to its end.
+fn with_ramps(
+    path: &[[f64; 2]],
+    need: &[f64],
+    from: usize,
+    from_rest: bool,
+    to_rest: bool,
+    accel: f64,
+) -> Vec<f64> {
+    if !from_rest && !to_rest {
+        return need.to_vec();
+    }
+    let lens: Vec<f64> = (0..need.len())
+        .map(|i| step_length(path[from + i], path[from + i + 1]))
+        .collect();
+    let total: f64 = lens.iter().sum();
+    let mut arc = 0.0;
+    need.iter()
+        .zip(&lens)
+        .map(|(&n, &len)| {
+            let mid = arc + 0.5 * len;
+            arc += len;
+            let mut fastest = f64::INFINITY;
+            if from_rest {
+                fastest = fastest.min((2.0 * accel * mid).sqrt());
+            }
+            if to_rest {
+                fastest = fastest.min((2.0 * accel * (total - mid)).sqrt());
+            }
+            n.max(len / fastest.max(1e-9))
+        })
+        .collect()
 }
 
 /// A knot of the warp: the new step `step` shows the path at its step `at`.
@@ -424,8 +473,16 @@ mod tests {
         assert_eq!(out.len(), 41);
         assert_eq!(out[15], [45.0, 15.0]);
         assert_eq!(out[40], [75.0, 15.0]);
-        // 2 m per step on the first leg; inside a's cell (x 40..50) through its stay.
-        assert!((out[1][0] - 17.0).abs() < 1e-9);
+        // The first leg comes to rest at a, the second sets off from it, both at the nominal
+        // 0.5 m per step per step: the speed r metres before a stop or after a start is at
+        // most sqrt(r), so the step into a and the step out of it are each under a metre (a
+        // metre's middle is half a metre from the stop), and the first leg's other steps go
+        // faster than its even 2 m per step to make up for them.
+        let step = |t: usize| out[t + 1][0] - out[t][0];
+        assert!(step(0) > 2.0 && step(0) <= 3.0 + 1e-9, "{out:?}");
+        assert!(step(14) > 0.0 && step(14) < 1.0, "{out:?}");
+        assert!(step(25) > 0.0 && step(25) < 1.0, "{out:?}");
+        // Inside a's cell (x 40..50) through its stay.
         assert!(
             (15..=25).all(|t| (40.0..50.0).contains(&out[t][0])),
             "{out:?}"
@@ -549,6 +606,31 @@ mod tests {
         assert!((speed.last().unwrap() - 3.0).abs() < 0.2, "{speed:?}");
         // Later than the 20 steps of 60 m at the bound, as the ramp costs, but not by much.
         assert!((22..=27).contains(&(out.len() - 1)), "{}", out.len());
+    }
+
+    #[test]
+    fn ramps_out_of_and_into_rest_follow_the_nominal_acceleration() {
+        // Four steps of 1 m, each needing a third of a step at the bound: from rest at 0.5 m
+        // per step per step the speed at s metres is sqrt(s), so the step with its middle at s
+        // needs 1 / sqrt(s) steps (s = 0.5, 1.5, 2.5, 3.5); into rest, the same backwards.
+        let path: Vec<[f64; 2]> = (0..=4).map(|t| [t as f64, 0.0]).collect();
+        let need = [1.0 / 3.0; 4];
+        let ramp: Vec<f64> = [0.5f64, 1.5, 2.5, 3.5]
+            .iter()
+            .map(|s| 1.0 / s.sqrt())
+            .collect();
+        let close = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-12);
+        let out = with_ramps(&path, &need, 0, true, false, 0.5);
+        assert!(close(&out, &ramp), "{out:?}");
+        let back: Vec<f64> = ramp.iter().rev().copied().collect();
+        assert!(close(&with_ramps(&path, &need, 0, false, true, 0.5), &back));
+        // Both: the slower of the two at every step; neither: the needs as they were.
+        let both = with_ramps(&path, &need, 0, true, true, 0.5);
+        assert!(
+            close(&both, &[ramp[0], ramp[1], ramp[1], ramp[0]]),
+            "{both:?}"
+        );
+        assert_eq!(with_ramps(&path, &need, 0, false, false, 0.5), need);
     }
 
     #[test]

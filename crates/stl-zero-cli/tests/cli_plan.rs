@@ -132,12 +132,12 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
     let noise = if cfg!(feature = "learned") {
         "--noise: `-1` is not a standard deviation (a number >= 0)"
     } else {
-        "--candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/clearance/overrun/chained-overrun/select-pieces/waypoints cannot be used"
+        "--candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/no-eager/clearance/overrun/chained-overrun/select-pieces/waypoints cannot be used"
     };
     let overrun = if cfg!(feature = "learned") {
         "--overrun: `-0.5` is not a fraction of the steps (a number >= 0)"
     } else {
-        "--candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/clearance/overrun/chained-overrun/select-pieces/waypoints cannot be used"
+        "--candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/no-eager/clearance/overrun/chained-overrun/select-pieces/waypoints cannot be used"
     };
     let chained = if cfg!(feature = "learned") {
         "--chained-overrun: `-1` is not a fraction of the steps (a number >= 0)"
@@ -242,13 +242,13 @@ fn the_transformer_alone_plans_whole_chained_and_unshielded() {
     assert_ne!(whole, run(&["--chaining", "always", "--waypoints", "0"]));
     // Two legs, neither split: not a long task, so `long` rolls it out whole.
     assert_eq!(whole, run(&["--chaining", "long", "--waypoints", "0"]));
-    // No step of this plan, cut at its last scheduled step, needed the shield: without it the
-    // plan is the same. (Some of the candidates that go on past it for B do need it.)
-    let cut = run(&[&whole_flags[..], &["--overrun", "0"]].concat());
-    assert_eq!(
-        cut,
-        run(&[&whole_flags[..], &["--overrun", "0", "--no-shield"]].concat())
-    );
+    // No step of this plan, cut at its last scheduled step and asked for the scheduled
+    // arrivals, needed the shield: without it the plan is the same. (Some of the candidates
+    // that go on past it for B do need it, and so does the eager plan, which sets off for B
+    // sooner.)
+    let cut_flags = [&whole_flags[..], &["--overrun", "0", "--no-eager"]].concat();
+    let cut = run(&cut_flags);
+    assert_eq!(cut, run(&[&cut_flags[..], &["--no-shield"]].concat()));
     // The whole trajectory passed: without the leg-wise second try the plan is the same.
     assert_eq!(
         whole,
@@ -428,4 +428,50 @@ fn a_long_leg_split_at_waypoints_and_chained_gets_the_transformer_there() {
         err.contains("unknown chaining `sometimes` (expected never, long or always)"),
         "{err}"
     );
+}
+
+#[cfg(feature = "learned")]
+#[test]
+fn the_transformer_is_asked_for_a_visit_with_slack_at_a_brisk_pace() {
+    // The Quick start's task: B is scheduled for step 60, which the nominal cruise beats by
+    // far. Asked for it at 1.25 times the BFS time (eager legs, the default) the Transformer's
+    // path enters B's cell (row 1, col 7 of 12 m cells) well before the schedule's step and
+    // holds there; asked for the scheduled step (`--no-eager`) it gets there about then.
+    let entered_b = |extra: &[&str]| {
+        let mut args = vec![
+            "--start",
+            "66,54",
+            "--formula",
+            "F[0,80] (in(A) | in(B)) & F[60,200] in(C) & G[0,200] !in(D)",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        let out = plan(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["parts"]["generator"], "transformer");
+        assert_eq!(v["schedule"]["visits"][0]["region"], "B");
+        assert_eq!(v["schedule"]["visits"][0]["arrive_by"], 60);
+        let in_b = |p: &serde_json::Value| {
+            let (x, y) = (p[0].as_f64().unwrap(), p[1].as_f64().unwrap());
+            (84.0..96.0).contains(&x) && (12.0..24.0).contains(&y)
+        };
+        let nominal = v["nominal"].as_array().unwrap().clone();
+        let first = nominal.iter().position(in_b).expect("the path enters B");
+        // How long it holds there from its entry on.
+        let held = nominal[first..].iter().take_while(|p| in_b(p)).count();
+        (first, held)
+    };
+    let (eager, held) = entered_b(&[]);
+    let (scheduled, _) = entered_b(&["--no-eager"]);
+    assert!(
+        eager + 10 < scheduled && scheduled <= 60,
+        "{eager} / {scheduled}"
+    );
+    // Eager, it holds in B until near the scheduled step (it sets off for C from there).
+    assert!(eager + held > 55, "entered at {eager}, held {held} steps");
 }

@@ -152,6 +152,11 @@ pub struct ModelArgs {
     /// Keep the Transformer's own timing instead of re-timing its paths to the schedule.
     #[arg(long)]
     no_retime: bool,
+    /// Ask the Transformer for each visit at the schedule's arrival rather than as soon as a
+    /// brisk pace gets there (1.25 times the nominal cruise's BFS time) with a stay until the
+    /// schedule's time.
+    #[arg(long)]
+    no_eager: bool,
     /// How far (m) the Transformer's points are moved clear of the walls where the map allows
     /// (its shield lets it slide along them); 0: off; default 2.
     #[arg(long)]
@@ -212,6 +217,7 @@ impl Default for ModelArgs {
             no_shield: false,
             noise: None,
             no_retime: false,
+            no_eager: false,
             clearance: None,
             overrun: None,
             chained_overrun: None,
@@ -234,6 +240,7 @@ impl ModelArgs {
             || self.chaining.is_some()
             || self.no_shield
             || self.no_retime
+            || self.no_eager
             || self.clearance.is_some()
             || self.noise.is_some()
             || self.overrun.is_some()
@@ -372,6 +379,7 @@ pub(crate) fn planner_parts(
             g.legwise = models.legwise;
             g.shield = !models.no_shield;
             g.retime = !models.no_retime;
+            g.eager = !models.no_eager;
             builder.generator(g)
         } else {
             builder
@@ -400,7 +408,7 @@ pub(crate) fn planner_parts(
     }
     if models.tunes_generator() {
         return Err(CliError::NoLearnedModels(
-            "candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/clearance/overrun/chained-overrun/select-pieces/waypoints",
+            "candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/no-eager/clearance/overrun/chained-overrun/select-pieces/waypoints",
         ));
     }
     models.apply(PlannerBuilder::pipeline(pipeline)?)
