@@ -436,9 +436,9 @@ fn demonstrate(
 /// The trigger of an event at step `k` of a demonstration that executed `executed` (the
 /// previous event at step `since`): the cell it stands in at `k`, so that a robot driving the
 /// same way meets the event where the demonstration did, however fast it drives. None when
-/// the demonstration stood in that cell before without leaving it since `since` (its start
-/// cell, say) or had been in it before since `since` (a path that comes back): a robot would
-/// then meet the trigger at another point of its progress.
+/// the demonstration had stood in that cell ever since `since` (its start cell, say) or had
+/// been in it and left it since then (a route that comes back): a robot would then meet the
+/// trigger at another point of its progress.
 fn trigger_cell(maze: &Maze, executed: &[[f64; 2]], since: usize, k: usize) -> Option<Cell> {
     let cell = maze.cell_of(executed[k])?;
     let inside = |t: usize| maze.cell_of(executed[t]) == Some(cell);

@@ -195,25 +195,6 @@ impl MapEvents {
         }
         Ok(m)
     }
-
-    /// Whether any event has a trigger cell.
-    pub fn has_triggers(&self) -> bool {
-        self.events.iter().any(|e| e.trigger.is_some())
-    }
-
-    /// The same events without their triggers: each at its step (the scripted timing).
-    pub fn untriggered(&self) -> MapEvents {
-        MapEvents {
-            events: self
-                .events
-                .iter()
-                .map(|e| MapEvent {
-                    trigger: None,
-                    ..e.clone()
-                })
-                .collect(),
-        }
-    }
 }
 
 impl Maze {

@@ -137,14 +137,11 @@ fn a_trigger_round_trips_and_one_outside_the_map_is_named() {
     let events: MapEvents = serde_json::from_str(text).unwrap();
     assert_eq!(events.events()[0].trigger, None);
     assert_eq!(events.events()[1].trigger, Some(Cell::new(2, 1)));
-    assert!(events.has_triggers());
     let back: MapEvents = serde_json::from_str(&serde_json::to_string(&events).unwrap()).unwrap();
     assert_eq!(back, events);
-    // Without triggers: the same steps and changes, and nothing else.
-    let plain = events.untriggered();
-    assert!(!plain.has_triggers());
-    assert_eq!(plain.events()[1].step, 9);
-    assert_eq!(plain.events()[1].change, events.events()[1].change);
+    // Without a trigger the field is left out of the JSON.
+    let text = serde_json::to_string(&events.events()[0]).unwrap();
+    assert!(!text.contains("trigger"), "{text}");
     // A trigger cell must lie on the map (3 x 4): the error names the event.
     let bad = MapEvents::new(vec![
         MapEvent::new(

@@ -191,9 +191,9 @@ pub struct LearnedGenerator {
     /// until the schedule's time ([`eager_visits`]), as the geometric generator drives at the
     /// nominal cruise and holds at its targets, instead of for the scheduled arrival itself:
     /// given far more steps than a leg needs, the model fills them with a detour (DL9-0128 of
-    /// the dynamic split: three cells to A in 125 steps, by way of five other cells), and a
-    /// robot that took one is far from its targets when the map changes. Whole-trajectory
-    /// modes (the leg-wise one keeps the schedule's arrivals).
+    /// the dynamic split: A three cells away and 125 steps to get there, most of them spent
+    /// going elsewhere), and a robot that took one is far from its targets when the map
+    /// changes. Whole-trajectory modes (the leg-wise one keeps the schedule's arrivals).
     pub eager: bool,
     /// How far, in metres, each candidate's points are moved clear of the walls where the map
     /// allows ([`keep_clear`], [`DEFAULT_CLEARANCE`]; 0: off). The shield lets the model slide
@@ -459,11 +459,12 @@ pub fn request_task(req: &GenerationRequest<'_>) -> Result<GenTask, GenerationEr
 }
 
 /// How long [`LearnedGenerator::eager`] asks a leg to take at the most, as a multiple of its
-/// BFS travel time at the nominal cruise ([`crate::BfsTravelTime`]). Measured (DI, U / M / L;
-/// `docs/results.md`, issue 13, fourteenth round): at 1 the large split's L (first 300) kept
+/// BFS travel time at the nominal cruise ([`crate::BfsTravelTime`]). Measured
+/// (`docs/results.md`, issue 13, fourteenth round): at 1 the large split's L (first 300) kept
 /// 89.9% of the default's plans for the Transformer, at 1.25 92.6% and at 1.5 91.9%; on the
-/// dynamic split with events waiting 1.25 was level with plain or above in every cell, 1 and
-/// 1.5 below on M UNI.
+/// dynamic split with events waiting each was below plain in one cell by a run or two (1 and
+/// 1.5 on M UNI, 1.25 on L UNI); with events refused 1 and 1.25 fell 10 and 11 runs short of
+/// plain over its six cells, 1.5 21.
 pub const EAGER_PACE: f64 = 1.25;
 
 /// The request's visits as [`LearnedGenerator::eager`] asks the model for them: each arrival

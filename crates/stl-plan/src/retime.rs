@@ -1,10 +1,11 @@
-//! Re-timing a generated path to its schedule: a monotone warp of the path's time axis that
-//! puts each visit's closest approach to its target at the visit's scheduled arrival, keeps
-//! stays inside their regions until the scheduled departure, and never asks a step longer than
-//! the speed bound, nor more than half of it through a sharp turn, nor a start (or a stop at a
-//! stay, or a start from one) faster than the nominal acceleration allows. The path (where to go) stays the generator's; only when it gets
-//! there changes. Any generator's output can be re-timed; the learned generator does it by
-//! default because the Transformer's legs keep the map's route but not the schedule's clock.
+//! Re-timing a generated path to its schedule: a monotone warp of the path's time axis that puts
+//! each visit's closest approach to its target at the visit's scheduled arrival, keeps stays inside
+//! their regions until the scheduled departure, and never asks a step longer than the speed bound,
+//! nor more than half of it through a sharp turn, nor a start (or a stop at a stay, or a start from
+//! one) faster than the nominal acceleration allows. The path (where to go) stays the generator's;
+//! only when it gets there changes. Any generator's output can be re-timed; the learned generator
+//! does it by default because the Transformer's legs keep the map's route but not the schedule's
+//! clock.
 
 use stl_dynamics::point_at_step;
 use stl_maze::{CellRect, Maze};
@@ -52,19 +53,19 @@ fn landmarks(maze: &Maze, legs: &[TimedLeg], path: &[[f64; 2]]) -> Vec<(usize, u
     out
 }
 
-/// `path` (one point per step from the request's start) re-timed to `req`'s visits: knots
-/// `(new step, path step)` at each visit's closest approach and, for a stay, at the end of the
-/// path's stretch inside the region (to its `depart`). Each leg takes the steps its schedule
-/// gives it, a leg the path covers late hurried and one it covers early slowed, evenly (the
-/// path's own pace scaled) except where that would take a step past `req.speed_bound`, a turn
-/// past what the bound allows there (half of it through 90 degrees) or the start past what the
-/// nominal acceleration reaches from `req.start_velocity` (or, for a leg into or out of a stay,
-/// from rest and to rest); such steps keep their limit while
-/// the others share the rest, and a leg that cannot keep its schedule so arrives as early as
-/// those limits allow instead, the later knots moving with it. A stay is linear. After the last
-/// knot the path holds its point there; when the path misses a visit, the legs up to it are re-timed and the rest of the path
-/// follows at its own pace. `None` when the path misses the first visit, a visit's region is
-/// not on the map, or the path is too short to warp (the caller keeps the path as it is).
+/// `path` (one point per step from the request's start) re-timed to `req`'s visits: knots `(new
+/// step, path step)` at each visit's closest approach and, for a stay, at the end of the path's
+/// stretch inside the region (to its `depart`). Each leg takes the steps its schedule gives it, a
+/// leg the path covers late hurried and one it covers early slowed, evenly (the path's own pace
+/// scaled) except where that would take a step past `req.speed_bound`, a turn past what the bound
+/// allows there (half of it through 90 degrees) or the start past what the nominal acceleration
+/// reaches from `req.start_velocity` (for a leg into or out of a stay, to and from rest); such
+/// steps keep their limit while the others share the rest, and a leg that cannot keep its schedule
+/// so arrives as early as those limits allow instead, the later knots moving with it. A stay is
+/// linear. After the last knot the path holds its point there; when the path misses a visit, the
+/// legs up to it are re-timed and the rest of the path follows at its own pace. `None` when the
+/// path misses the first visit, a visit's region is not on the map, or the path is too short to
+/// warp (the caller keeps the path as it is).
 ///
 /// ```
 /// use stl_maze::{Cell, CellRect, Maze, Region};
