@@ -655,10 +655,10 @@ impl TrajectoryGenerator for LearnedGenerator {
         } else {
             None
         };
-        let start_speed = req.start_speed();
         Ok(out
             .into_iter()
             .map(|raw| {
+                let start_speed = req.start_speed_along(&raw);
                 let retimed = smooth_and_retime(
                     req.maze,
                     &raw,

@@ -59,8 +59,9 @@ fn landmarks(maze: &Maze, legs: &[TimedLeg], path: &[[f64; 2]]) -> Vec<(usize, u
 /// leg the path covers late hurried and one it covers early slowed, evenly (the path's own pace
 /// scaled) except where that would take a step past `req.speed_bound`, a turn past what the bound
 /// allows there (half of it through 90 degrees) or the start past what the nominal acceleration
-/// reaches from `req.start_velocity` (for a leg into or out of a stay, to and from rest); such
-/// steps keep their limit while the others share the rest, and a leg that cannot keep its schedule
+/// reaches from the robot's speed along the path's first heading
+/// ([`GenerationRequest::start_speed_along`]; for a leg into or out of a stay, to and from rest);
+/// such steps keep their limit while the others share the rest, and a leg that cannot keep its schedule
 /// so arrives as early as those limits allow instead, the later knots moving with it. A stay is
 /// linear. After the last knot the path holds its point there; when the path misses a visit, the
 /// legs up to it are re-timed and the rest of the path follows at its own pace. `None` when the
@@ -94,7 +95,7 @@ pub fn retime_to_schedule(req: &GenerationRequest<'_>, path: &[[f64; 2]]) -> Opt
         req.maze,
         &legs_of(req)?,
         req.speed_bound,
-        req.start_speed(),
+        req.start_speed_along(path),
         path,
     )
 }
@@ -607,6 +608,32 @@ mod tests {
         assert!((speed.last().unwrap() - 3.0).abs() < 0.2, "{speed:?}");
         // Later than the 20 steps of 60 m at the bound, as the ramp costs, but not by much.
         assert!((22..=27).contains(&(out.len() - 1)), "{}", out.len());
+    }
+
+    #[test]
+    fn a_path_that_turns_back_from_the_robots_motion_sets_off_from_rest() {
+        let maze = corridor();
+        // The robot at x = 65 drives towards +x at 3 m per step; the path goes back to a
+        // (x = 45), hurried there in 8 steps.
+        let visits = [visit(&maze, "a", Cell::new(1, 4), 8, 8)];
+        let back: Vec<[f64; 2]> = (0..=20).map(|t| [65.0 - t as f64, 15.0]).collect();
+        let req = GenerationRequest {
+            start: [65.0, 15.0],
+            ..request(&maze, &visits, 3.0)
+        };
+        let out = retime_to_schedule(&req, &back).unwrap();
+        let step = |t: usize| out[t][0] - out[t + 1][0];
+        // From rest at the nominal acceleration: under a metre in the first step.
+        assert!(step(0) > 0.0 && step(0) < 1.0, "{out:?}");
+        // Driven the way the robot moves, the same path sets off at its speed.
+        let ahead: Vec<[f64; 2]> = back.iter().map(|p| [130.0 - p[0], p[1]]).collect();
+        let req = GenerationRequest {
+            start: [65.0, 15.0],
+            visits: &[visit(&maze, "b", Cell::new(1, 7), 8, 8)],
+            ..request(&maze, &visits, 3.0)
+        };
+        let out = retime_to_schedule(&req, &ahead).unwrap();
+        assert!(out[1][0] - out[0][0] > 1.0, "{out:?}");
     }
 
     #[test]

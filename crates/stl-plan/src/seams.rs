@@ -299,9 +299,38 @@ pub struct GenerationRequest<'a> {
 }
 
 impl GenerationRequest<'_> {
-    /// The robot's speed at the start, metres per step.
-    pub fn start_speed(&self) -> f64 {
-        self.start_velocity[0].hypot(self.start_velocity[1])
+    /// The robot's speed along `path`'s first heading (towards its first point a metre or more
+    /// from the start), metres per step: its velocity's component there, 0 where it points
+    /// away, as the geometric generator enters its first leg. A path that turns back from the
+    /// way the robot moves sets off from rest, not at the robot's speed (a replan from a moving
+    /// robot; DM7-0485 of the dynamic split, `docs/results.md`, issue 13, fourteenth round).
+    ///
+    /// ```
+    /// # let maze = stl_maze::Maze::from_text("...", 10.0).unwrap();
+    /// let req = stl_plan::GenerationRequest {
+    ///     maze: &maze, start: [5.0, 5.0], start_velocity: [2.0, 0.0], visits: &[], avoid: &[],
+    ///     horizon: 10, speed_bound: 3.0, attempt: 0,
+    /// };
+    /// let ahead = [[5.0, 5.0], [6.5, 5.0], [8.0, 5.0]];
+    /// let back = [[5.0, 5.0], [4.0, 5.0], [3.0, 5.0]];
+    /// assert_eq!(req.start_speed_along(&ahead), 2.0);
+    /// assert_eq!(req.start_speed_along(&back), 0.0);
+    /// ```
+    pub fn start_speed_along(&self, path: &[[f64; 2]]) -> f64 {
+        let (Some(&from), [vx, vy]) = (path.first(), self.start_velocity) else {
+            return 0.0;
+        };
+        let heading = path
+            .iter()
+            .map(|p| [p[0] - from[0], p[1] - from[1]])
+            .find(|d| d[0].hypot(d[1]) >= 1.0)
+            .or_else(|| path.last().map(|p| [p[0] - from[0], p[1] - from[1]]));
+        match heading {
+            Some([dx, dy]) if dx.hypot(dy) > 1e-9 && vx.is_finite() && vy.is_finite() => {
+                ((vx * dx + vy * dy) / dx.hypot(dy)).max(0.0)
+            }
+            _ => 0.0,
+        }
     }
 }
 
