@@ -696,13 +696,7 @@ pub fn smooth_and_retime(
     start_speed: f64,
     clearance: f64,
 ) -> Vec<[f64; 2]> {
-    let smoothed = smooth(raw, smoothing);
-    let points = if maze.first_collision(&smoothed).is_some() && maze.first_collision(raw).is_none()
-    {
-        raw.to_vec()
-    } else {
-        smoothed
-    };
+    let points = unless_it_collides(maze, smooth(raw, smoothing), raw);
     let points = keep_clear(maze, &points, clearance);
     let Some(warped) =
         legs.and_then(|l| crate::retime_legs(maze, l, speed_bound, start_speed, &points))
@@ -764,10 +758,15 @@ pub fn keep_clear(maze: &Maze, points: &[[f64; 2]], keep: f64) -> Vec<[f64; 2]> 
             }
         }
     }
-    if maze.first_collision(&out).is_some() && maze.first_collision(points).is_none() {
-        points.to_vec()
+    unless_it_collides(maze, out, points)
+}
+
+/// `changed`, unless it collides where `original` does not: then `original`.
+fn unless_it_collides(maze: &Maze, changed: Vec<[f64; 2]>, original: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    if maze.first_collision(&changed).is_some() && maze.first_collision(original).is_none() {
+        original.to_vec()
     } else {
-        out
+        changed
     }
 }
 

@@ -61,9 +61,9 @@ fn landmarks(maze: &Maze, legs: &[TimedLeg], path: &[[f64; 2]]) -> Vec<(usize, u
 /// allows there (half of it through 90 degrees) or the start past what the nominal acceleration
 /// reaches from the robot's speed along the path's first heading
 /// ([`GenerationRequest::start_speed_along`]; for a leg into or out of a stay, to and from rest);
-/// such steps keep their limit while the others share the rest, and a leg that cannot keep its schedule
-/// so arrives as early as those limits allow instead, the later knots moving with it. A stay is
-/// linear. After the last knot the path holds its point there; when the path misses a visit, the
+/// such steps keep their limit while the others share the rest, and a leg that cannot keep its
+/// schedule so arrives as early as those limits allow instead, the later knots moving with it. A
+/// stay is linear. After the last knot the path holds its point there; when the path misses a visit, the
 /// legs up to it are re-timed and the rest of the path follows at its own pace. `None` when the
 /// path misses the first visit, a visit's region is not on the map, or the path is too short to
 /// warp (the caller keeps the path as it is).
@@ -208,7 +208,7 @@ pub fn retime_legs(
         }
         let steps = tb - ta;
         if w[1].stretch == Stretch::Paced {
-            let leg_need = paced.next().unwrap_or_else(|| need[pa..pb].to_vec());
+            let leg_need = paced.next().expect("the needs of every paced leg");
             let pace = leg_pace(&leg_need, steps);
             out.extend(
                 pace.into_iter()

@@ -301,7 +301,7 @@ pub struct GenerationRequest<'a> {
 impl GenerationRequest<'_> {
     /// The robot's speed along `path`'s first heading (towards its first point a metre or more
     /// from the start), metres per step: its velocity's component there, 0 where it points
-    /// away, as the geometric generator enters its first leg. A path that turns back from the
+    /// away (the geometric generator enters its first leg at it). A path that turns back from the
     /// way the robot moves sets off from rest, not at the robot's speed (a replan from a moving
     /// robot; DM7-0485 of the dynamic split, `docs/results.md`, issue 13, fourteenth round).
     ///
@@ -610,14 +610,8 @@ impl TrajectoryGenerator for GeometricGenerator {
             // The first leg starts at the robot's speed along its first segment.
             let entry_speed = if k == 0 {
                 let next = path.get(1).map_or(v.target, |c| m.centre_of(*c));
-                let (dx, dy) = (next[0] - here[0], next[1] - here[1]);
-                let len = dx.hypot(dy);
-                let [vx, vy] = req.start_velocity;
-                if len > 1e-9 && vx.is_finite() && vy.is_finite() {
-                    ((vx * dx + vy * dy) / len).clamp(0.0, req.speed_bound.max(0.0))
-                } else {
-                    0.0
-                }
+                req.start_speed_along(&[here, next])
+                    .min(req.speed_bound.max(0.0))
             } else {
                 0.0
             };
