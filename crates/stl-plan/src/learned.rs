@@ -193,7 +193,11 @@ pub struct LearnedGenerator {
     /// given far more steps than a leg needs, the model fills them with a detour (DL9-0128 of
     /// the dynamic split: A three cells away and 125 steps to get there, most of them spent
     /// going elsewhere), and a robot that took one is far from its targets when the map
-    /// changes. Whole-trajectory modes (the leg-wise one keeps the schedule's arrivals).
+    /// changes. The re-timing then drives each leg along the model's path at the nominal
+    /// cruise and holds in the region where that gets there sooner ([`crate::TimedLeg::cruise`]),
+    /// rather than stretching it to the brisk pace's step: at 1.25 times the BFS time the robot
+    /// lagged the demonstration's cruise and met map events behind it (DM7-0962 of the dynamic
+    /// split). Whole-trajectory modes (the leg-wise one keeps the schedule's arrivals).
     pub eager: bool,
     /// How far, in metres, each candidate's points are moved clear of the walls where the map
     /// allows ([`keep_clear`], [`DEFAULT_CLEARANCE`]; 0: off). The shield lets the model slide
@@ -649,9 +653,11 @@ impl TrajectoryGenerator for LearnedGenerator {
         };
         // A path that may have run on past its steps is cut at the horizon once re-timed.
         let cut = self.overrun > 0.0 || self.chained_overrun > 0.0;
-        // The request's visits as legs to re-time, once for every candidate.
+        // The request's visits as legs to re-time, once for every candidate; eager legs keep
+        // the nominal cruise along their path and hold where they get early.
+        let cruise = (self.eager && !self.legwise).then_some(crate::planner::NOMINAL_CRUISE);
         let legs = if self.retime {
-            crate::retime::legs_of(req)
+            crate::retime::legs_of(req, cruise)
         } else {
             None
         };

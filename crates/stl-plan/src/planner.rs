@@ -283,6 +283,11 @@ impl Start {
 /// the profile's).
 pub(crate) const NOMINAL_ACCEL: f64 = 0.5;
 
+/// The nominal profile's cruise (`SpeedProfile::default().cruise`), metres per step: the speed
+/// the geometric generator drives at and the learned one's eager legs keep (a test keeps it
+/// equal to the profile's).
+pub(crate) const NOMINAL_CRUISE: f64 = 2.0;
+
 /// The default planner's [`PlannerConfig::primary_margin`], metres. Measured with the default
 /// models (`stl-zero bench --margin M`, standard split): at 1 m a few Transformer plans that
 /// pass by a hair (robustness 1.0-1.5) execute below zero with the unicycle (standard U 99.5%,
@@ -949,6 +954,10 @@ mod tests {
         assert_eq!(
             super::NOMINAL_ACCEL,
             stl_dynamics::SpeedProfile::default().accel
+        );
+        assert_eq!(
+            super::NOMINAL_CRUISE,
+            stl_dynamics::SpeedProfile::default().cruise
         );
         assert_eq!(
             crate::DEFAULT_SPEED_BOUND,

@@ -2,7 +2,8 @@
 //! each visit's closest approach to its target at the visit's scheduled arrival, keeps stays inside
 //! their regions until the scheduled departure, and never asks a step longer than the speed bound,
 //! nor more than half of it through a sharp turn, nor a start (or a stop at a stay, or a start from
-//! one) faster than the nominal acceleration allows. The path (where to go) stays the generator's;
+//! one) faster than the nominal acceleration allows; a leg with a cruise of its own drives at it
+//! and holds in its region where that gets there early. The path (where to go) stays the generator's;
 //! only when it gets there changes. Any generator's output can be re-timed; the learned generator
 //! does it by default because the Transformer's legs keep the map's route but not the schedule's
 //! clock.
@@ -25,6 +26,12 @@ pub struct TimedLeg {
     pub arrive_by: usize,
     /// When to leave, step (`arrive_by` or later).
     pub depart: usize,
+    /// How a leg the schedule gives more steps than it needs spends them: `None` stretches it
+    /// to arrive at `arrive_by`; `Some(cruise)` drives it no slower than `cruise` metres per
+    /// step (half of it through sharp turns, coming to rest in the region) and holds in the
+    /// region from its arrival until `arrive_by` and its departure, as the geometric generator
+    /// drives at the nominal cruise and holds at its targets.
+    pub cruise: Option<f64>,
 }
 
 /// Where the path meets each leg, in order, up to the first leg it never enters: the step
@@ -63,7 +70,8 @@ fn landmarks(maze: &Maze, legs: &[TimedLeg], path: &[[f64; 2]]) -> Vec<(usize, u
 /// ([`GenerationRequest::start_speed_along`]; for a leg into or out of a stay, to and from rest);
 /// such steps keep their limit while the others share the rest, and a leg that cannot keep its
 /// schedule so arrives as early as those limits allow instead, the later knots moving with it. A
-/// stay is linear. After the last knot the path holds its point there; when the path misses a visit, the
+/// leg with a cruise ([`TimedLeg::cruise`]) that gets there sooner at it arrives then, coming
+/// to rest, and holds in its region to the schedule. A stay is linear. After the last knot the path holds its point there; when the path misses a visit, the
 /// legs up to it are re-timed and the rest of the path follows at its own pace. `None` when the
 /// path misses the first visit, a visit's region is not on the map, or the path is too short to
 /// warp (the caller keeps the path as it is).
@@ -93,15 +101,16 @@ fn landmarks(maze: &Maze, legs: &[TimedLeg], path: &[[f64; 2]]) -> Vec<(usize, u
 pub fn retime_to_schedule(req: &GenerationRequest<'_>, path: &[[f64; 2]]) -> Option<Vec<[f64; 2]>> {
     retime_legs(
         req.maze,
-        &legs_of(req)?,
+        &legs_of(req, None)?,
         req.speed_bound,
         req.start_speed_along(path),
         path,
     )
 }
 
-/// The request's visits as legs; `None` when a visit's region is not on the map.
-pub(crate) fn legs_of(req: &GenerationRequest<'_>) -> Option<Vec<TimedLeg>> {
+/// The request's visits as legs that spend spare steps as `cruise` says ([`TimedLeg::cruise`]);
+/// `None` when a visit's region is not on the map.
+pub(crate) fn legs_of(req: &GenerationRequest<'_>, cruise: Option<f64>) -> Option<Vec<TimedLeg>> {
     req.visits
         .iter()
         .map(|v| {
@@ -110,6 +119,7 @@ pub(crate) fn legs_of(req: &GenerationRequest<'_>) -> Option<Vec<TimedLeg>> {
                 target: v.target,
                 arrive_by: v.arrive_by,
                 depart: v.depart,
+                cruise,
             })
         })
         .collect()
@@ -162,18 +172,46 @@ pub fn retime_legs(
         // A leg into a stay comes to rest there; one out of a stay sets off from rest.
         let to_rest = v.depart > v.arrive_by;
         if near > p0 {
-            let leg_need = with_ramps(path, &need[p0..near], p0, from_rest, to_rest, NOMINAL_ACCEL);
-            let needed: f64 = leg_need.iter().sum();
-            paced.push(leg_need);
+            // A cruising leg that gets there before its scheduled arrival stays from then on,
+            // so it comes to rest in the region too; it keeps the speed bound's limits as well
+            // as the cruise's own (the cruise's corners are nearer and slower).
+            let cruising = v.cruise.and_then(|cruise| {
+                let ramps = |need: &[f64]| {
+                    with_ramps(path, &need[p0..near], p0, from_rest, true, NOMINAL_ACCEL)
+                };
+                let cruise = cruise.min(bound);
+                let limits = PaceLimits {
+                    bound: cruise,
+                    turn_reach: braking_to_corner(cruise),
+                    ..limits
+                };
+                let at_cruise: Vec<f64> = ramps(&step_needs(path, &limits))
+                    .iter()
+                    .zip(ramps(&need))
+                    .map(|(&c, b)| c.max(b))
+                    .collect();
+                let steps = (at_cruise.iter().sum::<f64>() - 1e-9).ceil().max(1.0) as usize;
+                (t0 + steps < v.arrive_by).then_some((at_cruise, steps))
+            });
             // The leg takes its scheduled steps: a late one is hurried, an early one slowed,
             // never past a step's limit (then it arrives as early as the limits allow). The
             // limits are kept step by step (`step_needs`, `leg_pace`), so that one long step of
             // the path no longer slows the whole leg, as the even warp's did: a 450-step leg
             // with one step of 3.6 m was stretched by a fifth and missed its window (XL41-0030
-            // of the large split; docs/results.md, issue 13, thirteenth round).
-            let fastest = (needed - 1e-9).ceil().max(0.0) as usize;
-            let scheduled = v.arrive_by.saturating_sub(t0);
-            let steps = scheduled.max(fastest).max(1);
+            // of the large split; docs/results.md, issue 13, thirteenth round). A cruising leg
+            // takes the steps its cruise needs.
+            let (leg_need, steps) = match cruising {
+                Some(cruising) => cruising,
+                None => {
+                    let leg_need =
+                        with_ramps(path, &need[p0..near], p0, from_rest, to_rest, NOMINAL_ACCEL);
+                    let needed: f64 = leg_need.iter().sum();
+                    let fastest = (needed - 1e-9).ceil().max(0.0) as usize;
+                    let scheduled = v.arrive_by.saturating_sub(t0);
+                    (leg_need, scheduled.max(fastest).max(1))
+                }
+            };
+            paced.push(leg_need);
             knots.push(Knot {
                 step: t0 + steps,
                 at: near,
@@ -352,6 +390,21 @@ fn step_needs(path: &[[f64; 2]], limits: &PaceLimits) -> Vec<f64> {
 /// nominal reference's corner speed over its cruise.
 const CORNER_SHARE: f64 = 0.5;
 
+/// How far before and after a step its turn is measured for a leg at its cruise
+/// ([`TimedLeg::cruise`]), metres: the braking from the cruise to the corner speed at the
+/// nominal acceleration (3 m from the nominal 2 m per step), as the geometric generator's
+/// reference brakes just before its corners (`stl_dynamics::follow_polyline`). Measured on
+/// the dynamic split (events refused on the robot's cell, triggers; docs/results.md, issue 13,
+/// fifteenth round): measured a cell either side, as for the speed bound, a cruising leg in a
+/// maze slowed for one turn or the next nearly all the way, behind the nominal cruise the
+/// split's demonstrations drive at, and fell 6 and 4 runs short of plain on L DI and UNI;
+/// half a cell 1 and 2, this braking distance (a quarter of the suites' 12 m cells) none and
+/// 2. The speed bound's own turn limit holds as well.
+fn braking_to_corner(cruise: f64) -> f64 {
+    let corner = CORNER_SHARE * cruise;
+    (cruise * cruise - corner * corner) / (2.0 * NOMINAL_ACCEL)
+}
+
 /// How far before and after a step its turn is measured, in cells: one cell (12 m on the
 /// suites' maps) covers the braking from the bound to the corner speed (under 7 m at the
 /// nominal acceleration), so a hurried leg slows before its turns, not in them. Half a cell
@@ -506,6 +559,99 @@ mod tests {
                 .enumerate()
                 .all(|(t, p)| (p[0] - 15.0 - 0.5 * t as f64).abs() < 1e-9)
         );
+    }
+
+    #[test]
+    fn a_cruising_leg_gets_there_at_the_cruise_and_holds_until_its_schedule() {
+        let maze = corridor();
+        let leg = |arrive_by: usize, cruise: Option<f64>| TimedLeg {
+            rect: CellRect::single(Cell::new(1, 4)),
+            target: [45.0, 15.0],
+            arrive_by,
+            depart: arrive_by,
+            cruise,
+        };
+        // 30 m to a's centre (path step 30), scheduled for step 60. At 2 m per step the 26
+        // metres before the last four take half a step each; coming to rest at 0.5 m per step
+        // per step the speed r metres before the stop is at most sqrt(r), so the last four
+        // (middles 3.5, 2.5, 1.5, 0.5 m before it) need 1 / sqrt(r) each: 13 + 3.40 steps, so
+        // a is reached at step 17 and held until 60.
+        let out = retime_legs(&maze, &[leg(60, Some(2.0))], 3.0, 3.0, &slow_path()).unwrap();
+        assert_eq!(out.len(), 61);
+        assert_eq!(out[17], [45.0, 15.0]);
+        let step = |t: usize| out[t + 1][0] - out[t][0];
+        assert!((0..17).all(|t| step(t) > 0.0 && step(t) <= 2.0), "{out:?}");
+        assert!(step(16) < 1.0, "{out:?}");
+        assert!(
+            (17..=60).all(|t| (40.0..50.0).contains(&out[t][0])),
+            "{out:?}"
+        );
+        // Without a cruise the leg is stretched to its schedule; a schedule the cruise cannot
+        // beat is kept as it would be without one.
+        let stretched = retime_legs(&maze, &[leg(60, None)], 3.0, 3.0, &slow_path()).unwrap();
+        assert_eq!(stretched[60], [45.0, 15.0]);
+        assert!(stretched[17][0] < 25.0, "{stretched:?}");
+        assert_eq!(
+            retime_legs(&maze, &[leg(15, Some(2.0))], 3.0, 3.0, &slow_path()),
+            retime_legs(&maze, &[leg(15, None)], 3.0, 3.0, &slow_path())
+        );
+    }
+
+    #[test]
+    fn a_cruising_leg_slows_to_the_corner_speed_through_its_turn() {
+        // The L-shaped corridor of 10 m cells: 20 m east to the corner, 20 m south from it.
+        let mut maze = Maze::from_text("#####\n#...#\n###.#\n###.#\n#####", 10.0).unwrap();
+        let goal = Cell::new(3, 3);
+        let (a, corner, b) = (
+            maze.centre_of(Cell::new(1, 1)),
+            maze.centre_of(Cell::new(1, 3)),
+            maze.centre_of(goal),
+        );
+        maze.add_region(Region {
+            name: "g".into(),
+            label: "g".into(),
+            rect: CellRect::single(goal),
+        })
+        .unwrap();
+        let lerp =
+            |p: [f64; 2], q: [f64; 2], f: f64| [p[0] + f * (q[0] - p[0]), p[1] + f * (q[1] - p[1])];
+        let path: Vec<[f64; 2]> = (0..=20)
+            .map(|t| lerp(a, corner, t as f64 / 20.0))
+            .chain((1..=20).map(|t| lerp(corner, b, t as f64 / 20.0)))
+            .collect();
+        let leg = TimedLeg {
+            rect: CellRect::single(goal),
+            target: b,
+            arrive_by: 100,
+            depart: 100,
+            cruise: Some(2.0),
+        };
+        // From 2 m per step to the corner speed of 1 at 0.5 m per step per step: 3 m.
+        assert_eq!(braking_to_corner(2.0), 3.0);
+        let out = retime_legs(&maze, &[leg], 3.0, 2.0, &path).unwrap();
+        let len = |w: &[[f64; 2]]| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
+        let from_corner = |p: [f64; 2]| (p[0] - corner[0]).hypot(p[1] - corner[1]);
+        let arrived = out.iter().position(|&p| p == b).unwrap();
+        let steps: Vec<(f64, f64)> = out[..=arrived]
+            .windows(2)
+            .map(|w| (from_corner(w[0]).min(from_corner(w[1])), len(w)))
+            .collect();
+        // At the cruise away from the turn (the robot already at it), never past it.
+        assert!(steps[0].1 > 1.9, "{steps:?}");
+        assert!(steps.iter().all(|&(_, l)| l <= 2.0 + 1e-9), "{steps:?}");
+        // The corner speed through the turn (the heading from 3 m before a step to 3 m after
+        // it turns by 80 to 90 degrees there, little over half the cruise), the cruise again
+        // from 4 m after it.
+        let through: Vec<f64> = steps.iter().filter(|s| s.0 < 0.5).map(|s| s.1).collect();
+        assert!(!through.is_empty(), "{steps:?}");
+        assert!(through.iter().all(|&l| l < 1.25), "{steps:?}");
+        assert!(through.iter().any(|&l| l <= 1.0), "{steps:?}");
+        let after = steps.iter().position(|&(d, _)| d < 0.5).unwrap() + 3;
+        assert!(steps[after].1 > 1.9, "{steps:?}");
+        // There long before its schedule, and held.
+        assert!(arrived < 40, "{arrived}");
+        assert_eq!(out.len(), 101);
+        assert!(out[arrived..].iter().all(|&p| p == b));
     }
 
     #[test]

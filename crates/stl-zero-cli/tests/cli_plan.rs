@@ -435,8 +435,9 @@ fn a_long_leg_split_at_waypoints_and_chained_gets_the_transformer_there() {
 fn the_transformer_is_asked_for_a_visit_with_slack_at_a_brisk_pace() {
     // The Quick start's task: B is scheduled for step 60, which the nominal cruise beats by
     // far. Asked for it at 1.25 times the BFS time (eager legs, the default) the Transformer's
-    // path enters B's cell (row 1, col 7 of 12 m cells) well before the schedule's step and
-    // holds there; asked for the scheduled step (`--no-eager`) it gets there about then.
+    // path enters B's cell (row 1, col 7 of 12 m cells) well before the schedule's step, at
+    // about the nominal cruise, and holds there; asked for the scheduled step (`--no-eager`) it
+    // gets there about then.
     let entered_b = |extra: &[&str]| {
         let mut args = vec![
             "--start",
@@ -472,6 +473,10 @@ fn the_transformer_is_asked_for_a_visit_with_slack_at_a_brisk_pace() {
         eager + 10 < scheduled && scheduled <= 60,
         "{eager} / {scheduled}"
     );
+    // 54 m to B's cell by the shortest way (up column 5, east along row 1): 27 steps at the
+    // nominal 2 m per step, plus the start from rest and the turn (stretched to the 1.25
+    // times the BFS time it was asked for, it entered at step 40).
+    assert!(eager <= 35, "entered B at step {eager}");
     // Eager, it holds in B until near the scheduled step (it sets off for C from there).
     assert!(eager + held > 55, "entered at {eager}, held {held} steps");
 }

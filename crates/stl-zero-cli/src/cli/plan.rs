@@ -153,8 +153,8 @@ pub struct ModelArgs {
     #[arg(long)]
     no_retime: bool,
     /// Ask the Transformer for each visit at the schedule's arrival rather than as soon as a
-    /// brisk pace gets there (1.25 times the nominal cruise's BFS time) with a stay until the
-    /// schedule's time.
+    /// brisk pace gets there (1.25 times the nominal cruise's BFS time), re-timed to drive the
+    /// path at the nominal cruise, with a stay until the schedule's time.
     #[arg(long)]
     no_eager: bool,
     /// How far (m) the Transformer's points are moved clear of the walls where the map allows

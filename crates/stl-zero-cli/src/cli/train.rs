@@ -606,6 +606,8 @@ fn task_legs(task: &stl_learn::GenTask) -> Vec<stl_plan::TimedLeg> {
                 stl_learn::generator::SubTaskKind::Stay => s.window.1.max(s.time),
                 _ => s.time,
             },
+            // The evaluation measures the arrival at the scheduled step.
+            cruise: None,
         })
         .collect()
 }
