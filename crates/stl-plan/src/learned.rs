@@ -10,7 +10,7 @@ use stl_learn::{
     Device, GenTask, GeneratorModel, LearnError, TimeModel, load_generator, load_generator_bytes,
     load_time_model, load_time_model_bytes,
 };
-use stl_maze::Maze;
+use stl_maze::{Cell, CellRect, Maze};
 
 use crate::chaining::Chaining;
 use crate::error::{BuildError, GenerationError};
@@ -199,6 +199,13 @@ pub struct LearnedGenerator {
     /// lagged the demonstration's cruise and met map events behind it (DM7-0962 of the dynamic
     /// split). Whole-trajectory modes (the leg-wise one keeps the schedule's arrivals).
     pub eager: bool,
+    /// Cut the loops out of each candidate's path before it is re-timed ([`cut_loops`]; only
+    /// with [`LearnedGenerator::retime`], which puts the shortened path back on the schedule):
+    /// asked for a leg with time to spare, the model still drives a loop now and then that
+    /// visits nothing (DL9-0619 of the dynamic split: along row 7 to column 3 and back to
+    /// column 4 before it turned for C), and a robot on it is far from its targets when the
+    /// map changes.
+    pub cut_loops: bool,
     /// How far, in metres, each candidate's points are moved clear of the walls where the map
     /// allows ([`keep_clear`], [`DEFAULT_CLEARANCE`]; 0: off). The shield lets the model slide
     /// along a wall, and on long tasks some point of nearly every candidate came within the
@@ -263,6 +270,7 @@ impl LearnedGenerator {
             leg_retries: 2,
             retime: true,
             eager: true,
+            cut_loops: true,
             clearance: DEFAULT_CLEARANCE,
             overrun: DEFAULT_OVERRUN,
             chained_overrun: 0.0,
@@ -653,6 +661,8 @@ impl TrajectoryGenerator for LearnedGenerator {
         };
         // A path that may have run on past its steps is cut at the horizon once re-timed.
         let cut = self.overrun > 0.0 || self.chained_overrun > 0.0;
+        // The regions a loop may not pass through to be cut ([`cut_loops`]).
+        let kept = (self.cut_loops && self.retime).then(|| loop_regions(req));
         // The request's visits as legs to re-time, once for every candidate; eager legs keep
         // the nominal cruise along their path and hold where they get early.
         let cruise = (self.eager && !self.legwise).then_some(crate::planner::NOMINAL_CRUISE);
@@ -664,6 +674,10 @@ impl TrajectoryGenerator for LearnedGenerator {
         Ok(out
             .into_iter()
             .map(|raw| {
+                let raw = match &kept {
+                    Some(kept) => cut_loops(req.maze, kept, &raw),
+                    None => raw,
+                };
                 let start_speed = req.start_speed_along(&raw);
                 let retimed = smooth_and_retime(
                     req.maze,
@@ -682,6 +696,106 @@ impl TrajectoryGenerator for LearnedGenerator {
             })
             .collect())
     }
+}
+
+/// The cells of a request's visits and of the regions it keeps out of: a loop through one may be
+/// how a path visits it, or waits for its window, so [`cut_loops`] leaves it.
+fn loop_regions(req: &GenerationRequest<'_>) -> Vec<CellRect> {
+    let names = req
+        .visits
+        .iter()
+        .map(|v| v.region.as_str())
+        .chain(req.avoid.iter().map(|a| a.region.as_str()));
+    names
+        .filter_map(|name| req.maze.region(name).map(|r| r.rect))
+        .collect()
+}
+
+/// A loop is a stretch of a path that comes back to within this share of a cell of where it
+/// began ([`cut_loops`]) ...
+const LOOP_CLOSE_CELLS: f64 = 0.25;
+
+/// ... after at least this many cells of travel.
+const LOOP_LENGTH_CELLS: f64 = 2.0;
+
+/// `path` with its loops cut out: wherever the path comes back to within a quarter of a cell
+/// of a point after at least two cells of travel, touching none of the cells of `keep` (the
+/// regions it visits or keeps out of) on the way, it goes straight from that point to the
+/// last such return (when that step is free of obstacles). The first point stays. A path that
+/// drives a loop spends steps going nowhere; once the loop is cut, the re-timing
+/// ([`smooth_and_retime`]) spends them where the schedule says, holding in a region rather
+/// than driving around outside it.
+///
+/// ```
+/// use stl_maze::Maze;
+/// use stl_plan::cut_loops;
+/// let maze = Maze::from_text("#######\n#.....#\n#.....#\n#######", 10.0).unwrap();
+/// // East 30 m, around a 10 m square back to x = 40, then on east: the square is cut.
+/// let mut path: Vec<[f64; 2]> = (0..=30).map(|t| [10.0 + t as f64, 15.0]).collect();
+/// path.extend((1..=10).map(|t| [40.0, 15.0 + t as f64]));
+/// path.extend((1..=10).map(|t| [40.0 - t as f64, 25.0]));
+/// path.extend((1..=10).map(|t| [30.0, 25.0 - t as f64]));
+/// path.extend((1..=20).map(|t| [30.0 + t as f64, 15.0]));
+/// let out = cut_loops(&maze, &[], &path);
+/// // From x = 28, 2 m before the square, straight on to x = 30 after it (within a quarter of
+/// // the 10 m cells): x = 10..=28, then 30..=50.
+/// assert_eq!(out.len(), 19 + 21);
+/// assert!(out.windows(2).all(|w| w[1][0] > w[0][0] && w[1][1] == 15.0));
+/// ```
+pub fn cut_loops(maze: &Maze, keep: &[CellRect], path: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let n = path.len();
+    let cell = maze.cell_size();
+    let (close, long) = (LOOP_CLOSE_CELLS * cell, LOOP_LENGTH_CELLS * cell);
+    let cells: Vec<Option<Cell>> = path.iter().map(|&p| maze.cell_of(p)).collect();
+    let kept = |t: usize| cells[t].is_some_and(|c| keep.iter().any(|r| r.contains(c)));
+    // The first kept point from each point on (`n` when none): a loop ends before it.
+    let mut next_kept = vec![n; n + 1];
+    for t in (0..n).rev() {
+        next_kept[t] = if kept(t) { t } else { next_kept[t + 1] };
+    }
+    let mut arc = vec![0.0; n];
+    for t in 1..n {
+        arc[t] = arc[t - 1] + (path[t][0] - path[t - 1][0]).hypot(path[t][1] - path[t - 1][1]);
+    }
+    // The points in each cell, in order: a return within a quarter of a cell lies in the
+    // same cell or a neighbour.
+    let mut by_cell: std::collections::HashMap<Cell, Vec<usize>> = Default::default();
+    for (t, c) in cells.iter().enumerate() {
+        if let Some(c) = c {
+            by_cell.entry(*c).or_default().push(t);
+        }
+    }
+    let mut out = Vec::with_capacity(n);
+    let mut i = 0;
+    while i < n {
+        out.push(path[i]);
+        let end = next_kept[i];
+        let mut back: Option<usize> = None;
+        if let Some(c) = cells[i].filter(|_| end > i) {
+            for (dr, dc) in (-1i64..=1).flat_map(|dr| (-1i64..=1).map(move |dc| (dr, dc))) {
+                let (row, col) = (c.row as i64 + dr, c.col as i64 + dc);
+                if row < 0 || col < 0 {
+                    continue;
+                }
+                let Some(ts) = by_cell.get(&Cell::new(row as usize, col as usize)) else {
+                    continue;
+                };
+                // The latest return in this cell beyond the best so far.
+                let found = ts.iter().rev().copied().find(|&j| {
+                    j > back.unwrap_or(i)
+                        && j < end
+                        && (path[j][0] - path[i][0]).hypot(path[j][1] - path[i][1]) < close
+                        && arc[j] - arc[i] > long
+                        && maze.segment_free(path[i], path[j])
+                });
+                if found.is_some() {
+                    back = found;
+                }
+            }
+        }
+        i = back.unwrap_or(i + 1);
+    }
+    out
 }
 
 /// What the learned generator makes of a raw rollout: smoothed by [`smooth`] (the raw points
@@ -865,6 +979,38 @@ mod tests {
     use crate::{AvoidWindow, Visit};
     use stl_core::Interval;
     use stl_maze::{Cell, CellRect, Region};
+
+    /// East along y = 15 from x = 10 to 40, around a square of side `side` (up, west, down)
+    /// back to x = 40 - `side`, then east to x = 50, one metre per step.
+    fn square_loop(side: usize) -> Vec<[f64; 2]> {
+        let s = side as f64;
+        let mut path: Vec<[f64; 2]> = (0..=30).map(|t| [10.0 + t as f64, 15.0]).collect();
+        path.extend((1..=side).map(|t| [40.0, 15.0 + t as f64]));
+        path.extend((1..=side).map(|t| [40.0 - t as f64, 15.0 + s]));
+        path.extend((1..=side).map(|t| [40.0 - s, 15.0 + s - t as f64]));
+        path.extend((1..=10 + side).map(|t| [40.0 - s + t as f64, 15.0]));
+        path
+    }
+
+    #[test]
+    fn loops_are_cut_unless_short_or_through_a_kept_region() {
+        let maze = Maze::from_text("#######\n#.....#\n#.....#\n#######", 10.0).unwrap();
+        // A 40 m loop is cut (the doctest's), a 16 m one is not (under two cells of travel).
+        assert_eq!(cut_loops(&maze, &[], &square_loop(10)).len(), 40);
+        let short = square_loop(4);
+        assert_eq!(cut_loops(&maze, &[], &short), short);
+        // Nor is a loop through a region the request visits or keeps out of: the square's top
+        // runs along row 2 through column 3.
+        let keep = [CellRect::single(Cell::new(2, 3))];
+        let through = square_loop(10);
+        assert_eq!(cut_loops(&maze, &keep, &through), through);
+        // Nor a turn back that never comes within a quarter of a cell of where it turned:
+        // east along y = 12, back west along y = 18.
+        let mut u_turn: Vec<[f64; 2]> = (0..=30).map(|t| [10.0 + t as f64, 12.0]).collect();
+        u_turn.extend((1..=6).map(|t| [40.0, 12.0 + t as f64]));
+        u_turn.extend((1..=30).map(|t| [40.0 - t as f64, 18.0]));
+        assert_eq!(cut_loops(&maze, &[], &u_turn), u_turn);
+    }
 
     /// A corridor of 9 free cells of 10 m, regions a at column 3 and b at column 7.
     fn corridor() -> Maze {

@@ -58,8 +58,8 @@ pub use execute::{Execution, Robot, Tracked, execute, score};
 #[cfg(feature = "learned")]
 pub use learned::{
     DEFAULT_CLEARANCE, DEFAULT_OVERRUN, DEFAULT_SMOOTHING, EAGER_PACE, LearnedGenerator,
-    LearnedModels, LearnedTravelTime, MAX_CANDIDATES, eager_visits, fit_to_length, keep_clear,
-    request_task, smooth, smooth_and_retime,
+    LearnedModels, LearnedTravelTime, MAX_CANDIDATES, cut_loops, eager_visits, fit_to_length,
+    keep_clear, request_task, smooth, smooth_and_retime,
 };
 pub use outcome::{Attempt, AttemptOutcome, RejectReason, Rejection};
 pub use pipeline::{Pipeline, SelectorKind, UnknownName};

@@ -157,6 +157,10 @@ pub struct ModelArgs {
     /// path at the nominal cruise, with a stay until the schedule's time.
     #[arg(long)]
     no_eager: bool,
+    /// Keep the loops of the Transformer's paths instead of cutting them out before they are
+    /// re-timed.
+    #[arg(long)]
+    keep_loops: bool,
     /// How far (m) the Transformer's points are moved clear of the walls where the map allows
     /// (its shield lets it slide along them); 0: off; default 2.
     #[arg(long)]
@@ -218,6 +222,7 @@ impl Default for ModelArgs {
             noise: None,
             no_retime: false,
             no_eager: false,
+            keep_loops: false,
             clearance: None,
             overrun: None,
             chained_overrun: None,
@@ -241,6 +246,7 @@ impl ModelArgs {
             || self.no_shield
             || self.no_retime
             || self.no_eager
+            || self.keep_loops
             || self.clearance.is_some()
             || self.noise.is_some()
             || self.overrun.is_some()
@@ -380,6 +386,7 @@ pub(crate) fn planner_parts(
             g.shield = !models.no_shield;
             g.retime = !models.no_retime;
             g.eager = !models.no_eager;
+            g.cut_loops = !models.keep_loops;
             builder.generator(g)
         } else {
             builder
@@ -408,7 +415,7 @@ pub(crate) fn planner_parts(
     }
     if models.tunes_generator() {
         return Err(CliError::NoLearnedModels(
-            "candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/no-eager/clearance/overrun/chained-overrun/select-pieces/waypoints",
+            "candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/no-eager/keep-loops/clearance/overrun/chained-overrun/select-pieces/waypoints",
         ));
     }
     models.apply(PlannerBuilder::pipeline(pipeline)?)
