@@ -197,7 +197,8 @@ pub struct LearnedGenerator {
     /// cruise and holds in the region where that gets there sooner ([`crate::TimedLeg::cruise`]),
     /// rather than stretching it to the brisk pace's step: at 1.25 times the BFS time the robot
     /// lagged the demonstration's cruise and met map events behind it (DM7-0962 of the dynamic
-    /// split). Whole-trajectory modes (the leg-wise one keeps the schedule's arrivals).
+    /// split); a leg the schedule wants sooner keeps the cruise's shape, sped up. Whole-trajectory
+    /// modes (the leg-wise one keeps the schedule's arrivals).
     pub eager: bool,
     /// Cut the loops out of each candidate's path before it is re-timed ([`cut_loops`]; only
     /// with [`LearnedGenerator::retime`], which puts the shortened path back on the schedule):

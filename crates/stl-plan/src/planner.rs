@@ -286,6 +286,7 @@ pub(crate) const NOMINAL_ACCEL: f64 = 0.5;
 /// The nominal profile's cruise (`SpeedProfile::default().cruise`), metres per step: the speed
 /// the geometric generator drives at and the learned one's eager legs keep (a test keeps it
 /// equal to the profile's).
+#[cfg(feature = "learned")]
 pub(crate) const NOMINAL_CRUISE: f64 = 2.0;
 
 /// The default planner's [`PlannerConfig::primary_margin`], metres. Measured with the default
@@ -955,6 +956,7 @@ mod tests {
             super::NOMINAL_ACCEL,
             stl_dynamics::SpeedProfile::default().accel
         );
+        #[cfg(feature = "learned")]
         assert_eq!(
             super::NOMINAL_CRUISE,
             stl_dynamics::SpeedProfile::default().cruise

@@ -30,7 +30,8 @@ pub struct TimedLeg {
     /// to arrive at `arrive_by`; `Some(cruise)` drives it no slower than `cruise` metres per
     /// step (half of it through sharp turns, coming to rest in the region) and holds in the
     /// region from its arrival until `arrive_by` and its departure, as the geometric generator
-    /// drives at the nominal cruise and holds at its targets.
+    /// drives at the nominal cruise and holds at its targets; and one the schedule hurries past
+    /// the cruise keeps the cruise's shape, sped up.
     pub cruise: Option<f64>,
 }
 
@@ -71,7 +72,9 @@ fn landmarks(maze: &Maze, legs: &[TimedLeg], path: &[[f64; 2]]) -> Vec<(usize, u
 /// such steps keep their limit while the others share the rest, and a leg that cannot keep its
 /// schedule so arrives as early as those limits allow instead, the later knots moving with it. A
 /// leg with a cruise ([`TimedLeg::cruise`]) that gets there sooner at it arrives then, coming
-/// to rest, and holds in its region to the schedule. A stay is linear. After the last knot the path holds its point there; when the path misses a visit, the
+/// to rest, and holds in its region to the schedule; one that does not keeps the cruise's
+/// shape, sped up to its schedule (its corners slowed as the cruise's are), instead of the path's
+/// own pace. A stay is linear. After the last knot the path holds its point there; when the path misses a visit, the
 /// legs up to it are re-timed and the rest of the path follows at its own pace. `None` when the
 /// path misses the first visit, a visit's region is not on the map, or the path is too short to
 /// warp (the caller keeps the path as it is).
@@ -172,43 +175,48 @@ pub fn retime_legs(
         // A leg into a stay comes to rest there; one out of a stay sets off from rest.
         let to_rest = v.depart > v.arrive_by;
         if near > p0 {
-            // A cruising leg that gets there before its scheduled arrival stays from then on,
-            // so it comes to rest in the region too; it keeps the speed bound's limits as well
-            // as the cruise's own (the cruise's corners are nearer and slower).
-            let cruising = v.cruise.and_then(|cruise| {
-                let ramps = |need: &[f64]| {
-                    with_ramps(path, &need[p0..near], p0, from_rest, true, NOMINAL_ACCEL)
-                };
-                let cruise = cruise.min(bound);
-                let limits = PaceLimits {
-                    bound: cruise,
-                    turn_reach: braking_to_corner(cruise),
-                    ..limits
-                };
-                let at_cruise: Vec<f64> = ramps(&step_needs(path, &limits))
-                    .iter()
-                    .zip(ramps(&need))
-                    .map(|(&c, b)| c.max(b))
-                    .collect();
-                let steps = (at_cruise.iter().sum::<f64>() - 1e-9).ceil().max(1.0) as usize;
-                (t0 + steps < v.arrive_by).then_some((at_cruise, steps))
-            });
+            // The leg's needs at the speed bound, with its ramps.
+            let ramped = |need: &[f64], to_rest: bool| {
+                with_ramps(path, &need[p0..near], p0, from_rest, to_rest, NOMINAL_ACCEL)
+            };
+            let at_bound = ramped(&need, to_rest);
             // The leg takes its scheduled steps: a late one is hurried, an early one slowed,
             // never past a step's limit (then it arrives as early as the limits allow). The
             // limits are kept step by step (`step_needs`, `leg_pace`), so that one long step of
             // the path no longer slows the whole leg, as the even warp's did: a 450-step leg
             // with one step of 3.6 m was stretched by a fifth and missed its window (XL41-0030
-            // of the large split; docs/results.md, issue 13, thirteenth round). A cruising leg
-            // takes the steps its cruise needs.
-            let (leg_need, steps) = match cruising {
-                Some(cruising) => cruising,
-                None => {
-                    let leg_need =
-                        with_ramps(path, &need[p0..near], p0, from_rest, to_rest, NOMINAL_ACCEL);
-                    let needed: f64 = leg_need.iter().sum();
-                    let fastest = (needed - 1e-9).ceil().max(0.0) as usize;
-                    let scheduled = v.arrive_by.saturating_sub(t0);
-                    (leg_need, scheduled.max(fastest).max(1))
+            // of the large split; docs/results.md, issue 13, thirteenth round).
+            let fastest = (at_bound.iter().sum::<f64>() - 1e-9).ceil().max(1.0) as usize;
+            let steps = v.arrive_by.saturating_sub(t0).max(fastest);
+            let (leg_need, steps) = match v.cruise {
+                None => (at_bound, steps),
+                Some(cruise) => {
+                    // The cruise's needs: nearer and slower corners than the bound's, whose
+                    // limits hold as well.
+                    let cruise = cruise.min(bound);
+                    let limits = PaceLimits {
+                        bound: cruise,
+                        turn_reach: braking_to_corner(cruise),
+                        ..limits
+                    };
+                    let at_cruise = step_needs(path, &limits);
+                    let both = |to_rest: bool| -> Vec<f64> {
+                        ramped(&at_cruise, to_rest)
+                            .iter()
+                            .zip(ramped(&need, to_rest))
+                            .map(|(&c, b)| c.max(b))
+                            .collect()
+                    };
+                    // Where the cruise gets there before the scheduled arrival, the leg
+                    // arrives then and stays from then on, so it comes to rest in the region;
+                    // otherwise it keeps the cruise's shape, hurried evenly to its schedule.
+                    let early = both(true);
+                    let cruising = (early.iter().sum::<f64>() - 1e-9).ceil().max(1.0) as usize;
+                    if t0 + cruising < v.arrive_by {
+                        (early, cruising)
+                    } else {
+                        (cruise_shape(&at_bound, &both(to_rest), steps), steps)
+                    }
                 }
             };
             paced.push(leg_need);
@@ -389,6 +397,35 @@ fn step_needs(path: &[[f64; 2]], limits: &PaceLimits) -> Vec<f64> {
 /// The fastest through a turn of 90 degrees or more, as a share of the speed bound: the
 /// nominal reference's corner speed over its cruise.
 const CORNER_SHARE: f64 = 0.5;
+
+/// The needs of a leg hurried to `steps` in the shape of its cruise: `max(at_bound, k *
+/// at_cruise)` step by step, with the `k` in 0..=1 that makes them sum to `steps` (the cruise's
+/// own needs where they fit, the bound's where only they do), so that a leg the schedule wants
+/// faster than the cruise still slows for its corners as the cruise does, rather than keeping
+/// the model's own pace, sped up evenly: a leg hurried so drove its straights at 2.95 m per step
+/// with the unicycle drifting behind it into a wall (XL41-0131 of the large split).
+fn cruise_shape(at_bound: &[f64], at_cruise: &[f64], steps: usize) -> Vec<f64> {
+    let shares = |k: f64| {
+        at_bound
+            .iter()
+            .zip(at_cruise)
+            .map(move |(&b, &c)| b.max(k * c))
+    };
+    let target = steps as f64;
+    if shares(1.0).sum::<f64>() <= target {
+        return shares(1.0).collect();
+    }
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if shares(mid).sum::<f64>() < target {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    shares(lo).collect()
+}
 
 /// How far before and after a step its turn is measured for a leg at its cruise
 /// ([`TimedLeg::cruise`]), metres: the braking from the cruise to the corner speed at the
@@ -652,6 +689,39 @@ mod tests {
         assert!(arrived < 40, "{arrived}");
         assert_eq!(out.len(), 101);
         assert!(out[arrived..].iter().all(|&p| p == b));
+        // Hurried to 20 steps, faster than the cruise gets there (the bound allows 14 + the
+        // turn), it keeps the cruise's shape: on time, the turn at well under the straights.
+        let hurried = TimedLeg {
+            arrive_by: 20,
+            depart: 20,
+            ..leg
+        };
+        let out = retime_legs(&maze, &[hurried], 3.0, 2.0, &path).unwrap();
+        assert_eq!((out.len(), out[20]), (21, b));
+        let turn = out
+            .windows(2)
+            .filter(|w| from_corner(w[0]).min(from_corner(w[1])) < 0.5)
+            .map(len)
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            turn < 0.7 * len(&out[..2]),
+            "{turn} against {}: {out:?}",
+            len(&out[..2])
+        );
+    }
+
+    #[test]
+    fn a_hurried_cruise_keeps_its_shape() {
+        let close = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-9);
+        // Bound needs 0.5 each, cruise needs 1 and 2. In 2 steps: k = 2 / 3 (2/3 + 4/3); in 3
+        // or more the cruise's own; in 1 the bound's.
+        let (b, c) = ([0.5, 0.5], [1.0, 2.0]);
+        assert!(close(&cruise_shape(&b, &c, 2), &[2.0 / 3.0, 4.0 / 3.0]));
+        assert!(close(&cruise_shape(&b, &c, 4), &c));
+        assert!(close(&cruise_shape(&b, &c, 1), &b));
+        // A step whose scaled cruise need falls below its bound need keeps the bound's: with
+        // cruise needs 0.25 and 2 in 2 steps, k = 0.75 (0.5 + 1.5; 0.25 * 0.75 is under 0.5).
+        assert!(close(&cruise_shape(&b, &[0.25, 2.0], 2), &[0.5, 1.5]));
     }
 
     #[test]
