@@ -664,8 +664,9 @@ impl TrajectoryGenerator for LearnedGenerator {
         let cut = self.overrun > 0.0 || self.chained_overrun > 0.0;
         // The regions a loop may not pass through to be cut ([`cut_loops`]).
         let kept = (self.cut_loops && self.retime).then(|| loop_regions(req));
-        // The request's visits as legs to re-time, once for every candidate; eager legs keep
-        // the nominal cruise along their path and hold where they get early.
+        // The request's visits as legs to re-time, once for every candidate; eager legs drive
+        // their path at the nominal cruise and hold where they get early, or, hurried, keep
+        // its shape.
         let cruise = (self.eager && !self.legwise).then_some(crate::planner::NOMINAL_CRUISE);
         let legs = if self.retime {
             crate::retime::legs_of(req, cruise)

@@ -634,28 +634,35 @@ mod tests {
         );
     }
 
-    #[test]
-    fn a_cruising_leg_slows_to_the_corner_speed_through_its_turn() {
-        // The L-shaped corridor of 10 m cells: 20 m east to the corner, 20 m south from it.
+    /// An L-shaped corridor of 10 m cells, east along row 1, then south down column 3, with
+    /// the region g at its end: the map, g's cell, the centres of the start (1, 1), the corner
+    /// (1, 3) and g, and a path through them at 1 m per step (20 m to the corner, 20 from it).
+    fn l_corridor() -> (Maze, Cell, [[f64; 2]; 3], Vec<[f64; 2]>) {
         let mut maze = Maze::from_text("#####\n#...#\n###.#\n###.#\n#####", 10.0).unwrap();
         let goal = Cell::new(3, 3);
-        let (a, corner, b) = (
-            maze.centre_of(Cell::new(1, 1)),
-            maze.centre_of(Cell::new(1, 3)),
-            maze.centre_of(goal),
-        );
         maze.add_region(Region {
             name: "g".into(),
             label: "g".into(),
             rect: CellRect::single(goal),
         })
         .unwrap();
+        let (a, corner, b) = (
+            maze.centre_of(Cell::new(1, 1)),
+            maze.centre_of(Cell::new(1, 3)),
+            maze.centre_of(goal),
+        );
         let lerp =
             |p: [f64; 2], q: [f64; 2], f: f64| [p[0] + f * (q[0] - p[0]), p[1] + f * (q[1] - p[1])];
-        let path: Vec<[f64; 2]> = (0..=20)
+        let path = (0..=20)
             .map(|t| lerp(a, corner, t as f64 / 20.0))
             .chain((1..=20).map(|t| lerp(corner, b, t as f64 / 20.0)))
             .collect();
+        (maze, goal, [a, corner, b], path)
+    }
+
+    #[test]
+    fn a_cruising_leg_slows_to_the_corner_speed_through_its_turn() {
+        let (maze, goal, [_, corner, b], path) = l_corridor();
         let leg = TimedLeg {
             rect: CellRect::single(goal),
             target: b,
@@ -762,27 +769,7 @@ mod tests {
 
     #[test]
     fn a_hurried_leg_slows_through_its_turn() {
-        // An L-shaped corridor: east along row 1, then south down column 3.
-        let mut maze = Maze::from_text("#####\n#...#\n###.#\n###.#\n#####", 10.0).unwrap();
-        let goal = Cell::new(3, 3);
-        maze.add_region(Region {
-            name: "g".into(),
-            label: "g".into(),
-            rect: CellRect::single(goal),
-        })
-        .unwrap();
-        let (a, corner, b) = (
-            maze.centre_of(Cell::new(1, 1)),
-            maze.centre_of(Cell::new(1, 3)),
-            maze.centre_of(goal),
-        );
-        // 1 m per step: 20 m to the corner, 20 m from it.
-        let lerp =
-            |p: [f64; 2], q: [f64; 2], f: f64| [p[0] + f * (q[0] - p[0]), p[1] + f * (q[1] - p[1])];
-        let path: Vec<[f64; 2]> = (0..=20)
-            .map(|t| lerp(a, corner, t as f64 / 20.0))
-            .chain((1..=20).map(|t| lerp(corner, b, t as f64 / 20.0)))
-            .collect();
+        let (maze, goal, [a, corner, b], path) = l_corridor();
         let visits = [visit(&maze, "g", goal, 5, 5)];
         let req = GenerationRequest {
             start: a,
