@@ -585,10 +585,12 @@ impl TrajectoryGenerator for LearnedGenerator {
     }
 
     fn candidates(&self, req: &GenerationRequest<'_>) -> Result<Vec<Generated>, GenerationError> {
-        // The eager request ([`eager_visits`]); its visits live as long as `req` is used.
+        // Eager legs (whole-trajectory modes only): the eager request ([`eager_visits`]), its
+        // visits living as long as `req` is used, and the cruise its legs are re-timed at.
+        let eager_legs = self.eager && !self.legwise;
         let early;
         let eager;
-        let req = if self.eager && !self.legwise {
+        let req = if eager_legs {
             early = eager_visits(req);
             eager = GenerationRequest {
                 visits: &early,
@@ -667,7 +669,7 @@ impl TrajectoryGenerator for LearnedGenerator {
         // The request's visits as legs to re-time, once for every candidate; eager legs drive
         // their path at the nominal cruise and hold where they get early, or, hurried, keep
         // its shape.
-        let cruise = (self.eager && !self.legwise).then_some(crate::planner::NOMINAL_CRUISE);
+        let cruise = eager_legs.then_some(crate::planner::NOMINAL_CRUISE);
         let legs = if self.retime {
             crate::retime::legs_of(req, cruise)
         } else {

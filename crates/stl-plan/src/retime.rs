@@ -168,6 +168,9 @@ pub fn retime_legs(
     let mut from_rest = false;
     // The needs of each paced leg, with its ramps out of and into holds, by its end knot.
     let mut paced: Vec<Vec<f64>> = Vec::new();
+    // The whole path's needs at a leg's cruise (and that cruise), computed once for the legs
+    // that share it.
+    let mut cruise_needs: Option<(f64, Vec<f64>)> = None;
     for (v, &(near, leave)) in legs.iter().zip(&marks) {
         let Knot {
             step: t0, at: p0, ..
@@ -194,28 +197,29 @@ pub fn retime_legs(
                     // The cruise's needs: nearer and slower corners than the bound's, whose
                     // limits hold as well.
                     let cruise = cruise.min(bound);
-                    let limits = PaceLimits {
-                        bound: cruise,
-                        turn_reach: braking_to_corner(cruise),
-                        ..limits
-                    };
-                    let at_cruise = step_needs(path, &limits);
-                    let both = |to_rest: bool| -> Vec<f64> {
-                        ramped(&at_cruise, to_rest)
-                            .iter()
-                            .zip(ramped(&need, to_rest))
-                            .map(|(&c, b)| c.max(b))
-                            .collect()
+                    if cruise_needs.as_ref().is_none_or(|(c, _)| *c != cruise) {
+                        let limits = PaceLimits {
+                            bound: cruise,
+                            turn_reach: braking_to_corner(cruise),
+                            ..limits
+                        };
+                        cruise_needs = Some((cruise, step_needs(path, &limits)));
+                    }
+                    let at_cruise = &cruise_needs.as_ref().expect("just computed").1;
+                    // Each step no faster than the bound's needs `b` allow either.
+                    let capped = |c: Vec<f64>, b: &[f64]| -> Vec<f64> {
+                        c.iter().zip(b).map(|(&c, &b)| c.max(b)).collect()
                     };
                     // Where the cruise gets there before the scheduled arrival, the leg
                     // arrives then and stays from then on, so it comes to rest in the region;
                     // otherwise it keeps the cruise's shape, hurried evenly to its schedule.
-                    let early = both(true);
+                    let early = capped(ramped(at_cruise, true), &ramped(&need, true));
                     let cruising = (early.iter().sum::<f64>() - 1e-9).ceil().max(1.0) as usize;
                     if t0 + cruising < v.arrive_by {
                         (early, cruising)
                     } else {
-                        (cruise_shape(&at_bound, &both(to_rest), steps), steps)
+                        let shaped = capped(ramped(at_cruise, to_rest), &at_bound);
+                        (cruise_shape(&at_bound, &shaped, steps), steps)
                     }
                 }
             };
