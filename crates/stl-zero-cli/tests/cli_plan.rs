@@ -7,6 +7,16 @@ fn plan(args: &[&str]) -> std::process::Output {
     plan_on("maze9.txt", args)
 }
 
+/// The JSON a successful run printed; a failed one fails the test with `what` and its stderr.
+fn json_of(out: &std::process::Output, what: &str) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "{what}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
 /// `stl-zero plan` on `map` of `examples/data`.
 fn plan_on(map: &str, args: &[&str]) -> std::process::Output {
     let path = format!("{}/../../examples/data/{map}", env!("CARGO_MANIFEST_DIR"));
@@ -37,12 +47,7 @@ fn json_has_the_fields_scripts_use_and_pictures_are_written() {
         "--png",
         png.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_of(&out, "");
     assert_eq!(v["branch"], "F[0,80] in(B) & G[0,80] out(D)");
     assert!(v["nominal_robustness"].as_f64().unwrap() > 0.0);
     assert!(v["executed_robustness"].as_f64().unwrap() > 0.0);
@@ -105,12 +110,7 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
         "F[0,80] (in(A) | in(B))",
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_of(&out, "");
     let c = &v["parts"];
     assert_eq!(c["selector"], "heuristic");
     if cfg!(feature = "learned") {
@@ -224,12 +224,7 @@ fn the_transformer_alone_plans_whole_chained_and_unshielded() {
         ];
         args.extend_from_slice(extra);
         let out = plan(&args);
-        assert!(
-            out.status.success(),
-            "{extra:?}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let v = json_of(&out, &format!("{extra:?}"));
         assert_eq!(v["parts"]["generator"], "transformer", "{extra:?}");
         assert!(v["nominal_robustness"].as_f64().unwrap() > 0.0, "{extra:?}");
         v["nominal"].clone()
@@ -282,12 +277,7 @@ fn a_transformer_path_that_gets_to_c_late_is_re_timed_to_its_window() {
         plan(&args)
     };
     let out = run(&[]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_of(&out, "");
     assert_eq!(v["parts"]["generator"], "transformer");
     assert!(v["nominal_robustness"].as_f64().unwrap() > 0.0);
     // The nominal trajectory ends at the horizon, the overrun cut off.
@@ -325,12 +315,7 @@ fn the_default_chains_four_visits_and_each_piece_may_run_on_past_its_end() {
         ]
         .concat();
         let out = plan_on(map, &args);
-        assert!(
-            out.status.success(),
-            "{extra:?}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let v = json_of(&out, &format!("{extra:?}"));
         assert_eq!(v["success"], true, "{extra:?}");
         v
     };
@@ -410,12 +395,7 @@ fn a_long_leg_split_at_waypoints_and_chained_gets_the_transformer_there() {
     // selected) make it too.
     for extra in [&["--chaining", "long", "--waypoints", "80"][..], &[]] {
         let out = run(extra);
-        assert!(
-            out.status.success(),
-            "{extra:?}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let v = json_of(&out, &format!("{extra:?}"));
         assert_eq!(v["parts"]["generator"], "transformer");
         assert!(v["nominal_robustness"].as_f64().unwrap() > 0.0);
         assert_eq!(v["success"], true);
@@ -448,12 +428,7 @@ fn the_transformer_is_asked_for_a_visit_with_slack_at_a_brisk_pace() {
         ];
         args.extend_from_slice(extra);
         let out = plan(&args);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let v = json_of(&out, "");
         assert_eq!(v["parts"]["generator"], "transformer");
         assert_eq!(v["schedule"]["visits"][0]["region"], "B");
         assert_eq!(v["schedule"]["visits"][0]["arrive_by"], 60);
