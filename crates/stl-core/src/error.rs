@@ -26,6 +26,27 @@ pub struct ParseError {
     pub found: String,
 }
 
+impl ParseError {
+    /// The input's line that holds the error with a caret line under the offending part, for
+    /// a command line to print beneath the message.
+    ///
+    /// ```
+    /// let text = "F[0,5] in(A) & & G[0,2] x > 1";
+    /// let e = stl_core::parse(text).unwrap_err();
+    /// assert_eq!(e.caret(text), "F[0,5] in(A) & & G[0,2] x > 1\n               ^");
+    /// ```
+    pub fn caret(&self, input: &str) -> String {
+        let start = self.span.start.min(input.len());
+        let line_start = input[..start].rfind('\n').map_or(0, |k| k + 1);
+        let line_end = input[start..].find('\n').map_or(input.len(), |k| start + k);
+        let line = &input[line_start..line_end];
+        let end = self.span.end.clamp(start, line_end);
+        let pad = input[line_start..start].chars().count();
+        let width = input[start..end].chars().count().max(1);
+        format!("{line}\n{}{}", " ".repeat(pad), "^".repeat(width))
+    }
+}
+
 /// Every error that `stl-core` reports.
 #[derive(Clone, Debug, PartialEq, Error)]
 pub enum StlError {

@@ -381,6 +381,46 @@ impl Formula {
         n
     }
 
+    /// The same tree with every atom replaced by `f(atom)`; intervals and operators unchanged.
+    ///
+    /// ```
+    /// use stl_core::{Atom, parse};
+    /// let f = parse("F[0,5] in(A) & G[0,5] x > 1").unwrap();
+    /// let g = f.map_atoms(&mut |a| a.negated());
+    /// assert_eq!(g.to_string(), "F[0,5] out(A) & G[0,5] x <= 1");
+    /// ```
+    pub fn map_atoms(&self, f: &mut impl FnMut(&Atom) -> Atom) -> Formula {
+        let mut sub = |g: &Arc<Formula>| Arc::new(g.map_atoms(f));
+        match self {
+            Formula::True => Formula::True,
+            Formula::False => Formula::False,
+            Formula::Atom(a) => Formula::Atom(f(a)),
+            Formula::Not(g) => Formula::Not(sub(g)),
+            Formula::Eventually(i, g) => Formula::Eventually(*i, sub(g)),
+            Formula::Always(i, g) => Formula::Always(*i, sub(g)),
+            Formula::And(l, r) => {
+                let l = sub(l);
+                Formula::And(l, sub(r))
+            }
+            Formula::Or(l, r) => {
+                let l = sub(l);
+                Formula::Or(l, sub(r))
+            }
+            Formula::Implies(l, r) => {
+                let l = sub(l);
+                Formula::Implies(l, sub(r))
+            }
+            Formula::Until(i, l, r) => {
+                let l = sub(l);
+                Formula::Until(*i, l, sub(r))
+            }
+            Formula::Release(i, l, r) => {
+                let l = sub(l);
+                Formula::Release(*i, l, sub(r))
+            }
+        }
+    }
+
     /// Whether the formula contains a disjunction (`|`, or `->`, which is one in disguise).
     pub fn has_disjunction(&self) -> bool {
         let mut found = false;

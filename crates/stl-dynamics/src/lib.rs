@@ -7,6 +7,7 @@
 //! - [`DoubleIntegrator`] (exact integration) and [`Unicycle`] behind the [`Dynamics`] trait;
 //! - [`PdTracker`] and [`KanayamaTracker`], and [`Vehicle`], which pairs a model with its tracker;
 //! - [`follow_polyline`]: a polyline sampled at one point per step with speed limits;
+//! - [`TimedTrajectory`]: positions stamped with time, velocity and heading for a robot;
 //! - [`generate_dataset`], [`hindsight_samples`] and the binary file format ([`write_dataset`],
 //!   [`DatasetReader`]).
 //!
@@ -29,6 +30,7 @@ mod format;
 mod model;
 mod reference;
 mod rollout;
+mod timed;
 mod track;
 
 pub use data::{
@@ -42,4 +44,5 @@ pub use reference::{
     SpeedProfile, follow_polyline, follow_polyline_from, longest_step, point_at_step,
 };
 pub use rollout::{Collision, DynamicsKind, Rollout, Vehicle, rollout};
+pub use timed::{TimedSample, TimedTrajectory};
 pub use track::{KanayamaTracker, PdTracker, Tracker, initial_heading};

@@ -153,6 +153,14 @@ impl Vehicle {
         }
     }
 
+    /// Seconds per step of the model.
+    pub fn dt(&self) -> f64 {
+        match self {
+            Vehicle::DoubleIntegrator(m, _) => m.dt(),
+            Vehicle::Unicycle(m, _) => m.dt(),
+        }
+    }
+
     /// Which model this is.
     pub fn kind(&self) -> DynamicsKind {
         match self {

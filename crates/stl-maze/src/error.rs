@@ -99,6 +99,50 @@ pub enum MazeError {
         /// Why it cannot apply.
         source: Box<MazeError>,
     },
+    /// A map origin that is not a finite point.
+    #[error("map origin ({}, {}) is not a finite point", .0[0], .0[1])]
+    BadOrigin([f64; 2]),
+    /// An occupancy value outside `-1..=100` (`index` in the row-major data).
+    #[error("occupancy value {value} at index {index} is outside -1..=100")]
+    BadOccupancyValue {
+        /// Its index.
+        index: usize,
+        /// The value.
+        value: i8,
+    },
+    /// A robot radius that is negative or not finite.
+    #[error("robot radius must be a finite number of metres >= 0, got {0}")]
+    BadRobotRadius(f64),
+    /// A planning cell that is not a whole number of the map's pixels.
+    #[error("cell size {cell_size} m is not a whole number of {resolution} m pixels")]
+    CellNotWholePixels {
+        /// The cell size asked for.
+        cell_size: f64,
+        /// The map's resolution.
+        resolution: f64,
+    },
+    /// A region of a regions file whose shape means nothing.
+    #[error("region `{region}`: {reason}")]
+    BadRegionShape {
+        /// The region.
+        region: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A region of a regions file with a vertex off the map.
+    #[error("region `{region}` has a vertex ({}, {}) off the map", .point[0], .point[1])]
+    RegionOffMap {
+        /// The region.
+        region: String,
+        /// The vertex, in map metres.
+        point: [f64; 2],
+    },
+    /// A region of a regions file that holds no cell centre.
+    #[error("region `{0}` holds no cell centre: draw it over at least one whole cell")]
+    RegionHoldsNoCell(String),
+    /// A region of a regions file whose cells are all obstacles.
+    #[error("region `{0}` lies on obstacle cells only")]
+    RegionOnObstaclesOnly(String),
     /// A generator asked for something it cannot produce.
     #[error("generator: {0}")]
     Generator(String),

@@ -3,7 +3,10 @@
 //! Grid maps for STL planning: an `H x W` occupancy grid embedded in the plane ([`Maze`]), the
 //! paper's world-to-cell mapping, semantic regions that become `in(A)` atoms of `stl-core`,
 //! exact segment collision, clearance, BFS reachability ([`Reachability`]), and seeded map
-//! generators with region placement.
+//! generators with region placement. Real maps come in as ROS map_server files
+//! ([`load_ros_map`]) or `nav_msgs/OccupancyGrid` data ([`OccupancyGrid`]), coarsened to
+//! planning cells for a robot's radius ([`OccupancyGrid::coarsen`]), placed in map metres by a
+//! [`MapFrame`], with named regions from a [`RegionsFile`].
 //!
 //! ```
 //! use stl_core::{Monitor, MonitorOptions, Signal, parse};
@@ -25,15 +28,26 @@
 mod collision;
 mod error;
 mod events;
+mod frame;
 mod generate;
 mod grid;
+mod occupancy;
 mod reach;
+mod regions_file;
+mod ros_map;
 mod text;
 
 pub use error::MazeError;
 pub use events::{MapChange, MapEvent, MapEvents};
+pub use frame::MapFrame;
 pub use generate::{
     MapPreset, REGION_LETTERS, perfect_maze, place_regions, random_obstacles, rooms_with_doors,
 };
 pub use grid::{Cell, CellRect, Maze, Region};
+pub use occupancy::{
+    CoarsenOptions, DEFAULT_OCCUPIED_FROM, OCCUPANCY_FREE, OCCUPANCY_OCCUPIED, OCCUPANCY_UNKNOWN,
+    OccupancyGrid, PLANNER_CELL_SIZE, UnknownCells,
+};
 pub use reach::Reachability;
+pub use regions_file::{RegionGeometry, RegionSpec, RegionsFile};
+pub use ros_map::{MapMode, MapYaml, Pixels, RosMapError, RosMapProblem, load_ros_map};

@@ -3,7 +3,7 @@
 //! ([`Tracked`]), and a user's own type can implement [`Robot`] directly.
 
 use serde::{Deserialize, Serialize};
-use stl_core::{Monitor, MonitorOptions, pnf};
+use stl_core::{Formula, Monitor, MonitorOptions, pnf};
 use stl_dynamics::{Dynamics, DynamicsError, Tracker, Vehicle, initial_heading, rollout};
 use stl_maze::Maze;
 
@@ -130,10 +130,31 @@ pub fn score(
     executed: Vec<[f64; 2]>,
     options: &MonitorOptions,
 ) -> Result<Execution, ExecuteError> {
+    score_formula(&plan.formula, maze, robot, executed, options)
+}
+
+/// Judges an executed trajectory against `formula` on `maze`, as [`score`] does for a plan's
+/// formula: for a trajectory that no [`Plan`] of this process made (a saved plan replayed, a
+/// log of the robot).
+///
+/// ```
+/// use stl_maze::Maze;
+/// use stl_plan::score_formula;
+/// let maze = Maze::from_text("#####\n#A..#\n#...#\n#####", 12.0).unwrap();
+/// let f = stl_core::parse("F[0,2] in(A)").unwrap();
+/// let e = score_formula(&f, &maze, "log", vec![[42.0, 18.0], [30.0, 18.0], [18.0, 18.0]], &Default::default()).unwrap();
+/// assert!(e.success && e.executed_robustness == 6.0);
+/// ```
+pub fn score_formula(
+    formula: &Formula,
+    maze: &Maze,
+    robot: &str,
+    executed: Vec<[f64; 2]>,
+    options: &MonitorOptions,
+) -> Result<Execution, ExecuteError> {
     if executed.is_empty() {
         return Err(ExecuteError::EmptyTrajectory);
     }
-    let formula = &plan.formula;
     let monitor = Monitor::new(&pnf(formula), maze, options.clone())?;
     let signal = trajectory_signal_on(maze, &executed, needs_clearance(formula))?;
     let rho = monitor.robustness(&signal)?;

@@ -54,7 +54,7 @@ mod time_shift;
 pub use builder::PlannerBuilder;
 pub use chaining::Chaining;
 pub use error::{BuildError, ExecuteError, GenerationError, PlanError, ScheduleError, Shortfall};
-pub use execute::{Execution, Robot, Tracked, execute, score};
+pub use execute::{Execution, Robot, Tracked, execute, score, score_formula};
 #[cfg(feature = "learned")]
 pub use learned::{
     DEFAULT_CLEARANCE, DEFAULT_OVERRUN, DEFAULT_SMOOTHING, EAGER_PACE, LearnedGenerator,

@@ -83,4 +83,81 @@ pub enum CliError {
     /// Reading or writing a file.
     #[error("I/O: {0}")]
     Io(#[from] std::io::Error),
+    /// A file that cannot be read or written, by name.
+    #[error("{}: {source}", file.display())]
+    File {
+        /// The file.
+        file: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A JSON file that does not describe what it should, by name.
+    #[error("{}: JSON: {source}", file.display())]
+    JsonFile {
+        /// The file.
+        file: PathBuf,
+        /// What is wrong.
+        source: serde_json::Error,
+    },
+    /// A map or regions file whose content the map refuses, by name.
+    #[error("{}: {source}", file.display())]
+    MapFile {
+        /// The file.
+        file: PathBuf,
+        /// What is wrong.
+        source: stl_maze::MazeError,
+    },
+    /// A ROS map_server map that does not load.
+    #[error(transparent)]
+    RosMap(#[from] stl_maze::RosMapError),
+    /// A formula that does not parse, shown with a caret under the offending part.
+    #[error("{source}\n{}", source.caret(text))]
+    Formula {
+        /// The formula as given.
+        text: String,
+        /// Where and why it does not parse.
+        source: stl_core::ParseError,
+    },
+}
+
+/// The exit status of `stl-zero`: what a script reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Exit {
+    /// The specification is met (or the command did what it was asked).
+    Met = 0,
+    /// An error: a file that does not read, a map or model that does not load.
+    Error = 1,
+    /// A usage error: an option or value that means nothing (clap's own errors exit 2 too).
+    Usage = 2,
+    /// No plan exists: no branch of the formula gave a valid plan.
+    NoPlan = 3,
+    /// A plan exists, but the executed run fails: it collides, or the verdict is NOT MET.
+    NotMet = 4,
+}
+
+impl CliError {
+    /// The exit status this error ends the program with.
+    pub fn exit(&self) -> Exit {
+        match self {
+            CliError::BadValue { .. } | CliError::UnknownName(_) | CliError::Formula { .. } => {
+                Exit::Usage
+            }
+            CliError::Parse(_) => Exit::Usage,
+            #[cfg(not(feature = "learned"))]
+            CliError::NoLearnedModels(_) => Exit::Usage,
+            CliError::Plan(stl_plan::PlanError::NoPlan { .. }) => Exit::NoPlan,
+            CliError::Simulate(stl_plan::SimulateError::Plan(stl_plan::PlanError::NoPlan {
+                ..
+            })) => Exit::NoPlan,
+            _ => Exit::Error,
+        }
+    }
+}
+
+/// Parses a formula given on the command line; an error shows where it went wrong.
+pub fn parse_formula(text: &str) -> Result<stl_core::Formula, CliError> {
+    stl_core::parse(text).map_err(|source| CliError::Formula {
+        text: text.to_string(),
+        source,
+    })
 }

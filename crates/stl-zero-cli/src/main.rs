@@ -1,11 +1,14 @@
-//! The `stl-zero` command line: `plan`, `robustness`, `dataset`, `suite`, `bench`, and with
-//! the `learned` feature `train` and `eval`.
+//! The `stl-zero` command line: `plan`, `simulate`, `replay`, `robustness`, `dataset`,
+//! `suite`, `bench`, `scale`, `completions`, and with the `learned` feature `train` and `eval`.
+//!
+//! Exit status: 0 the specification is met, 1 an error (a file that does not load), 2 a usage
+//! error, 3 no plan exists, 4 the executed run fails (collides or misses the formula).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand, ValueEnum};
-use stl_core::{Monitor, MonitorOptions, RegionMap, UntilSemantics, parse};
+use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
+use stl_core::{Monitor, MonitorOptions, RegionMap, UntilSemantics};
 
 mod cli;
 mod error;
@@ -13,15 +16,19 @@ mod map_file;
 mod peak_alloc;
 mod picture;
 mod signal_csv;
+mod trajectory_file;
 
-use error::CliError;
+use error::{CliError, Exit, parse_formula};
+use map_file::read_input;
 use signal_csv::read_signal_csv;
 
 #[derive(Parser)]
 #[command(
     name = "stl-zero",
     version,
-    about = "Zero-shot STL planning on variable maps"
+    about = "Zero-shot STL planning on variable maps",
+    after_help = "Exit status: 0 the specification is met, 1 an error (a file that does not load), \
+                  2 a usage error, 3 no plan exists, 4 the executed run fails or the verdict is NOT MET."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -38,12 +45,14 @@ enum UntilArg {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Robustness of a formula on a signal read from CSV.
+    /// Robustness of a formula on a signal read from CSV; exits 0 when it is positive (the
+    /// formula holds), 4 when not.
     Robustness {
         /// The STL formula, e.g. "F[0,10] x > 1 & G[0,5] y < 2".
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         formula: String,
-        /// CSV file whose header names the components (a `t`/`time` column is the index).
+        /// CSV file whose header names the components (a `t`/`time` column is the index);
+        /// `-` reads standard input.
         #[arg(long)]
         signal: PathBuf,
         /// Until semantics.
@@ -60,6 +69,11 @@ enum Command {
     Dataset(cli::dataset::DatasetArgs),
     /// Plan on a map, execute with a tracking controller, print and draw.
     Plan(cli::plan::PlanArgs),
+    /// Load a map as `plan` does (a ROS map coarsened, its regions file applied), say what the
+    /// planner sees, and write it as text, JSON or a picture.
+    Map(cli::map::MapCommandArgs),
+    /// Execute a saved plan (the JSON of `plan --nominal-out`) on a map and judge the run.
+    Replay(cli::replay::ReplayArgs),
     /// Plan, then execute while the map changes (map events), replanning for what the formula
     /// still asks; print each event, each replan and the verdict, and draw the run.
     Simulate(Box<cli::simulate::SimulateArgs>),
@@ -70,6 +84,12 @@ enum Command {
     /// Measure how planning and robustness scale (map size, disjunctions, signal length,
     /// window), with peak heap memory; print tables and write SVG plots.
     Scale(cli::scale::ScaleArgs),
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell).
+    Completions {
+        /// The shell.
+        #[arg(value_enum)]
+        shell: clap_complete::Shell,
+    },
     /// Train a learned model.
     #[cfg(feature = "learned")]
     #[command(subcommand)]
@@ -82,16 +102,17 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
+    let exit = match run(cli) {
+        Ok(exit) => exit,
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::FAILURE
+            e.exit()
         }
-    }
+    };
+    ExitCode::from(exit as u8)
 }
 
-fn run(cli: Cli) -> Result<(), CliError> {
+fn run(cli: Cli) -> Result<Exit, CliError> {
     match cli.command {
         Command::Robustness {
             formula,
@@ -100,16 +121,22 @@ fn run(cli: Cli) -> Result<(), CliError> {
             trace,
             regions,
         } => {
-            let f = parse(&formula)?;
+            let f = parse_formula(&formula)?;
             let env: RegionMap = match regions {
                 Some(path) => {
-                    let env: RegionMap = serde_json::from_str(&std::fs::read_to_string(path)?)?;
+                    let env: RegionMap =
+                        serde_json::from_str(&read_input(&path)?).map_err(|e| {
+                            CliError::JsonFile {
+                                file: path.clone(),
+                                source: e,
+                            }
+                        })?;
                     env.validate()?;
                     env
                 }
                 None => RegionMap::default(),
             };
-            let sig = read_signal_csv(std::fs::File::open(&signal)?)?;
+            let sig = read_signal_csv(read_input(&signal)?.as_bytes())?;
             let options = MonitorOptions {
                 until: match until {
                     UntilArg::Paper => UntilSemantics::Paper,
@@ -118,23 +145,42 @@ fn run(cli: Cli) -> Result<(), CliError> {
                 ..MonitorOptions::default()
             };
             let m = Monitor::new(&f, &env, options)?;
-            if trace {
+            let rho = if trace {
                 let t = m.robustness_trace(&sig)?;
                 println!("{}", serde_json::to_string(&t)?);
+                t[0]
             } else {
-                println!("{}", m.robustness(&sig)?);
-            }
-            Ok(())
+                let rho = m.robustness(&sig)?;
+                println!("{rho}");
+                rho
+            };
+            Ok(if rho > 0.0 { Exit::Met } else { Exit::NotMet })
         }
-        Command::Dataset(args) => cli::dataset::run(args),
+        Command::Dataset(args) => done(cli::dataset::run(args)),
         Command::Plan(args) => cli::plan::run(args),
+        Command::Replay(args) => cli::replay::run(args),
+        Command::Map(args) => cli::map::run(args),
         Command::Simulate(args) => cli::simulate::run(*args),
-        Command::Suite(args) => cli::suite::run_suite_cmd(args),
-        Command::Bench(args) => cli::suite::run_bench(args),
-        Command::Scale(args) => cli::scale::run(args),
+        Command::Suite(args) => done(cli::suite::run_suite_cmd(args)),
+        Command::Bench(args) => done(cli::suite::run_bench(args)),
+        Command::Scale(args) => done(cli::scale::run(args)),
+        Command::Completions { shell } => {
+            clap_complete::generate(
+                shell,
+                &mut Cli::command(),
+                "stl-zero",
+                &mut std::io::stdout(),
+            );
+            Ok(Exit::Met)
+        }
         #[cfg(feature = "learned")]
-        Command::Train(c) => cli::train::run_train(c),
+        Command::Train(c) => done(cli::train::run_train(c)),
         #[cfg(feature = "learned")]
-        Command::Eval(c) => cli::train::run_eval(c),
+        Command::Eval(c) => done(cli::train::run_eval(c)),
     }
+}
+
+/// A command that judges no specification: done is success.
+fn done(result: Result<(), CliError>) -> Result<Exit, CliError> {
+    result.map(|()| Exit::Met)
 }

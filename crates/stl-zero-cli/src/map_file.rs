@@ -1,17 +1,149 @@
-//! Maps from files: the text form or the JSON form, told apart by the first character.
+//! Maps from files: the text form, the JSON form, or a ROS map_server `map.yaml` coarsened to
+//! planning cells; with an optional regions file, placed in map metres by a [`MapFrame`].
 
-use std::path::Path;
+use std::io::Read;
+use std::path::{Path, PathBuf};
 
-use stl_maze::Maze;
+use clap::{Args, ValueEnum};
+use stl_maze::{CoarsenOptions, MapFrame, Maze, RegionsFile, UnknownCells, load_ros_map};
 
 use crate::error::CliError;
 
-/// Reads a map: JSON when the file starts with `{`, else the text form with `cell_size`.
-pub fn load_map(path: &Path, cell_size: f64) -> Result<Maze, CliError> {
-    let text = std::fs::read_to_string(path)?;
-    if text.trim_start().starts_with('{') {
-        Ok(serde_json::from_str(&text)?)
+/// The default cell size of a text map, metres.
+pub const TEXT_CELL_SIZE: f64 = 12.0;
+/// The default planning cell of a ROS map, metres.
+pub const ROS_CELL_SIZE: f64 = 1.0;
+/// The default robot radius a ROS map is coarsened for, metres.
+pub const ROS_ROBOT_RADIUS: f64 = 0.3;
+
+/// `--unknown`: what the unknown pixels of a ROS map are.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum UnknownArg {
+    /// Obstacles: the robot never plans through unseen space.
+    Obstacle,
+    /// Free space.
+    Free,
+}
+
+/// Where the map comes from and how it becomes a planning grid.
+#[derive(Args, Clone, Debug)]
+pub struct MapArgs {
+    /// Map file: the text form (`#`, `.`, region letters), JSON, or a ROS map_server
+    /// `map.yaml` (with its PGM or PNG); `-` reads text or JSON from standard input.
+    #[arg(long)]
+    pub map: PathBuf,
+    /// Cell size in metres: a text map's cells (default 12), or the planning cells a ROS map is
+    /// coarsened to, a whole number of its pixels (default 1).
+    #[arg(long)]
+    pub cell_size: Option<f64>,
+    /// ROS maps: the robot's radius in metres; a planning cell is free only when no occupied
+    /// pixel lies within it of the cell [default: 0.3].
+    #[arg(long)]
+    pub robot_radius: Option<f64>,
+    /// ROS maps: what unknown pixels are [default: obstacle].
+    #[arg(long, value_enum)]
+    pub unknown: Option<UnknownArg>,
+    /// Regions file (JSON): named rectangles or polygons in map metres with optional labels,
+    /// `{"regions": [{"name": "dock", "label": "dock", "rect": {"min": [X, Y], "max": [X, Y]}},
+    /// {"name": "C1", "polygon": [[X, Y], ...]}]}`.
+    #[arg(long)]
+    pub regions: Option<PathBuf>,
+}
+
+/// A planning grid and where it lies in map metres.
+pub struct LoadedMap {
+    /// The grid the planner works on.
+    pub maze: Maze,
+    /// Its placement in map coordinates.
+    pub frame: MapFrame,
+}
+
+/// Whether `path` names a ROS map_server YAML file.
+fn is_ros_yaml(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("yaml") || e.eq_ignore_ascii_case("yml"))
+}
+
+/// A file's text, or standard input's for `-`.
+pub fn read_input(path: &Path) -> Result<String, CliError> {
+    if path == Path::new("-") {
+        let mut text = String::new();
+        std::io::stdin().read_to_string(&mut text)?;
+        Ok(text)
     } else {
-        Ok(Maze::from_text(&text, cell_size)?)
+        std::fs::read_to_string(path).map_err(|e| CliError::File {
+            file: path.to_path_buf(),
+            source: e,
+        })
+    }
+}
+
+impl MapArgs {
+    /// The map these arguments name, with its regions file applied.
+    pub fn load(&self) -> Result<LoadedMap, CliError> {
+        let mut loaded = if is_ros_yaml(&self.map) {
+            let grid = load_ros_map(&self.map)?;
+            let options = CoarsenOptions {
+                unknown: match self.unknown.unwrap_or(UnknownArg::Obstacle) {
+                    UnknownArg::Obstacle => UnknownCells::Obstacle,
+                    UnknownArg::Free => UnknownCells::Free,
+                },
+                ..CoarsenOptions::new(
+                    self.cell_size.unwrap_or(ROS_CELL_SIZE),
+                    self.robot_radius.unwrap_or(ROS_ROBOT_RADIUS),
+                )
+            };
+            let (maze, frame) = grid.coarsen(&options)?;
+            LoadedMap { maze, frame }
+        } else {
+            for (flag, given) in [
+                ("robot-radius", self.robot_radius.is_some()),
+                ("unknown", self.unknown.is_some()),
+            ] {
+                if given {
+                    return Err(CliError::BadValue {
+                        flag,
+                        value: self.map.display().to_string(),
+                        problem: "applies to ROS maps (a .yaml file) only".into(),
+                    });
+                }
+            }
+            let maze = load_map(&self.map, self.cell_size.unwrap_or(TEXT_CELL_SIZE))?;
+            LoadedMap {
+                maze,
+                frame: MapFrame::default(),
+            }
+        };
+        if let Some(path) = &self.regions {
+            let file: RegionsFile =
+                serde_json::from_str(&read_input(path)?).map_err(|e| CliError::JsonFile {
+                    file: path.clone(),
+                    source: e,
+                })?;
+            file.apply(&mut loaded.maze, &loaded.frame)
+                .map_err(|e| CliError::MapFile {
+                    file: path.clone(),
+                    source: e,
+                })?;
+        }
+        Ok(loaded)
+    }
+}
+
+/// Reads a text or JSON map: JSON when the file starts with `{`, else the text form with
+/// `cell_size`; `-` reads standard input.
+pub fn load_map(path: &Path, cell_size: f64) -> Result<Maze, CliError> {
+    let text = read_input(path)?;
+    if text.trim_start().starts_with('{') {
+        serde_json::from_str(&text).map_err(|e| CliError::JsonFile {
+            file: path.to_path_buf(),
+            source: e,
+        })
+    } else {
+        Maze::from_text(&text, cell_size).map_err(|e| CliError::MapFile {
+            file: path.to_path_buf(),
+            source: e,
+        })
     }
 }

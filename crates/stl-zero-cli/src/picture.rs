@@ -1,7 +1,7 @@
 //! Pictures of plans: the map, its regions, the nominal and executed trajectories and the
 //! selected formula as the title, like the paper's Fig. 2.
 
-use stl_maze::Maze;
+use stl_maze::{MapFrame, Maze};
 
 use stl_plan::{Execution, Plan};
 
@@ -10,6 +10,8 @@ use crate::error::CliError;
 const WIDTH: f64 = 640.0;
 const MARGIN: f64 = 20.0;
 const TITLE: f64 = 44.0;
+/// Room under the map for its extent in map metres.
+const CAPTION: f64 = 16.0;
 
 fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
@@ -66,25 +68,29 @@ impl View {
 }
 
 /// An SVG picture of `maze` with the plan's nominal trajectory (dashed), the executed one
-/// (solid) and the start (a dot). World `y` points up, as in the paper's figures.
+/// (solid) and the start (a dot). World `y` points up, as in the paper's figures; the caption
+/// gives the map's extent in map metres (`frame`), the subtitle the nominal and executed
+/// `robustness` (map metres).
 pub fn render_svg(
     maze: &Maze,
+    frame: &MapFrame,
     plan: Option<&Plan>,
     execution: Option<&Execution>,
     title: &str,
+    robustness: (f64, f64),
 ) -> String {
     let subtitle = match (plan, execution) {
-        (Some(p), Some(e)) => Some(format!(
+        (Some(_), Some(e)) => Some(format!(
             "nominal rho {:.2} | executed ({}) rho {:.2} | {}",
-            p.nominal_robustness,
+            robustness.0,
             e.robot,
-            e.executed_robustness,
+            robustness.1,
             if e.success { "success" } else { "failure" }
         )),
         _ => None,
     };
     let view = View::of(maze);
-    let mut out = map_picture(maze, title, subtitle.as_deref());
+    let mut out = map_picture(maze, frame, title, subtitle.as_deref());
     if let Some(p) = plan {
         out.push_str(&view.polyline(
             &p.nominal,
@@ -105,7 +111,12 @@ pub fn render_svg(
 /// blocked (red cross) or freed (dashed outline), the reference the robot followed (dashed),
 /// the executed path (solid), the start (green) and each replan point (orange: a new plan,
 /// grey: the old plan kept, black: a stop).
-pub fn render_simulation_svg(initial: &Maze, run: &stl_plan::Simulation, title: &str) -> String {
+pub fn render_simulation_svg(
+    initial: &Maze,
+    frame: &MapFrame,
+    run: &stl_plan::Simulation,
+    title: &str,
+) -> String {
     let verdict = match &run.outcome {
         stl_plan::SimulationOutcome::Met => "met".to_string(),
         stl_plan::SimulationOutcome::Stopped { step, .. } => format!("stopped at step {step}"),
@@ -119,7 +130,7 @@ pub fn render_simulation_svg(initial: &Maze, run: &stl_plan::Simulation, title: 
     );
     let maze = &run.final_map;
     let view = View::of(maze);
-    let mut out = map_picture(maze, title, Some(&subtitle));
+    let mut out = map_picture(maze, frame, title, Some(&subtitle));
     let s = maze.cell_size() * view.scale;
     let half = maze.cell_size() / 2.0;
     for c in maze.cells() {
@@ -162,11 +173,14 @@ pub fn render_simulation_svg(initial: &Maze, run: &stl_plan::Simulation, title: 
 }
 
 /// The picture's frame, title, map cells and regions (the document is left open).
-fn map_picture(maze: &Maze, title: &str, subtitle: Option<&str>) -> String {
+fn map_picture(maze: &Maze, frame: &MapFrame, title: &str, subtitle: Option<&str>) -> String {
     let [w, h] = maze.extent();
     let view = View::of(maze);
     let scale = view.scale;
-    let (pw, ph) = (w * scale + 2.0 * MARGIN, h * scale + 2.0 * MARGIN + TITLE);
+    let (pw, ph) = (
+        w * scale + 2.0 * MARGIN,
+        h * scale + 2.0 * MARGIN + TITLE + CAPTION,
+    );
     let x = |v: f64| view.x(v);
     let y = |v: f64| view.y(v);
     let s = maze.cell_size() * scale;
@@ -195,6 +209,16 @@ fn map_picture(maze: &Maze, title: &str, subtitle: Option<&str>) -> String {
         y(h),
         w * scale,
         h * scale
+    ));
+    let (lo, hi) = (frame.to_world([0.0, 0.0]), frame.to_world([w, h]));
+    out.push_str(&format!(
+        "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"10\" fill=\"#555\">x {} .. {} m, y {} .. {} m (map frame)</text>\n",
+        x(0.0),
+        y(0.0) + 14.0,
+        lo[0],
+        hi[0],
+        lo[1],
+        hi[1]
     ));
     for c in maze.cells().filter(|c| maze.is_obstacle(*c)) {
         let [cx, cy] = maze.centre_of(c);

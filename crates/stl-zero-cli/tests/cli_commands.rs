@@ -378,7 +378,8 @@ fn bad_map_files_and_signals_are_reported() {
         "--formula",
         "F[0,9] in(A)",
     ]);
-    fails_with(&out, &["I/O", "No such file"]);
+    fails_with(&out, &["nothing.txt", "No such file"]);
+    assert_eq!(out.status.code(), Some(1));
     // JSON that is no map.
     let bad = dir.join("bad.json");
     std::fs::write(&bad, r#"{"rows": "three"}"#).unwrap();
@@ -391,7 +392,7 @@ fn bad_map_files_and_signals_are_reported() {
         "--formula",
         "F[0,9] in(A)",
     ]);
-    fails_with(&out, &["JSON"]);
+    fails_with(&out, &["bad.json", "JSON"]);
     // A CSV with a header and no rows, and one with an empty column name.
     let csv = dir.join("s.csv");
     std::fs::write(&csv, "x,y\n").unwrap();

@@ -1,8 +1,10 @@
 //! Subcommands of the `stl-zero` command line.
 
 pub mod dataset;
+pub mod map;
 pub mod plan;
 pub mod progress;
+pub mod replay;
 pub mod scale;
 pub mod simulate;
 pub mod suite;

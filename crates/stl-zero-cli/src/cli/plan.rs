@@ -7,26 +7,27 @@ use serde::Serialize;
 use stl_dynamics::Vehicle;
 use stl_plan::{Chaining, Execution, FallbackTimes, Pipeline, Plan, PlannerBuilder, SelectorKind};
 
+use stl_dynamics::TimedTrajectory;
+
 use super::dataset::dynamics_kind;
-use crate::error::CliError;
-use crate::map_file::load_map;
+use crate::error::{CliError, Exit, parse_formula};
+use stl_maze::MapFrame;
+
+use crate::map_file::{LoadedMap, MapArgs};
 use crate::picture::{render_svg, svg_to_png};
+use crate::trajectory_file::{TrajectoryFile, TrajectoryKind};
 
 /// The planning problem that `plan` and `simulate` take: the map, the start, the formula, the
 /// robot and the branch selection.
 #[derive(Args)]
 pub struct TaskArgs {
-    /// Map file: the text form (`#`, `.`, region letters) or JSON.
-    #[arg(long)]
-    pub map: PathBuf,
-    /// Cell size in metres for a text map.
-    #[arg(long, default_value_t = 12.0)]
-    pub cell_size: f64,
-    /// Start position `X,Y` in world coordinates (metres).
+    #[command(flatten)]
+    pub map: MapArgs,
+    /// Start position `X,Y` in map coordinates (metres).
     #[arg(long, allow_hyphen_values = true)]
     pub start: String,
-    /// The STL formula.
-    #[arg(long)]
+    /// The STL formula; linear predicates on `x` and `y` are in map coordinates.
+    #[arg(long, allow_hyphen_values = true)]
     pub formula: String,
     /// Motion model that executes the plan: di or uni.
     #[arg(long, default_value = "di")]
@@ -42,7 +43,58 @@ pub struct TaskArgs {
     pub budget: usize,
 }
 
-/// What `plan` and `simulate` write besides the text: pictures, or JSON instead of text.
+/// A planning problem read from its arguments: the map in its frame, the start and the formula
+/// in the grid's frame, and the formula as given.
+pub struct Task {
+    /// The map and where it lies.
+    pub map: LoadedMap,
+    /// The start, in the grid's frame.
+    pub start: [f64; 2],
+    /// The formula as the planner reads it (the grid's frame).
+    pub formula: stl_core::Formula,
+    /// The formula as given (map coordinates).
+    pub given: stl_core::Formula,
+}
+
+impl TaskArgs {
+    /// The map, the start and the formula these arguments name; a start off the map or in an
+    /// obstacle is an error in map coordinates.
+    pub fn load(&self) -> Result<Task, CliError> {
+        let map = self.map.load()?;
+        let world = parse_point(&self.start)?;
+        let start = map.frame.to_local(world);
+        let bad = |problem: &str| CliError::BadValue {
+            flag: "start",
+            value: self.start.clone(),
+            problem: problem.to_string(),
+        };
+        match map.maze.cell_of(start) {
+            None => {
+                let lo = map.frame.to_world([0.0, 0.0]);
+                let hi = map.frame.to_world(map.maze.extent());
+                return Err(bad(&format!(
+                    "lies off the map, which spans x {} .. {}, y {} .. {} (metres)",
+                    lo[0], hi[0], lo[1], hi[1]
+                )));
+            }
+            Some(c) if map.maze.is_obstacle(c) => {
+                return Err(bad(&format!("lies in obstacle cell {c}")));
+            }
+            Some(_) => {}
+        }
+        let given = parse_formula(&self.formula)?;
+        let formula = map.frame.localise(&given);
+        Ok(Task {
+            map,
+            start,
+            formula,
+            given,
+        })
+    }
+}
+
+/// What `plan` and `simulate` write besides the text: pictures, timed trajectories, or JSON
+/// instead of text.
 #[derive(Args)]
 pub struct OutputArgs {
     /// Write an SVG picture.
@@ -51,9 +103,20 @@ pub struct OutputArgs {
     /// Write a PNG picture.
     #[arg(long)]
     pub png: Option<PathBuf>,
+    /// Write the nominal trajectory with time stamps (`t,x,y,vx,vy,heading`, map metres):
+    /// CSV for a `.csv` file, else JSON, which `stl-zero replay --plan` reads back.
+    #[arg(long)]
+    pub nominal_out: Option<PathBuf>,
+    /// Write the executed trajectory likewise (for `simulate`, JSON adds the map events and
+    /// replans on the same clock).
+    #[arg(long)]
+    pub executed_out: Option<PathBuf>,
     /// Print the whole result as JSON instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Print nothing but errors: the exit status tells the verdict.
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 impl OutputArgs {
@@ -64,14 +127,40 @@ impl OutputArgs {
         }
         let svg = svg();
         if let Some(p) = &self.svg {
-            std::fs::write(p, &svg)?;
-            eprintln!("wrote {}", p.display());
+            std::fs::write(p, &svg).map_err(|e| file_error(p, e))?;
+            self.wrote(p);
         }
         if let Some(p) = &self.png {
-            std::fs::write(p, svg_to_png(&svg)?)?;
-            eprintln!("wrote {}", p.display());
+            std::fs::write(p, svg_to_png(&svg)?).map_err(|e| file_error(p, e))?;
+            self.wrote(p);
         }
         Ok(())
+    }
+
+    /// Writes a timed trajectory file to `path`, if one was asked for.
+    pub fn write_trajectory(
+        &self,
+        path: Option<&PathBuf>,
+        file: impl FnOnce() -> Result<TrajectoryFile, CliError>,
+    ) -> Result<(), CliError> {
+        if let Some(p) = path {
+            file()?.write(p)?;
+            self.wrote(p);
+        }
+        Ok(())
+    }
+
+    fn wrote(&self, path: &std::path::Path) {
+        if !self.quiet {
+            eprintln!("wrote {}", path.display());
+        }
+    }
+}
+
+fn file_error(path: &std::path::Path, source: std::io::Error) -> CliError {
+    CliError::File {
+        file: path.to_path_buf(),
+        source,
     }
 }
 
@@ -294,12 +383,16 @@ impl ModelArgs {
     }
 }
 
-/// What `--json` prints: the plan, with the execution beside it.
+/// What `--json` prints: the plan, with the execution beside it, in map coordinates.
 #[derive(Serialize)]
 struct Report<'a> {
     #[serde(flatten)]
     plan: &'a Plan,
     dynamics: &'a str,
+    /// Seconds per step.
+    dt: f64,
+    /// Map coordinates of the grid's corner.
+    origin: [f64; 2],
     executed: &'a [[f64; 2]],
     executed_robustness: f64,
     collision_free: bool,
@@ -493,33 +586,99 @@ pub(crate) fn parse_point(text: &str) -> Result<[f64; 2], CliError> {
     Ok([x, y])
 }
 
-pub fn run(args: PlanArgs) -> Result<(), CliError> {
-    let task = &args.task;
-    let maze = load_map(&task.map, task.cell_size)?;
-    let start = parse_point(&task.start)?;
-    let kind = dynamics_kind(&task.dynamics)?;
+pub fn run(args: PlanArgs) -> Result<Exit, CliError> {
+    let task = args.task.load()?;
+    let maze = &task.map.maze;
+    let frame = task.map.frame;
+    let kind = dynamics_kind(&args.task.dynamics)?;
+    let vehicle = Vehicle::new(kind);
     let planner = planner_parts(args.pipeline, &args.models)?
-        .selector_kind(task.selector, task.seed)
-        .budget(task.budget)
+        .selector_kind(args.task.selector, args.task.seed)
+        .budget(args.task.budget)
         .build();
-    let plan = planner.plan_text(&maze, start, &task.formula)?;
-    let exec: Execution = planner.execute(&plan, &maze, &Vehicle::new(kind))?;
-    if args.output.json {
+    let plan = planner.plan(maze, task.start, &task.formula)?;
+    let exec: Execution = planner.execute(&plan, maze, &vehicle)?;
+    let output = &args.output;
+    let (shown, shown_exec) = in_map_frame(&plan, &exec, &frame, &task.given);
+    if output.json {
         let report = Report {
-            plan: &plan,
+            plan: &shown,
             dynamics: kind.short(),
-            executed: &exec.executed,
-            executed_robustness: exec.executed_robustness,
+            dt: vehicle.dt(),
+            origin: frame.origin(),
+            executed: &shown_exec.executed,
+            executed_robustness: shown_exec.executed_robustness,
             collision_free: exec.collision_free(),
             success: exec.success,
         };
         println!("{}", serde_json::to_string_pretty(&report)?);
-    } else {
-        print_text(&plan, &exec);
+    } else if !output.quiet {
+        print_text(&shown, &shown_exec);
     }
-    args.output
-        .write_pictures(|| render_svg(&maze, Some(&plan), Some(&exec), &plan.branch.to_string()))?;
-    Ok(())
+    let timed = |kind: TrajectoryKind, points: &[[f64; 2]]| -> Result<TrajectoryFile, CliError> {
+        Ok(TrajectoryFile {
+            kind,
+            formula: task.given.to_string(),
+            trajectory: TimedTrajectory::from_positions(
+                &frame.trajectory_to_world(points),
+                vehicle.dt(),
+            )?,
+            events: Vec::new(),
+            replans: Vec::new(),
+        })
+    };
+    output.write_trajectory(output.nominal_out.as_ref(), || {
+        timed(TrajectoryKind::Nominal, &plan.nominal)
+    })?;
+    output.write_trajectory(output.executed_out.as_ref(), || {
+        timed(TrajectoryKind::Executed, &exec.executed)
+    })?;
+    output.write_pictures(|| {
+        let title = shown.branch.to_string();
+        let (nominal, executed) = (shown.nominal_robustness, shown_exec.executed_robustness);
+        render_svg(
+            maze,
+            &frame,
+            Some(&plan),
+            Some(&exec),
+            &title,
+            (nominal, executed),
+        )
+    })?;
+    Ok(if exec.success {
+        Exit::Met
+    } else {
+        Exit::NotMet
+    })
+}
+
+/// The plan and its execution in map coordinates: formulas, positions and robustness.
+fn in_map_frame(
+    plan: &Plan,
+    exec: &Execution,
+    frame: &MapFrame,
+    given: &stl_core::Formula,
+) -> (Plan, Execution) {
+    let mut shown = plan.clone();
+    shown.formula = given.clone();
+    shown.branch = frame.globalise(&plan.branch);
+    for r in shown
+        .ranking
+        .order
+        .iter_mut()
+        .chain(shown.ranking.ruled_out.iter_mut().map(|(r, _)| r))
+    {
+        r.branch.formula = frame.globalise(&r.branch.formula);
+    }
+    for a in &mut shown.attempts {
+        a.branch = frame.globalise(&a.branch);
+    }
+    shown.nominal = frame.trajectory_to_world(&plan.nominal);
+    shown.nominal_robustness = frame.to_world_distance(plan.nominal_robustness);
+    let mut shown_exec = exec.clone();
+    shown_exec.executed = frame.trajectory_to_world(&exec.executed);
+    shown_exec.executed_robustness = frame.to_world_distance(exec.executed_robustness);
+    (shown, shown_exec)
 }
 
 fn print_text(plan: &Plan, exec: &Execution) {

@@ -10,19 +10,23 @@ use stl_plan::{
     StopReason, simulate,
 };
 
+use stl_dynamics::TimedTrajectory;
+use stl_maze::MapFrame;
+
 use super::dataset::dynamics_kind;
-use super::plan::{ModelArgs, OutputArgs, TaskArgs, parse_point, planner_parts};
+use super::plan::{ModelArgs, OutputArgs, TaskArgs, planner_parts};
 use super::suite::{event_timing, on_robot};
-use crate::error::CliError;
-use crate::map_file::load_map;
+use crate::error::{CliError, Exit};
+use crate::map_file::read_input;
 use crate::picture::render_simulation_svg;
+use crate::trajectory_file::{TimedEvent, TimedReplan, TrajectoryFile, TrajectoryKind};
 
 /// Arguments of `stl-zero simulate`.
 #[derive(Args)]
 pub struct SimulateArgs {
     #[command(flatten)]
     task: TaskArgs,
-    /// Map events, JSON: `{"events": [{"step": 12, "kind": "block", "cells": [{"row": 1,
+    /// Map events (`-`: standard input), JSON: `{"events": [{"step": 12, "kind": "block", "cells": [{"row": 1,
     /// "col": 3}]}, ...]}`; kinds `block`, `free`, `move_region` (`region`, `to`),
     /// `add_region` (`region`, `rect`), `remove_region` (`region`).
     #[arg(long)]
@@ -48,16 +52,20 @@ pub struct SimulateArgs {
     output: OutputArgs,
 }
 
-pub fn run(args: SimulateArgs) -> Result<(), CliError> {
-    let task = &args.task;
-    let maze = load_map(&task.map, task.cell_size)?;
-    let events: MapEvents = serde_json::from_str(&std::fs::read_to_string(&args.events)?)?;
-    let start = parse_point(&task.start)?;
-    let formula = stl_core::parse(&task.formula)?;
-    let kind = dynamics_kind(&task.dynamics)?;
+pub fn run(args: SimulateArgs) -> Result<Exit, CliError> {
+    let task = args.task.load()?;
+    let maze = &task.map.maze;
+    let frame = task.map.frame;
+    let events: MapEvents =
+        serde_json::from_str(&read_input(&args.events)?).map_err(|e| CliError::JsonFile {
+            file: args.events.clone(),
+            source: e,
+        })?;
+    let kind = dynamics_kind(&args.task.dynamics)?;
+    let vehicle = Vehicle::new(kind);
     let planner = planner_parts(args.pipeline, &args.models)?
-        .selector_kind(task.selector, task.seed)
-        .budget(task.budget)
+        .selector_kind(args.task.selector, args.task.seed)
+        .budget(args.task.budget)
         .build();
     let options = SimulateOptions {
         replan: !args.no_replan,
@@ -67,21 +75,104 @@ pub fn run(args: SimulateArgs) -> Result<(), CliError> {
     };
     let run = simulate(
         &planner,
-        &maze,
-        start,
-        &formula,
+        maze,
+        task.start,
+        &task.formula,
         &events,
-        &Vehicle::new(kind),
+        &vehicle,
         &options,
     )?;
-    if args.output.json {
-        println!("{}", serde_json::to_string_pretty(&run)?);
-    } else {
-        print_text(&formula, kind.short(), &run);
+    let output = &args.output;
+    let shown = in_map_frame(&run, &frame);
+    if output.json {
+        println!("{}", serde_json::to_string_pretty(&shown)?);
+    } else if !output.quiet {
+        print_text(&task.given, kind.short(), &shown);
     }
-    args.output
-        .write_pictures(|| render_simulation_svg(&maze, &run, &formula.to_string()))?;
-    Ok(())
+    let dt = vehicle.dt();
+    let timed = |kind: TrajectoryKind,
+                 points: &[[f64; 2]],
+                 clock: bool|
+     -> Result<TrajectoryFile, CliError> {
+        let events = shown
+            .events
+            .iter()
+            .filter(|_| clock)
+            .map(|e| TimedEvent {
+                step: e.step,
+                t: e.step as f64 * dt,
+                change: e.change.to_string(),
+            })
+            .collect();
+        let replans = shown
+            .replans
+            .iter()
+            .filter(|_| clock)
+            .map(|r| TimedReplan {
+                step: r.step,
+                t: r.step as f64 * dt,
+                event: r.event,
+                result: replan_text(&r.result),
+            })
+            .collect();
+        Ok(TrajectoryFile {
+            kind,
+            formula: task.given.to_string(),
+            trajectory: TimedTrajectory::from_positions(&frame.trajectory_to_world(points), dt)?,
+            events,
+            replans,
+        })
+    };
+    output.write_trajectory(output.nominal_out.as_ref(), || {
+        timed(TrajectoryKind::Nominal, &run.reference, false)
+    })?;
+    output.write_trajectory(output.executed_out.as_ref(), || {
+        timed(TrajectoryKind::Executed, &run.executed, true)
+    })?;
+    output.write_pictures(|| render_simulation_svg(maze, &frame, &run, &task.given.to_string()))?;
+    Ok(match run.outcome {
+        SimulationOutcome::Met => Exit::Met,
+        _ => Exit::NotMet,
+    })
+}
+
+/// The run in map coordinates: positions, the formulas still asked and the branches planned
+/// for them, and the lengths in replan reasons. (Stop reasons keep the planner's text.)
+fn in_map_frame(run: &Simulation, frame: &MapFrame) -> Simulation {
+    let mut shown = run.clone();
+    shown.executed = frame.trajectory_to_world(&run.executed);
+    shown.reference = frame.trajectory_to_world(&run.reference);
+    for r in &mut shown.replans {
+        r.remaining = frame.globalise(&r.remaining);
+        if let ReplanResult::Planned { branch } = &mut r.result
+            && let Ok(f) = stl_core::parse(branch)
+        {
+            *branch = frame.globalise(&f).to_string();
+        }
+        if let ReplanReason::ThinMargin {
+            robustness,
+            clearance,
+            margin,
+        } = &mut r.reason
+        {
+            *robustness = frame.to_world_distance(*robustness);
+            *clearance = frame.to_world_distance(*clearance);
+            *margin = frame.to_world_distance(*margin);
+        }
+        if let ReplanReason::TimeMarginLost { robustness, .. } = &mut r.reason {
+            *robustness = frame.to_world_distance(*robustness);
+        }
+    }
+    shown
+}
+
+/// What came of a replan, in words.
+fn replan_text(result: &ReplanResult) -> String {
+    match result {
+        ReplanResult::Planned { branch } => format!("new plan, branch {branch}"),
+        ReplanResult::Kept { reason } => format!("old plan kept ({})", stop_text(reason)),
+        ReplanResult::Stopped { reason } => format!("STOP: {}", stop_text(reason)),
+    }
 }
 
 fn print_text(formula: &stl_core::Formula, robot: &str, run: &Simulation) {
@@ -122,13 +213,7 @@ fn print_text(formula: &stl_core::Formula, robot: &str, run: &Simulation) {
                     "time margin no longer kept: shifted {shift:+} steps, robustness {robustness:.2}"
                 ),
             };
-            let what = match &r.result {
-                ReplanResult::Planned { branch } => format!("new plan, branch {branch}"),
-                ReplanResult::Kept { reason } => {
-                    format!("old plan kept ({})", stop_text(reason))
-                }
-                ReplanResult::Stopped { reason } => format!("STOP: {}", stop_text(reason)),
-            };
+            let what = replan_text(&r.result);
             println!(
                 "  replan at step {} ({why}): remaining {} -> {what} ({:.0} us)",
                 r.step, r.remaining, r.micros

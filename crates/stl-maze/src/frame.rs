@@ -1,0 +1,138 @@
+//! Where a planning grid lies in map coordinates.
+
+use serde::{Deserialize, Serialize};
+use stl_core::{Atom, Formula, LinearPredicate};
+
+use crate::error::MazeError;
+
+/// The placement of a [`crate::Maze`] in map coordinates (metres, as the user's other tools
+/// see them): `local = (map - origin) * scale`. `origin` is the map position of the corner of
+/// cell `(0, 0)`; `scale` says how many of the planner's metres make one map metre (a real
+/// map's 1 m cells planned as the planner's 12 m cells have scale 12). The planner works in the
+/// grid's frame; positions, formulas, robustness and trajectories cross between the two here.
+///
+/// ```
+/// use stl_maze::MapFrame;
+/// let frame = MapFrame::new([-10.0, 5.0]).unwrap();
+/// assert_eq!(frame.to_local([-4.0, 7.5]), [6.0, 2.5]);
+/// assert_eq!(frame.to_world([6.0, 2.5]), [-4.0, 7.5]);
+/// let f = stl_core::parse("G[0,9] x > -8").unwrap();
+/// assert_eq!(frame.localise(&f).to_string(), "G[0,9] x > 2");
+/// assert_eq!(frame.globalise(&frame.localise(&f)), f);
+///
+/// // 1 m map cells planned as 12 m cells: positions and thresholds grow twelvefold.
+/// let frame = MapFrame::with_scale([-10.0, 5.0], 12.0).unwrap();
+/// assert_eq!(frame.to_local([-9.0, 5.5]), [12.0, 6.0]);
+/// assert_eq!(frame.localise(&f).to_string(), "G[0,9] x > 24");
+/// assert_eq!(frame.to_world_distance(6.0), 0.5);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MapFrame {
+    origin: [f64; 2],
+    scale: f64,
+}
+
+impl Default for MapFrame {
+    /// The grid's own frame: origin 0, scale 1.
+    fn default() -> Self {
+        MapFrame {
+            origin: [0.0; 2],
+            scale: 1.0,
+        }
+    }
+}
+
+impl MapFrame {
+    /// The frame whose grid corner lies at `origin`, at scale 1; errors for a non-finite origin.
+    pub fn new(origin: [f64; 2]) -> Result<Self, MazeError> {
+        MapFrame::with_scale(origin, 1.0)
+    }
+
+    /// The frame whose grid corner lies at `origin`, `scale` planner metres to the map metre;
+    /// errors for a non-finite origin or a scale that is not positive and finite.
+    pub fn with_scale(origin: [f64; 2], scale: f64) -> Result<Self, MazeError> {
+        if !origin.iter().all(|v| v.is_finite()) {
+            return Err(MazeError::BadOrigin(origin));
+        }
+        if !(scale.is_finite() && scale > 0.0) {
+            return Err(MazeError::BadCellSize(scale));
+        }
+        Ok(MapFrame { origin, scale })
+    }
+
+    /// Map coordinates of the grid's corner.
+    pub fn origin(&self) -> [f64; 2] {
+        self.origin
+    }
+
+    /// Planner metres per map metre.
+    pub fn scale(&self) -> f64 {
+        self.scale
+    }
+
+    /// A map position in the grid's frame.
+    pub fn to_local(&self, p: [f64; 2]) -> [f64; 2] {
+        [
+            (p[0] - self.origin[0]) * self.scale,
+            (p[1] - self.origin[1]) * self.scale,
+        ]
+    }
+
+    /// A grid position in map coordinates.
+    pub fn to_world(&self, p: [f64; 2]) -> [f64; 2] {
+        [
+            p[0] / self.scale + self.origin[0],
+            p[1] / self.scale + self.origin[1],
+        ]
+    }
+
+    /// A length of the grid's frame (a robustness, a clearance) in map metres.
+    pub fn to_world_distance(&self, d: f64) -> f64 {
+        d / self.scale
+    }
+
+    /// Every position of a trajectory in map coordinates.
+    pub fn trajectory_to_world(&self, points: &[[f64; 2]]) -> Vec<[f64; 2]> {
+        points.iter().map(|p| self.to_world(*p)).collect()
+    }
+
+    /// A formula written in map coordinates as the planner reads it in the grid's frame: every
+    /// linear predicate `sum c_v v  cmp  rhs` over the trajectory's columns (positions, speeds
+    /// and clearance, all lengths) becomes `sum c_v v  cmp  scale * (rhs - c_x ox - c_y oy)`.
+    /// Truth is the same at every step; robustness is `scale` times the map's.
+    pub fn localise(&self, formula: &Formula) -> Formula {
+        let (o, s) = (self.origin, self.scale);
+        map_rhs(formula, |p| {
+            s * (p.rhs - weight(p, "x") * o[0] - weight(p, "y") * o[1])
+        })
+    }
+
+    /// The inverse of [`MapFrame::localise`]: a formula of the grid's frame in map coordinates.
+    pub fn globalise(&self, formula: &Formula) -> Formula {
+        let (o, s) = (self.origin, self.scale);
+        map_rhs(formula, |p| {
+            p.rhs / s + weight(p, "x") * o[0] + weight(p, "y") * o[1]
+        })
+    }
+}
+
+/// The sum of the coefficients of `var` in `p`.
+fn weight(p: &LinearPredicate, var: &str) -> f64 {
+    p.terms
+        .iter()
+        .filter(|t| t.var == var)
+        .map(|t| t.coeff)
+        .sum()
+}
+
+/// `formula` with the right-hand side of every linear predicate replaced by `rhs(p)`.
+fn map_rhs(formula: &Formula, rhs: impl Fn(&LinearPredicate) -> f64) -> Formula {
+    formula.map_atoms(&mut |a| match a {
+        Atom::Linear(p) => Atom::Linear(LinearPredicate {
+            terms: p.terms.clone(),
+            cmp: p.cmp,
+            rhs: rhs(p),
+        }),
+        Atom::Region(_) => a.clone(),
+    })
+}
