@@ -355,3 +355,26 @@ fn keyword_and_symbolic_forms_agree() {
         parse("(F[0,1] a > 0) U[0,2] b > 0").unwrap()
     );
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    /// A signal shorter than the formula's horizon needs is the typed error that says by how
+    /// much, for the robustness, its trace and the Boolean verdict alike.
+    #[test]
+    fn a_signal_shorter_than_the_horizon_is_a_typed_error(
+        (f, len) in formula(&cfg())
+            .prop_filter("a horizon", |f| f.horizon() > 0)
+            .prop_flat_map(|f| { let h = f.horizon(); (Just(f), 1..=h) }),
+    ) {
+        let h = f.horizon();
+        let s = stl_core::strategies::signal(vec!["x".into(), "y".into()], len..=len);
+        let mut runner = proptest::test_runner::TestRunner::deterministic();
+        let s = s.new_tree(&mut runner).unwrap().current();
+        let m = monitor(&f, UntilSemantics::Paper);
+        let short = stl_core::StlError::SignalTooShort { needed: h + 1, horizon: h, got: len };
+        prop_assert_eq!(m.robustness(&s), Err(short.clone()));
+        prop_assert_eq!(m.robustness_trace(&s), Err(short.clone()));
+        prop_assert_eq!(m.satisfied(&s), Err(short));
+    }
+}

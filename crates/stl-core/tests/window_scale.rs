@@ -85,3 +85,35 @@ fn a_window_as_long_as_the_trace_gives_one_value() {
     let ones = vec![1e9; 500];
     assert_eq!(until(&ones, &r, 0, 499, UntilSemantics::Paper), vec![100.0]);
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    /// A window that ends past the trace holds no complete window: min, max and until give
+    /// nothing, as their definitions do, for any start within it.
+    #[test]
+    fn windows_longer_than_the_trace_give_nothing(
+        (r1, r2) in (0usize..=60).prop_flat_map(|n| (trace(n..=n), trace(n..=n))),
+        extra in 0usize..30,
+        start in 0usize..=100,
+    ) {
+        let b = r1.len() + extra;
+        let a = b * start / 100;
+        prop_assert_eq!(sliding_max(&r1, a, b), naive_extremum(&r1, a, b, true));
+        prop_assert_eq!(sliding_min(&r1, a, b), naive_extremum(&r1, a, b, false));
+        prop_assert!(sliding_min(&r1, a, b).is_empty() && sliding_max(&r1, a, b).is_empty());
+        for sem in [UntilSemantics::Paper, UntilSemantics::Rtamt] {
+            prop_assert!(until(&r1, &r2, a, b, sem).is_empty(), "{:?}", sem);
+        }
+    }
+}
+
+#[test]
+fn a_window_one_past_the_trace_gives_nothing_and_one_within_gives_one_value() {
+    let r = [3.0, -1.0, 2.0];
+    assert_eq!(sliding_min(&r, 1, 2), vec![-1.0]);
+    assert_eq!(sliding_max(&r, 1, 2), vec![2.0]);
+    assert!(sliding_min(&r, 0, 3).is_empty() && sliding_min(&r, 3, 3).is_empty());
+    assert!(sliding_max(&r, 0, 3).is_empty());
+    assert!(until(&r, &r, 0, 3, UntilSemantics::Paper).is_empty());
+}

@@ -21,8 +21,17 @@ fn values(t: Tensor<2>) -> Vec<f32> {
     t.into_data().try_to_vec::<f32>().unwrap()
 }
 
+/// Seeded runs share burn's process-wide RNG: every test here holds this lock (those that seed
+/// it or train, and those that draw from it unseeded beside them), so that a seeded test's
+/// draws are its own whatever the thread scheduling.
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 #[test]
 fn shapes_for_several_map_sizes_and_non_negative_output() {
+    let _serial = serial();
     let cfg = TimePredictorConfig::default();
     for dev in devices() {
         dev.seed(1);
@@ -73,6 +82,7 @@ fn shapes_for_several_map_sizes_and_non_negative_output() {
 
 #[test]
 fn bilinear_sampling_at_centres_and_midpoints() {
+    let _serial = serial();
     for dev in devices() {
         // A 1-channel 2x3 map with values v(row, col) = 10 row + col.
         let data: Vec<f32> = vec![0.0, 1.0, 2.0, 10.0, 11.0, 12.0];
@@ -93,6 +103,7 @@ fn bilinear_sampling_at_centres_and_midpoints() {
 
 #[test]
 fn trl_loss_by_hand() {
+    let _serial = serial();
     let dev = device("flex").unwrap();
     let p = |v: Vec<f32>| Tensor::<2>::from_data(TensorData::new(v.clone(), [v.len(), 1]), &dev);
     // Targets 1 < 3; predictions 2 and 2.5: the pair (i=1, j=0) has s = +1, diff 0.5:
@@ -116,6 +127,7 @@ fn trl_loss_by_hand() {
 
 #[test]
 fn one_step_on_a_tiny_batch_lowers_the_loss_and_moves_the_encoder() {
+    let _serial = serial();
     use burn::optim::{AdamConfig, GradientsParams};
     // The paper's single output with L1 + lambda TRL.
     let cfg = TimePredictorConfig {
@@ -178,6 +190,7 @@ fn tiny_data() -> stl_dynamics::Dataset {
 
 #[test]
 fn a_few_training_steps_lower_the_loss() {
+    let _serial = serial();
     let data = tiny_data();
     for dev in devices() {
         let cfg = TrainConfig {
@@ -210,6 +223,7 @@ fn a_few_training_steps_lower_the_loss() {
 
 #[test]
 fn record_round_trip_and_typed_errors() {
+    let _serial = serial();
     let data = tiny_data();
     let dev = device("flex").unwrap();
     let cfg = TrainConfig {
@@ -284,6 +298,7 @@ fn record_round_trip_and_typed_errors() {
 
 #[test]
 fn a_card_that_is_not_json_or_a_missing_record_is_a_typed_error() {
+    let _serial = serial();
     let dir = std::env::temp_dir().join(format!("stlz-badcard-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let stem = dir.join("m");
@@ -308,6 +323,7 @@ fn a_card_that_is_not_json_or_a_missing_record_is_a_typed_error() {
 
 #[test]
 fn metrics_by_hand_with_coverage() {
+    let _serial = serial();
     let sample = |map: u32, steps: u32| stl_dynamics::TimeSample {
         map,
         start: [0.0, 0.0],
@@ -329,6 +345,7 @@ fn metrics_by_hand_with_coverage() {
 
 #[test]
 fn quantile_outputs_never_cross_and_no_quantiles_is_the_single_output() {
+    let _serial = serial();
     let m = perfect_maze(9, 9, 12.0, 0.2, 5).unwrap();
     let pairs: Vec<_> = (0..12)
         .map(|k| ([18.0, 18.0], [6.0 + 9.0 * k as f64, 90.0]))
@@ -389,6 +406,7 @@ fn quantile_outputs_never_cross_and_no_quantiles_is_the_single_output() {
 
 #[test]
 fn pinball_loss_by_hand() {
+    let _serial = serial();
     let dev = device("flex").unwrap();
     let t = |v: Vec<f32>| Tensor::<2>::from_data(TensorData::new(v, [2, 1]), &dev);
     let scalar = |x: Tensor<1>| x.into_data().try_to_vec::<f32>().unwrap()[0];
@@ -403,6 +421,7 @@ fn pinball_loss_by_hand() {
 
 #[test]
 fn quantile_coverage_by_hand() {
+    let _serial = serial();
     let sample = |steps: u32| stl_dynamics::TimeSample {
         map: 0,
         start: [0.0, 0.0],
@@ -429,6 +448,7 @@ fn quantile_coverage_by_hand() {
 
 #[test]
 fn levels_that_do_not_increase_inside_zero_one_are_a_typed_error() {
+    let _serial = serial();
     let data = tiny_data();
     let dev = device("flex").unwrap();
     for levels in [
@@ -454,6 +474,7 @@ fn levels_that_do_not_increase_inside_zero_one_are_a_typed_error() {
 
 #[test]
 fn a_card_from_before_quantiles_reads_as_the_papers_single_output() {
+    let _serial = serial();
     let old = r#"{"version":1,"channels":16,"conv_layers":4,"hidden":64,"fourier":4,"output_scale":10.0}"#;
     let cfg: TimePredictorConfig = serde_json::from_str(old).unwrap();
     assert!(cfg.quantiles.is_empty() && !cfg.guidance);
@@ -462,6 +483,7 @@ fn a_card_from_before_quantiles_reads_as_the_papers_single_output() {
 
 #[test]
 fn the_guidance_features_are_the_bfs_path_and_the_map_size() {
+    let _serial = serial();
     // The wall in row 1 makes (0,1) -> (2,1) a path of 4 cells, twice the Manhattan distance.
     let m = Maze::from_text(".....\n.###.\n.....", 12.0).unwrap();
     let c = |r, k| m.centre_of(stl_maze::Cell::new(r, k));
@@ -486,6 +508,7 @@ fn the_guidance_features_are_the_bfs_path_and_the_map_size() {
 
 #[test]
 fn calibration_shifts_by_size_and_keeps_quantiles_ordered() {
+    let _serial = serial();
     let cfg = TimePredictorConfig {
         calibration: vec![[1.0, 0.0], [-5.0, 1.0]],
         ..TimePredictorConfig::default()
@@ -506,6 +529,7 @@ fn calibration_shifts_by_size_and_keeps_quantiles_ordered() {
 
 #[test]
 fn calibration_is_fitted_per_quantile_and_moves_coverage_towards_its_level() {
+    let _serial = serial();
     let data = tiny_data();
     let dev = device("flex").unwrap();
     let cfg = TrainConfig {

@@ -2,6 +2,8 @@
 //! Transformer, the request-to-sub-task conversion, and the fallback.
 #![cfg(feature = "learned")]
 
+mod outside;
+
 use stl_core::Interval;
 use stl_dynamics::{DynamicsKind, Vehicle};
 use stl_learn::generator::SubTaskKind;
@@ -74,7 +76,7 @@ fn the_committed_models_load_and_make_the_default_planner() {
     // Whichever generator's trajectory passes, the plan is checked and executable.
     let text = "F[0,60] (in(A) | in(E)) & G[0,80] !in(C)";
     let plan = planner.plan_text(&m, centre(&m, 2, 2), text).unwrap();
-    assert!(plan.nominal_robustness > 0.0 && m.first_collision(&plan.nominal).is_none());
+    outside::plan_met(&plan, &m);
     assert_eq!(plan.parts.pipeline, Some(Pipeline::Learned));
     // The generator named is the one that made the trajectory: the fallback flag agrees.
     assert_eq!(
@@ -84,7 +86,7 @@ fn the_committed_models_load_and_make_the_default_planner() {
     let exec = planner
         .execute(&plan, &m, &Vehicle::new(DynamicsKind::DoubleIntegrator))
         .unwrap();
-    assert!(exec.success, "rho {}", exec.executed_robustness);
+    outside::exec_met(&plan, &m, &exec);
 }
 
 /// A generator whose trajectories never leave the start.
@@ -114,14 +116,14 @@ fn the_legwise_transformer_plans_when_the_first_generator_fails() {
         .plan_text(&m, centre(&m, 3, 4), "F[0,60] in(B)")
         .unwrap();
     assert_eq!(plan.parts.generator, "transformer-legwise");
-    assert!(plan.parts.generator_fallback && plan.nominal_robustness > 0.0);
+    assert!(plan.parts.generator_fallback);
+    outside::plan_met(&plan, &m);
     // Alone, the first generator plans nothing.
     let alone = Planner::builder().generator(Standing).build();
-    assert!(
-        alone
-            .plan_text(&m, centre(&m, 3, 4), "F[0,60] in(B)")
-            .is_err()
-    );
+    let e = alone
+        .plan_text(&m, centre(&m, 3, 4), "F[0,60] in(B)")
+        .unwrap_err();
+    assert!(matches!(e, stl_plan::PlanError::NoPlan { .. }), "{e}");
 }
 
 #[test]
@@ -144,7 +146,7 @@ fn the_transformer_alone_plans_simple_tasks_with_no_fallback() {
         let exec = planner
             .execute(&plan, &m, &Vehicle::new(DynamicsKind::Unicycle))
             .unwrap();
-        assert!(exec.success, "{text}: rho {}", exec.executed_robustness);
+        outside::exec_met(&plan, &m, &exec);
     }
 }
 

@@ -1,6 +1,8 @@
 //! The learned time predictor behind the planner's travel-time seam.
 #![cfg(feature = "learned")]
 
+mod outside;
+
 use stl_dynamics::{DatasetConfig, generate_dataset};
 use stl_learn::{ModelCard, TrainConfig, device, save_time_model, train_time_predictor};
 use stl_maze::Maze;
@@ -44,7 +46,11 @@ fn a_trained_record_serves_the_planner() {
         &maze,
         &[([18.0, 18.0], [66.0, 18.0]), ([18.0, 18.0], [42.0, 42.0])],
     );
-    assert!(est[0].is_some_and(|v| v >= 0.0));
+    // A number (the model's output is clamped at 0, so its sign says nothing), the same for
+    // the same question.
+    assert!(est[0].is_some_and(f64::is_finite), "{est:?}");
+    let again = travel.estimate(&maze, &[([18.0, 18.0], [66.0, 18.0])]);
+    assert_eq!(again[0], est[0]);
     assert_eq!(est[1], None, "C is walled off");
 
     let planner = Planner::builder().travel(travel).build();
@@ -52,8 +58,11 @@ fn a_trained_record_serves_the_planner() {
         .plan_text(&maze, [18.0, 18.0], "F[0,100] in(B) | F[0,100] in(C)")
         .unwrap();
     assert_eq!(plan.parts.travel, "learned");
-    assert!(plan.nominal_robustness > 0.0);
-    assert!(LearnedTravelTime::load(&dir.join("nothing"), "flex").is_err());
+    outside::plan_met(&plan, &maze);
+    assert!(matches!(
+        LearnedTravelTime::load(&dir.join("nothing"), "flex"),
+        Err(stl_learn::LearnError::Io(_) | stl_learn::LearnError::Record { .. })
+    ));
 }
 
 #[test]

@@ -1,6 +1,8 @@
 //! The planner end to end on hand-made maps.
 
 mod common;
+mod outside;
+
 use common::LeavesAfterFive;
 
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -48,7 +50,7 @@ fn either_or_with_one_reachable_target_picks_it() {
     );
     for kind in DynamicsKind::ALL {
         let exec = planner.execute(&plan, &m, &Vehicle::new(kind)).unwrap();
-        assert!(exec.success, "{kind:?}: rho {}", exec.executed_robustness);
+        outside::exec_met(&plan, &m, &exec);
     }
 }
 
@@ -83,7 +85,7 @@ fn a_sequence_visits_targets_in_window_order() {
         })
     };
     assert!(inside("E", 0, 40) && inside("B", 40, 80) && inside("A", 80, 120));
-    assert!(plan.nominal_robustness > 0.0);
+    outside::plan_met(&plan, &m);
 }
 
 #[test]
@@ -389,15 +391,11 @@ fn stays_reach_stays_and_untils_are_met() {
         let plan = planner
             .plan_text(&m, centre(&m, 5, 1), text)
             .unwrap_or_else(|e| panic!("{text}: {e}"));
-        assert!(plan.nominal_robustness > 0.0, "{text}");
+        outside::plan_met(&plan, &m);
         let exec = planner
             .execute(&plan, &m, &Vehicle::new(DynamicsKind::DoubleIntegrator))
             .unwrap();
-        assert!(
-            exec.success,
-            "{text}: executed rho {}",
-            exec.executed_robustness
-        );
+        outside::exec_met(&plan, &m, &exec);
     }
 }
 
@@ -413,7 +411,8 @@ fn a_clearance_constraint_is_checked_on_the_map() {
             "F[0,80] in(C) & G[0,80] clearance > 5",
         )
         .unwrap();
-    assert!(plan.nominal_robustness > 0.0 && plan.nominal_robustness <= 6.0);
+    assert!(plan.nominal_robustness <= 6.0);
+    outside::plan_met(&plan, &m);
     // No point of the map is 40 m from every wall: the nominal check fails.
     assert!(matches!(
         planner.plan_text(
@@ -459,7 +458,7 @@ fn the_primary_generator_needs_its_margin_when_a_fallback_stands_behind() {
     let fell_back = with(7.0);
     assert_eq!(fell_back.parts.generator, "geometric");
     assert!(fell_back.parts.generator_fallback);
-    assert!(fell_back.nominal_robustness > 0.0);
+    outside::plan_met(&fell_back, &m);
     // Without a fallback the margin does not apply.
     let plan = Planner::builder()
         .generator(Renamed(GeometricGenerator::default()))
@@ -575,7 +574,7 @@ fn the_travel_fallback_schedules_when_the_estimates_leave_no_schedule() {
         .travel_fallback(BfsTravelTime::default())
         .build();
     let plan = rescued.plan_text(&m, centre(&m, 3, 4), text).unwrap();
-    assert!(plan.nominal_robustness > 0.0);
+    outside::plan_met(&plan, &m);
     assert_eq!(
         (plan.parts.travel.as_str(), plan.parts.travel_fallback),
         ("bfs", true)
@@ -675,7 +674,7 @@ fn a_mission_with_forty_either_or_stages_is_ranked_lazily_and_planned() {
     );
     for kind in DynamicsKind::ALL {
         let exec = planner.execute(&plan, &m, &Vehicle::new(kind)).unwrap();
-        assert!(exec.success, "{kind:?}: rho {}", exec.executed_robustness);
+        outside::exec_met(&plan, &m, &exec);
     }
 }
 

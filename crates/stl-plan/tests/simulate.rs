@@ -2,6 +2,7 @@
 //! obligations, the no-replanning baseline, safe stops, and the errors bad events get.
 
 mod common;
+mod outside;
 use common::LeavesAfterFive;
 
 use std::sync::Arc;
@@ -93,6 +94,7 @@ fn a_closed_corridor_switches_the_branch() {
         )
         .unwrap();
         assert_eq!(run.outcome, SimulationOutcome::Met, "{:?}", run.replans);
+        outside::run_met(&f, &m, &run);
         assert!(run.blocked_steps.is_empty() && run.collision.is_none());
         assert_eq!(run.replans.len(), 1);
         let r = &run.replans[0];
@@ -148,6 +150,7 @@ fn a_moved_target_is_followed_and_met_obligations_are_discharged() {
     )]);
     let run = run(&m, at(&m, 3, 1), &f, &ev).unwrap();
     assert_eq!(run.outcome, SimulationOutcome::Met);
+    outside::run_met(&f, &m, &run);
     let r = &run.replans[0];
     assert_eq!(r.reason, ReplanReason::FormulaAtRisk);
     // A is met by the prefix: only B is left, with what is left of its window.
@@ -169,6 +172,7 @@ fn a_plan_that_stays_good_is_kept() {
     let ev = events(vec![(5, block(&[(1, 2)]))]);
     let run = run(&m, at(&m, 3, 1), &f, &ev).unwrap();
     assert_eq!(run.outcome, SimulationOutcome::Met);
+    outside::run_met(&f, &m, &run);
     assert!(run.replans.is_empty() && run.events[0].plan_still_good);
 }
 
@@ -242,6 +246,7 @@ fn a_planner_told_the_future_takes_the_open_corridor_from_the_start() {
     };
     let run = run_with(&m, at(&m, 1, 1), &f, &ev, &foresight).unwrap();
     assert_eq!(run.outcome, SimulationOutcome::Met);
+    outside::run_met(&f, &m, &run);
     assert!(run.replans.is_empty());
     // It heads for B at once: down the left column, never towards the closed cell.
     assert!(
@@ -275,6 +280,7 @@ fn an_event_on_the_robot_waits_until_it_has_left_the_cell() {
     // The second waited behind it.
     assert_eq!(second.step, first.step);
     assert_eq!(run.outcome, SimulationOutcome::Met);
+    outside::run_met(&f, &m, &run);
     assert!(run.collision.is_none() && run.blocked_steps.is_empty());
     // Refused by default, as before.
     assert!(matches!(
@@ -338,6 +344,7 @@ fn a_triggered_event_comes_when_the_robot_reaches_its_cell() {
     assert_eq!(run.replans.len(), 1);
     assert_eq!(run.replans[0].step, s);
     assert_eq!(run.outcome, SimulationOutcome::Met);
+    outside::run_met(&f, &m, &run);
     // By the clock alone the block comes at 60, when the robot already stands in A.
     let step = SimulateOptions {
         event_timing: EventTiming::Step,
@@ -368,6 +375,7 @@ fn a_trigger_brings_an_event_no_earlier_than_the_one_before() {
     let steps: Vec<(usize, bool)> = run.events.iter().map(|e| (e.step, e.triggered)).collect();
     assert_eq!(steps, [(10, false), (50, false), (70, false)]);
     assert_eq!(run.outcome, SimulationOutcome::Met);
+    outside::run_met(&f, &m, &run);
 }
 
 #[test]
@@ -391,6 +399,7 @@ fn a_triggered_block_of_the_cell_the_robot_leaves_waits_a_step() {
     assert!(run.collision.is_none() && run.blocked_steps.is_empty());
     assert_eq!(run.executed, calm.executed);
     assert_eq!(run.outcome, SimulationOutcome::Met);
+    outside::run_met(&f, &m, &run);
 }
 
 #[test]
@@ -421,10 +430,12 @@ fn a_waiting_block_that_comes_as_the_robot_leaves_its_cell_waits_a_step() {
     assert_eq!(waited.executed, calm.executed);
     assert!(waited.collision.is_none() && waited.blocked_steps.is_empty());
     assert_eq!(waited.outcome, SimulationOutcome::Met);
+    outside::run_met(&f, &m, &waited);
     // A step later the block is behind the robot: it takes effect when it is due.
     let later = run(&m, start, &f, &events(vec![(k + 1, block(&[(3, 1)]))])).unwrap();
     assert_eq!(later.events[0].step, k + 1);
     assert_eq!(later.outcome, SimulationOutcome::Met);
+    outside::run_met(&f, &m, &later);
 }
 
 #[test]
@@ -503,6 +514,7 @@ fn a_plan_held_to_a_margin_is_replanned_when_a_block_comes_close() {
     let plain = run(&m, start, &f, &ev).unwrap();
     assert!(plain.replans.is_empty() && plain.events[0].plan_still_good);
     assert_eq!(plain.outcome, SimulationOutcome::Met);
+    outside::run_met(&f, &m, &plain);
     // With a fallback behind it the primary's plan was accepted 1.5 m clear of every
     // obstacle, and is held to that after the event.
     let held = Planner::builder()
@@ -534,6 +546,7 @@ fn a_plan_held_to_a_margin_is_replanned_when_a_block_comes_close() {
     );
     assert!(matches!(r.result, ReplanResult::Planned { .. }), "{r:?}");
     assert_eq!(run.outcome, SimulationOutcome::Met);
+    outside::run_met(&f, &m, &run);
     // A replan that finds nothing keeps the old plan, which still holds, instead of stopping.
     let calls = Arc::new(AtomicUsize::new(0));
     let once = || OnceGeometric {
@@ -553,4 +566,5 @@ fn a_plan_held_to_a_margin_is_replanned_when_a_block_comes_close() {
     );
     assert_eq!(run.reference, plain.reference);
     assert_eq!(run.outcome, SimulationOutcome::Met);
+    outside::run_met(&f, &m, &run);
 }

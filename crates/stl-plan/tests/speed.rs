@@ -2,6 +2,8 @@
 //! only as much as the windows need, never below their fast time, and generated at the pace
 //! the schedule sets, within the speed bound.
 
+mod outside;
+
 use stl_maze::Maze;
 use stl_plan::{
     BfsTravelTime, DEFAULT_SPEED_BOUND, GeometricGenerator, GeometricTravelTime, LegTime,
@@ -99,7 +101,7 @@ fn windows_that_need_more_than_the_cruise_get_a_hurried_leg_within_the_bound() {
     let e = nominal.plan_text(&m, start, text).unwrap_err();
     assert!(matches!(e, PlanError::NoPlan { .. }), "{e}");
     let plan = Planner::plain().plan_text(&m, start, text).unwrap();
-    assert!(plan.nominal_robustness > 0.0);
+    outside::plan_met(&plan, &m);
     let v = &plan.schedule.visits[0];
     assert!(v.arrive_by <= 45 && v.arrive_by >= 38, "{v:?}");
     let at = arrival(&plan.nominal, v.target);
@@ -160,12 +162,12 @@ fn the_generator_stays_at_the_nominal_pace_when_the_bound_is_not_a_speed() {
     // A bound that is not a number hurries nothing: the tight window cannot be met.
     let m = Maze::from_text(CORRIDOR, 12.0).unwrap();
     let start = centre(&m, 1, 1);
-    assert!(hurried.plan_text(&m, start, "F[0,45] in(B)").is_err());
-    assert!(
-        Planner::plain()
-            .plan_text(&m, start, "F[0,45] in(B)")
-            .is_ok()
-    );
+    let e = hurried.plan_text(&m, start, "F[0,45] in(B)").unwrap_err();
+    assert!(matches!(e, PlanError::NoPlan { .. }), "{e}");
+    let plan = Planner::plain()
+        .plan_text(&m, start, "F[0,45] in(B)")
+        .unwrap();
+    outside::plan_met(&plan, &m);
 }
 
 #[test]
@@ -176,7 +178,8 @@ fn a_robot_already_moving_is_planned_with_its_head_start() {
     // From rest B's centre is 38 steps away at the bound, its edge 34 (next test); at 3 m/step
     // towards it the head start is 3 / 0.5 - 9 / (2 * 0.5 * 3) = 3 steps: 35 and 31.
     let planner = Planner::plain();
-    assert!(planner.plan(&m, start, &f).is_err());
+    let e = planner.plan(&m, start, &f).unwrap_err();
+    assert!(matches!(e, PlanError::NoPlan { .. }), "{e}");
     let plan = planner.plan_moving(&m, start, [3.0, 0.0], &f).unwrap();
     let at = arrival(&plan.nominal, plan.schedule.visits[0].target);
     assert!(at <= 36, "arrived at {at}");
@@ -205,7 +208,7 @@ fn a_visit_counts_from_the_regions_edge_when_the_window_needs_it() {
         .plan_text(&m, start, "F[0,35] in(B)")
         .unwrap();
     assert_eq!(plan.schedule.hurry, stl_plan::Hurry::ToTheEdge);
-    assert!(plan.nominal_robustness > 0.0);
+    outside::plan_met(&plan, &m);
     // A window with room is not hurried to the edge.
     let easy = Planner::plain()
         .plan_text(&m, start, "F[0,45] in(B)")

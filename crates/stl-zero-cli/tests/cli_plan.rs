@@ -17,6 +17,20 @@ fn json_of(out: &std::process::Output, what: &str) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
+/// The JSON of a run on `map` (of `examples/data`, 12 m cells) judged from outside the planner
+/// (`stl-verify`): its nominal and executed trajectories meet its formula, collision-free.
+fn met_from_outside(v: &serde_json::Value, map: &str) {
+    let path = format!("{}/../../examples/data/{map}", env!("CARGO_MANIFEST_DIR"));
+    let maze = stl_maze::Maze::from_text(&std::fs::read_to_string(path).unwrap(), 12.0).unwrap();
+    let formula = stl_core::parse(v["formula"].as_str().unwrap()).unwrap();
+    let points = |key: &str| -> Vec<[f64; 2]> { serde_json::from_value(v[key].clone()).unwrap() };
+    let maps = stl_verify::Maps::fixed(&maze);
+    for key in ["nominal", "executed"] {
+        let verdict = stl_verify::judge(&formula, &maps, &points(key)).unwrap();
+        assert!(verdict.met(), "{key}: {verdict:?}");
+    }
+}
+
 /// `stl-zero plan` on `map` of `examples/data`.
 fn plan_on(map: &str, args: &[&str]) -> std::process::Output {
     let path = format!("{}/../../examples/data/{map}", env!("CARGO_MANIFEST_DIR"));
@@ -49,12 +63,26 @@ fn json_has_the_fields_scripts_use_and_pictures_are_written() {
     ]);
     let v = json_of(&out, "");
     assert_eq!(v["branch"], "F[0,80] in(B) & G[0,80] out(D)");
-    assert!(v["nominal_robustness"].as_f64().unwrap() > 0.0);
+    met_from_outside(&v, "maze9.txt");
     assert!(v["executed_robustness"].as_f64().unwrap() > 0.0);
     assert_eq!(v["collision_free"], true);
     assert_eq!(v["success"], true);
     assert_eq!(v["dynamics"], "uni");
-    assert!(v["timings"]["selection_us"].as_f64().unwrap() >= 0.0);
+    // Every stage's time is a number, and the total covers them.
+    let t = &v["timings"];
+    let stage = |k: &str| t[k].as_f64().unwrap();
+    let stages = [
+        "parse_us",
+        "dnf_us",
+        "selection_us",
+        "schedule_us",
+        "generate_us",
+        "check_us",
+    ];
+    assert!(
+        stages.iter().map(|k| stage(k)).sum::<f64>() <= stage("total_us") + 1.0,
+        "{t}"
+    );
     // The ranking names its branches as text, best first, with their score terms.
     assert_eq!(v["ranking"]["order"][0]["branch"], v["branch"]);
     assert_eq!(v["ranking"]["order"].as_array().unwrap().len(), 2);
@@ -127,7 +155,7 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
         assert_eq!(c["pipeline"], "plain");
         assert_eq!(c["generator"], "geometric");
     }
-    assert!(v["nominal_robustness"].as_f64().unwrap() > 0.0);
+    met_from_outside(&v, "maze9.txt");
     // Bad values, each with the error that names it.
     let noise = if cfg!(feature = "learned") {
         "--noise: `-1` is not a standard deviation (a number >= 0)"
@@ -226,7 +254,7 @@ fn the_transformer_alone_plans_whole_chained_and_unshielded() {
         let out = plan(&args);
         let v = json_of(&out, &format!("{extra:?}"));
         assert_eq!(v["parts"]["generator"], "transformer", "{extra:?}");
-        assert!(v["nominal_robustness"].as_f64().unwrap() > 0.0, "{extra:?}");
+        met_from_outside(&v, "maze9.txt");
         v["nominal"].clone()
     };
     // The Transformer alone splits B's leg (about 100 steps) at waypoints and chains the
@@ -279,7 +307,7 @@ fn a_transformer_path_that_gets_to_c_late_is_re_timed_to_its_window() {
     let out = run(&[]);
     let v = json_of(&out, "");
     assert_eq!(v["parts"]["generator"], "transformer");
-    assert!(v["nominal_robustness"].as_f64().unwrap() > 0.0);
+    met_from_outside(&v, "maze9.txt");
     // The nominal trajectory ends at the horizon, the overrun cut off.
     assert_eq!(v["nominal"].as_array().unwrap().len(), 87);
     let out = run(&["--overrun", "0"]);
@@ -317,6 +345,7 @@ fn the_default_chains_four_visits_and_each_piece_may_run_on_past_its_end() {
         let out = plan_on(map, &args);
         let v = json_of(&out, &format!("{extra:?}"));
         assert_eq!(v["success"], true, "{extra:?}");
+        met_from_outside(&v, map);
         v
     };
     for extra in [&["--chaining", "never"][..], &["--chained-overrun", "0"]] {
@@ -397,8 +426,8 @@ fn a_long_leg_split_at_waypoints_and_chained_gets_the_transformer_there() {
         let out = run(extra);
         let v = json_of(&out, &format!("{extra:?}"));
         assert_eq!(v["parts"]["generator"], "transformer");
-        assert!(v["nominal_robustness"].as_f64().unwrap() > 0.0);
         assert_eq!(v["success"], true);
+        met_from_outside(&v, "maze21.txt");
         assert_eq!(v["nominal"].as_array().unwrap().len(), 383);
     }
     // A bad value is clap's typed error, naming the choices.

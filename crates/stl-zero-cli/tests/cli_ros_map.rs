@@ -372,6 +372,46 @@ fn exit_3_when_no_plan_exists() {
 }
 
 #[test]
+fn exit_4_when_the_executed_run_fails_a_plan_that_met_the_formula() {
+    // The nominal keeps below 2.05 m per step; the double integrator's tracking overshoots it.
+    let map = data("maze9.txt");
+    let formula = "G[0,60] speed < 2.05 & F[0,60] in(B)";
+    let args = [
+        "plan",
+        "--map",
+        &map,
+        "--start",
+        "66,54",
+        "--formula",
+        formula,
+        "--pipeline",
+        "plain",
+    ];
+    let out = stl_zero(&args);
+    assert_eq!(code(&out), 4, "{}", stderr(&out));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("FAILURE"));
+    let out = stl_zero(&[&args[..], &["--json"]].concat());
+    assert_eq!(code(&out), 4);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["success"], false);
+    // From outside: the nominal meets the formula, the executed run does not.
+    let maze = stl_maze::Maze::from_text(&std::fs::read_to_string(&map).unwrap(), 12.0).unwrap();
+    let f = stl_core::parse(formula).unwrap();
+    let maps = stl_verify::Maps::fixed(&maze);
+    let points = |k: &str| -> Vec<[f64; 2]> { serde_json::from_value(v[k].clone()).unwrap() };
+    assert!(
+        stl_verify::judge(&f, &maps, &points("nominal"))
+            .unwrap()
+            .met()
+    );
+    assert!(
+        !stl_verify::judge(&f, &maps, &points("executed"))
+            .unwrap()
+            .satisfied
+    );
+}
+
+#[test]
 fn exit_4_when_the_verdict_is_not_met() {
     // A signal on which the formula fails.
     let dir = folder("robustness");

@@ -31,7 +31,9 @@ fn a_replan_is_printed_and_the_baseline_fails() {
     );
     assert!(text.contains("new plan, branch F[0,82] in(B)"), "{text}");
     assert!(text.trim_end().ends_with("-> MET"), "{text}");
+    assert_eq!(out.status.code(), Some(0));
     let out = simulate(&["--events", &events, "--no-replan"]);
+    assert_eq!(out.status.code(), Some(4), "NOT MET exits 4");
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(
         text.contains("COLLIDES") && text.trim_end().ends_with("NOT MET"),
@@ -62,6 +64,34 @@ fn json_and_pictures() {
     assert_eq!(v["replans"][0]["result"]["branch"], "F[0,82] in(B)");
     assert_eq!(v["events"][0]["kind"], "block");
     assert_eq!(v["blocked_steps"], serde_json::json!([]));
+    assert_eq!(v["collision"], serde_json::Value::Null);
+    assert_eq!(v["satisfied"], true);
+    let executed: Vec<[f64; 2]> = serde_json::from_value(v["executed"].clone()).unwrap();
+    assert_eq!(executed.len(), 91, "one point per step of the horizon");
+    assert_eq!(executed[0], [18.0, 18.0]);
+    // From outside: the events applied at the steps the run reports, every step judged on
+    // the map in force then.
+    let maze = stl_maze::Maze::from_text(&std::fs::read_to_string(data("fork.txt")).unwrap(), 12.0)
+        .unwrap();
+    let changes: Vec<(usize, stl_maze::MapChange)> = v["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| {
+            (
+                e["step"].as_u64().unwrap() as usize,
+                serde_json::from_value(e.clone()).unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(changes[0].0, 8);
+    let maps = stl_verify::Maps::changing(&maze, &changes).unwrap();
+    let formula = stl_core::parse("F[0,90] in(A) | F[0,90] in(B)").unwrap();
+    let verdict = stl_verify::judge(&formula, &maps, &executed).unwrap();
+    assert!(
+        verdict.met() && verdict.blocked_steps.is_empty(),
+        "{verdict:?}"
+    );
     let picture = std::fs::read_to_string(&svg).unwrap();
     assert!(picture.contains("1 events | 1 replans | met"), "{picture}");
 }
