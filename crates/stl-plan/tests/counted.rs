@@ -257,3 +257,39 @@ fn a_scored_run_that_crosses_an_avoided_region_fails() {
     assert!(!crossed.success && crossed.executed_robustness < 0.0);
     assert!(!judge(&f, &Maps::fixed(&m), &through).unwrap().satisfied);
 }
+
+#[test]
+fn a_cell_freed_while_the_robot_stands_in_it_stops_counting_at_the_events_own_step() {
+    let m = Maze::from_text(CORRIDOR, 12.0).unwrap();
+    let f = parse("F[0,60] in(A)").unwrap();
+    let closed = blind(&m, &f, &block_at(2, &[(1, 6)]));
+    let inside = steps_in(&m, &closed, (1, 6));
+    assert!(inside.len() >= 2, "{inside:?}");
+    // The blind robot drives into the closed cell; it opens again at its second step there.
+    let s = inside[1];
+    let cells = vec![Cell::new(1, 6)];
+    let ev = MapEvents::new(vec![
+        MapEvent::new(
+            2,
+            MapChange::Block {
+                cells: cells.clone(),
+            },
+        ),
+        MapEvent::new(s, MapChange::Free { cells }),
+    ]);
+    let run = blind(&m, &f, &ev);
+    assert_eq!(run.events[1].step, s);
+    assert_eq!(
+        run.executed, closed.executed,
+        "a blind run drives the same way"
+    );
+    // Blocked at the steps before the free event's own step, not at it.
+    assert_eq!(run.blocked_steps, vec![inside[0]]);
+    let changes: Vec<_> = run
+        .events
+        .iter()
+        .map(|e| (e.step, e.change.clone()))
+        .collect();
+    let v = judge(&f, &Maps::changing(&m, &changes).unwrap(), &run.executed).unwrap();
+    assert_eq!(v.blocked_steps, run.blocked_steps);
+}
