@@ -968,6 +968,12 @@ mod tests {
         assert!(replan.mean_replans > 0.0 && blind.mean_replans == 0.0);
         assert_eq!(replan.avoidable_blocked_steps, 0);
         assert!(blind.blocked_steps > 0);
+        // A blind robot meets events far ahead of it too: steps it could have avoided.
+        assert!(
+            blind.avoidable_blocked_steps > 0
+                && blind.avoidable_blocked_steps <= blind.blocked_steps,
+            "{blind:?}"
+        );
     }
 
     #[test]

@@ -46,6 +46,26 @@ fn blind(m: &Maze, f: &stl_core::Formula, ev: &MapEvents) -> Simulation {
     .unwrap()
 }
 
+/// The plain planner's closed-loop run from (1, 1) with `robot`, replanning at events.
+fn replanning(
+    m: &Maze,
+    f: &stl_core::Formula,
+    ev: &MapEvents,
+    robot: &dyn stl_plan::Robot,
+) -> Simulation {
+    let options = SimulateOptions::default();
+    simulate(
+        &Planner::plain(),
+        m,
+        centre(m, 1, 1),
+        f,
+        ev,
+        robot,
+        &options,
+    )
+    .unwrap()
+}
+
 /// The steps at which the run stands in `cell`, read from its positions.
 fn steps_in(m: &Maze, run: &Simulation, cell: (usize, usize)) -> Vec<usize> {
     (0..run.executed.len())
@@ -145,16 +165,7 @@ fn a_prefix_that_already_breaks_the_formula_is_an_unsatisfiable_stop() {
     // A cell on the route closes at step 5; the replan finds the formula broken at step 3.
     let robot = StrayAtThree(centre(&m, 2, 2));
     let ev = block_at(5, &[(1, 6)]);
-    let run = simulate(
-        &Planner::plain(),
-        &m,
-        centre(&m, 1, 1),
-        &f,
-        &ev,
-        &robot,
-        &SimulateOptions::default(),
-    )
-    .unwrap();
+    let run = replanning(&m, &f, &ev, &robot);
     let SimulationOutcome::Stopped { step, reason } = &run.outcome else {
         panic!("{:?}", run.outcome);
     };
@@ -174,16 +185,7 @@ fn a_safe_stop_holds_where_the_robot_stood() {
     // The only way to A closes at step 6, far ahead: no plan is left, the robot stops.
     let ev = block_at(6, &[(1, 6)]);
     let robot = Vehicle::new(DynamicsKind::DoubleIntegrator);
-    let run = simulate(
-        &Planner::plain(),
-        &m,
-        centre(&m, 1, 1),
-        &f,
-        &ev,
-        &robot,
-        &SimulateOptions::default(),
-    )
-    .unwrap();
+    let run = replanning(&m, &f, &ev, &robot);
     let SimulationOutcome::Stopped {
         step: 6,
         reason: StopReason::NoPlan { .. },

@@ -37,12 +37,12 @@ pub struct MapArgs {
     #[arg(long)]
     pub cell_size: Option<f64>,
     /// ROS maps: the robot's radius in metres; a planning cell is free only when no occupied
-    /// pixel lies within it of the cell [default: 0.3].
-    #[arg(long)]
-    pub robot_radius: Option<f64>,
-    /// ROS maps: what unknown pixels are [default: obstacle].
-    #[arg(long, value_enum)]
-    pub unknown: Option<UnknownArg>,
+    /// pixel lies within it of the cell (text maps have no pixels to keep clear of).
+    #[arg(long, default_value_t = ROS_ROBOT_RADIUS)]
+    pub robot_radius: f64,
+    /// ROS maps: what unknown pixels are.
+    #[arg(long, value_enum, default_value_t = UnknownArg::Obstacle)]
+    pub unknown: UnknownArg,
     /// Regions file (JSON): named rectangles or polygons in map metres with optional labels,
     /// `{"regions": [{"name": "dock", "label": "dock", "rect": {"min": [X, Y], "max": [X, Y]}},
     /// {"name": "C1", "polygon": [[X, Y], ...]}]}`.
@@ -85,30 +85,15 @@ impl MapArgs {
         let mut loaded = if is_ros_yaml(&self.map) {
             let grid = load_ros_map(&self.map)?;
             let options = CoarsenOptions {
-                unknown: match self.unknown.unwrap_or(UnknownArg::Obstacle) {
+                unknown: match self.unknown {
                     UnknownArg::Obstacle => UnknownCells::Obstacle,
                     UnknownArg::Free => UnknownCells::Free,
                 },
-                ..CoarsenOptions::new(
-                    self.cell_size.unwrap_or(ROS_CELL_SIZE),
-                    self.robot_radius.unwrap_or(ROS_ROBOT_RADIUS),
-                )
+                ..CoarsenOptions::new(self.cell_size.unwrap_or(ROS_CELL_SIZE), self.robot_radius)
             };
             let (maze, frame) = grid.coarsen(&options)?;
             LoadedMap { maze, frame }
         } else {
-            for (flag, given) in [
-                ("robot-radius", self.robot_radius.is_some()),
-                ("unknown", self.unknown.is_some()),
-            ] {
-                if given {
-                    return Err(CliError::BadValue {
-                        flag,
-                        value: self.map.display().to_string(),
-                        problem: "applies to ROS maps (a .yaml file) only".into(),
-                    });
-                }
-            }
             let maze = load_map(&self.map, self.cell_size.unwrap_or(TEXT_CELL_SIZE))?;
             LoadedMap {
                 maze,

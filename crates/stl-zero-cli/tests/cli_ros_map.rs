@@ -314,7 +314,7 @@ fn exit_2_for_usage_errors_with_a_caret_under_a_bad_formula() {
         "boat",
     ]);
     assert_eq!(code(&out), 2);
-    // Options of ROS maps on a text map.
+    // A value that is none of an option's choices: clap's error, naming them.
     let out = stl_zero(&[
         "plan",
         "--map",
@@ -323,12 +323,12 @@ fn exit_2_for_usage_errors_with_a_caret_under_a_bad_formula() {
         "66,54",
         "--formula",
         "F[0,9] in(A)",
-        "--robot-radius",
-        "0.3",
+        "--unknown",
+        "maybe",
     ]);
     assert_eq!(code(&out), 2);
     assert!(
-        stderr(&out).contains("applies to ROS maps"),
+        stderr(&out).contains("possible values: obstacle, free"),
         "{}",
         stderr(&out)
     );
