@@ -106,5 +106,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         run.success
     );
     assert!(run.success);
+    // The same claims read straight off the executed positions and the map: B's cell reached
+    // by step 40, A's never entered, no point in a wall.
+    let (a, b) = (maze.region("A").unwrap(), maze.region("B").unwrap());
+    let cell_at = |t: usize| maze.cell_of(run.executed[t]);
+    assert!((0..=40).any(|t| cell_at(t).is_some_and(|c| b.rect.contains(c))));
+    assert!((0..=40).all(|t| cell_at(t).is_some_and(|c| !a.rect.contains(c) && maze.is_free(c))));
     Ok(())
 }
