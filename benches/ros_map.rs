@@ -108,6 +108,10 @@ fn bench(c: &mut Criterion) {
         b.iter(|| planner.plan(&maze, start, &formula).expect("a plan"))
     });
     group.finish();
+    // The images are 30 MB: leave nothing behind.
+    if let Some(dir) = pgm.parent() {
+        let _ = std::fs::remove_dir_all(dir);
+    }
 }
 
 criterion_group!(benches, bench);
