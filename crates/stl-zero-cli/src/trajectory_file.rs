@@ -76,6 +76,23 @@ fn format_of(path: &Path) -> Format {
 }
 
 impl TrajectoryFile {
+    /// The file of `positions` (map metres, one per step of `dt` seconds) for `formula`, with
+    /// no events or replans.
+    pub fn new(
+        kind: TrajectoryKind,
+        formula: String,
+        positions: &[[f64; 2]],
+        dt: f64,
+    ) -> Result<Self, CliError> {
+        Ok(TrajectoryFile {
+            kind,
+            formula,
+            trajectory: TimedTrajectory::from_positions(positions, dt)?,
+            events: Vec::new(),
+            replans: Vec::new(),
+        })
+    }
+
     /// Writes the file: CSV (`t,x,y,vx,vy,heading`, one row per step) when `path` ends in
     /// `.csv`, else JSON.
     pub fn write(&self, path: &Path) -> Result<(), CliError> {

@@ -7,8 +7,6 @@ use serde::Serialize;
 use stl_dynamics::Vehicle;
 use stl_plan::{Chaining, Execution, FallbackTimes, Pipeline, Plan, PlannerBuilder, SelectorKind};
 
-use stl_dynamics::TimedTrajectory;
-
 use super::dataset::dynamics_kind;
 use crate::error::{CliError, Exit, parse_formula};
 use stl_maze::MapFrame;
@@ -615,23 +613,14 @@ pub fn run(args: PlanArgs) -> Result<Exit, CliError> {
     } else if !output.quiet {
         print_text(&shown, &shown_exec);
     }
-    let timed = |kind: TrajectoryKind, points: &[[f64; 2]]| -> Result<TrajectoryFile, CliError> {
-        Ok(TrajectoryFile {
-            kind,
-            formula: task.given.to_string(),
-            trajectory: TimedTrajectory::from_positions(
-                &frame.trajectory_to_world(points),
-                vehicle.dt(),
-            )?,
-            events: Vec::new(),
-            replans: Vec::new(),
-        })
-    };
+    let given = task.given.to_string();
+    let timed =
+        |kind, points: &[[f64; 2]]| TrajectoryFile::new(kind, given.clone(), points, vehicle.dt());
     output.write_trajectory(output.nominal_out.as_ref(), || {
-        timed(TrajectoryKind::Nominal, &plan.nominal)
+        timed(TrajectoryKind::Nominal, &shown.nominal)
     })?;
     output.write_trajectory(output.executed_out.as_ref(), || {
-        timed(TrajectoryKind::Executed, &exec.executed)
+        timed(TrajectoryKind::Executed, &shown_exec.executed)
     })?;
     output.write_pictures(|| {
         let title = shown.branch.to_string();

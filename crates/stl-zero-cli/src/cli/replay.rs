@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use stl_dynamics::{TimedTrajectory, Vehicle};
+use stl_dynamics::Vehicle;
 use stl_plan::score_formula;
 
 use super::dataset::dynamics_kind;
@@ -77,16 +77,13 @@ pub fn run(args: ReplayArgs) -> Result<Exit, CliError> {
         );
     }
     if let Some(path) = &args.executed_out {
-        let file = TrajectoryFile {
-            kind: TrajectoryKind::Executed,
-            formula: saved.formula.clone(),
-            trajectory: TimedTrajectory::from_positions(
-                &map.frame.trajectory_to_world(&exec.executed),
-                vehicle.dt(),
-            )?,
-            events: Vec::new(),
-            replans: Vec::new(),
-        };
+        let positions = map.frame.trajectory_to_world(&exec.executed);
+        let file = TrajectoryFile::new(
+            TrajectoryKind::Executed,
+            saved.formula.clone(),
+            &positions,
+            vehicle.dt(),
+        )?;
         file.write(path)?;
         if !args.quiet {
             eprintln!("wrote {}", path.display());

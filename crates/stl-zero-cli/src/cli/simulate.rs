@@ -10,7 +10,6 @@ use stl_plan::{
     StopReason, simulate,
 };
 
-use stl_dynamics::TimedTrajectory;
 use stl_maze::MapFrame;
 
 use super::dataset::dynamics_kind;
@@ -89,25 +88,25 @@ pub fn run(args: SimulateArgs) -> Result<Exit, CliError> {
     } else if !output.quiet {
         print_text(&task.given, kind.short(), &shown);
     }
+    let given = task.given.to_string();
     let dt = vehicle.dt();
-    let timed = |kind: TrajectoryKind,
-                 points: &[[f64; 2]],
-                 clock: bool|
-     -> Result<TrajectoryFile, CliError> {
-        let events = shown
+    let nominal =
+        || TrajectoryFile::new(TrajectoryKind::Nominal, given.clone(), &shown.reference, dt);
+    let executed = || -> Result<TrajectoryFile, CliError> {
+        let mut file =
+            TrajectoryFile::new(TrajectoryKind::Executed, given.clone(), &shown.executed, dt)?;
+        file.events = shown
             .events
             .iter()
-            .filter(|_| clock)
             .map(|e| TimedEvent {
                 step: e.step,
                 t: e.step as f64 * dt,
                 change: e.change.to_string(),
             })
             .collect();
-        let replans = shown
+        file.replans = shown
             .replans
             .iter()
-            .filter(|_| clock)
             .map(|r| TimedReplan {
                 step: r.step,
                 t: r.step as f64 * dt,
@@ -115,20 +114,10 @@ pub fn run(args: SimulateArgs) -> Result<Exit, CliError> {
                 result: replan_text(&r.result),
             })
             .collect();
-        Ok(TrajectoryFile {
-            kind,
-            formula: task.given.to_string(),
-            trajectory: TimedTrajectory::from_positions(&frame.trajectory_to_world(points), dt)?,
-            events,
-            replans,
-        })
+        Ok(file)
     };
-    output.write_trajectory(output.nominal_out.as_ref(), || {
-        timed(TrajectoryKind::Nominal, &run.reference, false)
-    })?;
-    output.write_trajectory(output.executed_out.as_ref(), || {
-        timed(TrajectoryKind::Executed, &run.executed, true)
-    })?;
+    output.write_trajectory(output.nominal_out.as_ref(), nominal)?;
+    output.write_trajectory(output.executed_out.as_ref(), executed)?;
     output.write_pictures(|| render_simulation_svg(maze, &frame, &run, &task.given.to_string()))?;
     Ok(match run.outcome {
         SimulationOutcome::Met => Exit::Met,
