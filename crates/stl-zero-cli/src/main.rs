@@ -12,6 +12,7 @@ use stl_core::{Monitor, MonitorOptions, RegionMap, UntilSemantics};
 
 mod cli;
 mod error;
+mod files;
 mod map_file;
 mod peak_alloc;
 mod picture;
@@ -19,7 +20,7 @@ mod signal_csv;
 mod trajectory_file;
 
 use error::{CliError, Exit, parse_formula};
-use map_file::read_input;
+use files::{read_input, read_json};
 use signal_csv::read_signal_csv;
 
 #[derive(Parser)]
@@ -124,13 +125,7 @@ fn run(cli: Cli) -> Result<Exit, CliError> {
             let f = parse_formula(&formula)?;
             let env: RegionMap = match regions {
                 Some(path) => {
-                    let env: RegionMap =
-                        serde_json::from_str(&read_input(&path)?).map_err(|e| {
-                            CliError::JsonFile {
-                                file: path.clone(),
-                                source: e,
-                            }
-                        })?;
+                    let env: RegionMap = read_json(&path)?;
                     env.validate()?;
                     env
                 }

@@ -1,13 +1,13 @@
 //! Maps from files: the text form, the JSON form, or a ROS map_server `map.yaml` coarsened to
 //! planning cells; with an optional regions file, placed in map metres by a [`MapFrame`].
 
-use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
 use stl_maze::{CoarsenOptions, MapFrame, Maze, RegionsFile, UnknownCells, load_ros_map};
 
 use crate::error::CliError;
+use crate::files::{parse_json, read_input, read_json};
 
 /// The default cell size of a text map, metres.
 pub const TEXT_CELL_SIZE: f64 = 12.0;
@@ -65,20 +65,6 @@ fn is_ros_yaml(path: &Path) -> bool {
         .is_some_and(|e| e.eq_ignore_ascii_case("yaml") || e.eq_ignore_ascii_case("yml"))
 }
 
-/// A file's text, or standard input's for `-`.
-pub fn read_input(path: &Path) -> Result<String, CliError> {
-    if path == Path::new("-") {
-        let mut text = String::new();
-        std::io::stdin().read_to_string(&mut text)?;
-        Ok(text)
-    } else {
-        std::fs::read_to_string(path).map_err(|e| CliError::File {
-            file: path.to_path_buf(),
-            source: e,
-        })
-    }
-}
-
 impl MapArgs {
     /// The map these arguments name, with its regions file applied.
     pub fn load(&self) -> Result<LoadedMap, CliError> {
@@ -101,11 +87,7 @@ impl MapArgs {
             }
         };
         if let Some(path) = &self.regions {
-            let file: RegionsFile =
-                serde_json::from_str(&read_input(path)?).map_err(|e| CliError::JsonFile {
-                    file: path.clone(),
-                    source: e,
-                })?;
+            let file: RegionsFile = read_json(path)?;
             file.apply(&mut loaded.maze, &loaded.frame)
                 .map_err(|e| CliError::MapFile {
                     file: path.clone(),
@@ -121,10 +103,7 @@ impl MapArgs {
 pub fn load_map(path: &Path, cell_size: f64) -> Result<Maze, CliError> {
     let text = read_input(path)?;
     if text.trim_start().starts_with('{') {
-        serde_json::from_str(&text).map_err(|e| CliError::JsonFile {
-            file: path.to_path_buf(),
-            source: e,
-        })
+        parse_json(&text, path)
     } else {
         Maze::from_text(&text, cell_size).map_err(|e| CliError::MapFile {
             file: path.to_path_buf(),

@@ -1,12 +1,13 @@
 //! Timed trajectories written for a robot (CSV or JSON, by the file's extension) and read
 //! back (a saved plan replays).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 use stl_dynamics::{TimedSample, TimedTrajectory};
 
 use crate::error::CliError;
+use crate::files::{file_error, read_json, write_file};
 
 /// Which trajectory a file holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -96,15 +97,8 @@ impl TrajectoryFile {
     /// Writes the file: CSV (`t,x,y,vx,vy,heading`, one row per step) when `path` ends in
     /// `.csv`, else JSON.
     pub fn write(&self, path: &Path) -> Result<(), CliError> {
-        let file_error = |e: std::io::Error| CliError::File {
-            file: path.to_path_buf(),
-            source: e,
-        };
         match format_of(path) {
-            Format::Json => {
-                let text = serde_json::to_string_pretty(self)?;
-                std::fs::write(path, text + "\n").map_err(file_error)
-            }
+            Format::Json => write_file(path, serde_json::to_string_pretty(self)? + "\n"),
             Format::Csv => {
                 let mut w = csv::Writer::from_path(path).map_err(|e| csv_error(path, e))?;
                 w.write_record(["t", "x", "y", "vx", "vy", "heading"])
@@ -113,18 +107,14 @@ impl TrajectoryFile {
                     w.write_record([s.t, s.x, s.y, s.vx, s.vy, s.heading].map(|v| format!("{v}")))
                         .map_err(|e| csv_error(path, e))?;
                 }
-                w.flush().map_err(file_error)
+                w.flush().map_err(|e| file_error(path, e))
             }
         }
     }
 
     /// Reads a JSON trajectory file back.
     pub fn read(path: &Path) -> Result<Self, CliError> {
-        let text = crate::map_file::read_input(path)?;
-        let file: TrajectoryFile = serde_json::from_str(&text).map_err(|e| CliError::JsonFile {
-            file: path.to_path_buf(),
-            source: e,
-        })?;
+        let file: TrajectoryFile = read_json(path)?;
         check_clock(&file.trajectory.samples, file.trajectory.dt).map_err(|problem| {
             CliError::BadValue {
                 flag: "plan",
@@ -160,8 +150,5 @@ fn check_clock(samples: &[TimedSample], dt: f64) -> Result<(), String> {
 }
 
 fn csv_error(path: &Path, e: csv::Error) -> CliError {
-    CliError::File {
-        file: PathBuf::from(path),
-        source: std::io::Error::other(e.to_string()),
-    }
+    file_error(path, std::io::Error::other(e.to_string()))
 }

@@ -7,6 +7,7 @@ use clap::Args;
 
 use super::plan::OutputArgs;
 use crate::error::{CliError, Exit};
+use crate::files::write_file;
 use crate::map_file::MapArgs;
 use crate::picture::render_svg;
 
@@ -29,12 +30,6 @@ pub struct MapCommandArgs {
 pub fn run(args: MapCommandArgs) -> Result<Exit, CliError> {
     let loaded = args.map.load()?;
     let (maze, frame) = (&loaded.maze, &loaded.frame);
-    let write = |path: &PathBuf, text: String| {
-        std::fs::write(path, text).map_err(|e| CliError::File {
-            file: path.clone(),
-            source: e,
-        })
-    };
     if !args.output.quiet {
         let (lo, hi) = (frame.to_world([0.0, 0.0]), frame.to_world(maze.extent()));
         println!(
@@ -78,10 +73,10 @@ pub fn run(args: MapCommandArgs) -> Result<Exit, CliError> {
                     .collect()
             })
             .collect();
-        write(path, rows.join("\n") + "\n")?;
+        write_file(path, rows.join("\n") + "\n")?;
     }
     if let Some(path) = &args.json_out {
-        write(path, serde_json::to_string(maze)? + "\n")?;
+        write_file(path, serde_json::to_string(maze)? + "\n")?;
     }
     args.output
         .write_pictures(|| render_svg(maze, frame, None, None, "the planning grid", (0.0, 0.0)))?;

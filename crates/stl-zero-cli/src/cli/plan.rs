@@ -11,6 +11,7 @@ use super::dataset::dynamics_kind;
 use crate::error::{CliError, Exit, parse_formula};
 use stl_maze::MapFrame;
 
+use crate::files::write_file;
 use crate::map_file::{LoadedMap, MapArgs};
 use crate::picture::{render_svg, svg_to_png};
 use crate::trajectory_file::{TrajectoryFile, TrajectoryKind};
@@ -125,11 +126,11 @@ impl OutputArgs {
         }
         let svg = svg();
         if let Some(p) = &self.svg {
-            std::fs::write(p, &svg).map_err(|e| file_error(p, e))?;
+            write_file(p, &svg)?;
             self.wrote(p);
         }
         if let Some(p) = &self.png {
-            std::fs::write(p, svg_to_png(&svg)?).map_err(|e| file_error(p, e))?;
+            write_file(p, svg_to_png(&svg)?)?;
             self.wrote(p);
         }
         Ok(())
@@ -152,13 +153,6 @@ impl OutputArgs {
         if !self.quiet {
             eprintln!("wrote {}", path.display());
         }
-    }
-}
-
-fn file_error(path: &std::path::Path, source: std::io::Error) -> CliError {
-    CliError::File {
-        file: path.to_path_buf(),
-        source,
     }
 }
 

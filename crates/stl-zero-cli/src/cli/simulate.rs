@@ -16,7 +16,7 @@ use super::dataset::dynamics_kind;
 use super::plan::{ModelArgs, OutputArgs, TaskArgs, planner_parts};
 use super::suite::{event_timing, on_robot};
 use crate::error::{CliError, Exit};
-use crate::map_file::read_input;
+use crate::files::read_json;
 use crate::picture::render_simulation_svg;
 use crate::trajectory_file::{TimedEvent, TimedReplan, TrajectoryFile, TrajectoryKind};
 
@@ -55,11 +55,7 @@ pub fn run(args: SimulateArgs) -> Result<Exit, CliError> {
     let task = args.task.load()?;
     let maze = &task.map.maze;
     let frame = task.map.frame;
-    let events: MapEvents =
-        serde_json::from_str(&read_input(&args.events)?).map_err(|e| CliError::JsonFile {
-            file: args.events.clone(),
-            source: e,
-        })?;
+    let events: MapEvents = read_json(&args.events)?;
     let kind = dynamics_kind(&args.task.dynamics)?;
     let vehicle = Vehicle::new(kind);
     let planner = planner_parts(args.pipeline, &args.models)?
