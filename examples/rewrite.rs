@@ -29,6 +29,11 @@ fn merge_eventually(f: &Formula) -> Formula {
         Formula::Always(i, g) => Formula::always(*i, map(g)),
         Formula::Until(i, l, r) => Formula::until(*i, map(l), map(r)),
         Formula::Release(i, l, r) => Formula::release(*i, map(l), map(r)),
+        Formula::Once(i, g) => Formula::once(*i, map(g)),
+        Formula::Historically(i, g) => Formula::historically(*i, map(g)),
+        Formula::Since(i, l, r) => Formula::since(*i, map(l), map(r)),
+        Formula::AlwaysUnbounded(g) => Formula::AlwaysUnbounded(map(g).into()),
+        Formula::EventuallyUnbounded(g) => Formula::EventuallyUnbounded(map(g).into()),
         Formula::True | Formula::False | Formula::Atom(_) => f.clone(),
     }
 }

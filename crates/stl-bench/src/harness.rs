@@ -490,7 +490,13 @@ pub fn template_table(rows: &[BenchRow]) -> String {
     s.push_str("\n|---|");
     s.push_str(&"---|".repeat(rows.len()));
     s.push('\n');
-    for t in Template::ALL {
+    let mut templates: Vec<Template> = rows
+        .iter()
+        .flat_map(|r| r.per_template.keys().copied())
+        .collect();
+    templates.sort();
+    templates.dedup();
+    for t in templates {
         s.push_str(&format!("| {t:?} |"));
         for r in rows {
             let (n, k) = r.per_template.get(&t).copied().unwrap_or((0, 0));

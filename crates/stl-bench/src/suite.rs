@@ -56,6 +56,17 @@ pub enum Template {
     Until,
     /// A random and/or tree of depth up to 3 over reach and stay tasks.
     RandomTree,
+    /// Reach, then at least every `k` steps be at X or Y (X and Y within `k/6` cells):
+    /// `F[0,T] in(X) & G[T,T2] F[0,k] (in(X) | in(Y))` (the pattern splits only).
+    Recurrence,
+    /// Patrol: reach X, then at least every `k` steps visit X and at least every `k` steps visit
+    /// Y (neither can be held: the visits alternate), windows from a demonstration that
+    /// patrols: `F[0,T] in(X) & G[T,T2] F[0,k] in(X) & G[T,T2] F[0,k] in(Y)` (the pattern
+    /// splits only).
+    Patrol,
+    /// Reach X, and whenever in X reach Y within `k`:
+    /// `F[w] in(X) & G[0,H] (in(X) -> F[0,k] in(Y))` (the pattern splits only).
+    Response,
 }
 
 impl Template {
@@ -71,6 +82,10 @@ impl Template {
         Template::Until,
         Template::RandomTree,
     ];
+
+    /// The templates of the pattern splits ([`Split::Patterns`], [`Split::PatternsLarge`]).
+    pub const PATTERNS: [Template; 3] =
+        [Template::Recurrence, Template::Patrol, Template::Response];
 }
 
 /// Which demonstration calibrates the windows.
@@ -92,17 +107,31 @@ pub enum Split {
     /// The nominal cruise on braided mazes larger than any in training: 21x21 (U), 31x31 (M),
     /// 41x41 (L).
     Large,
+    /// Recurrence and response tasks ([`Template::PATTERNS`]) on the standard split's maps.
+    Patterns,
+    /// Recurrence and response tasks on the large split's maps (21x21 to 41x41).
+    PatternsLarge,
 }
 
 impl Split {
     /// Every split.
-    pub const ALL: [Split; 5] = [
+    pub const ALL: [Split; 7] = [
         Split::Standard,
         Split::Tight,
         Split::Dynamic,
         Split::Rooms,
         Split::Large,
+        Split::Patterns,
+        Split::PatternsLarge,
     ];
+
+    /// The templates this split's tasks cycle through.
+    pub fn templates(self) -> &'static [Template] {
+        match self {
+            Split::Patterns | Split::PatternsLarge => &Template::PATTERNS,
+            _ => &Template::ALL,
+        }
+    }
 
     /// The side of this split's maps at `preset`'s scale.
     pub fn map_size(self, preset: MapPreset) -> usize {
@@ -112,21 +141,23 @@ impl Split {
             MapPreset::L9 => 2,
         };
         match self {
-            Split::Standard | Split::Tight | Split::Dynamic => preset.size(),
+            Split::Standard | Split::Tight | Split::Dynamic | Split::Patterns => preset.size(),
             Split::Rooms => 9 + 4 * k,
-            Split::Large => 21 + 10 * k,
+            Split::Large | Split::PatternsLarge => 21 + 10 * k,
         }
     }
 
     /// A map of this split at `preset`'s scale (cell size 12 m).
     pub fn generate_map(self, preset: MapPreset, seed: u64) -> Result<Maze, stl_maze::MazeError> {
         match self {
-            Split::Standard | Split::Tight | Split::Dynamic => preset.generate(seed),
+            Split::Standard | Split::Tight | Split::Dynamic | Split::Patterns => {
+                preset.generate(seed)
+            }
             Split::Rooms => {
                 let rooms = (self.map_size(preset) - 1) / 4;
                 rooms_with_doors(rooms, rooms, 3, 12.0, 0.15, seed)
             }
-            Split::Large => {
+            Split::Large | Split::PatternsLarge => {
                 let n = self.map_size(preset);
                 perfect_maze(n, n, 12.0, 0.25, seed)
             }
@@ -137,7 +168,12 @@ impl Split {
     pub fn demo_profile(self) -> SpeedProfile {
         let nominal = SpeedProfile::default();
         match self {
-            Split::Standard | Split::Dynamic | Split::Rooms | Split::Large => nominal,
+            Split::Standard
+            | Split::Dynamic
+            | Split::Rooms
+            | Split::Large
+            | Split::Patterns
+            | Split::PatternsLarge => nominal,
             Split::Tight => {
                 let cruise = stl_plan::DEFAULT_SPEED_BOUND;
                 SpeedProfile {
@@ -157,6 +193,8 @@ impl Split {
             Split::Dynamic => "dynamic",
             Split::Rooms => "rooms",
             Split::Large => "large",
+            Split::Patterns => "patterns",
+            Split::PatternsLarge => "patterns-large",
         }
     }
 
@@ -173,6 +211,8 @@ impl Split {
             Split::Dynamic => "D",
             Split::Rooms => "R",
             Split::Large => "X",
+            Split::Patterns => "P",
+            Split::PatternsLarge => "PX",
         }
     }
 }
@@ -615,6 +655,52 @@ fn draw_text(
             );
             Some((text, demo))
         }
+        Template::Recurrence => {
+            // Y: the region nearest X; k leaves a round trip between them and some.
+            let (x, y, cells) = nearest_pair(maze, &names)?;
+            let k = 6 * cells + 18;
+            let (demo, t) = demonstrate(maze, start, &[visit(&x, 0)])?;
+            let from = t[0] + margin(t[0]);
+            let text = format!(
+                "F[0,{from}] in({x}) & G[{from},{}] F[0,{k}] (in({x}) | in({y}))",
+                from + 3 * k
+            );
+            Some((text, demo))
+        }
+        Template::Patrol => {
+            let (x, y, _) = nearest_pair(maze, &names)?;
+            let visits: Vec<DemoVisit> = (0..8)
+                .map(|v| visit(if v % 2 == 0 { &x } else { &y }, 0))
+                .collect();
+            let (demo, t) = demonstrate(maze, start, &visits)?;
+            // From the first visit of Y to the last of X, each region is seen at most `gap`
+            // steps after its previous visit.
+            let gap = t.windows(3).map(|w| w[2] - w[0]).max()?;
+            let k = gap + margin(gap);
+            let text = format!(
+                "F[0,{}] in({x}) & G[{},{}] F[0,{k}] in({x}) & G[{},{}] F[0,{k}] in({y})",
+                t[1], t[1], t[6], t[1], t[6]
+            );
+            Some((text, demo))
+        }
+        Template::Response => {
+            let (x, y) = (&names[0], &names[1]);
+            let (demo, t) = demonstrate(maze, start, &[visit(x, 0), visit(y, 0)])?;
+            // Every step in X asks for Y within k: the first step in X binds.
+            let first_in_x = demo.iter().position(|p| {
+                maze.cell_of(*p)
+                    .zip(maze.region(x))
+                    .is_some_and(|(c, r)| r.rect.contains(c))
+            })?;
+            let gap = t[1].checked_sub(first_in_x)?;
+            let k = gap + margin(gap);
+            let text = format!(
+                "F{} in({x}) & G[0,{}] (in({x}) -> F[0,{k}] in({y}))",
+                window(t[0]),
+                t[1] + margin(t[1])
+            );
+            Some((text, demo))
+        }
         Template::RandomTree => {
             let tree = random_tree(3, &names, rng);
             let mut leaves = Vec::new();
@@ -653,6 +739,21 @@ fn draw_text(
     }
 }
 
+/// The first of `names` and the one nearest it (BFS cells between their first cells), with
+/// that distance.
+fn nearest_pair(maze: &Maze, names: &[String]) -> Option<(String, String, usize)> {
+    let x = names.first()?;
+    let reach = maze.bfs(maze.region(x)?.rect.min()).ok()?;
+    names[1..]
+        .iter()
+        .filter_map(|n| {
+            let d = reach.distance(maze.region(n)?.rect.min())?;
+            Some((n.clone(), d as usize))
+        })
+        .min_by_key(|(n, d)| (*d, n.clone()))
+        .map(|(y, d)| (x.clone(), y, d))
+}
+
 /// Generates `n` tasks of the standard split on maps of `preset`, seeded.
 ///
 /// ```
@@ -681,7 +782,8 @@ pub fn generate_split(preset: MapPreset, split: Split, n: usize, seed: u64) -> S
     let max_draws = 1000 * (n as u64 + 1);
     while tasks.len() < n && draw < max_draws {
         let k = tasks.len();
-        let template = Template::ALL[k % Template::ALL.len()];
+        let templates = split.templates();
+        let template = templates[k % templates.len()];
         let mut rng = ChaCha8Rng::seed_from_u64(
             seed ^ (preset.size() as u64) << 40 ^ draw.wrapping_mul(0x9E37_79B9),
         );
@@ -813,10 +915,15 @@ mod tests {
     fn every_template_draws_on_every_preset_and_is_feasible_by_construction() {
         for split in Split::ALL {
             for preset in MapPreset::ALL {
-                let s = generate_split(preset, split, 2 * Template::ALL.len(), 11);
-                assert_eq!((s.tasks.len(), s.split), (18, split), "{preset:?}");
+                let templates = split.templates();
+                let s = generate_split(preset, split, 2 * templates.len(), 11);
+                assert_eq!(
+                    (s.tasks.len(), s.split),
+                    (2 * templates.len(), split),
+                    "{preset:?}"
+                );
                 for (k, t) in s.tasks.iter().enumerate() {
-                    assert_eq!(t.template, Template::ALL[k % Template::ALL.len()]);
+                    assert_eq!(t.template, templates[k % templates.len()]);
                     assert!(t.demo_robustness > 0.0, "{}: {}", t.id, t.formula);
                     assert!(t.maze.is_free_point(t.start));
                     assert_eq!(t.id.starts_with('T'), split == Split::Tight, "{}", t.id);
@@ -830,7 +937,7 @@ mod tests {
                 }
                 assert_eq!(
                     s,
-                    generate_split(preset, split, 18, 11),
+                    generate_split(preset, split, 2 * templates.len(), 11),
                     "same seed, same suite"
                 );
             }

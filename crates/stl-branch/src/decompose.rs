@@ -10,8 +10,18 @@
 //! | `G[a,b] out(R)` | avoid `R` during `[a,b]` |
 //! | `out(R) U[a,b] in(S)`, `in(R) U[a,b] in(S)` | keep out of (inside) `R` until reaching `S` in `[a,b]` |
 //! | `F[a,b] (in(A) & T1 & T2 ...)` | reach `A` at `t`, then the sub-tasks `Ti` relative to `t` (sequences; a further `in(B)` is a stay at `t`) |
+//! | `G[a,b] F[c,d] in(R)` | recurrence: reach `R` again and again, no more than `d - c + 1` steps apart ([`Pattern`]) |
+//! | `G[a,b] (in(A) -> F[c,d] in(B))` | response: after each visit of `A` that may fall in `[a,b]`, reach `B` in `[c,d]` of it; with no visit of `A`, avoid `A` during `[a,b]` ([`Pattern`]) |
 //!
-//! Exact rewrites widen the set: `G[a,b] (p & q)` splits into `G[a,b] p & G[a,b] q`,
+//! A recurrence `G[a,b] F[c,d] in(R)` asks, for every `t'` in `[a+c, b+c]`, a visit of `R` in
+//! `[t', t'+k]` with `k = d - c`. It becomes visits `tau_1 <= ... <= tau_m` with `tau_1 <= a+c+k`,
+//! `tau_m >= b+c` and consecutive visits at most `k + 1` apart, which is exactly sufficient; `m`
+//! is one more than the fewest that can cover the window, so that visits have slack (two of
+//! them may share a step). Recurrences and responses stand at the top level of a branch (DNF
+//! and the branch heuristic see them as written: one `G` and one `F` each).
+//!
+//! Exact rewrites widen the set: a reach `F[a,b] in(R)` implied by a reach of `R` in a
+//! narrower window is dropped, `G[a,b] (p & q)` splits into `G[a,b] p & G[a,b] q`,
 //! `F[a,b] F[c,d] p` is `F[a+c,b+d] p`, `G[a,b] G[c,d] p` is `G[a+c,b+d] p`, a bare `in(R)` is
 //! `G[0,0] in(R)`, and `true` adds nothing. Conjuncts over linear predicates only (no regions)
 //! are kept as constraints for the final robustness check. Anything else is an
@@ -20,7 +30,7 @@
 use serde::{Deserialize, Serialize};
 use stl_core::{Atom, Formula, Interval, RegionPredicate};
 
-use crate::dnf::{conjuncts, flatten};
+use crate::dnf::{conjuncts, flatten, response};
 use crate::error::BranchError;
 
 /// What a sub-task asks of its region.
@@ -87,6 +97,31 @@ impl SubTask {
     }
 }
 
+/// A conjunct of the branch that became several sub-tasks: a recurrence or a response.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Pattern {
+    /// The conjunct as written.
+    pub formula: Formula,
+    /// Which pattern it is.
+    pub kind: PatternKind,
+    /// Ids of the sub-tasks it became, in order.
+    pub tasks: Vec<usize>,
+}
+
+/// The kinds of [`Pattern`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PatternKind {
+    /// Reaches of one region whose consecutive times are at most `max_gap` steps apart.
+    Recurrence {
+        /// Most steps between consecutive visits.
+        max_gap: usize,
+    },
+    /// Reaches of the response region after each reach of the trigger (or an avoid of the
+    /// trigger when nothing visits it).
+    Response,
+}
+
 /// A branch as sub-tasks plus the constraints that the final check evaluates.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Decomposition {
@@ -94,6 +129,9 @@ pub struct Decomposition {
     pub tasks: Vec<SubTask>,
     /// Conjuncts over linear predicates only.
     pub constraints: Vec<Formula>,
+    /// Recurrences and responses, with the sub-tasks each became.
+    #[serde(default)]
+    pub patterns: Vec<Pattern>,
 }
 
 impl Decomposition {
@@ -104,6 +142,23 @@ impl Decomposition {
             .filter(move |t| t.after.is_some_and(|a| a.parent == id))
     }
 
+    /// Whether sub-task `id` came from a recurrence or a response.
+    pub fn in_pattern(&self, id: usize) -> bool {
+        self.patterns.iter().any(|p| p.tasks.contains(&id))
+    }
+
+    /// The most steps between consecutive visits of recurring sub-task `id` and the one
+    /// before it: `(previous id, max gap)`.
+    pub fn recurs_after(&self, id: usize) -> Option<(usize, usize)> {
+        self.patterns.iter().find_map(|p| match p.kind {
+            PatternKind::Recurrence { max_gap } => {
+                let k = p.tasks.iter().position(|&t| t == id)?;
+                (k > 0).then(|| (p.tasks[k - 1], max_gap))
+            }
+            PatternKind::Response => None,
+        })
+    }
+
     /// The branch rebuilt from the sub-tasks: the conjunction of each top-level sub-task's
     /// formula (sequences nested as written) and the constraints. It has the same robustness as
     /// the decomposed branch on every signal.
@@ -111,9 +166,10 @@ impl Decomposition {
         let mut parts: Vec<Formula> = self
             .tasks
             .iter()
-            .filter(|t| t.after.is_none())
+            .filter(|t| t.after.is_none() && !self.in_pattern(t.id))
             .map(|t| self.task_formula(t))
             .collect();
+        parts.extend(self.patterns.iter().map(|p| p.formula.clone()));
         parts.extend(self.constraints.iter().cloned());
         Formula::conjunction(parts)
     }
@@ -124,8 +180,11 @@ impl Decomposition {
         match &t.kind {
             SubTaskKind::Reach => {
                 let body = Formula::conjunction(
-                    std::iter::once(target)
-                        .chain(self.children(t.id).map(|c| self.task_formula(c))),
+                    std::iter::once(target).chain(
+                        self.children(t.id)
+                            .filter(|c| !self.in_pattern(c.id))
+                            .map(|c| self.task_formula(c)),
+                    ),
                 );
                 Formula::eventually(i, body)
             }
@@ -172,10 +231,156 @@ impl Decomposition {
 pub fn decompose(branch: &Formula) -> Result<Decomposition, BranchError> {
     let mut d = Decomposition::default();
     let f = flatten(branch);
-    for c in conjuncts(&f) {
+    plannable(&f)?;
+    let parts = conjuncts(&f);
+    for (k, c) in parts.iter().enumerate() {
+        if implied_reach(&parts, k) {
+            continue;
+        }
         task(c, None, &mut d)?;
     }
+    let responses: Vec<usize> = (0..d.patterns.len())
+        .filter(|&k| d.patterns[k].kind == PatternKind::Response)
+        .collect();
+    for k in responses {
+        respond(k, &mut d)?;
+    }
     Ok(d)
+}
+
+/// `F[a,b] in(R)`'s window and region.
+fn plain_reach(f: &Formula) -> Option<(Interval, &str)> {
+    match f {
+        Formula::Eventually(i, g) => region_atom(g)
+            .filter(|r| r.inside)
+            .map(|r| (*i, r.region.as_str())),
+        _ => None,
+    }
+}
+
+/// Whether conjunct `k` is a reach `F[a,b] in(R)` that another conjunct's reach of `R` within a
+/// narrower window implies: dropping it keeps the branch's robustness (the narrower window's
+/// maximum is the smaller, so the minimum over both is the narrower one's). Progressing a
+/// recurrence leaves many such reaches behind.
+fn implied_reach(parts: &[&Formula], k: usize) -> bool {
+    let Some((w, region)) = plain_reach(parts[k]) else {
+        return false;
+    };
+    parts.iter().enumerate().any(|(j, other)| {
+        j != k
+            && plain_reach(other).is_some_and(|(v, r)| {
+                r == region && v != w && w.start() <= v.start() && v.end() <= w.end()
+            })
+    })
+}
+
+/// Refuses what only a monitor can evaluate: past operators and operators without a bound
+/// ([`Formula::monitor_only`]), naming the sub-formula.
+///
+/// ```
+/// let f = stl_core::parse("F[0,9] in(A) & historically[0,3] out(B)").unwrap();
+/// let e = stl_branch::plannable(&f).unwrap_err();
+/// assert!(e.to_string().contains("historically[0,3] out(B)"), "{e}");
+/// ```
+pub fn plannable(f: &Formula) -> Result<(), BranchError> {
+    let Some(g) = f.monitor_only() else {
+        return Ok(());
+    };
+    let reason = if matches!(
+        g,
+        Formula::AlwaysUnbounded(_) | Formula::EventuallyUnbounded(_)
+    ) {
+        "an unbounded operator has no horizon to plan to: give it a bound"
+    } else {
+        "a past operator constrains steps before the plan starts: only a monitor evaluates it"
+    };
+    Err(unsupported(g, reason))
+}
+
+/// The sub-tasks of recurrence `f` = `G[i] F[j] in(region)`: see the module's rustdoc.
+fn recur(f: &Formula, i: Interval, j: Interval, region: &str, d: &mut Decomposition) {
+    let (first, last, k) = (i.start() + j.start(), i.end() + j.start(), j.width());
+    if k == 0 {
+        push(
+            d,
+            SubTaskKind::Stay,
+            region,
+            Interval::new(first, last).expect("a <= b"),
+            None,
+        );
+        return;
+    }
+    let span = last - first;
+    let fewest = if span <= k {
+        1
+    } else {
+        (span - k).div_ceil(k + 1) + 1
+    };
+    let m = fewest + 1;
+    let mut tasks = Vec::with_capacity(m);
+    for v in 0..m {
+        let lo = first.max(last.saturating_sub((m - 1 - v) * (k + 1)));
+        let hi = (first + k + v * (k + 1)).min(last + k);
+        let window = Interval::new(lo, hi.max(lo)).expect("lo <= max(lo, hi)");
+        tasks.push(push(d, SubTaskKind::Reach, region, window, None));
+    }
+    d.patterns.push(Pattern {
+        formula: f.clone(),
+        kind: PatternKind::Recurrence { max_gap: k + 1 },
+        tasks,
+    });
+}
+
+/// Fills in response pattern `k`: a reach of the response region after each reach of the
+/// trigger whose window meets the response's, or an avoid of the trigger when there is none.
+fn respond(k: usize, d: &mut Decomposition) -> Result<(), BranchError> {
+    let f = d.patterns[k].formula.clone();
+    let bad = |reason: &str| unsupported(&f, reason);
+    let Formula::Always(i, body) = &f else {
+        return Err(bad("a response is G[a,b] (in(A) -> F[c,d] in(B))"));
+    };
+    let (trigger, then) =
+        response(body).ok_or_else(|| bad("a response is G[a,b] (in(A) -> F[c,d] in(B))"))?;
+    let trigger = trigger.to_string();
+    let Formula::Eventually(within, target) = &**then else {
+        return Err(bad("the response must be F[c,d] in(B)"));
+    };
+    let target = region_atom(target)
+        .filter(|r| r.inside)
+        .ok_or_else(|| bad("the response must be F[c,d] in(B)"))?
+        .region
+        .clone();
+    let meets = |w: Interval| w.start() <= i.end() && i.start() <= w.end();
+    let mut visits = Vec::new();
+    for t in &d.tasks {
+        if t.region != trigger || !meets(t.window) {
+            continue;
+        }
+        match t.kind {
+            SubTaskKind::Reach | SubTaskKind::Until { .. } => visits.push((t.id, t.window)),
+            SubTaskKind::Avoid => {}
+            SubTaskKind::Stay | SubTaskKind::ReachStay { .. } => {
+                return Err(bad(
+                    "the trigger region is also a stay in the response's window",
+                ));
+            }
+        }
+    }
+    let mut tasks = Vec::new();
+    if visits.is_empty() {
+        tasks.push(push(d, SubTaskKind::Avoid, &trigger, *i, None));
+    }
+    for (id, window) in visits {
+        tasks.push(push(
+            d,
+            SubTaskKind::Reach,
+            &target,
+            *within,
+            Some((id, window)),
+        ));
+    }
+    d.patterns[k].tasks = tasks;
+    Ok(())
 }
 
 fn unsupported(f: &Formula, reason: &str) -> BranchError {
@@ -269,6 +474,17 @@ fn task(f: &Formula, parent: Parent, d: &mut Decomposition) -> Result<(), Branch
             Ok(())
         }
         Formula::Eventually(i, body) => eventually(f, *i, body, parent, d),
+        Formula::Always(_, body) if response(body).is_some() => {
+            if parent.is_some() {
+                return Err(unsupported(f, "a response inside a sequence step"));
+            }
+            d.patterns.push(Pattern {
+                formula: f.clone(),
+                kind: PatternKind::Response,
+                tasks: Vec::new(),
+            });
+            Ok(())
+        }
         Formula::Always(i, body) => {
             let parts = conjuncts(body);
             if parts.len() > 1 {
@@ -292,9 +508,23 @@ fn task(f: &Formula, parent: Parent, d: &mut Decomposition) -> Result<(), Branch
                     parent,
                     d,
                 ),
+                Formula::Eventually(j, inner) => {
+                    let Some(r) = region_atom(inner).filter(|r| r.inside) else {
+                        return Err(unsupported(
+                            f,
+                            "a recurrence G[a,b] F[c,d] takes in(R) (or a disjunction of those)",
+                        ));
+                    };
+                    if parent.is_some() {
+                        return Err(unsupported(f, "a recurrence inside a sequence step"));
+                    }
+                    recur(f, *i, *j, &r.region, d);
+                    Ok(())
+                }
                 _ => Err(unsupported(
                     f,
-                    "G[a,b] takes in(R), out(R), a conjunction of those, or another G",
+                    "G[a,b] takes in(R), out(R), a conjunction of those, another G, \
+                     F[c,d] in(R) (a recurrence) or in(A) -> F[c,d] in(B) (a response)",
                 )),
             }
         }

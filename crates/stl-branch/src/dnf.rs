@@ -7,7 +7,12 @@
 //! - `G(a | b) => G a | G b` (a strengthening);
 //! - `(a | b) U (c | d) => OR of a_i U c_j` (a strengthening when the left side has several
 //!   branches; a disjunction on the right only is exact);
-//! - the same for release, always a strengthening once either side has several branches.
+//! - the same for release, always a strengthening once either side has several branches;
+//! - a response `G(out(R) | F psi)` (the PNF of `G(in(R) -> F psi)`) stays whole, one branch
+//!   per branch of `F psi` (a strengthening when it has several): splitting it into
+//!   `G out(R) | G F psi` would ask for `psi` all the time instead of after each visit of `R`;
+//! - the monitoring forms (past operators, unbounded `G`/`F`) are leaves: the planner refuses
+//!   them when it decomposes the branch.
 //!
 //! Branches are flattened (nested conjunctions become one left-nested chain, `true` conjuncts and
 //! repeated conjuncts are dropped) and duplicate branches are removed.
@@ -71,7 +76,36 @@ fn count(f: &Formula) -> u64 {
         Formula::And(l, r) | Formula::Until(_, l, r) | Formula::Release(_, l, r) => {
             count(l).saturating_mul(count(r))
         }
-        Formula::Eventually(_, g) | Formula::Always(_, g) => count(g),
+        Formula::Always(_, g) => match response(g) {
+            Some((_, then)) => count(then),
+            None => count(g),
+        },
+        Formula::Eventually(_, g) => count(g),
+        Formula::Once(..)
+        | Formula::Historically(..)
+        | Formula::Since(..)
+        | Formula::AlwaysUnbounded(_)
+        | Formula::EventuallyUnbounded(_) => 1,
+    }
+}
+
+/// The trigger region and the response of `out(R) | F psi` (either order) or
+/// `in(R) -> F psi`: the body of a response `G(in(R) -> F psi)`.
+pub(crate) fn response(body: &Formula) -> Option<(&str, &Node)> {
+    fn region(f: &Formula, inside: bool) -> Option<&str> {
+        match f {
+            Formula::Atom(stl_core::Atom::Region(p)) if p.inside == inside => {
+                Some(p.region.as_str())
+            }
+            _ => None,
+        }
+    }
+    let is_eventually = |f: &Formula| matches!(f, Formula::Eventually(..));
+    match body {
+        Formula::Or(l, r) if is_eventually(r) => region(l, false).map(|a| (a, r)),
+        Formula::Or(l, r) if is_eventually(l) => region(r, false).map(|a| (a, l)),
+        Formula::Implies(l, r) if is_eventually(r) => region(l, true).map(|a| (a, r)),
+        _ => None,
     }
 }
 
@@ -112,7 +146,14 @@ type Parts = Vec<(Node, bool)>;
 /// The branches of `f`, each already flat (see [`flatten`]), by induction over the tree.
 fn rewrite(f: &Node) -> Parts {
     match &**f {
-        Formula::True | Formula::False | Formula::Atom(_) => vec![(f.clone(), true)],
+        Formula::True
+        | Formula::False
+        | Formula::Atom(_)
+        | Formula::Once(..)
+        | Formula::Historically(..)
+        | Formula::Since(..)
+        | Formula::AlwaysUnbounded(_)
+        | Formula::EventuallyUnbounded(_) => vec![(f.clone(), true)],
         // PNF has neither; map them through for robustness of the API.
         Formula::Not(_) | Formula::Implies(..) => rewrite(&Arc::new(pnf(f))),
         Formula::Or(l, r) => {
@@ -130,6 +171,19 @@ fn rewrite(f: &Node) -> Parts {
             .into_iter()
             .map(|(b, e)| (Arc::new(Formula::Eventually(*i, b)), e))
             .collect(),
+        Formula::Always(i, g) if response(g).is_some() => {
+            let (trigger, then) = response(g).expect("checked by the guard");
+            let trigger = Arc::new(Formula::outside(trigger));
+            let parts = rewrite(then);
+            let exact = parts.len() == 1;
+            parts
+                .into_iter()
+                .map(|(b, e)| {
+                    let body = Arc::new(Formula::Or(trigger.clone(), b));
+                    (Arc::new(Formula::Always(*i, body)), e && exact)
+                })
+                .collect()
+        }
         Formula::Always(i, g) => {
             let parts = rewrite(g);
             let split = parts.len() > 1;
@@ -229,5 +283,10 @@ fn flat(f: &Node) -> Node {
         Formula::Always(i, g) => Arc::new(Formula::Always(*i, n(g))),
         Formula::Until(i, l, r) => Arc::new(Formula::Until(*i, n(l), n(r))),
         Formula::Release(i, l, r) => Arc::new(Formula::Release(*i, n(l), n(r))),
+        Formula::Once(i, g) => Arc::new(Formula::Once(*i, n(g))),
+        Formula::Historically(i, g) => Arc::new(Formula::Historically(*i, n(g))),
+        Formula::Since(i, l, r) => Arc::new(Formula::Since(*i, n(l), n(r))),
+        Formula::AlwaysUnbounded(g) => Arc::new(Formula::AlwaysUnbounded(n(g))),
+        Formula::EventuallyUnbounded(g) => Arc::new(Formula::EventuallyUnbounded(n(g))),
     }
 }

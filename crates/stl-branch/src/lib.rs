@@ -35,7 +35,9 @@ mod lazy;
 mod score;
 mod select;
 
-pub use decompose::{After, Decomposition, SubTask, SubTaskKind, decompose};
+pub use decompose::{
+    After, Decomposition, Pattern, PatternKind, SubTask, SubTaskKind, decompose, plannable,
+};
 pub use dnf::{Branch, Dnf, branch_count, conjuncts, dnf, flatten};
 pub use error::BranchError;
 pub use lazy::{

@@ -114,6 +114,12 @@ pub(crate) fn operator_times(
 ) {
     match f {
         Formula::True | Formula::False | Formula::Atom(_) => {}
+        // The monitoring forms are never planned: nothing to schedule.
+        Formula::Once(..)
+        | Formula::Historically(..)
+        | Formula::Since(..)
+        | Formula::AlwaysUnbounded(_)
+        | Formula::EventuallyUnbounded(_) => {}
         Formula::Not(g) => operator_times(g, offset, widths, starts),
         Formula::And(l, r) | Formula::Or(l, r) | Formula::Implies(l, r) => {
             operator_times(l, offset, widths, starts);

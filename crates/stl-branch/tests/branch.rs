@@ -414,7 +414,17 @@ fn decomposition_of_the_templates() {
 #[test]
 fn unsupported_shapes_name_the_sub_formula() {
     for (text, part) in [
-        ("G[0,5] F[0,2] in(A)", "G[0,5] F[0,2] in(A)"),
+        ("G[0,5] F[0,2] G[0,1] in(A)", "G[0,5] F[0,2] G[0,1] in(A)"),
+        (
+            "F[0,9] (in(A) & G[0,5] F[0,2] in(B))",
+            "G[0,5] F[0,2] in(B)",
+        ),
+        (
+            "F[0,9] G[0,3] in(A) & G[0,9] (in(A) -> F[0,2] in(B))",
+            "G[0,9] (in(A) -> F[0,2] in(B))",
+        ),
+        ("F[0,9] in(A) & once[0,2] in(B)", "once[0,2] in(B)"),
+        ("F[0,9] in(A) & F in(B)", "F in(B)"),
         (
             "F[0,5] (out(A) & G[0,2] in(B))",
             "F[0,5] (out(A) & G[0,2] in(B))",

@@ -103,6 +103,10 @@ pub enum StlError {
         /// Samples in the signal.
         got: usize,
     },
+    /// Progression of a past operator (what it asks depends on steps before the prefix's
+    /// start as well); a monitor evaluates it on the whole signal.
+    #[error("cannot progress `{0}`: past operators are monitored over the whole signal")]
+    PastNotProgressed(String),
     /// Progressing a formula through a prefix built more sub-formulas than allowed.
     #[error("progressing the formula through the prefix built more than {limit} sub-formulas")]
     ProgressionTooLarge {

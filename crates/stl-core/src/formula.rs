@@ -77,14 +77,62 @@ pub struct RegionPredicate {
     pub inside: bool,
 }
 
+impl RegionPredicate {
+    /// The label of a label atom: `in(@charger)` names every region labelled `charger`.
+    ///
+    /// ```
+    /// let f = stl_core::parse("F[0,9] in(@charger)").unwrap();
+    /// let stl_core::Formula::Eventually(_, g) = f else { panic!() };
+    /// let stl_core::Formula::Atom(stl_core::Atom::Region(r)) = &*g else { panic!() };
+    /// assert_eq!(r.label(), Some("charger"));
+    /// ```
+    pub fn label(&self) -> Option<&str> {
+        self.region.strip_prefix(LABEL_SIGIL)
+    }
+}
+
+/// What starts a label in a region atom: `in(@charger)`.
+pub const LABEL_SIGIL: char = '@';
+
+/// An absolute-value predicate `|sum_i coeff_i * var_i + offset|  cmp  rhs` (rtamt's `abs`).
+///
+/// Its robustness is `|e| - rhs` for `>`/`>=` and `rhs - |e|` for `<`/`<=`, as rtamt computes a
+/// comparison of the signal `abs(e)` with a constant.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AbsPredicate {
+    /// The terms inside `abs(..)`, in the order written.
+    pub terms: Vec<Term>,
+    /// The constant inside `abs(..)`.
+    pub offset: f64,
+    /// The comparison.
+    pub cmp: Cmp,
+    /// The constant on the right-hand side.
+    pub rhs: f64,
+}
+
+impl AbsPredicate {
+    /// `|e|` at one sample, the components looked up by `value`.
+    pub fn magnitude(&self, value: impl Fn(&str) -> f64) -> f64 {
+        (self
+            .terms
+            .iter()
+            .map(|t| t.coeff * value(&t.var))
+            .sum::<f64>()
+            + self.offset)
+            .abs()
+    }
+}
+
 /// An atomic predicate.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Atom {
     /// A linear predicate over signal components.
     Linear(LinearPredicate),
-    /// A named region.
+    /// A named region, or every region of a label (`in(@charger)`).
     Region(RegionPredicate),
+    /// An absolute value compared with a constant.
+    Abs(AbsPredicate),
 }
 
 impl Atom {
@@ -100,13 +148,20 @@ impl Atom {
                 region: r.region.clone(),
                 inside: !r.inside,
             }),
+            Atom::Abs(p) => Atom::Abs(AbsPredicate {
+                cmp: p.cmp.negated(),
+                ..p.clone()
+            }),
         }
     }
 }
 
 /// An STL formula.
 ///
-/// Intervals are in discrete steps. Build one by parsing ([`crate::parse`]) or with the
+/// Intervals are in discrete steps. Beside the planner's future operators the tree holds
+/// rtamt's monitoring forms: the past operators (`once`, `historically`, `since`, bounded) and
+/// `always`/`eventually` without a bound (over the rest of the signal); the planner refuses
+/// those with a typed error. Build one by parsing ([`crate::parse`]) or with the
 /// constructors below. Sub-formulas are shared (`Arc`), so cloning a tree, as DNF rewriting
 /// does all the time, copies no nodes.
 ///
@@ -141,6 +196,17 @@ pub enum Formula {
     Until(Interval, Arc<Formula>, Arc<Formula>),
     /// `lhs R[a,b] rhs`, the dual of until: `!(!lhs U[a,b] !rhs)`.
     Release(Interval, Arc<Formula>, Arc<Formula>),
+    /// `once[a,b] body`: at some step of `[t-b, t-a]` the signal has.
+    Once(Interval, Arc<Formula>),
+    /// `historically[a,b] body`: at every step of `[t-b, t-a]` the signal has.
+    Historically(Interval, Arc<Formula>),
+    /// `lhs since[a,b] rhs`: `rhs` at some `t'` in `[t-b, t-a]`, `lhs` on every step of
+    /// `(t', t]` (rtamt's definition).
+    Since(Interval, Arc<Formula>, Arc<Formula>),
+    /// `G body` with no bound: at every step from `t` to the end of the signal.
+    AlwaysUnbounded(Arc<Formula>),
+    /// `F body` with no bound: at some step from `t` to the end of the signal.
+    EventuallyUnbounded(Arc<Formula>),
 }
 
 /// The serialised form: plain boxes, so that serde needs no `rc` feature.
@@ -158,6 +224,11 @@ enum FormulaRepr {
     Always(Interval, Box<FormulaRepr>),
     Until(Interval, Box<FormulaRepr>, Box<FormulaRepr>),
     Release(Interval, Box<FormulaRepr>, Box<FormulaRepr>),
+    Once(Interval, Box<FormulaRepr>),
+    Historically(Interval, Box<FormulaRepr>),
+    Since(Interval, Box<FormulaRepr>, Box<FormulaRepr>),
+    AlwaysUnbounded(Box<FormulaRepr>),
+    EventuallyUnbounded(Box<FormulaRepr>),
 }
 
 impl From<FormulaRepr> for Formula {
@@ -175,6 +246,11 @@ impl From<FormulaRepr> for Formula {
             FormulaRepr::Always(i, g) => Formula::Always(i, b(g)),
             FormulaRepr::Until(i, l, r) => Formula::Until(i, b(l), b(r)),
             FormulaRepr::Release(i, l, r) => Formula::Release(i, b(l), b(r)),
+            FormulaRepr::Once(i, g) => Formula::Once(i, b(g)),
+            FormulaRepr::Historically(i, g) => Formula::Historically(i, b(g)),
+            FormulaRepr::Since(i, l, r) => Formula::Since(i, b(l), b(r)),
+            FormulaRepr::AlwaysUnbounded(g) => Formula::AlwaysUnbounded(b(g)),
+            FormulaRepr::EventuallyUnbounded(g) => Formula::EventuallyUnbounded(b(g)),
         }
     }
 }
@@ -194,6 +270,11 @@ impl From<Formula> for FormulaRepr {
             Formula::Always(i, g) => FormulaRepr::Always(i, b(g)),
             Formula::Until(i, l, r) => FormulaRepr::Until(i, b(l), b(r)),
             Formula::Release(i, l, r) => FormulaRepr::Release(i, b(l), b(r)),
+            Formula::Once(i, g) => FormulaRepr::Once(i, b(g)),
+            Formula::Historically(i, g) => FormulaRepr::Historically(i, b(g)),
+            Formula::Since(i, l, r) => FormulaRepr::Since(i, b(l), b(r)),
+            Formula::AlwaysUnbounded(g) => FormulaRepr::AlwaysUnbounded(b(g)),
+            Formula::EventuallyUnbounded(g) => FormulaRepr::EventuallyUnbounded(b(g)),
         }
     }
 }
@@ -276,6 +357,21 @@ impl Formula {
         Formula::Until(i, Arc::new(l), Arc::new(r))
     }
 
+    /// `once[a,b] f`
+    pub fn once(i: Interval, f: Formula) -> Formula {
+        Formula::Once(i, Arc::new(f))
+    }
+
+    /// `historically[a,b] f`
+    pub fn historically(i: Interval, f: Formula) -> Formula {
+        Formula::Historically(i, Arc::new(f))
+    }
+
+    /// `l since[a,b] r`
+    pub fn since(i: Interval, l: Formula, r: Formula) -> Formula {
+        Formula::Since(i, Arc::new(l), Arc::new(r))
+    }
+
     /// `l R[a,b] r`
     pub fn release(i: Interval, l: Formula, r: Formula) -> Formula {
         Formula::Release(i, Arc::new(l), Arc::new(r))
@@ -315,6 +411,12 @@ impl Formula {
             Formula::Until(i, l, r) | Formula::Release(i, l, r) => {
                 i.end() + l.horizon().max(r.horizon())
             }
+            // The past looks back, an unbounded operator as far ahead as the signal goes.
+            Formula::Once(_, f)
+            | Formula::Historically(_, f)
+            | Formula::AlwaysUnbounded(f)
+            | Formula::EventuallyUnbounded(f) => f.horizon(),
+            Formula::Since(_, l, r) => l.horizon().max(r.horizon()),
         }
     }
 
@@ -322,8 +424,8 @@ impl Formula {
     pub fn operator_counts(&self) -> OperatorCounts {
         let mut c = OperatorCounts::default();
         self.visit(&mut |f| match f {
-            Formula::Eventually(..) => c.eventually += 1,
-            Formula::Always(..) => c.always += 1,
+            Formula::Eventually(..) | Formula::EventuallyUnbounded(_) => c.eventually += 1,
+            Formula::Always(..) | Formula::AlwaysUnbounded(_) => c.always += 1,
             Formula::Until(..) => c.until += 1,
             Formula::Release(..) => c.release += 1,
             _ => {}
@@ -336,12 +438,19 @@ impl Formula {
         f(self);
         match self {
             Formula::True | Formula::False | Formula::Atom(_) => {}
-            Formula::Not(g) | Formula::Eventually(_, g) | Formula::Always(_, g) => g.visit(f),
+            Formula::Not(g)
+            | Formula::Eventually(_, g)
+            | Formula::Always(_, g)
+            | Formula::Once(_, g)
+            | Formula::Historically(_, g)
+            | Formula::AlwaysUnbounded(g)
+            | Formula::EventuallyUnbounded(g) => g.visit(f),
             Formula::And(l, r)
             | Formula::Or(l, r)
             | Formula::Implies(l, r)
             | Formula::Until(_, l, r)
-            | Formula::Release(_, l, r) => {
+            | Formula::Release(_, l, r)
+            | Formula::Since(_, l, r) => {
                 l.visit(f);
                 r.visit(f);
             }
@@ -390,14 +499,69 @@ impl Formula {
     /// assert_eq!(g.to_string(), "F[0,5] out(A) & G[0,5] x <= 1");
     /// ```
     pub fn map_atoms(&self, f: &mut impl FnMut(&Atom) -> Atom) -> Formula {
-        let mut sub = |g: &Arc<Formula>| Arc::new(g.map_atoms(f));
+        self.map_subformulas(&mut |g| match g {
+            Formula::Atom(a) => Some(Formula::Atom(f(a))),
+            _ => None,
+        })
+    }
+
+    /// The same tree with every label atom replaced by the regions that carry the label in
+    /// `env`: `in(@L)` by the disjunction of their `in` atoms (`false` when none has it),
+    /// `out(@L)` by the conjunction of their `out` atoms (`true` when none has it).
+    ///
+    /// ```
+    /// use stl_core::{RegionMap, Shape, parse};
+    /// let mut env = RegionMap::default();
+    /// let square = Shape::Box { min: [0.0, 0.0], max: [1.0, 1.0] };
+    /// env.insert_labelled("C1", "charger", square.clone()).unwrap();
+    /// env.insert_labelled("C2", "charger", square).unwrap();
+    /// let f = parse("F[0,9] in(@charger) & G[0,9] out(@dock)").unwrap();
+    /// assert_eq!(f.expand_labels(&env).to_string(), "F[0,9] (in(C1) | in(C2)) & G[0,9] true");
+    /// ```
+    pub fn expand_labels(&self, env: &dyn crate::Regions) -> Formula {
+        if !self.has_labels() {
+            return self.clone();
+        }
+        self.map_subformulas(&mut |f| match f {
+            Formula::Atom(Atom::Region(r)) => r.label().map(|label| {
+                let names = env.labelled(label);
+                if r.inside {
+                    Formula::disjunction(names.into_iter().map(Formula::inside))
+                } else {
+                    Formula::conjunction(names.into_iter().map(Formula::outside))
+                }
+            }),
+            _ => None,
+        })
+    }
+
+    /// Whether an atom names a label (`in(@L)`, `out(@L)`).
+    pub fn has_labels(&self) -> bool {
+        let mut found = false;
+        self.visit(&mut |f| {
+            if let Formula::Atom(Atom::Region(r)) = f {
+                found |= r.label().is_some();
+            }
+        });
+        found
+    }
+
+    /// The tree with each sub-formula for which `f` answers `Some` replaced by the answer,
+    /// the others rebuilt from their replaced children.
+    fn map_subformulas(&self, f: &mut impl FnMut(&Formula) -> Option<Formula>) -> Formula {
+        if let Some(g) = f(self) {
+            return g;
+        }
+        let mut sub = |g: &Arc<Formula>| Arc::new(g.map_subformulas(f));
         match self {
-            Formula::True => Formula::True,
-            Formula::False => Formula::False,
-            Formula::Atom(a) => Formula::Atom(f(a)),
+            Formula::True | Formula::False | Formula::Atom(_) => self.clone(),
             Formula::Not(g) => Formula::Not(sub(g)),
             Formula::Eventually(i, g) => Formula::Eventually(*i, sub(g)),
             Formula::Always(i, g) => Formula::Always(*i, sub(g)),
+            Formula::Once(i, g) => Formula::Once(*i, sub(g)),
+            Formula::Historically(i, g) => Formula::Historically(*i, sub(g)),
+            Formula::AlwaysUnbounded(g) => Formula::AlwaysUnbounded(sub(g)),
+            Formula::EventuallyUnbounded(g) => Formula::EventuallyUnbounded(sub(g)),
             Formula::And(l, r) => {
                 let l = sub(l);
                 Formula::And(l, sub(r))
@@ -418,7 +582,38 @@ impl Formula {
                 let l = sub(l);
                 Formula::Release(*i, l, sub(r))
             }
+            Formula::Since(i, l, r) => {
+                let l = sub(l);
+                Formula::Since(*i, l, sub(r))
+            }
         }
+    }
+
+    /// The first sub-formula (parents first) that only a monitor can evaluate: a past
+    /// operator or an operator without a bound. A planner plans bounded future obligations.
+    ///
+    /// ```
+    /// let f = stl_core::parse("F[0,5] in(A) & G (x > 0)").unwrap();
+    /// assert_eq!(f.monitor_only().unwrap().to_string(), "G x > 0");
+    /// assert!(stl_core::parse("F[0,5] in(A)").unwrap().monitor_only().is_none());
+    /// ```
+    pub fn monitor_only(&self) -> Option<&Formula> {
+        let mut found = None;
+        self.visit(&mut |f| {
+            if found.is_none()
+                && matches!(
+                    f,
+                    Formula::Once(..)
+                        | Formula::Historically(..)
+                        | Formula::Since(..)
+                        | Formula::AlwaysUnbounded(_)
+                        | Formula::EventuallyUnbounded(_)
+                )
+            {
+                found = Some(f);
+            }
+        });
+        found
     }
 
     /// Whether the formula contains a disjunction (`|`, or `->`, which is one in disguise).

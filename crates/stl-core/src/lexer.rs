@@ -14,6 +14,9 @@ pub(crate) enum Tok {
     LBracket,
     RBracket,
     Comma,
+    Colon,
+    /// `@name`: a region label.
+    Label(String),
     Not,
     And,
     Or,
@@ -35,6 +38,8 @@ impl Tok {
             Tok::LBracket => "`[`".into(),
             Tok::RBracket => "`]`".into(),
             Tok::Comma => "`,`".into(),
+            Tok::Colon => "`:`".into(),
+            Tok::Label(s) => format!("label `@{s}`"),
             Tok::Not => "`!`".into(),
             Tok::And => "`&`".into(),
             Tok::Or => "`|`".into(),
@@ -84,6 +89,21 @@ pub(crate) fn tokenize(text: &str) -> Result<Vec<Token>, ParseError> {
                 b'[' => (Tok::LBracket, 1),
                 b']' => (Tok::RBracket, 1),
                 b',' => (Tok::Comma, 1),
+                b':' => (Tok::Colon, 1),
+                b'@' => {
+                    let len = bytes[i + 1..]
+                        .iter()
+                        .take_while(|b| b.is_ascii_alphanumeric() || **b == b'_')
+                        .count();
+                    if len == 0 {
+                        return Err(ParseError {
+                            span: i..i + 1,
+                            expected: "a label name after `@`".into(),
+                            found: "`@`".into(),
+                        });
+                    }
+                    (Tok::Label(text[i + 1..i + 1 + len].to_string()), len + 1)
+                }
                 b'!' | b'~' => (Tok::Not, 1),
                 b'&' => (Tok::And, 1),
                 b'|' => (Tok::Or, 1),

@@ -27,6 +27,11 @@
 //! `l U[a,b] r` at `t` is `max over t' in [t+a,t+b]` of `min(r(t'), min over [t+a,t'] of l)`.
 //! [`UntilSemantics::Rtamt`] instead takes `l` over `[t, t')`, as rtamt does. Traces are defined
 //! for `t = 0 ..= len - 1 - horizon`; a shorter signal is an error.
+//!
+//! For monitoring, rtamt's forms are there too, with rtamt's definitions: `once[a,b]` and
+//! `historically[a,b]` take the max/min over the steps of `[t-b, t-a]` that exist, `l since[a,b]
+//! r` is `r` at some `t'` there with `l` on `(t', t]`, and `G`/`F` without a bound run to the end
+//! of the signal. The crate README holds the grammar and the correspondence with rtamt.
 
 #![warn(missing_docs)]
 
@@ -47,10 +52,13 @@ pub mod window;
 pub mod strategies;
 
 pub use error::{IntervalError, ParseError, StlError};
-pub use formula::{Atom, Cmp, Formula, LinearPredicate, OperatorCounts, RegionPredicate, Term};
+pub use formula::{
+    AbsPredicate, Atom, Cmp, Formula, LABEL_SIGIL, LinearPredicate, OperatorCounts,
+    RegionPredicate, Term,
+};
 pub use interval::Interval;
 pub use monitor::{Monitor, MonitorOptions, UntilSemantics, Workspace, robustness, satisfied};
-pub use parser::{RESERVED, is_valid_name, parse};
+pub use parser::{Bounds, ParseOptions, RESERVED, is_valid_name, parse, parse_with};
 pub use pnf::{is_pnf, pnf};
 pub use progress::{MAX_PROGRESSION_NODES, progress};
 pub use regions::{NoRegions, RegionMap, Regions, Shape};

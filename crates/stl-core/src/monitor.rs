@@ -44,6 +44,12 @@ enum Node {
         shape: Shape,
         inside: bool,
     },
+    Abs {
+        terms: Vec<(f64, String)>,
+        offset: f64,
+        cmp: Cmp,
+        rhs: f64,
+    },
     Not(Box<Node>),
     And(Box<Node>, Box<Node>),
     Or(Box<Node>, Box<Node>),
@@ -51,6 +57,11 @@ enum Node {
     Always(usize, usize, Box<Node>),
     Until(usize, usize, Box<Node>, Box<Node>),
     Release(usize, usize, Box<Node>, Box<Node>),
+    Once(usize, usize, Box<Node>),
+    Historically(usize, usize, Box<Node>),
+    Since(usize, usize, Box<Node>, Box<Node>),
+    AlwaysUnbounded(Box<Node>),
+    EventuallyUnbounded(Box<Node>),
 }
 
 #[derive(Clone, Copy, PartialEq)]
@@ -178,6 +189,11 @@ fn compile(f: &Formula, env: &dyn Regions) -> Result<Node, StlError> {
                 rhs: p.rhs,
             }
         }
+        Formula::Atom(Atom::Region(r)) if r.label().is_some() => {
+            // `in(@L)` is the disjunction over the regions labelled L, `out(@L)` the
+            // conjunction of their `out`; `false` / `true` when none carries it.
+            compile(&f.expand_labels(env), env)?
+        }
         Formula::Atom(Atom::Region(r)) => {
             let shape = env
                 .shape(&r.region)
@@ -188,6 +204,20 @@ fn compile(f: &Formula, env: &dyn Regions) -> Result<Node, StlError> {
                 inside: r.inside,
             }
         }
+        Formula::Atom(Atom::Abs(p)) => {
+            if !(p.rhs.is_finite()
+                && p.offset.is_finite()
+                && p.terms.iter().all(|t| t.coeff.is_finite()))
+            {
+                return Err(StlError::NonFinitePredicate(p.to_string()));
+            }
+            Node::Abs {
+                terms: p.terms.iter().map(|t| (t.coeff, t.var.clone())).collect(),
+                offset: p.offset,
+                cmp: p.cmp,
+                rhs: p.rhs,
+            }
+        }
         Formula::Not(g) => Node::Not(bx(g)?),
         Formula::And(l, r) => Node::And(bx(l)?, bx(r)?),
         Formula::Or(l, r) => Node::Or(bx(l)?, bx(r)?),
@@ -196,6 +226,11 @@ fn compile(f: &Formula, env: &dyn Regions) -> Result<Node, StlError> {
         Formula::Always(i, g) => Node::Always(i.start(), i.end(), bx(g)?),
         Formula::Until(i, l, r) => Node::Until(i.start(), i.end(), bx(l)?, bx(r)?),
         Formula::Release(i, l, r) => Node::Release(i.start(), i.end(), bx(l)?, bx(r)?),
+        Formula::Once(i, g) => Node::Once(i.start(), i.end(), bx(g)?),
+        Formula::Historically(i, g) => Node::Historically(i.start(), i.end(), bx(g)?),
+        Formula::Since(i, l, r) => Node::Since(i.start(), i.end(), bx(l)?, bx(r)?),
+        Formula::AlwaysUnbounded(g) => Node::AlwaysUnbounded(bx(g)?),
+        Formula::EventuallyUnbounded(g) => Node::EventuallyUnbounded(bx(g)?),
     })
 }
 
@@ -240,6 +275,51 @@ struct Ctx<'a> {
 
 fn truth(b: bool) -> f64 {
     if b { 1.0 } else { -1.0 }
+}
+
+/// `true` and `false` in `mode`: the values an empty window of `G` and `F` take.
+fn top_bottom(mode: Mode) -> (f64, f64) {
+    match mode {
+        Mode::Robust => (f64::INFINITY, f64::NEG_INFINITY),
+        Mode::Boolean => (1.0, -1.0),
+    }
+}
+
+/// `out[t] = pick(child[t-b ..= t-a])`, the steps before 0 taking `empty` (the unit of `pick`):
+/// the window of a past operator, by the forward sliding extremum over the child padded with
+/// `b` samples in front.
+fn past_window_into(
+    child: &[f64],
+    a: usize,
+    b: usize,
+    max: bool,
+    empty: f64,
+    padded: &mut Vec<f64>,
+    out: &mut Vec<f64>,
+) {
+    padded.clear();
+    padded.resize(b, empty);
+    padded.extend_from_slice(child);
+    if max {
+        sliding_max_into(padded, 0, b - a, out);
+    } else {
+        sliding_min_into(padded, 0, b - a, out);
+    }
+    out.truncate(child.len());
+}
+
+/// `out[t] = pick(child[t ..])`: the window of an unbounded operator, a backward running
+/// extremum.
+fn suffix_into(child: &[f64], max: bool, out: &mut Vec<f64>) {
+    out.clear();
+    out.extend_from_slice(child);
+    for t in (0..out.len().saturating_sub(1)).rev() {
+        out[t] = if max {
+            out[t].max(out[t + 1])
+        } else {
+            out[t].min(out[t + 1])
+        };
+    }
 }
 
 impl Ctx<'_> {
@@ -314,6 +394,83 @@ impl Ctx<'_> {
                         (Mode::Boolean, false) => truth(d < 0.0),
                     };
                 }
+            }
+            Node::Abs {
+                terms,
+                offset,
+                cmp,
+                rhs,
+            } => {
+                buf.resize(n, 0.0);
+                buf.fill(0.0);
+                for (coeff, var) in terms {
+                    let col = self.signal.require(var)?;
+                    for (acc, x) in buf.iter_mut().zip(col) {
+                        *acc += coeff * x;
+                    }
+                }
+                buf.iter_mut().for_each(|e| {
+                    let m = (*e + offset).abs();
+                    *e = match (self.mode, cmp) {
+                        (Mode::Robust, Cmp::Gt | Cmp::Ge) => m - rhs,
+                        (Mode::Robust, Cmp::Lt | Cmp::Le) => rhs - m,
+                        (Mode::Boolean, Cmp::Gt) => truth(m > *rhs),
+                        (Mode::Boolean, Cmp::Ge) => truth(m >= *rhs),
+                        (Mode::Boolean, Cmp::Lt) => truth(m < *rhs),
+                        (Mode::Boolean, Cmp::Le) => truth(m <= *rhs),
+                    }
+                });
+            }
+            Node::Once(a, b, g) | Node::Historically(a, b, g) => {
+                let once = matches!(node, Node::Once(..));
+                let child = self.eval(g, ws)?;
+                let (top, bottom) = top_bottom(self.mode);
+                let mut padded = ws.take();
+                let empty = if once { bottom } else { top };
+                past_window_into(&child, *a, *b, once, empty, &mut padded, &mut buf);
+                ws.give(padded);
+                ws.give(child);
+            }
+            Node::Since(a, b, l, r) => {
+                // The mirror image of rtamt's until: reversed in time, `rhs` at `t'` in
+                // `[t-b, t-a]` with `lhs` on `(t', t]` is `rhs` at `s'` in `[s+a, s+b]` with
+                // `lhs` on `[s, s')`. Padding of `b` samples stands for the steps before 0.
+                let lv = self.eval(l, ws)?;
+                let rv = self.eval(r, ws)?;
+                let m = lv.len().min(rv.len());
+                let (top, bottom) = top_bottom(self.mode);
+                let mut rl = ws.take();
+                let mut rr = ws.take();
+                rl.clear();
+                rl.extend(lv[..m].iter().rev().copied());
+                rl.resize(m + b, top);
+                rr.clear();
+                rr.extend(rv[..m].iter().rev().copied());
+                rr.resize(m + b, bottom);
+                let mut scratch = ws.take();
+                until_into(
+                    &rl,
+                    &rr,
+                    *a,
+                    *b,
+                    UntilSemantics::Rtamt,
+                    &mut buf,
+                    &mut scratch,
+                );
+                buf.truncate(m);
+                buf.reverse();
+                for v in [lv, rv, rl, rr, scratch] {
+                    ws.give(v);
+                }
+            }
+            Node::AlwaysUnbounded(g) | Node::EventuallyUnbounded(g) => {
+                let child = self.eval(g, ws)?;
+                suffix_into(
+                    &child,
+                    matches!(node, Node::EventuallyUnbounded(_)),
+                    &mut buf,
+                );
+                ws.give(child);
             }
             Node::Not(g) => {
                 ws.give(buf);

@@ -7,22 +7,30 @@
 //! formula  := or ( ('->' | 'implies') formula )?
 //! or       := and ( ('|' | 'or') and )*
 //! and      := until ( ('&' | 'and') until )*
-//! until    := unary ( ('U' | 'until' | 'R' | 'release') interval unary )*
+//! until    := unary ( ('U' | 'until' | 'R' | 'release' | 'since') interval unary )*
 //! unary    := ('!' | 'not') unary
-//!           | ('F' | 'eventually' | 'G' | 'always') interval unary
+//!           | ('F' | 'eventually' | 'G' | 'always') [interval] unary
+//!           | ('once' | 'historically') interval unary
 //!           | primary
-//! primary  := '(' formula ')' | 'true' | 'false' | 'in' '(' NAME ')' | 'out' '(' NAME ')'
-//!           | linear CMP linear
+//! primary  := '(' formula ')' | 'true' | 'false' | ('in' | 'out') '(' (NAME | '@' NAME) ')'
+//!           | linear CMP linear | 'abs' '(' linear ')' CMP NUMBER
 //! linear   := ['-' | '+'] term (('+' | '-') term)*
 //! term     := NUMBER ['*' NAME] | NAME
-//! interval := '[' INT ',' INT ']'
+//! interval := '[' BOUND (',' | ':') BOUND ']'
 //! ```
 //!
-//! The words `F G U R true false in out not and or implies eventually always until release`
-//! are reserved and cannot name signal components.
+//! `F`/`G` without an interval are unbounded (over the rest of the signal); `once`,
+//! `historically` and `since` look back and need a bound. Bounds are whole steps, or seconds
+//! with [`ParseOptions::seconds`] (each bound must be a whole number of sampling periods).
+//! `@NAME` is a label: `in(@charger)` holds in every region labelled `charger`.
+//!
+//! The words `F G U R true false in out not and or implies eventually always until release
+//! once historically since abs` are reserved and cannot name signal components.
 
 use crate::error::ParseError;
-use crate::formula::{Atom, Formula, LinearPredicate, RegionPredicate, Term};
+use crate::formula::{
+    AbsPredicate, Atom, Formula, LABEL_SIGIL, LinearPredicate, RegionPredicate, Term,
+};
 use crate::interval::Interval;
 use crate::lexer::{Tok, Token, tokenize};
 
@@ -44,7 +52,41 @@ pub const RESERVED: &[&str] = &[
     "always",
     "until",
     "release",
+    "once",
+    "historically",
+    "since",
+    "abs",
 ];
+
+/// How interval bounds are read.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Bounds {
+    /// Whole numbers of steps (`F[0,10]`).
+    #[default]
+    Steps,
+    /// Seconds, with this sampling period in seconds: `F[0.5:1.5]` at a period of 0.5 is
+    /// `F[1,3]`. A bound that is not a whole number of periods is refused.
+    Seconds(f64),
+}
+
+/// Options of [`parse_with`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ParseOptions {
+    /// How interval bounds are read.
+    pub bounds: Bounds,
+}
+
+impl ParseOptions {
+    /// Bounds in seconds at sampling period `period` (seconds, positive and finite).
+    pub fn seconds(period: f64) -> ParseOptions {
+        ParseOptions {
+            bounds: Bounds::Seconds(period),
+        }
+    }
+}
+
+/// How close to a whole number of periods a bound in seconds must be (relative).
+const PERIOD_TOLERANCE: f64 = 1e-9;
 
 /// Nesting deeper than this is refused, so that hostile input cannot overflow the stack.
 const MAX_DEPTH: usize = 256;
@@ -61,11 +103,35 @@ const MAX_DEPTH: usize = 256;
 /// assert_eq!(err.span, 1..6);
 /// ```
 pub fn parse(text: &str) -> Result<Formula, ParseError> {
+    parse_with(text, &ParseOptions::default())
+}
+
+/// Parses STL text with its interval bounds read as `options` says.
+///
+/// ```
+/// use stl_core::{ParseOptions, parse, parse_with};
+/// // rtamt's form: bounds in seconds, sampled every 0.5 s.
+/// let f = parse_with("eventually[0.5:1.5] (x >= 1)", &ParseOptions::seconds(0.5)).unwrap();
+/// assert_eq!(f, parse("F[1,3] x >= 1").unwrap());
+/// let e = parse_with("F[0:0.7] x > 0", &ParseOptions::seconds(0.5)).unwrap_err();
+/// assert!(e.expected.contains("multiple of the sampling period 0.5"), "{e}");
+/// ```
+pub fn parse_with(text: &str, options: &ParseOptions) -> Result<Formula, ParseError> {
+    if let Bounds::Seconds(period) = options.bounds
+        && !(period.is_finite() && period > 0.0)
+    {
+        return Err(ParseError {
+            span: 0..0,
+            expected: "a positive, finite sampling period".into(),
+            found: format!("{period}"),
+        });
+    }
     let tokens = tokenize(text)?;
     let mut p = Parser {
         tokens,
         pos: 0,
         depth: 0,
+        bounds: options.bounds,
     };
     let f = p.formula()?;
     p.expect_end()?;
@@ -76,6 +142,7 @@ struct Parser {
     tokens: Vec<Token>,
     pos: usize,
     depth: usize,
+    bounds: Bounds,
 }
 
 impl Parser {
@@ -169,21 +236,19 @@ impl Parser {
     fn until(&mut self) -> Result<Formula, ParseError> {
         let mut lhs = self.unary()?;
         loop {
-            let release = if self.is_word(&["U", "until"]) {
-                false
+            let make: fn(Interval, Formula, Formula) -> Formula = if self.is_word(&["U", "until"]) {
+                Formula::until
             } else if self.is_word(&["R", "release"]) {
-                true
+                Formula::release
+            } else if self.is_word(&["since"]) {
+                Formula::since
             } else {
                 return Ok(lhs);
             };
             self.bump();
             let i = self.interval()?;
             let rhs = self.unary()?;
-            lhs = if release {
-                Formula::release(i, lhs, rhs)
-            } else {
-                Formula::until(i, lhs, rhs)
-            };
+            lhs = make(i, lhs, rhs);
         }
     }
 
@@ -195,13 +260,35 @@ impl Parser {
             }
             if p.is_word(&["F", "eventually"]) {
                 p.bump();
+                if *p.peek() != Tok::LBracket {
+                    return Ok(Formula::EventuallyUnbounded(p.unary()?.into()));
+                }
                 let i = p.interval()?;
                 return Ok(Formula::eventually(i, p.unary()?));
             }
             if p.is_word(&["G", "always"]) {
                 p.bump();
+                if *p.peek() != Tok::LBracket {
+                    return Ok(Formula::AlwaysUnbounded(p.unary()?.into()));
+                }
                 let i = p.interval()?;
                 return Ok(Formula::always(i, p.unary()?));
+            }
+            if p.is_word(&["once", "historically"]) {
+                let once = p.is_word(&["once"]);
+                p.bump();
+                if *p.peek() != Tok::LBracket {
+                    return Err(
+                        p.error("`[` opening the bound of a past operator (they are bounded)")
+                    );
+                }
+                let i = p.interval()?;
+                let body = p.unary()?;
+                return Ok(if once {
+                    Formula::once(i, body)
+                } else {
+                    Formula::historically(i, body)
+                });
             }
             p.primary()
         })
@@ -210,7 +297,11 @@ impl Parser {
     fn interval(&mut self) -> Result<Interval, ParseError> {
         let open = self.expect(Tok::LBracket, "`[` opening a time interval")?;
         let a = self.step()?;
-        self.expect(Tok::Comma, "`,` between the interval bounds")?;
+        if matches!(self.peek(), Tok::Comma | Tok::Colon) {
+            self.bump();
+        } else {
+            return Err(self.error("`,` or `:` between the interval bounds"));
+        }
         let b = self.step()?;
         let close = self.expect(Tok::RBracket, "`]` closing the time interval")?;
         Interval::new(a, b).map_err(|e| ParseError {
@@ -221,16 +312,31 @@ impl Parser {
     }
 
     fn step(&mut self) -> Result<usize, ParseError> {
-        match self.peek().clone() {
-            Tok::Number(_, text) => match text.parse::<usize>() {
-                Ok(v) => {
-                    self.bump();
-                    Ok(v)
+        let Tok::Number(value, text) = self.peek().clone() else {
+            return Err(self.error(match self.bounds {
+                Bounds::Steps => "a whole number of steps",
+                Bounds::Seconds(_) => "a time bound in seconds",
+            }));
+        };
+        let steps = match self.bounds {
+            Bounds::Steps => text.parse::<usize>().map_err(|_| {
+                self.error("a whole number of steps (bounds in seconds need a sampling period)")
+            })?,
+            Bounds::Seconds(period) => {
+                let ratio = value / period;
+                let steps = ratio.round();
+                if (ratio - steps).abs() > PERIOD_TOLERANCE * ratio.abs().max(1.0)
+                    || steps > usize::MAX as f64 / 2.0
+                {
+                    return Err(self.error(&format!(
+                        "a bound that is a whole multiple of the sampling period {period} s"
+                    )));
                 }
-                Err(_) => Err(self.error("a whole number of steps")),
-            },
-            _ => Err(self.error("a whole number of steps")),
-        }
+                steps as usize
+            }
+        };
+        self.bump();
+        Ok(steps)
     }
 
     fn primary(&mut self) -> Result<Formula, ParseError> {
@@ -252,13 +358,20 @@ impl Parser {
             Tok::Ident(w) if w == "in" || w == "out" => {
                 self.bump();
                 self.expect(Tok::LParen, "`(` after `in`/`out`")?;
-                let name = self.name("a region name")?;
+                let name = match self.peek().clone() {
+                    Tok::Label(label) => {
+                        self.bump();
+                        format!("{LABEL_SIGIL}{label}")
+                    }
+                    _ => self.name("a region name or `@label`")?,
+                };
                 self.expect(Tok::RParen, "`)` after the region name")?;
                 Ok(Formula::Atom(Atom::Region(RegionPredicate {
                     region: name,
                     inside: w == "in",
                 })))
             }
+            Tok::Ident(w) if w == "abs" => self.abs_comparison(),
             Tok::Ident(w) if RESERVED.contains(&w.as_str()) => {
                 Err(self.error("a formula (reserved word in this position)"))
             }
@@ -296,6 +409,29 @@ impl Parser {
         };
         Ok(Formula::Atom(Atom::Linear(LinearPredicate {
             terms,
+            cmp,
+            rhs,
+        })))
+    }
+
+    /// `abs(linear) CMP NUMBER`.
+    fn abs_comparison(&mut self) -> Result<Formula, ParseError> {
+        self.bump();
+        self.expect(Tok::LParen, "`(` after `abs`")?;
+        let (terms, offset) = self.linear()?;
+        self.expect(Tok::RParen, "`)` closing `abs(..)`")?;
+        let cmp = match self.peek() {
+            Tok::Cmp(c) => *c,
+            _ => return Err(self.error("a comparison `>`, `>=`, `<` or `<=` after `abs(..)`")),
+        };
+        self.bump();
+        let (rhs_terms, rhs) = self.linear()?;
+        if !rhs_terms.is_empty() {
+            return Err(self.error("a number on the other side of a comparison with `abs(..)`"));
+        }
+        Ok(Formula::Atom(Atom::Abs(AbsPredicate {
+            terms,
+            offset,
             cmp,
             rhs,
         })))

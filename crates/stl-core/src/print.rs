@@ -5,7 +5,7 @@
 
 use std::fmt;
 
-use crate::formula::{Atom, Formula, LinearPredicate};
+use crate::formula::{AbsPredicate, Atom, Formula, LinearPredicate, Term};
 
 // Binding strength, loosest first, matching the parser.
 const IMPLIES: u8 = 1;
@@ -20,8 +20,14 @@ fn precedence(f: &Formula) -> u8 {
         Formula::Implies(..) => IMPLIES,
         Formula::Or(..) => OR,
         Formula::And(..) => AND,
-        Formula::Until(..) | Formula::Release(..) => UNTIL,
-        Formula::Not(_) | Formula::Eventually(..) | Formula::Always(..) => UNARY,
+        Formula::Until(..) | Formula::Release(..) | Formula::Since(..) => UNTIL,
+        Formula::Not(_)
+        | Formula::Eventually(..)
+        | Formula::Always(..)
+        | Formula::Once(..)
+        | Formula::Historically(..)
+        | Formula::AlwaysUnbounded(_)
+        | Formula::EventuallyUnbounded(_) => UNARY,
         Formula::True | Formula::False | Formula::Atom(_) => PRIMARY,
     }
 }
@@ -78,6 +84,27 @@ fn write_node(f: &Formula, out: &mut fmt::Formatter<'_>) -> fmt::Result {
             write!(out, " R{i} ")?;
             write_at(r, UNARY, out)
         }
+        Formula::Since(i, l, r) => {
+            write_at(l, UNTIL, out)?;
+            write!(out, " since{i} ")?;
+            write_at(r, UNARY, out)
+        }
+        Formula::Once(i, g) => {
+            write!(out, "once{i} ")?;
+            write_at(g, UNARY, out)
+        }
+        Formula::Historically(i, g) => {
+            write!(out, "historically{i} ")?;
+            write_at(g, UNARY, out)
+        }
+        Formula::AlwaysUnbounded(g) => {
+            write!(out, "G ")?;
+            write_at(g, UNARY, out)
+        }
+        Formula::EventuallyUnbounded(g) => {
+            write!(out, "F ")?;
+            write_at(g, UNARY, out)
+        }
     }
 }
 
@@ -93,30 +120,49 @@ impl fmt::Display for Atom {
             Atom::Linear(p) => write!(f, "{p}"),
             Atom::Region(r) if r.inside => write!(f, "in({})", r.region),
             Atom::Region(r) => write!(f, "out({})", r.region),
+            Atom::Abs(p) => write!(f, "{p}"),
         }
+    }
+}
+
+/// Writes `terms` as a sum (`2*x - y`), `0` when there are none and `constant` is zero.
+fn write_sum(terms: &[Term], constant: f64, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+    if terms.is_empty() {
+        return write!(f, "{constant}");
+    }
+    for (k, term) in terms.iter().enumerate() {
+        let negative = term.coeff.is_sign_negative();
+        let magnitude = term.coeff.abs();
+        match (k, negative) {
+            (0, false) => {}
+            (0, true) => write!(f, "-")?,
+            (_, false) => write!(f, " + ")?,
+            (_, true) => write!(f, " - ")?,
+        }
+        if magnitude == 1.0 {
+            write!(f, "{}", term.var)?;
+        } else {
+            write!(f, "{magnitude}*{}", term.var)?;
+        }
+    }
+    if constant != 0.0 {
+        let sign = if constant < 0.0 { '-' } else { '+' };
+        write!(f, " {sign} {}", constant.abs())?;
+    }
+    Ok(())
+}
+
+impl fmt::Display for AbsPredicate {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "abs(")?;
+        write_sum(&self.terms, self.offset, f)?;
+        write!(f, ") {} {}", self.cmp.symbol(), self.rhs)
     }
 }
 
 impl fmt::Display for LinearPredicate {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.terms.is_empty() {
-            write!(f, "0")?;
-        }
-        for (k, term) in self.terms.iter().enumerate() {
-            let negative = term.coeff.is_sign_negative();
-            let magnitude = term.coeff.abs();
-            match (k, negative) {
-                (0, false) => {}
-                (0, true) => write!(f, "-")?,
-                (_, false) => write!(f, " + ")?,
-                (_, true) => write!(f, " - ")?,
-            }
-            if magnitude == 1.0 {
-                write!(f, "{}", term.var)?;
-            } else {
-                write!(f, "{magnitude}*{}", term.var)?;
-            }
-        }
+        write_sum(&self.terms, 0.0, f)?;
         write!(f, " {} {}", self.cmp.symbol(), self.rhs)
     }
 }

@@ -167,6 +167,25 @@ impl Progression<'_> {
             Formula::Always(i, g) => self.windowed(t, *i, g, Windowed::Always)?,
             Formula::Until(i, l, r) => self.bounded(t, *i, l, r, Bounded::Until)?,
             Formula::Release(i, l, r) => self.bounded(t, *i, l, r, Bounded::Release)?,
+            Formula::AlwaysUnbounded(g) | Formula::EventuallyUnbounded(g) => {
+                let always = matches!(f, Formula::AlwaysUnbounded(_));
+                let (combine, zero): (Operation, Formula) = if always {
+                    (and, Formula::False)
+                } else {
+                    (or, Formula::True)
+                };
+                let mut acc = f.clone();
+                for s in t..self.k {
+                    acc = combine(self.at(g, s)?, acc);
+                    if acc == zero {
+                        break;
+                    }
+                }
+                acc
+            }
+            Formula::Once(..) | Formula::Historically(..) | Formula::Since(..) => {
+                return Err(StlError::PastNotProgressed(f.to_string()));
+            }
         };
         self.count(out)
     }

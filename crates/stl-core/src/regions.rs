@@ -87,6 +87,13 @@ impl Shape {
 pub trait Regions {
     /// The shape of region `name`, if it exists.
     fn shape(&self, name: &str) -> Option<Shape>;
+
+    /// The names of the regions labelled `label`, sorted (what `in(@label)` means); none by
+    /// default.
+    fn labelled(&self, label: &str) -> Vec<String> {
+        let _ = label;
+        Vec::new()
+    }
 }
 
 /// A plain name-to-shape map.
@@ -101,6 +108,8 @@ pub trait Regions {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct RegionMap {
     shapes: BTreeMap<String, Shape>,
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    labels: BTreeMap<String, String>,
 }
 
 impl RegionMap {
@@ -109,6 +118,26 @@ impl RegionMap {
         let name = name.into();
         shape.validate(&name)?;
         self.shapes.insert(name, shape);
+        Ok(())
+    }
+
+    /// Adds (or replaces) a region that carries `label` (`in(@label)` then holds in it).
+    ///
+    /// ```
+    /// use stl_core::{RegionMap, Regions, Shape};
+    /// let mut env = RegionMap::default();
+    /// env.insert_labelled("C1", "charger", Shape::Circle { center: [0.0, 0.0], radius: 1.0 }).unwrap();
+    /// assert_eq!(env.labelled("charger"), vec!["C1".to_string()]);
+    /// ```
+    pub fn insert_labelled(
+        &mut self,
+        name: impl Into<String>,
+        label: impl Into<String>,
+        shape: Shape,
+    ) -> Result<(), StlError> {
+        let name = name.into();
+        self.insert(name.clone(), shape)?;
+        self.labels.insert(name, label.into());
         Ok(())
     }
 
@@ -126,6 +155,14 @@ impl RegionMap {
 impl Regions for RegionMap {
     fn shape(&self, name: &str) -> Option<Shape> {
         self.shapes.get(name).copied()
+    }
+
+    fn labelled(&self, label: &str) -> Vec<String> {
+        self.labels
+            .iter()
+            .filter(|(_, l)| l.as_str() == label)
+            .map(|(n, _)| n.clone())
+            .collect()
     }
 }
 

@@ -21,7 +21,7 @@ use proptest::prelude::*;
 use proptest::strategy::{BoxedStrategy, Union};
 use proptest::test_runner::{Config, RngAlgorithm, TestError, TestRng, TestRunner};
 
-use crate::formula::{Atom, Cmp, Formula, LinearPredicate, RegionPredicate, Term};
+use crate::formula::{AbsPredicate, Atom, Cmp, Formula, LinearPredicate, RegionPredicate, Term};
 use crate::interval::Interval;
 use crate::monitor::{Monitor, MonitorOptions};
 use crate::regions::{RegionMap, Shape};
@@ -46,10 +46,13 @@ pub struct Operators {
     pub until: bool,
     /// `R`
     pub release: bool,
+    /// The monitoring forms: `once`, `historically`, `since`, `G`/`F` without a bound and
+    /// `abs(..)` atoms (none of them plannable).
+    pub monitoring: bool,
 }
 
 impl Operators {
-    /// Every operator.
+    /// Every operator of bounded future STL (the planner's).
     pub fn all() -> Self {
         Operators {
             not: true,
@@ -60,6 +63,15 @@ impl Operators {
             always: true,
             until: true,
             release: true,
+            monitoring: false,
+        }
+    }
+
+    /// Every operator, the monitoring forms included.
+    pub fn monitoring() -> Self {
+        Operators {
+            monitoring: true,
+            ..Operators::all()
         }
     }
 
@@ -174,12 +186,31 @@ fn atom(cfg: &FormulaConfig) -> BoxedStrategy<Formula> {
         let cmp = prop_oneof![Just(Cmp::Gt), Just(Cmp::Ge), Just(Cmp::Lt), Just(Cmp::Le)];
         let rhs = (-8i32..=8).prop_map(|k| k as f64 / 2.0);
         leaves.push(
-            (proptest::collection::vec(term, 1..=2), cmp, rhs)
+            (
+                proptest::collection::vec(term.clone(), 1..=2),
+                cmp.clone(),
+                rhs.clone(),
+            )
                 .prop_map(|(terms, cmp, rhs)| {
                     Formula::Atom(Atom::Linear(LinearPredicate { terms, cmp, rhs }))
                 })
                 .boxed(),
         );
+        if cfg.operators.monitoring {
+            let offset = (-4i32..=4).prop_map(|k| k as f64 / 2.0);
+            leaves.push(
+                (proptest::collection::vec(term, 1..=2), offset, cmp, rhs)
+                    .prop_map(|(terms, offset, cmp, rhs)| {
+                        Formula::Atom(Atom::Abs(AbsPredicate {
+                            terms,
+                            offset,
+                            cmp,
+                            rhs,
+                        }))
+                    })
+                    .boxed(),
+            );
+        }
     }
     if !cfg.regions.is_empty() {
         let names = cfg.regions.clone();
@@ -254,6 +285,35 @@ pub fn formula(cfg: &FormulaConfig) -> BoxedStrategy<Formula> {
             arms.push(
                 (iv.clone(), pair())
                     .prop_map(|(i, (l, r))| Formula::release(i, l, r))
+                    .boxed(),
+            );
+        }
+        if ops.monitoring {
+            arms.push(
+                (iv.clone(), inner.clone())
+                    .prop_map(|(i, f)| Formula::once(i, f))
+                    .boxed(),
+            );
+            arms.push(
+                (iv.clone(), inner.clone())
+                    .prop_map(|(i, f)| Formula::historically(i, f))
+                    .boxed(),
+            );
+            arms.push(
+                (iv.clone(), pair())
+                    .prop_map(|(i, (l, r))| Formula::since(i, l, r))
+                    .boxed(),
+            );
+            arms.push(
+                inner
+                    .clone()
+                    .prop_map(|f| Formula::AlwaysUnbounded(f.into()))
+                    .boxed(),
+            );
+            arms.push(
+                inner
+                    .clone()
+                    .prop_map(|f| Formula::EventuallyUnbounded(f.into()))
                     .boxed(),
             );
         }

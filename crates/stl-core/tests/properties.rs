@@ -55,6 +55,40 @@ fn naive(f: &Formula, s: &Signal, t: usize, sem: UntilSemantics) -> f64 {
             .fold(f64::INFINITY, f64::min),
         Formula::Until(i, l, r) => naive_until(i, t, sem, &|u| go(l, u), &|u| go(r, u)),
         Formula::Release(i, l, r) => -naive_until(i, t, sem, &|u| -go(l, u), &|u| -go(r, u)),
+        Formula::Atom(Atom::Abs(p)) => {
+            let m = p.magnitude(|v| s.column(v).unwrap()[t]);
+            match p.cmp {
+                Cmp::Gt | Cmp::Ge => m - p.rhs,
+                Cmp::Lt | Cmp::Le => p.rhs - m,
+            }
+        }
+        // rtamt's past: the steps of [t-b, t-a] that exist (an empty window: -inf / +inf).
+        Formula::Once(i, g) => past(i, t)
+            .map(|u| go(g, u))
+            .fold(f64::NEG_INFINITY, f64::max),
+        Formula::Historically(i, g) => past(i, t).map(|u| go(g, u)).fold(f64::INFINITY, f64::min),
+        Formula::Since(i, l, r) => past(i, t)
+            .map(|u| {
+                let held = (u + 1..=t).map(|v| go(l, v)).fold(f64::INFINITY, f64::min);
+                go(r, u).min(held)
+            })
+            .fold(f64::NEG_INFINITY, f64::max),
+        // Over the rest of the signal: every step where the body's trace is defined.
+        Formula::AlwaysUnbounded(g) => (t..s.len() - g.horizon())
+            .map(|u| go(g, u))
+            .fold(f64::INFINITY, f64::min),
+        Formula::EventuallyUnbounded(g) => (t..s.len() - g.horizon())
+            .map(|u| go(g, u))
+            .fold(f64::NEG_INFINITY, f64::max),
+    }
+}
+
+/// The steps of `[t - b, t - a]` at or after 0.
+fn past(i: &Interval, t: usize) -> std::ops::RangeInclusive<usize> {
+    match t.checked_sub(i.start()) {
+        Some(hi) => t.saturating_sub(i.end())..=hi,
+        #[allow(clippy::reversed_empty_ranges)]
+        None => 1..=0,
     }
 }
 
@@ -85,6 +119,14 @@ fn small() -> FormulaConfig {
     FormulaConfig {
         max_depth: 2,
         max_size: 6,
+        ..cfg()
+    }
+}
+
+/// Formulas with rtamt's monitoring forms too: past operators, unbounded `G`/`F`, `abs`.
+fn monitoring() -> FormulaConfig {
+    FormulaConfig {
+        operators: stl_core::strategies::Operators::monitoring(),
         ..cfg()
     }
 }
@@ -276,6 +318,41 @@ proptest! {
             for (t, v) in fast.iter().enumerate() {
                 prop_assert_eq!(*v, naive(&f, &s, t, sem), "t = {} {:?}", t, sem);
             }
+        }
+    }
+
+    #[test]
+    fn monitoring_forms_equal_their_definitions((f, s) in formula_and_signal(&monitoring())) {
+        for sem in [UntilSemantics::Paper, UntilSemantics::Rtamt] {
+            let fast = monitor(&f, sem).robustness_trace(&s).unwrap();
+            prop_assert_eq!(fast.len(), s.len() - f.horizon());
+            for (t, v) in fast.iter().enumerate() {
+                prop_assert_eq!(*v, naive(&f, &s, t, sem), "{} at t = {} {:?}", f, t, sem);
+            }
+        }
+    }
+
+    #[test]
+    fn monitoring_forms_print_parse_and_serialise_back(f in formula(&monitoring())) {
+        let text = f.to_string();
+        prop_assert_eq!(&parse(&text).unwrap(), &f, "{}", text);
+        let json = serde_json::to_string(&f).unwrap();
+        prop_assert_eq!(serde_json::from_str::<Formula>(&json).unwrap(), f);
+    }
+
+    #[test]
+    fn monitoring_forms_keep_robustness_and_truth_through_pnf(
+        (f, s) in formula_and_signal(&monitoring()),
+    ) {
+        let p = pnf(&f);
+        prop_assert!(stl_core::is_pnf(&p), "{}", p);
+        let (a, b) = (monitor(&f, UntilSemantics::Paper), monitor(&p, UntilSemantics::Paper));
+        prop_assert_eq!(a.robustness_trace(&s).unwrap(), b.robustness_trace(&s).unwrap());
+        prop_assert_eq!(a.satisfaction_trace(&s).unwrap(), b.satisfaction_trace(&s).unwrap());
+        let r = a.robustness_trace(&s).unwrap();
+        for (rv, bv) in r.iter().zip(a.satisfaction_trace(&s).unwrap()) {
+            if *rv > 0.0 { prop_assert!(bv); }
+            if *rv < 0.0 { prop_assert!(!bv); }
         }
     }
 

@@ -20,6 +20,14 @@ pub enum MazeError {
         /// The first line's length.
         expected: usize,
     },
+    /// A line after the grid of a text map that is not `LETTER: label`.
+    #[error("line {line} of the map, `{text}`: expected `LETTER: label` (a region's label)")]
+    BadLabelLine {
+        /// 1-based line.
+        line: usize,
+        /// The line.
+        text: String,
+    },
     /// A character that is not `#`, `.` or a letter (`line`, `column` 1-based).
     #[error("unknown character `{ch}` at line {line}, column {column}")]
     UnknownChar {

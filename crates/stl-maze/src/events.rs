@@ -44,6 +44,9 @@ pub enum MapChange {
         region: String,
         /// Its cells.
         rect: CellRect,
+        /// Its label (`in(@label)` then holds in it too); its name when absent.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        label: Option<String>,
     },
     /// A region that goes away (its atoms then hold nowhere).
     RemoveRegion {
@@ -75,7 +78,17 @@ impl std::fmt::Display for MapChange {
             MapChange::Block { cells: c } => write!(f, "block {}", cells(c)),
             MapChange::Free { cells: c } => write!(f, "free {}", cells(c)),
             MapChange::MoveRegion { region, to } => write!(f, "move {region} to {}", rect(to)),
-            MapChange::AddRegion { region, rect: r } => write!(f, "add {region} at {}", rect(r)),
+            MapChange::AddRegion {
+                region,
+                rect: r,
+                label,
+            } => {
+                write!(f, "add {region} at {}", rect(r))?;
+                match label {
+                    Some(l) => write!(f, " labelled {l}"),
+                    None => Ok(()),
+                }
+            }
             MapChange::RemoveRegion { region } => write!(f, "remove {region}"),
         }
     }
@@ -214,9 +227,13 @@ impl Maze {
                 let old = m.take_region(region)?;
                 m.add_region(Region { rect: *to, ..old })?;
             }
-            MapChange::AddRegion { region, rect } => m.add_region(Region {
+            MapChange::AddRegion {
+                region,
+                rect,
+                label,
+            } => m.add_region(Region {
                 name: region.clone(),
-                label: String::new(),
+                label: label.clone().unwrap_or_else(|| region.clone()),
                 rect: *rect,
             })?,
             MapChange::RemoveRegion { region } => {

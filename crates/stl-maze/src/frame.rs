@@ -1,7 +1,7 @@
 //! Where a planning grid lies in map coordinates.
 
 use serde::{Deserialize, Serialize};
-use stl_core::{Atom, Formula, LinearPredicate};
+use stl_core::{AbsPredicate, Atom, Formula, LinearPredicate, Term};
 
 use crate::error::MazeError;
 
@@ -99,40 +99,58 @@ impl MapFrame {
     /// A formula written in map coordinates as the planner reads it in the grid's frame: every
     /// linear predicate `sum c_v v  cmp  rhs` over the trajectory's columns (positions, speeds
     /// and clearance, all lengths) becomes `sum c_v v  cmp  scale * (rhs - c_x ox - c_y oy)`.
-    /// Truth is the same at every step; robustness is `scale` times the map's.
+    /// Truth is the same at every step; robustness is `scale` times the map's. An
+    /// `abs(sum c_v v + offset)  cmp  rhs` becomes `abs(sum c_v v + scale * (offset + c_x ox +
+    /// c_y oy))  cmp  scale * rhs`.
     pub fn localise(&self, formula: &Formula) -> Formula {
         let (o, s) = (self.origin, self.scale);
-        map_rhs(formula, |p| {
-            s * (p.rhs - weight(p, "x") * o[0] - weight(p, "y") * o[1])
-        })
+        let shift = move |terms: &[Term]| weight(terms, "x") * o[0] + weight(terms, "y") * o[1];
+        map_constants(
+            formula,
+            |p| s * (p.rhs - shift(&p.terms)),
+            |p| (s * (p.offset + shift(&p.terms)), s * p.rhs),
+        )
     }
 
     /// The inverse of [`MapFrame::localise`]: a formula of the grid's frame in map coordinates.
     pub fn globalise(&self, formula: &Formula) -> Formula {
         let (o, s) = (self.origin, self.scale);
-        map_rhs(formula, |p| {
-            p.rhs / s + weight(p, "x") * o[0] + weight(p, "y") * o[1]
-        })
+        let shift = move |terms: &[Term]| weight(terms, "x") * o[0] + weight(terms, "y") * o[1];
+        map_constants(
+            formula,
+            |p| p.rhs / s + shift(&p.terms),
+            |p| (p.offset / s - shift(&p.terms), p.rhs / s),
+        )
     }
 }
 
-/// The sum of the coefficients of `var` in `p`.
-fn weight(p: &LinearPredicate, var: &str) -> f64 {
-    p.terms
-        .iter()
-        .filter(|t| t.var == var)
-        .map(|t| t.coeff)
-        .sum()
+/// The sum of the coefficients of `var` in `terms`.
+fn weight(terms: &[Term], var: &str) -> f64 {
+    terms.iter().filter(|t| t.var == var).map(|t| t.coeff).sum()
 }
 
-/// `formula` with the right-hand side of every linear predicate replaced by `rhs(p)`.
-fn map_rhs(formula: &Formula, rhs: impl Fn(&LinearPredicate) -> f64) -> Formula {
+/// `formula` with the right-hand side of every linear predicate replaced by `rhs(p)` and the
+/// offset and right-hand side of every `abs` predicate by `abs(p)`.
+fn map_constants(
+    formula: &Formula,
+    rhs: impl Fn(&LinearPredicate) -> f64,
+    abs: impl Fn(&AbsPredicate) -> (f64, f64),
+) -> Formula {
     formula.map_atoms(&mut |a| match a {
         Atom::Linear(p) => Atom::Linear(LinearPredicate {
             terms: p.terms.clone(),
             cmp: p.cmp,
             rhs: rhs(p),
         }),
+        Atom::Abs(p) => {
+            let (offset, rhs) = abs(p);
+            Atom::Abs(AbsPredicate {
+                terms: p.terms.clone(),
+                offset,
+                cmp: p.cmp,
+                rhs,
+            })
+        }
         Atom::Region(_) => a.clone(),
     })
 }

@@ -387,4 +387,15 @@ impl Regions for Maze {
     fn shape(&self, name: &str) -> Option<Shape> {
         self.region(name).map(|r| self.rect_shape(&r.rect))
     }
+
+    fn labelled(&self, label: &str) -> Vec<String> {
+        let mut names: Vec<String> = self
+            .regions()
+            .iter()
+            .filter(|r| r.label == label)
+            .map(|r| r.name.clone())
+            .collect();
+        names.sort();
+        names
+    }
 }

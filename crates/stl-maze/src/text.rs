@@ -1,5 +1,7 @@
 //! The text form of a map: `#` obstacle, `.` free, a letter for a cell of the region of that
-//! name; one line per row, row 0 (smallest `y`) first.
+//! name; one line per row, row 0 (smallest `y`) first. After the grid, a blank line and then
+//! one line per labelled region, `C: charger`, give regions labels (`in(@charger)` names the
+//! regions labelled `charger`); a region without a line is labelled with its letter.
 
 use std::collections::BTreeMap;
 
@@ -23,6 +25,12 @@ impl Maze {
         while lines.last().is_some_and(|l| l.trim().is_empty()) {
             lines.pop();
         }
+        let grid_rows = lines
+            .iter()
+            .position(|l| l.trim().is_empty())
+            .unwrap_or(lines.len());
+        let labels = label_lines(&lines[grid_rows..], grid_rows)?;
+        lines.truncate(grid_rows);
         if lines.is_empty() {
             return Err(MazeError::Empty("no rows".into()));
         }
@@ -76,7 +84,7 @@ impl Maze {
                 return Err(MazeError::RegionNotRectangle(name));
             }
             maze.add_region(Region {
-                label: name.clone(),
+                label: labels.get(&letter).cloned().unwrap_or_else(|| name.clone()),
                 name,
                 rect,
             })?;
@@ -118,10 +126,47 @@ impl Maze {
                 grid[c.row][c.col] = letter;
             }
         }
-        Ok(grid
+        let mut text = grid
             .into_iter()
             .map(|row| row.into_iter().collect::<String>())
             .collect::<Vec<_>>()
-            .join("\n"))
+            .join("\n");
+        let labelled: Vec<String> = self
+            .regions()
+            .iter()
+            .filter(|r| r.label != r.name)
+            .map(|r| format!("{}: {}", r.name, r.label))
+            .collect();
+        if !labelled.is_empty() {
+            text.push_str("\n\n");
+            text.push_str(&labelled.join("\n"));
+        }
+        Ok(text)
     }
+}
+
+/// The labels given after the grid, `C: charger` per line (`first` is the 0-based index of
+/// the blank line before them).
+fn label_lines(lines: &[&str], first: usize) -> Result<BTreeMap<char, String>, MazeError> {
+    let mut labels = BTreeMap::new();
+    for (k, line) in lines.iter().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let bad = || MazeError::BadLabelLine {
+            line: first + k + 1,
+            text: line.to_string(),
+        };
+        let (letter, label) = line.split_once(':').ok_or_else(bad)?;
+        let mut chars = letter.trim().chars();
+        let (Some(letter), None) = (chars.next(), chars.next()) else {
+            return Err(bad());
+        };
+        let label = label.trim();
+        if !letter.is_ascii_alphabetic() || label.is_empty() {
+            return Err(bad());
+        }
+        labels.insert(letter, label.to_string());
+    }
+    Ok(labels)
 }

@@ -52,9 +52,14 @@ fn regions_move_appear_and_go() {
     m.apply(&MapChange::AddRegion {
         region: "C".into(),
         rect: CellRect::new(Cell::new(0, 2), Cell::new(0, 3)).unwrap(),
+        label: Some("charger".into()),
     })
     .unwrap();
     assert_eq!(m.region_at(Cell::new(0, 3)).unwrap().name, "C");
+    assert_eq!(
+        stl_core::Regions::labelled(&m, "charger"),
+        vec!["C".to_string()]
+    );
     m.apply(&MapChange::RemoveRegion { region: "C".into() })
         .unwrap();
     assert!(m.region("C").is_none());

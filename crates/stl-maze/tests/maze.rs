@@ -327,3 +327,22 @@ fn obstacle_distance_is_the_exact_minimum_over_every_obstacle() {
         }
     }
 }
+
+#[test]
+fn text_maps_carry_labels_after_the_grid() {
+    let text = "#####\n#C.D#\n#####\n\nC: charger\nD: charger";
+    let m = Maze::from_text(text, 12.0).unwrap();
+    assert_eq!(m.region("C").unwrap().label, "charger");
+    assert_eq!(
+        stl_core::Regions::labelled(&m, "charger"),
+        vec!["C".to_string(), "D".to_string()]
+    );
+    assert_eq!(m.to_text().unwrap(), text);
+    assert_eq!(
+        Maze::from_text("##\n#A\n\nA charger", 12.0).unwrap_err(),
+        stl_maze::MazeError::BadLabelLine {
+            line: 4,
+            text: "A charger".into()
+        }
+    );
+}

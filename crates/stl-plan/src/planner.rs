@@ -506,6 +506,11 @@ impl Planner {
     ) -> Result<Plan, PlanError> {
         let t0 = Instant::now();
         let mut timings = StageTimings::default();
+        // A label means the regions that carry it on this map: expanded here, so that branch
+        // selection picks the instance and a replan on a changed map sees the new set.
+        let expanded = formula.expand_labels(maze);
+        let formula = &expanded;
+        stl_branch::plannable(formula)?;
         let start_cell = maze.cell_of(start).ok_or(PlanError::StartOutside(start))?;
         if maze.is_obstacle(start_cell) {
             return Err(PlanError::StartBlocked(start));

@@ -5,7 +5,8 @@
 //! arrival `T` and its departure `E`. Reach: `tau` in the window, `T = E = tau`. Stay `[a,b]`:
 //! `T <= a`, `E >= b`. Reach-then-stay `[a,b]`, `[c,d]`: `tau` in `[a,b]`, `T = tau + c`,
 //! `E = tau + d`. A sequence step's window is relative to its parent's `tau`. Consecutive visits
-//! in the chosen order satisfy `T_next - E_prev >= travel`. Feasible orders are tried from the
+//! in the chosen order satisfy `T_next - E_prev >= travel`. The visits of a recurrence keep their
+//! order with anchors at most its gap apart. Feasible orders are tried from the
 //! one sorted by window start; times are fixed visit by visit at the middle of what the
 //! constraints leave (the middle of the slack).
 //!
@@ -70,6 +71,12 @@ struct VisitSpec {
     parent: Option<usize>,
     corridor: Option<String>,
     hold_out: Option<String>,
+    /// A recurring visit: the spec of the visit before it and the most steps between their
+    /// anchors.
+    follows: Option<(usize, i64)>,
+    /// A response's trigger: its time is fixed at the earliest the constraints allow, so that
+    /// the robot does not wait in the trigger region (every step there asks for the response).
+    prompt: bool,
 }
 
 /// Travel-time overrides learned from generated legs: `(from spec or None for the start, to)`.
@@ -237,6 +244,12 @@ pub fn schedule(
     let mut specs: Vec<VisitSpec> = Vec::new();
     let mut spec_of_task: HashMap<usize, usize> = HashMap::new();
     let mut avoid_tasks = Vec::new();
+    let responses: Vec<usize> = d
+        .patterns
+        .iter()
+        .filter(|p| p.kind == stl_branch::PatternKind::Response)
+        .flat_map(|p| p.tasks.iter().copied())
+        .collect();
     for t in &d.tasks {
         let parent = match t.after {
             Some(a) => Some(
@@ -246,7 +259,20 @@ pub fn schedule(
             ),
             None => None,
         };
-        let window = t.local_interval();
+        let mut window = t.local_interval();
+        if let (Some(p), true) = (parent, responses.contains(&t.id)) {
+            // The response counts from the step the robot enters the trigger, before it
+            // reaches the trigger's target (the parent's anchor).
+            let trigger = &specs[p];
+            let entry =
+                entry_steps(maze, &trigger.region, trigger.target, speed_bound).ceil() as usize;
+            window = Interval::new(
+                window.start(),
+                window.end().saturating_sub(entry).max(window.start()),
+            )
+            .expect("start <= max(start, end)");
+            specs[p].prompt = true;
+        }
         let (window, corridor, hold_out) = match &t.kind {
             SubTaskKind::Reach => (VisitWindow::Reach(window), None, None),
             SubTaskKind::Stay => (VisitWindow::Stay(window), None, None),
@@ -263,6 +289,9 @@ pub fn schedule(
                 continue;
             }
         };
+        let follows = d
+            .recurs_after(t.id)
+            .and_then(|(prev, gap)| Some((*spec_of_task.get(&prev)?, gap as i64)));
         spec_of_task.insert(t.id, specs.len());
         specs.push(VisitSpec {
             task: t.id,
@@ -272,6 +301,8 @@ pub fn schedule(
             parent,
             corridor,
             hold_out,
+            follows,
+            prompt: false,
         });
     }
     let n = specs.len();
@@ -449,7 +480,7 @@ fn try_order(
         if specs[k].corridor.is_some() && pos > 0 {
             return Err(ScheduleError::CorridorNotFirst);
         }
-        if let Some(p) = specs[k].parent
+        if let Some(p) = specs[k].parent.or(specs[k].follows.map(|(p, _)| p))
             && !order[..pos].contains(&p)
         {
             return Err(ScheduleError::StepBeforeParent);
@@ -464,6 +495,10 @@ fn try_order(
     let h = max_horizon as i64;
     for (k, s) in specs.iter().enumerate() {
         let base = s.parent.map_or(0, tau);
+        if let Some((prev, gap)) = s.follows {
+            stn.le(tau(k), tau(prev), gap);
+            stn.le(tau(prev), tau(k), 0);
+        }
         stn.le(0, arr(k), 0);
         stn.le(arr(k), dep(k), 0);
         stn.le(dep(k), 0, h);
@@ -538,7 +573,11 @@ fn try_order(
     let mut times = vec![(0, 0, 0); n];
     for &k in order {
         let (lo, hi) = stn.range(tau(k));
-        let v = lo + (hi - lo) / 2;
+        let v = if specs[k].prompt {
+            lo
+        } else {
+            lo + (hi - lo) / 2
+        };
         if !stn.fix(tau(k), v) {
             return Err(ScheduleError::Inconsistent);
         }

@@ -182,6 +182,15 @@ pub fn clearance(maze: &Maze, p: [f64; 2]) -> f64 {
     best
 }
 
+/// The steps of `[t - b, t - a]` at or after 0.
+fn past(i: &Interval, t: usize) -> std::ops::RangeInclusive<usize> {
+    match t.checked_sub(i.start()) {
+        Some(hi) => t.saturating_sub(i.end())..=hi,
+        #[allow(clippy::reversed_empty_ranges)]
+        None => 1..=0,
+    }
+}
+
 struct Run<'a> {
     maps: &'a Maps,
     points: &'a [[f64; 2]],
@@ -219,6 +228,50 @@ impl Run<'_> {
             Formula::Release(i, l, r) => !self.until(i, t, &|s| Ok(!self.holds(l, s)?), &|s| {
                 Ok(!self.holds(r, s)?)
             })?,
+            // rtamt's past: the steps of [t-b, t-a] that exist.
+            Formula::Once(i, g) => {
+                let mut any = false;
+                for s in past(i, t) {
+                    any = any || self.holds(g, s)?;
+                }
+                any
+            }
+            Formula::Historically(i, g) => {
+                let mut all = true;
+                for s in past(i, t) {
+                    all = all && self.holds(g, s)?;
+                }
+                all
+            }
+            Formula::Since(i, l, r) => {
+                let mut any = false;
+                for s in past(i, t) {
+                    if any {
+                        break;
+                    }
+                    let mut held = self.holds(r, s)?;
+                    for u in s + 1..=t {
+                        held = held && self.holds(l, u)?;
+                    }
+                    any = held;
+                }
+                any
+            }
+            // Unbounded: to the last point.
+            Formula::AlwaysUnbounded(g) => {
+                let mut all = true;
+                for s in t..self.points.len() {
+                    all = all && self.holds(g, s)?;
+                }
+                all
+            }
+            Formula::EventuallyUnbounded(g) => {
+                let mut any = false;
+                for s in t..self.points.len() {
+                    any = any || self.holds(g, s)?;
+                }
+                any
+            }
         })
     }
 
@@ -245,6 +298,29 @@ impl Run<'_> {
 
     fn atom(&self, a: &Atom, t: usize) -> Result<bool, VerifyError> {
         match a {
+            Atom::Region(r) if r.label().is_some() => {
+                // A label: inside any region that carries it on the map in force.
+                let maze = self.maps.at(t);
+                let inside = maze.cell_of(self.points[t]).is_some_and(|c| {
+                    maze.regions()
+                        .iter()
+                        .any(|g| Some(g.label.as_str()) == r.label() && g.rect.contains(c))
+                });
+                Ok(inside == r.inside)
+            }
+            Atom::Abs(p) => {
+                let mut e = p.offset;
+                for term in &p.terms {
+                    e += term.coeff * self.column(&term.var, t)?;
+                }
+                let m = e.abs();
+                Ok(match p.cmp {
+                    Cmp::Gt => m > p.rhs,
+                    Cmp::Ge => m >= p.rhs,
+                    Cmp::Lt => m < p.rhs,
+                    Cmp::Le => m <= p.rhs,
+                })
+            }
             Atom::Region(r) => {
                 let maze = self.maps.at(t);
                 let region = maze

@@ -156,7 +156,15 @@ impl CliError {
 
 /// Parses a formula given on the command line; an error shows where it went wrong.
 pub fn parse_formula(text: &str) -> Result<stl_core::Formula, CliError> {
-    stl_core::parse(text).map_err(|source| CliError::Formula {
+    parse_formula_with(text, &stl_core::ParseOptions::default())
+}
+
+/// [`parse_formula`] with its bounds read as `options` says (seconds at a sampling period).
+pub fn parse_formula_with(
+    text: &str,
+    options: &stl_core::ParseOptions,
+) -> Result<stl_core::Formula, CliError> {
+    stl_core::parse_with(text, options).map_err(|source| CliError::Formula {
         text: text.to_string(),
         source,
     })

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
-use stl_core::{Monitor, MonitorOptions, RegionMap, UntilSemantics};
+use stl_core::{Monitor, MonitorOptions, ParseOptions, RegionMap, UntilSemantics};
 
 mod cli;
 mod error;
@@ -19,7 +19,7 @@ mod picture;
 mod signal_csv;
 mod trajectory_file;
 
-use error::{CliError, Exit, parse_formula};
+use error::{CliError, Exit, parse_formula_with};
 use files::{read_input, read_json};
 use signal_csv::read_signal_csv;
 
@@ -59,12 +59,17 @@ enum Command {
         /// Until semantics.
         #[arg(long, value_enum, default_value = "paper")]
         until: UntilArg,
-        /// Print the robustness at every defined step as a JSON array.
+        /// Print the robustness at every defined step as a JSON array (`"inf"` and `"-inf"`
+        /// where a window holds no step, as at the start for a past operator).
         #[arg(long)]
         trace: bool,
         /// JSON file of regions for `in(NAME)`: {"shapes": {"A": {"box": {"min": [0,0], "max": [1,1]}}}}.
         #[arg(long)]
         regions: Option<PathBuf>,
+        /// Sampling period in seconds: the formula's bounds are then seconds (rtamt's
+        /// `always[0:1.5]`), each a whole number of periods, and the time column reads seconds.
+        #[arg(long, value_parser = parse_period)]
+        dt: Option<f64>,
     },
     /// Generate an offline trajectory dataset (maps and executed trajectories).
     Dataset(cli::dataset::DatasetArgs),
@@ -121,8 +126,10 @@ fn run(cli: Cli) -> Result<Exit, CliError> {
             until,
             trace,
             regions,
+            dt,
         } => {
-            let f = parse_formula(&formula)?;
+            let options = dt.map_or_else(ParseOptions::default, ParseOptions::seconds);
+            let f = parse_formula_with(&formula, &options)?;
             let env: RegionMap = match regions {
                 Some(path) => {
                     let env: RegionMap = read_json(&path)?;
@@ -131,7 +138,7 @@ fn run(cli: Cli) -> Result<Exit, CliError> {
                 }
                 None => RegionMap::default(),
             };
-            let sig = read_signal_csv(read_input(&signal)?.as_bytes())?;
+            let sig = read_signal_csv(read_input(&signal)?.as_bytes(), dt)?;
             let options = MonitorOptions {
                 until: match until {
                     UntilArg::Paper => UntilSemantics::Paper,
@@ -142,7 +149,7 @@ fn run(cli: Cli) -> Result<Exit, CliError> {
             let m = Monitor::new(&f, &env, options)?;
             let rho = if trace {
                 let t = m.robustness_trace(&sig)?;
-                println!("{}", serde_json::to_string(&t)?);
+                println!("{}", trace_json(&t));
                 t[0]
             } else {
                 let rho = m.robustness(&sig)?;
@@ -172,6 +179,28 @@ fn run(cli: Cli) -> Result<Exit, CliError> {
         Command::Train(c) => done(cli::train::run_train(c)),
         #[cfg(feature = "learned")]
         Command::Eval(c) => done(cli::train::run_eval(c)),
+    }
+}
+
+/// A robustness trace as a JSON array, infinities as the strings `"inf"` and `"-inf"` (JSON
+/// has no number for them).
+fn trace_json(trace: &[f64]) -> String {
+    let values: Vec<serde_json::Value> = trace
+        .iter()
+        .map(|&v| match v {
+            f64::INFINITY => "inf".into(),
+            f64::NEG_INFINITY => "-inf".into(),
+            v => v.into(),
+        })
+        .collect();
+    serde_json::Value::Array(values).to_string()
+}
+
+/// A sampling period: seconds, positive and finite.
+fn parse_period(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("`{text}` is not a positive number of seconds")),
     }
 }
 

@@ -6,9 +6,13 @@ use stl_core::Signal;
 
 use crate::error::CliError;
 
+/// How far a time stamp may stray from the grid of the sampling period, as a share of it.
+const CLOCK_TOLERANCE: f64 = 1e-6;
+
 /// Reads a signal from CSV: the header names the components; a column `t` or `time`, if
-/// present, is the sample index and must read `0, 1, 2, ...`; it is not part of the signal.
-pub fn read_signal_csv(reader: impl Read) -> Result<Signal, CliError> {
+/// present, is not part of the signal and must read `0, 1, 2, ...` (sample indices) or, with a
+/// sampling `period` in seconds, `t0, t0 + period, t0 + 2 period, ...`.
+pub fn read_signal_csv(reader: impl Read, period: Option<f64>) -> Result<Signal, CliError> {
     let mut rdr = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .has_headers(true)
@@ -45,11 +49,16 @@ pub fn read_signal_csv(reader: impl Read) -> Result<Signal, CliError> {
                     format!("`{field}` in column `{}` is not finite", names[k]),
                 ));
             }
-            if Some(k) == time_col && v != row as f64 {
-                return Err(csv_error(
-                    line,
-                    format!("time column `{}` reads {field}, expected {row}", names[k]),
-                ));
+            if Some(k) == time_col {
+                check_clock(
+                    &names[k],
+                    field,
+                    v,
+                    row,
+                    columns[k].first().copied(),
+                    period,
+                )
+                .map_err(|reason| csv_error(line, reason))?;
             }
             columns[k].push(v);
         }
@@ -67,6 +76,37 @@ pub fn read_signal_csv(reader: impl Read) -> Result<Signal, CliError> {
     Ok(Signal::new(names, columns)?)
 }
 
+/// Checks the time stamp `v` (text `field`) of sample `row` against the first one `t0`: the
+/// index itself without a period, `t0 + row * period` with one.
+fn check_clock(
+    name: &str,
+    field: &str,
+    v: f64,
+    row: usize,
+    t0: Option<f64>,
+    period: Option<f64>,
+) -> Result<(), String> {
+    match period {
+        None if v != row as f64 => Err(format!(
+            "time column `{name}` reads {field}, expected {row} (sample indices; give --dt for \
+             time stamps in seconds)"
+        )),
+        None => Ok(()),
+        Some(dt) => {
+            let t0 = t0.unwrap_or(v);
+            let expected = t0 + row as f64 * dt;
+            if (v - expected).abs() > CLOCK_TOLERANCE * dt {
+                Err(format!(
+                    "time column `{name}` reads {field}, expected {expected} (a sample every \
+                     {dt} s from {t0})"
+                ))
+            } else {
+                Ok(())
+            }
+        }
+    }
+}
+
 fn csv_error(line: usize, reason: String) -> CliError {
     CliError::Csv { line, reason }
 }
@@ -77,13 +117,37 @@ mod tests {
 
     #[test]
     fn reads_columns_and_checks_the_time_column() {
-        let s = read_signal_csv("t,x,y\n0,1.0,2.0\n1,1.5,2.5\n".as_bytes()).unwrap();
+        let s = read_signal_csv("t,x,y\n0,1.0,2.0\n1,1.5,2.5\n".as_bytes(), None).unwrap();
         assert_eq!(s.names(), &["x".to_string(), "y".to_string()]);
         assert_eq!(s.column("x").unwrap(), &[1.0, 1.5]);
-        match read_signal_csv("t,x\n0,1\n2,3\n".as_bytes()) {
+        match read_signal_csv("t,x\n0,1\n2,3\n".as_bytes(), None) {
             Err(CliError::Csv { line, reason }) => {
                 assert_eq!(line, 3);
                 assert!(reason.contains("expected 1"), "{reason}");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn time_in_seconds_is_checked_against_the_period() {
+        let csv = "t,x\n0.0,1\n0.5,2\n1.0,3\n1.5,4\n";
+        let s = read_signal_csv(csv.as_bytes(), Some(0.5)).unwrap();
+        assert_eq!(s.column("x").unwrap(), &[1.0, 2.0, 3.0, 4.0]);
+        // A log that starts at a time stamp of its own.
+        let s = read_signal_csv("time,x\n12.1,1\n12.2,2\n12.3,3\n".as_bytes(), Some(0.1));
+        assert_eq!(s.unwrap().len(), 3);
+        match read_signal_csv("t,x\n0.0,1\n0.5,2\n1.2,3\n".as_bytes(), Some(0.5)) {
+            Err(CliError::Csv { line, reason }) => {
+                assert_eq!(line, 4);
+                assert!(reason.contains("reads 1.2, expected 1"), "{reason}");
+            }
+            other => panic!("{other:?}"),
+        }
+        match read_signal_csv(csv.as_bytes(), None) {
+            Err(CliError::Csv { line, reason }) => {
+                assert_eq!(line, 3);
+                assert!(reason.contains("--dt"), "{reason}");
             }
             other => panic!("{other:?}"),
         }

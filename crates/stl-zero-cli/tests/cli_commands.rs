@@ -167,7 +167,7 @@ fn the_tight_split_is_its_own_suite() {
         &[
             "--split",
             "`loose`",
-            "standard, tight, dynamic, rooms or large",
+            "standard, tight, dynamic, rooms, large, patterns or patterns-large",
         ],
     );
 }

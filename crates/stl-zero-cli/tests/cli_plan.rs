@@ -484,3 +484,42 @@ fn the_transformer_is_asked_for_a_visit_with_slack_at_a_brisk_pace() {
     // Eager, it holds in B until near the scheduled step (it sets off for C from there).
     assert!(eager + held > 55, "entered at {eager}, held {held} steps");
 }
+
+#[test]
+fn a_label_and_bounds_in_seconds_plan_on_a_labelled_map() {
+    // chargers.txt labels C, D and E `charger`; from (90, 54) C is nearest. 60 s at the
+    // robot's 0.5 s step is 120 steps.
+    let out = plan_on(
+        "chargers.txt",
+        &[
+            "--start",
+            "90,54",
+            "--formula",
+            "eventually[0:60] in(@charger)",
+            "--bounds",
+            "seconds",
+            "--pipeline",
+            "plain",
+            "--json",
+        ],
+    );
+    let v = json_of(&out, "label");
+    assert_eq!(v["formula"], "F[0,120] in(@charger)");
+    assert_eq!(v["branch"], "F[0,120] in(C)");
+    met_from_outside(&v, "chargers.txt");
+    // A bound off the step grid is a usage error that says why.
+    let out = plan_on(
+        "chargers.txt",
+        &[
+            "--start",
+            "90,54",
+            "--formula",
+            "F[0:0.2] in(@charger)",
+            "--bounds",
+            "seconds",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("sampling period 0.5"), "{err}");
+}

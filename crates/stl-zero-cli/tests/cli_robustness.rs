@@ -126,3 +126,67 @@ fn bad_inputs_fail_with_a_message() {
     assert!(!ok);
     assert!(err.contains("unknown region `Z`"), "{err}");
 }
+
+/// rtamt's way: time stamps in seconds, bounds in seconds, past operators and `abs`.
+const SECONDS: &str = "t,x\n0.0,1\n0.5,3\n1.0,2\n1.5,5\n2.0,4\n2.5,0\n";
+
+#[test]
+fn seconds_with_a_period_read_as_rtamt_writes_them() {
+    let p = write_temp("seconds.csv", SECONDS);
+    let path = p.to_str().unwrap();
+    // always[0:1] at 0.5 s is G[0,2]: min(1, 3, 2) - 0.5 = 0.5.
+    let (ok, out, err) = run(&[
+        "robustness",
+        "--formula",
+        "always[0:1] (x > 0.5)",
+        "--signal",
+        path,
+        "--dt",
+        "0.5",
+    ]);
+    assert!(ok, "{err}");
+    assert_eq!(out.trim(), "0.5");
+    // once[0.5:1] at 0.5 s: at t = 0 nothing lies behind; the trace from there on.
+    let (ok, out, err) = run(&[
+        "robustness",
+        "--formula",
+        "once[0.5:1] (abs(x - 2) <= 1)",
+        "--signal",
+        path,
+        "--dt",
+        "0.5",
+        "--trace",
+    ]);
+    assert!(!ok, "{err}");
+    // |x - 2| = [1, 1, 0, 3, 2, 2]: 1 - |x - 2| = [0, 0, 1, -2, -1, -1].
+    assert_eq!(out.trim(), "[\"-inf\",0.0,0.0,1.0,1.0,-1.0]");
+}
+
+#[test]
+fn an_irregular_clock_or_an_off_grid_bound_is_refused_with_the_reason() {
+    let p = write_temp("irregular.csv", "t,x\n0.0,1\n0.5,3\n1.2,2\n");
+    let (ok, _, err) = run(&[
+        "robustness",
+        "--formula",
+        "F[0:0.5] x > 0",
+        "--signal",
+        p.to_str().unwrap(),
+        "--dt",
+        "0.5",
+    ]);
+    assert!(!ok);
+    assert!(
+        err.contains("line 4") && err.contains("reads 1.2, expected 1"),
+        "{err}"
+    );
+    let p = write_temp("seconds2.csv", SECONDS);
+    let out = Command::new(env!("CARGO_BIN_EXE_stl-zero"))
+        .args(["robustness", "--formula", "F[0:0.7] x > 0", "--signal"])
+        .arg(&p)
+        .args(["--dt", "0.5"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("multiple of the sampling period 0.5"), "{err}");
+}

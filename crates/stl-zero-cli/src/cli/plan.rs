@@ -8,7 +8,7 @@ use stl_dynamics::Vehicle;
 use stl_plan::{Chaining, Execution, FallbackTimes, Pipeline, Plan, PlannerBuilder, SelectorKind};
 
 use super::dataset::dynamics_kind;
-use crate::error::{CliError, Exit, parse_formula};
+use crate::error::{CliError, Exit, parse_formula_with};
 use stl_maze::MapFrame;
 
 use crate::files::write_file;
@@ -28,6 +28,10 @@ pub struct TaskArgs {
     /// The STL formula; linear predicates on `x` and `y` are in map coordinates.
     #[arg(long, allow_hyphen_values = true)]
     pub formula: String,
+    /// The unit of the formula's interval bounds: planner steps, or seconds at the robot's
+    /// step (each bound a whole number of steps, e.g. `F[0:30]` at 0.5 s is `F[0,60]`).
+    #[arg(long, value_enum, default_value_t = BoundsUnit::Steps)]
+    pub bounds: BoundsUnit,
     /// Motion model that executes the plan: di or uni.
     #[arg(long, default_value = "di")]
     pub dynamics: String,
@@ -40,6 +44,15 @@ pub struct TaskArgs {
     /// Branches tried before giving up (at each plan).
     #[arg(long, default_value_t = 3)]
     pub budget: usize,
+}
+
+/// The unit of a formula's interval bounds on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BoundsUnit {
+    /// Whole planner steps.
+    Steps,
+    /// Seconds, at the robot's step.
+    Seconds,
 }
 
 /// A planning problem read from its arguments: the map in its frame, the start and the formula
@@ -81,7 +94,15 @@ impl TaskArgs {
             }
             Some(_) => {}
         }
-        let given = parse_formula(&self.formula)?;
+        let options = match self.bounds {
+            BoundsUnit::Steps => stl_core::ParseOptions::default(),
+            BoundsUnit::Seconds => {
+                let robot =
+                    stl_dynamics::Vehicle::new(super::dataset::dynamics_kind(&self.dynamics)?);
+                stl_core::ParseOptions::seconds(robot.dt())
+            }
+        };
+        let given = parse_formula_with(&self.formula, &options)?;
         let formula = map.frame.localise(&given);
         Ok(Task {
             map,

@@ -29,8 +29,9 @@ pub struct SuiteArgs {
     /// `standard` (windows from a demonstration at the nominal cruise), `tight` (at the speed
     /// bound), `dynamic` (the nominal cruise, with 1 to 3 cells closing on the
     /// demonstration's path while it drives; M and L only), `rooms` (rooms with doors, a map
-    /// family the learned models never saw: 9x9, 13x13, 17x17) or `large` (braided mazes of
-    /// 21x21, 31x31, 41x41).
+    /// family the learned models never saw: 9x9, 13x13, 17x17), `large` (braided mazes of
+    /// 21x21, 31x31, 41x41), `patterns` (recurrence and response tasks on the standard maps)
+    /// or `patterns-large` (the same on the large maps).
     #[arg(long, default_value = "standard")]
     split: String,
 }
@@ -47,7 +48,9 @@ pub fn run_suite_cmd(args: SuiteArgs) -> Result<(), CliError> {
     let split = Split::by_name(&args.split).ok_or_else(|| CliError::BadValue {
         flag: "split",
         value: args.split.clone(),
-        problem: "is not a split: standard, tight, dynamic, rooms or large".into(),
+        problem: "is not a split: standard, tight, dynamic, rooms, large, patterns or \
+                  patterns-large"
+            .into(),
     })?;
     std::fs::create_dir_all(&args.out)?;
     let suites: Vec<Suite> = MapPreset::ALL
