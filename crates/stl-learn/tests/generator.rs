@@ -548,6 +548,7 @@ fn leg_wise_generation_with_one_candidate_is_the_mean_rollout_and_legs_share_the
             noise: 0.1,
             retries: 0,
             shield,
+            deadline: None,
         };
         for x in &s {
             let maze = &d.maps[x.map];
@@ -571,6 +572,7 @@ fn leg_wise_generation_with_one_candidate_is_the_mean_rollout_and_legs_share_the
         noise: 0.3,
         retries: 1,
         shield: false,
+        deadline: None,
     };
     let x = s
         .iter()
@@ -717,6 +719,7 @@ fn shielded_rollouts_never_cross_a_wall_and_free_ones_are_unchanged() {
         noise: 0.3,
         retries: 1,
         shield: true,
+        deadline: None,
     };
     for (maze, task) in &items {
         for pts in m.generate_legwise(maze, task, &legwise, 4, &dev()) {
@@ -848,6 +851,27 @@ fn a_chained_rollout_with_an_overrun_goes_on_past_a_late_piece_and_no_further_th
     };
     let alone = m.generate_chained_with(maze, &two.task, &[0.0], 3, &options, &dev());
     assert_eq!(alone[0], over[0]);
+    // With its deadline passed a rollout generates nothing: whole, chained or leg-wise.
+    let late = stl_learn::RolloutOptions {
+        deadline: Some(std::time::Instant::now()),
+        ..options
+    };
+    assert!(
+        m.generate_chained_with(maze, &two.task, &[0.0], 3, &late, &dev())
+            .is_empty()
+    );
+    assert!(
+        m.generate_with(&[(maze, &two.task)], &[0.0], 3, &late, &dev())
+            .is_empty()
+    );
+    let legwise = stl_learn::LegwiseOptions {
+        deadline: Some(std::time::Instant::now()),
+        ..Default::default()
+    };
+    assert!(
+        m.generate_legwise(maze, &two.task, &legwise, 3, &dev())
+            .is_empty()
+    );
     let legs = two.task.legs();
     let entered = |t: usize, leg: usize| {
         maze.cell_of(on_time[0][t])

@@ -174,6 +174,12 @@ impl PlannerBuilder {
         self
     }
 
+    /// [`PlannerConfig::time_budget`]: how long the primary generator may take per plan.
+    pub fn time_budget(mut self, budget: Option<std::time::Duration>) -> Self {
+        self.config.time_budget = budget;
+        self
+    }
+
     /// [`PlannerConfig::max_horizon`], steps.
     pub fn max_horizon(mut self, steps: usize) -> Self {
         self.config.max_horizon = steps;

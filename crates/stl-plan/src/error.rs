@@ -215,6 +215,10 @@ pub enum GenerationError {
     /// The generator returned no candidate.
     #[error("no trajectory")]
     Empty,
+    /// The plan's time budget ran out before the generator had a trajectory
+    /// ([`crate::PlannerConfig::time_budget`]).
+    #[error("the plan's time budget is spent")]
+    TimeBudgetSpent,
     /// A user generator's own reason.
     #[error("{reason}")]
     Custom {

@@ -501,7 +501,7 @@ pub const EAGER_PACE: f64 = 1.25;
 /// let req = GenerationRequest {
 ///     maze: &maze, start: [15.0, 15.0], start_velocity: [0.0, 0.0],
 ///     visits: std::slice::from_ref(&visit), avoid: &[], horizon: 100, speed_bound: 3.0,
-///     attempt: 0,
+///     attempt: 0, deadline: None,
 /// };
 /// // 40 m at the nominal 2 m/step plus 4 steps of ramps: 24 steps, asked for in 30, then a
 /// // stay until the scheduled step 90.
@@ -585,6 +585,10 @@ impl TrajectoryGenerator for LearnedGenerator {
     }
 
     fn candidates(&self, req: &GenerationRequest<'_>) -> Result<Vec<Generated>, GenerationError> {
+        let out_of_time = || req.deadline.is_some_and(|d| std::time::Instant::now() >= d);
+        if out_of_time() {
+            return Err(GenerationError::TimeBudgetSpent);
+        }
         // Eager legs (whole-trajectory modes only): the eager request ([`eager_visits`]), its
         // visits living as long as `req` is used, and the cruise its legs are re-timed at.
         let eager_legs = self.eager && !self.legwise;
@@ -624,6 +628,7 @@ impl TrajectoryGenerator for LearnedGenerator {
                 noise: self.sampling_noise(),
                 retries: self.leg_retries,
                 shield: self.shield,
+                deadline: req.deadline,
             };
             self.model
                 .generate_legwise(req.maze, &task, &options, seed, &self.device)
@@ -642,6 +647,7 @@ impl TrajectoryGenerator for LearnedGenerator {
                     shield: self.shield,
                     overrun: self.chained_overrun,
                     select_pieces: self.select_pieces,
+                    deadline: req.deadline,
                 };
                 self.model.generate_chained_with(
                     req.maze,
@@ -655,6 +661,7 @@ impl TrajectoryGenerator for LearnedGenerator {
                 let options = stl_learn::RolloutOptions {
                     shield: self.shield,
                     overrun: self.overrun,
+                    deadline: req.deadline,
                     ..Default::default()
                 };
                 let items: Vec<(&Maze, &GenTask)> = (0..n).map(|_| (req.maze, &task)).collect();
@@ -662,6 +669,10 @@ impl TrajectoryGenerator for LearnedGenerator {
                     .generate_with(&items, &noise, seed, &options, &self.device)
             }
         };
+        // A rollout that reached the deadline stopped without its trajectories.
+        if out_of_time() {
+            return Err(GenerationError::TimeBudgetSpent);
+        }
         // A path that may have run on past its steps is cut at the horizon once re-timed.
         let cut = self.overrun > 0.0 || self.chained_overrun > 0.0;
         // The regions a loop may not pass through to be cut ([`cut_loops`]).
@@ -1060,6 +1071,7 @@ mod tests {
             horizon: 150,
             speed_bound: 3.0,
             attempt: 0,
+            deadline: None,
         };
         let eager = eager_visits(&req);
         // a from step 18, held until its departure at 70; b 30 steps after that, held to 150.

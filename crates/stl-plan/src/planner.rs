@@ -69,6 +69,12 @@ pub struct PlannerConfig {
     /// never read from the dynamics, which the planner does not know.
     #[serde(default = "default_speed_bound")]
     pub speed_bound: f64,
+    /// Wall-clock time the primary generator may take per plan, all branches together: once it
+    /// is spent, the primary generator is asked no more (a running rollout stops) and the
+    /// fallback generator plans; with no fallback the plan fails. `None` (the default): no
+    /// limit, so that the same seed gives the same plan on any machine.
+    #[serde(default)]
+    pub time_budget: Option<std::time::Duration>,
     /// Which travel estimates schedule the fallback generator's attempts when a travel
     /// fallback is set (no effect without one, or without a fallback generator).
     #[serde(default)]
@@ -149,6 +155,7 @@ impl Default for PlannerConfig {
             schedulable_first: false,
             speed_bound: DEFAULT_SPEED_BOUND,
             fallback_times: FallbackTimes::default(),
+            time_budget: None,
         }
     }
 }
@@ -350,6 +357,8 @@ struct GeneratorRole<'a> {
     margins: HeldMargin,
     order: TimesOrder,
     is_fallback: bool,
+    /// When the planner stops asking it ([`PlannerConfig::time_budget`]; the primary only).
+    deadline: Option<Instant>,
 }
 
 /// What the nominal check of every branch shares: the original formula's monitor, its horizon,
@@ -505,6 +514,7 @@ impl Planner {
         formula: &Formula,
     ) -> Result<Plan, PlanError> {
         let t0 = Instant::now();
+        let deadline = self.config.time_budget.map(|budget| t0 + budget);
         let mut timings = StageTimings::default();
         // A label means the regions that carry it on this map: expanded here, so that branch
         // selection picks the instance and a replan on a changed map sees the new set.
@@ -599,7 +609,8 @@ impl Planner {
         let mut attempts = Vec::new();
         for candidate in order.into_iter().take(budget) {
             let branch = &candidate.branch.formula;
-            let outcome = match self.try_branch(maze, start, branch, &check, &mut timings) {
+            let outcome = match self.try_branch(maze, start, branch, &check, deadline, &mut timings)
+            {
                 Ok(found) => {
                     attempts.push(Attempt {
                         branch: branch.clone(),
@@ -675,6 +686,7 @@ impl Planner {
         start: Start,
         branch: &Formula,
         check: &NominalCheck<'_>,
+        deadline: Option<Instant>,
         timings: &mut StageTimings,
     ) -> Result<BranchPlan, AttemptOutcome> {
         let t = Instant::now();
@@ -686,6 +698,7 @@ impl Planner {
             margins: HeldMargin::default(),
             order: TimesOrder::MainFirst,
             is_fallback: false,
+            deadline,
         };
         let roles = match &self.fallback {
             Some(f) => vec![
@@ -701,6 +714,7 @@ impl Planner {
                         FallbackTimes::Own => TimesOrder::FallbackFirst,
                     },
                     is_fallback: true,
+                    deadline: None,
                 },
             ],
             None => vec![primary],
@@ -795,13 +809,20 @@ impl Planner {
                     steps: time_margin,
                 },
             order,
+            deadline,
             ..
         } = role;
+        let out_of_time = || deadline.is_some_and(|d| Instant::now() >= d);
         let mut overrides = TravelOverrides::new();
         let mut last_failure = None;
         // Rounds spent on repairs and on resampling; `draw` numbers the draws of one request.
         let (mut repairs, mut resamples, mut draw) = (0, 0, 0);
         loop {
+            if out_of_time() {
+                return Err(RejectReason::Generation {
+                    error: crate::error::GenerationError::TimeBudgetSpent,
+                });
+            }
             let t = Instant::now();
             let scheduled = self.schedule_in_order(d, maze, start, &overrides, order);
             timings.schedule_us += micros(t);
@@ -820,6 +841,7 @@ impl Planner {
                 horizon: horizon.max(d.horizon()),
                 speed_bound: self.config.speed_bound,
                 attempt: draw,
+                deadline,
             };
             let t = Instant::now();
             let candidates = generator.candidates(&request);

@@ -93,7 +93,7 @@ fn landmarks(maze: &Maze, legs: &[TimedLeg], path: &[[f64; 2]]) -> Vec<(usize, u
 /// let req = GenerationRequest {
 ///     maze: &maze, start: [15.0, 15.0], start_velocity: [0.0, 0.0],
 ///     visits: std::slice::from_ref(&visit), avoid: &[], horizon: 25, speed_bound: 3.0,
-///     attempt: 0,
+///     attempt: 0, deadline: None,
 /// };
 /// // A path that reaches the goal's centre (x = 55) at step 40: 1 m per step.
 /// let path: Vec<[f64; 2]> = (0..=40).map(|t| [15.0 + t as f64, 15.0]).collect();
@@ -549,6 +549,7 @@ mod tests {
             horizon: 10,
             speed_bound: bound,
             attempt: 0,
+            deadline: None,
         }
     }
 

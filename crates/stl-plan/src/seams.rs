@@ -296,6 +296,10 @@ pub struct GenerationRequest<'a> {
     /// ([`TrajectoryGenerator::resamples`]) draws other candidates for another attempt, so
     /// that asking again is not asking for the same.
     pub attempt: usize,
+    /// When the planner stops waiting for this generator ([`crate::PlannerConfig::time_budget`]):
+    /// a generator that takes long should give up by then
+    /// ([`crate::GenerationError::TimeBudgetSpent`]); `None`, no limit.
+    pub deadline: Option<std::time::Instant>,
 }
 
 impl GenerationRequest<'_> {
@@ -309,7 +313,7 @@ impl GenerationRequest<'_> {
     /// # let maze = stl_maze::Maze::from_text("...", 10.0).unwrap();
     /// let req = stl_plan::GenerationRequest {
     ///     maze: &maze, start: [5.0, 5.0], start_velocity: [2.0, 0.0], visits: &[], avoid: &[],
-    ///     horizon: 10, speed_bound: 3.0, attempt: 0,
+    ///     horizon: 10, speed_bound: 3.0, attempt: 0, deadline: None,
     /// };
     /// let ahead = [[5.0, 5.0], [6.5, 5.0], [8.0, 5.0]];
     /// let back = [[5.0, 5.0], [4.0, 5.0], [3.0, 5.0]];

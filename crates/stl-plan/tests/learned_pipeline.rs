@@ -194,6 +194,7 @@ fn a_request_becomes_sorted_timed_subtasks() {
         horizon: 150,
         speed_bound: stl_plan::DEFAULT_SPEED_BOUND,
         attempt: 0,
+        deadline: None,
     };
     let task = request_task(&req).unwrap();
     // Generation stops at the last departure; avoid windows are cut there, later ones dropped.
@@ -252,6 +253,7 @@ fn candidates_are_a_batch_of_full_length_trajectories() {
         horizon: 90,
         speed_bound: stl_plan::DEFAULT_SPEED_BOUND,
         attempt: 0,
+        deadline: None,
     };
     let c = generator.candidates(&req).unwrap();
     assert_eq!(c.len(), generator.candidates);
@@ -293,6 +295,15 @@ fn candidates_are_a_batch_of_full_length_trajectories() {
             .unwrap()
             .len(),
         16
+    );
+    // A deadline already passed: no rollout, the budget's error.
+    let late = GenerationRequest {
+        deadline: Some(std::time::Instant::now()),
+        ..req
+    };
+    assert_eq!(
+        generator.candidates(&late),
+        Err(stl_plan::GenerationError::TimeBudgetSpent)
     );
 }
 

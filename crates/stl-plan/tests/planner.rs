@@ -833,3 +833,88 @@ fn a_sampling_generator_is_asked_again_before_the_fallback() {
         );
     }
 }
+
+/// Plans as the geometric generator and records whether each request carried a deadline.
+struct Timed(std::sync::Arc<std::sync::Mutex<Vec<bool>>>);
+
+impl TrajectoryGenerator for Timed {
+    fn name(&self) -> &'static str {
+        "timed"
+    }
+    fn generate(&self, req: &GenerationRequest<'_>) -> Result<Generated, GenerationError> {
+        self.0.lock().unwrap().push(req.deadline.is_some());
+        GeometricGenerator::default().generate(req)
+    }
+}
+
+#[test]
+fn a_spent_time_budget_hands_the_plan_to_the_fallback() {
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let (start, text) = (centre(&m, 3, 4), "F[0,60] in(B)");
+    let spent = Some(std::time::Duration::ZERO);
+    let plan = Planner::builder()
+        .generator(Renamed(GeometricGenerator::default()))
+        .fallback(GeometricGenerator::default())
+        .time_budget(spent)
+        .build()
+        .plan_text(&m, start, text)
+        .unwrap();
+    assert!(plan.parts.generator_fallback);
+    outside::plan_met(&plan, &m);
+    let AttemptOutcome::Accepted { passed_over, .. } = &plan.attempts[0].outcome else {
+        panic!("{:?}", plan.attempts);
+    };
+    assert_eq!(passed_over[0].generator, "renamed");
+    assert_eq!(
+        passed_over[0].reason,
+        RejectReason::Generation {
+            error: GenerationError::TimeBudgetSpent
+        }
+    );
+    // Without a fallback the plan fails and says why.
+    let e = Planner::builder()
+        .generator(Renamed(GeometricGenerator::default()))
+        .no_fallback()
+        .time_budget(spent)
+        .build()
+        .plan_text(&m, start, text)
+        .unwrap_err();
+    assert!(matches!(e, PlanError::NoPlan { .. }), "{e}");
+    assert!(e.to_string().contains("time budget is spent"), "{e}");
+}
+
+#[test]
+fn the_primary_is_asked_with_the_deadline_and_the_fallback_without() {
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let (start, text) = (centre(&m, 3, 4), "F[0,60] in(B)");
+    let seen = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let budget = Some(std::time::Duration::from_secs(3600));
+    let plan = Planner::builder()
+        .generator(Timed(seen.clone()))
+        .fallback(GeometricGenerator::default())
+        .time_budget(budget)
+        .build()
+        .plan_text(&m, start, text)
+        .unwrap();
+    assert_eq!(plan.parts.generator, "timed");
+    assert_eq!(*seen.lock().unwrap(), [true]);
+    // A primary that fails its check hands over to a fallback asked without a deadline.
+    seen.lock().unwrap().clear();
+    let plan = Planner::builder()
+        .generator(Elsewhere)
+        .fallback(Timed(seen.clone()))
+        .time_budget(budget)
+        .build()
+        .plan_text(&m, start, text)
+        .unwrap();
+    assert_eq!(plan.parts.generator, "timed");
+    assert_eq!(*seen.lock().unwrap(), [false]);
+    // No budget, no deadline.
+    seen.lock().unwrap().clear();
+    Planner::builder()
+        .generator(Timed(seen.clone()))
+        .build()
+        .plan_text(&m, start, text)
+        .unwrap();
+    assert_eq!(*seen.lock().unwrap(), [false]);
+}

@@ -4,6 +4,7 @@
 use burn::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use std::time::Instant;
 use stl_maze::Maze;
 
 use super::decode::{DecodeCache, DecodeWeights, retain_flagged, values};
@@ -242,7 +243,11 @@ impl GeneratorModel {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut roll = Rollout::new(self, items, device);
         roll.shield = options.shield;
+        roll.deadline = options.deadline;
         roll.advance(tokens, &noise, &mut rng);
+        if roll.out_of_time() {
+            return Vec::new();
+        }
         // Each row's last step: what the overrun allows, in whole tokens.
         let caps: Vec<usize> = items
             .iter()
@@ -382,6 +387,7 @@ impl GeneratorModel {
             let items: Vec<(&Maze, &GenTask)> = vec![(maze, &rest); rows];
             let mut roll = Rollout::new(self, &items, device);
             roll.shield = options.shield;
+            roll.deadline = options.deadline;
             roll.prime(
                 fed.iter()
                     .zip(&from)
@@ -400,6 +406,9 @@ impl GeneratorModel {
                 .map(|(f, &at)| entered_before(maze, task, before, &f[..=at]))
                 .collect();
             roll.advance(piece.div_ceil(k), &noise, &mut rng);
+            if roll.out_of_time() {
+                return Vec::new();
+            }
             let pieces = if budget == 0 {
                 roll.fed
             } else {
@@ -424,7 +433,11 @@ impl GeneratorModel {
                         p
                     })
                     .collect();
-                roll_on(&mut roll, &mut progress, &caps, &noise, &mut rng)
+                let pieces = roll_on(&mut roll, &mut progress, &caps, &noise, &mut rng);
+                if roll.out_of_time() {
+                    return Vec::new();
+                }
+                pieces
             };
             // Which rows met the piece (judged before the pieces join their rows' histories).
             let met: Vec<bool> = if options.select_pieces && !last {
@@ -478,6 +491,7 @@ impl GeneratorModel {
         let items: Vec<(&Maze, &GenTask)> = (0..n).map(|_| (maze, task)).collect();
         let mut roll = Rollout::new(self, &items, device);
         roll.shield = options.shield;
+        roll.deadline = options.deadline;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         for (j, &(end, leg)) in ends.iter().enumerate() {
             let from = roll.fed[0].len() - 1;
@@ -499,6 +513,9 @@ impl GeneratorModel {
                     })
                     .collect();
                 roll.advance(end.div_ceil(k), &noise, &mut rng);
+                if roll.out_of_time() {
+                    return Vec::new();
+                }
                 states.push(roll.clone_state());
                 for (i, f) in roll.fed.iter().enumerate() {
                     let mut points = f.clone();
@@ -658,6 +675,9 @@ fn roll_on(
     let mut done: Vec<Vec<[f64; 2]>> = vec![Vec::new(); progress.len()];
     let mut g = (roll.fed[0].len() - 1) / k;
     loop {
+        if roll.out_of_time() {
+            return Vec::new();
+        }
         let fed = g * k;
         let keep: Vec<bool> = active
             .iter()
@@ -717,6 +737,8 @@ struct Rollout<'a> {
     maps: Vec<&'a Maze>,
     /// Whether steps are shielded ([`GeneratorModel::generate_shielded`]).
     shield: bool,
+    /// When the rollout stops generating ([`RolloutOptions::deadline`]).
+    deadline: Option<Instant>,
 }
 
 impl<'a> Rollout<'a> {
@@ -754,7 +776,13 @@ impl<'a> Rollout<'a> {
             cells: items.iter().map(|(m, _)| m.cell_size()).collect(),
             maps: items.iter().map(|(m, _)| *m).collect(),
             shield: false,
+            deadline: None,
         }
+    }
+
+    /// Whether the deadline has passed: the rollout generates no further token.
+    fn out_of_time(&self) -> bool {
+        self.deadline.is_some_and(|d| Instant::now() >= d)
     }
 
     /// Feeds `history` (a whole number of tokens per row, from each row's task start, all rows
@@ -783,6 +811,9 @@ impl<'a> Rollout<'a> {
         let k = self.model.config.steps_per_token.max(1);
         let mut g = (self.fed[0].len() - 1) / k;
         while g < tokens {
+            if self.out_of_time() {
+                return;
+            }
             let offsets = self.step(g);
             let shield = self.shield.then_some(self.maps.as_slice());
             push_offsets(
@@ -988,6 +1019,10 @@ pub struct RolloutOptions {
     /// on from its own piece.
     #[serde(default)]
     pub select_pieces: bool,
+    /// When to stop: a rollout that reaches it generates no further token and the call
+    /// returns no trajectories (a planner's time budget). Not serialised.
+    #[serde(skip)]
+    pub deadline: Option<Instant>,
 }
 
 /// Settings of [`GeneratorModel::generate_legwise`].
@@ -1003,6 +1038,9 @@ pub struct LegwiseOptions {
     /// would cross a wall slides along it or holds (on by default).
     #[serde(default = "shield_by_default")]
     pub shield: bool,
+    /// When to stop, as [`RolloutOptions::deadline`]. Not serialised.
+    #[serde(skip)]
+    pub deadline: Option<Instant>,
 }
 
 fn shield_by_default() -> bool {
@@ -1030,6 +1068,7 @@ impl Default for LegwiseOptions {
             noise: DEFAULT_LEG_NOISE,
             retries: 2,
             shield: true,
+            deadline: None,
         }
     }
 }

@@ -224,6 +224,11 @@ pub struct ModelArgs {
     /// region's edge rather than its target).
     #[arg(long, default_value_t = stl_plan::DEFAULT_SPEED_BOUND)]
     speed_bound: f64,
+    /// Seconds the Transformer may take per plan, all branches together; then the geometric
+    /// fallback plans (the Transformer alone: no plan). Default: no limit (the same plan on
+    /// any machine).
+    #[arg(long, value_parser = parse_budget)]
+    time_budget: Option<std::time::Duration>,
     /// Trajectories the Transformer samples per request (per leg with `--legwise`); default the
     /// pipeline's (32 for the Transformer alone, 4 where the geometric fallback stands behind it).
     #[arg(long)]
@@ -316,6 +321,7 @@ impl Default for ModelArgs {
             time_margin: None,
             schedulable_first: false,
             speed_bound: stl_plan::DEFAULT_SPEED_BOUND,
+            time_budget: None,
             candidates: None,
             resample_growth: None,
             legwise: false,
@@ -392,7 +398,16 @@ impl ModelArgs {
         Ok(builder
             .schedulable_first(self.schedulable_first)
             .speed_bound(self.speed_bound)
+            .time_budget(self.time_budget)
             .fallback_times(self.fallback_times))
+    }
+}
+
+/// A time budget: seconds, positive and finite.
+fn parse_budget(text: &str) -> Result<std::time::Duration, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(std::time::Duration::from_secs_f64(v)),
+        _ => Err(format!("`{text}` is not a positive number of seconds")),
     }
 }
 
