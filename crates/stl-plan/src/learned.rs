@@ -134,7 +134,7 @@ pub const DEFAULT_SMOOTHING: usize = 2;
 
 /// [`LearnedGenerator::clearance`] by default, metres: half a metre more than the planner's
 /// default margin ([`crate::DEFAULT_PRIMARY_MARGIN`], `--margin`), so that a moved point
-/// passes the margin check with room to spare. Measured (`docs/results.md`, issue 13,
+/// passes the margin check with room to spare. Measured (`docs/history/`, issue 13,
 /// thirteenth round; the default's share of Transformer plans on the large split's L, first
 /// 300 tasks): 1.5 m 90.6%, 2 m and 3 m 91.6%; rooms and tight within 0.1 points of each other.
 pub const DEFAULT_CLEARANCE: f64 = crate::DEFAULT_PRIMARY_MARGIN + 0.5;
@@ -210,7 +210,7 @@ pub struct LearnedGenerator {
     /// How far, in metres, each candidate's points are moved clear of the walls where the map
     /// allows ([`keep_clear`], [`DEFAULT_CLEARANCE`]; 0: off). The shield lets the model slide
     /// along a wall, and on long tasks some point of nearly every candidate came within the
-    /// planner's margin of one (`docs/results.md`, issue 13, thirteenth round).
+    /// planner's margin of one (`docs/history/`, issue 13, thirteenth round).
     pub clearance: f64,
     /// How far past the last scheduled step a whole-trajectory rollout may go on while a
     /// visit is not yet reached, as a fraction of the steps ([`stl_learn::RolloutOptions`];
@@ -218,7 +218,7 @@ pub struct LearnedGenerator {
     /// own pace whatever the schedule asks, on long legs often slower than the schedule; the
     /// re-timing then hurries the late leg to its scheduled arrival (within the speed
     /// bound). Whole-trajectory mode only, not chained ([`LearnedGenerator::chained_overrun`]
-    /// is a chained rollout's). Measured in `docs/results.md`
+    /// is a chained rollout's). Measured in `docs/history/`
     /// (issue 13, eighth round): 0.5 against 0 raises the Transformer's share of the default's
     /// plans on the standard split from 93.4 / 83.5 / 75.6% to 96.4 / 89.7 / 83.1% (one resampling
     /// round); 1 and 2 add at most half a point.
@@ -228,7 +228,7 @@ pub struct LearnedGenerator {
     /// of the task's steps ([`GeneratorModel::generate_chained_with`]: the rest of a late row's
     /// task is shifted by what it is late, and the re-timing hurries it back to the schedule;
     /// no piece runs on by more than its own scheduled steps); 0 (the default): each piece
-    /// ends at its scheduled end. Measured (`docs/results.md`,
+    /// ends at its scheduled end. Measured (`docs/history/`,
     /// issue 13, tenth round): behind the geometric fallback, 0.5 raises the Transformer's
     /// share of the default's plans (large split 67.3 / 62.6 / 50.8% -> 75.4 / 69.4 / 52.5%,
     /// standard 96.9 / 91.4 / 85.0% -> 98.1 / 92.7 / 90.0%); the Transformer alone meets
@@ -473,7 +473,7 @@ pub fn request_task(req: &GenerationRequest<'_>) -> Result<GenTask, GenerationEr
 
 /// How long [`LearnedGenerator::eager`] asks a leg to take at the most, as a multiple of its
 /// BFS travel time at the nominal cruise ([`crate::BfsTravelTime`]). Measured
-/// (`docs/results.md`, issue 13, fourteenth round): at 1 the large split's L (first 300) kept
+/// (`docs/history/`, issue 13, fourteenth round): at 1 the large split's L (first 300) kept
 /// 89.9% of the default's plans for the Transformer, at 1.25 92.6% and at 1.5 91.9%; on the
 /// dynamic split with events waiting each was below plain in one cell by a run or two (1 and
 /// 1.5 on M UNI, 1.25 on L UNI); with events refused 1 and 1.25 fell 10 and 11 runs short of

@@ -92,7 +92,7 @@ impl Pipeline {
     /// 82.1 / 73.2 / 64.4% to 92.3 / 83.3 / 73.6% and loses no task on the standard, tight,
     /// rooms and large splits; with the generation step in plain loops
     /// (`stl_learn::generator::decode`) it costs 0.70 / 0.72 / 0.87x the planning time that 0
-    /// rounds cost with burn's step (release, one core, alternated runs; `docs/results.md`).
+    /// rounds cost with burn's step (release, one core, alternated runs; `docs/history/`).
     /// Two rounds raised the share further but lost three tasks of the tight split; since
     /// the Transformer's rollouts run on to late targets ([`crate::LearnedGenerator::overrun`])
     /// two rounds lose none against one on the standard, tight, rooms, large and dynamic
@@ -142,7 +142,7 @@ impl Pipeline {
     /// rounds draws ([`crate::LearnedGenerator::resample_growth`]): 2 where the geometric
     /// fallback stands behind the Transformer (draws of 4, 8 and 16 candidates: a task whose
     /// first batch passes, most of them on 9x9 maps, pays for that batch alone), 1 for the
-    /// Transformer alone (32 every round). Measured (`docs/results.md`, issue 13, eleventh
+    /// Transformer alone (32 every round). Measured (`docs/history/`, issue 13, eleventh
     /// round; DI, U / M / L): the Transformer's share of the default's plans on the rooms
     /// split rises from 82.5 / 76.4 / 68.8% (growth 1) to 86.8 / 81.1 / 76.0% (2), 89.1 /
     /// 84.4 / 79.7% (3) and 90.5 / 85.4 / 82.0% (4), on the standard split from 98.0 / 93.0
@@ -177,7 +177,7 @@ impl Pipeline {
     /// asked for before the leg is split at waypoints ([`crate::LearnedGenerator::waypoints`];
     /// 0: never split). Every Transformer pipeline chains long tasks and splits legs of more
     /// than 30 steps, so that a long task becomes short pieces, each verified before the next
-    /// ([`Pipeline::select_pieces`]). Measured (`docs/results.md`, issue 13, twelfth round; DI,
+    /// ([`Pipeline::select_pieces`]). Measured (`docs/history/`, issue 13, twelfth round; DI,
     /// U / M / L, pieces selected): the Transformer's share of the default's plans on the rooms
     /// split is 88.9 / 85.3 / 82.1% with legs of at most 80 steps, 92.0 / 89.9 / 85.0% with 50,
     /// 94.2 / 90.1 / 87.5% with 40, 94.8 / 92.3 / 89.1% with 30 and 96.2 / 92.6 / 89.7% with 20
@@ -207,7 +207,7 @@ impl Pipeline {
     /// ends, all together, as a fraction of the task's steps
     /// ([`crate::LearnedGenerator::chained_overrun`]): half the steps (as a whole rollout's
     /// overrun) where the geometric fallback stands behind the Transformer, none for the
-    /// Transformer alone. Measured (`docs/results.md`, issue 13, tenth round; DI, U / M / L):
+    /// Transformer alone. Measured (`docs/history/`, issue 13, tenth round; DI, U / M / L):
     /// behind the fallback it raises the Transformer's share of the default's plans on the
     /// large split from 67.3 / 62.6 / 50.8% to 75.4 / 69.4 / 52.5% and on the rooms split
     /// from 81.1 / 72.3 / 61.8% to 82.6 / 76.6 / 69.1% (a context per row both); the
@@ -228,7 +228,7 @@ impl Pipeline {
 
     /// Whether this pipeline's chained rollouts continue the candidates that missed a piece
     /// from copies of those that met it ([`crate::LearnedGenerator::select_pieces`]): every
-    /// pipeline with a Transformer. Measured (`docs/results.md`, issue 13, twelfth round; DI,
+    /// pipeline with a Transformer. Measured (`docs/history/`, issue 13, twelfth round; DI,
     /// U / M / L): with legs of at most 30 steps, the Transformer's share of the default's
     /// plans on the large split's first 100 tasks is 91 / 89 / 68.7% with pieces selected and
     /// 89 / 80 / 65.7% without, on the rooms split 94.8 / 92.4 / 89.0% and 94.1 / 87.0 /
@@ -253,7 +253,7 @@ impl Pipeline {
     /// 99.6 / 97.5 / 95.5% (UNI) with it, 99.4 / 97.5 / 93.7% and 99.4 / 96.8 / 93.6%
     /// without, losing no task, at 83 against 54 ms per task on L; 4 or 8 per leg gave 94.6
     /// and 94.8% on L (DI). With the committed model: 99.7 / 98.6 / 96.0% (DI), 99.5 / 98.5 /
-    /// 95.5% (UNI) (`docs/results.md`, issue 13, sixth round).
+    /// 95.5% (UNI) (`docs/history/`, issue 13, sixth round).
     ///
     /// ```
     /// use stl_plan::Pipeline;

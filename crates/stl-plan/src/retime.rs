@@ -188,7 +188,7 @@ pub fn retime_legs(
             // limits are kept step by step (`step_needs`, `leg_pace`), so that one long step of
             // the path no longer slows the whole leg, as the even warp's did: a 450-step leg
             // with one step of 3.6 m was stretched by a fifth and missed its window (XL41-0030
-            // of the large split; docs/results.md, issue 13, thirteenth round).
+            // of the large split; docs/history/, issue 13, thirteenth round).
             let fastest = (at_bound.iter().sum::<f64>() - 1e-9).ceil().max(1.0) as usize;
             let steps = v.arrive_by.saturating_sub(t0).max(fastest);
             let (leg_need, steps) = match v.cruise {
@@ -359,7 +359,7 @@ struct PaceLimits {
 /// So that a hurried leg slows through its turns and sets off as a tracker can (the nominal
 /// reference's corner speed is half its cruise, `stl_dynamics::SpeedProfile`), rather than
 /// taking both at the bound: a robot at rest asked for the bound at once lagged the reference
-/// by 6 m and met a wall (RM13-0642 of the rooms split, docs/results.md, issue 13, thirteenth
+/// by 6 m and met a wall (RM13-0642 of the rooms split, docs/history/, issue 13, thirteenth
 /// round).
 fn step_needs(path: &[[f64; 2]], limits: &PaceLimits) -> Vec<f64> {
     let (bound, reach) = (limits.bound, limits.turn_reach);
@@ -435,7 +435,7 @@ fn cruise_shape(at_bound: &[f64], at_cruise: &[f64], steps: usize) -> Vec<f64> {
 /// ([`TimedLeg::cruise`]), metres: the braking from the cruise to the corner speed at the
 /// nominal acceleration (3 m from the nominal 2 m per step), as the geometric generator's
 /// reference brakes just before its corners (`stl_dynamics::follow_polyline`). Measured on
-/// the dynamic split (events refused on the robot's cell, triggers; docs/results.md, issue 13,
+/// the dynamic split (events refused on the robot's cell, triggers; docs/history/, issue 13,
 /// fifteenth round): measured a cell either side, as for the speed bound, a cruising leg in a
 /// maze slowed for one turn or the next nearly all the way, behind the nominal cruise the
 /// split's demonstrations drive at, and fell 6 and 4 runs short of plain on L DI and UNI;
@@ -449,7 +449,7 @@ fn braking_to_corner(cruise: f64) -> f64 {
 /// How far before and after a step its turn is measured, in cells: one cell (12 m on the
 /// suites' maps) covers the braking from the bound to the corner speed (under 7 m at the
 /// nominal acceleration), so a hurried leg slows before its turns, not in them. Half a cell
-/// lost 5 runs against the plain pipeline on the rooms split's L, one cell 1 (docs/results.md,
+/// lost 5 runs against the plain pipeline on the rooms split's L, one cell 1 (docs/history/,
 /// issue 13, thirteenth round).
 const TURN_REACH_CELLS: f64 = 1.0;
 

@@ -307,7 +307,7 @@ impl GenerationRequest<'_> {
     /// from the start), metres per step: its velocity's component there, 0 where it points
     /// away (the geometric generator enters its first leg at it). A path that turns back from the
     /// way the robot moves sets off from rest, not at the robot's speed (a replan from a moving
-    /// robot; DM7-0485 of the dynamic split, `docs/results.md`, issue 13, fourteenth round).
+    /// robot; DM7-0485 of the dynamic split, `docs/history/`, issue 13, fourteenth round).
     ///
     /// ```
     /// # let maze = stl_maze::Maze::from_text("...", 10.0).unwrap();

@@ -380,7 +380,7 @@ impl GeneratorModel {
             // The rows' rests differ only in where they start (each primed with its own
             // history), and one context pass per piece instead of one per row is what makes
             // chaining affordable on large maps (the pass is most of a piece's cost there);
-            // measured level with a context per row (docs/results.md, issue 13, tenth round).
+            // measured level with a context per row (docs/history/, issue 13, tenth round).
             let rest = task
                 .rebased(base, now, fed[0][from[0]])
                 .first_legs(CHAINED_LOOKAHEAD_LEGS);
@@ -416,7 +416,7 @@ impl GeneratorModel {
                 // at most the budget (in whole tokens, as a whole rollout's cap), and at most
                 // the piece's own steps: a row that misses a piece (wandering past a waypoint
                 // it skipped) would otherwise spend all of it there and leave every later
-                // piece late (RL17-0005 of the rooms split; docs/results.md, issue 13, twelfth
+                // piece late (RL17-0005 of the rooms split; docs/history/, issue 13, twelfth
                 // round).
                 let caps: Vec<usize> = fed
                     .iter()
