@@ -93,7 +93,7 @@ fn measure<T>(repeats: usize, probe: &dyn MemoryProbe, mut f: impl FnMut() -> T)
 
 /// A braided `n x n` maze with regions A, B, C at least `n / 4` cells apart and a three-visit
 /// sequence `F[0,t1] in(A) & F[0,t2] in(B) & F[0,t3] in(C)` whose windows are 1.5 times each
-/// leg's BFS time at the nominal cruise plus 10 steps: the large-map task of issue 16.
+/// leg's BFS time at the nominal cruise plus 10 steps: the large-map task of the scaling series.
 /// `None` when the generator cannot place the regions.
 pub fn sequence_task(n: usize, seed: u64) -> Option<(Maze, [f64; 2], Formula)> {
     let mut maze = perfect_maze(n, n, 12.0, 0.25, seed).ok()?;

@@ -134,9 +134,8 @@ pub const DEFAULT_SMOOTHING: usize = 2;
 
 /// [`LearnedGenerator::clearance`] by default, metres: half a metre more than the planner's
 /// default margin ([`crate::DEFAULT_PRIMARY_MARGIN`], `--margin`), so that a moved point
-/// passes the margin check with room to spare. Measured (`docs/history/`, issue 13,
-/// thirteenth round; the default's share of Transformer plans on the large split's L, first
-/// 300 tasks): 1.5 m 90.6%, 2 m and 3 m 91.6%; rooms and tight within 0.1 points of each other.
+/// passes the margin check with room to spare (a metre less keeps fewer of the Transformer's
+/// plans on large maps, more gains nothing).
 pub const DEFAULT_CLEARANCE: f64 = crate::DEFAULT_PRIMARY_MARGIN + 0.5;
 
 /// [`LearnedGenerator::overrun`] by default: a rollout may go on for half its steps again
@@ -178,10 +177,8 @@ pub struct LearnedGenerator {
     pub chaining: Chaining,
     /// Shield the rollout's steps (the default): one that would cross a wall slides along it
     /// or holds, and the model continues from there ([`GeneratorModel::generate_shielded`];
-    /// whole-trajectory modes). Measured with the Transformer alone (16 candidates, 4
-    /// resampling rounds, DI, U / M / L): standard split 98.3 / 94.9 / 90.0% against 98.4 /
-    /// 94.5 / 88.2% unshielded; with 4 candidates, large split (100 tasks) 54 / 40 / 34%
-    /// against 52 / 37 / 16%.
+    /// whole-trajectory modes); it matters most on large maps, where an unshielded rollout
+    /// meets a wall on most long tasks.
     pub shield: bool,
     /// Extra sampling rounds for a leg none of whose candidates passes (leg-wise only).
     pub leg_retries: usize,
@@ -190,27 +187,23 @@ pub struct LearnedGenerator {
     /// Ask the model for each visit as soon as a brisk pace gets there and a stay in the region
     /// until the schedule's time ([`eager_visits`]), as the geometric generator drives at the
     /// nominal cruise and holds at its targets, instead of for the scheduled arrival itself:
-    /// given far more steps than a leg needs, the model fills them with a detour (DL9-0128 of
-    /// the dynamic split: A three cells away and 125 steps to get there, most of them spent
-    /// going elsewhere), and a robot that took one is far from its targets when the map
-    /// changes. The re-timing then drives each leg along the model's path at the nominal
-    /// cruise and holds in the region where that gets there sooner ([`crate::TimedLeg::cruise`]),
-    /// rather than stretching it to the brisk pace's step: at 1.25 times the BFS time the robot
-    /// lagged the demonstration's cruise and met map events behind it (DM7-0962 of the dynamic
-    /// split); a leg the schedule wants sooner keeps the cruise's shape, sped up. Whole-trajectory
-    /// modes (the leg-wise one keeps the schedule's arrivals).
+    /// given far more steps than a leg needs, the model fills them with a detour, and a robot
+    /// that took one is far from its targets when the map changes. The re-timing then drives
+    /// each leg along the model's path at the nominal cruise and holds in the region where that
+    /// gets there sooner ([`crate::TimedLeg::cruise`]), rather than stretching it to the brisk
+    /// pace (a robot that lags the cruise meets map events later than planned); a leg the
+    /// schedule wants sooner keeps the cruise's shape, sped up. Whole-trajectory modes (the
+    /// leg-wise one keeps the schedule's arrivals).
     pub eager: bool,
     /// Cut the loops out of each candidate's path before it is re-timed ([`cut_loops`]; only
     /// with [`LearnedGenerator::retime`], which puts the shortened path back on the schedule):
     /// asked for a leg with time to spare, the model still drives a loop now and then that
-    /// visits nothing (DL9-0619 of the dynamic split: along row 7 to column 3 and back to
-    /// column 4 before it turned for C), and a robot on it is far from its targets when the
-    /// map changes.
+    /// visits nothing, and a robot on it is far from its targets when the map changes.
     pub cut_loops: bool,
     /// How far, in metres, each candidate's points are moved clear of the walls where the map
     /// allows ([`keep_clear`], [`DEFAULT_CLEARANCE`]; 0: off). The shield lets the model slide
-    /// along a wall, and on long tasks some point of nearly every candidate came within the
-    /// planner's margin of one (`docs/history/`, issue 13, thirteenth round).
+    /// along a wall, and on long tasks some point of nearly every candidate comes within the
+    /// planner's margin of one.
     pub clearance: f64,
     /// How far past the last scheduled step a whole-trajectory rollout may go on while a
     /// visit is not yet reached, as a fraction of the steps ([`stl_learn::RolloutOptions`];
@@ -218,22 +211,16 @@ pub struct LearnedGenerator {
     /// own pace whatever the schedule asks, on long legs often slower than the schedule; the
     /// re-timing then hurries the late leg to its scheduled arrival (within the speed
     /// bound). Whole-trajectory mode only, not chained ([`LearnedGenerator::chained_overrun`]
-    /// is a chained rollout's). Measured in `docs/history/`
-    /// (issue 13, eighth round): 0.5 against 0 raises the Transformer's share of the default's
-    /// plans on the standard split from 93.4 / 83.5 / 75.6% to 96.4 / 89.7 / 83.1% (one resampling
-    /// round); 1 and 2 add at most half a point.
+    /// is a chained rollout's). Half the steps again keeps most late paths; more adds little.
     pub overrun: f64,
     /// How far the pieces of a chained rollout ([`LearnedGenerator::chaining`]) may go on past
     /// their scheduled ends, all together, while a piece's legs are not entered, as a fraction
     /// of the task's steps ([`GeneratorModel::generate_chained_with`]: the rest of a late row's
     /// task is shifted by what it is late, and the re-timing hurries it back to the schedule;
     /// no piece runs on by more than its own scheduled steps); 0 (the default): each piece
-    /// ends at its scheduled end. Measured (`docs/history/`,
-    /// issue 13, tenth round): behind the geometric fallback, 0.5 raises the Transformer's
-    /// share of the default's plans (large split 67.3 / 62.6 / 50.8% -> 75.4 / 69.4 / 52.5%,
-    /// standard 96.9 / 91.4 / 85.0% -> 98.1 / 92.7 / 90.0%); the Transformer alone meets
-    /// fewer large-split tasks with it (95 / 91 / 76% against 97 / 93 / 82%), late pieces of
-    /// long tasks adding up past what the re-timing can hurry ([`crate::Pipeline::chained_overrun`]).
+    /// ends at its scheduled end. Behind the geometric fallback it keeps more of the
+    /// Transformer's plans; alone, late pieces of long tasks add up past what the re-timing can
+    /// hurry ([`crate::Pipeline::chained_overrun`]).
     pub chained_overrun: f64,
     /// Longest leg, in scheduled steps, the model is asked for: a longer one is split at
     /// waypoints on its shortest path ([`GenTask::with_waypoints`]); 0: legs are left whole.
@@ -472,12 +459,8 @@ pub fn request_task(req: &GenerationRequest<'_>) -> Result<GenTask, GenerationEr
 }
 
 /// How long [`LearnedGenerator::eager`] asks a leg to take at the most, as a multiple of its
-/// BFS travel time at the nominal cruise ([`crate::BfsTravelTime`]). Measured
-/// (`docs/history/`, issue 13, fourteenth round): at 1 the large split's L (first 300) kept
-/// 89.9% of the default's plans for the Transformer, at 1.25 92.6% and at 1.5 91.9%; on the
-/// dynamic split with events waiting each was below plain in one cell by a run or two (1 and
-/// 1.5 on M UNI, 1.25 on L UNI); with events refused 1 and 1.25 fell 10 and 11 runs short of
-/// plain over its six cells, 1.5 21.
+/// BFS travel time at the nominal cruise ([`crate::BfsTravelTime`]): brisk enough that the
+/// model is not left steps to fill with a detour, slow enough to leave it room.
 pub const EAGER_PACE: f64 = 1.25;
 
 /// The request's visits as [`LearnedGenerator::eager`] asks the model for them: each arrival

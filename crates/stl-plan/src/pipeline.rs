@@ -85,21 +85,9 @@ impl Pipeline {
     /// Its [`crate::PlannerConfig::resample_rounds`]: 4 for the Transformer alone, whose draws
     /// are the only chance of a branch; 2 where the geometric fallback stands behind it and
     /// the default pipeline's time budget (10 ms per task on 9x9) allows two more batches.
-    /// Measured (standard split, DI, U / M / L): the Transformer alone meets 85.0 / 74.4 /
-    /// 66.2% with 0 rounds, 92.5 / 81.1 / 73.2% with 1, 94.5 / 86.6 / 77.2% with 2, 95.5 /
-    /// 88.7 / 80.5% with 4 and 95.9 / 89.7 / 82.3% with 8 (at twice the planning time of 4 on
-    /// L). In the default pipeline one round raises the Transformer's share of the plans from
-    /// 82.1 / 73.2 / 64.4% to 92.3 / 83.3 / 73.6% and loses no task on the standard, tight,
-    /// rooms and large splits; with the generation step in plain loops
-    /// (`stl_learn::generator::decode`) it costs 0.70 / 0.72 / 0.87x the planning time that 0
-    /// rounds cost with burn's step (release, one core, alternated runs; `docs/history/`).
-    /// Two rounds raised the share further but lost three tasks of the tight split; since
-    /// the Transformer's rollouts run on to late targets ([`crate::LearnedGenerator::overrun`])
-    /// two rounds lose none against one on the standard, tight, rooms, large and dynamic
-    /// splits and raise the share to 97.3 / 91.4 / 85.4% (from 96.4 / 89.7 / 83.1%) at
-    /// 6.7-8.1 ms per task on L (6.1-7.2 with one round; issue 13, eighth round). Each round
-    /// draws more candidates than the last where the fallback stands behind the Transformer
-    /// ([`Pipeline::resample_growth`]).
+    /// Each round draws more candidates than the last where the fallback stands behind the
+    /// Transformer ([`Pipeline::resample_growth`]). How these values were chosen is in
+    /// `docs/history/` (the resampling rounds).
     ///
     /// ```
     /// use stl_plan::Pipeline;
@@ -119,12 +107,7 @@ impl Pipeline {
     /// ([`crate::LearnedGenerator::candidates`]; the plain pipeline has no Transformer): 32
     /// for the Transformer alone, 4 where the geometric fallback stands behind it. A larger
     /// first batch helps more than more rounds (a round is drawn only when no leg ran late),
-    /// but costs more than the default pipeline's time budget allows on 9x9 maps. Measured
-    /// with the model committed before 2026-12-14's sixth round of issue 13 (standard split,
-    /// DI, U / M / L, 4 resampling rounds, shielded, no leg-wise second try):
-    /// the Transformer alone meets 98.8 / 96.4 / 92.0% with 16 candidates (8 rounds: 98.9 /
-    /// 96.6 / 92.8%), 99.4 / 97.5 / 93.7% with 32 and 99.8 / 98.1 / 95.1% with 64, at about
-    /// 30, 45 and 100 ms per task on L.
+    /// but costs more than the default pipeline's time budget allows on 9x9 maps.
     ///
     /// ```
     /// use stl_plan::Pipeline;
@@ -142,23 +125,9 @@ impl Pipeline {
     /// rounds draws ([`crate::LearnedGenerator::resample_growth`]): 2 where the geometric
     /// fallback stands behind the Transformer (draws of 4, 8 and 16 candidates: a task whose
     /// first batch passes, most of them on 9x9 maps, pays for that batch alone), 1 for the
-    /// Transformer alone (32 every round). Measured (`docs/history/`, issue 13, eleventh
-    /// round; DI, U / M / L): the Transformer's share of the default's plans on the rooms
-    /// split rises from 82.5 / 76.4 / 68.8% (growth 1) to 86.8 / 81.1 / 76.0% (2), 89.1 /
-    /// 84.4 / 79.7% (3) and 90.5 / 85.4 / 82.0% (4), on the standard split from 98.0 / 93.0
-    /// / 90.2% to 99.1 / 95.4 / 93.3% (2) and 99.0 / 96.5 / 95.2% (4). The planning time
-    /// per task over all 1100 tasks of the standard split's L (9x9 maps, one core) rises from
-    /// 3.8 ms to 4.9 (2), 6.2 (3) and 7.0 ms (4) on a quiet machine, from 5.2 to 6.8, 8.9 and
-    /// 9.7-10.0 ms beside two benchmarks: growth 4 would leave the default's 10 ms budget no
-    /// margin under load, and its slowest task takes 143 ms (63 ms at growth 2). With legs of
-    /// at most 30 steps and pieces selected ([`Pipeline::chaining`],
-    /// [`Pipeline::select_pieces`]; twelfth round) growth 3 raises the share on the rooms split
-    /// from 94.8 / 92.4 / 89.0% to 96.3 / 92.7 / 90.6% and on the tight split from 97.4 / 92.6
-    /// / 90.4% to 98.1 / 94.4 / 91.0% for 5.1 against 4.5 ms per task on the standard split's
-    /// L, but loses runs on the dynamic split that growth 2 keeps (events waiting, M with the
-    /// unicycle: 97.9 against plain's 98.1%, growth 2 98.1%). The Transformer alone meets 97 /
-    /// 92 / 83% of the large split's first 100 tasks with growth 2 and two rounds, 97 / 93 /
-    /// 82% with growth 1 and four, in two thirds of the time (eleventh round).
+    /// Transformer alone (32 every round). A larger growth raises the Transformer's share of
+    /// the default's plans further, but takes the slowest tasks past the default's time per
+    /// task on 9x9 maps and loses runs on the dynamic split.
     ///
     /// ```
     /// use stl_plan::Pipeline;
@@ -177,15 +146,8 @@ impl Pipeline {
     /// asked for before the leg is split at waypoints ([`crate::LearnedGenerator::waypoints`];
     /// 0: never split). Every Transformer pipeline chains long tasks and splits legs of more
     /// than 30 steps, so that a long task becomes short pieces, each verified before the next
-    /// ([`Pipeline::select_pieces`]). Measured (`docs/history/`, issue 13, twelfth round; DI,
-    /// U / M / L, pieces selected): the Transformer's share of the default's plans on the rooms
-    /// split is 88.9 / 85.3 / 82.1% with legs of at most 80 steps, 92.0 / 89.9 / 85.0% with 50,
-    /// 94.2 / 90.1 / 87.5% with 40, 94.8 / 92.3 / 89.1% with 30 and 96.2 / 92.6 / 89.7% with 20
-    /// (which loses a run against plain); on the tight split 97.3 / 89.1 / 83.4% (80), 97.3 /
-    /// 90.9 / 88.8% (40) and 97.4 / 92.6 / 90.5% (30); with legs entered ahead of their piece
-    /// counted, on the large split's first 100 tasks 91 / 89 / 68.7% with 30 and 93 / 88 /
-    /// 70.7% with 40. The Transformer alone meets 99.5 / 98.8 / 98.4% of the rooms split with
-    /// 30 and 99.3 / 98.5 / 98.5% with 50.
+    /// ([`Pipeline::select_pieces`]). Shorter legs raise the Transformer's share of the
+    /// default's plans on the rooms and tight splits; at 20 steps a run is lost against plain.
     ///
     /// ```
     /// use stl_plan::{Chaining, Pipeline};
@@ -207,12 +169,8 @@ impl Pipeline {
     /// ends, all together, as a fraction of the task's steps
     /// ([`crate::LearnedGenerator::chained_overrun`]): half the steps (as a whole rollout's
     /// overrun) where the geometric fallback stands behind the Transformer, none for the
-    /// Transformer alone. Measured (`docs/history/`, issue 13, tenth round; DI, U / M / L):
-    /// behind the fallback it raises the Transformer's share of the default's plans on the
-    /// large split from 67.3 / 62.6 / 50.8% to 75.4 / 69.4 / 52.5% and on the rooms split
-    /// from 81.1 / 72.3 / 61.8% to 82.6 / 76.6 / 69.1% (a context per row both); the
-    /// Transformer alone meets 95 / 91 / 76% of the large split with it, 97 / 93 / 82%
-    /// without (one context per piece both).
+    /// Transformer alone: behind the fallback a late piece may still make its target, while
+    /// the Transformer alone meets more tasks when its pieces keep their schedule.
     ///
     /// ```
     /// use stl_plan::Pipeline;
@@ -228,12 +186,8 @@ impl Pipeline {
 
     /// Whether this pipeline's chained rollouts continue the candidates that missed a piece
     /// from copies of those that met it ([`crate::LearnedGenerator::select_pieces`]): every
-    /// pipeline with a Transformer. Measured (`docs/history/`, issue 13, twelfth round; DI,
-    /// U / M / L): with legs of at most 30 steps, the Transformer's share of the default's
-    /// plans on the large split's first 100 tasks is 91 / 89 / 68.7% with pieces selected and
-    /// 89 / 80 / 65.7% without, on the rooms split 94.8 / 92.4 / 89.0% and 94.1 / 87.0 /
-    /// 82.1%; with each piece's overrun capped at its own steps as committed, 94 / 88 / 73.7%
-    /// and 95.2 / 91.9 / 90.8%.
+    /// pipeline with a Transformer: the batch's samples are spent on the paths that can
+    /// still make the task.
     ///
     /// ```
     /// use stl_plan::Pipeline;
@@ -248,12 +202,8 @@ impl Pipeline {
     /// one when every whole-trajectory candidate and resampling round fails
     /// ([`crate::LearnedGenerator::as_legwise`]): 16 for the Transformer alone, which has no
     /// geometric fallback (the same model, asked one leg at a time from where the last good
-    /// leg ended); `None` elsewhere. Measured (standard split, 1100 tasks per scale, U / M /
-    /// L): with the previous model the Transformer alone met 99.6 / 98.2 / 95.6% (DI) and
-    /// 99.6 / 97.5 / 95.5% (UNI) with it, 99.4 / 97.5 / 93.7% and 99.4 / 96.8 / 93.6%
-    /// without, losing no task, at 83 against 54 ms per task on L; 4 or 8 per leg gave 94.6
-    /// and 94.8% on L (DI). With the committed model: 99.7 / 98.6 / 96.0% (DI), 99.5 / 98.5 /
-    /// 95.5% (UNI) (`docs/history/`, issue 13, sixth round).
+    /// leg ended); `None` elsewhere. It meets tasks the whole-trajectory draws miss and loses
+    /// none.
     ///
     /// ```
     /// use stl_plan::Pipeline;

@@ -296,18 +296,14 @@ pub(crate) const NOMINAL_ACCEL: f64 = 0.5;
 #[cfg(feature = "learned")]
 pub(crate) const NOMINAL_CRUISE: f64 = 2.0;
 
-/// The default planner's [`PlannerConfig::primary_margin`], metres. Measured with the default
-/// models (`stl-zero bench --margin M`, standard split): at 1 m a few Transformer plans that
-/// pass by a hair (robustness 1.0-1.5) execute below zero with the unicycle (standard U 99.5%,
-/// M 98.8% against the plain planner's 99.7 and 98.9%); 1.5 m is level with or above plain on
-/// every split but the dynamic one and costs 0.7-1.5 points of the Transformer's share; 2 m
-/// costs 1.3-1.8 points more for one more task met.
+/// The default planner's [`PlannerConfig::primary_margin`], metres: a Transformer plan that
+/// passes by less can execute below zero once tracked; a wider margin hands more plans to the
+/// fallback for little gain (`stl-zero bench --margin M` compares).
 pub const DEFAULT_PRIMARY_MARGIN: f64 = 1.5;
 
-/// The default planner's [`PlannerConfig::primary_time_margin`], steps. Measured with the
-/// default models (every split, both dynamics, events refused and waiting): 1 step loses no
-/// task and wins three whose Transformer plans met a window only at its edge (standard U with
-/// the unicycle then level with plain); 2 steps loses four on the dynamic split.
+/// The default planner's [`PlannerConfig::primary_time_margin`], steps: one step catches the
+/// Transformer plans that meet a window only at its edge; two refuse plans that would have
+/// worked (`stl-zero bench --time-margin K` compares).
 pub const DEFAULT_PRIMARY_TIME_MARGIN: usize = 1;
 
 fn micros(t: Instant) -> f64 {

@@ -186,9 +186,8 @@ pub fn retime_legs(
             // The leg takes its scheduled steps: a late one is hurried, an early one slowed,
             // never past a step's limit (then it arrives as early as the limits allow). The
             // limits are kept step by step (`step_needs`, `leg_pace`), so that one long step of
-            // the path no longer slows the whole leg, as the even warp's did: a 450-step leg
-            // with one step of 3.6 m was stretched by a fifth and missed its window (XL41-0030
-            // of the large split; docs/history/, issue 13, thirteenth round).
+            // the path does not slow the whole leg, as an even warp would (a long leg with one
+            // long step would be stretched past its window).
             let fastest = (at_bound.iter().sum::<f64>() - 1e-9).ceil().max(1.0) as usize;
             let steps = v.arrive_by.saturating_sub(t0).max(fastest);
             let (leg_need, steps) = match v.cruise {
@@ -358,9 +357,8 @@ struct PaceLimits {
 /// the start no more than the robot gets to from its start speed at the nominal acceleration.
 /// So that a hurried leg slows through its turns and sets off as a tracker can (the nominal
 /// reference's corner speed is half its cruise, `stl_dynamics::SpeedProfile`), rather than
-/// taking both at the bound: a robot at rest asked for the bound at once lagged the reference
-/// by 6 m and met a wall (RM13-0642 of the rooms split, docs/history/, issue 13, thirteenth
-/// round).
+/// taking both at the bound (a robot at rest asked for the bound at once lags its reference
+/// and can meet a wall).
 fn step_needs(path: &[[f64; 2]], limits: &PaceLimits) -> Vec<f64> {
     let (bound, reach) = (limits.bound, limits.turn_reach);
     let n = path.len() - 1;
@@ -406,8 +404,8 @@ const CORNER_SHARE: f64 = 0.5;
 /// at_cruise)` step by step, with the `k` in 0..=1 that makes them sum to `steps` (the cruise's
 /// own needs where they fit, the bound's where only they do), so that a leg the schedule wants
 /// faster than the cruise still slows for its corners as the cruise does, rather than keeping
-/// the model's own pace, sped up evenly: a leg hurried so drove its straights at 2.95 m per step
-/// with the unicycle drifting behind it into a wall (XL41-0131 of the large split).
+/// the model's own pace, sped up evenly (a leg hurried so drives its straights near the bound,
+/// and a unicycle drifting behind it can meet a wall).
 fn cruise_shape(at_bound: &[f64], at_cruise: &[f64], steps: usize) -> Vec<f64> {
     let shares = |k: f64| {
         at_bound
@@ -434,13 +432,10 @@ fn cruise_shape(at_bound: &[f64], at_cruise: &[f64], steps: usize) -> Vec<f64> {
 /// How far before and after a step its turn is measured for a leg at its cruise
 /// ([`TimedLeg::cruise`]), metres: the braking from the cruise to the corner speed at the
 /// nominal acceleration (3 m from the nominal 2 m per step), as the geometric generator's
-/// reference brakes just before its corners (`stl_dynamics::follow_polyline`). Measured on
-/// the dynamic split (events refused on the robot's cell, triggers; docs/history/, issue 13,
-/// fifteenth round): measured a cell either side, as for the speed bound, a cruising leg in a
-/// maze slowed for one turn or the next nearly all the way, behind the nominal cruise the
-/// split's demonstrations drive at, and fell 6 and 4 runs short of plain on L DI and UNI;
-/// half a cell 1 and 2, this braking distance (a quarter of the suites' 12 m cells) none and
-/// 2. The speed bound's own turn limit holds as well.
+/// reference brakes just before its corners (`stl_dynamics::follow_polyline`). Were it
+/// measured a cell either side, as for the speed bound, a cruising leg in a maze would slow for
+/// one turn or the next nearly all the way and fall behind the nominal cruise. The speed
+/// bound's own turn limit holds as well.
 fn braking_to_corner(cruise: f64) -> f64 {
     let corner = CORNER_SHARE * cruise;
     (cruise * cruise - corner * corner) / (2.0 * NOMINAL_ACCEL)
@@ -448,9 +443,7 @@ fn braking_to_corner(cruise: f64) -> f64 {
 
 /// How far before and after a step its turn is measured, in cells: one cell (12 m on the
 /// suites' maps) covers the braking from the bound to the corner speed (under 7 m at the
-/// nominal acceleration), so a hurried leg slows before its turns, not in them. Half a cell
-/// lost 5 runs against the plain pipeline on the rooms split's L, one cell 1 (docs/history/,
-/// issue 13, thirteenth round).
+/// nominal acceleration), so a hurried leg slows before its turns, not in them.
 const TURN_REACH_CELLS: f64 = 1.0;
 
 /// Where along a leg (a fractional index into its path steps) the warped path is at each of

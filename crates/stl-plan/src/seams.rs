@@ -306,8 +306,8 @@ impl GenerationRequest<'_> {
     /// The robot's speed along `path`'s first heading (towards its first point a metre or more
     /// from the start), metres per step: its velocity's component there, 0 where it points
     /// away (the geometric generator enters its first leg at it). A path that turns back from the
-    /// way the robot moves sets off from rest, not at the robot's speed (a replan from a moving
-    /// robot; DM7-0485 of the dynamic split, `docs/history/`, issue 13, fourteenth round).
+    /// way the robot moves sets off from rest, not at the robot's speed (a replan from a
+    /// moving robot that turns back).
     ///
     /// ```
     /// # let maze = stl_maze::Maze::from_text("...", 10.0).unwrap();

@@ -379,8 +379,8 @@ impl GeneratorModel {
             // One context for every row: the rest of the task from the first row's point.
             // The rows' rests differ only in where they start (each primed with its own
             // history), and one context pass per piece instead of one per row is what makes
-            // chaining affordable on large maps (the pass is most of a piece's cost there);
-            // measured level with a context per row (docs/history/, issue 13, tenth round).
+            // chaining affordable on large maps (the pass is most of a piece's cost there), at
+            // no loss against a context per row.
             let rest = task
                 .rebased(base, now, fed[0][from[0]])
                 .first_legs(CHAINED_LOOKAHEAD_LEGS);
@@ -416,8 +416,7 @@ impl GeneratorModel {
                 // at most the budget (in whole tokens, as a whole rollout's cap), and at most
                 // the piece's own steps: a row that misses a piece (wandering past a waypoint
                 // it skipped) would otherwise spend all of it there and leave every later
-                // piece late (RL17-0005 of the rooms split; docs/history/, issue 13, twelfth
-                // round).
+                // piece late.
                 let caps: Vec<usize> = fed
                     .iter()
                     .map(|f| {
@@ -1047,18 +1046,13 @@ fn shield_by_default() -> bool {
     true
 }
 
-/// The default standard deviation of whole-trajectory candidates' offsets, cells per step.
-/// Measured (`stl-zero bench --pipeline transformer-bfs --noise S`, standard split, DI, 4
-/// candidates, U / M / L): 0.01 76 / 60 / 53%, 0.03 81 / 69 / 62%, 0.05 85 / 74 / 66%, 0.08 85 /
-/// 70 / 60%, 0.2 75 / 57 / 47%; 0.05 also beats 0.08 on the rooms and large splits. Too little
-/// noise and the candidates are copies of the mean; too much and a whole autoregressive
-/// rollout drifts.
+/// The default standard deviation of whole-trajectory candidates' offsets, cells per step:
+/// with too little noise the candidates are copies of the mean, with too much a whole
+/// autoregressive rollout drifts (`stl-zero bench --noise S` compares).
 pub const DEFAULT_SAMPLING_NOISE: f64 = 0.05;
 
 /// The default standard deviation of leg-wise candidates' offsets, cells per step: more than
-/// a whole trajectory's, since a leg is short and each is verified before the next. Measured
-/// with 16 candidates per leg, standard split, DI: 0.08 96.4 / 91.0 / 82.4%, 0.05 92.5 / 88.5 /
-/// 82.6%.
+/// a whole trajectory's, since a leg is short and each is verified before the next.
 pub const DEFAULT_LEG_NOISE: f64 = 0.08;
 
 impl Default for LegwiseOptions {

@@ -4,7 +4,7 @@
 //! MLP regressor with a softplus output.
 //!
 //! With [`TimePredictorConfig::quantiles`] the head has one output per quantile of the executed
-//! duration (issue 12): the first is a softplus, each next one adds a softplus to the previous,
+//! duration: the first is a softplus, each next one adds a softplus to the previous,
 //! so the quantiles never cross. With no quantiles it is the paper's single output.
 //!
 //! Any map size works: the convolutions use `same` padding and the global embedding is a mean

@@ -1,4 +1,5 @@
-//! `stl-zero scale`: the scaling series of issue 16 as Markdown tables and SVG plots.
+//! `stl-zero scale`: the scaling series (map size, disjunctions, signal length, window) as
+//! Markdown tables and SVG plots.
 
 use std::path::PathBuf;
 
