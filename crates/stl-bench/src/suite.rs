@@ -655,52 +655,9 @@ fn draw_text(
             );
             Some((text, demo))
         }
-        Template::Recurrence => {
-            // Y: the region nearest X; k leaves a round trip between them and some.
-            let (x, y, cells) = nearest_pair(maze, &names)?;
-            let k = 6 * cells + 18;
-            let (demo, t) = demonstrate(maze, start, &[visit(&x, 0)])?;
-            let from = t[0] + margin(t[0]);
-            let text = format!(
-                "F[0,{from}] in({x}) & G[{from},{}] F[0,{k}] (in({x}) | in({y}))",
-                from + 3 * k
-            );
-            Some((text, demo))
-        }
-        Template::Patrol => {
-            let (x, y, _) = nearest_pair(maze, &names)?;
-            let visits: Vec<DemoVisit> = (0..8)
-                .map(|v| visit(if v % 2 == 0 { &x } else { &y }, 0))
-                .collect();
-            let (demo, t) = demonstrate(maze, start, &visits)?;
-            // From the first visit of Y to the last of X, each region is seen at most `gap`
-            // steps after its previous visit.
-            let gap = t.windows(3).map(|w| w[2] - w[0]).max()?;
-            let k = gap + margin(gap);
-            let text = format!(
-                "F[0,{}] in({x}) & G[{},{}] F[0,{k}] in({x}) & G[{},{}] F[0,{k}] in({y})",
-                t[1], t[1], t[6], t[1], t[6]
-            );
-            Some((text, demo))
-        }
-        Template::Response => {
-            let (x, y) = (&names[0], &names[1]);
-            let (demo, t) = demonstrate(maze, start, &[visit(x, 0), visit(y, 0)])?;
-            // Every step in X asks for Y within k: the first step in X binds.
-            let first_in_x = demo.iter().position(|p| {
-                maze.cell_of(*p)
-                    .zip(maze.region(x))
-                    .is_some_and(|(c, r)| r.rect.contains(c))
-            })?;
-            let gap = t[1].checked_sub(first_in_x)?;
-            let k = gap + margin(gap);
-            let text = format!(
-                "F{} in({x}) & G[0,{}] (in({x}) -> F[0,{k}] in({y}))",
-                window(t[0]),
-                t[1] + margin(t[1])
-            );
-            Some((text, demo))
-        }
+        Template::Recurrence => recurrence_text(maze, start, &names, demonstrate),
+        Template::Patrol => patrol_text(maze, start, &names, demonstrate),
+        Template::Response => response_text(maze, start, &names, demonstrate),
         Template::RandomTree => {
             let tree = random_tree(3, &names, rng);
             let mut leaves = Vec::new();
@@ -736,6 +693,83 @@ fn draw_text(
             };
             Some((tree_text(&tree, &windows), demo))
         }
+    }
+}
+
+/// [`Template::Recurrence`]: reach X, then X or its nearest region Y at least every k steps.
+fn recurrence_text(
+    maze: &Maze,
+    start: [f64; 2],
+    names: &[String],
+    demonstrate: &mut Demonstrate<'_>,
+) -> Option<(String, Vec<[f64; 2]>)> {
+    // Y: the region nearest X; k leaves a round trip between them and some.
+    let (x, y, cells) = nearest_pair(maze, names)?;
+    let k = 6 * cells + 18;
+    let (demo, t) = demonstrate(maze, start, &[demo_visit(&x)])?;
+    let from = t[0] + margin(t[0]);
+    let text = format!(
+        "F[0,{from}] in({x}) & G[{from},{}] F[0,{k}] (in({x}) | in({y}))",
+        from + 3 * k
+    );
+    Some((text, demo))
+}
+
+/// [`Template::Patrol`]: X and its nearest region Y each at least every k steps, from a
+/// demonstration that drives X, Y, X, ... four times.
+fn patrol_text(
+    maze: &Maze,
+    start: [f64; 2],
+    names: &[String],
+    demonstrate: &mut Demonstrate<'_>,
+) -> Option<(String, Vec<[f64; 2]>)> {
+    let (x, y, _) = nearest_pair(maze, names)?;
+    let visits: Vec<DemoVisit> = (0..8)
+        .map(|v| demo_visit(if v % 2 == 0 { &x } else { &y }))
+        .collect();
+    let (demo, t) = demonstrate(maze, start, &visits)?;
+    // From the first visit of Y to the last of X, each region is seen at most `gap`
+    // steps after its previous visit.
+    let gap = t.windows(3).map(|w| w[2] - w[0]).max()?;
+    let k = gap + margin(gap);
+    let text = format!(
+        "F[0,{}] in({x}) & G[{},{}] F[0,{k}] in({x}) & G[{},{}] F[0,{k}] in({y})",
+        t[1], t[1], t[6], t[1], t[6]
+    );
+    Some((text, demo))
+}
+
+/// [`Template::Response`]: reach X, and whenever in X reach Y within k.
+fn response_text(
+    maze: &Maze,
+    start: [f64; 2],
+    names: &[String],
+    demonstrate: &mut Demonstrate<'_>,
+) -> Option<(String, Vec<[f64; 2]>)> {
+    let (x, y) = (&names[0], &names[1]);
+    let (demo, t) = demonstrate(maze, start, &[demo_visit(x), demo_visit(y)])?;
+    // Every step in X asks for Y within k: the first step in X binds.
+    let first_in_x = demo.iter().position(|p| {
+        maze.cell_of(*p)
+            .zip(maze.region(x))
+            .is_some_and(|(c, r)| r.rect.contains(c))
+    })?;
+    let gap = t[1].checked_sub(first_in_x)?;
+    let k = gap + margin(gap);
+    let text = format!(
+        "F{} in({x}) & G[0,{}] (in({x}) -> F[0,{k}] in({y}))",
+        window(t[0]),
+        t[1] + margin(t[1])
+    );
+    Some((text, demo))
+}
+
+/// A demonstration's visit of `region` with no dwell and nothing to avoid.
+fn demo_visit(region: &str) -> DemoVisit {
+    DemoVisit {
+        region: region.to_string(),
+        dwell: 0,
+        avoid: Vec::new(),
     }
 }
 

@@ -485,49 +485,7 @@ fn task(f: &Formula, parent: Parent, d: &mut Decomposition) -> Result<(), Branch
             });
             Ok(())
         }
-        Formula::Always(i, body) => {
-            let parts = conjuncts(body);
-            if parts.len() > 1 {
-                for p in parts {
-                    task(&Formula::always(*i, p.clone()), parent, d)?;
-                }
-                return Ok(());
-            }
-            match &**body {
-                Formula::Atom(Atom::Region(r)) => {
-                    let kind = if r.inside {
-                        SubTaskKind::Stay
-                    } else {
-                        SubTaskKind::Avoid
-                    };
-                    push(d, kind, &r.region, *i, parent);
-                    Ok(())
-                }
-                Formula::Always(j, inner) => task(
-                    &Formula::always(merged(*i, *j), (**inner).clone()),
-                    parent,
-                    d,
-                ),
-                Formula::Eventually(j, inner) => {
-                    let Some(r) = region_atom(inner).filter(|r| r.inside) else {
-                        return Err(unsupported(
-                            f,
-                            "a recurrence G[a,b] F[c,d] takes in(R) (or a disjunction of those)",
-                        ));
-                    };
-                    if parent.is_some() {
-                        return Err(unsupported(f, "a recurrence inside a sequence step"));
-                    }
-                    recur(f, *i, *j, &r.region, d);
-                    Ok(())
-                }
-                _ => Err(unsupported(
-                    f,
-                    "G[a,b] takes in(R), out(R), a conjunction of those, another G, \
-                     F[c,d] in(R) (a recurrence) or in(A) -> F[c,d] in(B) (a response)",
-                )),
-            }
-        }
+        Formula::Always(i, body) => always(f, *i, body, parent, d),
         Formula::Until(i, l, r) => {
             let target = region_atom(r)
                 .filter(|t| t.inside)
@@ -555,6 +513,58 @@ fn task(f: &Formula, parent: Parent, d: &mut Decomposition) -> Result<(), Branch
             f,
             "expected F[a,b] in(R), G[a,b] in(R)/out(R), F[a,b] G[c,d] in(R), \
              in(R)/out(R) U[a,b] in(S), or a sequence F[a,b] (in(A) & ...)",
+        )),
+    }
+}
+
+/// `f` = `G[i] body`: a stay or an avoid, a conjunction split, nested `G`s merged, or a
+/// recurrence.
+fn always(
+    f: &Formula,
+    i: Interval,
+    body: &Formula,
+    parent: Parent,
+    d: &mut Decomposition,
+) -> Result<(), BranchError> {
+    let parts = conjuncts(body);
+    if parts.len() > 1 {
+        for p in parts {
+            task(&Formula::always(i, p.clone()), parent, d)?;
+        }
+        return Ok(());
+    }
+    match body {
+        Formula::Atom(Atom::Region(r)) => {
+            let kind = if r.inside {
+                SubTaskKind::Stay
+            } else {
+                SubTaskKind::Avoid
+            };
+            push(d, kind, &r.region, i, parent);
+            Ok(())
+        }
+        Formula::Always(j, inner) => task(
+            &Formula::always(merged(i, *j), (**inner).clone()),
+            parent,
+            d,
+        ),
+        Formula::Eventually(j, inner) => {
+            let Some(r) = region_atom(inner).filter(|r| r.inside) else {
+                return Err(unsupported(
+                    f,
+                    "a recurrence G[a,b] F[c,d] takes in(R) (or a disjunction of those)",
+                ));
+            };
+            if parent.is_some() {
+                return Err(unsupported(f, "a recurrence inside a sequence step"));
+            }
+            recur(f, i, *j, &r.region, d);
+            Ok(())
+        }
+        _ => Err(unsupported(
+            f,
+            "G[a,b] takes in(R), out(R), a conjunction of those, another G, \
+             F[c,d] in(R) (a recurrence) or in(A) -> F[c,d] in(B) (a response)",
         )),
     }
 }

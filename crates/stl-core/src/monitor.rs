@@ -325,8 +325,71 @@ fn suffix_into(child: &[f64], max: bool, out: &mut Vec<f64>) {
 impl Ctx<'_> {
     /// The node's trace in a buffer of the workspace; children's buffers go back to it.
     fn eval(&self, node: &Node, ws: &mut Workspace) -> Result<Vec<f64>, StlError> {
-        let n = self.signal.len();
         let mut buf = ws.take();
+        match node {
+            Node::Const(_) | Node::Linear { .. } | Node::Region { .. } | Node::Abs { .. } => {
+                self.atom_into(node, &mut buf)?;
+            }
+            Node::Once(..)
+            | Node::Historically(..)
+            | Node::Since(..)
+            | Node::AlwaysUnbounded(_)
+            | Node::EventuallyUnbounded(_) => {
+                self.monitoring_into(node, ws, &mut buf)?;
+            }
+            Node::Not(g) => {
+                ws.give(buf);
+                let mut v = self.eval(g, ws)?;
+                v.iter_mut().for_each(|x| *x = -*x);
+                return Ok(v);
+            }
+            Node::And(l, r) | Node::Or(l, r) => {
+                ws.give(buf);
+                let mut lv = self.eval(l, ws)?;
+                let rv = self.eval(r, ws)?;
+                lv.truncate(rv.len());
+                if matches!(node, Node::And(..)) {
+                    lv.iter_mut().zip(&rv).for_each(|(x, y)| *x = x.min(*y));
+                } else {
+                    lv.iter_mut().zip(&rv).for_each(|(x, y)| *x = x.max(*y));
+                }
+                ws.give(rv);
+                return Ok(lv);
+            }
+            Node::Eventually(a, b, g) | Node::Always(a, b, g) => {
+                let child = self.eval(g, ws)?;
+                if matches!(node, Node::Eventually(..)) {
+                    sliding_max_into(&child, *a, *b, &mut buf);
+                } else {
+                    sliding_min_into(&child, *a, *b, &mut buf);
+                }
+                ws.give(child);
+            }
+            Node::Until(a, b, l, r) | Node::Release(a, b, l, r) => {
+                let release = matches!(node, Node::Release(..));
+                let mut lv = self.eval(l, ws)?;
+                let mut rv = self.eval(r, ws)?;
+                // Release is the dual: -((-l) U (-r)).
+                if release {
+                    lv.iter_mut().for_each(|x| *x = -*x);
+                    rv.iter_mut().for_each(|x| *x = -*x);
+                }
+                let mut scratch = ws.take();
+                until_into(&lv, &rv, *a, *b, self.options.until, &mut buf, &mut scratch);
+                if release {
+                    buf.iter_mut().for_each(|x| *x = -*x);
+                }
+                ws.give(scratch);
+                ws.give(lv);
+                ws.give(rv);
+            }
+        }
+        Ok(buf)
+    }
+
+    /// The trace of an atom (or a constant) into `buf`.
+    fn atom_into(&self, node: &Node, buf: &mut Vec<f64>) -> Result<(), StlError> {
+        let n = self.signal.len();
         match node {
             Node::Const(b) => {
                 let v = match (self.mode, b) {
@@ -352,7 +415,7 @@ impl Ctx<'_> {
                         for (acc, x) in buf.iter_mut().zip(col) {
                             *acc = c * x - r;
                         }
-                        return Ok(buf);
+                        return Ok(());
                     }
                     [] => buf.fill(0.0),
                     [(coeff, var), rest @ ..] => {
@@ -421,13 +484,27 @@ impl Ctx<'_> {
                     }
                 });
             }
+            _ => unreachable!("atom_into takes atoms and constants"),
+        }
+        Ok(())
+    }
+
+    /// The trace of a past operator or an unbounded one into `buf`, its children's buffers
+    /// back to `ws`.
+    fn monitoring_into(
+        &self,
+        node: &Node,
+        ws: &mut Workspace,
+        buf: &mut Vec<f64>,
+    ) -> Result<(), StlError> {
+        match node {
             Node::Once(a, b, g) | Node::Historically(a, b, g) => {
                 let once = matches!(node, Node::Once(..));
                 let child = self.eval(g, ws)?;
                 let (top, bottom) = top_bottom(self.mode);
                 let mut padded = ws.take();
                 let empty = if once { bottom } else { top };
-                past_window_into(&child, *a, *b, once, empty, &mut padded, &mut buf);
+                past_window_into(&child, *a, *b, once, empty, &mut padded, buf);
                 ws.give(padded);
                 ws.give(child);
             }
@@ -448,15 +525,7 @@ impl Ctx<'_> {
                 rr.extend(rv[..m].iter().rev().copied());
                 rr.resize(m + b, bottom);
                 let mut scratch = ws.take();
-                until_into(
-                    &rl,
-                    &rr,
-                    *a,
-                    *b,
-                    UntilSemantics::Rtamt,
-                    &mut buf,
-                    &mut scratch,
-                );
+                until_into(&rl, &rr, *a, *b, UntilSemantics::Rtamt, buf, &mut scratch);
                 buf.truncate(m);
                 buf.reverse();
                 for v in [lv, rv, rl, rr, scratch] {
@@ -465,61 +534,12 @@ impl Ctx<'_> {
             }
             Node::AlwaysUnbounded(g) | Node::EventuallyUnbounded(g) => {
                 let child = self.eval(g, ws)?;
-                suffix_into(
-                    &child,
-                    matches!(node, Node::EventuallyUnbounded(_)),
-                    &mut buf,
-                );
+                suffix_into(&child, matches!(node, Node::EventuallyUnbounded(_)), buf);
                 ws.give(child);
             }
-            Node::Not(g) => {
-                ws.give(buf);
-                let mut v = self.eval(g, ws)?;
-                v.iter_mut().for_each(|x| *x = -*x);
-                return Ok(v);
-            }
-            Node::And(l, r) | Node::Or(l, r) => {
-                ws.give(buf);
-                let mut lv = self.eval(l, ws)?;
-                let rv = self.eval(r, ws)?;
-                lv.truncate(rv.len());
-                if matches!(node, Node::And(..)) {
-                    lv.iter_mut().zip(&rv).for_each(|(x, y)| *x = x.min(*y));
-                } else {
-                    lv.iter_mut().zip(&rv).for_each(|(x, y)| *x = x.max(*y));
-                }
-                ws.give(rv);
-                return Ok(lv);
-            }
-            Node::Eventually(a, b, g) | Node::Always(a, b, g) => {
-                let child = self.eval(g, ws)?;
-                if matches!(node, Node::Eventually(..)) {
-                    sliding_max_into(&child, *a, *b, &mut buf);
-                } else {
-                    sliding_min_into(&child, *a, *b, &mut buf);
-                }
-                ws.give(child);
-            }
-            Node::Until(a, b, l, r) | Node::Release(a, b, l, r) => {
-                let release = matches!(node, Node::Release(..));
-                let mut lv = self.eval(l, ws)?;
-                let mut rv = self.eval(r, ws)?;
-                // Release is the dual: -((-l) U (-r)).
-                if release {
-                    lv.iter_mut().for_each(|x| *x = -*x);
-                    rv.iter_mut().for_each(|x| *x = -*x);
-                }
-                let mut scratch = ws.take();
-                until_into(&lv, &rv, *a, *b, self.options.until, &mut buf, &mut scratch);
-                if release {
-                    buf.iter_mut().for_each(|x| *x = -*x);
-                }
-                ws.give(scratch);
-                ws.give(lv);
-                ws.give(rv);
-            }
+            _ => unreachable!("monitoring_into takes the past and unbounded operators"),
         }
-        Ok(buf)
+        Ok(())
     }
 }
 

@@ -240,71 +240,7 @@ pub fn schedule(
     } else {
         0.0
     };
-    // Visits from the reach-like sub-tasks.
-    let mut specs: Vec<VisitSpec> = Vec::new();
-    let mut spec_of_task: HashMap<usize, usize> = HashMap::new();
-    let mut avoid_tasks = Vec::new();
-    let responses: Vec<usize> = d
-        .patterns
-        .iter()
-        .filter(|p| p.kind == stl_branch::PatternKind::Response)
-        .flat_map(|p| p.tasks.iter().copied())
-        .collect();
-    for t in &d.tasks {
-        let parent = match t.after {
-            Some(a) => Some(
-                *spec_of_task
-                    .get(&a.parent)
-                    .ok_or(ScheduleError::DetachedStep { task: t.id })?,
-            ),
-            None => None,
-        };
-        let mut window = t.local_interval();
-        if let (Some(p), true) = (parent, responses.contains(&t.id)) {
-            // The response counts from the step the robot enters the trigger, before it
-            // reaches the trigger's target (the parent's anchor).
-            let trigger = &specs[p];
-            let entry =
-                entry_steps(maze, &trigger.region, trigger.target, speed_bound).ceil() as usize;
-            window = Interval::new(
-                window.start(),
-                window.end().saturating_sub(entry).max(window.start()),
-            )
-            .expect("start <= max(start, end)");
-            specs[p].prompt = true;
-        }
-        let (window, corridor, hold_out) = match &t.kind {
-            SubTaskKind::Reach => (VisitWindow::Reach(window), None, None),
-            SubTaskKind::Stay => (VisitWindow::Stay(window), None, None),
-            SubTaskKind::ReachStay { stay } => (VisitWindow::ReachStay(window, *stay), None, None),
-            SubTaskKind::Until { hold, inside } => {
-                if *inside {
-                    (VisitWindow::Reach(window), Some(hold.clone()), None)
-                } else {
-                    (VisitWindow::Reach(window), None, Some(hold.clone()))
-                }
-            }
-            SubTaskKind::Avoid => {
-                avoid_tasks.push((t.region.clone(), window, parent));
-                continue;
-            }
-        };
-        let follows = d
-            .recurs_after(t.id)
-            .and_then(|(prev, gap)| Some((*spec_of_task.get(&prev)?, gap as i64)));
-        spec_of_task.insert(t.id, specs.len());
-        specs.push(VisitSpec {
-            task: t.id,
-            region: t.region.clone(),
-            target: region_target(maze, &t.region)?,
-            window,
-            parent,
-            corridor,
-            hold_out,
-            follows,
-            prompt: false,
-        });
-    }
+    let (specs, avoid_tasks) = visit_specs(d, maze, speed_bound)?;
     let n = specs.len();
     // Travel estimates, batched: start -> k, then j -> k.
     let mut pairs = Vec::with_capacity(n * (n + 1));
@@ -418,6 +354,84 @@ pub fn schedule(
         }
     }
     Err(first_reason.unwrap_or(ScheduleError::TooLittleTime { shortfall: None }))
+}
+
+/// An avoid sub-task: its region, its window (relative to its parent's anchor) and the spec
+/// of that parent.
+type AvoidTask = (String, Interval, Option<usize>);
+
+/// The visits of the reach-like sub-tasks of `d` (their windows, parents, corridors, the
+/// gaps of a recurrence, a response counted from its trigger's entry) and its avoid sub-tasks.
+fn visit_specs(
+    d: &Decomposition,
+    maze: &Maze,
+    speed_bound: f64,
+) -> Result<(Vec<VisitSpec>, Vec<AvoidTask>), ScheduleError> {
+    let mut specs: Vec<VisitSpec> = Vec::new();
+    let mut spec_of_task: HashMap<usize, usize> = HashMap::new();
+    let mut avoid_tasks = Vec::new();
+    let responses: Vec<usize> = d
+        .patterns
+        .iter()
+        .filter(|p| p.kind == stl_branch::PatternKind::Response)
+        .flat_map(|p| p.tasks.iter().copied())
+        .collect();
+    for t in &d.tasks {
+        let parent = match t.after {
+            Some(a) => Some(
+                *spec_of_task
+                    .get(&a.parent)
+                    .ok_or(ScheduleError::DetachedStep { task: t.id })?,
+            ),
+            None => None,
+        };
+        let mut window = t.local_interval();
+        if let (Some(p), true) = (parent, responses.contains(&t.id)) {
+            // The response counts from the step the robot enters the trigger, before it
+            // reaches the trigger's target (the parent's anchor).
+            let trigger = &specs[p];
+            let entry =
+                entry_steps(maze, &trigger.region, trigger.target, speed_bound).ceil() as usize;
+            window = Interval::new(
+                window.start(),
+                window.end().saturating_sub(entry).max(window.start()),
+            )
+            .expect("start <= max(start, end)");
+            specs[p].prompt = true;
+        }
+        let (window, corridor, hold_out) = match &t.kind {
+            SubTaskKind::Reach => (VisitWindow::Reach(window), None, None),
+            SubTaskKind::Stay => (VisitWindow::Stay(window), None, None),
+            SubTaskKind::ReachStay { stay } => (VisitWindow::ReachStay(window, *stay), None, None),
+            SubTaskKind::Until { hold, inside } => {
+                if *inside {
+                    (VisitWindow::Reach(window), Some(hold.clone()), None)
+                } else {
+                    (VisitWindow::Reach(window), None, Some(hold.clone()))
+                }
+            }
+            SubTaskKind::Avoid => {
+                avoid_tasks.push((t.region.clone(), window, parent));
+                continue;
+            }
+        };
+        let follows = d
+            .recurs_after(t.id)
+            .and_then(|(prev, gap)| Some((*spec_of_task.get(&prev)?, gap as i64)));
+        spec_of_task.insert(t.id, specs.len());
+        specs.push(VisitSpec {
+            task: t.id,
+            region: t.region.clone(),
+            target: region_target(maze, &t.region)?,
+            window,
+            parent,
+            corridor,
+            hold_out,
+            follows,
+            prompt: false,
+        });
+    }
+    Ok((specs, avoid_tasks))
 }
 
 /// A leg's travel in whole steps.
@@ -649,7 +663,7 @@ fn build(
     specs: &[VisitSpec],
     order: &[usize],
     times: &[(i64, i64, i64)],
-    avoid_tasks: &[(String, Interval, Option<usize>)],
+    avoid_tasks: &[AvoidTask],
     hurry: Hurry,
 ) -> Schedule {
     let mut visits = Vec::with_capacity(order.len());
