@@ -165,9 +165,8 @@ fn the_tight_split_is_its_own_suite() {
     fails_with(
         &stl_zero(&["suite", "--out", s(&dir), "--split", "loose"]),
         &[
-            "--split",
-            "`loose`",
-            "standard, tight, dynamic, rooms, large, patterns or patterns-large",
+            "invalid value 'loose' for '--split",
+            "standard, tight, dynamic, rooms, large, patterns, patterns-large",
         ],
     );
 }

@@ -40,10 +40,12 @@ fn writes_a_readable_dataset_and_rejects_bad_dynamics() {
         .arg(dir.join("x.stlz"))
         .output()
         .unwrap();
-    assert!(!bad.status.success());
+    // A usage error: exit 2, the values it could be named.
+    assert_eq!(bad.status.code(), Some(2));
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(
-        err.contains("--dynamics: `car` is no motion model (expected di or uni)"),
+        err.contains("invalid value 'car' for '--dynamics")
+            && err.contains("[possible values: di, uni]"),
         "{err}"
     );
 }

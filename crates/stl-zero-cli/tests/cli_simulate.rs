@@ -187,7 +187,9 @@ fn a_triggered_event_comes_when_the_robot_reaches_its_cell() {
     let out = simulate(&["--events", events, "--event-timing", "soon"]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        !out.status.success() && err.contains("--event-timing: `soon` is not progress or step"),
+        out.status.code() == Some(2)
+            && err.contains("invalid value 'soon' for '--event-timing")
+            && err.contains("[possible values: progress, step]"),
         "{err}"
     );
 }

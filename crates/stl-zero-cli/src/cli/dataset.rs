@@ -9,6 +9,7 @@ use clap::Args;
 use stl_dynamics::{DatasetConfig, DynamicsKind, generate_dataset, write_dataset};
 
 use super::progress::bar;
+use super::values::DynamicsArg;
 
 /// Arguments of `stl-zero dataset`.
 #[derive(Args)]
@@ -25,9 +26,9 @@ pub struct DatasetArgs {
     /// Goals visited per trajectory.
     #[arg(long, default_value_t = 3)]
     goals: usize,
-    /// Motion models, comma separated: di, uni.
-    #[arg(long, value_delimiter = ',', default_value = "di,uni")]
-    dynamics: Vec<String>,
+    /// Motion models, comma separated.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "di,uni")]
+    dynamics: Vec<DynamicsArg>,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -36,24 +37,8 @@ pub struct DatasetArgs {
     out: PathBuf,
 }
 
-pub(crate) fn dynamics_kind(name: &str) -> Result<DynamicsKind, CliError> {
-    match name {
-        "di" | "double-integrator" => Ok(DynamicsKind::DoubleIntegrator),
-        "uni" | "unicycle" => Ok(DynamicsKind::Unicycle),
-        other => Err(CliError::BadValue {
-            flag: "dynamics",
-            value: other.to_string(),
-            problem: "is no motion model (expected di or uni)".into(),
-        }),
-    }
-}
-
 pub fn run(args: DatasetArgs) -> Result<(), CliError> {
-    let dynamics = args
-        .dynamics
-        .iter()
-        .map(|d| dynamics_kind(d))
-        .collect::<Result<Vec<_>, _>>()?;
+    let dynamics: Vec<DynamicsKind> = args.dynamics.iter().map(|&d| d.into()).collect();
     let config = DatasetConfig {
         sizes: args.sizes,
         maps: args.maps,

@@ -10,3 +10,4 @@ pub mod simulate;
 pub mod suite;
 #[cfg(feature = "learned")]
 pub mod train;
+pub mod values;

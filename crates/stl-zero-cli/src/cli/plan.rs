@@ -7,7 +7,7 @@ use serde::Serialize;
 use stl_dynamics::Vehicle;
 use stl_plan::{Chaining, Execution, FallbackTimes, Pipeline, Plan, PlannerBuilder, SelectorKind};
 
-use super::dataset::dynamics_kind;
+use super::values::DynamicsArg;
 use crate::error::{CliError, Exit, parse_formula_with};
 use stl_maze::MapFrame;
 
@@ -32,9 +32,9 @@ pub struct TaskArgs {
     /// step (each bound a whole number of steps, e.g. `F[0:30]` at 0.5 s is `F[0,60]`).
     #[arg(long, value_enum, default_value_t = BoundsUnit::Steps)]
     pub bounds: BoundsUnit,
-    /// Motion model that executes the plan: di or uni.
-    #[arg(long, default_value = "di")]
-    pub dynamics: String,
+    /// Motion model that executes the plan.
+    #[arg(long, value_enum, default_value_t = DynamicsArg::Di)]
+    pub dynamics: DynamicsArg,
     /// Branch selection: heuristic or random.
     #[arg(long, default_value_t = SelectorKind::Heuristic)]
     pub selector: SelectorKind,
@@ -97,8 +97,7 @@ impl TaskArgs {
         let options = match self.bounds {
             BoundsUnit::Steps => stl_core::ParseOptions::default(),
             BoundsUnit::Seconds => {
-                let robot =
-                    stl_dynamics::Vehicle::new(super::dataset::dynamics_kind(&self.dynamics)?);
+                let robot = stl_dynamics::Vehicle::new(self.dynamics.into());
                 stl_core::ParseOptions::seconds(robot.dt())
             }
         };
@@ -618,7 +617,7 @@ pub fn run(args: PlanArgs) -> Result<Exit, CliError> {
     let task = args.task.load()?;
     let maze = &task.map.maze;
     let frame = task.map.frame;
-    let kind = dynamics_kind(&args.task.dynamics)?;
+    let kind: stl_dynamics::DynamicsKind = args.task.dynamics.into();
     let vehicle = Vehicle::new(kind);
     let planner = planner_parts(args.pipeline, &args.models)?
         .selector_kind(args.task.selector, args.task.seed)

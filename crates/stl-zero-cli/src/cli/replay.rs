@@ -6,7 +6,7 @@ use clap::Args;
 use stl_dynamics::Vehicle;
 use stl_plan::score_formula;
 
-use super::dataset::dynamics_kind;
+use super::values::DynamicsArg;
 use crate::error::{CliError, Exit, parse_formula};
 use crate::map_file::MapArgs;
 use crate::trajectory_file::{TrajectoryFile, TrajectoryKind};
@@ -19,9 +19,9 @@ pub struct ReplayArgs {
     plan: PathBuf,
     #[command(flatten)]
     map: MapArgs,
-    /// Motion model that executes the plan: di or uni.
-    #[arg(long, default_value = "di")]
-    dynamics: String,
+    /// Motion model that executes the plan.
+    #[arg(long, value_enum, default_value_t = DynamicsArg::Di)]
+    dynamics: DynamicsArg,
     /// Write the executed trajectory with time stamps (CSV for a `.csv` file, else JSON).
     #[arg(long)]
     executed_out: Option<PathBuf>,
@@ -33,7 +33,7 @@ pub struct ReplayArgs {
 pub fn run(args: ReplayArgs) -> Result<Exit, CliError> {
     let saved = TrajectoryFile::read(&args.plan)?;
     let map = args.map.load()?;
-    let vehicle = Vehicle::new(dynamics_kind(&args.dynamics)?);
+    let vehicle = Vehicle::new(args.dynamics.into());
     if (saved.trajectory.dt - vehicle.dt()).abs() > 1e-9 {
         return Err(CliError::BadValue {
             flag: "plan",

@@ -12,9 +12,8 @@ use stl_plan::{
 
 use stl_maze::MapFrame;
 
-use super::dataset::dynamics_kind;
 use super::plan::{ModelArgs, OutputArgs, TaskArgs, planner_parts};
-use super::suite::{event_timing, on_robot};
+use super::values::{EventTimingArg, OnRobotArg};
 use crate::error::{CliError, Exit};
 use crate::files::read_json;
 use crate::picture::render_simulation_svg;
@@ -38,15 +37,13 @@ pub struct SimulateArgs {
     /// Follow the first plan whatever happens (the no-replanning baseline).
     #[arg(long)]
     no_replan: bool,
-    /// An event that would block the robot's own cell at its step: `refuse` it (an error)
-    /// or let it `wait` until the robot has left the cell (and its step into the event's step
-    /// no longer crosses it).
-    #[arg(long, default_value = "refuse")]
-    on_robot: String,
-    /// An event with a trigger cell comes when the robot reaches that cell, at its step at the
-    /// latest (`progress`), or at its step whatever the robot does (`step`).
-    #[arg(long, default_value = "progress")]
-    event_timing: String,
+    /// An event that would block the robot's own cell at its step (`wait`: until the robot
+    /// has left the cell and its step into the event's step no longer crosses it).
+    #[arg(long, value_enum, default_value_t = OnRobotArg::Refuse)]
+    on_robot: OnRobotArg,
+    /// When an event with a trigger cell comes.
+    #[arg(long, value_enum, default_value_t = EventTimingArg::Progress)]
+    event_timing: EventTimingArg,
     #[command(flatten)]
     output: OutputArgs,
 }
@@ -56,7 +53,7 @@ pub fn run(args: SimulateArgs) -> Result<Exit, CliError> {
     let maze = &task.map.maze;
     let frame = task.map.frame;
     let events: MapEvents = read_json(&args.events)?;
-    let kind = dynamics_kind(&args.task.dynamics)?;
+    let kind: stl_dynamics::DynamicsKind = args.task.dynamics.into();
     let vehicle = Vehicle::new(kind);
     let planner = planner_parts(args.pipeline, &args.models)?
         .selector_kind(args.task.selector, args.task.seed)
@@ -64,8 +61,8 @@ pub fn run(args: SimulateArgs) -> Result<Exit, CliError> {
         .build();
     let options = SimulateOptions {
         replan: !args.no_replan,
-        on_robot: on_robot(&args.on_robot)?,
-        event_timing: event_timing(&args.event_timing)?,
+        on_robot: args.on_robot.into(),
+        event_timing: args.event_timing.into(),
         ..SimulateOptions::default()
     };
     let run = simulate(

@@ -8,10 +8,10 @@ use rayon::prelude::*;
 use stl_bench::harness::{BenchRow, dynamic_table, markdown_table, run_suite, template_table};
 use stl_bench::suite::{SUITE_VERSION, Split, Suite, generate_split};
 use stl_maze::MapPreset;
-use stl_plan::{EventTiming, OnRobot, Pipeline, SelectorKind, SimulateOptions};
+use stl_plan::{Pipeline, SelectorKind};
 
-use super::dataset::dynamics_kind;
 use super::progress::bar;
+use super::values::{DynamicsChoice, EventTimingArg, OnRobotArg, ReplanMode, SplitArg};
 use crate::error::CliError;
 
 /// Arguments of `stl-zero suite`.
@@ -26,14 +26,9 @@ pub struct SuiteArgs {
     /// Seed.
     #[arg(long, default_value_t = 2026)]
     seed: u64,
-    /// `standard` (windows from a demonstration at the nominal cruise), `tight` (at the speed
-    /// bound), `dynamic` (the nominal cruise, with 1 to 3 cells closing on the
-    /// demonstration's path while it drives; M and L only), `rooms` (rooms with doors, a map
-    /// family the learned models never saw: 9x9, 13x13, 17x17), `large` (braided mazes of
-    /// 21x21, 31x31, 41x41), `patterns` (recurrence and response tasks on the standard maps)
-    /// or `patterns-large` (the same on the large maps).
-    #[arg(long, default_value = "standard")]
-    split: String,
+    /// Which demonstration calibrates the windows, on which maps.
+    #[arg(long, value_enum, default_value_t = SplitArg::Standard)]
+    split: SplitArg,
 }
 
 fn suite_file(dir: &Path, preset: MapPreset) -> PathBuf {
@@ -45,13 +40,7 @@ fn suite_file(dir: &Path, preset: MapPreset) -> PathBuf {
 }
 
 pub fn run_suite_cmd(args: SuiteArgs) -> Result<(), CliError> {
-    let split = Split::by_name(&args.split).ok_or_else(|| CliError::BadValue {
-        flag: "split",
-        value: args.split.clone(),
-        problem: "is not a split: standard, tight, dynamic, rooms, large, patterns or \
-                  patterns-large"
-            .into(),
-    })?;
+    let split = Split::from(args.split);
     std::fs::create_dir_all(&args.out)?;
     let suites: Vec<Suite> = MapPreset::ALL
         .par_iter()
@@ -94,9 +83,9 @@ pub struct BenchArgs {
     /// heuristic, random or all.
     #[arg(long, default_value = "all")]
     selector: String,
-    /// di, uni or all.
-    #[arg(long, default_value = "all")]
-    dynamics: String,
+    /// Motion models to execute with.
+    #[arg(long, value_enum, default_value_t = DynamicsChoice::All)]
+    dynamics: DynamicsChoice,
     /// Branches the planner may try per task.
     #[arg(long, default_value_t = 1)]
     budget: usize,
@@ -116,94 +105,28 @@ pub struct BenchArgs {
     /// Also write the rows (and every task's result) as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
-    /// Tasks with map events (the dynamic split): `replan` (replan when the plan fails its
-    /// check), `no-replan` (the baseline: follow the first plan) or `foresight` (the first
-    /// plan made on the final map: the upper bound).
-    #[arg(long, default_value = "replan")]
-    mode: String,
-    /// Dynamic tasks: an event that would block the robot's own cell at its step is
-    /// `refuse`d (the run fails) or `wait`s until the robot has left the cell (the split's
-    /// events are drawn 3 steps ahead of its demonstration, on its route: a robot behind it
-    /// or on another route may stand there).
-    #[arg(long, default_value = "refuse")]
-    on_robot: String,
-    /// Dynamic tasks: an event with a trigger cell comes when the robot reaches that cell, at
-    /// its step at the latest (`progress`: the split's events keep to the robot's progress
-    /// along its demonstration), or at its step whatever the robot does (`step`).
-    #[arg(long, default_value = "progress")]
-    event_timing: String,
-}
-
-/// What `--event-timing` names.
-pub(crate) fn event_timing(value: &str) -> Result<EventTiming, CliError> {
-    match value {
-        "progress" => Ok(EventTiming::Progress),
-        "step" => Ok(EventTiming::Step),
-        other => Err(CliError::BadValue {
-            flag: "event-timing",
-            value: other.to_string(),
-            problem: "is not progress or step".into(),
-        }),
-    }
-}
-
-/// What `--on-robot` names.
-pub(crate) fn on_robot(value: &str) -> Result<OnRobot, CliError> {
-    match value {
-        "refuse" => Ok(OnRobot::Refuse),
-        "wait" => Ok(OnRobot::Wait),
-        other => Err(CliError::BadValue {
-            flag: "on-robot",
-            value: other.to_string(),
-            problem: "is not refuse or wait".into(),
-        }),
-    }
-}
-
-/// The closed-loop settings called `mode`, events on the robot handled as `on_robot` says
-/// and timed as `event_timing` says.
-fn dynamic_mode(
-    mode: &str,
-    on_robot: OnRobot,
-    event_timing: EventTiming,
-) -> Result<SimulateOptions, CliError> {
-    let base = SimulateOptions {
-        on_robot,
-        event_timing,
-        ..SimulateOptions::default()
-    };
-    match mode {
-        "replan" => Ok(base),
-        "no-replan" => Ok(SimulateOptions {
-            replan: false,
-            ..base
-        }),
-        "foresight" => Ok(SimulateOptions {
-            foresight: true,
-            ..base
-        }),
-        other => Err(CliError::BadValue {
-            flag: "mode",
-            value: other.to_string(),
-            problem: "is not a mode: replan, no-replan or foresight".into(),
-        }),
-    }
+    /// Tasks with map events (the dynamic split): how they plan.
+    #[arg(long, value_enum, default_value_t = ReplanMode::Replan)]
+    mode: ReplanMode,
+    /// Dynamic tasks: an event that would block the robot's own cell at its step (the
+    /// split's events are drawn 3 steps ahead of its demonstration, on its route: a robot
+    /// behind it or on another route may stand there).
+    #[arg(long, value_enum, default_value_t = OnRobotArg::Refuse)]
+    on_robot: OnRobotArg,
+    /// Dynamic tasks: when an event with a trigger cell comes.
+    #[arg(long, value_enum, default_value_t = EventTimingArg::Progress)]
+    event_timing: EventTimingArg,
 }
 
 pub fn run_bench(args: BenchArgs) -> Result<(), CliError> {
-    let dynamic = dynamic_mode(
-        &args.mode,
-        on_robot(&args.on_robot)?,
-        event_timing(&args.event_timing)?,
-    )?;
+    let dynamic = args
+        .mode
+        .options(args.on_robot.into(), args.event_timing.into());
     let selectors = match args.selector.as_str() {
         "all" => SelectorKind::ALL.to_vec(),
         other => vec![other.parse::<SelectorKind>()?],
     };
-    let models = match args.dynamics.as_str() {
-        "all" => stl_dynamics::DynamicsKind::ALL.to_vec(),
-        d => vec![dynamics_kind(d)?],
-    };
+    let models = args.dynamics.kinds();
     let mut suites = Vec::new();
     for p in MapPreset::ALL {
         let path = suite_file(&args.suite, p);
@@ -237,7 +160,7 @@ pub fn run_bench(args: BenchArgs) -> Result<(), CliError> {
         .iter()
         .any(|s| s.tasks.iter().any(|t| !t.events.is_empty()));
     let name = if dynamic_suite {
-        format!("{} ({})", args.pipeline, args.mode)
+        format!("{} ({})", args.pipeline, args.mode.name())
     } else {
         args.pipeline.to_string()
     };
