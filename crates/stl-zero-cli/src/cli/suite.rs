@@ -8,10 +8,12 @@ use rayon::prelude::*;
 use stl_bench::harness::{BenchRow, dynamic_table, markdown_table, run_suite, template_table};
 use stl_bench::suite::{SUITE_VERSION, Split, Suite, generate_split};
 use stl_maze::MapPreset;
-use stl_plan::{Pipeline, SelectorKind};
+use stl_plan::Pipeline;
 
 use super::progress::bar;
-use super::values::{DynamicsChoice, EventTimingArg, OnRobotArg, ReplanMode, SplitArg};
+use super::values::{
+    DynamicsChoice, EventTimingArg, OnRobotArg, ReplanMode, SelectorChoice, SplitArg,
+};
 use crate::error::CliError;
 
 /// Arguments of `stl-zero suite`.
@@ -80,9 +82,9 @@ pub struct BenchArgs {
     /// Folder with the suite files.
     #[arg(long)]
     suite: PathBuf,
-    /// heuristic, random or all.
-    #[arg(long, default_value = "all")]
-    selector: String,
+    /// Branch selection.
+    #[arg(long, value_enum, default_value_t = SelectorChoice::All)]
+    selector: SelectorChoice,
     /// Motion models to execute with.
     #[arg(long, value_enum, default_value_t = DynamicsChoice::All)]
     dynamics: DynamicsChoice,
@@ -122,10 +124,7 @@ pub fn run_bench(args: BenchArgs) -> Result<(), CliError> {
     let dynamic = args
         .mode
         .options(args.on_robot.into(), args.event_timing.into());
-    let selectors = match args.selector.as_str() {
-        "all" => SelectorKind::ALL.to_vec(),
-        other => vec![other.parse::<SelectorKind>()?],
-    };
+    let selectors = args.selector.kinds();
     let models = args.dynamics.kinds();
     let mut suites = Vec::new();
     for p in MapPreset::ALL {

@@ -14,6 +14,7 @@ use stl_learn::{
 use stl_plan::{BfsTravelTime, TravelTime};
 
 use super::progress::bar;
+use super::values::DeviceArg;
 
 /// What to train.
 #[derive(Subcommand)]
@@ -43,9 +44,9 @@ pub struct CalibrateArgs {
     /// Output record stem.
     #[arg(long)]
     out: Option<PathBuf>,
-    /// flex or ndarray.
-    #[arg(long, default_value = "flex")]
-    device: String,
+    /// The burn backend.
+    #[arg(long, value_enum, default_value_t = DeviceArg::Flex)]
+    device: DeviceArg,
 }
 
 /// What to evaluate.
@@ -66,9 +67,9 @@ pub struct TrainGenArgs {
     /// Output record stem: writes STEM.bpk and STEM.json.
     #[arg(long)]
     out: PathBuf,
-    /// flex or ndarray.
-    #[arg(long, default_value = "flex")]
-    device: String,
+    /// The burn backend.
+    #[arg(long, value_enum, default_value_t = DeviceArg::Flex)]
+    device: DeviceArg,
     /// Optimiser steps.
     #[arg(long, default_value_t = 3000)]
     steps: usize,
@@ -134,9 +135,9 @@ pub struct EvalGenArgs {
     /// Dataset of maps the model has not seen.
     #[arg(long)]
     data: PathBuf,
-    /// flex or ndarray.
-    #[arg(long, default_value = "flex")]
-    device: String,
+    /// The burn backend.
+    #[arg(long, value_enum, default_value_t = DeviceArg::Flex)]
+    device: DeviceArg,
     /// Tasks.
     #[arg(long, default_value_t = 400)]
     tasks: usize,
@@ -177,9 +178,9 @@ pub struct TrainTimeArgs {
     /// Output record stem: writes STEM.bpk and STEM.json.
     #[arg(long)]
     out: PathBuf,
-    /// flex or ndarray.
-    #[arg(long, default_value = "flex")]
-    device: String,
+    /// The burn backend.
+    #[arg(long, value_enum, default_value_t = DeviceArg::Flex)]
+    device: DeviceArg,
     /// Weight of the TRL ranking loss.
     #[arg(long, default_value_t = 0.5)]
     lambda: f64,
@@ -213,9 +214,9 @@ pub struct EvalTimeArgs {
     /// Dataset of maps the model has not seen.
     #[arg(long)]
     data: PathBuf,
-    /// flex or ndarray.
-    #[arg(long, default_value = "flex")]
-    device: String,
+    /// The burn backend.
+    #[arg(long, value_enum, default_value_t = DeviceArg::Flex)]
+    device: DeviceArg,
     /// Samples per trajectory.
     #[arg(long, default_value_t = 4)]
     per_trajectory: usize,
@@ -238,7 +239,7 @@ pub fn run_train(cmd: TrainCommand) -> Result<(), CliError> {
     };
     let quantiles = parse_quantiles(&a.quantiles)?;
     let data = load_data(&a.data)?;
-    let dev = device(&a.device)?;
+    let dev = device(a.device.name())?;
     let cfg = TrainConfig {
         model: stl_learn::TimePredictorConfig {
             quantiles,
@@ -300,7 +301,7 @@ pub fn run_train(cmd: TrainCommand) -> Result<(), CliError> {
 
 fn run_calibrate(a: CalibrateArgs) -> Result<(), CliError> {
     let data = load_data(&a.data)?;
-    let dev = device(&a.device)?;
+    let dev = device(a.device.name())?;
     let (model, mut card) = load_time_model(&a.model, None, &dev)?;
     let mut cfg = card.training.clone().unwrap_or_default();
     if let Some(h) = a.holdout {
@@ -363,7 +364,7 @@ fn run_train_generator(a: TrainGenArgs) -> Result<(), CliError> {
         });
     }
     let data = load_data(&a.data)?;
-    let dev = device(&a.device)?;
+    let dev = device(a.device.name())?;
     let cfg = GenTrainConfig {
         model: GeneratorConfig {
             d_model: a.d_model,
@@ -454,7 +455,7 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
         not_whole.then_some("whole-trajectory rollouts, not with --legwise"),
     )?;
     let data = load_data(&a.data)?;
-    let dev = device(&a.device)?;
+    let dev = device(a.device.name())?;
     let (model, card) = load_generator(&a.model, None, &dev)?;
     let mut cfg = card.training.unwrap_or_default();
     if let Some(p) = &a.pace {
@@ -618,7 +619,7 @@ pub fn run_eval(cmd: EvalCommand) -> Result<(), CliError> {
         EvalCommand::Generator(a) => return run_eval_generator(a),
     };
     let data = load_data(&a.data)?;
-    let dev = device(&a.device)?;
+    let dev = device(a.device.name())?;
     let (model, _) = load_time_model(&a.model, None, &dev)?;
     let samples = hindsight_samples(&data, a.per_trajectory, 80, a.seed);
     let mut sizes: Vec<usize> = data.maps.iter().map(|m| m.rows()).collect();

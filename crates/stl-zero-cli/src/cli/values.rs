@@ -160,6 +160,56 @@ impl From<SplitArg> for Split {
     }
 }
 
+/// `--device`: the burn backend that trains or evaluates a model.
+#[cfg(feature = "learned")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum DeviceArg {
+    /// burn's flex backend (the default).
+    Flex,
+    /// burn's ndarray backend.
+    Ndarray,
+}
+
+#[cfg(feature = "learned")]
+impl DeviceArg {
+    /// The backend's name, as `stl_learn::device` takes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            DeviceArg::Flex => "flex",
+            DeviceArg::Ndarray => "ndarray",
+        }
+    }
+}
+
+#[cfg(feature = "learned")]
+impl std::fmt::Display for DeviceArg {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// `bench --selector`: one branch selector, or each in turn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum SelectorChoice {
+    /// The paper's heuristic.
+    Heuristic,
+    /// The seeded, unguided baseline.
+    Random,
+    /// Both.
+    All,
+}
+
+impl SelectorChoice {
+    /// The selectors this choice names.
+    pub fn kinds(self) -> Vec<stl_plan::SelectorKind> {
+        match self {
+            SelectorChoice::Heuristic => vec![stl_plan::SelectorKind::Heuristic],
+            SelectorChoice::Random => vec![stl_plan::SelectorKind::Random],
+            SelectorChoice::All => stl_plan::SelectorKind::ALL.to_vec(),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
