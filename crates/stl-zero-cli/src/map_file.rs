@@ -27,6 +27,7 @@ pub enum UnknownArg {
 
 /// Where the map comes from and how it becomes a planning grid.
 #[derive(Args, Clone, Debug)]
+#[command(next_help_heading = "Map")]
 pub struct MapArgs {
     /// Map file: the text form (`#`, `.`, region letters), JSON, or a ROS map_server
     /// `map.yaml` (with its PGM or PNG); `-` reads text or JSON from standard input.

@@ -105,7 +105,10 @@ fn suite_then_bench_gives_table_rows() {
     );
     fails_with(
         &stl_zero(&["bench", "--suite", s(&dir), "--selector", "best"]),
-        &["invalid value 'best' for '--selector", "heuristic, random, all"],
+        &[
+            "invalid value 'best' for '--selector",
+            "heuristic, random, all",
+        ],
     );
     fails_with(
         &stl_zero(&["bench", "--suite", s(&dir), "--speed-bound", "0"]),

@@ -160,12 +160,12 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
     let noise = if cfg!(feature = "learned") {
         "--noise: `-1` is not a standard deviation (a number >= 0)"
     } else {
-        "--candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/no-eager/keep-loops/clearance/overrun/chained-overrun/select-pieces/waypoints cannot be used"
+        "--candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/no-eager/no-cut-loops/clearance/overrun/chained-overrun/no-select-pieces/waypoints cannot be used"
     };
     let overrun = if cfg!(feature = "learned") {
         "--overrun: `-0.5` is not a fraction of the steps (a number >= 0)"
     } else {
-        "--candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/no-eager/keep-loops/clearance/overrun/chained-overrun/select-pieces/waypoints cannot be used"
+        "--candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/no-eager/no-cut-loops/clearance/overrun/chained-overrun/no-select-pieces/waypoints cannot be used"
     };
     let chained = if cfg!(feature = "learned") {
         "--chained-overrun: `-1` is not a fraction of the steps (a number >= 0)"

@@ -19,9 +19,8 @@ use crate::trajectory_file::{TrajectoryFile, TrajectoryKind};
 /// The planning problem that `plan` and `simulate` take: the map, the start, the formula, the
 /// robot and the branch selection.
 #[derive(Args)]
+#[command(next_help_heading = "Task")]
 pub struct TaskArgs {
-    #[command(flatten)]
-    pub map: MapArgs,
     /// Start position `X,Y` in map coordinates (metres).
     #[arg(long, allow_hyphen_values = true)]
     pub start: String,
@@ -44,6 +43,8 @@ pub struct TaskArgs {
     /// Branches tried before giving up (at each plan).
     #[arg(long, default_value_t = 3)]
     pub budget: usize,
+    #[command(flatten)]
+    pub map: MapArgs,
 }
 
 /// The unit of a formula's interval bounds on the command line.
@@ -115,6 +116,7 @@ impl TaskArgs {
 /// What `plan` and `simulate` write besides the text: pictures, timed trajectories, or JSON
 /// instead of text.
 #[derive(Args)]
+#[command(next_help_heading = "Output")]
 pub struct OutputArgs {
     /// Write an SVG picture.
     #[arg(long)]
@@ -186,7 +188,7 @@ pub struct PlanArgs {
     /// `plain` (BFS times, geometric generator), `learned-bfs` (BFS times, Transformer,
     /// geometric fallback), `transformer` (learned times, the Transformer alone: whole
     /// trajectories, then leg by leg) or `transformer-bfs` (BFS times, the Transformer alone).
-    #[arg(long, default_value_t = Pipeline::default())]
+    #[arg(long, default_value_t = Pipeline::default(), help_heading = "Pipeline and model settings")]
     pipeline: Pipeline,
     #[command(flatten)]
     models: ModelArgs,
@@ -196,6 +198,7 @@ pub struct PlanArgs {
 
 /// The records and planner options that `plan` and `bench` take beside `--pipeline`.
 #[derive(Args)]
+#[command(next_help_heading = "Pipeline and model settings")]
 pub struct ModelArgs {
     /// Learned time predictor record (STEM of STEM.bpk/.json) replacing the pipeline's
     /// travel-time estimates.
@@ -266,7 +269,7 @@ pub struct ModelArgs {
     /// Keep the loops of the Transformer's paths instead of cutting them out before they are
     /// re-timed.
     #[arg(long)]
-    keep_loops: bool,
+    no_cut_loops: bool,
     /// How far (m) the Transformer's points are moved clear of the walls where the map allows
     /// (its shield lets it slide along them); 0: off; default 2.
     #[arg(long)]
@@ -283,11 +286,11 @@ pub struct ModelArgs {
     /// Transformer alone); 0: each piece ends at its scheduled end.
     #[arg(long)]
     chained_overrun: Option<f64>,
-    /// In a chained rollout, whether the candidates that missed a piece (a leg not entered, a
-    /// collision, an avoid window or corridor broken) go on from copies of those that met it:
-    /// `true` or `false`; default the pipeline's (`true`).
+    /// In a chained rollout, let every candidate go on from its own piece (by default the
+    /// candidates that missed a piece, a leg not entered, a collision, an avoid window or
+    /// corridor broken, go on from copies of those that met it).
     #[arg(long)]
-    select_pieces: Option<bool>,
+    no_select_pieces: bool,
     /// Longest leg (scheduled steps) the Transformer is asked for: longer legs are split at
     /// waypoints on their shortest path; 0: legs are left whole; default the pipeline's (30).
     #[arg(long)]
@@ -329,11 +332,11 @@ impl Default for ModelArgs {
             noise: None,
             no_retime: false,
             no_eager: false,
-            keep_loops: false,
+            no_cut_loops: false,
             clearance: None,
             overrun: None,
             chained_overrun: None,
-            select_pieces: None,
+            no_select_pieces: false,
             waypoints: None,
             fallback_times: FallbackTimes::default(),
             resample_rounds: None,
@@ -353,12 +356,12 @@ impl ModelArgs {
             || self.no_shield
             || self.no_retime
             || self.no_eager
-            || self.keep_loops
+            || self.no_cut_loops
             || self.clearance.is_some()
             || self.noise.is_some()
             || self.overrun.is_some()
             || self.chained_overrun.is_some()
-            || self.select_pieces.is_some()
+            || self.no_select_pieces
             || self.waypoints.is_some()
     }
 
@@ -496,8 +499,8 @@ pub(crate) fn planner_parts(
             if let Some(chaining) = models.chaining {
                 g.chaining = chaining;
             }
-            if let Some(select) = models.select_pieces {
-                g.select_pieces = select;
+            if models.no_select_pieces {
+                g.select_pieces = false;
             }
             if let Some(waypoints) = models.waypoints {
                 g.waypoints = waypoints;
@@ -506,7 +509,7 @@ pub(crate) fn planner_parts(
             g.shield = !models.no_shield;
             g.retime = !models.no_retime;
             g.eager = !models.no_eager;
-            g.cut_loops = !models.keep_loops;
+            g.cut_loops = !models.no_cut_loops;
             builder.generator(g)
         } else {
             builder
@@ -535,7 +538,7 @@ pub(crate) fn planner_parts(
     }
     if models.tunes_generator() {
         return Err(CliError::NoLearnedModels(
-            "candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/no-eager/keep-loops/clearance/overrun/chained-overrun/select-pieces/waypoints",
+            "candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/no-eager/no-cut-loops/clearance/overrun/chained-overrun/no-select-pieces/waypoints",
         ));
     }
     models.apply(PlannerBuilder::pipeline(pipeline)?)

@@ -30,7 +30,7 @@ pub struct SimulateArgs {
     #[arg(long)]
     events: PathBuf,
     /// The planner (as for `plan`).
-    #[arg(long, default_value_t = Pipeline::Plain)]
+    #[arg(long, default_value_t = Pipeline::Plain, help_heading = "Pipeline and model settings")]
     pipeline: Pipeline,
     #[command(flatten)]
     models: ModelArgs,
