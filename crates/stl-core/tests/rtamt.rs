@@ -172,3 +172,18 @@ fn a_past_operator_is_not_progressed() {
     .unwrap_err();
     assert!(matches!(e, stl_core::StlError::PastNotProgressed(_)), "{e}");
 }
+
+#[test]
+fn unbounded_operators_progress_to_themselves_or_their_verdict() {
+    let opts = stl_core::MonitorOptions::default();
+    let progressed = |text: &str| {
+        stl_core::progress(&parse(text).unwrap(), &signal(), 3, &NoRegions, &opts)
+            .unwrap()
+            .to_string()
+    };
+    // x = [1, -2, 3, ...]: the first three samples.
+    assert_eq!(progressed("G (x > -5)"), "G x > -5");
+    assert_eq!(progressed("G (x > 0)"), "false");
+    assert_eq!(progressed("F (x > 2)"), "true");
+    assert_eq!(progressed("F (x > 4)"), "F x > 4");
+}
