@@ -587,11 +587,7 @@ fn draw_text(
 ) -> Option<(String, Vec<[f64; 2]>)> {
     let mut names: Vec<String> = maze.regions().iter().map(|r| r.name.clone()).collect();
     names.shuffle(rng);
-    let visit = |r: &str, dwell: usize| DemoVisit {
-        region: r.to_string(),
-        dwell,
-        avoid: Vec::new(),
-    };
+    let visit = demo_visit;
     let visit_avoiding = |r: &str, a: &str| DemoVisit {
         region: r.to_string(),
         dwell: 0,
@@ -706,7 +702,7 @@ fn recurrence_text(
     // Y: the region nearest X; k leaves a round trip between them and some.
     let (x, y, cells) = nearest_pair(maze, names)?;
     let k = 6 * cells + 18;
-    let (demo, t) = demonstrate(maze, start, &[demo_visit(&x)])?;
+    let (demo, t) = demonstrate(maze, start, &[demo_visit(&x, 0)])?;
     let from = t[0] + margin(t[0]);
     let text = format!(
         "F[0,{from}] in({x}) & G[{from},{}] F[0,{k}] (in({x}) | in({y}))",
@@ -725,7 +721,7 @@ fn patrol_text(
 ) -> Option<(String, Vec<[f64; 2]>)> {
     let (x, y, _) = nearest_pair(maze, names)?;
     let visits: Vec<DemoVisit> = (0..8)
-        .map(|v| demo_visit(if v % 2 == 0 { &x } else { &y }))
+        .map(|v| demo_visit(if v % 2 == 0 { &x } else { &y }, 0))
         .collect();
     let (demo, t) = demonstrate(maze, start, &visits)?;
     // From the first visit of Y to the last of X, each region is seen at most `gap`
@@ -747,7 +743,7 @@ fn response_text(
     demonstrate: &mut Demonstrate<'_>,
 ) -> Option<(String, Vec<[f64; 2]>)> {
     let (x, y) = (&names[0], &names[1]);
-    let (demo, t) = demonstrate(maze, start, &[demo_visit(x), demo_visit(y)])?;
+    let (demo, t) = demonstrate(maze, start, &[demo_visit(x, 0), demo_visit(y, 0)])?;
     // Every step in X asks for Y within k: the first step in X binds.
     let first_in_x = demo.iter().position(|p| {
         maze.cell_of(*p)
@@ -764,11 +760,11 @@ fn response_text(
     Some((text, demo))
 }
 
-/// A demonstration's visit of `region` with no dwell and nothing to avoid.
-fn demo_visit(region: &str) -> DemoVisit {
+/// A demonstration's visit of `region`, dwelling `dwell` steps, avoiding nothing.
+fn demo_visit(region: &str, dwell: usize) -> DemoVisit {
     DemoVisit {
         region: region.to_string(),
-        dwell: 0,
+        dwell,
         avoid: Vec::new(),
     }
 }

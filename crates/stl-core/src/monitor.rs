@@ -392,11 +392,8 @@ impl Ctx<'_> {
         let n = self.signal.len();
         match node {
             Node::Const(b) => {
-                let v = match (self.mode, b) {
-                    (Mode::Robust, true) => f64::INFINITY,
-                    (Mode::Robust, false) => f64::NEG_INFINITY,
-                    (Mode::Boolean, b) => truth(*b),
-                };
+                let (top, bottom) = top_bottom(self.mode);
+                let v = if *b { top } else { bottom };
                 buf.resize(n, v);
                 buf.fill(v);
             }

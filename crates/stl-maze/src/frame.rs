@@ -103,23 +103,26 @@ impl MapFrame {
     /// `abs(sum c_v v + offset)  cmp  rhs` becomes `abs(sum c_v v + scale * (offset + c_x ox +
     /// c_y oy))  cmp  scale * rhs`.
     pub fn localise(&self, formula: &Formula) -> Formula {
-        let (o, s) = (self.origin, self.scale);
-        let shift = move |terms: &[Term]| weight(terms, "x") * o[0] + weight(terms, "y") * o[1];
+        let s = self.scale;
         map_constants(
             formula,
-            |p| s * (p.rhs - shift(&p.terms)),
-            |p| (s * (p.offset + shift(&p.terms)), s * p.rhs),
+            |p| s * (p.rhs - self.shift(&p.terms)),
+            |p| (s * (p.offset + self.shift(&p.terms)), s * p.rhs),
         )
+    }
+
+    /// What a sum of terms over `x` and `y` adds at the grid's corner: `c_x ox + c_y oy`.
+    fn shift(&self, terms: &[Term]) -> f64 {
+        weight(terms, "x") * self.origin[0] + weight(terms, "y") * self.origin[1]
     }
 
     /// The inverse of [`MapFrame::localise`]: a formula of the grid's frame in map coordinates.
     pub fn globalise(&self, formula: &Formula) -> Formula {
-        let (o, s) = (self.origin, self.scale);
-        let shift = move |terms: &[Term]| weight(terms, "x") * o[0] + weight(terms, "y") * o[1];
+        let s = self.scale;
         map_constants(
             formula,
-            |p| p.rhs / s + shift(&p.terms),
-            |p| (p.offset / s - shift(&p.terms), p.rhs / s),
+            |p| p.rhs / s + self.shift(&p.terms),
+            |p| (p.offset / s - self.shift(&p.terms), p.rhs / s),
         )
     }
 }

@@ -68,7 +68,7 @@ enum Command {
         regions: Option<PathBuf>,
         /// Sampling period in seconds: the formula's bounds are then seconds (rtamt's
         /// `always[0:1.5]`), each a whole number of periods, and the time column reads seconds.
-        #[arg(long, value_parser = parse_period)]
+        #[arg(long, value_parser = cli::values::positive_seconds)]
         dt: Option<f64>,
     },
     /// Generate an offline trajectory dataset (maps and executed trajectories).
@@ -194,14 +194,6 @@ fn trace_json(trace: &[f64]) -> String {
         })
         .collect();
     serde_json::Value::Array(values).to_string()
-}
-
-/// A sampling period: seconds, positive and finite.
-fn parse_period(text: &str) -> Result<f64, String> {
-    match text.parse::<f64>() {
-        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
-        _ => Err(format!("`{text}` is not a positive number of seconds")),
-    }
 }
 
 /// A command that judges no specification: done is success.

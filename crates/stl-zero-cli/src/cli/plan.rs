@@ -229,7 +229,7 @@ pub struct ModelArgs {
     /// Seconds the Transformer may take per plan, all branches together; then the geometric
     /// fallback plans (the Transformer alone: no plan). Default: no limit (the same plan on
     /// any machine).
-    #[arg(long, value_parser = parse_budget)]
+    #[arg(long, value_parser = super::values::seconds_duration)]
     time_budget: Option<std::time::Duration>,
     /// Trajectories the Transformer samples per request (per leg with `--legwise`); default the
     /// pipeline's (32 for the Transformer alone, 4 where the geometric fallback stands behind it).
@@ -402,14 +402,6 @@ impl ModelArgs {
             .speed_bound(self.speed_bound)
             .time_budget(self.time_budget)
             .fallback_times(self.fallback_times))
-    }
-}
-
-/// A time budget: seconds, positive and finite.
-fn parse_budget(text: &str) -> Result<std::time::Duration, String> {
-    match text.parse::<f64>() {
-        Ok(v) if v.is_finite() && v > 0.0 => Ok(std::time::Duration::from_secs_f64(v)),
-        _ => Err(format!("`{text}` is not a positive number of seconds")),
     }
 }
 

@@ -11,9 +11,7 @@ use stl_maze::MapPreset;
 use stl_plan::Pipeline;
 
 use super::progress::bar;
-use super::values::{
-    DynamicsChoice, EventTimingArg, OnRobotArg, ReplanMode, SelectorChoice, SplitArg,
-};
+use super::values::{DynamicsChoice, EventTimingArg, OnRobotArg, ReplanMode, SelectorChoice};
 use crate::error::CliError;
 
 /// Arguments of `stl-zero suite`.
@@ -29,8 +27,15 @@ pub struct SuiteArgs {
     #[arg(long, default_value_t = 2026)]
     seed: u64,
     /// Which demonstration calibrates the windows, on which maps.
-    #[arg(long, value_enum, default_value_t = SplitArg::Standard)]
-    split: SplitArg,
+    #[arg(long, default_value = "standard", value_parser = split_names())]
+    split: Split,
+}
+
+/// `--split` takes the names of [`Split::ALL`] ([`Split::name`]).
+fn split_names() -> impl clap::builder::TypedValueParser<Value = Split> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(Split::ALL.map(Split::name))
+        .map(|name| Split::by_name(&name).expect("a name of Split::ALL"))
 }
 
 fn suite_file(dir: &Path, preset: MapPreset) -> PathBuf {
@@ -42,7 +47,7 @@ fn suite_file(dir: &Path, preset: MapPreset) -> PathBuf {
 }
 
 pub fn run_suite_cmd(args: SuiteArgs) -> Result<(), CliError> {
-    let split = Split::from(args.split);
+    let split = args.split;
     std::fs::create_dir_all(&args.out)?;
     let suites: Vec<Suite> = MapPreset::ALL
         .par_iter()

@@ -2,7 +2,6 @@
 //! values, and a wrong one is a usage error (exit 2) that names the values it could be.
 
 use clap::ValueEnum;
-use stl_bench::suite::Split;
 use stl_dynamics::DynamicsKind;
 use stl_plan::{EventTiming, OnRobot, SimulateOptions};
 
@@ -126,40 +125,6 @@ impl ReplanMode {
     }
 }
 
-/// `suite --split`: which demonstration calibrates the windows, on which maps
-/// ([`Split`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum SplitArg {
-    /// The nominal cruise.
-    Standard,
-    /// The speed bound.
-    Tight,
-    /// The nominal cruise with 1 to 3 cells closing on the demonstration's path (M and L).
-    Dynamic,
-    /// Rooms with doors, a map family the models never saw (9x9, 13x13, 17x17).
-    Rooms,
-    /// Braided mazes of 21x21, 31x31, 41x41.
-    Large,
-    /// Recurrence, patrol and response tasks on the standard maps.
-    Patterns,
-    /// The same on the large maps.
-    PatternsLarge,
-}
-
-impl From<SplitArg> for Split {
-    fn from(s: SplitArg) -> Self {
-        match s {
-            SplitArg::Standard => Split::Standard,
-            SplitArg::Tight => Split::Tight,
-            SplitArg::Dynamic => Split::Dynamic,
-            SplitArg::Rooms => Split::Rooms,
-            SplitArg::Large => Split::Large,
-            SplitArg::Patterns => Split::Patterns,
-            SplitArg::PatternsLarge => Split::PatternsLarge,
-        }
-    }
-}
-
 /// `--device`: the burn backend that trains or evaluates a model.
 #[cfg(feature = "learned")]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -210,18 +175,22 @@ impl SelectorChoice {
     }
 }
 
+/// A positive, finite number of seconds (`--dt`, `--time-budget`).
+pub fn positive_seconds(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("`{text}` is not a positive number of seconds")),
+    }
+}
+
+/// [`positive_seconds`] as a duration.
+pub fn seconds_duration(text: &str) -> Result<std::time::Duration, String> {
+    positive_seconds(text).map(std::time::Duration::from_secs_f64)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn every_split_has_a_value_named_as_the_suite_names_it() {
-        for v in SplitArg::value_variants() {
-            let name = v.to_possible_value().unwrap().get_name().to_string();
-            assert_eq!(Split::from(*v).name(), name);
-        }
-        assert_eq!(SplitArg::value_variants().len(), Split::ALL.len());
-    }
 
     #[test]
     fn dynamics_take_their_long_names_too() {
