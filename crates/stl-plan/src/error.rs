@@ -219,6 +219,17 @@ pub enum GenerationError {
     /// ([`crate::PlannerConfig::time_budget`]).
     #[error("the plan's time budget is spent")]
     TimeBudgetSpent,
+    /// Every trajectory came closer to another robot than the team's separation
+    /// ([`crate::Reservations`]).
+    #[error("robot {robot} is within {distance:.2} m at step {step}")]
+    TooClose {
+        /// The other robot's index in the team.
+        robot: usize,
+        /// The first step too close.
+        step: usize,
+        /// The distance then, metres.
+        distance: f64,
+    },
     /// A user generator's own reason.
     #[error("{reason}")]
     Custom {

@@ -49,6 +49,7 @@ mod seams;
 mod serde_text;
 mod signal;
 mod simulate;
+mod team;
 mod time_shift;
 
 pub use builder::PlannerBuilder;
@@ -79,5 +80,10 @@ pub use simulate::{
     AppliedEvent, EventTiming, Executor, OnRobot, Replan, ReplanReason, ReplanResult,
     SimulateError, SimulateOptions, Simulation, SimulationOutcome, StopReason,
     satisfied_on_changing_map, simulate,
+};
+pub use team::{
+    Conflict, DEFAULT_PRIORITY_ROUNDS, DEFAULT_TIME_SLACK, DEFAULT_TRACKING_MARGIN, Reservations,
+    Separated, SpaceTimeGenerator, TeamConfig, TeamError, TeamExecution, TeamMember, TeamPlan,
+    TeamPlanner, closest_approach,
 };
 pub use time_shift::time_shifted;

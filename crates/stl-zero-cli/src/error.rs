@@ -40,6 +40,9 @@ pub enum CliError {
     /// Executing a plan failed.
     #[error(transparent)]
     Execute(#[from] stl_plan::ExecuteError),
+    /// A team could not be planned (or its file asks for what cannot be).
+    #[error(transparent)]
+    Team(#[from] stl_plan::TeamError),
     /// The planner could not be built (no learned models in this build, or they do not load).
     #[error(transparent)]
     Build(#[from] stl_plan::BuildError),
@@ -146,6 +149,13 @@ impl CliError {
             #[cfg(not(feature = "learned"))]
             CliError::NoLearnedModels(_) => Exit::Usage,
             CliError::Plan(stl_plan::PlanError::NoPlan { .. }) => Exit::NoPlan,
+            CliError::Team(
+                stl_plan::TeamError::NoOrder { .. }
+                | stl_plan::TeamError::Robot {
+                    error: stl_plan::PlanError::NoPlan { .. },
+                    ..
+                },
+            ) => Exit::NoPlan,
             CliError::Simulate(stl_plan::SimulateError::Plan(stl_plan::PlanError::NoPlan {
                 ..
             })) => Exit::NoPlan,

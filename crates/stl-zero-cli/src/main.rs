@@ -83,6 +83,9 @@ enum Command {
     /// Plan, then execute while the map changes (map events), replanning for what the formula
     /// still asks; print each event, each replan and the verdict, and draw the run.
     Simulate(Box<cli::simulate::SimulateArgs>),
+    /// Plan several robots on one map, each with its own formula, never closer than a
+    /// separation; execute each and judge the team (exit 0: every robot met and kept apart).
+    Team(cli::team::TeamArgs),
     /// Generate the benchmark suite (U, M, L map sizes).
     Suite(cli::suite::SuiteArgs),
     /// Run the benchmark suite and print the Table I rows.
@@ -163,6 +166,7 @@ fn run(cli: Cli) -> Result<Exit, CliError> {
         Command::Replay(args) => cli::replay::run(args),
         Command::Map(args) => cli::map::run(args),
         Command::Simulate(args) => cli::simulate::run(*args),
+        Command::Team(args) => cli::team::run(args),
         Command::Suite(args) => done(cli::suite::run_suite_cmd(args)),
         Command::Bench(args) => done(cli::suite::run_bench(args)),
         Command::Scale(args) => done(cli::scale::run(args)),

@@ -269,3 +269,59 @@ pub fn svg_to_png(svg: &str) -> Result<Vec<u8>, CliError> {
         .encode_png()
         .map_err(|e| CliError::Picture(e.to_string()))
 }
+
+/// One robot of a team picture: its name, nominal and executed trajectories.
+pub type TeamTrack<'a> = (&'a str, &'a [[f64; 2]], &'a [[f64; 2]]);
+
+/// The colours of a team's robots, in order (then again from the first).
+const TEAM_COLOURS: [&str; 8] = [
+    "#1f4fd1", "#d1421f", "#2a9d3a", "#9b30c8", "#d19a1f", "#1fa5b0", "#c81f78", "#6b6b6b",
+];
+
+/// A team's run on `maze`: each robot's executed path (solid) and start (dot) in its own
+/// colour, its nominal path dashed, and the closest approach of any two robots marked (a ring
+/// around each of the two positions, the distance in the subtitle, map metres).
+pub fn render_team_svg(
+    maze: &Maze,
+    frame: &MapFrame,
+    title: &str,
+    robots: &[TeamTrack<'_>],
+    closest: Option<(f64, usize, usize, usize)>,
+) -> String {
+    let subtitle = closest.map(|(d, step, i, j)| {
+        format!(
+            "{} robots | closest approach {:.2} m ({} and {}, step {step})",
+            robots.len(),
+            frame.to_world_distance(d),
+            robots[i].0,
+            robots[j].0
+        )
+    });
+    let view = View::of(maze);
+    let mut out = map_picture(maze, frame, title, subtitle.as_deref());
+    for (k, (_, nominal, executed)) in robots.iter().enumerate() {
+        let colour = TEAM_COLOURS[k % TEAM_COLOURS.len()];
+        out.push_str(&view.polyline(
+            nominal,
+            &format!("stroke=\"{colour}\" stroke-width=\"1\" stroke-dasharray=\"4 4\""),
+        ));
+        out.push_str(&view.polyline(executed, &format!("stroke=\"{colour}\" stroke-width=\"2\"")));
+        if let Some(first) = executed.first() {
+            out.push_str(&view.dot(*first, 5.0, colour));
+        }
+    }
+    if let Some((_, step, i, j)) = closest {
+        for k in [i, j] {
+            let path = robots[k].2;
+            if let Some(p) = path.get(step).or(path.last()) {
+                out.push_str(&format!(
+                    "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"9\" fill=\"none\" stroke=\"black\" stroke-width=\"2\"/>\n",
+                    view.x(p[0]),
+                    view.y(p[1])
+                ));
+            }
+        }
+    }
+    out.push_str("</svg>\n");
+    out
+}

@@ -8,6 +8,7 @@ pub mod replay;
 pub mod scale;
 pub mod simulate;
 pub mod suite;
+pub mod team;
 #[cfg(feature = "learned")]
 pub mod train;
 pub mod values;

@@ -1,0 +1,16 @@
+//! Several robots on one map: prioritised planning with space-time reservations
+//! ([`TeamPlanner`]), the generators that keep the separation ([`SpaceTimeGenerator`],
+//! [`Separated`]) and the team's simulation on a changing map.
+
+mod plan;
+mod reservations;
+mod separated;
+mod space_time;
+
+pub use plan::{
+    DEFAULT_PRIORITY_ROUNDS, DEFAULT_TIME_SLACK, DEFAULT_TRACKING_MARGIN, TeamConfig, TeamError,
+    TeamExecution, TeamMember, TeamPlan, TeamPlanner,
+};
+pub use reservations::{Conflict, Reservations, closest_approach};
+pub use separated::Separated;
+pub use space_time::SpaceTimeGenerator;

@@ -1,0 +1,376 @@
+//! Prioritised planning for a team: the robots plan one after another, each around the
+//! space-time reservations of those before it; a robot that finds no plan moves to the front
+//! and the team plans again.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+use stl_core::{Formula, MonitorOptions};
+use stl_maze::Maze;
+
+use super::reservations::{Reservations, closest_approach};
+use super::separated::Separated;
+use super::space_time::SpaceTimeGenerator;
+use crate::error::{ExecuteError, PlanError};
+use crate::execute::{Execution, Robot, score_formula};
+use crate::planner::{Plan, Planner};
+
+/// The tracking margin a team plans with by default, metres: what the trackers of both
+/// vehicles were seen to stray from a space-time trajectory at the nominal cruise, with room.
+pub const DEFAULT_TRACKING_MARGIN: f64 = 3.0;
+
+/// Steps either way a team's reservations allow by default: a tracker a step ahead of or
+/// behind its reference still keeps the separation.
+pub const DEFAULT_TIME_SLACK: usize = 1;
+
+/// How many times a team plans again, each time with the robot that found no plan moved to
+/// the front, by default.
+pub const DEFAULT_PRIORITY_ROUNDS: usize = 8;
+
+/// How a team keeps apart.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TeamConfig {
+    /// The least distance between any two robots at every step, metres (nominal and
+    /// executed).
+    pub separation: f64,
+    /// Planned on top of the separation, metres, for tracking errors
+    /// ([`DEFAULT_TRACKING_MARGIN`]).
+    pub margin: f64,
+    /// Steps either way of each step that the distance is kept over ([`DEFAULT_TIME_SLACK`]).
+    pub slack: usize,
+    /// Planning rounds at most ([`DEFAULT_PRIORITY_ROUNDS`]).
+    pub rounds: usize,
+}
+
+impl TeamConfig {
+    /// Robots at least `separation` metres apart, the other settings at their defaults.
+    pub fn new(separation: f64) -> Self {
+        TeamConfig {
+            separation,
+            margin: DEFAULT_TRACKING_MARGIN,
+            slack: DEFAULT_TIME_SLACK,
+            rounds: DEFAULT_PRIORITY_ROUNDS,
+        }
+    }
+
+    /// The distance the planner keeps: separation plus margin.
+    pub fn keep(&self) -> f64 {
+        self.separation + self.margin
+    }
+}
+
+/// One robot of a team: its name, start (at rest) and formula.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TeamMember {
+    /// A name for tables and pictures.
+    pub name: String,
+    /// Where it starts, at rest.
+    pub start: [f64; 2],
+    /// What it must meet.
+    pub formula: Formula,
+}
+
+/// Why a team has no plan.
+#[derive(Debug, thiserror::Error)]
+pub enum TeamError {
+    /// No robot.
+    #[error("a team needs at least one robot")]
+    Empty,
+    /// The separation is not a positive number of metres.
+    #[error("the separation must be a positive number of metres, not {0}")]
+    BadSeparation(f64),
+    /// Two robots start closer than the distance the team plans with (separation and
+    /// tracking margin).
+    #[error(
+        "robots {first} and {second} start {distance:.2} m apart; the team keeps {keep} m (separation and tracking margin)"
+    )]
+    StartsTooClose {
+        /// The first robot's name.
+        first: String,
+        /// The second robot's name.
+        second: String,
+        /// Their distance.
+        distance: f64,
+        /// What the team keeps ([`TeamConfig::keep`]).
+        keep: f64,
+    },
+    /// A robot's own planning failed for a reason no order of the team changes (its start,
+    /// its formula, the map).
+    #[error("robot {robot}: {error}")]
+    Robot {
+        /// The robot's name.
+        robot: String,
+        /// Why.
+        #[source]
+        error: PlanError,
+    },
+    /// Every order tried left some robot without a plan.
+    #[error("no plan for robot {robot} in {rounds} orders of the team: {error}")]
+    NoOrder {
+        /// The robot that failed last.
+        robot: String,
+        /// Orders tried.
+        rounds: usize,
+        /// Its planner's last word.
+        #[source]
+        error: PlanError,
+    },
+}
+
+/// A team's plans, each robot's verified against its own formula by its planner, the team's
+/// separation kept at every step of the nominal trajectories.
+#[derive(Clone, Debug)]
+pub struct TeamPlan {
+    /// One plan per robot, in the team's order.
+    pub plans: Vec<Plan>,
+    /// The priority order that succeeded (robot indices, first planned first).
+    pub order: Vec<usize>,
+    /// Planning rounds used (1: the first order worked).
+    pub rounds: usize,
+    /// The closest approach of the nominal trajectories: metres, step, the two robots.
+    pub closest: Option<(f64, usize, usize, usize)>,
+    /// Wall-clock time of the team plan, microseconds.
+    pub micros: f64,
+}
+
+impl TeamPlan {
+    /// The nominal trajectories, every one as long as the longest (each held at its end).
+    pub fn nominals(&self) -> Vec<Vec<[f64; 2]>> {
+        padded_all(self.plans.iter().map(|p| p.nominal.clone()).collect())
+    }
+
+    /// Runs every robot's plan with its robot (`robots[i]` drives robot `i`, each on the same
+    /// length of reference) and judges each executed trajectory against its own formula and
+    /// the map, and the team against the separation.
+    pub fn execute(
+        &self,
+        maze: &Maze,
+        robots: &[&dyn Robot],
+        separation: f64,
+        options: &MonitorOptions,
+    ) -> Result<TeamExecution, ExecuteError> {
+        let runs = self
+            .nominals()
+            .iter()
+            .zip(&self.plans)
+            .zip(robots)
+            .map(|((nominal, plan), robot)| {
+                let executed = robot.follow(nominal)?;
+                score_formula(&plan.formula, maze, robot.name(), executed, options)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(TeamExecution::judge(runs, separation))
+    }
+}
+
+/// What a team did: each robot's execution and the closest approach of any two.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TeamExecution {
+    /// One per robot.
+    pub runs: Vec<Execution>,
+    /// The closest approach of the executed trajectories: metres, step, the two robots.
+    pub closest: Option<(f64, usize, usize, usize)>,
+    /// The separation asked for, metres.
+    pub separation: f64,
+    /// Every robot met its formula without collision and no two came closer than the
+    /// separation.
+    pub success: bool,
+}
+
+impl TeamExecution {
+    /// The verdict on `runs` with `separation`.
+    pub fn judge(runs: Vec<Execution>, separation: f64) -> Self {
+        let paths: Vec<Vec<[f64; 2]>> = runs.iter().map(|r| r.executed.clone()).collect();
+        let closest = closest_approach(&paths);
+        let apart = closest.is_none_or(|(d, ..)| d >= separation);
+        let success = apart && runs.iter().all(|r| r.success);
+        TeamExecution {
+            runs,
+            closest,
+            separation,
+            success,
+        }
+    }
+
+    /// Whether no two robots came closer than the separation.
+    pub fn kept_apart(&self) -> bool {
+        self.closest.is_none_or(|(d, ..)| d >= self.separation)
+    }
+}
+
+/// Every path held at its last point to the length of the longest.
+pub(crate) fn padded_all(mut paths: Vec<Vec<[f64; 2]>>) -> Vec<Vec<[f64; 2]>> {
+    let len = paths.iter().map(Vec::len).max().unwrap_or(0);
+    for p in &mut paths {
+        if let Some(&last) = p.last() {
+            p.resize(len, last);
+        }
+    }
+    paths
+}
+
+/// Plans a team with a single-robot [`Planner`] underneath (any pipeline): prioritised
+/// planning with space-time reservations. In the current order each robot plans with its
+/// planner, whose generator's trajectories must keep [`TeamConfig::keep`] from the robots
+/// planned before it at every step ([`Separated`]) and whose fallback is a
+/// [`SpaceTimeGenerator`] around them; robots not yet planned hold their starts for the first
+/// steps. A robot that finds no plan moves to the front and the team plans again, up to
+/// [`TeamConfig::rounds`] orders.
+///
+/// ```
+/// use stl_maze::Maze;
+/// use stl_plan::{Planner, TeamConfig, TeamMember, TeamPlanner};
+/// // Two robots swap the ends of a corridor (row 0); the bay near its east end lets one pass.
+/// let maze = Maze::from_text("A....B\n####.#", 12.0).unwrap();
+/// let member = |name: &str, x: f64, goal: &str| TeamMember {
+///     name: name.into(),
+///     start: [x, 6.0],
+///     formula: stl_core::parse(&format!("F[0,80] in({goal})")).unwrap(),
+/// };
+/// let team = [member("r1", 6.0, "B"), member("r2", 66.0, "A")];
+/// let planner = TeamPlanner::new(Planner::plain(), TeamConfig::new(6.0));
+/// let plan = planner.plan(&maze, &team).unwrap();
+/// assert!(plan.closest.unwrap().0 >= 6.0);
+/// ```
+#[derive(Clone)]
+pub struct TeamPlanner {
+    planner: Planner,
+    config: TeamConfig,
+}
+
+impl TeamPlanner {
+    /// A team planner over `planner` with `config`.
+    pub fn new(planner: Planner, config: TeamConfig) -> Self {
+        TeamPlanner { planner, config }
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &TeamConfig {
+        &self.config
+    }
+
+    /// The single-robot planner underneath.
+    pub fn planner(&self) -> &Planner {
+        &self.planner
+    }
+
+    /// The planner of one robot around `reservations`.
+    pub fn planner_around(&self, reservations: Reservations) -> Planner {
+        let reservations = Arc::new(reservations);
+        let b = self.planner.to_builder();
+        let inner = b.generator.clone();
+        b.generator(Separated::new(inner, reservations.clone()))
+            .fallback(SpaceTimeGenerator::new(reservations))
+            .build()
+    }
+
+    /// How long robots not yet planned hold their starts: two cells at the nominal cruise.
+    fn start_hold(&self, maze: &Maze) -> usize {
+        let step_time = (maze.cell_size() / stl_dynamics::SpeedProfile::default().cruise).ceil();
+        2 * step_time as usize + self.config.slack
+    }
+
+    /// Checks the team before planning: robots, separation, starts at least
+    /// [`TeamConfig::keep`] apart.
+    fn check(&self, members: &[TeamMember]) -> Result<(), TeamError> {
+        if members.is_empty() {
+            return Err(TeamError::Empty);
+        }
+        let d = self.config.separation;
+        if !(d.is_finite() && d > 0.0) {
+            return Err(TeamError::BadSeparation(d));
+        }
+        let keep = self.config.keep();
+        for (i, a) in members.iter().enumerate() {
+            for b in &members[i + 1..] {
+                let dist = (a.start[0] - b.start[0]).hypot(a.start[1] - b.start[1]);
+                if dist < keep {
+                    return Err(TeamError::StartsTooClose {
+                        first: a.name.clone(),
+                        second: b.name.clone(),
+                        distance: dist,
+                        keep,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Plans every member on `maze`, each from rest at its start.
+    pub fn plan(&self, maze: &Maze, members: &[TeamMember]) -> Result<TeamPlan, TeamError> {
+        let t0 = Instant::now();
+        self.check(members)?;
+        let mut order: Vec<usize> = (0..members.len()).collect();
+        let mut last_error = None;
+        for round in 1..=self.config.rounds.max(1) {
+            match self.plan_in_order(maze, members, &order) {
+                Ok(plans) => {
+                    let mut plan = TeamPlan {
+                        plans,
+                        order,
+                        rounds: round,
+                        closest: None,
+                        micros: 0.0,
+                    };
+                    plan.closest = closest_approach(&plan.nominals());
+                    plan.micros = t0.elapsed().as_secs_f64() * 1e6;
+                    return Ok(plan);
+                }
+                Err((position, error)) => {
+                    let robot = order[position];
+                    // First in the order and still no plan: no other order helps.
+                    if position == 0 || is_own_fault(&error) {
+                        return Err(TeamError::Robot {
+                            robot: members[robot].name.clone(),
+                            error,
+                        });
+                    }
+                    order.remove(position);
+                    order.insert(0, robot);
+                    last_error = Some((robot, error));
+                }
+            }
+        }
+        let (robot, error) = last_error.expect("a failed round");
+        Err(TeamError::NoOrder {
+            robot: members[robot].name.clone(),
+            rounds: self.config.rounds.max(1),
+            error,
+        })
+    }
+
+    /// Plans the members in `order`; on failure the position in the order that failed and why.
+    fn plan_in_order(
+        &self,
+        maze: &Maze,
+        members: &[TeamMember],
+        order: &[usize],
+    ) -> Result<Vec<Plan>, (usize, PlanError)> {
+        let hold = self.start_hold(maze);
+        let mut planned: Vec<Option<Plan>> = vec![None; members.len()];
+        for (position, &i) in order.iter().enumerate() {
+            let mut reservations = Reservations::new(self.config.keep(), self.config.slack);
+            for (j, plan) in planned.iter().enumerate() {
+                match plan {
+                    Some(p) => reservations.reserve(j, p.nominal.clone()),
+                    None if j != i => reservations.reserve_until(j, members[j].start, hold),
+                    None => {}
+                }
+            }
+            let m = &members[i];
+            let plan = self
+                .planner_around(reservations)
+                .plan(maze, m.start, &m.formula)
+                .map_err(|e| (position, e))?;
+            planned[i] = Some(plan);
+        }
+        Ok(planned.into_iter().map(|p| p.expect("planned")).collect())
+    }
+}
+
+/// Whether a planning error comes from the robot's own task, not from the others in its way.
+fn is_own_fault(error: &PlanError) -> bool {
+    !matches!(error, PlanError::NoPlan { .. })
+}

@@ -1,0 +1,215 @@
+//! The team planner judged from outside: each robot's nominal and executed trajectories by
+//! stl-verify's own reading of its formula and the map, and the separation by the distances
+//! of the trajectories themselves, step by step.
+
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use stl_dynamics::{DynamicsKind, Vehicle};
+use stl_maze::{Cell, Maze, perfect_maze, place_regions};
+use stl_plan::{
+    Planner, Reservations, Robot, SpaceTimeGenerator, TeamConfig, TeamError, TeamMember,
+    TeamPlanner,
+};
+use stl_verify::{Maps, judge};
+
+fn member(name: &str, start: [f64; 2], formula: &str) -> TeamMember {
+    TeamMember {
+        name: name.into(),
+        start,
+        formula: stl_core::parse(formula).unwrap(),
+    }
+}
+
+/// The smallest distance between two paths at any step, each held at its end.
+fn gap(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+    let n = a.len().max(b.len());
+    (0..n)
+        .map(|s| {
+            let (p, q) = (a[s.min(a.len() - 1)], b[s.min(b.len() - 1)]);
+            (p[0] - q[0]).hypot(p[1] - q[1])
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Every robot's trajectory meets its formula on the map (stl-verify) and every pair keeps
+/// `separation` at every step.
+fn assert_team_ok(maze: &Maze, team: &[TeamMember], paths: &[Vec<[f64; 2]>], separation: f64) {
+    let maps = Maps::fixed(maze);
+    for (m, p) in team.iter().zip(paths) {
+        let verdict = judge(&m.formula, &maps, p).unwrap();
+        assert!(
+            verdict.met(),
+            "{} does not meet {}: {verdict:?}",
+            m.name,
+            m.formula
+        );
+    }
+    for i in 0..paths.len() {
+        for j in i + 1..paths.len() {
+            let d = gap(&paths[i], &paths[j]);
+            assert!(d >= separation, "robots {i} and {j} come within {d:.2} m");
+        }
+    }
+}
+
+#[test]
+fn two_robots_swap_the_ends_of_a_one_cell_corridor_through_a_bay_near_one_end() {
+    // A corridor of seven cells (row 0) with one bay beside its sixth cell: the only place to
+    // pass, two cells from one robot and five from the other.
+    let maze = Maze::from_text("A.....B\n#####.#", 12.0).unwrap();
+    let team = [
+        member("east", [6.0, 6.0], "F[0,120] in(B)"),
+        member("west", [78.0, 6.0], "F[0,120] in(A)"),
+    ];
+    let planner = TeamPlanner::new(Planner::plain(), TeamConfig::new(6.0));
+    let plan = planner.plan(&maze, &team).unwrap();
+    let nominals = plan.nominals();
+    assert_team_ok(&maze, &team, &nominals, 6.0);
+    // One of them steps into the bay (row 1, column 5) while the other passes.
+    let bay = Cell::new(1, 5);
+    assert!(
+        nominals
+            .iter()
+            .any(|p| p.iter().any(|q| maze.cell_of(*q) == Some(bay)))
+    );
+    for kind in [DynamicsKind::DoubleIntegrator, DynamicsKind::Unicycle] {
+        let vehicle = Vehicle::new(kind);
+        let robots: Vec<&dyn Robot> = vec![&vehicle, &vehicle];
+        let run = plan
+            .execute(&maze, &robots, 6.0, &Default::default())
+            .unwrap();
+        let executed: Vec<_> = run.runs.iter().map(|r| r.executed.clone()).collect();
+        assert_team_ok(&maze, &team, &executed, 6.0);
+        assert!(run.success && run.kept_apart());
+    }
+}
+
+#[test]
+fn a_corridor_without_a_bay_cannot_be_swapped() {
+    let maze = Maze::from_text("A.....B", 12.0).unwrap();
+    let team = [
+        member("east", [6.0, 6.0], "F[0,120] in(B)"),
+        member("west", [78.0, 6.0], "F[0,120] in(A)"),
+    ];
+    let planner = TeamPlanner::new(Planner::plain(), TeamConfig::new(6.0));
+    assert!(matches!(
+        planner.plan(&maze, &team),
+        Err(TeamError::Robot { .. } | TeamError::NoOrder { .. })
+    ));
+}
+
+#[test]
+fn bad_teams_get_typed_errors() {
+    let maze = Maze::from_text("A.....B", 12.0).unwrap();
+    let planner = TeamPlanner::new(Planner::plain(), TeamConfig::new(6.0));
+    assert!(matches!(planner.plan(&maze, &[]), Err(TeamError::Empty)));
+    let close = [
+        member("a", [6.0, 6.0], "F[0,50] in(B)"),
+        member("b", [14.0, 6.0], "F[0,50] in(B)"),
+    ];
+    match planner.plan(&maze, &close) {
+        Err(TeamError::StartsTooClose { distance, keep, .. }) => {
+            assert_eq!(distance, 8.0);
+            assert_eq!(keep, 9.0); // 6 m of separation and the 3 m tracking margin
+        }
+        other => panic!("{other:?}"),
+    }
+    let zero = TeamPlanner::new(Planner::plain(), TeamConfig::new(0.0));
+    let one = [member("a", [6.0, 6.0], "F[0,50] in(B)")];
+    assert!(matches!(
+        zero.plan(&maze, &one),
+        Err(TeamError::BadSeparation(_))
+    ));
+}
+
+#[test]
+fn a_space_time_trajectory_waits_for_a_robot_crossing_its_way() {
+    // A robot crosses the corridor's third cell northwards at steps 20 to 40.
+    let maze = Maze::from_text("##.##\n.....\n##.##", 12.0).unwrap();
+    let mut others = Reservations::new(9.0, 1);
+    let crossing: Vec<[f64; 2]> = (0..=60)
+        .map(|s| {
+            let y = (6.0 + (s as f64 - 20.0).clamp(0.0, 20.0) * 1.2).min(30.0);
+            [30.0, y]
+        })
+        .collect();
+    others.reserve(0, crossing.clone());
+    let planner = Planner::builder()
+        .generator(SpaceTimeGenerator::new(std::sync::Arc::new(others.clone())))
+        .build();
+    let maze = {
+        let mut m = maze;
+        m.add_region(stl_maze::Region {
+            name: "B".into(),
+            label: "goal".into(),
+            rect: stl_maze::CellRect::single(Cell::new(1, 4)),
+        })
+        .unwrap();
+        m
+    };
+    let plan = planner.plan(
+        &maze,
+        [6.0, 18.0],
+        &stl_core::parse("F[0,100] in(B)").unwrap(),
+    );
+    let plan = plan.unwrap();
+    assert!(others.conflict(&plan.nominal).is_none());
+    assert!(gap(&plan.nominal, &crossing) >= 9.0);
+}
+
+/// Random teams of four on 15x15 braided mazes, either-or and sequence tasks with loose
+/// windows: every plan the planner returns is met and kept apart, nominal and executed.
+#[test]
+fn random_teams_keep_apart_and_meet_their_formulas() {
+    let mut planned = 0;
+    for seed in 0..6u64 {
+        let mut maze = perfect_maze(15, 15, 12.0, 0.3, seed).unwrap();
+        let names = place_regions(&mut maze, 6, 3, &[], seed).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut free: Vec<Cell> = maze
+            .free_cells()
+            .filter(|c| maze.region_at(*c).is_none())
+            .collect();
+        free.shuffle(&mut rng);
+        let mut starts: Vec<Cell> = Vec::new();
+        for c in free {
+            let apart = starts
+                .iter()
+                .all(|s| s.row.abs_diff(c.row) + s.col.abs_diff(c.col) >= 2);
+            if apart {
+                starts.push(c);
+            }
+            if starts.len() == 4 {
+                break;
+            }
+        }
+        let team: Vec<TeamMember> = starts
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                let a = &names[rng.random_range(0..names.len())];
+                let b = &names[rng.random_range(0..names.len())];
+                let f = if i % 2 == 0 {
+                    format!("F[0,200] (in({a}) | in({b}))")
+                } else {
+                    format!("F[0,150] in({a}) & F[0,260] in({b})")
+                };
+                member(&format!("r{i}"), maze.centre_of(*c), &f)
+            })
+            .collect();
+        let planner = TeamPlanner::new(Planner::plain(), TeamConfig::new(6.0));
+        let Ok(plan) = planner.plan(&maze, &team) else {
+            continue;
+        };
+        planned += 1;
+        assert_team_ok(&maze, &team, &plan.nominals(), 6.0);
+        let vehicle = Vehicle::new(DynamicsKind::DoubleIntegrator);
+        let robots: Vec<&dyn Robot> = vec![&vehicle; team.len()];
+        let run = plan
+            .execute(&maze, &robots, 6.0, &Default::default())
+            .unwrap();
+        let executed: Vec<_> = run.runs.iter().map(|r| r.executed.clone()).collect();
+        assert_team_ok(&maze, &team, &executed, 6.0);
+    }
+    assert!(planned >= 5, "only {planned} of 6 teams planned");
+}

@@ -1,0 +1,238 @@
+//! `stl-zero team`: plan several robots on one map, each with its own formula, never closer
+//! than a separation; execute each with its tracker and judge the team.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use serde::{Deserialize, Serialize};
+use stl_dynamics::Vehicle;
+use stl_plan::{Pipeline, Robot, TeamConfig, TeamMember, TeamPlanner};
+
+use super::values::DynamicsArg;
+use crate::error::{CliError, Exit, parse_formula};
+use crate::files::{parse_json, read_input, write_file};
+use crate::map_file::MapArgs;
+use crate::picture::{TeamTrack, render_team_svg, svg_to_png};
+use crate::trajectory_file::{TrajectoryFile, TrajectoryKind};
+
+/// Arguments of `stl-zero team`.
+#[derive(Args)]
+pub struct TeamArgs {
+    #[command(flatten)]
+    map: MapArgs,
+    /// The team: JSON `{"separation": 6.0, "robots": [{"name": "r1", "start": [x, y],
+    /// "formula": "F[0,80] in(A)", "dynamics": "uni"}, ...]}`, positions and separation in map
+    /// metres, `dynamics` optional (`-`: standard input).
+    #[arg(long)]
+    robots: PathBuf,
+    /// The single-robot planner underneath (`plain`, `learned`, ...; see `plan --help`).
+    #[arg(long, default_value_t = Pipeline::default())]
+    pipeline: Pipeline,
+    /// Motion model of the robots whose entry names none.
+    #[arg(long, value_enum, default_value_t = DynamicsArg::Di)]
+    dynamics: DynamicsArg,
+    /// Write every robot's nominal and executed trajectory with time stamps (JSON).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Write an SVG picture: each robot in its own colour, the closest approach ringed.
+    #[arg(long)]
+    svg: Option<PathBuf>,
+    /// Write a PNG picture.
+    #[arg(long)]
+    png: Option<PathBuf>,
+    /// Print nothing but errors: the exit status tells the verdict.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+/// The team file.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TeamFile {
+    /// Metres (map), at every step between any two robots.
+    separation: f64,
+    robots: Vec<RobotEntry>,
+}
+
+/// One robot of the team file.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RobotEntry {
+    name: String,
+    start: [f64; 2],
+    formula: String,
+    #[serde(default)]
+    dynamics: Option<String>,
+}
+
+/// What `--out` writes.
+#[derive(Serialize)]
+struct TeamOut {
+    separation: f64,
+    closest_nominal: Option<Closest>,
+    closest_executed: Option<Closest>,
+    met: bool,
+    robots: Vec<RobotOut>,
+}
+
+/// A closest approach in map metres.
+#[derive(Serialize)]
+struct Closest {
+    distance: f64,
+    step: usize,
+    robots: [String; 2],
+}
+
+#[derive(Serialize)]
+struct RobotOut {
+    name: String,
+    generator: String,
+    met: bool,
+    nominal: TrajectoryFile,
+    executed: TrajectoryFile,
+}
+
+fn dynamics_of(entry: &RobotEntry, default: DynamicsArg) -> Result<DynamicsArg, CliError> {
+    use clap::ValueEnum;
+    match &entry.dynamics {
+        None => Ok(default),
+        Some(name) => DynamicsArg::from_str(name, true).map_err(|_| CliError::BadValue {
+            flag: "robots",
+            value: name.clone(),
+            problem: format!("is no motion model (robot {}: di or uni)", entry.name),
+        }),
+    }
+}
+
+pub fn run(args: TeamArgs) -> Result<Exit, CliError> {
+    let map = args.map.load()?;
+    let file: TeamFile = parse_json(&read_input(&args.robots)?, &args.robots)?;
+    let frame = map.frame;
+    let scale = frame.to_world_distance(1.0);
+    let members = file
+        .robots
+        .iter()
+        .map(|r| {
+            Ok(TeamMember {
+                name: r.name.clone(),
+                start: frame.to_local(r.start),
+                formula: frame.localise(&parse_formula(&r.formula)?),
+            })
+        })
+        .collect::<Result<Vec<_>, CliError>>()?;
+    let vehicles = file
+        .robots
+        .iter()
+        .map(|r| Ok(Vehicle::new(dynamics_of(r, args.dynamics)?.into())))
+        .collect::<Result<Vec<_>, CliError>>()?;
+    let separation = file.separation / scale;
+    let planner = TeamPlanner::new(
+        stl_plan::Planner::for_pipeline(args.pipeline)?,
+        TeamConfig::new(separation),
+    );
+    let plan = planner.plan(&map.maze, &members)?;
+    let robots: Vec<&dyn Robot> = vehicles.iter().map(|v| v as &dyn Robot).collect();
+    let run = plan.execute(&map.maze, &robots, separation, &Default::default())?;
+    let names: Vec<&str> = members.iter().map(|m| m.name.as_str()).collect();
+    let closest = |c: Option<(f64, usize, usize, usize)>| {
+        c.map(|(d, step, i, j)| Closest {
+            distance: frame.to_world_distance(d),
+            step,
+            robots: [names[i].to_string(), names[j].to_string()],
+        })
+    };
+    if !args.quiet {
+        println!(
+            "team of {} ({} pipeline), separation {} m: planned in {:.1} ms, {} order(s) tried",
+            members.len(),
+            args.pipeline,
+            file.separation,
+            plan.micros / 1e3,
+            plan.rounds
+        );
+        for ((m, p), e) in members.iter().zip(&plan.plans).zip(&run.runs) {
+            println!(
+                "  {:<10} {:<11} nominal rho {:>7.3}  executed ({}) rho {:>7.3}  {}",
+                m.name,
+                p.parts.generator,
+                frame.to_world_distance(p.nominal_robustness),
+                e.robot,
+                frame.to_world_distance(e.executed_robustness),
+                match (e.success, e.collision) {
+                    (true, _) => "MET".to_string(),
+                    (false, Some(s)) => format!("COLLIDES at step {s}"),
+                    (false, None) => "NOT MET".to_string(),
+                }
+            );
+        }
+        for (what, c) in [("nominal", plan.closest), ("executed", run.closest)] {
+            if let Some(c) = closest(c) {
+                println!(
+                    "closest approach ({what}): {:.3} m, {} and {} at step {}",
+                    c.distance, c.robots[0], c.robots[1], c.step
+                );
+            }
+        }
+        println!("team: {}", if run.success { "MET" } else { "NOT MET" });
+    }
+    if let Some(path) = &args.out {
+        let nominals = plan.nominals();
+        let robots = members
+            .iter()
+            .zip(&file.robots)
+            .zip(nominals.iter().zip(&run.runs))
+            .zip(&plan.plans)
+            .zip(&vehicles)
+            .map(|((((m, entry), (nominal, e)), p), v)| {
+                let world = |pts: &[[f64; 2]]| frame.trajectory_to_world(pts);
+                Ok(RobotOut {
+                    name: m.name.clone(),
+                    generator: p.parts.generator.clone(),
+                    met: e.success,
+                    nominal: TrajectoryFile::new(
+                        TrajectoryKind::Nominal,
+                        entry.formula.clone(),
+                        &world(nominal),
+                        v.dt(),
+                    )?,
+                    executed: TrajectoryFile::new(
+                        TrajectoryKind::Executed,
+                        entry.formula.clone(),
+                        &world(&e.executed),
+                        v.dt(),
+                    )?,
+                })
+            })
+            .collect::<Result<Vec<_>, CliError>>()?;
+        let out = TeamOut {
+            separation: file.separation,
+            closest_nominal: closest(plan.closest),
+            closest_executed: closest(run.closest),
+            met: run.success,
+            robots,
+        };
+        let json = serde_json::to_string_pretty(&out).map_err(|e| CliError::BadValue {
+            flag: "out",
+            value: path.display().to_string(),
+            problem: e.to_string(),
+        })?;
+        write_file(path, json)?;
+    }
+    if args.svg.is_some() || args.png.is_some() {
+        let nominals = plan.nominals();
+        let drawn: Vec<TeamTrack<'_>> = names
+            .iter()
+            .zip(&nominals)
+            .zip(&run.runs)
+            .map(|((n, nom), e)| (*n, nom.as_slice(), e.executed.as_slice()))
+            .collect();
+        let svg = render_team_svg(&map.maze, &frame, "stl-zero team", &drawn, run.closest);
+        if let Some(p) = &args.svg {
+            write_file(p, &svg)?;
+        }
+        if let Some(p) = &args.png {
+            write_file(p, svg_to_png(&svg)?)?;
+        }
+    }
+    Ok(if run.success { Exit::Met } else { Exit::NotMet })
+}

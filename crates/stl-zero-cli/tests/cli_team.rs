@@ -1,0 +1,50 @@
+//! `stl-zero team`: the shipped team meets its formulas and keeps apart (exit 0, the JSON
+//! read back); a team whose starts are too close is an error naming both robots (exit 1).
+
+use std::process::Command;
+
+fn data(name: &str) -> String {
+    format!("{}/../../examples/data/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn the_shipped_team_meets_and_keeps_apart() {
+    let out = std::env::temp_dir().join("stl-zero-cli-team.json");
+    let status = Command::new(env!("CARGO_BIN_EXE_stl-zero"))
+        .args(["team", "--pipeline", "plain", "-q", "--map"])
+        .arg(data("maze21.txt"))
+        .arg("--robots")
+        .arg(data("team-maze21.json"))
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert_eq!(status.code(), Some(0));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(json["met"], true);
+    assert_eq!(json["robots"].as_array().unwrap().len(), 4);
+    assert!(json["closest_executed"]["distance"].as_f64().unwrap() >= 6.0);
+}
+
+#[test]
+fn starts_too_close_are_an_error_naming_both_robots() {
+    let team = std::env::temp_dir().join("stl-zero-cli-team-close.json");
+    std::fs::write(
+        &team,
+        r#"{"separation": 6.0, "robots": [
+            {"name": "a", "start": [18.0, 18.0], "formula": "F[0,300] in(A)"},
+            {"name": "b", "start": [26.0, 18.0], "formula": "F[0,300] in(B)"}]}"#,
+    )
+    .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_stl-zero"))
+        .args(["team", "--pipeline", "plain", "--map"])
+        .arg(data("maze21.txt"))
+        .arg("--robots")
+        .arg(&team)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("robots a and b start 8.00 m apart"), "{err}");
+}
