@@ -11,7 +11,7 @@ use stl_maze::Maze;
 
 use super::reservations::{Reservations, closest_approach};
 use super::separated::Separated;
-use super::space_time::SpaceTimeGenerator;
+use super::space_time::{SpaceTimeGenerator, cell_steps};
 use crate::error::{ExecuteError, PlanError};
 use crate::execute::{Execution, Robot, score_formula};
 use crate::planner::{Plan, Planner};
@@ -267,8 +267,8 @@ impl TeamPlanner {
 
     /// How long robots not yet planned hold their starts: two cells at the nominal cruise.
     fn start_hold(&self, maze: &Maze) -> usize {
-        let step_time = (maze.cell_size() / stl_dynamics::SpeedProfile::default().cruise).ceil();
-        2 * step_time as usize + self.config.slack
+        let cruise = stl_dynamics::SpeedProfile::default().cruise;
+        2 * cell_steps(maze, cruise) + self.config.slack
     }
 
     /// Checks the team before planning: robots, separation, starts at least

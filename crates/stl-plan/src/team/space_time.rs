@@ -76,10 +76,22 @@ impl SpaceTimeGenerator {
         &self.reservations
     }
 
-    /// Steps for one cell at `speed` metres per step (at least one).
-    fn step_time(&self, maze: &Maze, speed: f64) -> usize {
-        (maze.cell_size() / speed.max(1e-6)).ceil().max(1.0) as usize
+    /// The step after which nothing moves: the request's horizon, or when every reserved robot
+    /// has stopped (slack included), whichever is later. A trajectory stands still from then on.
+    fn settled(&self, req: &GenerationRequest<'_>) -> usize {
+        req.horizon.max(self.searched.end() + self.searched.slack())
     }
+
+    /// The last step a leg's search looks at: `from` plus four times the map's rows and
+    /// columns in cells at the cruise.
+    fn search_cap(&self, maze: &Maze, from: usize) -> usize {
+        from + 4 * (maze.rows() + maze.cols()) * cell_steps(maze, self.profile.cruise)
+    }
+}
+
+/// Steps for one cell of `maze` at `speed` metres per step (at least one).
+pub(crate) fn cell_steps(maze: &Maze, speed: f64) -> usize {
+    (maze.cell_size() / speed.max(1e-6)).ceil().max(1.0) as usize
 }
 
 /// A hasher for (cell, step) keys: one multiply per word, far cheaper than the default
@@ -256,9 +268,6 @@ impl Leg<'_> {
             parent: usize::MAX,
             heading: 0,
         }];
-        let position = |nodes: &[Node], k: usize| {
-            if k == 0 { start } else { centre(nodes[k].cell) }
-        };
         let root = match settle {
             Some(_) => usize::MAX,
             None => self.index(self.from),
@@ -291,7 +300,7 @@ impl Leg<'_> {
             if expanded > MAX_EXPANSIONS {
                 return None;
             }
-            let p = position(&nodes, k);
+            let p = self.position(&nodes, k, start);
             let mut next: Vec<(Cell, usize, u8)> = Vec::with_capacity(6);
             match (k, settle) {
                 (0, Some(steps)) => next.push((node.cell, steps as usize, 0)),
@@ -341,6 +350,15 @@ impl Leg<'_> {
         None
     }
 
+    /// Where node `k` stands: `start` for the root, its cell's centre for every other.
+    fn position(&self, nodes: &[Node], k: usize, start: [f64; 2]) -> [f64; 2] {
+        if k == 0 {
+            start
+        } else {
+            self.maze.centre_of(nodes[k].cell)
+        }
+    }
+
     /// The positions, one per step, from the root to node `k`.
     fn trace(&self, nodes: &[Node], k: usize, start: [f64; 2]) -> Vec<[f64; 2]> {
         let mut chain = vec![k];
@@ -351,16 +369,12 @@ impl Leg<'_> {
             }
         }
         chain.reverse();
-        let at = |k: usize| {
-            if k == 0 {
-                start
-            } else {
-                self.maze.centre_of(nodes[k].cell)
-            }
-        };
         let mut points = vec![start];
         for w in chain.windows(2) {
-            let (a, b) = (at(w[0]), at(w[1]));
+            let (a, b) = (
+                self.position(nodes, w[0], start),
+                self.position(nodes, w[1], start),
+            );
             let steps = nodes[w[1]].step - nodes[w[0]].step;
             points.extend((1..=steps).map(|s| {
                 let u = s as f64 / steps as f64;
@@ -424,8 +438,8 @@ impl SpaceTimeGenerator {
             avoid,
             goal,
             from,
-            step_time: self.step_time(maze, speed),
-            turn_time: self.step_time(maze, speed * self.profile.corner / self.profile.cruise),
+            step_time: cell_steps(maze, speed),
+            turn_time: cell_steps(maze, speed * self.profile.corner / self.profile.cruise),
             top_speed: req.speed_bound.max(self.profile.cruise),
         }
     }
@@ -447,6 +461,21 @@ struct LegGoal<'a> {
     corridor: Option<&'a str>,
     /// The visit this leg makes, if it is one.
     visit: Option<usize>,
+}
+
+impl LegGoal<'_> {
+    /// A leg to `target` that is no visit, standing there until `settled`.
+    fn parking(target: [f64; 2], settled: usize) -> Self {
+        LegGoal {
+            target,
+            arrive_by: 0,
+            hold_until: settled,
+            dwell: 0,
+            region: None,
+            corridor: None,
+            visit: None,
+        }
+    }
 }
 
 /// Steps a robot stands at a target before it leaves for a parking cell, so that the smoothed
@@ -537,27 +566,9 @@ impl SpaceTimeGenerator {
             None
         };
         match (parking, legs.last_mut()) {
-            (Some(cell), _) => {
-                legs.push(LegGoal {
-                    target: maze.centre_of(cell),
-                    arrive_by: 0,
-                    hold_until: settled,
-                    dwell: 0,
-                    region: None,
-                    corridor: None,
-                    visit: None,
-                });
-            }
+            (Some(cell), _) => legs.push(LegGoal::parking(maze.centre_of(cell), settled)),
             (None, Some(l)) => l.hold_until = l.hold_until.max(settled),
-            (None, None) => legs.push(LegGoal {
-                target: maze.centre_of(start),
-                arrive_by: 0,
-                hold_until: settled,
-                dwell: 0,
-                region: None,
-                corridor: None,
-                visit: None,
-            }),
+            (None, None) => legs.push(LegGoal::parking(maze.centre_of(start), settled)),
         }
         Ok(legs)
     }
@@ -578,8 +589,7 @@ impl SpaceTimeGenerator {
             let from = maze.cell_of(here).ok_or_else(|| outside.clone())?;
             let goal = maze.cell_of(leg.target).ok_or(outside)?;
             let hold_until = leg.hold_until;
-            let cap = hold_until.max(leg.arrive_by).max(t0)
-                + 4 * (maze.rows() + maze.cols()) * self.step_time(maze, self.profile.cruise);
+            let cap = self.search_cap(maze, hold_until.max(leg.arrive_by).max(t0));
             let search = |speed: f64| {
                 self.leg(req, leg.region, leg.corridor, goal, from, speed)
                     .search(here, t0, (hold_until, leg.dwell), cap)
@@ -608,9 +618,7 @@ impl SpaceTimeGenerator {
             let hold = (hold_until.max(arrived + leg.dwell) + 1).saturating_sub(points.len());
             points.extend(std::iter::repeat_n(leg.target, hold));
         }
-        let last = *points.last().expect("non-empty");
-        let pad = (req.horizon + 1).saturating_sub(points.len());
-        points.extend(std::iter::repeat_n(last, pad));
+        // The last leg stands until `settled`, which is at least the horizon: no padding.
         Ok((points, arrivals))
     }
 }
@@ -631,32 +639,21 @@ impl SpaceTimeGenerator {
         let last = *points.last()?;
         let end_cell = maze.cell_of(last)?;
         maze.region_at(end_cell)?;
-        let settled = req.horizon.max(self.searched.end() + self.searched.slack());
+        let settled = self.settled(req);
         let depart = req.visits.last().map_or(0, |v| v.depart);
         let leave = depart.max(last_arrival + MIN_DWELL).min(points.len() - 1);
         let cell = self.parking(maze, end_cell, settled)?;
-        let goal = LegGoal {
-            target: maze.centre_of(cell),
-            arrive_by: 0,
-            hold_until: settled,
-            dwell: 0,
-            region: None,
-            corridor: None,
-            visit: None,
-        };
+        let target = maze.centre_of(cell);
         let here = points[leave];
         let from = maze.cell_of(here)?;
-        let cap =
-            settled + 4 * (maze.rows() + maze.cols()) * self.step_time(maze, self.profile.cruise);
         let path = self
             .leg(req, None, None, cell, from, self.profile.cruise)
-            .search(here, leave, (goal.hold_until, 0), cap)?;
+            .search(here, leave, (settled, 0), self.search_cap(maze, settled))?;
         let mut out = points[..leave].to_vec();
         out.extend_from_slice(&path);
+        // Standing until `settled` also covers the horizon (`settled` is at least it).
         let hold = (settled + 1).saturating_sub(out.len());
-        out.extend(std::iter::repeat_n(goal.target, hold));
-        let pad = (req.horizon + 1).saturating_sub(out.len());
-        out.extend(std::iter::repeat_n(goal.target, pad));
+        out.extend(std::iter::repeat_n(target, hold));
         Some(smoothed(&out, SMOOTHING_STEPS))
     }
 }
@@ -669,7 +666,7 @@ impl TrajectoryGenerator for SpaceTimeGenerator {
     fn generate(&self, req: &GenerationRequest<'_>) -> Result<Generated, GenerationError> {
         // The end of everything: after its last visit the robot stands clear until every
         // reserved robot has stopped, in a parking cell when one is near, else at the target.
-        let settled = req.horizon.max(self.searched.end() + self.searched.slack());
+        let settled = self.settled(req);
         let parked = self.legs(req, settled, true)?;
         let (points, arrivals) = match self.through(req, &parked) {
             Ok(done) => done,
