@@ -1,8 +1,15 @@
 //! Teams on braided mazes: `cargo run --release --example team_scale -- ROBOTS SIZE TEAMS
-//! [plain|learned]` plans TEAMS teams of ROBOTS robots on SIZE x SIZE braided mazes (seeds 0,
-//! 1, ...), each robot an either-or or a sequence task, executes each team under both
-//! dynamics and prints all-robots success, each robot's success, the closest approach and the
-//! time per team plan. Without arguments: 4 robots, 21x21, 3 teams.
+//! [plain|learned] [EVENTS]` plans TEAMS teams of ROBOTS robots on SIZE x SIZE braided mazes
+//! (seeds 0, 1, ...), each robot an either-or or a sequence task, executes each team under
+//! both dynamics and prints all-robots success, each robot's success, the closest approach and
+//! the time per team plan. Without arguments: 4 robots, 21x21, 3 teams.
+//!
+//! With EVENTS > 0 the teams also run on a changing map ([`simulate_team`]): EVENTS cells,
+//! each on a robot's way 40 steps after the event (at steps 10, 30, 50, ...), close while the
+//! robots drive; each closure keeps the maze connected, lies in no region nor on a robot, and
+//! leaves a map on which the team can still be planned from its starts.
+//! It prints all-robots success, the steps robots stood in closed cells, the separation
+//! violations and the replans.
 //!
 //! The windows come from a demonstration that is itself collision-free among the robots: the
 //! team planned with loose windows (40 steps per map cell), each window then set to 1.25 times
@@ -10,8 +17,10 @@
 
 use std::time::Instant;
 
-use stl_zero::maze::{Cell, perfect_maze, place_regions};
-use stl_zero::plan::{Pipeline, Robot, TeamConfig, TeamMember, TeamPlanner};
+use stl_zero::maze::{Cell, MapChange, MapEvent, MapEvents, perfect_maze, place_regions};
+use stl_zero::plan::{
+    OnRobot, Pipeline, Robot, SimulateOptions, TeamConfig, TeamMember, TeamPlanner, simulate_team,
+};
 use stl_zero::{DynamicsKind, Maze, Planner, Vehicle, parse};
 
 const SEPARATION: f64 = 6.0;
@@ -84,6 +93,47 @@ fn members(
         .collect()
 }
 
+/// `count` closures on the robots' ways: at steps 10, 30, 50, ..., the cell robot `k mod n`
+/// is planned to reach 40 steps later, where closing it keeps the maze connected, the cell
+/// lies in no region and within a cell of no robot at the event's step, and the team can be
+/// planned on the map with every closure so far (`feasible`: the task stays possible).
+fn closures(
+    maze: &Maze,
+    nominals: &[Vec<[f64; 2]>],
+    count: usize,
+    feasible: impl Fn(&Maze) -> bool,
+) -> MapEvents {
+    let mut m = maze.clone();
+    let mut events = Vec::new();
+    let at = |p: &Vec<[f64; 2]>, s: usize| p[s.min(p.len() - 1)];
+    for k in 0..count {
+        let step = 10 + 20 * k;
+        let Some(cell) = (0..nominals.len()).find_map(|offset| {
+            let path = &nominals[(k + offset) % nominals.len()];
+            let cell = m.cell_of(at(path, step + 40))?;
+            let near_robot = nominals.iter().any(|q| {
+                m.cell_of(at(q, step))
+                    .is_some_and(|c| c.row.abs_diff(cell.row) + c.col.abs_diff(cell.col) <= 1)
+            });
+            let mut closed = m.clone();
+            let change = MapChange::Block { cells: vec![cell] };
+            let ok = m.is_free(cell)
+                && m.region_at(cell).is_none()
+                && !near_robot
+                && closed.apply(&change).is_ok()
+                && closed.free_space_connected()
+                && feasible(&closed);
+            ok.then_some(cell)
+        }) else {
+            continue;
+        };
+        let change = MapChange::Block { cells: vec![cell] };
+        m.apply(&change).expect("checked");
+        events.push(MapEvent::new(step, change));
+    }
+    MapEvents::new(events)
+}
+
 /// The first step at which `points` stands in `region`.
 fn first_in(maze: &Maze, points: &[[f64; 2]], region: &str) -> Option<usize> {
     let rect = maze.region(region)?.rect;
@@ -95,7 +145,7 @@ fn first_in(maze: &Maze, points: &[[f64; 2]], region: &str) -> Option<usize> {
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let arg = |i: usize, d: usize| args.get(i).and_then(|s| s.parse().ok()).unwrap_or(d);
-    let (robots, size, teams) = (arg(0, 4), arg(1, 21), arg(2, 3));
+    let (robots, size, teams, closed) = (arg(0, 4), arg(1, 21), arg(2, 3), arg(4, 0));
     let pipeline: Pipeline = args
         .get(3)
         .map_or("plain", |s| s.as_str())
@@ -111,6 +161,8 @@ fn main() {
     let mut robot_ok = [0usize; 2];
     let mut violations = [0usize; 2];
     let mut closest = f64::INFINITY;
+    // With closures: all-robots successes, steps in closed cells, violations, replans.
+    let mut changing = [[0usize; 4]; 2];
     for seed in 0..teams as u64 {
         let (maze, tasks) = layout(robots, size, seed);
         let loose = vec![(40 * size, 40 * size); tasks.len()];
@@ -146,6 +198,22 @@ fn main() {
             robot_ok[k] += run.runs.iter().filter(|r| r.success).count();
             violations[k] += !run.kept_apart() as usize;
             closest = closest.min(run.closest.map_or(f64::INFINITY, |c| c.0));
+            if closed == 0 {
+                continue;
+            }
+            let events = closures(&maze, &plan.nominals(), closed, |m| {
+                team.plan(m, &team_members).is_ok()
+            });
+            let options = SimulateOptions {
+                on_robot: OnRobot::Wait,
+                ..Default::default()
+            };
+            let sim = simulate_team(&team, &maze, &team_members, &events, &rs, &options)
+                .expect("a team run");
+            changing[k][0] += sim.success as usize;
+            changing[k][1] += sim.blocked_steps();
+            changing[k][2] += !sim.kept_apart() as usize;
+            changing[k][3] += sim.runs.iter().map(|r| r.replans.len()).sum::<usize>();
         }
     }
     micros.sort_by(f64::total_cmp);
@@ -170,4 +238,13 @@ fn main() {
     println!(
         "  closest executed approach {closest:.2} m; time per team plan median {median:.1} ms, max {max:.1} ms"
     );
+    if closed > 0 {
+        for (k, name) in ["DI", "UNI"].iter().enumerate() {
+            let [ok, blocked, apart, replans] = changing[k];
+            println!(
+                "  {closed} closures, {name}: all-robots success {:.1}%, steps in closed cells {blocked}, teams with a separation violation {apart}, replans {replans}",
+                pct(ok, planned)
+            );
+        }
+    }
 }

@@ -77,13 +77,14 @@ pub use seams::{
 };
 pub use signal::{needs_clearance, trajectory_signal, trajectory_signal_on};
 pub use simulate::{
-    AppliedEvent, EventTiming, Executor, OnRobot, Replan, ReplanReason, ReplanResult,
+    AppliedEvent, EventTiming, Executor, OnRobot, OtherRobots, Replan, ReplanReason, ReplanResult,
     SimulateError, SimulateOptions, Simulation, SimulationOutcome, StopReason,
     satisfied_on_changing_map, simulate,
 };
 pub use team::{
-    Conflict, DEFAULT_PRIORITY_ROUNDS, DEFAULT_TIME_SLACK, DEFAULT_TRACKING_MARGIN, Reservations,
-    Separated, SpaceTimeGenerator, TeamConfig, TeamError, TeamExecution, TeamMember, TeamPlan,
-    TeamPlanner, closest_approach,
+    Conflict, DEFAULT_PRIORITY_ROUNDS, DEFAULT_TIME_SLACK, DEFAULT_TRACKING_MARGIN,
+    DEPARTURE_DELAYS, Reservations, Separated, SpaceTimeGenerator, TeamConfig, TeamError,
+    TeamExecution, TeamMember, TeamPlan, TeamPlanner, TeamSimulateError, TeamSimulation,
+    closest_approach, simulate_team,
 };
 pub use time_shift::time_shifted;

@@ -19,6 +19,7 @@ use crate::error::PlanError;
 use crate::execute::Robot;
 use crate::planner::{HeldMargin, NOMINAL_ACCEL, Planner};
 use crate::signal::{needs_clearance, trajectory_signal_on};
+use crate::team::Conflict;
 use crate::time_shift::{failing_shift, time_shifted};
 
 /// Settings of a simulation.
@@ -113,6 +114,21 @@ pub enum ReplanReason {
         shift: isize,
         /// Robustness of what the formula still asks, along the shifted rest of the plan.
         robustness: f64,
+    },
+    /// Another robot of the team found no plan around the rest: the whole team planned again
+    /// (in a team's run).
+    TeamReplan {
+        /// The robot that found none, its index in the team.
+        robot: usize,
+    },
+    /// It comes closer to another robot's plan than the team keeps (in a team's run).
+    TooClose {
+        /// The other robot's index in the team.
+        robot: usize,
+        /// The step.
+        step: usize,
+        /// The distance, metres.
+        distance: f64,
     },
 }
 
@@ -419,6 +435,18 @@ pub fn satisfied_on_changing_map(
     holds_from(options, &rest, &points, timeline.now(), last)
 }
 
+/// The other robots of a team as one robot's run sees them: where the rest of its plan comes
+/// too close to theirs, and the planner that replans it around them
+/// ([`Executor::apply_among`]).
+pub trait OtherRobots {
+    /// Where `points` (the rest of this robot's plan, `points[0]` at step `k`) first comes
+    /// closer to another robot's plan than the team keeps, if it does (steps from `k`).
+    fn conflict(&self, k: usize, points: &[[f64; 2]]) -> Option<Conflict>;
+
+    /// A planner for this robot from step `k`, around the others' plans from then on.
+    fn planner_at(&self, k: usize) -> Planner;
+}
+
 /// Plans for `formula` on `maze` from `start`, then executes the plan with `robot` while the
 /// `events` change the map, replanning as [`SimulateOptions`] allow: [`Executor`] fed with every
 /// event in step order (checked up front against the map, so a bad event fails before the run).
@@ -520,7 +548,7 @@ impl<'a> Executor<'a> {
     }
 
     /// Starts following `nominal` on `maze` (a plan made elsewhere, accepted with `margin`).
-    fn following(
+    pub(crate) fn following(
         nominal: Vec<[f64; 2]>,
         margin: HeldMargin,
         planner: &'a Planner,
@@ -560,6 +588,69 @@ impl<'a> Executor<'a> {
         &self.executed
     }
 
+    /// The reference it follows: the first plan, spliced at each replan.
+    pub fn reference(&self) -> &[[f64; 2]] {
+        &self.reference
+    }
+
+    /// Whether the robot has stopped (its last replan found no plan) and not set off again.
+    pub fn stopped(&self) -> bool {
+        self.stop.is_some()
+    }
+
+    /// Where the robot is at step `k`, its velocity there (metres per step) and what its
+    /// formula still asks from then on: what a replan from `k` starts from.
+    pub(crate) fn state_at(
+        &self,
+        k: usize,
+    ) -> Result<([f64; 2], [f64; 2], Formula), SimulateError> {
+        let k = k.min(self.executed.len() - 1);
+        let here = self.executed[k];
+        let prev = self.executed[k.saturating_sub(1)];
+        let rest = remaining(
+            &self.planner.config().monitor,
+            self.formula,
+            &self.executed,
+            &self.timeline,
+            k,
+        )?;
+        Ok((here, [here[0] - prev[0], here[1] - prev[1]], rest))
+    }
+
+    /// Follows `nominal` from step `k` on (a plan made for this robot elsewhere, from its
+    /// state at `k`, accepted with `margin`), recorded as a replan for event number `event`.
+    pub(crate) fn adopt(
+        &mut self,
+        k: usize,
+        event: usize,
+        nominal: &[[f64; 2]],
+        margin: HeldMargin,
+        reason: ReplanReason,
+        branch: String,
+    ) -> Result<(), SimulateError> {
+        let (_, _, rest) = self.state_at(k)?;
+        self.reference.truncate(k);
+        self.reference.extend_from_slice(nominal);
+        self.reference = padded(std::mem::take(&mut self.reference), self.horizon.max(k + 1));
+        self.executed = self.robot.follow(&self.reference)?;
+        self.margin = margin;
+        self.stop = None;
+        self.replans.push(Replan {
+            step: k,
+            event,
+            reason,
+            remaining: rest,
+            result: ReplanResult::Planned { branch },
+            micros: 0.0,
+        });
+        Ok(())
+    }
+
+    /// The step the last event took effect at (0 before any).
+    pub fn last_event_step(&self) -> usize {
+        self.events.last().map_or(0, |e| e.step)
+    }
+
     /// Applies `event` at its step (or earlier, at the first step the robot stands in its
     /// trigger cell, with [`EventTiming::Progress`]): updates the map, checks the rest of the
     /// plan, and replans when the check fails. Events must come in step order; one the map
@@ -570,6 +661,16 @@ impl<'a> Executor<'a> {
     /// blocks, whatever `on_robot` says: the robot it was scripted along never had a cell
     /// close as it left it.
     pub fn apply(&mut self, event: &MapEvent) -> Result<&AppliedEvent, SimulateError> {
+        self.apply_among(event, None)
+    }
+
+    /// [`Executor::apply`] for one robot of a team: the rest of the plan is also checked
+    /// against `others`' plans ([`ReplanReason::TooClose`]) and a replan plans around them.
+    pub fn apply_among(
+        &mut self,
+        event: &MapEvent,
+        others: Option<&dyn OtherRobots>,
+    ) -> Result<&AppliedEvent, SimulateError> {
         let due = event.step;
         let index = self.events.len();
         let previous = self.events.last().map(|e| (e.due, e.step));
@@ -654,7 +755,7 @@ impl<'a> Executor<'a> {
             &self.timeline,
             k,
         )?;
-        let reason = self.check(k, &rest)?;
+        let reason = self.check(k, &rest, others)?;
         let within_stopping_distance = {
             let prev = self.executed[k.saturating_sub(1)];
             let speed = (here[0] - prev[0]).hypot(here[1] - prev[1]);
@@ -678,20 +779,62 @@ impl<'a> Executor<'a> {
             && self.options.replan
             && self.replans.len() < self.options.max_replans
         {
-            self.replan((k, index, here), reason, rest, started)?;
+            self.replan((k, index, here), reason, rest, started, others)?;
         }
         Ok(self.events.last().expect("just pushed"))
+    }
+
+    /// Checks the rest of the plan at step `step` again, on the map as it is, against
+    /// `others`' plans as they are now (another robot replanned, or stopped), and replans when
+    /// the check fails, counting the replan against event number `event`. The reason, when
+    /// there was one.
+    pub fn review_among(
+        &mut self,
+        step: usize,
+        event: usize,
+        others: &dyn OtherRobots,
+    ) -> Result<Option<ReplanReason>, SimulateError> {
+        let started = Instant::now();
+        let k = step.min(self.executed.len() - 1);
+        let here = self.executed[k];
+        let rest = remaining(
+            &self.planner.config().monitor,
+            self.formula,
+            &self.executed,
+            &self.timeline,
+            k,
+        )?;
+        let reason = self.check(k, &rest, Some(others))?;
+        if let Some(reason) = reason
+            && self.options.replan
+            && self.replans.len() < self.options.max_replans
+        {
+            self.replan((k, event, here), reason, rest, started, Some(others))?;
+        }
+        Ok(reason)
     }
 
     /// Why the rest of the nominal from step `k` fails on the map as it is now (collision,
     /// then the formula along the executed prefix and the nominal rest), if it does.
     /// `rest` being what the formula still asks from step `k`.
-    fn check(&self, k: usize, rest: &Formula) -> Result<Option<ReplanReason>, SimulateError> {
+    fn check(
+        &self,
+        k: usize,
+        rest: &Formula,
+        others: Option<&dyn OtherRobots>,
+    ) -> Result<Option<ReplanReason>, SimulateError> {
         let now = self.timeline.now();
         let mut ahead = self.executed[..k].to_vec();
         ahead.extend_from_slice(&self.reference[k..]);
         if let Some(s) = now.first_collision(&ahead[k..]) {
             return Ok(Some(ReplanReason::Collision { step: s + k }));
+        }
+        if let Some(c) = others.and_then(|o| o.conflict(k, &ahead[k..])) {
+            return Ok(Some(ReplanReason::TooClose {
+                robot: c.robot,
+                step: c.step + k,
+                distance: c.distance,
+            }));
         }
         // One monitor and one signal serve the verdict and, for a plan held to a margin, its
         // robustness (`None`: nothing is left to meet).
@@ -750,17 +893,25 @@ impl<'a> Executor<'a> {
         reason: ReplanReason,
         rest: Formula,
         started: Instant,
+        others: Option<&dyn OtherRobots>,
     ) -> Result<(), SimulateError> {
         let (k, index, here) = at;
         let t = started;
         let now = self.timeline.now();
+        let around;
+        let planner = match others {
+            Some(o) => {
+                around = o.planner_at(k);
+                &around
+            }
+            None => self.planner,
+        };
         // The robot is moving: plan from its position with the velocity it has there.
         let prev = self.executed[k.saturating_sub(1)];
         let velocity = [here[0] - prev[0], here[1] - prev[1]];
         let planned = match &rest {
             Formula::False => Err(StopReason::Unsatisfiable),
-            _ => self
-                .planner
+            _ => planner
                 .plan_moving(now, here, velocity, &rest)
                 .map_err(|error| StopReason::NoPlan { error }),
         };
@@ -783,7 +934,7 @@ impl<'a> Executor<'a> {
         let result = match planned {
             Ok(plan) => {
                 self.reference.extend_from_slice(&plan.nominal);
-                self.margin = self.planner.margin_of(&plan);
+                self.margin = planner.margin_of(&plan);
                 self.stop = None;
                 ReplanResult::Planned {
                     branch: plan.branch.to_string(),

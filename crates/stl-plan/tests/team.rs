@@ -52,21 +52,21 @@ fn assert_team_ok(maze: &Maze, team: &[TeamMember], paths: &[Vec<[f64; 2]>], sep
     }
 }
 
-#[test]
-fn two_robots_swap_the_ends_of_a_one_cell_corridor_through_a_bay_near_one_end() {
-    // A corridor of seven cells (row 0) with one bay beside its sixth cell: the only place to
-    // pass, two cells from one robot and five from the other.
-    let maze = Maze::from_text("A.....B\n#####.#", 12.0).unwrap();
+/// Two robots at the ends of a one-cell corridor (row 0) swap ends through its one bay (row
+/// 1, column `bay`): planned, executed apart under both dynamics, each meeting its formula.
+fn swap_through_bay(map: &str, bay: usize) {
+    let maze = Maze::from_text(map, 12.0).unwrap();
+    let east_end = maze.cols() as f64 * 12.0 - 6.0;
     let team = [
         member("east", [6.0, 6.0], "F[0,120] in(B)"),
-        member("west", [78.0, 6.0], "F[0,120] in(A)"),
+        member("west", [east_end, 6.0], "F[0,120] in(A)"),
     ];
     let planner = TeamPlanner::new(Planner::plain(), TeamConfig::new(6.0));
     let plan = planner.plan(&maze, &team).unwrap();
     let nominals = plan.nominals();
     assert_team_ok(&maze, &team, &nominals, 6.0);
-    // One of them steps into the bay (row 1, column 5) while the other passes.
-    let bay = Cell::new(1, 5);
+    // One of them steps into the bay while the other passes.
+    let bay = Cell::new(1, bay);
     assert!(
         nominals
             .iter()
@@ -82,6 +82,23 @@ fn two_robots_swap_the_ends_of_a_one_cell_corridor_through_a_bay_near_one_end() 
         assert_team_ok(&maze, &team, &executed, 6.0);
         assert!(run.success && run.kept_apart());
     }
+}
+
+#[test]
+fn two_robots_swap_the_ends_of_a_one_cell_corridor_through_a_bay_near_one_end() {
+    // The bay beside the sixth of seven cells: two cells from one robot, five from the other.
+    swap_through_bay("A.....B\n#####.#", 5);
+}
+
+#[test]
+fn two_robots_swap_the_ends_of_a_one_cell_corridor_through_a_bay_in_the_middle() {
+    // Three cells from each: whoever goes first must wait for the other to reach the bay.
+    swap_through_bay("A.....B\n###.###", 3);
+}
+
+#[test]
+fn two_robots_swap_the_ends_of_a_long_corridor_through_a_bay_in_the_middle() {
+    swap_through_bay("A.........B\n#####.#####", 5);
 }
 
 #[test]
@@ -212,4 +229,49 @@ fn random_teams_keep_apart_and_meet_their_formulas() {
         assert_team_ok(&maze, &team, &executed, 6.0);
     }
     assert!(planned >= 5, "only {planned} of 6 teams planned");
+}
+
+/// Two robots on a ring of two-cell-wide corridors; the upper corridor closes at step 4 ahead
+/// of the first robot, which replans the long way round past the second: both meet their
+/// formulas on the changing map (stl-verify, every step with the map of that step), apart.
+#[test]
+fn a_team_replans_around_a_closed_corridor_and_keeps_apart() {
+    use stl_maze::{MapChange, MapEvent, MapEvents};
+    use stl_plan::{OnRobot, ReplanReason, SimulateOptions, simulate_team};
+    let maze = Maze::from_text(
+        "#########\n#A.....B#\n#.......#\n#..###..#\n#.......#\n#.......#\n#########",
+        12.0,
+    )
+    .unwrap();
+    let team = [
+        member("r1", maze.centre_of(Cell::new(1, 2)), "F[0,150] in(B)"),
+        member("r2", maze.centre_of(Cell::new(5, 7)), "F[0,150] in(A)"),
+    ];
+    let closed = MapChange::Block {
+        cells: vec![Cell::new(1, 4), Cell::new(2, 4)],
+    };
+    let events = MapEvents::new(vec![MapEvent::new(4, closed.clone())]);
+    let options = SimulateOptions {
+        on_robot: OnRobot::Wait,
+        ..Default::default()
+    };
+    let planner = TeamPlanner::new(Planner::plain(), TeamConfig::new(6.0));
+    let maps = Maps::changing(&maze, &[(4, closed)]).unwrap();
+    for kind in [DynamicsKind::DoubleIntegrator, DynamicsKind::Unicycle] {
+        let v = Vehicle::new(kind);
+        let robots: Vec<&dyn Robot> = vec![&v, &v];
+        let run = simulate_team(&planner, &maze, &team, &events, &robots, &options).unwrap();
+        // The first robot's way was cut: it replanned for the collision ahead.
+        assert!(matches!(
+            run.runs[0].replans.first().map(|r| r.reason),
+            Some(ReplanReason::Collision { .. })
+        ));
+        for (m, r) in team.iter().zip(&run.runs) {
+            let verdict = judge(&m.formula, &maps, &r.executed).unwrap();
+            assert!(verdict.met(), "{kind:?} {}: {verdict:?}", m.name);
+        }
+        let d = gap(&run.runs[0].executed, &run.runs[1].executed);
+        assert!(d >= 6.0, "{kind:?}: the robots come within {d:.2} m");
+        assert!(run.success && run.kept_apart() && run.blocked_steps() == 0);
+    }
 }

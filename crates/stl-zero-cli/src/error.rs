@@ -43,6 +43,9 @@ pub enum CliError {
     /// A team could not be planned (or its file asks for what cannot be).
     #[error(transparent)]
     Team(#[from] stl_plan::TeamError),
+    /// A team's run on a changing map could not run.
+    #[error(transparent)]
+    TeamSimulate(#[from] stl_plan::TeamSimulateError),
     /// The planner could not be built (no learned models in this build, or they do not load).
     #[error(transparent)]
     Build(#[from] stl_plan::BuildError),
@@ -156,6 +159,13 @@ impl CliError {
                     ..
                 },
             ) => Exit::NoPlan,
+            CliError::TeamSimulate(stl_plan::TeamSimulateError::Plan(
+                stl_plan::TeamError::NoOrder { .. }
+                | stl_plan::TeamError::Robot {
+                    error: stl_plan::PlanError::NoPlan { .. },
+                    ..
+                },
+            )) => Exit::NoPlan,
             CliError::Simulate(stl_plan::SimulateError::Plan(stl_plan::PlanError::NoPlan {
                 ..
             })) => Exit::NoPlan,

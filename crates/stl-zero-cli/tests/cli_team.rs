@@ -48,3 +48,49 @@ fn starts_too_close_are_an_error_naming_both_robots() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("robots a and b start 8.00 m apart"), "{err}");
 }
+
+/// With `--events` the team runs on a changing map: the north side of a ring closes ahead of
+/// r1, which replans the long way round past r2; both meet their formulas (exit 0), apart.
+#[test]
+fn a_team_on_a_changing_map_replans_and_meets() {
+    let dir = std::env::temp_dir();
+    let map = dir.join("stl-zero-cli-team-ring.txt");
+    std::fs::write(
+        &map,
+        "#########\n#A.....B#\n#.......#\n#..###..#\n#.......#\n#.......#\n#########\n",
+    )
+    .unwrap();
+    let team = dir.join("stl-zero-cli-team-ring.json");
+    std::fs::write(
+        &team,
+        r#"{"separation": 6.0, "robots": [
+            {"name": "r1", "start": [30.0, 18.0], "formula": "F[0,150] in(B)"},
+            {"name": "r2", "start": [90.0, 66.0], "formula": "F[0,150] in(A)"}]}"#,
+    )
+    .unwrap();
+    let events = dir.join("stl-zero-cli-team-ring-events.json");
+    std::fs::write(
+        &events,
+        r#"{"events": [{"step": 4, "kind": "block", "cells": [{"row": 1, "col": 4}, {"row": 2, "col": 4}]}]}"#,
+    )
+    .unwrap();
+    let out = dir.join("stl-zero-cli-team-ring-out.json");
+    let output = Command::new(env!("CARGO_BIN_EXE_stl-zero"))
+        .args(["team", "--pipeline", "plain", "--map"])
+        .arg(&map)
+        .arg("--robots")
+        .arg(&team)
+        .arg("--events")
+        .arg(&events)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&output.stdout);
+    assert_eq!(output.status.code(), Some(0), "{text}");
+    assert!(text.contains("1 replan(s)"), "{text}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(json["met"], true);
+    assert!(json["closest_executed"]["distance"].as_f64().unwrap() >= 6.0);
+}

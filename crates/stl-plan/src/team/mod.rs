@@ -2,15 +2,18 @@
 //! ([`TeamPlanner`]), the generators that keep the separation ([`SpaceTimeGenerator`],
 //! [`Separated`]) and the team's simulation on a changing map.
 
+mod blocked;
 mod plan;
 mod reservations;
 mod separated;
+mod simulate;
 mod space_time;
 
 pub use plan::{
-    DEFAULT_PRIORITY_ROUNDS, DEFAULT_TIME_SLACK, DEFAULT_TRACKING_MARGIN, TeamConfig, TeamError,
-    TeamExecution, TeamMember, TeamPlan, TeamPlanner,
+    DEFAULT_PRIORITY_ROUNDS, DEFAULT_TIME_SLACK, DEFAULT_TRACKING_MARGIN, DEPARTURE_DELAYS,
+    TeamConfig, TeamError, TeamExecution, TeamMember, TeamPlan, TeamPlanner,
 };
 pub use reservations::{Conflict, Reservations, closest_approach};
 pub use separated::Separated;
+pub use simulate::{TeamSimulateError, TeamSimulation, simulate_team};
 pub use space_time::SpaceTimeGenerator;

@@ -28,6 +28,11 @@ pub const DEFAULT_TIME_SLACK: usize = 1;
 /// the front, by default.
 pub const DEFAULT_PRIORITY_ROUNDS: usize = 8;
 
+/// How long the robots before one that found no plan in any order wait at their starts, in
+/// cells at the corner speed, tried in turn: long enough for the other to reach a bay a few
+/// cells away.
+pub const DEPARTURE_DELAYS: [usize; 3] = [2, 4, 8];
+
 /// How a team keeps apart.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TeamConfig {
@@ -135,6 +140,20 @@ pub struct TeamPlan {
 }
 
 impl TeamPlan {
+    /// The plan of `plans` found in `order` after `rounds` rounds, timed from `t0`.
+    fn new(plans: Vec<Plan>, order: Vec<usize>, rounds: usize, t0: Instant) -> Self {
+        let mut plan = TeamPlan {
+            plans,
+            order,
+            rounds,
+            closest: None,
+            micros: 0.0,
+        };
+        plan.closest = closest_approach(&plan.nominals());
+        plan.micros = t0.elapsed().as_secs_f64() * 1e6;
+        plan
+    }
+
     /// The nominal trajectories, every one as long as the longest (each held at its end).
     pub fn nominals(&self) -> Vec<Vec<[f64; 2]>> {
         padded_all(self.plans.iter().map(|p| p.nominal.clone()).collect())
@@ -257,11 +276,27 @@ impl TeamPlanner {
 
     /// The planner of one robot around `reservations`.
     pub fn planner_around(&self, reservations: Reservations) -> Planner {
-        let reservations = Arc::new(reservations);
+        // One space-time generator parks the pipeline's trajectories and is the fallback:
+        // clones share its table of blocked steps.
+        let space_time = SpaceTimeGenerator::new(Arc::new(reservations));
         let b = self.planner.to_builder();
         let inner = b.generator.clone();
-        b.generator(Separated::new(inner, reservations.clone()))
-            .fallback(SpaceTimeGenerator::new(reservations))
+        b.generator(Separated::new(inner, space_time.clone()))
+            .fallback(space_time)
+            .build()
+    }
+
+    /// The planner of one robot around `reservations` that stands at its start until step
+    /// `depart` (0: the pipeline's own generator first, as [`TeamPlanner::planner_around`]).
+    fn planner_departing(&self, reservations: Reservations, depart: usize) -> Planner {
+        if depart == 0 {
+            return self.planner_around(reservations);
+        }
+        let generator = SpaceTimeGenerator::new(Arc::new(reservations)).departing_at(depart);
+        self.planner
+            .to_builder()
+            .generator(generator.clone())
+            .fallback(generator)
             .build()
     }
 
@@ -299,25 +334,23 @@ impl TeamPlanner {
     }
 
     /// Plans every member on `maze`, each from rest at its start.
+    ///
+    /// First the orders: a robot that finds no plan moves to the front, up to
+    /// [`TeamConfig::rounds`] orders. When none works, the first order again, with the robots
+    /// before the one that failed standing at their starts a while ([`DEPARTURE_DELAYS`]
+    /// cells' worth of steps) so that it can get out of their way first: what two robots
+    /// swapping the ends of a corridor need, whoever goes first.
     pub fn plan(&self, maze: &Maze, members: &[TeamMember]) -> Result<TeamPlan, TeamError> {
         let t0 = Instant::now();
         self.check(members)?;
         let mut order: Vec<usize> = (0..members.len()).collect();
+        let no_delays = vec![0; members.len()];
         let mut last_error = None;
-        for round in 1..=self.config.rounds.max(1) {
-            match self.plan_in_order(maze, members, &order) {
-                Ok(plans) => {
-                    let mut plan = TeamPlan {
-                        plans,
-                        order,
-                        rounds: round,
-                        closest: None,
-                        micros: 0.0,
-                    };
-                    plan.closest = closest_approach(&plan.nominals());
-                    plan.micros = t0.elapsed().as_secs_f64() * 1e6;
-                    return Ok(plan);
-                }
+        let mut first_failure = None;
+        let rounds = self.config.rounds.max(1);
+        for round in 1..=rounds {
+            match self.plan_in_order(maze, members, &order, &no_delays) {
+                Ok(plans) => return Ok(TeamPlan::new(plans, order, round, t0)),
                 Err((position, error)) => {
                     let robot = order[position];
                     // First in the order and still no plan: no other order helps.
@@ -329,16 +362,75 @@ impl TeamPlanner {
                     }
                     order.remove(position);
                     order.insert(0, robot);
-                    last_error = Some((robot, error));
+                    first_failure.get_or_insert(position);
+                    last_error = Some((robot, position, error));
                 }
             }
         }
-        let (robot, error) = last_error.expect("a failed round");
+        // The first order, the robots before its failure waiting at their starts.
+        let first: Vec<usize> = (0..members.len()).collect();
+        let failed_at = first_failure.unwrap_or(1);
+        let cell = cell_steps(maze, stl_dynamics::SpeedProfile::default().corner);
+        for (k, cells) in DEPARTURE_DELAYS.iter().enumerate() {
+            let mut delays = no_delays.clone();
+            for &i in &first[..failed_at] {
+                delays[i] = cells * cell;
+            }
+            match self.plan_in_order(maze, members, &first, &delays) {
+                Ok(plans) => return Ok(TeamPlan::new(plans, first, rounds + k + 1, t0)),
+                Err((position, error)) => last_error = Some((first[position], position, error)),
+            }
+        }
+        let (robot, _, error) = last_error.expect("a failed round");
         Err(TeamError::NoOrder {
             robot: members[robot].name.clone(),
-            rounds: self.config.rounds.max(1),
+            rounds: rounds + DEPARTURE_DELAYS.len(),
             error,
         })
+    }
+
+    /// Plans the robots again from where they are: `states[i]` is robot `i`'s position,
+    /// velocity (metres per step) and what its formula still asks; `first` plans first (the
+    /// robot that found no plan around the others). Prioritised planning as in
+    /// [`TeamPlanner::plan`], without the check of the starts (robots in motion may be closer
+    /// than the planned distance for a moment) and without departure delays. One plan per
+    /// robot from this step on, or the last robot that found none and why.
+    pub fn replan_from(
+        &self,
+        maze: &Maze,
+        states: &[([f64; 2], [f64; 2], Formula)],
+        first: usize,
+    ) -> Result<Vec<Plan>, (usize, PlanError)> {
+        let members: Vec<TeamMember> = states
+            .iter()
+            .enumerate()
+            .map(|(i, (start, _, formula))| TeamMember {
+                name: i.to_string(),
+                start: *start,
+                formula: formula.clone(),
+            })
+            .collect();
+        let velocities: Vec<[f64; 2]> = states.iter().map(|s| s.1).collect();
+        let mut order: Vec<usize> = (0..states.len()).collect();
+        order.retain(|&i| i != first);
+        order.insert(0, first.min(states.len().saturating_sub(1)));
+        let no_delays = vec![0; states.len()];
+        let mut last = None;
+        for _ in 0..self.config.rounds.max(1) {
+            match self.plan_moving_in_order(maze, &members, &velocities, &order, &no_delays) {
+                Ok(plans) => return Ok(plans),
+                Err((position, error)) => {
+                    let robot = order[position];
+                    last = Some((robot, error));
+                    if position == 0 {
+                        break;
+                    }
+                    order.remove(position);
+                    order.insert(0, robot);
+                }
+            }
+        }
+        Err(last.expect("a failed round"))
     }
 
     /// Plans the members in `order`; on failure the position in the order that failed and why.
@@ -347,6 +439,20 @@ impl TeamPlanner {
         maze: &Maze,
         members: &[TeamMember],
         order: &[usize],
+        delays: &[usize],
+    ) -> Result<Vec<Plan>, (usize, PlanError)> {
+        let at_rest = vec![[0.0, 0.0]; members.len()];
+        self.plan_moving_in_order(maze, members, &at_rest, order, delays)
+    }
+
+    /// [`TeamPlanner::plan_in_order`] for robots with velocities.
+    fn plan_moving_in_order(
+        &self,
+        maze: &Maze,
+        members: &[TeamMember],
+        velocities: &[[f64; 2]],
+        order: &[usize],
+        delays: &[usize],
     ) -> Result<Vec<Plan>, (usize, PlanError)> {
         let hold = self.start_hold(maze);
         let mut planned: Vec<Option<Plan>> = vec![None; members.len()];
@@ -361,8 +467,8 @@ impl TeamPlanner {
             }
             let m = &members[i];
             let plan = self
-                .planner_around(reservations)
-                .plan(maze, m.start, &m.formula)
+                .planner_departing(reservations, delays[i])
+                .plan_moving(maze, m.start, velocities[i], &m.formula)
                 .map_err(|e| (position, e))?;
             planned[i] = Some(plan);
         }

@@ -109,6 +109,12 @@ impl Reservations {
         self
     }
 
+    /// Every reserved robot's positions (one per step from step 0) and the step it counts
+    /// until, if it stops counting (see [`Reservations::reserve_until`]).
+    pub(crate) fn tracks(&self) -> impl Iterator<Item = (&[[f64; 2]], Option<usize>)> {
+        self.reserved.iter().map(|r| (r.points.as_slice(), r.until))
+    }
+
     /// Whether nothing is reserved.
     pub fn is_empty(&self) -> bool {
         self.reserved.is_empty()
@@ -122,8 +128,7 @@ impl Reservations {
 
     /// Whether `p` at step `step` keeps the distance from every reserved robot.
     pub fn clear_at(&self, p: [f64; 2], step: usize) -> bool {
-        self.closest_at(p, step, self.reserved.iter())
-            .is_none_or(|(_, d)| d >= self.keep)
+        self.clear_of(p, step, self.reserved.iter())
     }
 
     /// The reserved robots that could come within the kept distance of some point within
@@ -145,7 +150,7 @@ impl Reservations {
                 let lo = step.saturating_sub(self.slack);
                 // A start reservation that ends within the window still counts.
                 match r.at(step).or_else(|| r.at(lo)) {
-                    Some(q) => (q[0] - p[0]).hypot(q[1] - p[1]) < radius,
+                    Some(q) => squared(q, p) < radius * radius,
                     None => false,
                 }
             })
@@ -155,8 +160,22 @@ impl Reservations {
     /// Whether `p` at `step` keeps the distance from the reserved robots numbered `which`
     /// (indices from [`Reservations::near`]).
     pub(crate) fn clear_among(&self, p: [f64; 2], step: usize, which: &[usize]) -> bool {
-        self.closest_at(p, step, which.iter().map(|&k| &self.reserved[k]))
-            .is_none_or(|(_, d)| d >= self.keep)
+        self.clear_of(p, step, which.iter().map(|&k| &self.reserved[k]))
+    }
+
+    /// Whether `p` keeps the distance from every one of `among` over the slack window around
+    /// `step`: [`Reservations::closest_at`]'s verdict, stopping at the first one too close and
+    /// comparing squared distances (the search asks this millions of times).
+    fn clear_of<'a>(
+        &self,
+        p: [f64; 2],
+        step: usize,
+        mut among: impl Iterator<Item = &'a Reserved>,
+    ) -> bool {
+        let lo = step.saturating_sub(self.slack);
+        let hi = step + self.slack;
+        let keep2 = self.keep * self.keep;
+        among.all(|r| (lo..=hi).all(|s| r.at(s).is_none_or(|q| squared(q, p) >= keep2)))
     }
 
     /// The closest of `among` to `p` over the slack window around `step`: its team index and
@@ -173,13 +192,13 @@ impl Reservations {
         for r in among {
             for s in lo..=hi {
                 let Some(q) = r.at(s) else { continue };
-                let d = (q[0] - p[0]).hypot(q[1] - p[1]);
+                let d = squared(q, p);
                 if best.is_none_or(|(_, b)| d < b) {
                     best = Some((r.robot, d));
                 }
             }
         }
-        best
+        best.map(|(robot, d)| (robot, d.sqrt()))
     }
 
     /// The first step at which `points` (one per step from step 0, held at its last point
@@ -202,6 +221,12 @@ impl Reservations {
     }
 }
 
+/// The squared distance of `a` and `b`.
+fn squared(a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
+    dx * dx + dy * dy
+}
+
 /// The closest approach of any two of `paths` (one position per step each, every path held at
 /// its last point after it ends): the distance, the step and the two indices; `None` for fewer
 /// than two paths.
@@ -222,12 +247,12 @@ pub fn closest_approach(paths: &[Vec<[f64; 2]>]) -> Option<(f64, usize, usize, u
                 let (Some(a), Some(b)) = (at(&paths[i], s), at(&paths[j], s)) else {
                     continue;
                 };
-                let d = (a[0] - b[0]).hypot(a[1] - b[1]);
+                let d = squared(a, b);
                 if best.is_none_or(|(b, ..)| d < b) {
                     best = Some((d, s, i, j));
                 }
             }
         }
     }
-    best
+    best.map(|(d, s, i, j)| (d.sqrt(), s, i, j))
 }

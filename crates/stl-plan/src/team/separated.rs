@@ -22,12 +22,13 @@ pub struct Separated {
 }
 
 impl Separated {
-    /// `inner`'s trajectories, checked against `reservations`.
-    pub fn new(inner: Arc<dyn TrajectoryGenerator>, reservations: Arc<Reservations>) -> Self {
+    /// `inner`'s trajectories, checked against the reservations `parking` keeps clear of;
+    /// `parking` also finds the way to a parking cell.
+    pub fn new(inner: Arc<dyn TrajectoryGenerator>, parking: SpaceTimeGenerator) -> Self {
         Separated {
             inner,
-            parking: SpaceTimeGenerator::new(reservations.clone()),
-            reservations,
+            reservations: parking.shared_reservations(),
+            parking,
         }
     }
 }

@@ -4,13 +4,14 @@
 //! before it.
 
 use std::cmp::Reverse;
-use std::collections::{BinaryHeap, HashSet, VecDeque};
-use std::sync::Arc;
+use std::collections::{BinaryHeap, HashSet};
+use std::sync::{Arc, Mutex};
 
 use stl_core::Interval;
 use stl_dynamics::SpeedProfile;
 use stl_maze::{Cell, CellRect, Maze};
 
+use super::blocked::BlockedSteps;
 use super::reservations::Reservations;
 use crate::error::GenerationError;
 use crate::seams::{Generated, GenerationRequest, TrajectoryGenerator};
@@ -55,8 +56,20 @@ pub struct SpaceTimeGenerator {
     reservations: Arc<Reservations>,
     /// What the search keeps: the same robots, [`SMOOTHING_ALLOWANCE`] farther.
     searched: Reservations,
+    /// The searched reservations as blocked steps per cell, built for the first map asked
+    /// about and kept while maps of its shape follow (the blocked steps depend on where the
+    /// cells' centres lie, not on which cells are free).
+    blocked: BlockedCache,
     profile: SpeedProfile,
+    /// Steps the robot stands at its start before it sets off.
+    depart: usize,
 }
+
+/// Rows, columns and the cell size's bits: where a map's cell centres lie.
+type MapShape = (usize, usize, u64);
+
+/// The blocked steps of the last map shape asked about, shared by a generator's clones.
+type BlockedCache = Arc<Mutex<Option<(MapShape, Arc<BlockedSteps>)>>>;
 
 impl SpaceTimeGenerator {
     /// A generator that keeps clear of `reservations`, at the nominal speed profile.
@@ -67,13 +80,42 @@ impl SpaceTimeGenerator {
         SpaceTimeGenerator {
             reservations,
             searched,
+            blocked: Arc::default(),
             profile: SpeedProfile::default(),
+            depart: 0,
+        }
+    }
+
+    /// The same generator, its robot standing at the start until step `step` before it sets
+    /// off: a robot that lets another pass first.
+    pub fn departing_at(mut self, step: usize) -> Self {
+        self.depart = step;
+        self
+    }
+
+    /// The blocked steps of `maze`'s cells under the searched reservations.
+    fn blocked(&self, maze: &Maze) -> Arc<BlockedSteps> {
+        let shape = (maze.rows(), maze.cols(), maze.cell_size().to_bits());
+        // A poisoned lock only means another search panicked; the table is still whole.
+        let mut cache = self.blocked.lock().unwrap_or_else(|e| e.into_inner());
+        match cache.as_ref() {
+            Some((s, b)) if *s == shape => b.clone(),
+            _ => {
+                let b = Arc::new(BlockedSteps::new(maze, &self.searched));
+                *cache = Some((shape, b.clone()));
+                b
+            }
         }
     }
 
     /// The robots it keeps clear of.
     pub fn reservations(&self) -> &Reservations {
         &self.reservations
+    }
+
+    /// The same, shared.
+    pub(crate) fn shared_reservations(&self) -> Arc<Reservations> {
+        self.reservations.clone()
     }
 
     /// The step after which nothing moves: the request's horizon, or when every reserved robot
@@ -86,6 +128,15 @@ impl SpaceTimeGenerator {
     /// columns in cells at the cruise.
     fn search_cap(&self, maze: &Maze, from: usize) -> usize {
         from + 4 * (maze.rows() + maze.cols()) * cell_steps(maze, self.profile.cruise)
+    }
+}
+
+impl SpaceTimeGenerator {
+    /// The speed of a leg that is late at the cruise, tried before `bound` itself: halfway from
+    /// the cruise to `bound`. At the bound (the vehicles' own top speed by default) a tracker
+    /// that falls behind has no speed left to catch up and may cut the next corner.
+    fn hurry(&self, bound: f64) -> f64 {
+        self.profile.cruise + 0.5 * (bound - self.profile.cruise).max(0.0)
     }
 }
 
@@ -121,16 +172,22 @@ impl std::hash::Hasher for StateHasher {
 
 type BuildStateHasher = std::hash::BuildHasherDefault<StateHasher>;
 
-/// One state of the search: a cell at a step, reached from `parent` (`usize::MAX`: the root).
+/// One state of the search: a cell entered at a step, reached from `parent` (`usize::MAX`:
+/// the root), which left its own position at `depart`.
 #[derive(Clone, Copy, Debug)]
 struct Node {
     cell: Cell,
     step: usize,
+    depart: usize,
     parent: usize,
     /// The direction of the move that reached it (0: at rest, 1 to 4: the four edge
-    /// directions): a move on in the same direction keeps the cruise, any other starts or
-    /// turns at the corner speed.
+    /// directions): a move on in the same direction at once keeps the cruise, any other (or
+    /// one after a wait) starts or turns at the corner speed.
     heading: u8,
+    /// The root, off its cell's centre: its only move is to the centre.
+    off_centre: bool,
+    /// At the goal, standing there from `step` for the hold: the search's end.
+    arrived: bool,
 }
 
 /// The direction of the edge move from `a` to `b` (1 to 4), 0 for none.
@@ -148,6 +205,8 @@ fn heading(a: Cell, b: Cell) -> u8 {
 struct Leg<'a> {
     maze: &'a Maze,
     reservations: &'a Reservations,
+    /// The same reservations, as blocked steps of each cell's centre.
+    blocked: Arc<BlockedSteps>,
     /// Cells the leg may enter (an until's corridor and the target's region), `None`: all.
     allowed: Option<Vec<bool>>,
     /// Avoid regions with their windows, absolute steps.
@@ -176,29 +235,58 @@ impl Leg<'_> {
 
     /// Whether cell `c` lies in an avoid region open at `step` (the leg's own ends never do).
     fn avoided(&self, c: Cell, step: usize) -> bool {
-        c != self.goal
-            && c != self.from
+        !self.exempt(c)
             && self
                 .avoid
                 .iter()
                 .any(|(r, w)| r.contains(c) && w.start() <= step && step <= w.end())
     }
 
-    /// BFS distances in cells to the goal over the cells the leg may enter.
-    fn distances(&self) -> Vec<u32> {
-        let mut dist = vec![u32::MAX; self.maze.rows() * self.maze.cols()];
-        let mut queue = VecDeque::from([self.goal]);
-        dist[self.index(self.goal)] = 0;
-        while let Some(c) = queue.pop_front() {
-            let d = dist[self.index(c)];
-            for n in self.maze.neighbours(c) {
-                if self.may_enter(n) && dist[self.index(n)] == u32::MAX {
-                    dist[self.index(n)] = d + 1;
-                    queue.push_back(n);
+    /// The leg's own ends, which no avoid region closes.
+    fn exempt(&self, c: Cell) -> bool {
+        c == self.goal || c == self.from
+    }
+
+    /// The fewest steps from each (cell, heading) to the goal over the cells the leg may enter,
+    /// with no waits and no other robot: a move on in the heading costs `step_time`, a start or
+    /// a turn `turn_time` (Dijkstra backwards from the goal). Indexed `cell * 5 + heading`;
+    /// `usize::MAX` where the goal is out of reach. A tight, admissible estimate: in a maze
+    /// most of a route's time goes to its turns, which a distance in cells leaves out.
+    fn costs_to_goal(&self) -> Vec<usize> {
+        let mut cost = vec![usize::MAX; self.maze.rows() * self.maze.cols() * 5];
+        let g = self.index(self.goal) * 5;
+        cost[g..g + 5].fill(0);
+        // (cost, cell, heading of the move that entered the cell)
+        let mut open: BinaryHeap<Reverse<(usize, usize, usize, u8)>> = (0..5u8)
+            .map(|h| Reverse((0, self.goal.row, self.goal.col, h)))
+            .collect();
+        while let Some(Reverse((c, row, col, h))) = open.pop() {
+            let here = Cell::new(row, col);
+            if c > cost[self.index(here) * 5 + h as usize] || h == 0 {
+                // A state reached at rest has no move into it to relax from.
+                continue;
+            }
+            // The cell a move in heading `h` came from.
+            let Some(prev) = self.maze.neighbours(here).find(|&n| heading(n, here) == h) else {
+                continue;
+            };
+            if !self.may_enter(here) && here != self.goal {
+                continue;
+            }
+            for ph in 0..5u8 {
+                let w = if ph == h {
+                    self.step_time
+                } else {
+                    self.turn_time
+                };
+                let k = self.index(prev) * 5 + ph as usize;
+                if c + w < cost[k] {
+                    cost[k] = c + w;
+                    open.push(Reverse((c + w, prev.row, prev.col, ph)));
                 }
             }
         }
-        dist
+        cost
     }
 
     /// Whether the straight move from `a` at `step` to `b` over `steps` steps keeps clear,
@@ -214,19 +302,45 @@ impl Leg<'_> {
         })
     }
 
-    /// The first step from which standing at the goal's centre stays clear until `until`.
-    fn goal_free_from(&self, from: usize, until: usize) -> usize {
-        let centre = self.maze.centre_of(self.goal);
-        (from..=until)
-            .rev()
-            .find(|&s| !self.reservations.clear_at(centre, s))
-            .map_or(from, |s| s + 1)
+    /// The last step of the run from `step` on in which the robot may stand at node `k`'s
+    /// position (clear of every reserved robot and of every open avoid region), capped at
+    /// `cap`; `None` when it may not stand there at `step`.
+    fn safe_until(&self, nodes: &[Node], k: usize, start: [f64; 2], cap: usize) -> Option<usize> {
+        let node = nodes[k];
+        let end = if k == 0 && node.off_centre {
+            // The root off its cell's centre: a look at the reservations step by step.
+            let clear = |s: usize| self.reservations.clear_at(start, s);
+            if !clear(node.step) {
+                return None;
+            }
+            (node.step..=cap)
+                .take_while(|&s| clear(s))
+                .last()
+                .unwrap_or(node.step)
+        } else {
+            self.blocked.clear_until(self.index(node.cell), node.step)?
+        };
+        let mut end = end.min(cap);
+        if self.avoided(node.cell, node.step) {
+            return None;
+        }
+        for (r, w) in &self.avoid {
+            if r.contains(node.cell) && w.start() > node.step && !self.exempt(node.cell) {
+                end = end.min(w.start() - 1);
+            }
+        }
+        Some(end)
     }
 
     /// The earliest arrival at the goal's centre from `start` at step `t0` after which the
     /// robot can stand there until `hold.0` and for at least `hold.1` steps: the positions from
     /// `t0` to the arrival, one per step. `None` when no such path exists within `cap` steps or
     /// the expansion limit.
+    ///
+    /// A* over safe intervals: a state is a cell and the run of steps in which standing at its
+    /// centre is clear, entered at the earliest step found; waiting is implicit (a move may
+    /// leave at any step of the run), so a search that must let another robot pass costs one
+    /// state per cell and run rather than one per cell and step.
     fn search(
         &self,
         start: [f64; 2],
@@ -236,130 +350,165 @@ impl Leg<'_> {
     ) -> Option<Vec<[f64; 2]>> {
         let (hold_until, dwell) = hold;
         let centre = |c: Cell| self.maze.centre_of(c);
-        let dist = self.distances();
-        let h = |c: Cell, t: usize, earliest: usize| {
-            (t + dist[self.index(c)].saturating_mul(self.step_time as u32) as usize).max(earliest)
-        };
-        if dist[self.index(self.from)] == u32::MAX {
+        let cost = self.costs_to_goal();
+        let to_goal = |c: Cell, heading: u8| cost[self.index(c) * 5 + heading as usize];
+        if to_goal(self.from, 0) == usize::MAX {
             return None;
         }
-        // A goal taken for ever (a robot parked on it) is no goal.
-        let still = self.reservations.end() + self.reservations.slack();
-        if hold_until >= still && !self.reservations.clear_at(centre(self.goal), hold_until) {
-            return None;
-        }
-        // Nor is one after the step from which it is taken for ever.
-        let cap = match self.reservations.clear_at(centre(self.goal), still) {
-            true => cap,
-            false => (t0..still)
-                .rev()
-                .find(|&s| self.reservations.clear_at(centre(self.goal), s))
-                .map_or(t0, |s| s.min(cap)),
+        // Standing at the goal from step `t` on: clear through the hold and the dwell.
+        let goal_from = |t: usize| {
+            let until = hold_until.max(t + dwell);
+            self.blocked
+                .clear_until(self.index(self.goal), t)
+                .is_some_and(|end| end >= until)
         };
-        let free_from = self.goal_free_from(t0, hold_until);
-        let settle = {
+        // The first step in `[t, end]` from which the robot may stand at the goal.
+        let goal_within = |t: usize, end: usize| {
+            let mut s = t;
+            while s <= end {
+                if goal_from(s) {
+                    return Some(s);
+                }
+                // Blocked within the hold: the next try is after the blocked run.
+                let next = self.blocked.after_block(self.index(self.goal), s)?;
+                s = next.max(s + 1);
+            }
+            None
+        };
+        let off_centre = {
+            let c = centre(self.from);
+            (c[0] - start[0]).hypot(c[1] - start[1]) > 1e-9
+        };
+        let settle_steps = {
             let c = centre(self.from);
             let d = (c[0] - start[0]).hypot(c[1] - start[1]);
-            (d > 1e-9).then(|| (d / (self.maze.cell_size() / self.turn_time as f64)).ceil())
+            (d / (self.maze.cell_size() / self.turn_time as f64)).ceil() as usize
         };
+        // The earliest arrival the goal's own reservations allow, whatever the way there: no
+        // state's estimate is earlier (admissible).
+        let direct = t0 + to_goal(self.from, 0);
+        let earliest = goal_within(direct, cap)?;
+        let f = |c: Cell, heading: u8, t: usize| (t + to_goal(c, heading)).max(earliest);
         let mut nodes = vec![Node {
             cell: self.from,
             step: t0,
+            depart: t0,
             parent: usize::MAX,
             heading: 0,
+            off_centre,
+            arrived: false,
         }];
-        let root = match settle {
-            Some(_) => usize::MAX,
-            None => self.index(self.from),
-        };
         let mut seen: HashSet<(usize, usize), BuildStateHasher> = HashSet::default();
-        seen.insert((root, t0));
-        let goal_centre = centre(self.goal);
-        // Standing at the goal from step `t` on: clear at `t`, through the hold and the dwell.
-        let goal_ok = |t: usize| {
-            (t >= free_from || t > hold_until)
-                && (t.max(hold_until + 1)..=t + dwell)
-                    .all(|s| self.reservations.clear_at(goal_centre, s))
-                && self.reservations.clear_at(goal_centre, t)
-        };
-        // The earliest arrival the goal's own reservations allow, whatever the way there: no
-        // state's estimate is earlier (admissible), which turns a wait for a goal that is free
-        // only later into one deep search instead of a sweep of every state meanwhile.
-        let direct = t0 + dist[self.index(self.from)] as usize * self.step_time;
-        let earliest = (direct..=cap).find(|&t| goal_ok(t))?;
-        let mut open =
-            BinaryHeap::from([Reverse((h(self.from, t0, earliest), Reverse(t0), 0usize))]);
+        let mut open = BinaryHeap::from([Reverse((f(self.from, 0, t0), Reverse(t0), 0usize))]);
         let mut expanded = 0;
         while let Some(Reverse((_, _, k))) = open.pop() {
             let node = nodes[k];
-            let at_centre = k != 0 || settle.is_none();
-            if at_centre && node.cell == self.goal && goal_ok(node.step) {
+            if node.arrived {
                 return Some(self.trace(&nodes, k, start));
             }
             expanded += 1;
             if expanded > MAX_EXPANSIONS {
                 return None;
             }
-            let p = self.position(&nodes, k, start);
-            let mut next: Vec<(Cell, usize, u8)> = Vec::with_capacity(6);
-            match (k, settle) {
-                (0, Some(steps)) => next.push((node.cell, steps as usize, 0)),
-                _ => {
-                    next.push((node.cell, 1, 0));
-                    next.extend(
-                        self.maze
-                            .neighbours(node.cell)
-                            .filter(|&n| self.may_enter(n))
-                            .map(|n| {
-                                let dir = heading(node.cell, n);
-                                let steps = if dir == node.heading {
-                                    self.step_time
-                                } else {
-                                    self.turn_time
-                                };
-                                (n, steps, dir)
-                            }),
-                    );
+            let Some(until) = self.safe_until(&nodes, k, start, cap) else {
+                continue;
+            };
+            if k != 0 || !off_centre {
+                let key = (self.index(node.cell), until);
+                if !seen.insert(key) {
+                    continue;
                 }
             }
-            for (cell, steps, dir) in next {
-                let step = node.step + steps;
-                // One state per cell and step, whatever the heading: the heading only changes
-                // what the next move costs, and keeping one per heading quintuples the search.
-                let key = (self.index(cell), step);
-                if step > cap || seen.contains(&key) {
-                    continue;
-                }
-                if !self.move_clear(p, centre(cell), node.step, steps, cell) {
-                    continue;
-                }
-                seen.insert(key);
+            if !node.off_centre
+                && node.cell == self.goal
+                && let Some(t) = goal_within(node.step, until)
+            {
                 nodes.push(Node {
-                    cell,
-                    step,
+                    step: t,
+                    depart: t,
                     parent: k,
-                    heading: dir,
+                    arrived: true,
+                    ..node
                 });
-                open.push(Reverse((
-                    h(cell, step, earliest),
-                    Reverse(step),
-                    nodes.len() - 1,
-                )));
+                open.push(Reverse((t.max(earliest), Reverse(t), nodes.len() - 1)));
+                continue;
+            }
+            let p = self.position(&nodes, k, start);
+            let moves: Vec<(Cell, u8)> = if node.off_centre {
+                vec![(node.cell, 0)]
+            } else {
+                self.maze
+                    .neighbours(node.cell)
+                    .filter(|&n| self.may_enter(n))
+                    .map(|n| (n, heading(node.cell, n)))
+                    .filter(|&(n, dir)| to_goal(n, dir) != usize::MAX)
+                    .collect()
+            };
+            for (cell, dir) in moves {
+                let duration = |depart: usize| match (node.off_centre, depart == node.step) {
+                    (true, _) => settle_steps,
+                    (false, true) if dir == node.heading && dir != 0 => self.step_time,
+                    _ => self.turn_time,
+                };
+                let index = self.index(cell);
+                let mut depart = node.step;
+                while depart <= until {
+                    let steps = duration(depart);
+                    let arrive = depart + steps;
+                    if arrive > cap {
+                        break;
+                    }
+                    // Blocked on arrival: the next try arrives when the cell clears.
+                    if !self.blocked.clear(index, arrive) {
+                        match self.blocked.next_clear(index, arrive) {
+                            Some(c) => depart = (c - self.turn_time.max(steps)).max(depart + 1),
+                            None => break,
+                        }
+                        continue;
+                    }
+                    if !self.move_clear(p, centre(cell), depart, steps, cell) {
+                        depart += 1;
+                        continue;
+                    }
+                    nodes.push(Node {
+                        cell,
+                        step: arrive,
+                        depart,
+                        parent: k,
+                        heading: if node.off_centre { 0 } else { dir },
+                        off_centre: false,
+                        arrived: false,
+                    });
+                    open.push(Reverse((
+                        f(cell, dir, arrive),
+                        Reverse(arrive),
+                        nodes.len() - 1,
+                    )));
+                    // A later departure matters only if it arrives in a later clear run.
+                    match self.blocked.clear_until(index, arrive) {
+                        Some(end) if end < cap => {
+                            depart = (end + 1).saturating_sub(self.turn_time).max(depart + 1);
+                        }
+                        _ => break,
+                    }
+                }
             }
         }
         None
     }
 
-    /// Where node `k` stands: `start` for the root, its cell's centre for every other.
+    /// Where node `k` stands: `start` for the root off its cell's centre, its cell's centre
+    /// for every other.
     fn position(&self, nodes: &[Node], k: usize, start: [f64; 2]) -> [f64; 2] {
-        if k == 0 {
+        if k == 0 && nodes[0].off_centre {
             start
         } else {
             self.maze.centre_of(nodes[k].cell)
         }
     }
 
-    /// The positions, one per step, from the root to node `k`.
+    /// The positions, one per step, from the root to node `k`: each node's position held until
+    /// the next departs, then a straight move at constant speed.
     fn trace(&self, nodes: &[Node], k: usize, start: [f64; 2]) -> Vec<[f64; 2]> {
         let mut chain = vec![k];
         while let Some(&last) = chain.last() {
@@ -369,13 +518,15 @@ impl Leg<'_> {
             }
         }
         chain.reverse();
-        let mut points = vec![start];
+        let mut points = vec![self.position(nodes, chain[0], start)];
         for w in chain.windows(2) {
             let (a, b) = (
                 self.position(nodes, w[0], start),
                 self.position(nodes, w[1], start),
             );
-            let steps = nodes[w[1]].step - nodes[w[0]].step;
+            let (from, next) = (nodes[w[0]], nodes[w[1]]);
+            points.extend(std::iter::repeat_n(a, next.depart - from.step));
+            let steps = next.step - next.depart;
             points.extend((1..=steps).map(|s| {
                 let u = s as f64 / steps as f64;
                 [a[0] + u * (b[0] - a[0]), a[1] + u * (b[1] - a[1])]
@@ -434,6 +585,7 @@ impl SpaceTimeGenerator {
         Leg {
             maze,
             reservations: &self.searched,
+            blocked: self.blocked(maze),
             allowed,
             avoid,
             goal,
@@ -580,7 +732,7 @@ impl SpaceTimeGenerator {
         legs: &[LegGoal<'_>],
     ) -> Result<(Vec<[f64; 2]>, Vec<usize>), GenerationError> {
         let maze = req.maze;
-        let mut points = vec![req.start];
+        let mut points = vec![req.start; self.depart + 1];
         let mut arrivals = Vec::with_capacity(req.visits.len());
         for (k, leg) in legs.iter().enumerate() {
             let t0 = points.len() - 1;
@@ -594,17 +746,21 @@ impl SpaceTimeGenerator {
                 self.leg(req, leg.region, leg.corridor, goal, from, speed)
                     .search(here, t0, (hold_until, leg.dwell), cap)
             };
+            // Late at the cruise: faster, first with headroom for the tracker, then at the
+            // bound itself.
             let mut path = search(self.profile.cruise);
-            let late = leg.visit.is_some()
-                && path
-                    .as_ref()
-                    .is_none_or(|l| t0 + l.len() - 1 > leg.arrive_by);
-            if late
-                && req.speed_bound > self.profile.cruise
-                && let Some(fast) = search(req.speed_bound)
-                && path.as_ref().is_none_or(|l| fast.len() < l.len())
-            {
-                path = Some(fast);
+            let late = |p: &Option<Vec<[f64; 2]>>| {
+                leg.visit.is_some() && p.as_ref().is_none_or(|l| t0 + l.len() - 1 > leg.arrive_by)
+            };
+            for speed in [self.hurry(req.speed_bound), req.speed_bound] {
+                if !late(&path) || speed <= self.profile.cruise {
+                    break;
+                }
+                if let Some(fast) = search(speed)
+                    && path.as_ref().is_none_or(|l| fast.len() < l.len())
+                {
+                    path = Some(fast);
+                }
             }
             let path = path.ok_or_else(|| GenerationError::NoRoute {
                 region: leg.region.unwrap_or("a parking cell").to_string(),

@@ -194,6 +194,14 @@ fn print_text(formula: &stl_core::Formula, robot: &str, run: &Simulation) {
                 ReplanReason::TimeMarginLost { shift, robustness } => format!(
                     "time margin no longer kept: shifted {shift:+} steps, robustness {robustness:.2}"
                 ),
+                ReplanReason::TooClose {
+                    robot,
+                    step,
+                    distance,
+                } => format!("robot {robot} within {distance:.2} m at step {step}"),
+                ReplanReason::TeamReplan { robot } => {
+                    format!("robot {robot} found no plan: the team planned again")
+                }
             };
             let what = replan_text(&r.result);
             println!(

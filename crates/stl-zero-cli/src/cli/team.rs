@@ -1,16 +1,21 @@
 //! `stl-zero team`: plan several robots on one map, each with its own formula, never closer
-//! than a separation; execute each with its tracker and judge the team.
+//! than a separation; execute each with its tracker (on a map that changes, with `--events`,
+//! replanning together) and judge the team.
 
 use std::path::PathBuf;
 
 use clap::Args;
 use serde::{Deserialize, Serialize};
 use stl_dynamics::Vehicle;
-use stl_plan::{Pipeline, Robot, TeamConfig, TeamMember, TeamPlanner};
+use stl_maze::MapEvents;
+use stl_plan::{
+    Pipeline, Robot, SimulateOptions, SimulationOutcome, TeamConfig, TeamMember, TeamPlan,
+    TeamPlanner, simulate_team,
+};
 
-use super::values::DynamicsArg;
+use super::values::{DynamicsArg, OnRobotArg};
 use crate::error::{CliError, Exit, parse_formula};
-use crate::files::{parse_json, read_input, write_file};
+use crate::files::{parse_json, read_input, read_json, write_file};
 use crate::map_file::MapArgs;
 use crate::picture::{TeamTrack, render_team_svg, svg_to_png};
 use crate::trajectory_file::{TrajectoryFile, TrajectoryKind};
@@ -31,6 +36,15 @@ pub struct TeamArgs {
     /// Motion model of the robots whose entry names none.
     #[arg(long, value_enum, default_value_t = DynamicsArg::Di)]
     dynamics: DynamicsArg,
+    /// Map events while the team drives (as for `simulate`; `-`: standard input): at each, every
+    /// robot checks the rest of its plan against the new map and the others' plans and replans
+    /// around them; when one finds no plan, the whole team plans again.
+    #[arg(long)]
+    events: Option<PathBuf>,
+    /// With `--events`: an event that would block a robot's own cell (`wait`: until it has
+    /// left).
+    #[arg(long, value_enum, default_value_t = OnRobotArg::Wait)]
+    on_robot: OnRobotArg,
     /// Write every robot's nominal and executed trajectory with time stamps (JSON).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -92,6 +106,20 @@ struct RobotOut {
     executed: TrajectoryFile,
 }
 
+/// What the team did, planned and executed on a fixed map or run on a changing one.
+struct TeamRun {
+    closest: Option<(f64, usize, usize, usize)>,
+    success: bool,
+    robots: Vec<RobotRun>,
+}
+
+/// One robot's part of a [`TeamRun`]: its executed trajectory and verdict (a line to print).
+struct RobotRun {
+    executed: Vec<[f64; 2]>,
+    met: bool,
+    verdict: String,
+}
+
 fn dynamics_of(entry: &RobotEntry, default: DynamicsArg) -> Result<DynamicsArg, CliError> {
     use clap::ValueEnum;
     match &entry.dynamics {
@@ -130,9 +158,11 @@ pub fn run(args: TeamArgs) -> Result<Exit, CliError> {
         stl_plan::Planner::for_pipeline(args.pipeline)?,
         TeamConfig::new(separation),
     );
-    let plan = planner.plan(&map.maze, &members)?;
     let robots: Vec<&dyn Robot> = vehicles.iter().map(|v| v as &dyn Robot).collect();
-    let run = plan.execute(&map.maze, &robots, separation, &Default::default())?;
+    let (plan, run) = match &args.events {
+        None => on_fixed_map(&planner, &map.maze, &members, &robots, &frame)?,
+        Some(path) => on_changing_map(&planner, &map.maze, &members, &robots, path, &args)?,
+    };
     let names: Vec<&str> = members.iter().map(|m| m.name.as_str()).collect();
     let closest = |c: Option<(f64, usize, usize, usize)>| {
         c.map(|(d, step, i, j)| Closest {
@@ -150,19 +180,13 @@ pub fn run(args: TeamArgs) -> Result<Exit, CliError> {
             plan.micros / 1e3,
             plan.rounds
         );
-        for ((m, p), e) in members.iter().zip(&plan.plans).zip(&run.runs) {
+        for ((m, p), e) in members.iter().zip(&plan.plans).zip(&run.robots) {
             println!(
-                "  {:<10} {:<11} nominal rho {:>7.3}  executed ({}) rho {:>7.3}  {}",
+                "  {:<10} {:<11} nominal rho {:>7.3}  {}",
                 m.name,
                 p.parts.generator,
                 frame.to_world_distance(p.nominal_robustness),
-                e.robot,
-                frame.to_world_distance(e.executed_robustness),
-                match (e.success, e.collision) {
-                    (true, _) => "MET".to_string(),
-                    (false, Some(s)) => format!("COLLIDES at step {s}"),
-                    (false, None) => "NOT MET".to_string(),
-                }
+                e.verdict
             );
         }
         for (what, c) in [("nominal", plan.closest), ("executed", run.closest)] {
@@ -180,7 +204,7 @@ pub fn run(args: TeamArgs) -> Result<Exit, CliError> {
         let robots = members
             .iter()
             .zip(&file.robots)
-            .zip(nominals.iter().zip(&run.runs))
+            .zip(nominals.iter().zip(&run.robots))
             .zip(&plan.plans)
             .zip(&vehicles)
             .map(|((((m, entry), (nominal, e)), p), v)| {
@@ -188,7 +212,7 @@ pub fn run(args: TeamArgs) -> Result<Exit, CliError> {
                 Ok(RobotOut {
                     name: m.name.clone(),
                     generator: p.parts.generator.clone(),
-                    met: e.success,
+                    met: e.met,
                     nominal: TrajectoryFile::new(
                         TrajectoryKind::Nominal,
                         entry.formula.clone(),
@@ -223,7 +247,7 @@ pub fn run(args: TeamArgs) -> Result<Exit, CliError> {
         let drawn: Vec<TeamTrack<'_>> = names
             .iter()
             .zip(&nominals)
-            .zip(&run.runs)
+            .zip(&run.robots)
             .map(|((n, nom), e)| (*n, nom.as_slice(), e.executed.as_slice()))
             .collect();
         let svg = render_team_svg(&map.maze, &frame, "stl-zero team", &drawn, run.closest);
@@ -235,4 +259,81 @@ pub fn run(args: TeamArgs) -> Result<Exit, CliError> {
         }
     }
     Ok(if run.success { Exit::Met } else { Exit::NotMet })
+}
+
+/// Plans the team on `maze` and executes every plan with its robot.
+fn on_fixed_map(
+    planner: &TeamPlanner,
+    maze: &stl_maze::Maze,
+    members: &[TeamMember],
+    robots: &[&dyn Robot],
+    frame: &stl_maze::MapFrame,
+) -> Result<(TeamPlan, TeamRun), CliError> {
+    let plan = planner.plan(maze, members)?;
+    let separation = planner.config().separation;
+    let run = plan.execute(maze, robots, separation, &Default::default())?;
+    let rho = |e: &stl_plan::Execution| frame.to_world_distance(e.executed_robustness);
+    let run = TeamRun {
+        closest: run.closest,
+        success: run.success,
+        robots: run
+            .runs
+            .into_iter()
+            .map(|e| RobotRun {
+                verdict: match (e.success, e.collision) {
+                    (true, _) => format!("executed ({}) rho {:>7.3}  MET", e.robot, rho(&e)),
+                    (false, Some(s)) => format!("executed ({}) COLLIDES at step {s}", e.robot),
+                    (false, None) => {
+                        format!("executed ({}) rho {:>7.3}  NOT MET", e.robot, rho(&e))
+                    }
+                },
+                met: e.success,
+                executed: e.executed,
+            })
+            .collect(),
+    };
+    Ok((plan, run))
+}
+
+/// Plans the team on `maze` and runs it while the events in `path` change the map.
+fn on_changing_map(
+    planner: &TeamPlanner,
+    maze: &stl_maze::Maze,
+    members: &[TeamMember],
+    robots: &[&dyn Robot],
+    path: &std::path::Path,
+    args: &TeamArgs,
+) -> Result<(TeamPlan, TeamRun), CliError> {
+    let events: MapEvents = read_json(path)?;
+    let options = SimulateOptions {
+        on_robot: args.on_robot.into(),
+        ..Default::default()
+    };
+    let sim = simulate_team(planner, maze, members, &events, robots, &options)?;
+    let verdict = |r: &stl_plan::Simulation| {
+        let outcome = match &r.outcome {
+            SimulationOutcome::Met => "MET".to_string(),
+            SimulationOutcome::Stopped { step, .. } => format!("STOPPED at step {step}"),
+            SimulationOutcome::Violated => "NOT MET".to_string(),
+        };
+        format!(
+            "{} replan(s), {} step(s) in closed cells  {outcome}",
+            r.replans.len(),
+            r.blocked_steps.len()
+        )
+    };
+    let run = TeamRun {
+        closest: sim.closest,
+        success: sim.success,
+        robots: sim
+            .runs
+            .iter()
+            .map(|r| RobotRun {
+                verdict: verdict(r),
+                met: matches!(r.outcome, SimulationOutcome::Met),
+                executed: r.executed.clone(),
+            })
+            .collect(),
+    };
+    Ok((sim.plan, run))
 }
