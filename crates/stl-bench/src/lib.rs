@@ -26,3 +26,4 @@
 pub mod harness;
 pub mod scale;
 pub mod suite;
+pub mod team;

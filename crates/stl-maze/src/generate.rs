@@ -200,6 +200,41 @@ pub fn rooms_with_doors(
     Ok(maze)
 }
 
+/// A warehouse floor of `rows` x `cols` cells: a wall round the edge, and inside it racks two
+/// cells deep and `rack` cells long, with one-cell aisles between the racks' rows and a cross
+/// aisle after every rack (and along every edge). Free space is connected; no randomness.
+///
+/// ```
+/// let m = stl_maze::warehouse(11, 14, 4, 12.0).unwrap();
+/// assert!(m.free_space_connected());
+/// // Row 1 is an aisle, rows 2 and 3 racks broken by cross aisles at columns 1, 6 and 11.
+/// assert!(m.is_free(stl_maze::Cell::new(1, 3)));
+/// assert!(!m.is_free(stl_maze::Cell::new(2, 3)));
+/// assert!(m.is_free(stl_maze::Cell::new(2, 6)));
+/// ```
+pub fn warehouse(rows: usize, cols: usize, rack: usize, cell_size: f64) -> Result<Maze, MazeError> {
+    if rows < 5 || cols < rack + 3 || rack == 0 {
+        return Err(MazeError::Generator(format!(
+            "a warehouse of racks {rack} long needs at least 5 rows and {} columns, got {rows} x {cols}",
+            rack + 3
+        )));
+    }
+    let blocked = (0..rows * cols)
+        .map(|i| {
+            let (r, c) = (i / cols, i % cols);
+            if r == 0 || c == 0 || r == rows - 1 || c == cols - 1 {
+                return true;
+            }
+            // Aisles on rows 1, 4, 7, ... and the last inner row; cross aisles on columns 1,
+            // rack + 2, 2 rack + 3, ... and the last inner column.
+            let aisle_row = (r - 1).is_multiple_of(3) || r == rows - 2;
+            let cross = (c - 1).is_multiple_of(rack + 1) || c == cols - 2;
+            !(aisle_row || cross)
+        })
+        .collect();
+    Maze::new(rows, cols, cell_size, blocked)
+}
+
 /// A grid whose cells are obstacles with probability `density`, with every free cell outside
 /// the largest connected free component filled in, so free space is connected.
 pub fn random_obstacles(

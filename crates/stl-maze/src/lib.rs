@@ -42,6 +42,7 @@ pub use events::{MapChange, MapEvent, MapEvents};
 pub use frame::MapFrame;
 pub use generate::{
     MapPreset, REGION_LETTERS, perfect_maze, place_regions, random_obstacles, rooms_with_doors,
+    warehouse,
 };
 pub use grid::{Cell, CellRect, Maze, Region};
 pub use occupancy::{

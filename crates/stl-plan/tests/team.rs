@@ -275,3 +275,128 @@ fn a_team_replans_around_a_closed_corridor_and_keeps_apart() {
         assert!(run.success && run.kept_apart() && run.blocked_steps() == 0);
     }
 }
+
+/// Whether `p` lies in region `name` of `maze` (its cells), read off the map by hand.
+fn inside(maze: &Maze, name: &str, p: [f64; 2]) -> bool {
+    let rect = maze.region(name).unwrap().rect;
+    maze.cell_of(p).is_some_and(|c| rect.contains(c))
+}
+
+/// A cross of corridors through a 5 x 5 hall H (rows 2 to 6, columns 6 to 10): from C (west)
+/// to D (east), from A (north) to B (south).
+fn cross() -> Maze {
+    Maze::from_text(
+        "########A########\n########.########\n######HHHHH######\n######HHHHH######\nC.....HHHHH.....D\n######HHHHH######\n######HHHHH######\n########.########\n########B########",
+        12.0,
+    )
+    .unwrap()
+}
+
+#[test]
+fn an_exclusive_hall_holds_one_robot_at_a_time() {
+    use stl_plan::TeamTask;
+    let maze = cross();
+    let team = [
+        member("r1", maze.centre_of(Cell::new(4, 1)), "F[0,200] in(D)"),
+        member("r2", maze.centre_of(Cell::new(1, 8)), "F[0,200] in(B)"),
+    ];
+    let planner = TeamPlanner::new(Planner::plain(), TeamConfig::new(6.0));
+    let both_in_hall = |paths: &[Vec<[f64; 2]>]| {
+        let n = paths.iter().map(Vec::len).max().unwrap();
+        (0..n).any(|s| {
+            paths
+                .iter()
+                .all(|p| inside(&maze, "H", p[s.min(p.len() - 1)]))
+        })
+    };
+    // Without the rule the two share the hall for a while (the rule binds).
+    let free = planner.plan(&maze, &team).unwrap();
+    assert!(both_in_hall(&free.nominals()));
+    let task = TeamTask {
+        formula: None,
+        exclusive: vec!["H".into()],
+    };
+    let planned = planner.plan_task(&maze, &team, &task).unwrap();
+    let nominals = planned.plan.nominals();
+    assert!(!both_in_hall(&nominals));
+    assert_team_ok(&maze, &team, &nominals, 6.0);
+    let v = Vehicle::new(DynamicsKind::DoubleIntegrator);
+    let robots: Vec<&dyn Robot> = vec![&v, &v];
+    let run = planned
+        .plan
+        .execute(&maze, &robots, 6.0, &Default::default())
+        .unwrap();
+    let executed: Vec<_> = run.runs.iter().map(|r| r.executed.clone()).collect();
+    assert!(!both_in_hall(&executed));
+    assert_team_ok(&maze, &team, &executed, 6.0);
+}
+
+#[test]
+fn a_team_formula_is_met_by_the_robot_it_is_assigned_to() {
+    use stl_plan::TeamTask;
+    let maze = cross();
+    // Each robot only has to leave its start; the team must visit A by step 60 (r2 is near)
+    // and keep out of B until step 200.
+    let team = [
+        member("r1", maze.centre_of(Cell::new(4, 1)), "F[0,200] in(C)"),
+        member("r2", maze.centre_of(Cell::new(4, 15)), "F[0,200] in(D)"),
+        member("r3", maze.centre_of(Cell::new(1, 8)), "F[0,200] in(A)"),
+    ];
+    let task = TeamTask {
+        formula: Some(stl_core::parse("F[0,60] in(A) & G[0,200] !in(B)").unwrap()),
+        exclusive: vec![],
+    };
+    let planner = TeamPlanner::new(Planner::plain(), TeamConfig::new(6.0));
+    let planned = planner.plan_task(&maze, &team, &task).unwrap();
+    // F[0,60] in(A) goes to r3 (one cell from A), the keep-out to all three.
+    assert_eq!(planned.assignments[0].robots, vec![2]);
+    assert_eq!(planned.assignments[1].robots, vec![0, 1, 2]);
+    let nominals = planned.plan.nominals();
+    assert_team_ok(&maze, &team, &nominals, 6.0);
+    // The team formula read by hand: some robot in A at a step <= 60, none in B by 200.
+    let some_in_a = (0..=60).any(|s| {
+        nominals
+            .iter()
+            .any(|p| inside(&maze, "A", p[s.min(p.len() - 1)]))
+    });
+    let none_in_b = (0..=200).all(|s| {
+        nominals
+            .iter()
+            .all(|p| !inside(&maze, "B", p[s.min(p.len() - 1)]))
+    });
+    assert!(some_in_a && none_in_b);
+}
+
+#[test]
+fn team_formulas_that_cannot_be_assigned_get_typed_errors() {
+    use stl_plan::{TeamTask, TeamTaskError};
+    let maze = cross();
+    let team = [member(
+        "r1",
+        maze.centre_of(Cell::new(4, 1)),
+        "F[0,200] in(C)",
+    )];
+    let planner = TeamPlanner::new(Planner::plain(), TeamConfig::new(6.0));
+    let task = |f: &str, exclusive: &[&str]| TeamTask {
+        formula: Some(stl_core::parse(f).unwrap()),
+        exclusive: exclusive.iter().map(|s| s.to_string()).collect(),
+    };
+    // Reaching A while keeping out of B in one part: neither one robot's nor every robot's.
+    assert!(matches!(
+        planner.plan_task(&maze, &team, &task("F[0,60] (in(A) & !in(B))", &[])),
+        Err(TeamTaskError::Unsupported(_))
+    ));
+    // Keeping out of A at some step: "no robot in A" at one step is not every robot's own F.
+    assert!(matches!(
+        planner.plan_task(&maze, &team, &task("F[0,60] !in(A)", &[])),
+        Err(TeamTaskError::Unsupported(_))
+    ));
+    assert!(matches!(
+        planner.plan_task(&maze, &team, &task("F[0,60] in(Q)", &[])),
+        Err(TeamTaskError::UnknownRegion(r)) if r == "Q"
+    ));
+    assert!(matches!(
+        planner.plan_task(&maze, &team, &task("F[0,60] in(A)", &["Z"])),
+        Err(TeamTaskError::UnknownRegion(r)) if r == "Z"
+    ));
+}

@@ -43,6 +43,9 @@ pub enum CliError {
     /// A team could not be planned (or its file asks for what cannot be).
     #[error(transparent)]
     Team(#[from] stl_plan::TeamError),
+    /// A team task (team formula, exclusive regions) could not be planned.
+    #[error(transparent)]
+    TeamTask(#[from] stl_plan::TeamTaskError),
     /// A team's run on a changing map could not run.
     #[error(transparent)]
     TeamSimulate(#[from] stl_plan::TeamSimulateError),
@@ -159,6 +162,7 @@ impl CliError {
                     ..
                 },
             ) => Exit::NoPlan,
+            CliError::TeamTask(stl_plan::TeamTaskError::NoPlan(_)) => Exit::NoPlan,
             CliError::TeamSimulate(stl_plan::TeamSimulateError::Plan(
                 stl_plan::TeamError::NoOrder { .. }
                 | stl_plan::TeamError::Robot {

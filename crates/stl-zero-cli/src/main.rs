@@ -86,6 +86,9 @@ enum Command {
     /// Plan several robots on one map, each with its own formula, never closer than a
     /// separation; execute each and judge the team (exit 0: every robot met and kept apart).
     Team(cli::team::TeamArgs),
+    /// Run the team split: teams with demonstration windows on mazes, rooms and warehouse
+    /// floors (and maps that change); print all-robots success, separation and timing.
+    TeamBench(cli::team_bench::TeamBenchArgs),
     /// Generate the benchmark suite (U, M, L map sizes).
     Suite(cli::suite::SuiteArgs),
     /// Run the benchmark suite and print the Table I rows.
@@ -167,6 +170,7 @@ fn run(cli: Cli) -> Result<Exit, CliError> {
         Command::Map(args) => cli::map::run(args),
         Command::Simulate(args) => cli::simulate::run(*args),
         Command::Team(args) => cli::team::run(args),
+        Command::TeamBench(args) => done(cli::team_bench::run(args)),
         Command::Suite(args) => done(cli::suite::run_suite_cmd(args)),
         Command::Bench(args) => done(cli::suite::run_bench(args)),
         Command::Scale(args) => done(cli::scale::run(args)),

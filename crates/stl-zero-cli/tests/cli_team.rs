@@ -94,3 +94,36 @@ fn a_team_on_a_changing_map_replans_and_meets() {
     assert_eq!(json["met"], true);
     assert!(json["closest_executed"]["distance"].as_f64().unwrap() >= 6.0);
 }
+
+/// A team file with a team formula and an exclusive hall: the visit goes to the robot nearest
+/// to it (printed), every robot keeps out of B, and the team meets (exit 0).
+#[test]
+fn a_team_formula_and_an_exclusive_hall_are_planned() {
+    let dir = std::env::temp_dir();
+    let map = dir.join("stl-zero-cli-team-cross.txt");
+    std::fs::write(
+        &map,
+        "########A########\n########.########\n######HHHHH######\n######HHHHH######\nC.....HHHHH.....D\n######HHHHH######\n######HHHHH######\n########.########\n########B########\n",
+    )
+    .unwrap();
+    let team = dir.join("stl-zero-cli-team-cross.json");
+    std::fs::write(
+        &team,
+        r#"{"separation": 6.0, "team": "F[0,80] in(A) & G[0,200] !in(B)", "exclusive": ["H"],
+            "robots": [
+            {"name": "west", "start": [18.0, 54.0], "formula": "F[0,200] in(D)"},
+            {"name": "north", "start": [102.0, 18.0], "formula": "F[0,200] in(C)"}]}"#,
+    )
+    .unwrap();
+    let output = Command::new(env!("CARGO_BIN_EXE_stl-zero"))
+        .args(["team", "--pipeline", "plain", "--map"])
+        .arg(&map)
+        .arg("--robots")
+        .arg(&team)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&output.stdout);
+    assert_eq!(output.status.code(), Some(0), "{text}");
+    assert!(text.contains("team part F[0,80] in(A) -> north"), "{text}");
+    assert!(text.contains("-> west, north"), "{text}");
+}

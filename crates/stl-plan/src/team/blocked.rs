@@ -73,6 +73,13 @@ impl BlockedSteps {
                 }
             }
         }
+        for (rect, steps) in reservations.occupied() {
+            for c in rect.cells() {
+                if c.row < rows && c.col < cols {
+                    per_cell[c.row * cols + c.col].extend_from_slice(steps);
+                }
+            }
+        }
         for cell in &mut per_cell {
             cell.sort_unstable();
             let mut merged: Vec<(usize, usize)> = Vec::with_capacity(cell.len());

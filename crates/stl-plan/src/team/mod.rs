@@ -8,6 +8,7 @@ mod reservations;
 mod separated;
 mod simulate;
 mod space_time;
+mod task;
 
 pub use plan::{
     DEFAULT_PRIORITY_ROUNDS, DEFAULT_TIME_SLACK, DEFAULT_TRACKING_MARGIN, DEPARTURE_DELAYS,
@@ -17,3 +18,4 @@ pub use reservations::{Conflict, Reservations, closest_approach};
 pub use separated::Separated;
 pub use simulate::{TeamSimulateError, TeamSimulation, simulate_team};
 pub use space_time::SpaceTimeGenerator;
+pub use task::{Assignment, TeamTask, TeamTaskError, TeamTaskPlan};

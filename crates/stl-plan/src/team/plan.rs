@@ -2,6 +2,7 @@
 //! space-time reservations of those before it; a robot that finds no plan moves to the front
 //! and the team plans again.
 
+use std::collections::BTreeSet;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -11,7 +12,7 @@ use stl_maze::Maze;
 
 use super::reservations::{Reservations, closest_approach};
 use super::separated::Separated;
-use super::space_time::{SpaceTimeGenerator, cell_steps};
+use super::space_time::{CostCache, SpaceTimeGenerator, cell_steps};
 use crate::error::{ExecuteError, PlanError};
 use crate::execute::{Execution, Robot, score_formula};
 use crate::planner::{Plan, Planner};
@@ -256,12 +257,18 @@ pub(crate) fn padded_all(mut paths: Vec<Vec<[f64; 2]>>) -> Vec<Vec<[f64; 2]>> {
 pub struct TeamPlanner {
     planner: Planner,
     config: TeamConfig,
+    /// Costs to goals, shared by every robot's space-time generator.
+    costs: CostCache,
 }
 
 impl TeamPlanner {
     /// A team planner over `planner` with `config`.
     pub fn new(planner: Planner, config: TeamConfig) -> Self {
-        TeamPlanner { planner, config }
+        TeamPlanner {
+            planner,
+            config,
+            costs: CostCache::default(),
+        }
     }
 
     /// The settings.
@@ -278,7 +285,8 @@ impl TeamPlanner {
     pub fn planner_around(&self, reservations: Reservations) -> Planner {
         // One space-time generator parks the pipeline's trajectories and is the fallback:
         // clones share its table of blocked steps.
-        let space_time = SpaceTimeGenerator::new(Arc::new(reservations));
+        let space_time =
+            SpaceTimeGenerator::new(Arc::new(reservations)).sharing_costs(self.costs.clone());
         let b = self.planner.to_builder();
         let inner = b.generator.clone();
         b.generator(Separated::new(inner, space_time.clone()))
@@ -292,7 +300,9 @@ impl TeamPlanner {
         if depart == 0 {
             return self.planner_around(reservations);
         }
-        let generator = SpaceTimeGenerator::new(Arc::new(reservations)).departing_at(depart);
+        let generator = SpaceTimeGenerator::new(Arc::new(reservations))
+            .sharing_costs(self.costs.clone())
+            .departing_at(depart);
         self.planner
             .to_builder()
             .generator(generator.clone())
@@ -341,6 +351,17 @@ impl TeamPlanner {
     /// cells' worth of steps) so that it can get out of their way first: what two robots
     /// swapping the ends of a corridor need, whoever goes first.
     pub fn plan(&self, maze: &Maze, members: &[TeamMember]) -> Result<TeamPlan, TeamError> {
+        self.plan_exclusive(maze, members, &BTreeSet::new())
+    }
+
+    /// [`TeamPlanner::plan`] with the regions named in `exclusive` held by one robot at a
+    /// time: each robot planned keeps out of them while a robot planned before it is inside.
+    pub(crate) fn plan_exclusive(
+        &self,
+        maze: &Maze,
+        members: &[TeamMember],
+        exclusive: &BTreeSet<String>,
+    ) -> Result<TeamPlan, TeamError> {
         let t0 = Instant::now();
         self.check(members)?;
         let mut order: Vec<usize> = (0..members.len()).collect();
@@ -349,7 +370,7 @@ impl TeamPlanner {
         let mut first_failure = None;
         let rounds = self.config.rounds.max(1);
         for round in 1..=rounds {
-            match self.plan_in_order(maze, members, &order, &no_delays) {
+            match self.plan_in_order(maze, members, &order, &no_delays, exclusive) {
                 Ok(plans) => return Ok(TeamPlan::new(plans, order, round, t0)),
                 Err((position, error)) => {
                     let robot = order[position];
@@ -376,7 +397,7 @@ impl TeamPlanner {
             for &i in &first[..failed_at] {
                 delays[i] = cells * cell;
             }
-            match self.plan_in_order(maze, members, &first, &delays) {
+            match self.plan_in_order(maze, members, &first, &delays, exclusive) {
                 Ok(plans) => return Ok(TeamPlan::new(plans, first, rounds + k + 1, t0)),
                 Err((position, error)) => last_error = Some((first[position], position, error)),
             }
@@ -417,7 +438,9 @@ impl TeamPlanner {
         let no_delays = vec![0; states.len()];
         let mut last = None;
         for _ in 0..self.config.rounds.max(1) {
-            match self.plan_moving_in_order(maze, &members, &velocities, &order, &no_delays) {
+            let none = BTreeSet::new();
+            match self.plan_moving_in_order(maze, &members, &velocities, &order, &no_delays, &none)
+            {
                 Ok(plans) => return Ok(plans),
                 Err((position, error)) => {
                     let robot = order[position];
@@ -440,9 +463,10 @@ impl TeamPlanner {
         members: &[TeamMember],
         order: &[usize],
         delays: &[usize],
+        exclusive: &BTreeSet<String>,
     ) -> Result<Vec<Plan>, (usize, PlanError)> {
         let at_rest = vec![[0.0, 0.0]; members.len()];
-        self.plan_moving_in_order(maze, members, &at_rest, order, delays)
+        self.plan_moving_in_order(maze, members, &at_rest, order, delays, exclusive)
     }
 
     /// [`TeamPlanner::plan_in_order`] for robots with velocities.
@@ -453,14 +477,24 @@ impl TeamPlanner {
         velocities: &[[f64; 2]],
         order: &[usize],
         delays: &[usize],
+        exclusive: &BTreeSet<String>,
     ) -> Result<Vec<Plan>, (usize, PlanError)> {
         let hold = self.start_hold(maze);
+        let exclusive: Vec<_> = exclusive
+            .iter()
+            .filter_map(|name| maze.region(name).map(|r| r.rect))
+            .collect();
         let mut planned: Vec<Option<Plan>> = vec![None; members.len()];
         for (position, &i) in order.iter().enumerate() {
             let mut reservations = Reservations::new(self.config.keep(), self.config.slack);
             for (j, plan) in planned.iter().enumerate() {
                 match plan {
-                    Some(p) => reservations.reserve(j, p.nominal.clone()),
+                    Some(p) => {
+                        reservations.reserve(j, p.nominal.clone());
+                        for &rect in &exclusive {
+                            reservations.reserve_exclusive(j, rect, maze.cell_size(), &p.nominal);
+                        }
+                    }
                     None if j != i => reservations.reserve_until(j, members[j].start, hold),
                     None => {}
                 }

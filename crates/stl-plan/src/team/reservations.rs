@@ -57,6 +57,28 @@ pub struct Reservations {
     reserved: Vec<Reserved>,
     keep: f64,
     slack: usize,
+    exclusive: Vec<Occupied>,
+}
+
+/// An exclusive region while a reserved robot is in it: no other robot may enter it then.
+#[derive(Clone, Debug, PartialEq)]
+struct Occupied {
+    robot: usize,
+    /// The region's cells, in metres: `[x0, y0, x1, y1]`.
+    area: [f64; 4],
+    /// The cells, for the search's blocked steps.
+    cells: stl_maze::CellRect,
+    /// The steps the robot is in it (slack added either way), sorted, inclusive.
+    steps: Vec<(usize, usize)>,
+}
+
+impl Occupied {
+    fn holds(&self, p: [f64; 2], step: usize) -> bool {
+        let [x0, y0, x1, y1] = self.area;
+        (x0..x1).contains(&p[0])
+            && (y0..y1).contains(&p[1])
+            && self.steps.iter().any(|&(lo, hi)| lo <= step && step <= hi)
+    }
 }
 
 impl Reservations {
@@ -67,6 +89,7 @@ impl Reservations {
             reserved: Vec::new(),
             keep: keep.max(0.0),
             slack,
+            exclusive: Vec::new(),
         }
     }
 
@@ -93,6 +116,60 @@ impl Reservations {
         });
     }
 
+    /// Makes region `cells` (its cells, of size `cell_size` metres) exclusive to robot `robot`
+    /// while `points` (its trajectory, one position per step from step 0) is in it: no other
+    /// trajectory may enter it then, within the slack. A robot that ends in it holds it for
+    /// ever.
+    pub fn reserve_exclusive(
+        &mut self,
+        robot: usize,
+        cells: stl_maze::CellRect,
+        cell_size: f64,
+        points: &[[f64; 2]],
+    ) {
+        let (lo, hi) = (cells.min(), cells.max());
+        let area = [
+            lo.col as f64 * cell_size,
+            lo.row as f64 * cell_size,
+            (hi.col + 1) as f64 * cell_size,
+            (hi.row + 1) as f64 * cell_size,
+        ];
+        let inside =
+            |p: &[f64; 2]| (area[0]..area[2]).contains(&p[0]) && (area[1]..area[3]).contains(&p[1]);
+        let mut steps: Vec<(usize, usize)> = Vec::new();
+        let last = points.len().saturating_sub(1);
+        for (s, p) in points.iter().enumerate() {
+            if !inside(p) {
+                continue;
+            }
+            let (a, b) = (
+                s.saturating_sub(self.slack),
+                if s == last {
+                    usize::MAX
+                } else {
+                    s + self.slack
+                },
+            );
+            match steps.last_mut() {
+                Some(l) if a <= l.1.saturating_add(1) => l.1 = l.1.max(b),
+                _ => steps.push((a, b)),
+            }
+        }
+        if !steps.is_empty() {
+            self.exclusive.push(Occupied {
+                robot,
+                area,
+                cells,
+                steps,
+            });
+        }
+    }
+
+    /// Every exclusive region's cells and the steps another robot holds it.
+    pub(crate) fn occupied(&self) -> impl Iterator<Item = (stl_maze::CellRect, &[(usize, usize)])> {
+        self.exclusive.iter().map(|o| (o.cells, o.steps.as_slice()))
+    }
+
     /// The distance kept, metres.
     pub fn keep(&self) -> f64 {
         self.keep
@@ -117,7 +194,7 @@ impl Reservations {
 
     /// Whether nothing is reserved.
     pub fn is_empty(&self) -> bool {
-        self.reserved.is_empty()
+        self.reserved.is_empty() && self.exclusive.is_empty()
     }
 
     /// The last step at which a reserved robot still moves (0 when none): from then on every
@@ -128,7 +205,20 @@ impl Reservations {
 
     /// Whether `p` at step `step` keeps the distance from every reserved robot.
     pub fn clear_at(&self, p: [f64; 2], step: usize) -> bool {
-        self.clear_of(p, step, self.reserved.iter())
+        self.clear_of(p, step, self.reserved.iter()) && !self.in_occupied(p, step)
+    }
+
+    /// The robot holding an exclusive region that `p` lies in at `step`, if one does.
+    fn holder(&self, p: [f64; 2], step: usize) -> Option<usize> {
+        self.exclusive
+            .iter()
+            .find(|o| o.holds(p, step))
+            .map(|o| o.robot)
+    }
+
+    /// Whether `p` lies in an exclusive region another robot holds at `step`.
+    fn in_occupied(&self, p: [f64; 2], step: usize) -> bool {
+        self.holder(p, step).is_some()
     }
 
     /// The reserved robots that could come within the kept distance of some point within
@@ -161,6 +251,7 @@ impl Reservations {
     /// (indices from [`Reservations::near`]).
     pub(crate) fn clear_among(&self, p: [f64; 2], step: usize, which: &[usize]) -> bool {
         self.clear_of(p, step, which.iter().map(|&k| &self.reserved[k]))
+            && !self.in_occupied(p, step)
     }
 
     /// Whether `p` keeps the distance from every one of `among` over the slack window around
@@ -207,8 +298,21 @@ impl Reservations {
     pub fn conflict(&self, points: &[[f64; 2]]) -> Option<Conflict> {
         let last = *points.last()?;
         let until = (points.len() - 1).max(self.end() + self.slack);
+        let until = self
+            .exclusive
+            .iter()
+            .filter_map(|o| o.steps.last())
+            .map(|&(lo, hi)| if hi == usize::MAX { lo } else { hi })
+            .fold(until, usize::max);
         (0..=until).find_map(|s| {
             let p = points.get(s).copied().unwrap_or(last);
+            if let Some(robot) = self.holder(p, s) {
+                return Some(Conflict {
+                    step: s,
+                    robot,
+                    distance: 0.0,
+                });
+            }
             match self.closest_at(p, s, self.reserved.iter()) {
                 Some((robot, distance)) if distance < self.keep => Some(Conflict {
                     step: s,

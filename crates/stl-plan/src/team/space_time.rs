@@ -4,7 +4,7 @@
 //! before it.
 
 use std::cmp::Reverse;
-use std::collections::{BinaryHeap, HashSet};
+use std::collections::{BinaryHeap, HashMap, HashSet};
 use std::sync::{Arc, Mutex};
 
 use stl_core::Interval;
@@ -60,6 +60,9 @@ pub struct SpaceTimeGenerator {
     /// about and kept while maps of its shape follow (the blocked steps depend on where the
     /// cells' centres lie, not on which cells are free).
     blocked: BlockedCache,
+    /// The costs to each goal of legs with no corridor, by map, goal and move times: a robot's
+    /// planning searches the same legs again at other speeds, with and without parking.
+    costs: CostCache,
     profile: SpeedProfile,
     /// Steps the robot stands at its start before it sets off.
     depart: usize,
@@ -71,6 +74,31 @@ type MapShape = (usize, usize, u64);
 /// The blocked steps of the last map shape asked about, shared by a generator's clones.
 type BlockedCache = Arc<Mutex<Option<(MapShape, Arc<BlockedSteps>)>>>;
 
+/// A map's free cells (a fingerprint), a goal cell's index and the steps of a straight and a
+/// turning move.
+type CostKey = (u64, usize, usize, usize);
+
+/// Costs to goals ([`Leg::costs_to_goal`]), shared by a generator's clones.
+pub(crate) type CostCache = Arc<Mutex<HashMap<CostKey, Arc<Vec<usize>>>>>;
+
+/// How many goals' costs a generator keeps at most.
+const COST_CACHE_LIMIT: usize = 256;
+
+/// A fingerprint of which cells of `maze` are free (FNV-1a over its shape and cells).
+fn free_cells_fingerprint(maze: &Maze) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut mix = |x: u64| {
+        h ^= x;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    };
+    mix(maze.rows() as u64);
+    mix(maze.cols() as u64);
+    for c in maze.cells() {
+        mix(maze.is_free(c) as u64);
+    }
+    h
+}
+
 impl SpaceTimeGenerator {
     /// A generator that keeps clear of `reservations`, at the nominal speed profile.
     pub fn new(reservations: Arc<Reservations>) -> Self {
@@ -81,9 +109,17 @@ impl SpaceTimeGenerator {
             reservations,
             searched,
             blocked: Arc::default(),
+            costs: Arc::default(),
             profile: SpeedProfile::default(),
             depart: 0,
         }
+    }
+
+    /// The same generator, sharing `costs` (a team's cache of costs to goals: its robots
+    /// plan on one map, often to the same regions).
+    pub(crate) fn sharing_costs(mut self, costs: CostCache) -> Self {
+        self.costs = costs;
+        self
     }
 
     /// The same generator, its robot standing at the start until step `step` before it sets
@@ -132,11 +168,16 @@ impl SpaceTimeGenerator {
 }
 
 impl SpaceTimeGenerator {
-    /// The speed of a leg that is late at the cruise, tried before `bound` itself: halfway from
-    /// the cruise to `bound`. At the bound (the vehicles' own top speed by default) a tracker
-    /// that falls behind has no speed left to catch up and may cut the next corner.
-    fn hurry(&self, bound: f64) -> f64 {
-        self.profile.cruise + 0.5 * (bound - self.profile.cruise).max(0.0)
+    /// The speeds tried, in turn, for a leg that is late at the cruise: halfway and three
+    /// quarters of the way from the cruise to `bound`. Never the bound itself (the vehicles'
+    /// own top speed by default): a tracker that falls behind there has no speed left to catch
+    /// up, and on a long straight drifts into the wall.
+    fn hurry(&self, bound: f64) -> [f64; 2] {
+        let gap = (bound - self.profile.cruise).max(0.0);
+        [
+            self.profile.cruise + 0.5 * gap,
+            self.profile.cruise + 0.75 * gap,
+        ]
     }
 }
 
@@ -207,6 +248,8 @@ struct Leg<'a> {
     reservations: &'a Reservations,
     /// The same reservations, as blocked steps of each cell's centre.
     blocked: Arc<BlockedSteps>,
+    /// [`Leg::costs_to_goal`], computed once.
+    costs: Arc<Vec<usize>>,
     /// Cells the leg may enter (an until's corridor and the target's region), `None`: all.
     allowed: Option<Vec<bool>>,
     /// Avoid regions with their windows, absolute steps.
@@ -350,7 +393,7 @@ impl Leg<'_> {
     ) -> Option<Vec<[f64; 2]>> {
         let (hold_until, dwell) = hold;
         let centre = |c: Cell| self.maze.centre_of(c);
-        let cost = self.costs_to_goal();
+        let cost = self.costs.clone();
         let to_goal = |c: Cell, heading: u8| cost[self.index(c) * 5 + heading as usize];
         if to_goal(self.from, 0) == usize::MAX {
             return None;
@@ -582,10 +625,11 @@ impl SpaceTimeGenerator {
             .iter()
             .filter_map(|a| Some((rect(&a.region)?, a.window)))
             .collect();
-        Leg {
+        let mut leg = Leg {
             maze,
             reservations: &self.searched,
             blocked: self.blocked(maze),
+            costs: Arc::default(),
             allowed,
             avoid,
             goal,
@@ -593,7 +637,34 @@ impl SpaceTimeGenerator {
             step_time: cell_steps(maze, speed),
             turn_time: cell_steps(maze, speed * self.profile.corner / self.profile.cruise),
             top_speed: req.speed_bound.max(self.profile.cruise),
+        };
+        leg.costs = self.costs_of(&leg);
+        leg
+    }
+
+    /// `leg`'s costs to its goal: from the cache for a leg without a corridor (whose costs
+    /// depend on the map, the goal and the move times only).
+    fn costs_of(&self, leg: &Leg<'_>) -> Arc<Vec<usize>> {
+        if leg.allowed.is_some() {
+            return Arc::new(leg.costs_to_goal());
         }
+        let key = (
+            free_cells_fingerprint(leg.maze),
+            leg.index(leg.goal),
+            leg.step_time,
+            leg.turn_time,
+        );
+        // A poisoned lock only means another search panicked; the cache is still whole.
+        let mut cache = self.costs.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(c) = cache.get(&key) {
+            return c.clone();
+        }
+        if cache.len() >= COST_CACHE_LIMIT {
+            cache.clear();
+        }
+        let costs = Arc::new(leg.costs_to_goal());
+        cache.insert(key, costs.clone());
+        costs
     }
 }
 
@@ -746,13 +817,12 @@ impl SpaceTimeGenerator {
                 self.leg(req, leg.region, leg.corridor, goal, from, speed)
                     .search(here, t0, (hold_until, leg.dwell), cap)
             };
-            // Late at the cruise: faster, first with headroom for the tracker, then at the
-            // bound itself.
+            // Late at the cruise: faster, in two steps that both leave the tracker headroom.
             let mut path = search(self.profile.cruise);
             let late = |p: &Option<Vec<[f64; 2]>>| {
                 leg.visit.is_some() && p.as_ref().is_none_or(|l| t0 + l.len() - 1 > leg.arrive_by)
             };
-            for speed in [self.hurry(req.speed_bound), req.speed_bound] {
+            for speed in self.hurry(req.speed_bound) {
                 if !late(&path) || speed <= self.profile.cruise {
                     break;
                 }

@@ -9,6 +9,7 @@ pub mod scale;
 pub mod simulate;
 pub mod suite;
 pub mod team;
+pub mod team_bench;
 #[cfg(feature = "learned")]
 pub mod train;
 pub mod values;

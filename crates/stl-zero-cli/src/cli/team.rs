@@ -10,7 +10,7 @@ use stl_dynamics::Vehicle;
 use stl_maze::MapEvents;
 use stl_plan::{
     Pipeline, Robot, SimulateOptions, SimulationOutcome, TeamConfig, TeamMember, TeamPlan,
-    TeamPlanner, simulate_team,
+    TeamPlanner, TeamTask, simulate_team,
 };
 
 use super::values::{DynamicsArg, OnRobotArg};
@@ -26,8 +26,10 @@ pub struct TeamArgs {
     #[command(flatten)]
     map: MapArgs,
     /// The team: JSON `{"separation": 6.0, "robots": [{"name": "r1", "start": [x, y],
-    /// "formula": "F[0,80] in(A)", "dynamics": "uni"}, ...]}`, positions and separation in map
-    /// metres, `dynamics` optional (`-`: standard input).
+    /// "formula": "F[0,80] in(A)", "dynamics": "uni"}, ...], "team": "F[0,80] in(B)",
+    /// "exclusive": ["H"]}`, positions and separation in map metres; `dynamics`, `team` (a
+    /// formula over the team, `in(R)`: some robot in R, its parts assigned to robots) and
+    /// `exclusive` (regions that hold one robot at a time) optional (`-`: standard input).
     #[arg(long)]
     robots: PathBuf,
     /// The single-robot planner underneath (`plain`, `learned`, ...; see `plan --help`).
@@ -66,6 +68,10 @@ struct TeamFile {
     /// Metres (map), at every step between any two robots.
     separation: f64,
     robots: Vec<RobotEntry>,
+    #[serde(default)]
+    team: Option<String>,
+    #[serde(default)]
+    exclusive: Vec<String>,
 }
 
 /// One robot of the team file.
@@ -159,8 +165,43 @@ pub fn run(args: TeamArgs) -> Result<Exit, CliError> {
         TeamConfig::new(separation),
     );
     let robots: Vec<&dyn Robot> = vehicles.iter().map(|v| v as &dyn Robot).collect();
+    let task = TeamTask {
+        formula: match &file.team {
+            Some(text) => Some(frame.localise(&parse_formula(text)?)),
+            None => None,
+        },
+        exclusive: file.exclusive.clone(),
+    };
+    // Each robot's formula with the parts of the team formula it carries.
+    let (members, first) = if task == TeamTask::default() {
+        (members, None)
+    } else {
+        if args.events.is_some() && !task.exclusive.is_empty() {
+            return Err(CliError::BadValue {
+                flag: "events",
+                value: args.robots.display().to_string(),
+                problem: "has exclusive regions, which a team run on a changing map does not keep when it replans".into(),
+            });
+        }
+        let planned = planner.plan_task(&map.maze, &members, &task)?;
+        if !args.quiet {
+            for a in &planned.assignments {
+                let names: Vec<&str> = a.robots.iter().map(|&i| members[i].name.as_str()).collect();
+                println!("team part {} -> {}", a.part, names.join(", "));
+            }
+        }
+        let assigned = members
+            .iter()
+            .zip(&planned.plan.plans)
+            .map(|(m, p)| TeamMember {
+                formula: p.formula.clone(),
+                ..m.clone()
+            })
+            .collect();
+        (assigned, Some(planned.plan))
+    };
     let (plan, run) = match &args.events {
-        None => on_fixed_map(&planner, &map.maze, &members, &robots, &frame)?,
+        None => on_fixed_map(&planner, &map.maze, &members, first, &robots, &frame)?,
         Some(path) => on_changing_map(&planner, &map.maze, &members, &robots, path, &args)?,
     };
     let names: Vec<&str> = members.iter().map(|m| m.name.as_str()).collect();
@@ -261,15 +302,20 @@ pub fn run(args: TeamArgs) -> Result<Exit, CliError> {
     Ok(if run.success { Exit::Met } else { Exit::NotMet })
 }
 
-/// Plans the team on `maze` and executes every plan with its robot.
+/// Plans the team on `maze` (unless `planned` already is its plan) and executes every plan
+/// with its robot.
 fn on_fixed_map(
     planner: &TeamPlanner,
     maze: &stl_maze::Maze,
     members: &[TeamMember],
+    planned: Option<TeamPlan>,
     robots: &[&dyn Robot],
     frame: &stl_maze::MapFrame,
 ) -> Result<(TeamPlan, TeamRun), CliError> {
-    let plan = planner.plan(maze, members)?;
+    let plan = match planned {
+        Some(p) => p,
+        None => planner.plan(maze, members)?,
+    };
     let separation = planner.config().separation;
     let run = plan.execute(maze, robots, separation, &Default::default())?;
     let rho = |e: &stl_plan::Execution| frame.to_world_distance(e.executed_robustness);
