@@ -294,6 +294,8 @@ pub struct TeamRow {
     pub spec: TeamSpec,
     /// The motion model.
     pub dynamics: DynamicsKind,
+    /// The maps' rows and columns (rooms round the size up to whole rooms).
+    pub map_size: Option<(usize, usize)>,
     /// Teams with a demonstration (the denominator of the rates on the fixed map).
     pub demonstrations: usize,
     /// Of those, teams the planner planned.
@@ -390,6 +392,7 @@ pub fn run_team_split(
     TeamRow {
         spec: *spec,
         dynamics,
+        map_size: cases.first().map(|c| (c.maze.rows(), c.maze.cols())),
         demonstrations: cases.len(),
         planned,
         all_robots_success: pct(all_ok, cases.len()),
@@ -428,17 +431,18 @@ pub fn team_table(rows: &[TeamRow]) -> String {
             )
         };
         out.push_str(&format!(
-            "| {} | {} | {}x{} | {} | {} | {} | {:.1} | {:.1} | {} | {} | {:.1} / {:.1} {closures}\n",
+            "| {} | {} | {} | {} | {} | {} | {:.1} | {:.1} | {} | {} | {:.1} / {:.1} {closures}\n",
             r.spec.layout.name(),
             r.spec.robots,
-            r.spec.size,
-            r.spec.size,
+            r.map_size
+                .map_or(format!("{0}x{0}", r.spec.size), |(h, w)| format!("{h}x{w}")),
             r.dynamics.short(),
             r.demonstrations,
             r.planned,
             r.all_robots_success,
             r.robot_success,
-            r.min_separation.map_or("-".to_string(), |d| format!("{d:.2}")),
+            r.min_separation
+                .map_or("-".to_string(), |d| format!("{d:.2}")),
             r.violations,
             r.plan_ms_median,
             r.plan_ms_max,

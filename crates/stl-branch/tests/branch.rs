@@ -17,6 +17,37 @@ fn rho(f: &Formula, s: &Signal) -> f64 {
         .unwrap()
 }
 
+/// Whether `f` has a disjunction other than the one of a response `G(out(R) | F psi)`, which
+/// the DNF keeps whole by design (its `psi` is split like any other formula).
+fn stray_disjunction(f: &Formula) -> bool {
+    let out_region =
+        |g: &Formula| matches!(g, Formula::Atom(stl_core::Atom::Region(p)) if !p.inside);
+    match f {
+        Formula::True | Formula::False | Formula::Atom(_) => false,
+        Formula::Or(..) => true,
+        Formula::Always(_, body) => match body.as_ref() {
+            Formula::Or(l, r) if out_region(l) && matches!(r.as_ref(), Formula::Eventually(..)) => {
+                stray_disjunction(r)
+            }
+            Formula::Or(l, r) if out_region(r) && matches!(l.as_ref(), Formula::Eventually(..)) => {
+                stray_disjunction(l)
+            }
+            b => stray_disjunction(b),
+        },
+        Formula::Not(g)
+        | Formula::Eventually(_, g)
+        | Formula::Once(_, g)
+        | Formula::Historically(_, g)
+        | Formula::AlwaysUnbounded(g)
+        | Formula::EventuallyUnbounded(g) => stray_disjunction(g),
+        Formula::And(l, r)
+        | Formula::Implies(l, r)
+        | Formula::Until(_, l, r)
+        | Formula::Release(_, l, r)
+        | Formula::Since(_, l, r) => stray_disjunction(l) || stray_disjunction(r),
+    }
+}
+
 fn cfg() -> FormulaConfig {
     FormulaConfig {
         max_depth: 4,
@@ -38,7 +69,7 @@ proptest! {
             prop_assert_eq!(best, r, "exact DNF differs for {}", f);
         }
         for b in &d.branches {
-            prop_assert!(!b.formula.has_disjunction(), "{}", b.formula);
+            prop_assert!(!stray_disjunction(&b.formula), "{}", b.formula);
             prop_assert!(stl_core::is_pnf(&b.formula));
         }
     }
@@ -453,4 +484,16 @@ fn unknown_region_is_an_error() {
         &HeuristicWeights::default(),
     );
     assert_eq!(e.unwrap_err(), BranchError::UnknownRegion("Q".into()));
+}
+
+/// The case proptest found: a response over one step, `G[0,0] (out(A) | F[0,0] x - y >= -1.5)`,
+/// is one branch, the formula itself, and exact.
+#[test]
+fn a_one_step_response_is_its_own_exact_branch() {
+    let f = parse("G[0,0] (out(A) | F[0,0] (-y + x >= -1.5))").unwrap();
+    let d = dnf(&f, 16).unwrap();
+    assert_eq!(d.branches.len(), 1);
+    assert_eq!(d.branches[0].formula, pnf(&f));
+    assert!(d.is_exact() && !stray_disjunction(&d.branches[0].formula));
+    assert!(stray_disjunction(&parse("G[0,0] (in(A) | in(B))").unwrap()));
 }

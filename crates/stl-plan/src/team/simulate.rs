@@ -88,6 +88,22 @@ impl OtherRobots for Others<'_> {
     }
 }
 
+/// Passes of checks after an event at most: a robot that replans or stops may put itself in
+/// the way of one checked before it.
+const REVIEW_PASSES: usize = 3;
+
+/// The others of robot `me` among `runs`, their references as they stand now.
+fn others_of<'t>(team: &'t TeamPlanner, runs: &[Executor<'_>], me: usize) -> Others<'t> {
+    Others {
+        team,
+        paths: padded_all(runs.iter().map(|r| r.reference().to_vec()).collect())
+            .into_iter()
+            .enumerate()
+            .filter(|&(j, _)| j != me)
+            .collect(),
+    }
+}
+
 /// Plans every robot of `runs` again from the step of the last event, robot `stuck` first, on
 /// the map as it is now; where a plan comes, each robot follows it from then on. Nothing changes
 /// when the team finds none.
@@ -199,13 +215,25 @@ pub fn simulate_team(
             .map_err(run_error(i))
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let others_of = |runs: &[Executor<'_>], me: usize| Others {
-        team,
-        paths: padded_all(runs.iter().map(|r| r.reference().to_vec()).collect())
-            .into_iter()
-            .enumerate()
-            .filter(|&(j, _)| j != me)
-            .collect(),
+    let others_of = |runs: &[Executor<'_>], me: usize| others_of(team, runs, me);
+    // Every robot checked against the others as they are now, again while one replans or
+    // stops (which changes what the others must keep clear of), a few passes at most.
+    let review = |runs: &mut Vec<Executor<'_>>, order: &[usize], event: usize| {
+        for _ in 0..REVIEW_PASSES {
+            let mut changed = false;
+            for &i in order {
+                let others = others_of(runs, i);
+                let k = runs[i].last_event_step();
+                changed |= runs[i]
+                    .review_among(k, event, &others)
+                    .map_err(run_error(i))?
+                    .is_some();
+            }
+            if !changed {
+                break;
+            }
+        }
+        Ok::<(), TeamSimulateError>(())
     };
     for (index, event) in events.events().iter().enumerate() {
         for &i in &plan.order {
@@ -214,17 +242,12 @@ pub fn simulate_team(
                 .apply_among(event, Some(&others))
                 .map_err(run_error(i))?;
         }
-        for &i in &plan.order {
-            let others = others_of(&runs, i);
-            let k = runs[i].last_event_step();
-            runs[i]
-                .review_among(k, index, &others)
-                .map_err(run_error(i))?;
-        }
+        review(&mut runs, &plan.order, index)?;
         // A robot that found no plan around the others: the whole team plans again from where
         // it is, that robot first, and the others make room.
         if let Some(stuck) = plan.order.iter().copied().find(|&i| runs[i].stopped()) {
             replan_team(team, &mut runs, stuck, index).map_err(run_error(stuck))?;
+            review(&mut runs, &plan.order, index)?;
         }
     }
     let runs = runs

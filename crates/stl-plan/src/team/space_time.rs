@@ -375,6 +375,104 @@ impl Leg<'_> {
         Some(end)
     }
 
+    /// The first step in `[t, end]` from which the robot may stand at the goal's centre
+    /// through `hold.0` and for `hold.1` steps after it arrives.
+    fn goal_within(&self, t: usize, end: usize, hold: (usize, usize)) -> Option<usize> {
+        let (hold_until, dwell) = hold;
+        let goal = self.index(self.goal);
+        let mut s = t;
+        while s <= end {
+            let until = hold_until.max(s + dwell);
+            if self
+                .blocked
+                .clear_until(goal, s)
+                .is_some_and(|clear| clear >= until)
+            {
+                return Some(s);
+            }
+            // Blocked within the hold: the next try is after the blocked run.
+            s = self.blocked.after_block(goal, s)?.max(s + 1);
+        }
+        None
+    }
+
+    /// The states node `k` leads to: for each cell it may move to, the earliest departure
+    /// within its clear run (`until`) whose move is clear, and one more for each later clear
+    /// run of the cell it reaches; the root off its cell's centre moves to the centre in
+    /// `settle` steps.
+    fn successors(
+        &self,
+        nodes: &[Node],
+        k: usize,
+        start: [f64; 2],
+        until: usize,
+        cap: usize,
+        settle: usize,
+    ) -> Vec<Node> {
+        let node = nodes[k];
+        let p = self.position(nodes, k, start);
+        let reachable =
+            |n: Cell, dir: u8| self.costs[self.index(n) * 5 + dir as usize] != usize::MAX;
+        let moves: Vec<(Cell, u8)> = if node.off_centre {
+            vec![(node.cell, 0)]
+        } else {
+            self.maze
+                .neighbours(node.cell)
+                .filter(|&n| self.may_enter(n))
+                .map(|n| (n, heading(node.cell, n)))
+                .filter(|&(n, dir)| reachable(n, dir))
+                .collect()
+        };
+        let mut out = Vec::new();
+        for (cell, dir) in moves {
+            let duration = |depart: usize| match (node.off_centre, depart == node.step) {
+                (true, _) => settle,
+                (false, true) if dir == node.heading && dir != 0 => self.step_time,
+                _ => self.turn_time,
+            };
+            let index = self.index(cell);
+            let mut depart = node.step;
+            while depart <= until {
+                let steps = duration(depart);
+                let arrive = depart + steps;
+                if arrive > cap {
+                    break;
+                }
+                // Blocked on arrival: the next try arrives when the cell clears.
+                if !self.blocked.clear(index, arrive) {
+                    match self.blocked.next_clear(index, arrive) {
+                        Some(c) => {
+                            depart = c.saturating_sub(self.turn_time.max(steps)).max(depart + 1)
+                        }
+                        None => break,
+                    }
+                    continue;
+                }
+                if !self.move_clear(p, self.maze.centre_of(cell), depart, steps, cell) {
+                    depart += 1;
+                    continue;
+                }
+                out.push(Node {
+                    cell,
+                    step: arrive,
+                    depart,
+                    parent: k,
+                    heading: if node.off_centre { 0 } else { dir },
+                    off_centre: false,
+                    arrived: false,
+                });
+                // A later departure matters only if it arrives in a later clear run.
+                match self.blocked.clear_until(index, arrive) {
+                    Some(end) if end < cap => {
+                        depart = (end + 1).saturating_sub(self.turn_time).max(depart + 1);
+                    }
+                    _ => break,
+                }
+            }
+        }
+        out
+    }
+
     /// The earliest arrival at the goal's centre from `start` at step `t0` after which the
     /// robot can stand there until `hold.0` and for at least `hold.1` steps: the positions from
     /// `t0` to the arrival, one per step. `None` when no such path exists within `cap` steps or
@@ -391,46 +489,20 @@ impl Leg<'_> {
         hold: (usize, usize),
         cap: usize,
     ) -> Option<Vec<[f64; 2]>> {
-        let (hold_until, dwell) = hold;
-        let centre = |c: Cell| self.maze.centre_of(c);
-        let cost = self.costs.clone();
-        let to_goal = |c: Cell, heading: u8| cost[self.index(c) * 5 + heading as usize];
+        let to_goal = |c: Cell, heading: u8| self.costs[self.index(c) * 5 + heading as usize];
         if to_goal(self.from, 0) == usize::MAX {
             return None;
         }
-        // Standing at the goal from step `t` on: clear through the hold and the dwell.
-        let goal_from = |t: usize| {
-            let until = hold_until.max(t + dwell);
-            self.blocked
-                .clear_until(self.index(self.goal), t)
-                .is_some_and(|end| end >= until)
+        let from_centre = {
+            let c = self.maze.centre_of(self.from);
+            (c[0] - start[0]).hypot(c[1] - start[1])
         };
-        // The first step in `[t, end]` from which the robot may stand at the goal.
-        let goal_within = |t: usize, end: usize| {
-            let mut s = t;
-            while s <= end {
-                if goal_from(s) {
-                    return Some(s);
-                }
-                // Blocked within the hold: the next try is after the blocked run.
-                let next = self.blocked.after_block(self.index(self.goal), s)?;
-                s = next.max(s + 1);
-            }
-            None
-        };
-        let off_centre = {
-            let c = centre(self.from);
-            (c[0] - start[0]).hypot(c[1] - start[1]) > 1e-9
-        };
-        let settle_steps = {
-            let c = centre(self.from);
-            let d = (c[0] - start[0]).hypot(c[1] - start[1]);
-            (d / (self.maze.cell_size() / self.turn_time as f64)).ceil() as usize
-        };
+        let off_centre = from_centre > 1e-9;
+        let settle =
+            (from_centre / (self.maze.cell_size() / self.turn_time as f64)).ceil() as usize;
         // The earliest arrival the goal's own reservations allow, whatever the way there: no
         // state's estimate is earlier (admissible).
-        let direct = t0 + to_goal(self.from, 0);
-        let earliest = goal_within(direct, cap)?;
+        let earliest = self.goal_within(t0 + to_goal(self.from, 0), cap, hold)?;
         let f = |c: Cell, heading: u8, t: usize| (t + to_goal(c, heading)).max(earliest);
         let mut nodes = vec![Node {
             cell: self.from,
@@ -456,15 +528,12 @@ impl Leg<'_> {
             let Some(until) = self.safe_until(&nodes, k, start, cap) else {
                 continue;
             };
-            if k != 0 || !off_centre {
-                let key = (self.index(node.cell), until);
-                if !seen.insert(key) {
-                    continue;
-                }
+            if (k != 0 || !off_centre) && !seen.insert((self.index(node.cell), until)) {
+                continue;
             }
             if !node.off_centre
                 && node.cell == self.goal
-                && let Some(t) = goal_within(node.step, until)
+                && let Some(t) = self.goal_within(node.step, until, hold)
             {
                 nodes.push(Node {
                     step: t,
@@ -476,65 +545,13 @@ impl Leg<'_> {
                 open.push(Reverse((t.max(earliest), Reverse(t), nodes.len() - 1)));
                 continue;
             }
-            let p = self.position(&nodes, k, start);
-            let moves: Vec<(Cell, u8)> = if node.off_centre {
-                vec![(node.cell, 0)]
-            } else {
-                self.maze
-                    .neighbours(node.cell)
-                    .filter(|&n| self.may_enter(n))
-                    .map(|n| (n, heading(node.cell, n)))
-                    .filter(|&(n, dir)| to_goal(n, dir) != usize::MAX)
-                    .collect()
-            };
-            for (cell, dir) in moves {
-                let duration = |depart: usize| match (node.off_centre, depart == node.step) {
-                    (true, _) => settle_steps,
-                    (false, true) if dir == node.heading && dir != 0 => self.step_time,
-                    _ => self.turn_time,
-                };
-                let index = self.index(cell);
-                let mut depart = node.step;
-                while depart <= until {
-                    let steps = duration(depart);
-                    let arrive = depart + steps;
-                    if arrive > cap {
-                        break;
-                    }
-                    // Blocked on arrival: the next try arrives when the cell clears.
-                    if !self.blocked.clear(index, arrive) {
-                        match self.blocked.next_clear(index, arrive) {
-                            Some(c) => depart = (c - self.turn_time.max(steps)).max(depart + 1),
-                            None => break,
-                        }
-                        continue;
-                    }
-                    if !self.move_clear(p, centre(cell), depart, steps, cell) {
-                        depart += 1;
-                        continue;
-                    }
-                    nodes.push(Node {
-                        cell,
-                        step: arrive,
-                        depart,
-                        parent: k,
-                        heading: if node.off_centre { 0 } else { dir },
-                        off_centre: false,
-                        arrived: false,
-                    });
-                    open.push(Reverse((
-                        f(cell, dir, arrive),
-                        Reverse(arrive),
-                        nodes.len() - 1,
-                    )));
-                    // A later departure matters only if it arrives in a later clear run.
-                    match self.blocked.clear_until(index, arrive) {
-                        Some(end) if end < cap => {
-                            depart = (end + 1).saturating_sub(self.turn_time).max(depart + 1);
-                        }
-                        _ => break,
-                    }
-                }
+            for next in self.successors(&nodes, k, start, until, cap, settle) {
+                open.push(Reverse((
+                    f(next.cell, next.heading, next.step),
+                    Reverse(next.step),
+                    nodes.len(),
+                )));
+                nodes.push(next);
             }
         }
         None
