@@ -13,8 +13,9 @@ use stl_maze::Maze;
 use super::reservations::{Reservations, closest_approach};
 use super::separated::Separated;
 use super::space_time::{CostCache, SpaceTimeGenerator, cell_steps};
-use crate::error::{ExecuteError, PlanError};
+use crate::error::{ExecuteError, GenerationError, PlanError};
 use crate::execute::{Execution, Robot, score_formula};
+use crate::outcome::{AttemptOutcome, RejectReason};
 use crate::planner::{Plan, Planner};
 
 /// The tracking margin a team plans with by default, metres: what the trackers of both
@@ -369,10 +370,17 @@ impl TeamPlanner {
         let mut last_error = None;
         let mut first_failure = None;
         let rounds = self.config.rounds.max(1);
+        let mut tried: BTreeSet<Vec<usize>> = BTreeSet::new();
+        let mut reuse: Vec<(usize, Plan)> = Vec::new();
         for round in 1..=rounds {
-            match self.plan_in_order(maze, members, &order, &no_delays, exclusive) {
+            tried.insert(order.clone());
+            match self.plan_in_order(maze, members, &order, &no_delays, exclusive, &reuse) {
                 Ok(plans) => return Ok(TeamPlan::new(plans, order, round, t0)),
-                Err((position, error)) => {
+                Err(Failure {
+                    position,
+                    error,
+                    planned,
+                }) => {
                     let robot = order[position];
                     // First in the order and still no plan: no other order helps.
                     if position == 0 || is_own_fault(&error) {
@@ -381,8 +389,21 @@ impl TeamPlanner {
                             error,
                         });
                     }
-                    order.remove(position);
-                    order.insert(0, robot);
+                    // Just before the robot it came too close to, when the error names one
+                    // planned before it (the robots before that keep their plans); else, or
+                    // when that order was tried, first.
+                    let before = blocker(&error)
+                        .and_then(|j| order[..position].iter().position(|&r| r == j));
+                    let mut next = order.clone();
+                    next.remove(position);
+                    next.insert(before.unwrap_or(0), robot);
+                    if tried.contains(&next) {
+                        next = order.clone();
+                        next.remove(position);
+                        next.insert(0, robot);
+                    }
+                    order = next;
+                    reuse = planned;
                     first_failure.get_or_insert(position);
                     last_error = Some((robot, position, error));
                 }
@@ -397,9 +418,9 @@ impl TeamPlanner {
             for &i in &first[..failed_at] {
                 delays[i] = cells * cell;
             }
-            match self.plan_in_order(maze, members, &first, &delays, exclusive) {
+            match self.plan_in_order(maze, members, &first, &delays, exclusive, &[]) {
                 Ok(plans) => return Ok(TeamPlan::new(plans, first, rounds + k + 1, t0)),
-                Err((position, error)) => last_error = Some((first[position], position, error)),
+                Err(f) => last_error = Some((first[f.position], f.position, f.error)),
             }
         }
         let (robot, _, error) = last_error.expect("a failed round");
@@ -439,10 +460,20 @@ impl TeamPlanner {
         let mut last = None;
         for _ in 0..self.config.rounds.max(1) {
             let none = BTreeSet::new();
-            match self.plan_moving_in_order(maze, &members, &velocities, &order, &no_delays, &none)
-            {
+            let planned = self.plan_moving_in_order(
+                maze,
+                &members,
+                &velocities,
+                &order,
+                &no_delays,
+                &none,
+                &[],
+            );
+            match planned {
                 Ok(plans) => return Ok(plans),
-                Err((position, error)) => {
+                Err(Failure {
+                    position, error, ..
+                }) => {
                     let robot = order[position];
                     last = Some((robot, error));
                     if position == 0 {
@@ -464,9 +495,10 @@ impl TeamPlanner {
         order: &[usize],
         delays: &[usize],
         exclusive: &BTreeSet<String>,
-    ) -> Result<Vec<Plan>, (usize, PlanError)> {
+        reuse: &[(usize, Plan)],
+    ) -> Result<Vec<Plan>, Failure> {
         let at_rest = vec![[0.0, 0.0]; members.len()];
-        self.plan_moving_in_order(maze, members, &at_rest, order, delays, exclusive)
+        self.plan_moving_in_order(maze, members, &at_rest, order, delays, exclusive, reuse)
     }
 
     /// [`TeamPlanner::plan_in_order`] for robots with velocities.
@@ -478,14 +510,26 @@ impl TeamPlanner {
         order: &[usize],
         delays: &[usize],
         exclusive: &BTreeSet<String>,
-    ) -> Result<Vec<Plan>, (usize, PlanError)> {
+        reuse: &[(usize, Plan)],
+    ) -> Result<Vec<Plan>, Failure> {
         let hold = self.start_hold(maze);
         let exclusive: Vec<_> = exclusive
             .iter()
             .filter_map(|name| maze.region(name).map(|r| r.rect))
             .collect();
         let mut planned: Vec<Option<Plan>> = vec![None; members.len()];
+        let mut done: Vec<(usize, Plan)> = Vec::with_capacity(order.len());
         for (position, &i) in order.iter().enumerate() {
+            // The same robots in the same order before it plan the same (planning is
+            // deterministic): the previous round's plans stand.
+            if done.len() == position
+                && let Some((r, p)) = reuse.get(position)
+                && *r == i
+            {
+                planned[i] = Some(p.clone());
+                done.push((i, p.clone()));
+                continue;
+            }
             let mut reservations = Reservations::new(self.config.keep(), self.config.slack);
             for (j, plan) in planned.iter().enumerate() {
                 match plan {
@@ -500,14 +544,55 @@ impl TeamPlanner {
                 }
             }
             let m = &members[i];
-            let plan = self
-                .planner_departing(reservations, delays[i])
-                .plan_moving(maze, m.start, velocities[i], &m.formula)
-                .map_err(|e| (position, e))?;
-            planned[i] = Some(plan);
+            let plan = match self.planner_departing(reservations, delays[i]).plan_moving(
+                maze,
+                m.start,
+                velocities[i],
+                &m.formula,
+            ) {
+                Ok(plan) => plan,
+                Err(error) => {
+                    return Err(Failure {
+                        position,
+                        error,
+                        planned: done,
+                    });
+                }
+            };
+            planned[i] = Some(plan.clone());
+            done.push((i, plan));
         }
         Ok(planned.into_iter().map(|p| p.expect("planned")).collect())
     }
+}
+
+/// A round of prioritised planning that left a robot without a plan.
+struct Failure {
+    /// Its position in the order.
+    position: usize,
+    /// Its planner's word.
+    error: PlanError,
+    /// The robots planned before it, in order, with their plans.
+    planned: Vec<(usize, Plan)>,
+}
+
+/// The robot whose reservation a failed plan came too close to first (the pipeline's
+/// generator's word: [`GenerationError::TooClose`]), if the error says.
+fn blocker(error: &PlanError) -> Option<usize> {
+    let PlanError::NoPlan { attempts } = error else {
+        return None;
+    };
+    attempts.iter().find_map(|a| match &a.outcome {
+        AttemptOutcome::Rejected { rejections } => {
+            rejections.iter().find_map(|r| match &r.reason {
+                RejectReason::Generation {
+                    error: GenerationError::TooClose { robot, .. },
+                } => Some(*robot),
+                _ => None,
+            })
+        }
+        _ => None,
+    })
 }
 
 /// Whether a planning error comes from the robot's own task, not from the others in its way.

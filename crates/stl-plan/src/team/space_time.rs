@@ -725,6 +725,33 @@ const MIN_DWELL: usize = 2 * SMOOTHING_STEPS + 1;
 /// How far a robot looks for a parking cell after its last visit, in cells.
 const PARKING_RADIUS: u32 = 12;
 
+/// The nearest parking cells checked for cutting the free space, at most.
+const PARKING_CANDIDATES: usize = 24;
+
+/// Whether the free cells of `maze` other than `blocked` and `c` are still all connected.
+fn stays_connected(maze: &Maze, blocked: &[Cell], c: Cell) -> bool {
+    let closed = |x: Cell| x == c || blocked.contains(&x);
+    let open: Vec<Cell> = maze.free_cells().filter(|&x| !closed(x)).collect();
+    let Some(&first) = open.first() else {
+        return true;
+    };
+    let cols = maze.cols();
+    let mut seen = vec![false; maze.rows() * cols];
+    seen[first.row * cols + first.col] = true;
+    let mut stack = vec![first];
+    let mut reached = 1;
+    while let Some(x) = stack.pop() {
+        for n in maze.neighbours(x) {
+            if !closed(n) && !seen[n.row * cols + n.col] {
+                seen[n.row * cols + n.col] = true;
+                reached += 1;
+                stack.push(n);
+            }
+        }
+    }
+    reached == open.len()
+}
+
 impl SpaceTimeGenerator {
     /// Where a robot that has made its last visit at `target` waits for the end, out of the
     /// way of robots still to plan: the nearest free cell within [`PARKING_RADIUS`] that lies in
@@ -752,15 +779,31 @@ impl SpaceTimeGenerator {
             };
             Some(d + penalty)
         };
+        // Cells where robots already stand for ever: a parking cell must not cut the free
+        // space that is left (in a warehouse's one-cell aisles most cells would).
+        let parked: Vec<Cell> = self
+            .searched
+            .tracks()
+            .filter(|(_, until)| until.is_none())
+            .filter_map(|(points, _)| maze.cell_of(*points.last()?))
+            .collect();
+        let keeps_open = |c: Cell| stays_connected(maze, &parked, c);
         let here = if maze.region_at(target).is_some() {
             None
         } else {
-            cost(target)
+            cost(target).filter(|_| keeps_open(target))
         };
-        let best = maze
+        let mut ranked: Vec<(u32, Cell)> = maze
             .free_cells()
             .filter_map(|c| Some((cost(c)?, c)))
-            .min_by_key(|&(k, c)| (k, c))?;
+            .collect();
+        ranked.sort_unstable();
+        let best = ranked
+            .iter()
+            .take(PARKING_CANDIDATES)
+            .copied()
+            .find(|&(_, c)| keeps_open(c))
+            .or_else(|| ranked.first().copied())?;
         match here {
             Some(k) if k <= best.0 => None,
             _ => Some(best.1),
