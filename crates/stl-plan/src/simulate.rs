@@ -598,6 +598,18 @@ impl<'a> Executor<'a> {
         self.stop.is_some()
     }
 
+    /// What the formula still asks from step `k` on, the executed prefix judged on the maps it
+    /// had.
+    fn rest_at(&self, k: usize) -> Result<Formula, SimulateError> {
+        Ok(remaining(
+            &self.planner.config().monitor,
+            self.formula,
+            &self.executed,
+            &self.timeline,
+            k,
+        )?)
+    }
+
     /// Where the robot is at step `k`, its velocity there (metres per step) and what its
     /// formula still asks from then on: what a replan from `k` starts from.
     pub(crate) fn state_at(
@@ -607,13 +619,7 @@ impl<'a> Executor<'a> {
         let k = k.min(self.executed.len() - 1);
         let here = self.executed[k];
         let prev = self.executed[k.saturating_sub(1)];
-        let rest = remaining(
-            &self.planner.config().monitor,
-            self.formula,
-            &self.executed,
-            &self.timeline,
-            k,
-        )?;
+        let rest = self.rest_at(k)?;
         Ok((here, [here[0] - prev[0], here[1] - prev[1]], rest))
     }
 
@@ -748,13 +754,7 @@ impl<'a> Executor<'a> {
             _ => self.timeline.pieces.push((k, m)),
         }
         let started = Instant::now();
-        let rest = remaining(
-            &self.planner.config().monitor,
-            self.formula,
-            &self.executed,
-            &self.timeline,
-            k,
-        )?;
+        let rest = self.rest_at(k)?;
         let reason = self.check(k, &rest, others)?;
         let within_stopping_distance = {
             let prev = self.executed[k.saturating_sub(1)];
@@ -797,13 +797,7 @@ impl<'a> Executor<'a> {
         let started = Instant::now();
         let k = step.min(self.executed.len() - 1);
         let here = self.executed[k];
-        let rest = remaining(
-            &self.planner.config().monitor,
-            self.formula,
-            &self.executed,
-            &self.timeline,
-            k,
-        )?;
+        let rest = self.rest_at(k)?;
         let reason = self.check(k, &rest, Some(others))?;
         if let Some(reason) = reason
             && self.options.replan
@@ -988,13 +982,7 @@ impl<'a> Executor<'a> {
             })
             .collect();
         let last = timeline.pieces.last().map_or(0, |(s, _)| *s);
-        let rest = remaining(
-            &self.planner.config().monitor,
-            self.formula,
-            executed,
-            timeline,
-            last,
-        )?;
+        let rest = self.rest_at(last)?;
         let satisfied = holds_from(
             &self.planner.config().monitor,
             &rest,

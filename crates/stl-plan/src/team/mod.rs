@@ -1,6 +1,7 @@
 //! Several robots on one map: prioritised planning with space-time reservations
 //! ([`TeamPlanner`]), the generators that keep the separation ([`SpaceTimeGenerator`],
-//! [`Separated`]) and the team's simulation on a changing map.
+//! [`Separated`]), what a team does together ([`TeamTask`]) and the team's simulation on a
+//! changing map ([`simulate_team`]).
 
 mod blocked;
 mod plan;

@@ -1,7 +1,7 @@
-//! A generator that plans in space and time around reserved robots: A* over (cell, step)
-//! states, where a robot moves to an edge neighbour in a fixed number of steps or waits one
-//! step, and every position it passes keeps the reserved distance from the robots planned
-//! before it.
+//! A generator that plans in space and time around reserved robots: A* over safe intervals (a
+//! cell and a run of steps in which standing at its centre is clear), where a robot moves to an
+//! edge neighbour in a fixed number of steps after waiting as long as its interval allows, and
+//! every position it passes keeps the reserved distance from the robots planned before it.
 
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap, HashSet};
@@ -24,12 +24,12 @@ const SMOOTHING_STEPS: usize = 2;
 /// 1.7 m at the nominal cruise and this smoothing): the search keeps this much more distance.
 const SMOOTHING_ALLOWANCE: f64 = 2.0;
 
-/// The most states one leg's search expands before it gives up.
+/// The most states (cell and clear run) one leg's search expands before it gives up.
 const MAX_EXPANSIONS: usize = 40_000;
 
 /// Cell-by-cell trajectories through space and time: for each scheduled visit, the earliest
-/// arrival at the target's cell by edge moves (one cell in `cell size / cruise` steps, or at
-/// the speed bound when the nominal pace arrives late) and one-step waits, such that every
+/// arrival at the target's cell by edge moves (one cell in `cell size / cruise` steps, faster
+/// but below the speed bound when the nominal pace arrives late) and waits, such that every
 /// position keeps [`Reservations::keep`] from every reserved robot, avoid regions are left
 /// alone while their windows are open and an until's corridor confines its leg; the robot then
 /// holds at the target until its departure (after the last visit, until every reserved robot
