@@ -292,9 +292,10 @@ impl Reservations {
         best.map(|(robot, d)| (robot, d.sqrt()))
     }
 
-    /// The first step at which `points` (one per step from step 0, held at its last point
-    /// until every reserved robot has stopped) comes closer than the kept distance, with the
-    /// robot and distance; `None` when it keeps the distance throughout.
+    /// The first step after step 0 at which `points` (one per step from step 0, held at its
+    /// last point until every reserved robot has stopped) comes closer than the kept distance,
+    /// with the robot and distance; `None` when it keeps the distance throughout. Step 0 is
+    /// where the trajectory starts: a replan from beside another robot cannot change it.
     pub fn conflict(&self, points: &[[f64; 2]]) -> Option<Conflict> {
         let last = *points.last()?;
         let until = (points.len() - 1).max(self.end() + self.slack);
@@ -304,7 +305,8 @@ impl Reservations {
             .filter_map(|o| o.steps.last())
             .map(|&(lo, hi)| if hi == usize::MAX { lo } else { hi })
             .fold(until, usize::max);
-        (0..=until).find_map(|s| {
+        // Step 0, where the trajectory starts, is not its to choose.
+        (1..=until).find_map(|s| {
             let p = points.get(s).copied().unwrap_or(last);
             if let Some(robot) = self.holder(p, s) {
                 return Some(Conflict {

@@ -525,8 +525,12 @@ impl Leg<'_> {
             if expanded > MAX_EXPANSIONS {
                 return None;
             }
-            let Some(until) = self.safe_until(&nodes, k, start, cap) else {
-                continue;
+            // The root may leave at once even where standing is not clear: where the robot
+            // stands now is not the search's to choose (a replan beside another robot).
+            let until = match (self.safe_until(&nodes, k, start, cap), k) {
+                (Some(until), _) => until,
+                (None, 0) => node.step,
+                (None, _) => continue,
             };
             if (k != 0 || !off_centre) && !seen.insert((self.index(node.cell), until)) {
                 continue;
