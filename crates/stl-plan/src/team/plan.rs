@@ -374,7 +374,13 @@ impl TeamPlanner {
         let mut reuse: Vec<(usize, Plan)> = Vec::new();
         for round in 1..=rounds {
             tried.insert(order.clone());
-            match self.plan_in_order(maze, members, &order, &no_delays, exclusive, &reuse) {
+            let this = Round {
+                order: &order,
+                delays: &no_delays,
+                exclusive,
+                reuse: &reuse,
+            };
+            match self.plan_in_order(maze, members, this) {
                 Ok(plans) => return Ok(TeamPlan::new(plans, order, round, t0)),
                 Err(Failure {
                     position,
@@ -418,7 +424,13 @@ impl TeamPlanner {
             for &i in &first[..failed_at] {
                 delays[i] = cells * cell;
             }
-            match self.plan_in_order(maze, members, &first, &delays, exclusive, &[]) {
+            let this = Round {
+                order: &first,
+                delays: &delays,
+                exclusive,
+                reuse: &[],
+            };
+            match self.plan_in_order(maze, members, this) {
                 Ok(plans) => return Ok(TeamPlan::new(plans, first, rounds + k + 1, t0)),
                 Err(f) => last_error = Some((first[f.position], f.position, f.error)),
             }
@@ -460,15 +472,13 @@ impl TeamPlanner {
         let mut last = None;
         for _ in 0..self.config.rounds.max(1) {
             let none = BTreeSet::new();
-            let planned = self.plan_moving_in_order(
-                maze,
-                &members,
-                &velocities,
-                &order,
-                &no_delays,
-                &none,
-                &[],
-            );
+            let this = Round {
+                order: &order,
+                delays: &no_delays,
+                exclusive: &none,
+                reuse: &[],
+            };
+            let planned = self.plan_moving_in_order(maze, &members, &velocities, this);
             match planned {
                 Ok(plans) => return Ok(plans),
                 Err(Failure {
@@ -487,18 +497,16 @@ impl TeamPlanner {
         Err(last.expect("a failed round"))
     }
 
-    /// Plans the members in `order`; on failure the position in the order that failed and why.
+    /// Plans the members from rest in the round's order; on failure the position in the order
+    /// that failed, why, and the plans before it.
     fn plan_in_order(
         &self,
         maze: &Maze,
         members: &[TeamMember],
-        order: &[usize],
-        delays: &[usize],
-        exclusive: &BTreeSet<String>,
-        reuse: &[(usize, Plan)],
+        round: Round<'_>,
     ) -> Result<Vec<Plan>, Failure> {
         let at_rest = vec![[0.0, 0.0]; members.len()];
-        self.plan_moving_in_order(maze, members, &at_rest, order, delays, exclusive, reuse)
+        self.plan_moving_in_order(maze, members, &at_rest, round)
     }
 
     /// [`TeamPlanner::plan_in_order`] for robots with velocities.
@@ -507,11 +515,14 @@ impl TeamPlanner {
         maze: &Maze,
         members: &[TeamMember],
         velocities: &[[f64; 2]],
-        order: &[usize],
-        delays: &[usize],
-        exclusive: &BTreeSet<String>,
-        reuse: &[(usize, Plan)],
+        round: Round<'_>,
     ) -> Result<Vec<Plan>, Failure> {
+        let Round {
+            order,
+            delays,
+            exclusive,
+            reuse,
+        } = round;
         let hold = self.start_hold(maze);
         let exclusive: Vec<_> = exclusive
             .iter()
@@ -564,6 +575,16 @@ impl TeamPlanner {
         }
         Ok(planned.into_iter().map(|p| p.expect("planned")).collect())
     }
+}
+
+/// One round of prioritised planning: the order, each robot's departure delay (by team index),
+/// the exclusive regions, and plans of an earlier round that its order's prefix may reuse.
+#[derive(Clone, Copy)]
+struct Round<'a> {
+    order: &'a [usize],
+    delays: &'a [usize],
+    exclusive: &'a BTreeSet<String>,
+    reuse: &'a [(usize, Plan)],
 }
 
 /// A round of prioritised planning that left a robot without a plan.
