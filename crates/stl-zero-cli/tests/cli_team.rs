@@ -127,3 +127,17 @@ fn a_team_formula_and_an_exclusive_hall_are_planned() {
     assert!(text.contains("team part F[0,80] in(A) -> north"), "{text}");
     assert!(text.contains("-> west, north"), "{text}");
 }
+
+/// `team-bench` refuses a team of no robots and a map too small, naming the flag (exit 2).
+#[test]
+fn team_bench_refuses_empty_teams_and_tiny_maps() {
+    for (flag, value) in [("--robots", "0"), ("--size", "4"), ("--teams", "0")] {
+        let out = Command::new(env!("CARGO_BIN_EXE_stl-zero"))
+            .args(["team-bench", flag, value])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{flag} {value}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(&format!("{flag}: `{value}`")), "{err}");
+    }
+}

@@ -71,7 +71,28 @@ pub struct TeamBenchArgs {
     json: Option<PathBuf>,
 }
 
+/// The smallest map side the split draws on (a warehouse needs its racks and aisles).
+const MIN_SIZE: usize = 9;
+
 pub fn run(args: TeamBenchArgs) -> Result<(), CliError> {
+    let bad = |flag: &'static str, value: usize, problem: &str| CliError::BadValue {
+        flag,
+        value: value.to_string(),
+        problem: problem.to_string(),
+    };
+    if args.robots == 0 {
+        return Err(bad("robots", 0, "is no team: at least one robot"));
+    }
+    if args.teams == 0 {
+        return Err(bad("teams", 0, "runs nothing: at least one team"));
+    }
+    if args.size < MIN_SIZE {
+        return Err(bad(
+            "size",
+            args.size,
+            "is too small: at least 9 cells a side",
+        ));
+    }
     let planner = TeamPlanner::new(
         Planner::for_pipeline(args.pipeline)?,
         TeamConfig::new(TEAM_SEPARATION),
