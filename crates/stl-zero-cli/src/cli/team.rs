@@ -172,34 +172,7 @@ pub fn run(args: TeamArgs) -> Result<Exit, CliError> {
         },
         exclusive: file.exclusive.clone(),
     };
-    // Each robot's formula with the parts of the team formula it carries.
-    let (members, first) = if task == TeamTask::default() {
-        (members, None)
-    } else {
-        if args.events.is_some() && !task.exclusive.is_empty() {
-            return Err(CliError::BadValue {
-                flag: "events",
-                value: args.robots.display().to_string(),
-                problem: "has exclusive regions, which a team run on a changing map does not keep when it replans".into(),
-            });
-        }
-        let planned = planner.plan_task(&map.maze, &members, &task)?;
-        if !args.quiet {
-            for a in &planned.assignments {
-                let names: Vec<&str> = a.robots.iter().map(|&i| members[i].name.as_str()).collect();
-                println!("team part {} -> {}", a.part, names.join(", "));
-            }
-        }
-        let assigned = members
-            .iter()
-            .zip(&planned.plan.plans)
-            .map(|(m, p)| TeamMember {
-                formula: p.formula.clone(),
-                ..m.clone()
-            })
-            .collect();
-        (assigned, Some(planned.plan))
-    };
+    let (members, first) = with_team_task(&planner, &map.maze, members, &task, &args)?;
     let (plan, run) = match &args.events {
         None => on_fixed_map(&planner, &map.maze, &members, first, &robots, &frame)?,
         Some(path) => on_changing_map(&planner, &map.maze, &members, &robots, path, &args)?,
@@ -382,4 +355,41 @@ fn on_changing_map(
             .collect(),
     };
     Ok((sim.plan, run))
+}
+
+/// `members` with the parts of `task`'s team formula each carries added to its formula (the
+/// assignments printed), and the team's plan for the task; `members` as they are without one.
+fn with_team_task(
+    planner: &TeamPlanner,
+    maze: &stl_maze::Maze,
+    members: Vec<TeamMember>,
+    task: &TeamTask,
+    args: &TeamArgs,
+) -> Result<(Vec<TeamMember>, Option<TeamPlan>), CliError> {
+    if *task == TeamTask::default() {
+        return Ok((members, None));
+    }
+    if args.events.is_some() && !task.exclusive.is_empty() {
+        return Err(CliError::BadValue {
+            flag: "events",
+            value: args.robots.display().to_string(),
+            problem: "has exclusive regions, which a team run on a changing map does not keep when it replans".into(),
+        });
+    }
+    let planned = planner.plan_task(maze, &members, task)?;
+    if !args.quiet {
+        for a in &planned.assignments {
+            let names: Vec<&str> = a.robots.iter().map(|&i| members[i].name.as_str()).collect();
+            println!("team part {} -> {}", a.part, names.join(", "));
+        }
+    }
+    let assigned = members
+        .iter()
+        .zip(&planned.plan.plans)
+        .map(|(m, p)| TeamMember {
+            formula: p.formula.clone(),
+            ..m.clone()
+        })
+        .collect();
+    Ok((assigned, Some(planned.plan)))
 }
