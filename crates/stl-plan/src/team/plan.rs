@@ -1,5 +1,5 @@
 //! Prioritised planning for a team: the robots plan one after another, each around the
-//! space-time reservations of those before it; a robot that finds no plan moves to the front
+//! space-time reservations of those before it; a robot that finds no plan moves up the order
 //! and the team plans again.
 
 use std::collections::BTreeSet;
@@ -26,8 +26,8 @@ pub const DEFAULT_TRACKING_MARGIN: f64 = 3.0;
 /// behind its reference still keeps the separation.
 pub const DEFAULT_TIME_SLACK: usize = 1;
 
-/// How many times a team plans again, each time with the robot that found no plan moved to
-/// the front, by default.
+/// How many times a team plans again, each time with the robot that found no plan moved up
+/// the order, by default.
 pub const DEFAULT_PRIORITY_ROUNDS: usize = 8;
 
 /// How long the robots before one that found no plan in any order wait at their starts, in
@@ -236,8 +236,8 @@ pub(crate) fn padded_all(mut paths: Vec<Vec<[f64; 2]>>) -> Vec<Vec<[f64; 2]>> {
 /// planner, whose generator's trajectories must keep [`TeamConfig::keep`] from the robots
 /// planned before it at every step ([`Separated`]) and whose fallback is a
 /// [`SpaceTimeGenerator`] around them; robots not yet planned hold their starts for the first
-/// steps. A robot that finds no plan moves to the front and the team plans again, up to
-/// [`TeamConfig::rounds`] orders.
+/// steps. A robot that finds no plan moves just before the robot it came too close to (or to
+/// the front) and the team plans again, up to [`TeamConfig::rounds`] orders.
 ///
 /// ```
 /// use stl_maze::Maze;
@@ -346,7 +346,8 @@ impl TeamPlanner {
 
     /// Plans every member on `maze`, each from rest at its start.
     ///
-    /// First the orders: a robot that finds no plan moves to the front, up to
+    /// First the orders: a robot that finds no plan moves just before the robot it came too
+    /// close to (the robots before that keep their plans), or to the front, up to
     /// [`TeamConfig::rounds`] orders. When none works, the first order again, with the robots
     /// before the one that failed standing at their starts a while ([`DEPARTURE_DELAYS`]
     /// cells' worth of steps) so that it can get out of their way first: what two robots
