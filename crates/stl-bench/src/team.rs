@@ -10,7 +10,8 @@
 //! let spec = TeamSpec { layout: TeamLayout::Maze, robots: 3, size: 15, teams: 2, closures: 1 };
 //! let cases = team_cases(&spec, 0);
 //! let planner = TeamPlanner::new(Planner::plain(), TeamConfig::new(6.0));
-//! let row = run_team_split(&planner, &spec, &cases, DynamicsKind::DoubleIntegrator);
+//! let rows = run_team_split(&planner, &spec, &cases, &[DynamicsKind::DoubleIntegrator]);
+//! let row = &rows[0];
 //! assert_eq!(row.demonstrations, cases.len());
 //! assert!(row.min_separation.is_none_or(|d| d >= 6.0));
 //! ```
@@ -309,7 +310,7 @@ pub struct TeamRow {
     pub min_separation: Option<f64>,
     /// Teams with a separation violation.
     pub violations: usize,
-    /// Time per team plan: median and maximum, milliseconds.
+    /// Time per team plan (one per team, whatever the model), median, milliseconds.
     pub plan_ms_median: f64,
     /// The slowest team plan, milliseconds.
     pub plan_ms_max: f64,
@@ -328,86 +329,111 @@ pub struct TeamRow {
     pub changing_replans: usize,
 }
 
-/// Runs every case with `planner` under `dynamics`: each team planned once on its fixed map
-/// and executed; with closures, run on its changing map.
+/// What one motion model did over the cases, added up case by case.
+#[derive(Default)]
+struct Tally {
+    planned: usize,
+    all_ok: usize,
+    robots_ok: usize,
+    violations: usize,
+    min_separation: Option<f64>,
+    changing_teams: usize,
+    changing_ok: usize,
+    blocked_steps: usize,
+    avoidable_steps: usize,
+    changing_violations: usize,
+    replans: usize,
+}
+
+impl Tally {
+    /// Counts a closest approach into the least separation.
+    fn closest(&mut self, c: Option<(f64, usize, usize, usize)>) {
+        if let Some((d, ..)) = c {
+            self.min_separation = Some(self.min_separation.map_or(d, |m| m.min(d)));
+        }
+    }
+}
+
+/// Runs every case with `planner`, one row per motion model of `kinds`: each team planned once
+/// on its fixed map (the plan does not depend on the dynamics) and executed with each model;
+/// with closures, run on its changing map with each.
 pub fn run_team_split(
     planner: &TeamPlanner,
     spec: &TeamSpec,
     cases: &[TeamCase],
-    dynamics: DynamicsKind,
-) -> TeamRow {
-    let vehicle = Vehicle::new(dynamics);
+    kinds: &[DynamicsKind],
+) -> Vec<TeamRow> {
+    let vehicles: Vec<Vehicle> = kinds.iter().map(|&k| Vehicle::new(k)).collect();
     let separation = planner.config().separation;
     let mut micros = Vec::with_capacity(cases.len());
-    let (mut planned, mut all_ok, mut robots_ok, mut violations) = (0, 0, 0, 0);
-    let mut min_separation: Option<f64> = None;
-    let mut changing = (0, 0, 0, 0, 0, 0);
-    let mut closest = |d: Option<(f64, usize, usize, usize)>| {
-        if let Some((d, ..)) = d {
-            min_separation = Some(min_separation.map_or(d, |m| m.min(d)));
-        }
-    };
+    let mut tallies: Vec<Tally> = kinds.iter().map(|_| Tally::default()).collect();
     for case in cases {
-        let robots: Vec<&dyn Robot> = vec![&vehicle; case.members.len()];
         let t = Instant::now();
         let plan = planner.plan(&case.maze, &case.members);
         micros.push(t.elapsed().as_secs_f64() * 1e6);
-        if let Ok(plan) = plan
-            && let Ok(run) = plan.execute(&case.maze, &robots, separation, &Default::default())
-        {
-            planned += 1;
-            all_ok += run.success as usize;
-            robots_ok += run.runs.iter().filter(|r| r.success).count();
-            violations += !run.kept_apart() as usize;
-            closest(run.closest);
-        }
-        let Some(members) = &case.changing_members else {
-            continue;
-        };
-        changing.0 += 1;
-        let options = changing_options();
-        if let Ok(sim) = simulate_team(
-            planner,
-            &case.maze,
-            members,
-            &case.events,
-            &robots,
-            &options,
-        ) {
-            changing.1 += sim.success as usize;
-            changing.2 += sim.blocked_steps();
-            changing.3 += !sim.kept_apart() as usize;
-            changing.4 += sim.runs.iter().map(|r| r.replans.len()).sum::<usize>();
-            changing.5 += sim
-                .runs
-                .iter()
-                .map(|r| r.avoidable_blocked_steps.len())
-                .sum::<usize>();
-            closest(sim.closest);
+        for (vehicle, tally) in vehicles.iter().zip(&mut tallies) {
+            let robots: Vec<&dyn Robot> = vec![vehicle; case.members.len()];
+            if let Ok(plan) = &plan
+                && let Ok(run) = plan.execute(&case.maze, &robots, separation, &Default::default())
+            {
+                tally.planned += 1;
+                tally.all_ok += run.success as usize;
+                tally.robots_ok += run.runs.iter().filter(|r| r.success).count();
+                tally.violations += !run.kept_apart() as usize;
+                tally.closest(run.closest);
+            }
+            let Some(members) = &case.changing_members else {
+                continue;
+            };
+            tally.changing_teams += 1;
+            let options = changing_options();
+            if let Ok(sim) = simulate_team(
+                planner,
+                &case.maze,
+                members,
+                &case.events,
+                &robots,
+                &options,
+            ) {
+                tally.changing_ok += sim.success as usize;
+                tally.blocked_steps += sim.blocked_steps();
+                tally.changing_violations += !sim.kept_apart() as usize;
+                tally.replans += sim.runs.iter().map(|r| r.replans.len()).sum::<usize>();
+                tally.avoidable_steps += sim
+                    .runs
+                    .iter()
+                    .map(|r| r.avoidable_blocked_steps.len())
+                    .sum::<usize>();
+                tally.closest(sim.closest);
+            }
         }
     }
     micros.sort_by(f64::total_cmp);
     let pct = |n: usize, of: usize| 100.0 * n as f64 / of.max(1) as f64;
     let robots_total: usize = cases.iter().map(|c| c.members.len()).sum();
-    TeamRow {
-        spec: *spec,
-        dynamics,
-        map_size: cases.first().map(|c| (c.maze.rows(), c.maze.cols())),
-        demonstrations: cases.len(),
-        planned,
-        all_robots_success: pct(all_ok, cases.len()),
-        robot_success: pct(robots_ok, robots_total),
-        min_separation,
-        violations,
-        plan_ms_median: micros.get(micros.len() / 2).copied().unwrap_or(f64::NAN) / 1e3,
-        plan_ms_max: micros.last().copied().unwrap_or(f64::NAN) / 1e3,
-        changing_demonstrations: changing.0,
-        changing_success: pct(changing.1, changing.0),
-        changing_blocked_steps: changing.2,
-        changing_avoidable_steps: changing.5,
-        changing_violations: changing.3,
-        changing_replans: changing.4,
-    }
+    kinds
+        .iter()
+        .zip(tallies)
+        .map(|(&dynamics, t)| TeamRow {
+            spec: *spec,
+            dynamics,
+            map_size: cases.first().map(|c| (c.maze.rows(), c.maze.cols())),
+            demonstrations: cases.len(),
+            planned: t.planned,
+            all_robots_success: pct(t.all_ok, cases.len()),
+            robot_success: pct(t.robots_ok, robots_total),
+            min_separation: t.min_separation,
+            violations: t.violations,
+            plan_ms_median: micros.get(micros.len() / 2).copied().unwrap_or(f64::NAN) / 1e3,
+            plan_ms_max: micros.last().copied().unwrap_or(f64::NAN) / 1e3,
+            changing_demonstrations: t.changing_teams,
+            changing_success: pct(t.changing_ok, t.changing_teams),
+            changing_blocked_steps: t.blocked_steps,
+            changing_avoidable_steps: t.avoidable_steps,
+            changing_violations: t.changing_violations,
+            changing_replans: t.replans,
+        })
+        .collect()
 }
 
 /// The rows as a Markdown table.

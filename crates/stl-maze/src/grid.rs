@@ -268,6 +268,15 @@ impl Maze {
         Ok(())
     }
 
+    /// Blocks `c` whatever lies there (a region's cell too): for questions about what is left
+    /// of the map, never for a map a planner uses. Outside the map, nothing happens.
+    pub(crate) fn close(&mut self, c: Cell) {
+        if self.contains(c) {
+            let k = self.index(c);
+            self.blocked[k] = true;
+        }
+    }
+
     pub(crate) fn check_inside(&self, c: Cell) -> Result<(), MazeError> {
         if self.contains(c) {
             Ok(())

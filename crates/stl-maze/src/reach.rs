@@ -90,6 +90,25 @@ impl Maze {
         let r = self.bfs(first).expect("free cell");
         self.free_cells().all(|c| r.distance(c).is_some())
     }
+
+    /// Whether the free cells other than `closed` are all reachable from each other (true
+    /// when none is left): what standing robots, or a cell about to close, leave of the map.
+    /// Cells of `closed` outside the map or already blocked change nothing; region cells
+    /// count like any other.
+    ///
+    /// ```
+    /// let m = stl_maze::Maze::from_text("A....\n.##.#\n.....", 12.0).unwrap();
+    /// let cell = stl_maze::Cell::new;
+    /// assert!(m.free_space_connected_without(&[cell(0, 2)])); // round the other way
+    /// assert!(!m.free_space_connected_without(&[cell(0, 3)])); // (0, 4) cut off
+    /// ```
+    pub fn free_space_connected_without(&self, closed: &[Cell]) -> bool {
+        let mut open = self.clone();
+        for &c in closed {
+            open.close(c);
+        }
+        open.free_cells().next().is_none() || open.free_space_connected()
+    }
 }
 
 impl Reachability {

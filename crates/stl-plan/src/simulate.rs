@@ -598,6 +598,11 @@ impl<'a> Executor<'a> {
         self.stop.is_some()
     }
 
+    /// Whether a failed check may still replan: replanning on, and replans left.
+    fn may_replan(&self) -> bool {
+        self.options.replan && self.replans.len() < self.options.max_replans
+    }
+
     /// What the formula still asks from step `k` on, the executed prefix judged on the maps it
     /// had.
     fn rest_at(&self, k: usize) -> Result<Formula, SimulateError> {
@@ -776,8 +781,7 @@ impl<'a> Executor<'a> {
             within_stopping_distance,
         });
         if let Some(reason) = reason
-            && self.options.replan
-            && self.replans.len() < self.options.max_replans
+            && self.may_replan()
         {
             self.replan((k, index, here), reason, rest, started, others)?;
         }
@@ -800,8 +804,7 @@ impl<'a> Executor<'a> {
         let rest = self.rest_at(k)?;
         let reason = self.check(k, &rest, Some(others))?;
         if let Some(reason) = reason
-            && self.options.replan
-            && self.replans.len() < self.options.max_replans
+            && self.may_replan()
         {
             self.replan((k, event, here), reason, rest, started, Some(others))?;
         }

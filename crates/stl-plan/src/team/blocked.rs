@@ -15,6 +15,15 @@ pub(crate) struct BlockedSteps {
     per_cell: Vec<Vec<(usize, usize)>>,
 }
 
+/// Adds the inclusive run `[lo, hi]` to `runs`, merged into the last run when it overlaps or
+/// touches it: runs added in order of their starts stay sorted and disjoint.
+pub(crate) fn add_run(runs: &mut Vec<(usize, usize)>, lo: usize, hi: usize) {
+    match runs.last_mut() {
+        Some(last) if last.0 <= lo && lo <= last.1.saturating_add(1) => last.1 = last.1.max(hi),
+        _ => runs.push((lo, hi)),
+    }
+}
+
 impl BlockedSteps {
     /// The blocked steps of every cell of `maze` under `reservations`.
     pub(crate) fn new(maze: &Maze, reservations: &Reservations) -> Self {
@@ -41,13 +50,7 @@ impl BlockedSteps {
                     if dx * dx + dy * dy >= keep * keep {
                         continue;
                     }
-                    let cell = &mut per_cell[r * cols + c];
-                    match cell.last_mut() {
-                        Some(last) if last.0 <= lo && lo <= last.1.saturating_add(1) => {
-                            last.1 = last.1.max(hi);
-                        }
-                        _ => cell.push((lo, hi)),
-                    }
+                    add_run(&mut per_cell[r * cols + c], lo, hi);
                 }
             }
         };
@@ -84,10 +87,7 @@ impl BlockedSteps {
             cell.sort_unstable();
             let mut merged: Vec<(usize, usize)> = Vec::with_capacity(cell.len());
             for &(lo, hi) in cell.iter() {
-                match merged.last_mut() {
-                    Some(m) if lo <= m.1.saturating_add(1) => m.1 = m.1.max(hi),
-                    _ => merged.push((lo, hi)),
-                }
+                add_run(&mut merged, lo, hi);
             }
             *cell = merged;
         }

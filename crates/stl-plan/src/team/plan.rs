@@ -10,13 +10,13 @@ use serde::{Deserialize, Serialize};
 use stl_core::{Formula, MonitorOptions};
 use stl_maze::Maze;
 
-use super::reservations::{Reservations, closest_approach};
+use super::reservations::{Reservations, closest_approach, keeps};
 use super::separated::Separated;
 use super::space_time::{CostCache, SpaceTimeGenerator, cell_steps};
 use crate::error::{ExecuteError, GenerationError, PlanError};
 use crate::execute::{Execution, Robot, score_formula};
 use crate::outcome::{AttemptOutcome, RejectReason};
-use crate::planner::{Plan, Planner};
+use crate::planner::{HeldMargin, Plan, Planner};
 
 /// The tracking margin a team plans with by default, metres: what the trackers of both
 /// vehicles were seen to stray from a space-time trajectory at the nominal cruise, with room.
@@ -204,7 +204,7 @@ impl TeamExecution {
     pub fn judge(runs: Vec<Execution>, separation: f64) -> Self {
         let paths: Vec<Vec<[f64; 2]>> = runs.iter().map(|r| r.executed.clone()).collect();
         let closest = closest_approach(&paths);
-        let apart = closest.is_none_or(|(d, ..)| d >= separation);
+        let apart = keeps(closest, separation);
         let success = apart && runs.iter().all(|r| r.success);
         TeamExecution {
             runs,
@@ -216,7 +216,7 @@ impl TeamExecution {
 
     /// Whether no two robots came closer than the separation.
     pub fn kept_apart(&self) -> bool {
-        self.closest.is_none_or(|(d, ..)| d >= self.separation)
+        keeps(self.closest, self.separation)
     }
 }
 
@@ -286,13 +286,23 @@ impl TeamPlanner {
     pub fn planner_around(&self, reservations: Reservations) -> Planner {
         // One space-time generator parks the pipeline's trajectories and is the fallback:
         // clones share its table of blocked steps.
-        let space_time =
-            SpaceTimeGenerator::new(Arc::new(reservations)).sharing_costs(self.costs.clone());
+        let space_time = self.space_time(reservations);
         let b = self.planner.to_builder();
         let inner = b.generator.clone();
         b.generator(Separated::new(inner, space_time.clone()))
             .fallback(space_time)
             .build()
+    }
+
+    /// A space-time generator around `reservations`, sharing the team's costs to goals.
+    fn space_time(&self, reservations: Reservations) -> SpaceTimeGenerator {
+        SpaceTimeGenerator::new(Arc::new(reservations)).sharing_costs(self.costs.clone())
+    }
+
+    /// The margins a robot's plan was accepted with ([`Planner::margin_of`] for a planner
+    /// built as the team's robots' are, with the space-time fallback behind it).
+    pub(crate) fn margin_of(&self, plan: &Plan) -> HeldMargin {
+        self.planner_around(Reservations::default()).margin_of(plan)
     }
 
     /// The planner of one robot around `reservations` that stands at its start until step
@@ -301,9 +311,7 @@ impl TeamPlanner {
         if depart == 0 {
             return self.planner_around(reservations);
         }
-        let generator = SpaceTimeGenerator::new(Arc::new(reservations))
-            .sharing_costs(self.costs.clone())
-            .departing_at(depart);
+        let generator = self.space_time(reservations).departing_at(depart);
         self.planner
             .to_builder()
             .generator(generator.clone())
@@ -401,15 +409,18 @@ impl TeamPlanner {
                     // when that order was tried, first.
                     let before = blocker(&error)
                         .and_then(|j| order[..position].iter().position(|&r| r == j));
-                    let mut next = order.clone();
-                    next.remove(position);
-                    next.insert(before.unwrap_or(0), robot);
-                    if tried.contains(&next) {
-                        next = order.clone();
+                    let moved_to = |to: usize| {
+                        let mut next = order.clone();
                         next.remove(position);
-                        next.insert(0, robot);
-                    }
-                    order = next;
+                        next.insert(to, robot);
+                        next
+                    };
+                    let next = moved_to(before.unwrap_or(0));
+                    order = if tried.contains(&next) {
+                        moved_to(0)
+                    } else {
+                        next
+                    };
                     reuse = planned;
                     first_failure.get_or_insert(position);
                     last_error = Some((robot, position, error));
@@ -447,8 +458,9 @@ impl TeamPlanner {
     /// Plans the robots again from where they are: `states[i]` is robot `i`'s position,
     /// velocity (metres per step) and what its formula still asks; `first` plans first (the
     /// robot that found no plan around the others). Prioritised planning as in
-    /// [`TeamPlanner::plan`], without the check of the starts (robots in motion may be closer
-    /// than the planned distance for a moment) and without departure delays. One plan per
+    /// [`TeamPlanner::plan`], a robot that finds no plan moved to the front, without the check
+    /// of the starts (robots in motion may be closer than the planned distance for a moment)
+    /// and without departure delays. One plan per
     /// robot from this step on, or the last robot that found none and why.
     pub fn replan_from(
         &self,

@@ -3,6 +3,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::blocked::add_run;
+
 /// Where a trajectory first comes too close to a reserved one.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Conflict {
@@ -142,18 +144,12 @@ impl Reservations {
             if !inside(p) {
                 continue;
             }
-            let (a, b) = (
-                s.saturating_sub(self.slack),
-                if s == last {
-                    usize::MAX
-                } else {
-                    s + self.slack
-                },
-            );
-            match steps.last_mut() {
-                Some(l) if a <= l.1.saturating_add(1) => l.1 = l.1.max(b),
-                _ => steps.push((a, b)),
-            }
+            let hi = if s == last {
+                usize::MAX
+            } else {
+                s + self.slack
+            };
+            add_run(&mut steps, s.saturating_sub(self.slack), hi);
         }
         if !steps.is_empty() {
             self.exclusive.push(Occupied {
@@ -331,6 +327,12 @@ impl Reservations {
 fn squared(a: [f64; 2], b: [f64; 2]) -> f64 {
     let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
     dx * dx + dy * dy
+}
+
+/// Whether a closest approach (from [`closest_approach`]) keeps `separation` metres: no two
+/// robots, or none closer.
+pub(crate) fn keeps(closest: Option<(f64, usize, usize, usize)>, separation: f64) -> bool {
+    closest.is_none_or(|(d, ..)| d >= separation)
 }
 
 /// The closest approach of any two of `paths` (one position per step each, every path held at

@@ -6,7 +6,7 @@
 use stl_maze::{MapEvents, Maze};
 
 use super::plan::{TeamError, TeamMember, TeamPlan, TeamPlanner, padded_all};
-use super::reservations::{Conflict, Reservations, closest_approach};
+use super::reservations::{Conflict, Reservations, closest_approach, keeps};
 use crate::execute::Robot;
 use crate::planner::Planner;
 use crate::simulate::{
@@ -33,7 +33,7 @@ pub struct TeamSimulation {
 impl TeamSimulation {
     /// Whether no two robots came closer than the separation.
     pub fn kept_apart(&self) -> bool {
-        self.closest.is_none_or(|(d, ..)| d >= self.separation)
+        keeps(self.closest, self.separation)
     }
 
     /// Steps, over all robots, at which a robot stood in a cell a map event had closed.
@@ -126,12 +126,17 @@ fn replan_team(
     let Ok(plans) = team.replan_from(&maze, &states, stuck) else {
         return Ok(());
     };
-    let margins = team.planner_around(Reservations::default());
     let reason = ReplanReason::TeamReplan { robot: stuck };
     let nominals = padded_all(plans.iter().map(|p| p.nominal.clone()).collect());
     for ((run, plan), nominal) in runs.iter_mut().zip(&plans).zip(&nominals) {
-        let margin = margins.margin_of(plan);
-        run.adopt(k, event, nominal, margin, reason, plan.branch.to_string())?;
+        run.adopt(
+            k,
+            event,
+            nominal,
+            team.margin_of(plan),
+            reason,
+            plan.branch.to_string(),
+        )?;
     }
     Ok(())
 }
@@ -194,8 +199,6 @@ pub fn simulate_team(
         ..*options
     };
     let base = team.planner();
-    // The margins each plan was accepted with: those of a planner built as the team's are.
-    let margins = team.planner_around(Reservations::default());
     let mut runs = plan
         .nominals()
         .into_iter()
@@ -205,7 +208,7 @@ pub fn simulate_team(
             let robot = *robots.get(i).unwrap_or(&robots[0]);
             Executor::following(
                 nominal,
-                margins.margin_of(p),
+                team.margin_of(p),
                 base,
                 maze,
                 &members[i].formula,
@@ -215,14 +218,13 @@ pub fn simulate_team(
             .map_err(run_error(i))
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let others_of = |runs: &[Executor<'_>], me: usize| others_of(team, runs, me);
     // Every robot checked against the others as they are now, again while one replans or
     // stops (which changes what the others must keep clear of), a few passes at most.
     let review = |runs: &mut Vec<Executor<'_>>, order: &[usize], event: usize| {
         for _ in 0..REVIEW_PASSES {
             let mut changed = false;
             for &i in order {
-                let others = others_of(runs, i);
+                let others = others_of(team, runs, i);
                 let k = runs[i].last_event_step();
                 changed |= runs[i]
                     .review_among(k, event, &others)
@@ -237,7 +239,7 @@ pub fn simulate_team(
     };
     for (index, event) in events.events().iter().enumerate() {
         for &i in &plan.order {
-            let others = others_of(&runs, i);
+            let others = others_of(team, &runs, i);
             runs[i]
                 .apply_among(event, Some(&others))
                 .map_err(run_error(i))?;
@@ -257,7 +259,7 @@ pub fn simulate_team(
         .collect::<Result<Vec<_>, _>>()?;
     let closest = closest_approach(&runs.iter().map(|r| r.executed.clone()).collect::<Vec<_>>());
     let separation = team.config().separation;
-    let apart = closest.is_none_or(|(d, ..)| d >= separation);
+    let apart = keeps(closest, separation);
     let success = apart
         && runs
             .iter()

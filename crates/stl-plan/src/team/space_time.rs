@@ -732,30 +732,6 @@ const PARKING_RADIUS: u32 = 12;
 /// The nearest parking cells checked for cutting the free space, at most.
 const PARKING_CANDIDATES: usize = 24;
 
-/// Whether the free cells of `maze` other than `blocked` and `c` are still all connected.
-fn stays_connected(maze: &Maze, blocked: &[Cell], c: Cell) -> bool {
-    let closed = |x: Cell| x == c || blocked.contains(&x);
-    let open: Vec<Cell> = maze.free_cells().filter(|&x| !closed(x)).collect();
-    let Some(&first) = open.first() else {
-        return true;
-    };
-    let cols = maze.cols();
-    let mut seen = vec![false; maze.rows() * cols];
-    seen[first.row * cols + first.col] = true;
-    let mut stack = vec![first];
-    let mut reached = 1;
-    while let Some(x) = stack.pop() {
-        for n in maze.neighbours(x) {
-            if !closed(n) && !seen[n.row * cols + n.col] {
-                seen[n.row * cols + n.col] = true;
-                reached += 1;
-                stack.push(n);
-            }
-        }
-    }
-    reached == open.len()
-}
-
 impl SpaceTimeGenerator {
     /// Where a robot that has made its last visit at `target` waits for the end, out of the
     /// way of robots still to plan: the nearest free cell within [`PARKING_RADIUS`] that lies in
@@ -791,7 +767,11 @@ impl SpaceTimeGenerator {
             .filter(|(_, until)| until.is_none())
             .filter_map(|(points, _)| maze.cell_of(*points.last()?))
             .collect();
-        let keeps_open = |c: Cell| stays_connected(maze, &parked, c);
+        let keeps_open = |c: Cell| {
+            let mut closed = parked.clone();
+            closed.push(c);
+            maze.free_space_connected_without(&closed)
+        };
         let here = if maze.region_at(target).is_some() {
             None
         } else {

@@ -107,13 +107,10 @@ pub fn run(args: TeamBenchArgs) -> Result<(), CliError> {
             teams: args.teams,
             closures: args.closures,
         };
-        let pb = bar(1 + kinds.len() as u64, &format!("{} teams", layout.name()));
+        let pb = bar(2, &format!("{} teams", layout.name()));
         let cases = team_cases(&spec, args.seed);
         pb.inc(1);
-        for &kind in &kinds {
-            rows.push(run_team_split(&planner, &spec, &cases, kind));
-            pb.inc(1);
-        }
+        rows.extend(run_team_split(&planner, &spec, &cases, &kinds));
         pb.finish_and_clear();
     }
     println!(
