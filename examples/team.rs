@@ -43,7 +43,7 @@ fn main() {
         "planned in {:.1} ms ({} order(s)); closest executed approach {:.2} m; team {}",
         plan.micros / 1e3,
         plan.rounds,
-        run.closest.map_or(f64::INFINITY, |c| c.0),
+        run.closest.map_or(f64::INFINITY, |c| c.distance),
         if run.success { "MET" } else { "NOT MET" }
     );
     // Close the cell the first robot is planned to reach at step 60, at step 20.

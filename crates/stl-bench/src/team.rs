@@ -28,7 +28,8 @@ use stl_maze::{
     warehouse,
 };
 use stl_plan::{
-    OnRobot, Planner, Robot, SimulateOptions, TeamConfig, TeamMember, TeamPlanner, simulate_team,
+    ClosestApproach, OnRobot, Planner, Robot, SimulateOptions, TeamConfig, TeamMember, TeamPlanner,
+    simulate_team,
 };
 
 /// The separation of every team in the split, metres.
@@ -347,8 +348,8 @@ struct Tally {
 
 impl Tally {
     /// Counts a closest approach into the least separation.
-    fn closest(&mut self, c: Option<(f64, usize, usize, usize)>) {
-        if let Some((d, ..)) = c {
+    fn closest(&mut self, c: Option<ClosestApproach>) {
+        if let Some(ClosestApproach { distance: d, .. }) = c {
             self.min_separation = Some(self.min_separation.map_or(d, |m| m.min(d)));
         }
     }

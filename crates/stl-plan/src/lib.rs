@@ -82,9 +82,10 @@ pub use simulate::{
     satisfied_on_changing_map, simulate,
 };
 pub use team::{
-    Assignment, Conflict, DEFAULT_PRIORITY_ROUNDS, DEFAULT_TIME_SLACK, DEFAULT_TRACKING_MARGIN,
-    DEPARTURE_DELAYS, Reservations, Separated, SpaceTimeGenerator, TeamConfig, TeamError,
-    TeamExecution, TeamMember, TeamPlan, TeamPlanner, TeamSimulateError, TeamSimulation, TeamTask,
-    TeamTaskError, TeamTaskPlan, closest_approach, simulate_team,
+    Assignment, ClosestApproach, Conflict, DEFAULT_PRIORITY_ROUNDS, DEFAULT_REPLAN_ROUNDS,
+    DEFAULT_TIME_SLACK, DEFAULT_TRACKING_MARGIN, DEPARTURE_DELAYS, Reservations, Separated,
+    SpaceTimeGenerator, TeamConfig, TeamError, TeamExecution, TeamMember, TeamPlan, TeamPlanner,
+    TeamSimulateError, TeamSimulation, TeamTask, TeamTaskError, TeamTaskPlan, closest_approach,
+    simulate_team,
 };
 pub use time_shift::time_shifted;

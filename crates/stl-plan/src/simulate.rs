@@ -12,7 +12,7 @@ use std::time::Instant;
 use serde::{Serialize, Serializer};
 use stl_core::{Formula, Monitor, MonitorOptions, Signal, StlError, progress};
 use stl_dynamics::DynamicsError;
-use stl_maze::{MapChange, MapEvent, MapEvents, Maze, MazeError};
+use stl_maze::{Cell, MapChange, MapEvent, MapEvents, Maze, MazeError};
 use thiserror::Error;
 
 use crate::error::PlanError;
@@ -75,12 +75,14 @@ pub enum OnRobot {
     #[default]
     Refuse,
     /// Hold it back until the robot has left every cell it blocks and its step into the
-    /// event's step crosses none of them (an obstacle cannot appear where the robot is; a door
-    /// waits for the robot to pass; the motion into a step is judged on that step's map,
-    /// [`Simulation::collision`]): it takes effect at the first such step, and events after
-    /// it wait behind it. Events scripted against one robot's
-    /// timing (a benchmark's, drawn along its demonstration) stay meaningful for a robot that
-    /// drives the same path earlier. A robot that never leaves is still refused.
+    /// event's step crosses none of them, and while the robot, reacting to it, would still run
+    /// into one closer than it can stop (an obstacle cannot appear where the robot is; a door
+    /// waits for the robot to pass, and does not close in front of a robot too close to brake;
+    /// the motion into a step is judged on that step's map, [`Simulation::collision`]): it
+    /// takes effect at the first such step, and events after it wait behind it. Events
+    /// scripted against one robot's timing (a benchmark's, drawn along its demonstration) stay
+    /// meaningful for a robot that drives the same path earlier. A robot that never leaves is
+    /// still refused.
     Wait,
 }
 
@@ -304,7 +306,17 @@ pub enum SimulateError {
     Stl(#[from] StlError),
 }
 
+/// Which event is taking effect: its number in step order, the step it was given for, and
+/// whether its trigger brought it forward.
+#[derive(Clone, Copy)]
+struct EventDue {
+    index: usize,
+    due: usize,
+    triggered: bool,
+}
+
 /// The maps of a run: piece `i` holds from `pieces[i].0` until the next piece's step.
+#[derive(Clone)]
 struct Timeline {
     pieces: Vec<(usize, Maze)>,
 }
@@ -508,6 +520,7 @@ pub fn simulate(
 /// A closed-loop run fed one map event at a time, from any event source (a simulator, a
 /// perception stack): [`Executor::apply`] each event as it becomes known, in step order, then
 /// [`Executor::finish`] for the verdict.
+#[derive(Clone)]
 pub struct Executor<'a> {
     planner: &'a Planner,
     formula: &'a Formula,
@@ -712,8 +725,46 @@ impl<'a> Executor<'a> {
             _ => None,
         };
         let first = triggered_at.unwrap_or(due.max(earliest));
-        let mut k = first;
         let blocked = event.change.blocked_cells();
+        let timing = EventDue {
+            index,
+            due,
+            triggered: triggered_at.is_some(),
+        };
+        let mut k = self.clear_step(first, &m, blocked, timing)?;
+        loop {
+            // A waiting event that the robot, reacting to it, still runs into closer than it
+            // can stop is held back a step: a door does not close in front of a robot too
+            // close to brake.
+            let undo = (self.options.on_robot == OnRobot::Wait).then(|| self.clone());
+            self.take_effect(k, m.clone(), &event.change, timing, others)?;
+            let now = self.timeline.now();
+            let runs_in = self
+                .events
+                .last()
+                .is_some_and(|e| e.within_stopping_distance)
+                && self.runs_into(k, |p| now.cell_of(p).is_some_and(|c| blocked.contains(&c)));
+            match undo {
+                Some(before) if runs_in && k + 1 < self.executed.len() => {
+                    *self = before;
+                    k = self.clear_step(k + 1, &m, blocked, timing)?;
+                }
+                _ => break,
+            }
+        }
+        Ok(self.events.last().expect("just pushed"))
+    }
+
+    /// The first step from `k` on at which an event that changes the map to `m` (blocking
+    /// `blocked`) may take effect: at once for a refused one unless it blocks the robot's
+    /// cell (an error), after the robot has left its cells for a waiting or triggered one.
+    fn clear_step(
+        &mut self,
+        mut k: usize,
+        m: &Maze,
+        blocked: &[Cell],
+        timing: EventDue,
+    ) -> Result<usize, SimulateError> {
         loop {
             if k >= self.reference.len() {
                 self.reference = padded(std::mem::take(&mut self.reference), k + 1);
@@ -731,13 +782,13 @@ impl<'a> Executor<'a> {
                 // keep to the cell the robot stands in, unless a trigger brought them forward:
                 // that keeps to the robot's progress, and the script's robot never crossed a
                 // cell at the step it closed.
-                let waits = self.options.on_robot == OnRobot::Wait || triggered_at.is_some();
+                let waits = self.options.on_robot == OnRobot::Wait || timing.triggered;
                 let crosses = waits && k > 0 && {
                     let before = self.executed[(k - 1).min(last)];
                     now.segment_free(before, here) && !m.segment_free(before, here)
                 };
                 if !crosses {
-                    break;
+                    return Ok(k);
                 }
                 k += 1;
                 continue;
@@ -746,13 +797,25 @@ impl<'a> Executor<'a> {
             // position it never leaves.
             if self.options.on_robot == OnRobot::Refuse || k >= last {
                 return Err(SimulateError::EventOnRobot {
-                    index,
-                    step: due,
+                    index: timing.index,
+                    step: timing.due,
                     cell,
                 });
             }
             k += 1;
         }
+    }
+
+    /// The map becomes `m` at step `k` by `change`: the rest of the plan checked on it (and
+    /// against `others`), the event recorded, a replan where the check fails.
+    fn take_effect(
+        &mut self,
+        k: usize,
+        m: Maze,
+        change: &MapChange,
+        timing: EventDue,
+        others: Option<&dyn OtherRobots>,
+    ) -> Result<(), SimulateError> {
         let here = self.executed[k.min(self.executed.len() - 1)];
         match self.timeline.pieces.last_mut() {
             Some((s, last)) if *s == k => *last = m,
@@ -762,30 +825,57 @@ impl<'a> Executor<'a> {
         let rest = self.rest_at(k)?;
         let reason = self.check(k, &rest, others)?;
         let within_stopping_distance = {
-            let prev = self.executed[k.saturating_sub(1)];
-            let speed = (here[0] - prev[0]).hypot(here[1] - prev[1]);
-            // Braking at the nominal profile's rate: a planner's figure, not the vehicle's.
-            let reach = speed + speed * speed / (2.0 * NOMINAL_ACCEL);
+            let reach = self.stopping_reach(k);
             let now = self.timeline.now();
-            event.change.blocked_cells().iter().any(|c| {
+            change.blocked_cells().iter().any(|c| {
                 let shape = now.rect_shape(&stl_maze::CellRect::single(*c));
                 -shape.signed_distance(here) <= reach
             })
         };
         self.events.push(AppliedEvent {
             step: k,
-            due,
-            triggered: triggered_at.is_some(),
-            change: event.change.clone(),
+            due: timing.due,
+            triggered: timing.triggered,
+            change: change.clone(),
             plan_still_good: reason.is_none(),
             within_stopping_distance,
         });
         if let Some(reason) = reason
             && self.may_replan()
         {
-            self.replan((k, index, here), reason, rest, started, others)?;
+            self.replan((k, timing.index, here), reason, rest, started, others)?;
         }
-        Ok(self.events.last().expect("just pushed"))
+        Ok(())
+    }
+
+    /// How far the robot travels at step `k` before it stands, metres: one step of reaction
+    /// at its speed then, plus braking at the nominal profile's rate (a planner's figure, not
+    /// the vehicle's).
+    fn stopping_reach(&self, k: usize) -> f64 {
+        let last = self.executed.len() - 1;
+        let (here, prev) = (
+            self.executed[k.min(last)],
+            self.executed[k.saturating_sub(1).min(last)],
+        );
+        let speed = (here[0] - prev[0]).hypot(here[1] - prev[1]);
+        speed + speed * speed / (2.0 * NOMINAL_ACCEL)
+    }
+
+    /// Whether the executed way after step `k` reaches a position where `closed` holds within
+    /// the robot's stopping reach there ([`Executor::stopping_reach`]).
+    fn runs_into(&self, k: usize, closed: impl Fn([f64; 2]) -> bool) -> bool {
+        let reach = self.stopping_reach(k);
+        let mut travelled = 0.0;
+        for w in self.executed.get(k..).unwrap_or_default().windows(2) {
+            if travelled >= reach {
+                return false;
+            }
+            if closed(w[1]) {
+                return true;
+            }
+            travelled += (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
+        }
+        false
     }
 
     /// Checks the rest of the plan at step `step` again, on the map as it is, against

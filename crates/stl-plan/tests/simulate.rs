@@ -13,7 +13,7 @@ use stl_maze::{Cell, CellRect, MapChange, MapEvent, MapEvents, Maze, MazeError};
 
 use stl_plan::{
     EventTiming, Generated, GenerationError, GenerationRequest, GeometricGenerator, OnRobot,
-    Planner, ReplanReason, ReplanResult, SimulateError, SimulateOptions, SimulationOutcome,
+    Planner, ReplanReason, ReplanResult, Robot, SimulateError, SimulateOptions, SimulationOutcome,
     StopReason, TrajectoryGenerator, simulate,
 };
 
@@ -436,6 +436,63 @@ fn a_waiting_block_that_comes_as_the_robot_leaves_its_cell_waits_a_step() {
     assert_eq!(later.events[0].step, k + 1);
     assert_eq!(later.outcome, SimulationOutcome::Met);
     outside::run_met(&f, &m, &later);
+}
+
+/// A robot that drives its reference `lag` steps late: a replan reaches its wheels only after
+/// `lag` steps, so a cell that closes right in front of it is entered whatever it plans.
+struct Lagging {
+    lag: usize,
+}
+
+impl Robot for Lagging {
+    fn name(&self) -> &str {
+        "lagging"
+    }
+
+    fn follow(&self, nominal: &[[f64; 2]]) -> Result<Vec<[f64; 2]>, stl_dynamics::DynamicsError> {
+        Ok((0..nominal.len())
+            .map(|t| nominal[t.saturating_sub(self.lag)])
+            .collect())
+    }
+}
+
+#[test]
+fn a_waiting_block_ahead_of_a_robot_too_close_to_brake_waits_until_it_has_passed() {
+    let m = Maze::from_text(LOOP, 12.0).unwrap();
+    let f = parse("F[0,80] in(B)").unwrap();
+    let start = at(&m, 3, 1);
+    let robot = Lagging { lag: 3 };
+    let sim = |ev: &MapEvents, on_robot: OnRobot| {
+        let options = SimulateOptions {
+            on_robot,
+            ..SimulateOptions::default()
+        };
+        simulate(&Planner::plain(), &m, start, &f, ev, &robot, &options).unwrap()
+    };
+    let calm = sim(&events(vec![]), OnRobot::Refuse);
+    let inside = |t: usize| m.cell_of(calm.executed[t]) == Some(Cell::new(3, 4));
+    // Two steps before the robot, driving east along row 3, enters the cell: closer than it
+    // can stop (its speed then is 2 m a step: 6 m of reach at the nominal braking).
+    let t = (0..calm.executed.len()).find(|&t| inside(t)).unwrap();
+    let (a, b) = (calm.executed[t - 3], calm.executed[t - 2]);
+    assert!((b[0] - a[0]).hypot(b[1] - a[1]) > 1.0, "moving");
+    let ev = events(vec![(t - 2, block(&[(3, 4)]))]);
+    // Refused events keep to the cell the robot stands in: this one closes in front of it
+    // and the robot, replanning, still runs in (unavoidably, as the run says).
+    let refused = sim(&ev, OnRobot::Refuse);
+    assert_eq!(refused.events[0].step, t - 2);
+    assert!(refused.events[0].within_stopping_distance);
+    assert!(!refused.blocked_steps.is_empty());
+    assert!(refused.avoidable_blocked_steps.is_empty());
+    // A waiting event waits until the robot has passed, and the run is the calm one.
+    let waited = sim(&ev, OnRobot::Wait);
+    let k = waited.events[0].step;
+    let last_inside = (0..calm.executed.len()).rfind(|&t| inside(t)).unwrap();
+    assert!(k > last_inside, "{k} after {last_inside}");
+    assert_eq!(waited.executed, calm.executed);
+    assert!(waited.collision.is_none() && waited.blocked_steps.is_empty());
+    assert_eq!(waited.outcome, SimulationOutcome::Met);
+    outside::run_met(&f, &m, &waited);
 }
 
 #[test]

@@ -3,7 +3,7 @@
 
 use stl_maze::{MapFrame, Maze};
 
-use stl_plan::{Execution, Plan};
+use stl_plan::{ClosestApproach, Execution, Plan};
 
 use crate::error::CliError;
 
@@ -286,15 +286,16 @@ pub fn render_team_svg(
     frame: &MapFrame,
     title: &str,
     robots: &[TeamTrack<'_>],
-    closest: Option<(f64, usize, usize, usize)>,
+    closest: Option<ClosestApproach>,
 ) -> String {
-    let subtitle = closest.map(|(d, step, i, j)| {
+    let subtitle = closest.map(|c| {
         format!(
-            "{} robots | closest approach {:.2} m ({} and {}, step {step})",
+            "{} robots | closest approach {:.2} m ({} and {}, step {})",
             robots.len(),
-            frame.to_world_distance(d),
-            robots[i].0,
-            robots[j].0
+            frame.to_world_distance(c.distance),
+            robots[c.robots[0]].0,
+            robots[c.robots[1]].0,
+            c.step
         )
     });
     let view = View::of(maze);
@@ -310,10 +311,10 @@ pub fn render_team_svg(
             out.push_str(&view.dot(*first, 5.0, colour));
         }
     }
-    if let Some((_, step, i, j)) = closest {
-        for k in [i, j] {
+    if let Some(c) = closest {
+        for k in c.robots {
             let path = robots[k].2;
-            if let Some(p) = path.get(step).or(path.last()) {
+            if let Some(p) = path.get(c.step).or(path.last()) {
                 out.push_str(&format!(
                     "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"9\" fill=\"none\" stroke=\"black\" stroke-width=\"2\"/>\n",
                     view.x(p[0]),

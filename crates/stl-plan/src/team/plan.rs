@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use stl_core::{Formula, MonitorOptions};
 use stl_maze::Maze;
 
-use super::reservations::{Reservations, closest_approach, keeps};
+use super::reservations::{ClosestApproach, Reservations, closest_approach, keeps};
 use super::separated::Separated;
 use super::space_time::{CostCache, SpaceTimeGenerator, cell_steps};
 use crate::error::{ExecuteError, GenerationError, PlanError};
@@ -30,6 +30,11 @@ pub const DEFAULT_TIME_SLACK: usize = 1;
 /// the order, by default.
 pub const DEFAULT_PRIORITY_ROUNDS: usize = 8;
 
+/// How many orders a team in motion tries by default when it plans again from where the
+/// robots are ([`TeamPlanner::replan_from`]): more than the first plan, for a robot that
+/// stopped has no other way out and every robot's windows have shrunk.
+pub const DEFAULT_REPLAN_ROUNDS: usize = 16;
+
 /// How long the robots before one that found no plan in any order wait at their starts, in
 /// cells at the corner speed, tried in turn: long enough for the other to reach a bay a few
 /// cells away.
@@ -48,6 +53,14 @@ pub struct TeamConfig {
     pub slack: usize,
     /// Planning rounds at most ([`DEFAULT_PRIORITY_ROUNDS`]).
     pub rounds: usize,
+    /// Planning rounds at most when the team plans again from where the robots are
+    /// ([`DEFAULT_REPLAN_ROUNDS`]).
+    #[serde(default = "default_replan_rounds")]
+    pub replan_rounds: usize,
+}
+
+fn default_replan_rounds() -> usize {
+    DEFAULT_REPLAN_ROUNDS
 }
 
 impl TeamConfig {
@@ -58,6 +71,7 @@ impl TeamConfig {
             margin: DEFAULT_TRACKING_MARGIN,
             slack: DEFAULT_TIME_SLACK,
             rounds: DEFAULT_PRIORITY_ROUNDS,
+            replan_rounds: DEFAULT_REPLAN_ROUNDS,
         }
     }
 
@@ -135,8 +149,8 @@ pub struct TeamPlan {
     pub order: Vec<usize>,
     /// Planning rounds used (1: the first order worked).
     pub rounds: usize,
-    /// The closest approach of the nominal trajectories: metres, step, the two robots.
-    pub closest: Option<(f64, usize, usize, usize)>,
+    /// The closest approach of the nominal trajectories.
+    pub closest: Option<ClosestApproach>,
     /// Wall-clock time of the team plan, microseconds.
     pub micros: f64,
 }
@@ -190,8 +204,8 @@ impl TeamPlan {
 pub struct TeamExecution {
     /// One per robot.
     pub runs: Vec<Execution>,
-    /// The closest approach of the executed trajectories: metres, step, the two robots.
-    pub closest: Option<(f64, usize, usize, usize)>,
+    /// The closest approach of the executed trajectories.
+    pub closest: Option<ClosestApproach>,
     /// The separation asked for, metres.
     pub separation: f64,
     /// Every robot met its formula without collision and no two came closer than the
@@ -252,7 +266,7 @@ pub(crate) fn padded_all(mut paths: Vec<Vec<[f64; 2]>>) -> Vec<Vec<[f64; 2]>> {
 /// let team = [member("r1", 6.0, "B"), member("r2", 66.0, "A")];
 /// let planner = TeamPlanner::new(Planner::plain(), TeamConfig::new(6.0));
 /// let plan = planner.plan(&maze, &team).unwrap();
-/// assert!(plan.closest.unwrap().0 >= 6.0);
+/// assert!(plan.closest.unwrap().distance >= 6.0);
 /// ```
 #[derive(Clone)]
 pub struct TeamPlanner {
@@ -374,11 +388,69 @@ impl TeamPlanner {
     ) -> Result<TeamPlan, TeamError> {
         let t0 = Instant::now();
         self.check(members)?;
-        let mut order: Vec<usize> = (0..members.len()).collect();
+        let at_rest = vec![[0.0, 0.0]; members.len()];
+        let order = (0..members.len()).collect();
+        let rounds = self.config.rounds;
+        let (plans, order, rounds) =
+            self.search_orders(maze, members, &at_rest, order, exclusive, rounds)?;
+        Ok(TeamPlan::new(plans, order, rounds, t0))
+    }
+
+    /// Plans the robots again from where they are: `states[i]` is robot `i`'s position,
+    /// velocity (metres per step) and what its formula still asks; `first` plans first (the
+    /// robot that found no plan around the others). The orders and departure delays of
+    /// [`TeamPlanner::plan`], up to [`TeamConfig::replan_rounds`] orders, without the check of
+    /// the starts (robots in motion may be closer than the planned distance for a moment); the
+    /// robots are named by their indices.
+    pub fn replan_from(
+        &self,
+        maze: &Maze,
+        states: &[([f64; 2], [f64; 2], Formula)],
+        first: usize,
+    ) -> Result<TeamPlan, TeamError> {
+        let t0 = Instant::now();
+        if states.is_empty() {
+            return Err(TeamError::Empty);
+        }
+        let members: Vec<TeamMember> = states
+            .iter()
+            .enumerate()
+            .map(|(i, (start, _, formula))| TeamMember {
+                name: i.to_string(),
+                start: *start,
+                formula: formula.clone(),
+            })
+            .collect();
+        let velocities: Vec<[f64; 2]> = states.iter().map(|s| s.1).collect();
+        let first = first.min(states.len() - 1);
+        let order = std::iter::once(first)
+            .chain((0..states.len()).filter(|&i| i != first))
+            .collect();
+        let rounds = self.config.replan_rounds;
+        let (plans, order, rounds) =
+            self.search_orders(maze, &members, &velocities, order, &BTreeSet::new(), rounds)?;
+        Ok(TeamPlan::new(plans, order, rounds, t0))
+    }
+
+    /// Prioritised planning from `order` on: a robot that finds no plan moves just before the
+    /// robot it came too close to (the robots before that keep their plans), or to the front,
+    /// up to `rounds` orders; when none works, `order` again with the robots before the first
+    /// failure waiting where they are ([`DEPARTURE_DELAYS`]). The plans by team index, the
+    /// order that worked and the rounds used.
+    fn search_orders(
+        &self,
+        maze: &Maze,
+        members: &[TeamMember],
+        velocities: &[[f64; 2]],
+        mut order: Vec<usize>,
+        exclusive: &BTreeSet<String>,
+        rounds: usize,
+    ) -> Result<(Vec<Plan>, Vec<usize>, usize), TeamError> {
+        let first = order.clone();
         let no_delays = vec![0; members.len()];
         let mut last_error = None;
         let mut first_failure = None;
-        let rounds = self.config.rounds.max(1);
+        let rounds = rounds.max(1);
         let mut tried: BTreeSet<Vec<usize>> = BTreeSet::new();
         let mut reuse: Vec<(usize, Plan)> = Vec::new();
         for round in 1..=rounds {
@@ -389,8 +461,8 @@ impl TeamPlanner {
                 exclusive,
                 reuse: &reuse,
             };
-            match self.plan_in_order(maze, members, this) {
-                Ok(plans) => return Ok(TeamPlan::new(plans, order, round, t0)),
+            match self.plan_in_order(maze, members, velocities, this) {
+                Ok(plans) => return Ok((plans, order, round)),
                 Err(Failure {
                     position,
                     error,
@@ -423,12 +495,11 @@ impl TeamPlanner {
                     };
                     reuse = planned;
                     first_failure.get_or_insert(position);
-                    last_error = Some((robot, position, error));
+                    last_error = Some((robot, error));
                 }
             }
         }
-        // The first order, the robots before its failure waiting at their starts.
-        let first: Vec<usize> = (0..members.len()).collect();
+        // The first order, the robots before its failure waiting where they are.
         let failed_at = first_failure.unwrap_or(1);
         let cell = cell_steps(maze, stl_dynamics::SpeedProfile::default().corner);
         for (k, cells) in DEPARTURE_DELAYS.iter().enumerate() {
@@ -442,12 +513,12 @@ impl TeamPlanner {
                 exclusive,
                 reuse: &[],
             };
-            match self.plan_in_order(maze, members, this) {
-                Ok(plans) => return Ok(TeamPlan::new(plans, first, rounds + k + 1, t0)),
-                Err(f) => last_error = Some((first[f.position], f.position, f.error)),
+            match self.plan_in_order(maze, members, velocities, this) {
+                Ok(plans) => return Ok((plans, first, rounds + k + 1)),
+                Err(f) => last_error = Some((first[f.position], f.error)),
             }
         }
-        let (robot, _, error) = last_error.expect("a failed round");
+        let (robot, error) = last_error.expect("a failed round");
         Err(TeamError::NoOrder {
             robot: members[robot].name.clone(),
             rounds: rounds + DEPARTURE_DELAYS.len(),
@@ -455,75 +526,9 @@ impl TeamPlanner {
         })
     }
 
-    /// Plans the robots again from where they are: `states[i]` is robot `i`'s position,
-    /// velocity (metres per step) and what its formula still asks; `first` plans first (the
-    /// robot that found no plan around the others). Prioritised planning as in
-    /// [`TeamPlanner::plan`], a robot that finds no plan moved to the front, without the check
-    /// of the starts (robots in motion may be closer than the planned distance for a moment)
-    /// and without departure delays. One plan per
-    /// robot from this step on, or the last robot that found none and why.
-    pub fn replan_from(
-        &self,
-        maze: &Maze,
-        states: &[([f64; 2], [f64; 2], Formula)],
-        first: usize,
-    ) -> Result<Vec<Plan>, (usize, PlanError)> {
-        let members: Vec<TeamMember> = states
-            .iter()
-            .enumerate()
-            .map(|(i, (start, _, formula))| TeamMember {
-                name: i.to_string(),
-                start: *start,
-                formula: formula.clone(),
-            })
-            .collect();
-        let velocities: Vec<[f64; 2]> = states.iter().map(|s| s.1).collect();
-        let mut order: Vec<usize> = (0..states.len()).collect();
-        order.retain(|&i| i != first);
-        order.insert(0, first.min(states.len().saturating_sub(1)));
-        let no_delays = vec![0; states.len()];
-        let mut last = None;
-        for _ in 0..self.config.rounds.max(1) {
-            let none = BTreeSet::new();
-            let this = Round {
-                order: &order,
-                delays: &no_delays,
-                exclusive: &none,
-                reuse: &[],
-            };
-            let planned = self.plan_moving_in_order(maze, &members, &velocities, this);
-            match planned {
-                Ok(plans) => return Ok(plans),
-                Err(Failure {
-                    position, error, ..
-                }) => {
-                    let robot = order[position];
-                    last = Some((robot, error));
-                    if position == 0 {
-                        break;
-                    }
-                    order.remove(position);
-                    order.insert(0, robot);
-                }
-            }
-        }
-        Err(last.expect("a failed round"))
-    }
-
-    /// Plans the members from rest in the round's order; on failure the position in the order
-    /// that failed, why, and the plans before it.
+    /// Plans the members, each from its start at its velocity, in the round's order; on
+    /// failure the position in the order that failed, why, and the plans before it.
     fn plan_in_order(
-        &self,
-        maze: &Maze,
-        members: &[TeamMember],
-        round: Round<'_>,
-    ) -> Result<Vec<Plan>, Failure> {
-        let at_rest = vec![[0.0, 0.0]; members.len()];
-        self.plan_moving_in_order(maze, members, &at_rest, round)
-    }
-
-    /// [`TeamPlanner::plan_in_order`] for robots with velocities.
-    fn plan_moving_in_order(
         &self,
         maze: &Maze,
         members: &[TeamMember],

@@ -329,23 +329,35 @@ fn squared(a: [f64; 2], b: [f64; 2]) -> f64 {
     dx * dx + dy * dy
 }
 
+/// The closest two robots of a team came: how far apart, when, and which.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ClosestApproach {
+    /// Their distance, metres.
+    pub distance: f64,
+    /// The step.
+    pub step: usize,
+    /// The two robots' indices in the team, the lower first.
+    pub robots: [usize; 2],
+}
+
 /// Whether a closest approach (from [`closest_approach`]) keeps `separation` metres: no two
 /// robots, or none closer.
-pub(crate) fn keeps(closest: Option<(f64, usize, usize, usize)>, separation: f64) -> bool {
-    closest.is_none_or(|(d, ..)| d >= separation)
+pub(crate) fn keeps(closest: Option<ClosestApproach>, separation: f64) -> bool {
+    closest.is_none_or(|c| c.distance >= separation)
 }
 
 /// The closest approach of any two of `paths` (one position per step each, every path held at
-/// its last point after it ends): the distance, the step and the two indices; `None` for fewer
-/// than two paths.
+/// its last point after it ends); `None` for fewer than two paths.
 ///
 /// ```
+/// use stl_plan::ClosestApproach;
 /// let a = vec![[0.0, 0.0], [1.0, 0.0]];
 /// let b = vec![[5.0, 0.0], [4.0, 0.0], [3.0, 0.0]];
-/// let (d, step, i, j) = stl_plan::closest_approach(&[a, b]).unwrap();
-/// assert_eq!((d, step, i, j), (2.0, 2, 0, 1)); // a waits at (1, 0) while b comes on
+/// let closest = stl_plan::closest_approach(&[a, b]).unwrap();
+/// // a waits at (1, 0) while b comes on.
+/// assert_eq!(closest, ClosestApproach { distance: 2.0, step: 2, robots: [0, 1] });
 /// ```
-pub fn closest_approach(paths: &[Vec<[f64; 2]>]) -> Option<(f64, usize, usize, usize)> {
+pub fn closest_approach(paths: &[Vec<[f64; 2]>]) -> Option<ClosestApproach> {
     let len = paths.iter().map(Vec::len).max()?;
     let at = |p: &Vec<[f64; 2]>, s: usize| p.get(s).or(p.last()).copied();
     let mut best: Option<(f64, usize, usize, usize)> = None;
@@ -362,5 +374,9 @@ pub fn closest_approach(paths: &[Vec<[f64; 2]>]) -> Option<(f64, usize, usize, u
             }
         }
     }
-    best.map(|(d, s, i, j)| (d.sqrt(), s, i, j))
+    best.map(|(d, step, i, j)| ClosestApproach {
+        distance: d.sqrt(),
+        step,
+        robots: [i, j],
+    })
 }

@@ -3,10 +3,10 @@
 //! others' plans as they are then, and replans around them where the check fails; the verdict
 //! per robot and for the team, the separation measured at every step.
 
-use stl_maze::{MapEvents, Maze};
+use stl_maze::{MapEvent, MapEvents, Maze};
 
 use super::plan::{TeamError, TeamMember, TeamPlan, TeamPlanner, padded_all};
-use super::reservations::{Conflict, Reservations, closest_approach, keeps};
+use super::reservations::{ClosestApproach, Conflict, Reservations, closest_approach, keeps};
 use crate::execute::Robot;
 use crate::planner::Planner;
 use crate::simulate::{
@@ -21,8 +21,8 @@ pub struct TeamSimulation {
     pub plan: TeamPlan,
     /// One run per robot, in the team's order.
     pub runs: Vec<Simulation>,
-    /// The closest approach of the executed trajectories: metres, step, the two robots.
-    pub closest: Option<(f64, usize, usize, usize)>,
+    /// The closest approach of the executed trajectories.
+    pub closest: Option<ClosestApproach>,
     /// The separation asked for, metres.
     pub separation: f64,
     /// Every robot met its formula (collision-free, every step on the map of that step) and
@@ -104,31 +104,36 @@ fn others_of<'t>(team: &'t TeamPlanner, runs: &[Executor<'_>], me: usize) -> Oth
     }
 }
 
-/// Plans every robot of `runs` again from the step of the last event, robot `stuck` first, on
-/// the map as it is now; where a plan comes, each robot follows it from then on. Nothing changes
-/// when the team finds none.
+/// Steps after an event at which a team with a stopped robot plans again, while one stays
+/// stopped and no other event came first: the others have moved on by then and may have
+/// cleared its way (a robot stopped in a corridor waits for the convoy to pass).
+const RETRY_AFTER: [usize; 7] = [10, 20, 40, 80, 160, 320, 640];
+
+/// Plans every robot of `runs` again from step `k` (not before any robot's last event), robot
+/// `stuck` first, on the map as it is now; where a plan comes, each robot follows it from then
+/// on. Whether the team found one (nothing changes when it did not).
 fn replan_team(
     team: &TeamPlanner,
     runs: &mut [Executor<'_>],
     stuck: usize,
+    k: usize,
     event: usize,
-) -> Result<(), SimulateError> {
+) -> Result<bool, SimulateError> {
     let k = runs
         .iter()
         .map(Executor::last_event_step)
-        .max()
-        .unwrap_or(0);
+        .fold(k, usize::max);
     let states = runs
         .iter()
         .map(|r| r.state_at(k))
         .collect::<Result<Vec<_>, _>>()?;
     let maze = runs[stuck].map().clone();
-    let Ok(plans) = team.replan_from(&maze, &states, stuck) else {
-        return Ok(());
+    let Ok(replanned) = team.replan_from(&maze, &states, stuck) else {
+        return Ok(false);
     };
     let reason = ReplanReason::TeamReplan { robot: stuck };
-    let nominals = padded_all(plans.iter().map(|p| p.nominal.clone()).collect());
-    for ((run, plan), nominal) in runs.iter_mut().zip(&plans).zip(&nominals) {
+    let nominals = replanned.nominals();
+    for ((run, plan), nominal) in runs.iter_mut().zip(&replanned.plans).zip(&nominals) {
         run.adopt(
             k,
             event,
@@ -138,7 +143,78 @@ fn replan_team(
             plan.branch.to_string(),
         )?;
     }
-    Ok(())
+    Ok(true)
+}
+
+/// A team on the move: each robot's run, in the order the team planned in. Errors name the
+/// robot by its index.
+struct Moving<'t, 'a> {
+    team: &'t TeamPlanner,
+    runs: Vec<Executor<'a>>,
+    order: &'t [usize],
+}
+
+impl Moving<'_, '_> {
+    /// Event number `index` for every robot in turn, each checked against the others as they
+    /// are then; then every robot checked again; then, while a robot stays stopped, the team
+    /// planned again (before the event after it, at step `next`).
+    fn event(
+        &mut self,
+        index: usize,
+        event: &MapEvent,
+        next: usize,
+    ) -> Result<(), (usize, SimulateError)> {
+        for &i in self.order {
+            let others = others_of(self.team, &self.runs, i);
+            self.runs[i]
+                .apply_among(event, Some(&others))
+                .map_err(|e| (i, e))?;
+        }
+        self.review(0, index)?;
+        // A robot that found no plan around the others: the whole team plans again from where
+        // it is, that robot first, and the others make room; at once, then a while later
+        // while it stays stopped.
+        let at = self
+            .runs
+            .iter()
+            .map(Executor::last_event_step)
+            .max()
+            .unwrap_or(0);
+        for wait in std::iter::once(0).chain(RETRY_AFTER) {
+            let k = at + wait;
+            let Some(stuck) = self.order.iter().copied().find(|&i| self.runs[i].stopped()) else {
+                break;
+            };
+            if k >= next || k >= self.runs[stuck].executed().len() {
+                break;
+            }
+            if replan_team(self.team, &mut self.runs, stuck, k, index).map_err(|e| (stuck, e))? {
+                self.review(k, index)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Every robot checked from step `from` (its last event's step, if later) against the
+    /// others as they are now, again while one replans or stops (which changes what the others
+    /// must keep clear of), a few passes at most.
+    fn review(&mut self, from: usize, event: usize) -> Result<(), (usize, SimulateError)> {
+        for _ in 0..REVIEW_PASSES {
+            let mut changed = false;
+            for &i in self.order {
+                let others = others_of(self.team, &self.runs, i);
+                let k = self.runs[i].last_event_step().max(from);
+                changed |= self.runs[i]
+                    .review_among(k, event, &others)
+                    .map_err(|e| (i, e))?
+                    .is_some();
+            }
+            if !changed {
+                break;
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Plans `members` on `maze` with `team`, then runs every robot (`robots[i]` drives member
@@ -146,9 +222,12 @@ fn replan_team(
 /// robot checks the rest of its plan against the new map and the others' plans as they are
 /// then (each robot that replanned before it in this event with its new plan) and replans
 /// around them where the check fails; then every robot is checked once more against the
-/// others as they ended up (one that stopped holds its place). Events take effect at their
-/// steps (a trigger cell belongs to one robot's progress, not a team's); `options` says how
-/// often each robot may replan and what an event on a robot's cell does.
+/// others as they ended up (one that stopped holds its place). A robot that stopped makes
+/// the whole team plan again from where the robots are, that robot first
+/// ([`TeamPlanner::replan_from`]), at once and 10, 20, 40, ... 640 steps later while it stays
+/// stopped and no other event came first. Events take effect at their steps (a trigger
+/// cell belongs to one robot's progress, not a team's); `options` says how often each robot
+/// may replan and what an event on a robot's cell does.
 ///
 /// ```
 /// use stl_dynamics::{DynamicsKind, Vehicle};
@@ -199,7 +278,7 @@ pub fn simulate_team(
         ..*options
     };
     let base = team.planner();
-    let mut runs = plan
+    let runs = plan
         .nominals()
         .into_iter()
         .zip(&plan.plans)
@@ -218,40 +297,19 @@ pub fn simulate_team(
             .map_err(run_error(i))
         })
         .collect::<Result<Vec<_>, _>>()?;
-    // Every robot checked against the others as they are now, again while one replans or
-    // stops (which changes what the others must keep clear of), a few passes at most.
-    let review = |runs: &mut Vec<Executor<'_>>, order: &[usize], event: usize| {
-        for _ in 0..REVIEW_PASSES {
-            let mut changed = false;
-            for &i in order {
-                let others = others_of(team, runs, i);
-                let k = runs[i].last_event_step();
-                changed |= runs[i]
-                    .review_among(k, event, &others)
-                    .map_err(run_error(i))?
-                    .is_some();
-            }
-            if !changed {
-                break;
-            }
-        }
-        Ok::<(), TeamSimulateError>(())
+    let mut moving = Moving {
+        team,
+        runs,
+        order: &plan.order,
     };
-    for (index, event) in events.events().iter().enumerate() {
-        for &i in &plan.order {
-            let others = others_of(team, &runs, i);
-            runs[i]
-                .apply_among(event, Some(&others))
-                .map_err(run_error(i))?;
-        }
-        review(&mut runs, &plan.order, index)?;
-        // A robot that found no plan around the others: the whole team plans again from where
-        // it is, that robot first, and the others make room.
-        if let Some(stuck) = plan.order.iter().copied().find(|&i| runs[i].stopped()) {
-            replan_team(team, &mut runs, stuck, index).map_err(run_error(stuck))?;
-            review(&mut runs, &plan.order, index)?;
-        }
+    let steps = events.events();
+    for (index, event) in steps.iter().enumerate() {
+        let next = steps.get(index + 1).map_or(usize::MAX, |e| e.step);
+        moving
+            .event(index, event, next)
+            .map_err(|(i, e)| run_error(i)(e))?;
     }
+    let runs = moving.runs;
     let runs = runs
         .into_iter()
         .enumerate()

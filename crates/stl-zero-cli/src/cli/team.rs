@@ -9,8 +9,8 @@ use serde::{Deserialize, Serialize};
 use stl_dynamics::Vehicle;
 use stl_maze::MapEvents;
 use stl_plan::{
-    Pipeline, Robot, SimulateOptions, SimulationOutcome, TeamConfig, TeamMember, TeamPlan,
-    TeamPlanner, TeamTask, simulate_team,
+    ClosestApproach, Pipeline, Robot, SimulateOptions, SimulationOutcome, TeamConfig, TeamMember,
+    TeamPlan, TeamPlanner, TeamTask, simulate_team,
 };
 
 use super::values::{DynamicsArg, OnRobotArg};
@@ -114,7 +114,7 @@ struct RobotOut {
 
 /// What the team did, planned and executed on a fixed map or run on a changing one.
 struct TeamRun {
-    closest: Option<(f64, usize, usize, usize)>,
+    closest: Option<ClosestApproach>,
     success: bool,
     robots: Vec<RobotRun>,
 }
@@ -178,11 +178,11 @@ pub fn run(args: TeamArgs) -> Result<Exit, CliError> {
         Some(path) => on_changing_map(&planner, &map.maze, &members, &robots, path, &args)?,
     };
     let names: Vec<&str> = members.iter().map(|m| m.name.as_str()).collect();
-    let closest = |c: Option<(f64, usize, usize, usize)>| {
-        c.map(|(d, step, i, j)| Closest {
-            distance: frame.to_world_distance(d),
-            step,
-            robots: [names[i].to_string(), names[j].to_string()],
+    let closest = |c: Option<ClosestApproach>| {
+        c.map(|c| Closest {
+            distance: frame.to_world_distance(c.distance),
+            step: c.step,
+            robots: c.robots.map(|i| names[i].to_string()),
         })
     };
     if !args.quiet {

@@ -52,7 +52,8 @@ impl DynamicsChoice {
 pub enum OnRobotArg {
     /// Refused: the run fails.
     Refuse,
-    /// It waits until the robot has left the cell.
+    /// It waits until the robot has left the cell, and while the robot is too close to brake
+    /// before it.
     Wait,
 }
 
