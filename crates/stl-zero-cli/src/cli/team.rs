@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use clap::Args;
 use serde::{Deserialize, Serialize};
 use stl_dynamics::Vehicle;
-use stl_maze::MapEvents;
+use stl_maze::{MapEvents, MapFrame, Maze};
 use stl_plan::{
     ClosestApproach, Pipeline, Robot, SimulateOptions, SimulationOutcome, TeamConfig, TeamMember,
     TeamPlan, TeamPlanner, TeamTask, simulate_team,
@@ -142,7 +142,6 @@ pub fn run(args: TeamArgs) -> Result<Exit, CliError> {
     let map = args.map.load()?;
     let file: TeamFile = parse_json(&read_input(&args.robots)?, &args.robots)?;
     let frame = map.frame;
-    let scale = frame.to_world_distance(1.0);
     let members = file
         .robots
         .iter()
@@ -159,7 +158,7 @@ pub fn run(args: TeamArgs) -> Result<Exit, CliError> {
         .iter()
         .map(|r| Ok(Vehicle::new(dynamics_of(r, args.dynamics)?.into())))
         .collect::<Result<Vec<_>, CliError>>()?;
-    let separation = file.separation / scale;
+    let separation = file.separation / frame.to_world_distance(1.0);
     let planner = TeamPlanner::new(
         stl_plan::Planner::for_pipeline(args.pipeline)?,
         TeamConfig::new(separation),
@@ -177,24 +176,69 @@ pub fn run(args: TeamArgs) -> Result<Exit, CliError> {
         None => on_fixed_map(&planner, &map.maze, &members, first, &robots, &frame)?,
         Some(path) => on_changing_map(&planner, &map.maze, &members, &robots, path, &args)?,
     };
-    let names: Vec<&str> = members.iter().map(|m| m.name.as_str()).collect();
-    let closest = |c: Option<ClosestApproach>| {
-        c.map(|c| Closest {
-            distance: frame.to_world_distance(c.distance),
-            step: c.step,
-            robots: c.robots.map(|i| names[i].to_string()),
-        })
+    let done = Done {
+        file: &file,
+        members: &members,
+        plan: &plan,
+        run: &run,
+        frame: &frame,
     };
     if !args.quiet {
+        done.print(&args);
+    }
+    if let Some(path) = &args.out {
+        let json = serde_json::to_string_pretty(&done.out(&vehicles)?).map_err(|e| {
+            CliError::BadValue {
+                flag: "out",
+                value: path.display().to_string(),
+                problem: e.to_string(),
+            }
+        })?;
+        write_file(path, json)?;
+    }
+    if args.svg.is_some() || args.png.is_some() {
+        let svg = done.picture(&map.maze);
+        if let Some(p) = &args.svg {
+            write_file(p, &svg)?;
+        }
+        if let Some(p) = &args.png {
+            write_file(p, svg_to_png(&svg)?)?;
+        }
+    }
+    Ok(if run.success { Exit::Met } else { Exit::NotMet })
+}
+
+/// A team planned and run: what `run` prints, writes and draws.
+struct Done<'a> {
+    file: &'a TeamFile,
+    members: &'a [TeamMember],
+    plan: &'a TeamPlan,
+    run: &'a TeamRun,
+    frame: &'a MapFrame,
+}
+
+impl Done<'_> {
+    /// A closest approach in map metres, the robots by name.
+    fn closest(&self, c: Option<ClosestApproach>) -> Option<Closest> {
+        c.map(|c| Closest {
+            distance: self.frame.to_world_distance(c.distance),
+            step: c.step,
+            robots: c.robots.map(|i| self.members[i].name.clone()),
+        })
+    }
+
+    /// The summary: the plan, each robot's line, the closest approaches, the verdict.
+    fn print(&self, args: &TeamArgs) {
+        let (plan, frame) = (self.plan, self.frame);
         println!(
             "team of {} ({} pipeline), separation {} m: planned in {:.1} ms, {} order(s) tried",
-            members.len(),
+            self.members.len(),
             args.pipeline,
-            file.separation,
+            self.file.separation,
             plan.micros / 1e3,
             plan.rounds
         );
-        for ((m, p), e) in members.iter().zip(&plan.plans).zip(&run.robots) {
+        for ((m, p), e) in self.members.iter().zip(&plan.plans).zip(&self.run.robots) {
             println!(
                 "  {:<10} {:<11} nominal rho {:>7.3}  {}",
                 m.name,
@@ -203,26 +247,30 @@ pub fn run(args: TeamArgs) -> Result<Exit, CliError> {
                 e.verdict
             );
         }
-        for (what, c) in [("nominal", plan.closest), ("executed", run.closest)] {
-            if let Some(c) = closest(c) {
+        for (what, c) in [("nominal", plan.closest), ("executed", self.run.closest)] {
+            if let Some(c) = self.closest(c) {
                 println!(
                     "closest approach ({what}): {:.3} m, {} and {} at step {}",
                     c.distance, c.robots[0], c.robots[1], c.step
                 );
             }
         }
-        println!("team: {}", if run.success { "MET" } else { "NOT MET" });
+        println!("team: {}", if self.run.success { "MET" } else { "NOT MET" });
     }
-    if let Some(path) = &args.out {
-        let nominals = plan.nominals();
-        let robots = members
+
+    /// What `--out` writes: each robot's trajectories in map coordinates, stamped with the
+    /// step of its vehicle in `vehicles`.
+    fn out(&self, vehicles: &[Vehicle]) -> Result<TeamOut, CliError> {
+        let nominals = self.plan.nominals();
+        let world = |pts: &[[f64; 2]]| self.frame.trajectory_to_world(pts);
+        let robots = self
+            .members
             .iter()
-            .zip(&file.robots)
-            .zip(nominals.iter().zip(&run.robots))
-            .zip(&plan.plans)
-            .zip(&vehicles)
+            .zip(&self.file.robots)
+            .zip(nominals.iter().zip(&self.run.robots))
+            .zip(&self.plan.plans)
+            .zip(vehicles)
             .map(|((((m, entry), (nominal, e)), p), v)| {
-                let world = |pts: &[[f64; 2]]| frame.trajectory_to_world(pts);
                 Ok(RobotOut {
                     name: m.name.clone(),
                     generator: p.parts.generator.clone(),
@@ -242,41 +290,29 @@ pub fn run(args: TeamArgs) -> Result<Exit, CliError> {
                 })
             })
             .collect::<Result<Vec<_>, CliError>>()?;
-        let out = TeamOut {
-            separation: file.separation,
-            closest_nominal: closest(plan.closest),
-            closest_executed: closest(run.closest),
-            met: run.success,
+        Ok(TeamOut {
+            separation: self.file.separation,
+            closest_nominal: self.closest(self.plan.closest),
+            closest_executed: self.closest(self.run.closest),
+            met: self.run.success,
             robots,
-        };
-        let json = serde_json::to_string_pretty(&out).map_err(|e| CliError::BadValue {
-            flag: "out",
-            value: path.display().to_string(),
-            problem: e.to_string(),
-        })?;
-        write_file(path, json)?;
+        })
     }
-    if args.svg.is_some() || args.png.is_some() {
-        let nominals = plan.nominals();
-        let drawn: Vec<TeamTrack<'_>> = names
+
+    /// The picture: each robot in its own colour on `maze`, the closest approach ringed.
+    fn picture(&self, maze: &Maze) -> String {
+        let nominals = self.plan.nominals();
+        let drawn: Vec<TeamTrack<'_>> = self
+            .members
             .iter()
             .zip(&nominals)
-            .zip(&run.robots)
-            .map(|((n, nom), e)| (*n, nom.as_slice(), e.executed.as_slice()))
+            .zip(&self.run.robots)
+            .map(|((m, nom), e)| (m.name.as_str(), nom.as_slice(), e.executed.as_slice()))
             .collect();
-        let svg = render_team_svg(&map.maze, &frame, "stl-zero team", &drawn, run.closest);
-        if let Some(p) = &args.svg {
-            write_file(p, &svg)?;
-        }
-        if let Some(p) = &args.png {
-            write_file(p, svg_to_png(&svg)?)?;
-        }
+        render_team_svg(maze, self.frame, "stl-zero team", &drawn, self.run.closest)
     }
-    Ok(if run.success { Exit::Met } else { Exit::NotMet })
 }
 
-/// Plans the team on `maze` (unless `planned` already is its plan) and executes every plan
-/// with its robot.
 fn on_fixed_map(
     planner: &TeamPlanner,
     maze: &stl_maze::Maze,
