@@ -367,31 +367,14 @@ pub fn scale_table(s: &ScaleSeries) -> String {
 
 /// The series as an SVG line plot, both axes logarithmic, one line per `line`.
 pub fn scale_svg(s: &ScaleSeries) -> String {
-    let (w, h, left, right, top, bottom) = (640.0, 400.0, 70.0, 130.0, 40.0, 50.0);
-    let value = |p: &ScalePoint| p.per_unit_ns.unwrap_or(p.median_us / 1e3);
     let pts: Vec<(f64, f64)> = s
         .points
         .iter()
-        .map(|p| (p.x, value(p)))
+        .map(|p| (p.x, plotted(p)))
         .filter(|(x, y)| *x > 0.0 && *y > 0.0 && y.is_finite())
         .collect();
-    let decade = |v: f64, up: bool| {
-        let l = v.log10();
-        if up { l.ceil() } else { l.floor() }
-    };
-    let (x0, x1) = pts.iter().fold((f64::MAX, f64::MIN), |(a, b), (x, _)| {
-        (a.min(*x), b.max(*x))
-    });
-    let (y0, y1) = pts.iter().fold((f64::MAX, f64::MIN), |(a, b), (_, y)| {
-        (a.min(*y), b.max(*y))
-    });
-    let (lx0, lx1) = (x0.log10(), x1.log10().max(x0.log10() + 1e-9));
-    let (ly0, ly1) = (
-        decade(y0, false),
-        decade(y1, true).max(decade(y0, false) + 1.0),
-    );
-    let px = |x: f64| left + (x.log10() - lx0) / (lx1 - lx0) * (w - left - right);
-    let py = |y: f64| h - bottom - (y.log10() - ly0) / (ly1 - ly0) * (h - top - bottom);
+    let plot = LogPlot::around(&pts);
+    let (w, h) = (plot.w, plot.h);
     let mut svg = format!(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" \
          font-family=\"DejaVu Sans, sans-serif\" font-size=\"12\">\n<rect width=\"{w}\" height=\"{h}\" \
@@ -399,99 +382,186 @@ pub fn scale_svg(s: &ScaleSeries) -> String {
         w / 2.0,
         s.title
     );
-    // Axes, decade grid on y, the measured x values as ticks.
-    let mut d = ly0;
-    while d <= ly1 + 1e-9 {
-        let y = py(10f64.powf(d));
-        svg.push_str(&format!(
-            "<line x1=\"{left}\" y1=\"{y:.1}\" x2=\"{:.1}\" y2=\"{y:.1}\" stroke=\"#ddd\"/>\
-             <text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>\n",
-            w - right,
-            left - 6.0,
-            y + 4.0,
-            trim(10f64.powf(d))
-        ));
-        // Lighter ticks at 2 and 5 times the decade, where they fit.
-        for m in [2.0, 5.0] {
-            let v = m * 10f64.powf(d);
-            if d + 1.0 <= ly1 + 1e-9 {
-                let y = py(v);
-                svg.push_str(&format!(
-                    "<line x1=\"{left}\" y1=\"{y:.1}\" x2=\"{:.1}\" y2=\"{y:.1}\" stroke=\"#f0f0f0\"/>\
-                     <text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\" fill=\"#777\">{}</text>\n",
-                    w - right,
-                    left - 6.0,
-                    y + 4.0,
-                    trim(v)
-                ));
-            }
-        }
-        d += 1.0;
-    }
-    let mut xs: Vec<f64> = pts.iter().map(|p| p.0).collect();
-    xs.sort_by(f64::total_cmp);
-    xs.dedup();
-    for x in xs {
-        svg.push_str(&format!(
-            "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{}</text>\n",
-            px(x),
-            h - bottom + 16.0,
-            trim(x)
-        ));
-    }
-    svg.push_str(&format!(
-        "<line x1=\"{left}\" y1=\"{b:.1}\" x2=\"{r:.1}\" y2=\"{b:.1}\" stroke=\"black\"/>\
-         <line x1=\"{left}\" y1=\"{top}\" x2=\"{left}\" y2=\"{b:.1}\" stroke=\"black\"/>\n\
-         <text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{}</text>\n\
-         <text x=\"16\" y=\"{:.1}\" text-anchor=\"middle\" transform=\"rotate(-90 16 {:.1})\">{}</text>\n",
-        (left + w - right) / 2.0,
-        h - 12.0,
-        s.x_label,
-        (top + h - bottom) / 2.0,
-        (top + h - bottom) / 2.0,
-        s.y_label,
-        b = h - bottom,
-        r = w - right,
-    ));
-    let colours = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e"];
-    let mut lines: Vec<&str> = s.points.iter().map(|p| p.line.as_str()).collect();
-    lines.dedup();
-    let mut seen = Vec::new();
-    for l in lines {
-        if !seen.contains(&l) {
-            seen.push(l);
-        }
-    }
-    for (k, l) in seen.iter().enumerate() {
-        let c = colours[k % colours.len()];
-        let path: Vec<String> = s
-            .points
-            .iter()
-            .filter(|p| p.line == *l && p.x > 0.0 && value(p) > 0.0)
-            .map(|p| format!("{:.1},{:.1}", px(p.x), py(value(p))))
-            .collect();
-        svg.push_str(&format!(
-            "<polyline points=\"{}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"2\"/>\n",
-            path.join(" ")
-        ));
-        for xy in &path {
-            let (x, y) = xy.split_once(',').unwrap_or(("0", "0"));
-            svg.push_str(&format!(
-                "<circle cx=\"{x}\" cy=\"{y}\" r=\"3\" fill=\"{c}\"/>\n"
-            ));
-        }
-        let ly = top + 10.0 + 18.0 * k as f64;
-        svg.push_str(&format!(
-            "<line x1=\"{:.1}\" y1=\"{ly:.1}\" x2=\"{:.1}\" y2=\"{ly:.1}\" stroke=\"{c}\" \
-             stroke-width=\"2\"/><text x=\"{:.1}\" y=\"{:.1}\">{l}</text>\n",
-            w - right + 10.0,
-            w - right + 30.0,
-            w - right + 36.0,
-            ly + 4.0
-        ));
-    }
+    svg.push_str(&plot.y_grid());
+    svg.push_str(&plot.x_ticks(&pts));
+    svg.push_str(&plot.axes(&s.x_label, &s.y_label));
+    svg.push_str(&plot.lines(&s.points));
     svg.push_str("</svg>\n");
     svg
+}
+
+/// The value a point is plotted at: its per-unit figure where it has one, else its median in
+/// milliseconds.
+fn plotted(p: &ScalePoint) -> f64 {
+    p.per_unit_ns.unwrap_or(p.median_us / 1e3)
+}
+
+/// A log-log plot's frame: its size, margins and the decades its axes span.
+struct LogPlot {
+    w: f64,
+    h: f64,
+    left: f64,
+    right: f64,
+    top: f64,
+    bottom: f64,
+    /// The x axis, log10 of its ends.
+    lx: (f64, f64),
+    /// The y axis, whole decades.
+    ly: (f64, f64),
+}
+
+impl LogPlot {
+    /// A 640 x 400 frame around the points `pts` (positive x and y): x from the least to the
+    /// largest, y from the decade below the least to the one above the largest.
+    fn around(pts: &[(f64, f64)]) -> Self {
+        let decade = |v: f64, up: bool| {
+            let l = v.log10();
+            if up { l.ceil() } else { l.floor() }
+        };
+        let (x0, x1) = pts.iter().fold((f64::MAX, f64::MIN), |(a, b), (x, _)| {
+            (a.min(*x), b.max(*x))
+        });
+        let (y0, y1) = pts.iter().fold((f64::MAX, f64::MIN), |(a, b), (_, y)| {
+            (a.min(*y), b.max(*y))
+        });
+        LogPlot {
+            w: 640.0,
+            h: 400.0,
+            left: 70.0,
+            right: 130.0,
+            top: 40.0,
+            bottom: 50.0,
+            lx: (x0.log10(), x1.log10().max(x0.log10() + 1e-9)),
+            ly: (
+                decade(y0, false),
+                decade(y1, true).max(decade(y0, false) + 1.0),
+            ),
+        }
+    }
+
+    fn px(&self, x: f64) -> f64 {
+        let (lx0, lx1) = self.lx;
+        self.left + (x.log10() - lx0) / (lx1 - lx0) * (self.w - self.left - self.right)
+    }
+
+    fn py(&self, y: f64) -> f64 {
+        let (ly0, ly1) = self.ly;
+        self.h - self.bottom - (y.log10() - ly0) / (ly1 - ly0) * (self.h - self.top - self.bottom)
+    }
+
+    /// The decade grid on y with its labels, lighter lines at 2 and 5 times a decade where
+    /// they fit.
+    fn y_grid(&self) -> String {
+        let (left, w, right) = (self.left, self.w, self.right);
+        let mut svg = String::new();
+        let (mut d, ly1) = self.ly;
+        while d <= ly1 + 1e-9 {
+            let y = self.py(10f64.powf(d));
+            svg.push_str(&format!(
+                "<line x1=\"{left}\" y1=\"{y:.1}\" x2=\"{:.1}\" y2=\"{y:.1}\" stroke=\"#ddd\"/>\
+                 <text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>\n",
+                w - right,
+                left - 6.0,
+                y + 4.0,
+                trim(10f64.powf(d))
+            ));
+            for m in [2.0, 5.0] {
+                let v = m * 10f64.powf(d);
+                if d + 1.0 <= ly1 + 1e-9 {
+                    let y = self.py(v);
+                    svg.push_str(&format!(
+                        "<line x1=\"{left}\" y1=\"{y:.1}\" x2=\"{:.1}\" y2=\"{y:.1}\" stroke=\"#f0f0f0\"/>\
+                         <text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\" fill=\"#777\">{}</text>\n",
+                        w - right,
+                        left - 6.0,
+                        y + 4.0,
+                        trim(v)
+                    ));
+                }
+            }
+            d += 1.0;
+        }
+        svg
+    }
+
+    /// The measured x values of `pts` as ticks under the x axis.
+    fn x_ticks(&self, pts: &[(f64, f64)]) -> String {
+        let mut xs: Vec<f64> = pts.iter().map(|p| p.0).collect();
+        xs.sort_by(f64::total_cmp);
+        xs.dedup();
+        xs.into_iter()
+            .map(|x| {
+                format!(
+                    "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{}</text>\n",
+                    self.px(x),
+                    self.h - self.bottom + 16.0,
+                    trim(x)
+                )
+            })
+            .collect()
+    }
+
+    /// The two axes and their labels.
+    fn axes(&self, x_label: &str, y_label: &str) -> String {
+        let (w, h, left, right, top, bottom) =
+            (self.w, self.h, self.left, self.right, self.top, self.bottom);
+        format!(
+            "<line x1=\"{left}\" y1=\"{b:.1}\" x2=\"{r:.1}\" y2=\"{b:.1}\" stroke=\"black\"/>\
+             <line x1=\"{left}\" y1=\"{top}\" x2=\"{left}\" y2=\"{b:.1}\" stroke=\"black\"/>\n\
+             <text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{}</text>\n\
+             <text x=\"16\" y=\"{:.1}\" text-anchor=\"middle\" transform=\"rotate(-90 16 {:.1})\">{}</text>\n",
+            (left + w - right) / 2.0,
+            h - 12.0,
+            x_label,
+            (top + h - bottom) / 2.0,
+            (top + h - bottom) / 2.0,
+            y_label,
+            b = h - bottom,
+            r = w - right,
+        )
+    }
+
+    /// One polyline with dots per line of `points`, in the order the lines first appear, each
+    /// in its colour with a legend entry on the right.
+    fn lines(&self, points: &[ScalePoint]) -> String {
+        let colours = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e"];
+        let mut seen: Vec<&str> = Vec::new();
+        for p in points {
+            if !seen.contains(&p.line.as_str()) {
+                seen.push(&p.line);
+            }
+        }
+        let (w, right, top) = (self.w, self.right, self.top);
+        let mut svg = String::new();
+        for (k, l) in seen.iter().enumerate() {
+            let c = colours[k % colours.len()];
+            let path: Vec<String> = points
+                .iter()
+                .filter(|p| p.line == *l && p.x > 0.0 && plotted(p) > 0.0)
+                .map(|p| format!("{:.1},{:.1}", self.px(p.x), self.py(plotted(p))))
+                .collect();
+            svg.push_str(&format!(
+                "<polyline points=\"{}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"2\"/>\n",
+                path.join(" ")
+            ));
+            for xy in &path {
+                let (x, y) = xy.split_once(',').unwrap_or(("0", "0"));
+                svg.push_str(&format!(
+                    "<circle cx=\"{x}\" cy=\"{y}\" r=\"3\" fill=\"{c}\"/>\n"
+                ));
+            }
+            let ly = top + 10.0 + 18.0 * k as f64;
+            svg.push_str(&format!(
+                "<line x1=\"{:.1}\" y1=\"{ly:.1}\" x2=\"{:.1}\" y2=\"{ly:.1}\" stroke=\"{c}\" \
+                 stroke-width=\"2\"/><text x=\"{:.1}\" y=\"{:.1}\">{l}</text>\n",
+                w - right + 10.0,
+                w - right + 30.0,
+                w - right + 36.0,
+                ly + 4.0
+            ));
+        }
+        svg
+    }
 }
 
 /// A number for a tick label: `1000`, `0.01`, `1e+06`.

@@ -404,38 +404,7 @@ fn demonstrate(
             .collect();
         let now = &maps.last()?.1;
         let here = executed[k];
-        let near: Vec<Cell> = executed[k..=k + 2]
-            .iter()
-            .filter_map(|p| now.cell_of(*p))
-            .collect();
-        let open = |c: &Cell| now.is_free(*c) && now.region_at(*c).is_none() && !near.contains(c);
-        // A block: a cell on the path ahead. A move: a remaining target to another open cell.
-        let mut ahead: Vec<Cell> = executed[k + 3..=last_entry]
-            .iter()
-            .filter_map(|p| now.cell_of(*p))
-            .filter(open)
-            .collect();
-        ahead.dedup();
-        ahead.shuffle(&mut draw.rng);
-        let mut elsewhere: Vec<Cell> = now.free_cells().filter(open).collect();
-        elsewhere.shuffle(&mut draw.rng);
-        let target = rest[draw.rng.random_range(0..rest.len())].region.clone();
-        let blocks = ahead
-            .into_iter()
-            .take(6)
-            .map(|c| MapChange::Block { cells: vec![c] });
-        let moves = elsewhere
-            .into_iter()
-            .take(6)
-            .map(|c| MapChange::MoveRegion {
-                region: target.clone(),
-                to: CellRect::single(c),
-            });
-        let changes: Vec<MapChange> = if draw.rng.random_bool(0.6) {
-            blocks.chain(moves).collect()
-        } else {
-            moves.chain(blocks).collect()
-        };
+        let changes = candidate_changes(now, &executed, (k, last_entry), &rest, &mut draw.rng);
         let chosen = changes.into_iter().find_map(|change| {
             let mut m = now.clone();
             m.apply(&change).ok()?;
@@ -471,6 +440,52 @@ fn demonstrate(
         events,
         undisturbed,
     })
+}
+
+/// The changes an event at step `k` of a demonstration (executed so far as `executed`, its
+/// last visit entered at `last_entry`) may make on the map `now`, in the order to try them:
+/// blocks of cells on the path ahead and moves of one of the visits `rest` to an open cell
+/// elsewhere, six of each, shuffled, blocks first three times in five. Never a region's cell
+/// nor one the robot reaches within two steps.
+fn candidate_changes(
+    now: &Maze,
+    executed: &[[f64; 2]],
+    (k, last_entry): (usize, usize),
+    rest: &[&DemoVisit],
+    rng: &mut ChaCha8Rng,
+) -> Vec<MapChange> {
+    let near: Vec<Cell> = executed[k..=k + 2]
+        .iter()
+        .filter_map(|p| now.cell_of(*p))
+        .collect();
+    let open = |c: &Cell| now.is_free(*c) && now.region_at(*c).is_none() && !near.contains(c);
+    // A block: a cell on the path ahead. A move: a remaining target to another open cell.
+    let mut ahead: Vec<Cell> = executed[k + 3..=last_entry]
+        .iter()
+        .filter_map(|p| now.cell_of(*p))
+        .filter(open)
+        .collect();
+    ahead.dedup();
+    ahead.shuffle(rng);
+    let mut elsewhere: Vec<Cell> = now.free_cells().filter(open).collect();
+    elsewhere.shuffle(rng);
+    let target = rest[rng.random_range(0..rest.len())].region.clone();
+    let blocks = ahead
+        .into_iter()
+        .take(6)
+        .map(|c| MapChange::Block { cells: vec![c] });
+    let moves = elsewhere
+        .into_iter()
+        .take(6)
+        .map(|c| MapChange::MoveRegion {
+            region: target.clone(),
+            to: CellRect::single(c),
+        });
+    if rng.random_bool(0.6) {
+        blocks.chain(moves).collect()
+    } else {
+        moves.chain(blocks).collect()
+    }
 }
 
 /// The trigger of an event at step `k` of a demonstration that executed `executed` (the
@@ -654,42 +669,53 @@ fn draw_text(
         Template::Recurrence => recurrence_text(maze, start, &names, demonstrate),
         Template::Patrol => patrol_text(maze, start, &names, demonstrate),
         Template::Response => response_text(maze, start, &names, demonstrate),
-        Template::RandomTree => {
-            let tree = random_tree(3, &names, rng);
-            let mut leaves = Vec::new();
-            choose_leaves(&tree, rng, &mut leaves);
-            // Visit each chosen region once, in a random order; stays dwell.
-            let mut order: Vec<(String, bool)> = Vec::new();
-            for l in &leaves {
-                if let Tree::Leaf { stay, region } = l {
-                    match order.iter_mut().find(|(r, _)| r == region) {
-                        Some(e) => e.1 |= *stay,
-                        None => order.push((region.clone(), *stay)),
-                    }
-                }
+        Template::RandomTree => random_tree_text(maze, start, &names, demonstrate, rng),
+    }
+}
+
+/// [`Template::RandomTree`]: a random and/or tree of reach and stay leaves over `names`, its
+/// windows from one demonstration that visits the regions of the leaves it chose, once each in
+/// a random order (a leaf it did not choose takes a random visit's step).
+fn random_tree_text(
+    maze: &Maze,
+    start: [f64; 2],
+    names: &[String],
+    demonstrate: &mut Demonstrate<'_>,
+    rng: &mut ChaCha8Rng,
+) -> Option<(String, Vec<[f64; 2]>)> {
+    let tree = random_tree(3, names, rng);
+    let mut leaves = Vec::new();
+    choose_leaves(&tree, rng, &mut leaves);
+    // Visit each chosen region once, in a random order; stays dwell.
+    let mut order: Vec<(String, bool)> = Vec::new();
+    for l in &leaves {
+        if let Tree::Leaf { stay, region } = l {
+            match order.iter_mut().find(|(r, _)| r == region) {
+                Some(e) => e.1 |= *stay,
+                None => order.push((region.clone(), *stay)),
             }
-            order.shuffle(rng);
-            let visits: Vec<DemoVisit> = order
-                .iter()
-                .map(|(r, s)| visit(r, if *s { STAY } else { 0 }))
-                .collect();
-            let (demo, t) = demonstrate(maze, start, &visits)?;
-            let entry = |r: &str| order.iter().position(|(n, _)| n == r).map(|k| t[k]);
-            let fallback = t[rng.random_range(0..t.len())];
-            let windows = |leaf: &Tree| -> String {
-                let Tree::Leaf { stay, region } = leaf else {
-                    return String::new();
-                };
-                let at = entry(region).unwrap_or(fallback);
-                if *stay {
-                    format!("[{},{}]", at + 1, at + STAY)
-                } else {
-                    window(at)
-                }
-            };
-            Some((tree_text(&tree, &windows), demo))
         }
     }
+    order.shuffle(rng);
+    let visits: Vec<DemoVisit> = order
+        .iter()
+        .map(|(r, s)| demo_visit(r, if *s { STAY } else { 0 }))
+        .collect();
+    let (demo, t) = demonstrate(maze, start, &visits)?;
+    let entry = |r: &str| order.iter().position(|(n, _)| n == r).map(|k| t[k]);
+    let fallback = t[rng.random_range(0..t.len())];
+    let windows = |leaf: &Tree| -> String {
+        let Tree::Leaf { stay, region } = leaf else {
+            return String::new();
+        };
+        let at = entry(region).unwrap_or(fallback);
+        if *stay {
+            format!("[{},{}]", at + 1, at + STAY)
+        } else {
+            window(at)
+        }
+    };
+    Some((tree_text(&tree, &windows), demo))
 }
 
 /// [`Template::Recurrence`]: reach X, then X or its nearest region Y at least every k steps.
@@ -831,20 +857,7 @@ pub fn generate_split(preset: MapPreset, split: Split, n: usize, seed: u64) -> S
             continue;
         }
         let start = maze.centre_of(start_cell);
-        // Only the dynamic split draws from `rng` here, so the others keep their tasks.
-        let mut events = match split {
-            Split::Dynamic => {
-                let seed: u64 = rng.random();
-                EventDraw {
-                    wanted: 1 + (seed % 3) as usize,
-                    rng: ChaCha8Rng::seed_from_u64(seed),
-                }
-            }
-            _ => EventDraw {
-                wanted: 0,
-                rng: ChaCha8Rng::seed_from_u64(0),
-            },
-        };
+        let mut events = event_draw(split, &mut rng);
         let Some((text, demo, met, undisturbed)) =
             draw_task(template, &maze, start, &profile, &mut events, &mut rng)
         else {
@@ -903,6 +916,25 @@ pub fn generate_split(preset: MapPreset, split: Split, n: usize, seed: u64) -> S
         seed,
         split,
         tasks,
+    }
+}
+
+/// The map events a task of `split` asks of its demonstration: 1 to 3 for the dynamic split,
+/// none for the others. Only the dynamic split draws from `rng` here, so the others keep
+/// their tasks.
+fn event_draw(split: Split, rng: &mut ChaCha8Rng) -> EventDraw {
+    match split {
+        Split::Dynamic => {
+            let seed: u64 = rng.random();
+            EventDraw {
+                wanted: 1 + (seed % 3) as usize,
+                rng: ChaCha8Rng::seed_from_u64(seed),
+            }
+        }
+        _ => EventDraw {
+            wanted: 0,
+            rng: ChaCha8Rng::seed_from_u64(0),
+        },
     }
 }
 
@@ -1095,7 +1127,7 @@ mod tests {
         };
         let replan = run(SimulateOptions::default());
         let blind = run(SimulateOptions {
-            replan: false,
+            mode: stl_plan::ReplanMode::NoReplan,
             ..SimulateOptions::default()
         });
         assert!(

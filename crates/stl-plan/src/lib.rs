@@ -59,8 +59,8 @@ pub use execute::{Execution, Robot, Tracked, execute, score, score_formula};
 #[cfg(feature = "learned")]
 pub use learned::{
     DEFAULT_CLEARANCE, DEFAULT_OVERRUN, DEFAULT_SMOOTHING, EAGER_PACE, LearnedGenerator,
-    LearnedModels, LearnedTravelTime, MAX_CANDIDATES, cut_loops, eager_visits, fit_to_length,
-    keep_clear, request_task, smooth, smooth_and_retime,
+    LearnedModels, LearnedTravelTime, MAX_CANDIDATES, PostProcess, cut_loops, eager_visits,
+    fit_to_length, keep_clear, request_task, smooth, smooth_and_retime,
 };
 pub use outcome::{Attempt, AttemptOutcome, RejectReason, Rejection};
 pub use pipeline::{Pipeline, SelectorKind, UnknownName};
@@ -77,8 +77,8 @@ pub use seams::{
 };
 pub use signal::{needs_clearance, trajectory_signal, trajectory_signal_on};
 pub use simulate::{
-    AppliedEvent, EventTiming, Executor, OnRobot, OtherRobots, Replan, ReplanReason, ReplanResult,
-    SimulateError, SimulateOptions, Simulation, SimulationOutcome, StopReason,
+    AppliedEvent, EventTiming, Executor, OnRobot, OtherRobots, Replan, ReplanMode, ReplanReason,
+    ReplanResult, SimulateError, SimulateOptions, Simulation, SimulationOutcome, StopReason,
     satisfied_on_changing_map, simulate,
 };
 pub use team::{

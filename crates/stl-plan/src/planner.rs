@@ -18,7 +18,9 @@ use crate::execute::{Execution, Robot, execute};
 use crate::outcome::{Attempt, AttemptOutcome, RejectReason, Rejection};
 use crate::pipeline::Pipeline;
 use crate::schedule::{Schedule, ScheduleOptions, TravelOverrides, schedule};
-use crate::seams::{DEFAULT_SPEED_BOUND, GenerationRequest, TrajectoryGenerator, TravelTime};
+use crate::seams::{
+    DEFAULT_SPEED_BOUND, Generated, GenerationRequest, TrajectoryGenerator, TravelTime,
+};
 use crate::serde_text;
 use crate::signal::{needs_clearance, trajectory_signal_on};
 use crate::time_shift::{failing_shift, time_shifted};
@@ -366,6 +368,106 @@ struct NominalCheck<'a> {
     clearance: bool,
 }
 
+/// A generator's failure as the reason its branch was rejected.
+fn generation(error: crate::error::GenerationError) -> RejectReason {
+    RejectReason::Generation { error }
+}
+
+/// What the nominal check made of a batch of candidates: the most robust that passed
+/// (robustness, index), and why the first that failed did.
+struct Checked {
+    best: Option<(f64, usize)>,
+    first_failure: Option<RejectReason>,
+}
+
+/// Checks `candidates` with `check`: collision-free, robustness above `margins.metres` and
+/// every point that far from the walls; then, from the most robust down, the first that also
+/// passes shifted `margins.steps` both ways (the shifts cost two more checks per candidate,
+/// so only as many candidates as needed pay them). An error only where the check itself
+/// fails.
+fn best_candidate(
+    maze: &Maze,
+    check: &NominalCheck<'_>,
+    margins: HeldMargin,
+    candidates: &[Generated],
+) -> Result<Checked, RejectReason> {
+    let HeldMargin {
+        metres: margin,
+        steps: time_margin,
+    } = margins;
+    let mut passing: Vec<(f64, usize)> = Vec::new();
+    let mut first_failure = None;
+    // The candidates are checked against one formula: one workspace for all of them.
+    let mut ws = Workspace::default();
+    let mut robustness_of = |points: &[[f64; 2]]| {
+        trajectory_signal_on(maze, points, check.clearance)
+            .and_then(|s| Ok(check.monitor.robustness_trace_with(&s, &mut ws)?[0]))
+            .map_err(|error| RejectReason::Check { error })
+    };
+    for (i, c) in candidates.iter().enumerate() {
+        let collision = maze.first_collision(&c.points);
+        let rho = robustness_of(&c.points)?;
+        let clear = margin == 0.0
+            || c.points
+                .iter()
+                .all(|p| maze.obstacle_distance(*p) >= margin);
+        if collision.is_none() && rho > margin && clear {
+            passing.push((rho, i));
+        } else if first_failure.is_none() {
+            first_failure = Some(match collision {
+                Some(step) => RejectReason::Collision { step },
+                None if rho <= margin => RejectReason::RobustnessBelowMargin {
+                    robustness: rho,
+                    margin,
+                },
+                None => RejectReason::TooCloseToObstacle { margin },
+            });
+        }
+    }
+    passing.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    for &(rho, i) in &passing {
+        let shifted = |shift| robustness_of(&time_shifted(&candidates[i].points, shift));
+        match failing_shift(time_margin, shifted)? {
+            None => {
+                return Ok(Checked {
+                    best: Some((rho, i)),
+                    first_failure,
+                });
+            }
+            Some((shift, robustness)) => {
+                first_failure.get_or_insert(RejectReason::FailsTimeShift { shift, robustness });
+            }
+        }
+    }
+    Ok(Checked {
+        best: None,
+        first_failure,
+    })
+}
+
+/// Whether `generated` reached a visit of `sched` after its window: each such leg's real
+/// duration goes into `overrides`, for the schedule of the next round. A visit never reached
+/// (arrival at the trajectory's end) says nothing of its leg's duration: no override, which
+/// would only make the windows unschedulable.
+fn note_late_legs(
+    sched: &Schedule,
+    generated: &Generated,
+    overrides: &mut TravelOverrides,
+) -> bool {
+    let mut late = false;
+    let (mut prev, mut prev_depart) = (None, 0usize);
+    for (v, &arrived) in sched.visits.iter().zip(&generated.arrivals) {
+        if arrived > v.arrive_by && arrived < generated.points.len() {
+            late = true;
+            let e = overrides.entry((prev, v.key)).or_insert(0.0);
+            *e = e.max((arrived - prev_depart) as f64 + 1.0);
+        }
+        prev = Some(v.key);
+        prev_depart = v.depart.max(arrived);
+    }
+    late
+}
+
 impl Planner {
     /// A builder starting from the plain parts.
     pub fn builder() -> PlannerBuilder {
@@ -546,52 +648,11 @@ impl Planner {
         timings.dnf_us = micros(t);
 
         let t = Instant::now();
-        let reach = maze
-            .bfs(start_cell)
-            .map_err(|_| PlanError::StartBlocked(position))?;
-        let ctx = SelectionContext {
-            maze,
-            reach: &reach,
-        };
-        // Lazily, only the branches that can be tried are ranked: the budget, or up to the
-        // cap when schedulable-first ranking may pass over some.
         let budget = self.config.branch_budget.max(1);
-        let lazy_limit = if self.config.schedulable_first {
-            self.config.max_branches.max(budget)
-        } else {
-            budget
-        };
-        let ranking = match &branches {
-            Some(d) => self.selector.rank(&d.branches, ctx)?,
-            None => match self.selector.rank_lazily(&positive, lazy_limit, ctx) {
-                Some(ranking) => ranking?,
-                None => {
-                    return Err(stl_branch::BranchError::TooManyBranches {
-                        count,
-                        limit: self.config.max_branches,
-                    }
-                    .into());
-                }
-            },
-        };
-        // Schedulable first: the selector's order with the branches that fit moved ahead. Only
-        // the first `budget` branches are tried, so the test stops once that many fit.
+        let at = (position, start_cell);
+        let ranking = self.ranking(maze, at, &positive, branches.as_ref(), count)?;
         let order: Vec<&stl_branch::RankedBranch> = if self.config.schedulable_first {
-            // Branches that schedule without hurrying to the regions' edges first, then those
-            // that need it, then the rest; the selector's order within each group.
-            let (mut easy, mut edge, mut rest) = (Vec::new(), Vec::new(), Vec::new());
-            for c in &ranking.order {
-                if easy.len() >= budget {
-                    rest.push(c);
-                    continue;
-                }
-                match self.schedulable(maze, start, &c.branch.formula) {
-                    Some(h) if h < crate::schedule::Hurry::ToTheEdge => easy.push(c),
-                    Some(_) => edge.push(c),
-                    None => rest.push(c),
-                }
-            }
-            easy.into_iter().chain(edge).chain(rest).collect()
+            self.schedulable_first(maze, start, &ranking, budget)
         } else {
             ranking.order.iter().collect()
         };
@@ -608,36 +669,10 @@ impl Planner {
             let outcome = match self.try_branch(maze, start, branch, &check, deadline, &mut timings)
             {
                 Ok(found) => {
-                    attempts.push(Attempt {
-                        branch: branch.clone(),
-                        branch_index: candidate.index,
-                        outcome: AttemptOutcome::Accepted {
-                            generator: found.generator.to_string(),
-                            passed_over: found.passed_over,
-                        },
-                    });
                     timings.total_us = micros(t0);
-                    return Ok(Plan {
-                        formula: formula.clone(),
-                        branch: branch.clone(),
-                        branch_index: candidate.index,
-                        branch_exact: candidate.branch.exact,
-                        score: candidate.score.clone(),
-                        ranking: ranking.clone(),
-                        schedule: found.schedule,
-                        nominal: found.points,
-                        nominal_robustness: found.robustness,
-                        attempts,
-                        timings,
-                        parts: PipelineParts {
-                            pipeline: self.pipeline,
-                            selector: self.selector.name().to_string(),
-                            travel: found.travel.to_string(),
-                            travel_fallback: found.travel_fallback,
-                            generator: found.generator.to_string(),
-                            generator_fallback: found.generator_fallback,
-                        },
-                    });
+                    return Ok(
+                        self.accepted(formula, candidate, &ranking, found, attempts, timings)
+                    );
                 }
                 Err(outcome) => outcome,
             };
@@ -657,6 +692,115 @@ impl Planner {
             });
         }
         Err(PlanError::NoPlan { attempts })
+    }
+
+    /// The plan of `candidate`'s branch of `formula` that `found` made, after the `attempts`
+    /// before it.
+    fn accepted(
+        &self,
+        formula: &Formula,
+        candidate: &stl_branch::RankedBranch,
+        ranking: &Ranking,
+        found: BranchPlan,
+        mut attempts: Vec<Attempt>,
+        timings: StageTimings,
+    ) -> Plan {
+        let branch = &candidate.branch.formula;
+        attempts.push(Attempt {
+            branch: branch.clone(),
+            branch_index: candidate.index,
+            outcome: AttemptOutcome::Accepted {
+                generator: found.generator.to_string(),
+                passed_over: found.passed_over,
+            },
+        });
+        Plan {
+            formula: formula.clone(),
+            branch: branch.clone(),
+            branch_index: candidate.index,
+            branch_exact: candidate.branch.exact,
+            score: candidate.score.clone(),
+            ranking: ranking.clone(),
+            schedule: found.schedule,
+            nominal: found.points,
+            nominal_robustness: found.robustness,
+            attempts,
+            timings,
+            parts: PipelineParts {
+                pipeline: self.pipeline,
+                selector: self.selector.name().to_string(),
+                travel: found.travel.to_string(),
+                travel_fallback: found.travel_fallback,
+                generator: found.generator.to_string(),
+                generator_fallback: found.generator_fallback,
+            },
+        }
+    }
+
+    /// The branches ranked by the selector, on the map's reachability from `position` (in
+    /// `start_cell`): the
+    /// whole DNF `branches` when it was built, else `positive`'s best branches lazily (the
+    /// budget's worth, or up to the cap when schedulable-first ranking may pass over some).
+    fn ranking(
+        &self,
+        maze: &Maze,
+        (position, start_cell): ([f64; 2], stl_maze::Cell),
+        positive: &Formula,
+        branches: Option<&stl_branch::Dnf>,
+        count: u64,
+    ) -> Result<Ranking, PlanError> {
+        let reach = maze
+            .bfs(start_cell)
+            .map_err(|_| PlanError::StartBlocked(position))?;
+        let ctx = SelectionContext {
+            maze,
+            reach: &reach,
+        };
+        let budget = self.config.branch_budget.max(1);
+        let lazy_limit = if self.config.schedulable_first {
+            self.config.max_branches.max(budget)
+        } else {
+            budget
+        };
+        Ok(match branches {
+            Some(d) => self.selector.rank(&d.branches, ctx)?,
+            None => match self.selector.rank_lazily(positive, lazy_limit, ctx) {
+                Some(ranking) => ranking?,
+                None => {
+                    return Err(stl_branch::BranchError::TooManyBranches {
+                        count,
+                        limit: self.config.max_branches,
+                    }
+                    .into());
+                }
+            },
+        })
+    }
+
+    /// Schedulable first: `ranking`'s order with the branches that fit moved ahead, those that
+    /// schedule without hurrying to the regions' edges first, then those that need it, then the
+    /// rest, the selector's order within each group. Only the first `budget` branches are
+    /// tried, so the test stops once that many fit.
+    fn schedulable_first<'r>(
+        &self,
+        maze: &Maze,
+        start: Start,
+        ranking: &'r Ranking,
+        budget: usize,
+    ) -> Vec<&'r stl_branch::RankedBranch> {
+        let (mut easy, mut edge, mut rest) = (Vec::new(), Vec::new(), Vec::new());
+        for c in &ranking.order {
+            if easy.len() >= budget {
+                rest.push(c);
+                continue;
+            }
+            match self.schedulable(maze, start, &c.branch.formula) {
+                Some(h) if h < crate::schedule::Hurry::ToTheEdge => easy.push(c),
+                Some(_) => edge.push(c),
+                None => rest.push(c),
+            }
+        }
+        easy.into_iter().chain(edge).chain(rest).collect()
     }
 
     /// How hurried a schedule of `branch` must be with the travel estimates (or their
@@ -792,18 +936,10 @@ impl Planner {
         role: GeneratorRole<'_>,
         timings: &mut StageTimings,
     ) -> Result<BranchPlan, RejectReason> {
-        let NominalCheck {
-            monitor,
-            horizon,
-            clearance,
-        } = *check;
+        let horizon = check.horizon;
         let GeneratorRole {
             generator,
-            margins:
-                HeldMargin {
-                    metres: margin,
-                    steps: time_margin,
-                },
+            margins,
             order,
             deadline,
             ..
@@ -815,9 +951,7 @@ impl Planner {
         let (mut repairs, mut resamples, mut draw) = (0, 0, 0);
         loop {
             if out_of_time() {
-                return Err(RejectReason::Generation {
-                    error: crate::error::GenerationError::TimeBudgetSpent,
-                });
+                return Err(generation(crate::error::GenerationError::TimeBudgetSpent));
             }
             let t = Instant::now();
             let scheduled = self.schedule_in_order(d, maze, start, &overrides, order);
@@ -844,72 +978,16 @@ impl Planner {
             timings.generate_us += micros(t);
             let mut candidates = match candidates {
                 Ok(c) if !c.is_empty() => c,
-                Ok(_) => {
-                    return Err(RejectReason::Generation {
-                        error: crate::error::GenerationError::Empty,
-                    });
-                }
-                Err(error) => return Err(RejectReason::Generation { error }),
+                Ok(_) => return Err(generation(crate::error::GenerationError::Empty)),
+                Err(error) => return Err(generation(error)),
             };
             let t = Instant::now();
-            let mut passing: Vec<(f64, usize)> = Vec::new();
-            let mut first_failure = None;
-            // The candidates are checked against one formula: one workspace for all of them.
-            let mut ws = Workspace::default();
-            let mut robustness_of = |points: &[[f64; 2]]| {
-                trajectory_signal_on(maze, points, clearance)
-                    .and_then(|s| Ok(monitor.robustness_trace_with(&s, &mut ws)?[0]))
-                    .map_err(|error| RejectReason::Check { error })
-            };
-            for (i, c) in candidates.iter().enumerate() {
-                let collision = maze.first_collision(&c.points);
-                let rho = match robustness_of(&c.points) {
-                    Ok(r) => r,
-                    Err(reason) => {
-                        timings.check_us += micros(t);
-                        return Err(reason);
-                    }
-                };
-                let clear = margin == 0.0
-                    || c.points
-                        .iter()
-                        .all(|p| maze.obstacle_distance(*p) >= margin);
-                if collision.is_none() && rho > margin && clear {
-                    passing.push((rho, i));
-                } else if first_failure.is_none() {
-                    first_failure = Some(match collision {
-                        Some(step) => RejectReason::Collision { step },
-                        None if rho <= margin => RejectReason::RobustnessBelowMargin {
-                            robustness: rho,
-                            margin,
-                        },
-                        None => RejectReason::TooCloseToObstacle { margin },
-                    });
-                }
-            }
-            // The time margin, from the most robust candidate down: the first that still
-            // passes shifted both ways is the best that keeps it (the shifts cost two more
-            // checks per candidate, so only as many candidates as needed pay them).
-            passing.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-            let mut best = None;
-            for &(rho, i) in &passing {
-                let shifted = |shift| robustness_of(&time_shifted(&candidates[i].points, shift));
-                match failing_shift(time_margin, shifted) {
-                    Ok(None) => {
-                        best = Some((rho, i));
-                        break;
-                    }
-                    Ok(Some((shift, robustness))) => {
-                        first_failure
-                            .get_or_insert(RejectReason::FailsTimeShift { shift, robustness });
-                    }
-                    Err(reason) => {
-                        timings.check_us += micros(t);
-                        return Err(reason);
-                    }
-                }
-            }
+            let checked = best_candidate(maze, check, margins, &candidates);
             timings.check_us += micros(t);
+            let Checked {
+                best,
+                first_failure,
+            } = checked?;
             if let Some((robustness, i)) = best {
                 let points = candidates.swap_remove(i).points;
                 return Ok(BranchPlan {
@@ -924,21 +1002,7 @@ impl Planner {
                 });
             }
             last_failure = first_failure;
-            let generated = candidates.swap_remove(0);
-            // Late arrivals: learn the real leg durations and schedule again.
-            let mut late = false;
-            let (mut prev, mut prev_depart) = (None, 0usize);
-            for (v, &arrived) in sched.visits.iter().zip(&generated.arrivals) {
-                // A visit never reached (arrival at the trajectory's end) says nothing of the
-                // leg's duration: no override, which would only make the windows unschedulable.
-                if arrived > v.arrive_by && arrived < generated.points.len() {
-                    late = true;
-                    let e = overrides.entry((prev, v.key)).or_insert(0.0);
-                    *e = e.max((arrived - prev_depart) as f64 + 1.0);
-                }
-                prev = Some(v.key);
-                prev_depart = v.depart.max(arrived);
-            }
+            let late = note_late_legs(&sched, &candidates[0], &mut overrides);
             // A late leg is repaired (the next round schedules with its real duration); a
             // request that would not change is asked again only of a sampling generator.
             if late && repairs < self.config.repair_rounds {
@@ -954,9 +1018,7 @@ impl Planner {
         }
         // Every round without an accepted candidate records why (a non-empty batch has a first
         // failure), so the fallback reason is never reached.
-        Err(last_failure.unwrap_or(RejectReason::Generation {
-            error: crate::error::GenerationError::Empty,
-        }))
+        Err(last_failure.unwrap_or(generation(crate::error::GenerationError::Empty)))
     }
 
     /// Executes `plan` with `robot` and scores it against the plan's formula with this

@@ -178,50 +178,14 @@ pub fn retime_legs(
         // A leg into a stay comes to rest there; one out of a stay sets off from rest.
         let to_rest = v.depart > v.arrive_by;
         if near > p0 {
-            // The leg's needs at the speed bound, with its ramps.
-            let ramped = |need: &[f64], to_rest: bool| {
-                with_ramps(path, &need[p0..near], p0, from_rest, to_rest, NOMINAL_ACCEL)
+            let span = LegSpan {
+                t0,
+                p0,
+                near,
+                from_rest,
+                to_rest,
             };
-            let at_bound = ramped(&need, to_rest);
-            // The leg takes its scheduled steps: a late one is hurried, an early one slowed,
-            // never past a step's limit (then it arrives as early as the limits allow). The
-            // limits are kept step by step (`step_needs`, `leg_pace`), so that one long step of
-            // the path does not slow the whole leg, as an even warp would (a long leg with one
-            // long step would be stretched past its window).
-            let fastest = (at_bound.iter().sum::<f64>() - 1e-9).ceil().max(1.0) as usize;
-            let steps = v.arrive_by.saturating_sub(t0).max(fastest);
-            let (leg_need, steps) = match v.cruise {
-                None => (at_bound, steps),
-                Some(cruise) => {
-                    // The cruise's needs: nearer and slower corners than the bound's, whose
-                    // limits hold as well.
-                    let cruise = cruise.min(bound);
-                    if cruise_needs.as_ref().is_none_or(|(c, _)| *c != cruise) {
-                        let limits = PaceLimits {
-                            bound: cruise,
-                            turn_reach: braking_to_corner(cruise),
-                            ..limits
-                        };
-                        cruise_needs = Some((cruise, step_needs(path, &limits)));
-                    }
-                    let at_cruise = &cruise_needs.as_ref().expect("just computed").1;
-                    // Each step no faster than the bound's needs `b` allow either.
-                    let capped = |c: Vec<f64>, b: &[f64]| -> Vec<f64> {
-                        c.iter().zip(b).map(|(&c, &b)| c.max(b)).collect()
-                    };
-                    // Where the cruise gets there before the scheduled arrival, the leg
-                    // arrives then and stays from then on, so it comes to rest in the region;
-                    // otherwise it keeps the cruise's shape, hurried evenly to its schedule.
-                    let early = capped(ramped(at_cruise, true), &ramped(&need, true));
-                    let cruising = (early.iter().sum::<f64>() - 1e-9).ceil().max(1.0) as usize;
-                    if t0 + cruising < v.arrive_by {
-                        (early, cruising)
-                    } else {
-                        let shaped = capped(ramped(at_cruise, to_rest), &at_bound);
-                        (cruise_shape(&at_bound, &shaped, steps), steps)
-                    }
-                }
-            };
+            let (leg_need, steps) = paced_leg(path, &need, &limits, v, span, &mut cruise_needs);
             paced.push(leg_need);
             knots.push(Knot {
                 step: t0 + steps,
@@ -246,6 +210,88 @@ pub fn retime_legs(
             });
         }
     }
+    let mut out = trace_knots(path, &knots, paced);
+    if marks.len() < legs.len() {
+        // The legs after the last one reached keep the path's own pace from there.
+        let from = knots.last().expect("non-empty").at;
+        out.extend_from_slice(&path[(from + 1).min(path.len())..]);
+    }
+    Some(out)
+}
+
+/// Where a paced leg runs: from step `t0` at path step `p0` to path step `near`, setting off
+/// from rest or not, coming to rest at its end or not.
+#[derive(Clone, Copy)]
+struct LegSpan {
+    t0: usize,
+    p0: usize,
+    near: usize,
+    from_rest: bool,
+    to_rest: bool,
+}
+
+/// The needs of leg `v`'s path steps (`need` at the speed bound of `limits`, with its ramps)
+/// and the steps it takes. The leg takes its scheduled steps: a late one is hurried, an early
+/// one slowed, never past a step's limit (then it arrives as early as the limits allow). The
+/// limits are kept step by step (`step_needs`, `leg_pace`), so that one long step of the path
+/// does not slow the whole leg, as an even warp would (a long leg with one long step would be
+/// stretched past its window). A leg with a cruise keeps the cruise's shape; `cruise_needs`
+/// holds the whole path's needs at the last cruise asked for, shared by the legs with it.
+fn paced_leg(
+    path: &[[f64; 2]],
+    need: &[f64],
+    limits: &PaceLimits,
+    v: &TimedLeg,
+    span: LegSpan,
+    cruise_needs: &mut Option<(f64, Vec<f64>)>,
+) -> (Vec<f64>, usize) {
+    let LegSpan {
+        t0,
+        p0,
+        near,
+        from_rest,
+        to_rest,
+    } = span;
+    let ramped = |need: &[f64], to_rest: bool| {
+        with_ramps(path, &need[p0..near], p0, from_rest, to_rest, NOMINAL_ACCEL)
+    };
+    let at_bound = ramped(need, to_rest);
+    let fastest = (at_bound.iter().sum::<f64>() - 1e-9).ceil().max(1.0) as usize;
+    let steps = v.arrive_by.saturating_sub(t0).max(fastest);
+    let Some(cruise) = v.cruise else {
+        return (at_bound, steps);
+    };
+    // The cruise's needs: nearer and slower corners than the bound's, whose limits hold as
+    // well.
+    let cruise = cruise.min(limits.bound);
+    if cruise_needs.as_ref().is_none_or(|(c, _)| *c != cruise) {
+        let limits = PaceLimits {
+            bound: cruise,
+            turn_reach: braking_to_corner(cruise),
+            ..*limits
+        };
+        *cruise_needs = Some((cruise, step_needs(path, &limits)));
+    }
+    let at_cruise = &cruise_needs.as_ref().expect("just computed").1;
+    // Each step no faster than the bound's needs `b` allow either.
+    let capped =
+        |c: Vec<f64>, b: &[f64]| -> Vec<f64> { c.iter().zip(b).map(|(&c, &b)| c.max(b)).collect() };
+    // Where the cruise gets there before the scheduled arrival, the leg arrives then and stays
+    // from then on, so it comes to rest in the region; otherwise it keeps the cruise's shape,
+    // hurried evenly to its schedule.
+    let early = capped(ramped(at_cruise, true), &ramped(need, true));
+    let cruising = (early.iter().sum::<f64>() - 1e-9).ceil().max(1.0) as usize;
+    if t0 + cruising < v.arrive_by {
+        (early, cruising)
+    } else {
+        let shaped = capped(ramped(at_cruise, to_rest), &at_bound);
+        (cruise_shape(&at_bound, &shaped, steps), steps)
+    }
+}
+
+/// The positions, one per step, along `path` through `knots`: a paced stretch at the pace of
+/// its leg's needs (the next of `paced`), a linear one evenly in path steps.
+fn trace_knots(path: &[[f64; 2]], knots: &[Knot], paced: Vec<Vec<f64>>) -> Vec<[f64; 2]> {
     let mut paced = paced.into_iter();
     let end = knots.last().expect("non-empty").step;
     let mut out = Vec::with_capacity(end + 1);
@@ -271,12 +317,7 @@ pub fn retime_legs(
             }));
         }
     }
-    if marks.len() < legs.len() {
-        // The legs after the last one reached keep the path's own pace from there.
-        let from = knots.last().expect("non-empty").at;
-        out.extend_from_slice(&path[(from + 1).min(path.len())..]);
-    }
-    Some(out)
+    out
 }
 
 /// `need` (the needs of `path`'s steps from `from` on) with the ramps of a leg that sets off

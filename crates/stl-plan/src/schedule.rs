@@ -235,84 +235,16 @@ pub fn schedule(
     options: &ScheduleOptions,
 ) -> Result<Schedule, ScheduleError> {
     let (max_horizon, speed_bound) = (options.max_horizon, options.speed_bound);
-    let head_start = if options.head_start.is_finite() {
-        options.head_start.max(0.0)
-    } else {
-        0.0
-    };
     let (specs, avoid_tasks) = visit_specs(d, maze, speed_bound)?;
     let n = specs.len();
-    // Travel estimates, batched: start -> k, then j -> k.
-    let mut pairs = Vec::with_capacity(n * (n + 1));
-    for s in &specs {
-        pairs.push((start, s.target));
-    }
-    for a in &specs {
-        for b in &specs {
-            pairs.push((a.target, b.target));
-        }
-    }
-    let est = travel.estimate_range(maze, &pairs, speed_bound);
-    // `edge`: the fast time ends where the region is entered (a visit counts from there), not
-    // at its target; tried last, when the windows leave no room otherwise.
-    let leg_steps = |from: Option<usize>, to: usize, edge: bool| -> Option<LegSteps> {
-        let p = from.map_or(start, |j| specs[j].target);
-        if point_in_region(maze, &specs[to].region, p) {
-            return Some(LegSteps {
-                fast: 0,
-                typical: 0,
-            });
-        }
-        let e = match from {
-            None => est[to],
-            Some(j) => est[n + j * n + to],
-        }?;
-        // A robot already moving saves the head start on its first leg.
-        let credit = if from.is_none() { head_start } else { 0.0 };
-        let entry = if edge {
-            entry_steps(maze, &specs[to].region, specs[to].target, speed_bound)
-        } else {
-            0.0
-        };
-        let (mut fast, mut typical) = (
-            (e.fast() - credit - entry).max(0.0).ceil() as i64,
-            (e.typical() - credit).max(0.0).ceil() as i64,
-        );
-        fast = fast.min(typical);
-        // A generated leg that arrived late took at least this long: neither end goes below.
-        if let Some(v) = overrides.get(&(from, to)) {
-            let v = v.ceil() as i64;
-            fast = fast.max(v);
-            typical = typical.max(v);
-        }
-        Some(LegSteps { fast, typical })
-    };
-    let travel_steps = |from: Option<usize>, to: usize| leg_steps(from, to, false);
-    let edge_steps = |from: Option<usize>, to: usize| leg_steps(from, to, true);
+    let legs = LegTimes::new(maze, start, &specs, travel, overrides, options);
+    let travel_steps = |from: Option<usize>, to: usize| legs.steps(from, to, false);
+    let edge_steps = |from: Option<usize>, to: usize| legs.steps(from, to, true);
 
-    let mut order: Vec<usize> = (0..n).collect();
-    let start_of = |k: usize| -> usize {
-        let mut s = 0;
-        let mut cur = Some(k);
-        while let Some(c) = cur {
-            s += match specs[c].window {
-                VisitWindow::Reach(i) | VisitWindow::Stay(i) | VisitWindow::ReachStay(i, _) => {
-                    i.start()
-                }
-            };
-            cur = specs[c].parent;
-        }
-        s
-    };
-    order.sort_by_key(|k| (specs[*k].corridor.is_none(), start_of(*k), *k));
+    let natural = natural_order(&specs);
     if n == 0 {
-        return Ok(build(&specs, &order, &[], &avoid_tasks, Hurry::Typical));
+        return Ok(build(&specs, &natural, &[], &avoid_tasks, Hurry::Typical));
     }
-    const MAX_ORDERS: usize = 5040;
-    let natural = order.clone();
-    // The reason the natural (sorted) order failed with the fast times is the one worth
-    // reporting: it says how much time is missing however much the legs are hurried.
-    let mut first_reason: Option<ScheduleError> = None;
     // Typical times, then legs hurried toward their fast times, then toward the fast times at
     // the regions' edges: each pass only when the ones before found no schedule, so that a
     // schedule that fits with less hurry keeps it. Without a leg that can be hurried a pass
@@ -336,8 +268,11 @@ pub fn schedule(
         passes.push((Pace::AsNeeded, &edge_steps, Hurry::ToTheEdge));
     }
     let last = passes.len() - 1;
+    // The reason the natural (sorted) order failed with the fast times is the one worth
+    // reporting: it says how much time is missing however much the legs are hurried.
+    let mut first_reason: Option<ScheduleError> = None;
     for (k, &(pace, legs, hurry)) in passes.iter().enumerate() {
-        order.clone_from(&natural);
+        let mut order = natural.clone();
         let mut tried = 0;
         loop {
             tried += 1;
@@ -354,6 +289,30 @@ pub fn schedule(
         }
     }
     Err(first_reason.unwrap_or(ScheduleError::TooLittleTime { shortfall: None }))
+}
+
+/// Visit orders a schedule tries at most per pass (7!).
+const MAX_ORDERS: usize = 5040;
+
+/// The visits in the order tried first: those inside an until's corridor first, then by the
+/// start of their window (their parents' starts added), then by index.
+fn natural_order(specs: &[VisitSpec]) -> Vec<usize> {
+    let start_of = |k: usize| -> usize {
+        let mut s = 0;
+        let mut cur = Some(k);
+        while let Some(c) = cur {
+            s += match specs[c].window {
+                VisitWindow::Reach(i) | VisitWindow::Stay(i) | VisitWindow::ReachStay(i, _) => {
+                    i.start()
+                }
+            };
+            cur = specs[c].parent;
+        }
+        s
+    };
+    let mut order: Vec<usize> = (0..specs.len()).collect();
+    order.sort_by_key(|k| (specs[*k].corridor.is_none(), start_of(*k), *k));
+    order
 }
 
 /// An avoid sub-task: its region, its window (relative to its parent's anchor) and the spec
@@ -434,6 +393,95 @@ fn visit_specs(
     Ok((specs, avoid_tasks))
 }
 
+/// The travel of every leg a schedule may take (from the start or a visit's target to a
+/// visit), estimated in one batch, with the head start of a moving robot and the durations
+/// that generated legs were seen to take.
+struct LegTimes<'a> {
+    maze: &'a Maze,
+    start: [f64; 2],
+    specs: &'a [VisitSpec],
+    /// Start -> k at `k`, then j -> k at `n + j n + k`.
+    estimates: Vec<Option<crate::LegTime>>,
+    head_start: f64,
+    speed_bound: f64,
+    overrides: &'a TravelOverrides,
+}
+
+impl<'a> LegTimes<'a> {
+    fn new(
+        maze: &'a Maze,
+        start: [f64; 2],
+        specs: &'a [VisitSpec],
+        travel: &dyn TravelTime,
+        overrides: &'a TravelOverrides,
+        options: &ScheduleOptions,
+    ) -> Self {
+        let n = specs.len();
+        let mut pairs = Vec::with_capacity(n * (n + 1));
+        for s in specs {
+            pairs.push((start, s.target));
+        }
+        for a in specs {
+            for b in specs {
+                pairs.push((a.target, b.target));
+            }
+        }
+        let estimates = travel.estimate_range(maze, &pairs, options.speed_bound);
+        let head_start = if options.head_start.is_finite() {
+            options.head_start.max(0.0)
+        } else {
+            0.0
+        };
+        LegTimes {
+            maze,
+            start,
+            specs,
+            estimates,
+            head_start,
+            speed_bound: options.speed_bound,
+            overrides,
+        }
+    }
+
+    /// The leg from visit `from` (the start when `None`) to visit `to`; `None` when it has no
+    /// estimate. With `edge`, the fast time ends where the region is entered (a visit counts
+    /// from there), not at its target: tried last, when the windows leave no room otherwise.
+    fn steps(&self, from: Option<usize>, to: usize, edge: bool) -> Option<LegSteps> {
+        let (maze, specs) = (self.maze, self.specs);
+        let p = from.map_or(self.start, |j| specs[j].target);
+        if point_in_region(maze, &specs[to].region, p) {
+            return Some(LegSteps {
+                fast: 0,
+                typical: 0,
+            });
+        }
+        let n = specs.len();
+        let e = match from {
+            None => self.estimates[to],
+            Some(j) => self.estimates[n + j * n + to],
+        }?;
+        // A robot already moving saves the head start on its first leg.
+        let credit = if from.is_none() { self.head_start } else { 0.0 };
+        let entry = if edge {
+            entry_steps(maze, &specs[to].region, specs[to].target, self.speed_bound)
+        } else {
+            0.0
+        };
+        let (mut fast, mut typical) = (
+            (e.fast() - credit - entry).max(0.0).ceil() as i64,
+            (e.typical() - credit).max(0.0).ceil() as i64,
+        );
+        fast = fast.min(typical);
+        // A generated leg that arrived late took at least this long: neither end goes below.
+        if let Some(v) = self.overrides.get(&(from, to)) {
+            let v = v.ceil() as i64;
+            fast = fast.max(v);
+            typical = typical.max(v);
+        }
+        Some(LegSteps { fast, typical })
+    }
+}
+
 /// A leg's travel in whole steps.
 #[derive(Clone, Copy, Debug)]
 struct LegSteps {
@@ -488,56 +536,10 @@ fn try_order(
     max_horizon: usize,
     pace: Pace,
 ) -> Result<Times, ScheduleError> {
-    let n = specs.len();
-    // Corridor visits must come first; parents before children.
-    for (pos, &k) in order.iter().enumerate() {
-        if specs[k].corridor.is_some() && pos > 0 {
-            return Err(ScheduleError::CorridorNotFirst);
-        }
-        if let Some(p) = specs[k].parent.or(specs[k].follows.map(|(p, _)| p))
-            && !order[..pos].contains(&p)
-        {
-            return Err(ScheduleError::StepBeforeParent);
-        }
-    }
-    let (tau, arr, dep) = (
-        |k: usize| 1 + 3 * k,
-        |k: usize| 2 + 3 * k,
-        |k: usize| 3 + 3 * k,
-    );
-    let mut stn = Stn::new(1 + 3 * n);
-    let h = max_horizon as i64;
-    for (k, s) in specs.iter().enumerate() {
-        let base = s.parent.map_or(0, tau);
-        if let Some((prev, gap)) = s.follows {
-            stn.le(tau(k), tau(prev), gap);
-            stn.le(tau(prev), tau(k), 0);
-        }
-        stn.le(0, arr(k), 0);
-        stn.le(arr(k), dep(k), 0);
-        stn.le(dep(k), 0, h);
-        match s.window {
-            VisitWindow::Reach(i) => {
-                stn.le(tau(k), base, i.end() as i64);
-                stn.le(base, tau(k), -(i.start() as i64));
-                stn.eq(arr(k), tau(k), 0);
-                stn.eq(dep(k), tau(k), 0);
-            }
-            VisitWindow::Stay(i) => {
-                stn.le(arr(k), base, i.start() as i64);
-                stn.le(base, dep(k), -(i.end() as i64));
-                stn.eq(tau(k), arr(k), 0);
-            }
-            VisitWindow::ReachStay(i, stay) => {
-                stn.le(tau(k), base, i.end() as i64);
-                stn.le(base, tau(k), -(i.start() as i64));
-                stn.eq(arr(k), tau(k), stay.start() as i64);
-                stn.eq(dep(k), tau(k), stay.end() as i64);
-            }
-        }
-    }
+    check_order(specs, order)?;
+    let stn = window_network(specs, max_horizon);
     let mut prev: Option<usize> = None;
-    let mut legs = Vec::with_capacity(n);
+    let mut legs = Vec::with_capacity(specs.len());
     for &k in order {
         let t = travel(prev, k).ok_or_else(|| ScheduleError::Unreachable {
             region: specs[k].region.clone(),
@@ -577,14 +579,90 @@ fn try_order(
             best
         }),
     };
-    let Some(mut stn) = solved else {
+    let Some(stn) = solved else {
         let alpha = if pace == Pace::Typical { 1.0 } else { 0.0 };
         let steps: Vec<i64> = legs.iter().map(|l| l.at(alpha)).collect();
         return Err(ScheduleError::TooLittleTime {
             shortfall: shortfall(specs, order, &steps),
         });
     };
-    let mut times = vec![(0, 0, 0); n];
+    fixed_times(stn, specs, order)
+}
+
+/// The network's time point of visit `k`'s anchor (its reach step).
+fn tau(k: usize) -> usize {
+    1 + 3 * k
+}
+
+/// The network's time point of visit `k`'s arrival.
+fn arr(k: usize) -> usize {
+    2 + 3 * k
+}
+
+/// The network's time point of visit `k`'s departure.
+fn dep(k: usize) -> usize {
+    3 + 3 * k
+}
+
+/// Whether `order` may be scheduled at all: a corridor visit only first, parents (and the
+/// visits a step follows) before their children.
+fn check_order(specs: &[VisitSpec], order: &[usize]) -> Result<(), ScheduleError> {
+    for (pos, &k) in order.iter().enumerate() {
+        if specs[k].corridor.is_some() && pos > 0 {
+            return Err(ScheduleError::CorridorNotFirst);
+        }
+        if let Some(p) = specs[k].parent.or(specs[k].follows.map(|(p, _)| p))
+            && !order[..pos].contains(&p)
+        {
+            return Err(ScheduleError::StepBeforeParent);
+        }
+    }
+    Ok(())
+}
+
+/// The simple temporal network of the visits' windows, without the legs: each visit's anchor
+/// within its window (relative to its parent's anchor), its arrival and departure around it,
+/// everything within `max_horizon`.
+fn window_network(specs: &[VisitSpec], max_horizon: usize) -> Stn {
+    let mut stn = Stn::new(1 + 3 * specs.len());
+    let h = max_horizon as i64;
+    for (k, s) in specs.iter().enumerate() {
+        let base = s.parent.map_or(0, tau);
+        if let Some((prev, gap)) = s.follows {
+            stn.le(tau(k), tau(prev), gap);
+            stn.le(tau(prev), tau(k), 0);
+        }
+        stn.le(0, arr(k), 0);
+        stn.le(arr(k), dep(k), 0);
+        stn.le(dep(k), 0, h);
+        match s.window {
+            VisitWindow::Reach(i) => {
+                stn.le(tau(k), base, i.end() as i64);
+                stn.le(base, tau(k), -(i.start() as i64));
+                stn.eq(arr(k), tau(k), 0);
+                stn.eq(dep(k), tau(k), 0);
+            }
+            VisitWindow::Stay(i) => {
+                stn.le(arr(k), base, i.start() as i64);
+                stn.le(base, dep(k), -(i.end() as i64));
+                stn.eq(tau(k), arr(k), 0);
+            }
+            VisitWindow::ReachStay(i, stay) => {
+                stn.le(tau(k), base, i.end() as i64);
+                stn.le(base, tau(k), -(i.start() as i64));
+                stn.eq(arr(k), tau(k), stay.start() as i64);
+                stn.eq(dep(k), tau(k), stay.end() as i64);
+            }
+        }
+    }
+    stn
+}
+
+/// Each visit's (anchor, arrival, departure) steps from the solved network `stn`, in `order`:
+/// a prompt visit's anchor at its earliest, another's in the middle of its range, then the
+/// latest arrival and earliest departure that leave it.
+fn fixed_times(mut stn: Stn, specs: &[VisitSpec], order: &[usize]) -> Result<Times, ScheduleError> {
+    let mut times = vec![(0, 0, 0); specs.len()];
     for &k in order {
         let (lo, hi) = stn.range(tau(k));
         let v = if specs[k].prompt {

@@ -321,20 +321,26 @@ impl GenerationRequest<'_> {
     /// assert_eq!(req.start_speed_along(&back), 0.0);
     /// ```
     pub fn start_speed_along(&self, path: &[[f64; 2]]) -> f64 {
-        let (Some(&from), [vx, vy]) = (path.first(), self.start_velocity) else {
-            return 0.0;
-        };
-        let heading = path
-            .iter()
-            .map(|p| [p[0] - from[0], p[1] - from[1]])
-            .find(|d| d[0].hypot(d[1]) >= 1.0)
-            .or_else(|| path.last().map(|p| [p[0] - from[0], p[1] - from[1]]));
-        match heading {
-            Some([dx, dy]) if dx.hypot(dy) > 1e-9 && vx.is_finite() && vy.is_finite() => {
-                ((vx * dx + vy * dy) / dx.hypot(dy)).max(0.0)
-            }
-            _ => 0.0,
+        speed_along(self.start_velocity, path)
+    }
+}
+
+/// The part of `velocity` (metres per step) along `path`'s first heading (towards its first
+/// point a metre or more from the start, else its last), never below 0.
+pub(crate) fn speed_along([vx, vy]: [f64; 2], path: &[[f64; 2]]) -> f64 {
+    let Some(&from) = path.first() else {
+        return 0.0;
+    };
+    let heading = path
+        .iter()
+        .map(|p| [p[0] - from[0], p[1] - from[1]])
+        .find(|d| d[0].hypot(d[1]) >= 1.0)
+        .or_else(|| path.last().map(|p| [p[0] - from[0], p[1] - from[1]]));
+    match heading {
+        Some([dx, dy]) if dx.hypot(dy) > 1e-9 && vx.is_finite() && vy.is_finite() => {
+            ((vx * dx + vy * dy) / dx.hypot(dy)).max(0.0)
         }
+        _ => 0.0,
     }
 }
 

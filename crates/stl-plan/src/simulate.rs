@@ -27,12 +27,8 @@ use crate::time_shift::{failing_shift, time_shifted};
 pub struct SimulateOptions {
     /// Replans allowed in one run; later events are applied without replanning.
     pub max_replans: usize,
-    /// Replan at every event whose check fails (`false`: the no-replanning baseline, which
-    /// follows the first plan whatever happens).
-    pub replan: bool,
-    /// Make the first plan on the map as it will be after the last event (the planner is told
-    /// the future: the upper bound a replanning robot is compared with). Implies no replanning.
-    pub foresight: bool,
+    /// How the run plans when the map changes ([`ReplanMode::Replan`] by default).
+    pub mode: ReplanMode,
     /// What to do with an event that would block the cell the robot stands in at its step.
     pub on_robot: OnRobot,
     /// Whether events with a trigger cell come when the robot reaches it.
@@ -43,12 +39,25 @@ impl Default for SimulateOptions {
     fn default() -> Self {
         SimulateOptions {
             max_replans: 16,
-            replan: true,
-            foresight: false,
+            mode: ReplanMode::Replan,
             on_robot: OnRobot::Refuse,
             event_timing: EventTiming::Progress,
         }
     }
+}
+
+/// How a run plans when the map changes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReplanMode {
+    /// Replan at every event whose check fails.
+    #[default]
+    Replan,
+    /// Follow the first plan whatever happens: the no-replanning baseline.
+    NoReplan,
+    /// Make the first plan on the map as it will be after the last event and follow it (the
+    /// planner is told the future: the upper bound a replanning robot is compared with).
+    Foresight,
 }
 
 /// When a map event with a trigger cell ([`MapEvent::trigger`]) takes effect.
@@ -492,10 +501,10 @@ pub fn simulate(
     options: &SimulateOptions,
 ) -> Result<Simulation, SimulateError> {
     let last = events.validate(maze)?;
-    let mut run = if options.foresight {
+    let mut run = if options.mode == ReplanMode::Foresight {
         let first = planner.plan(&last, start, formula)?;
         let options = SimulateOptions {
-            replan: false,
+            mode: ReplanMode::NoReplan,
             ..*options
         };
         let margin = planner.margin_of(&first);
@@ -613,7 +622,7 @@ impl<'a> Executor<'a> {
 
     /// Whether a failed check may still replan: replanning on, and replans left.
     fn may_replan(&self) -> bool {
-        self.options.replan && self.replans.len() < self.options.max_replans
+        self.options.mode == ReplanMode::Replan && self.replans.len() < self.options.max_replans
     }
 
     /// What the formula still asks from step `k` on, the executed prefix judged on the maps it

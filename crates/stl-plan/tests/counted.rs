@@ -30,7 +30,7 @@ fn block_at(step: usize, cells: &[(usize, usize)]) -> MapEvents {
 
 fn blind(m: &Maze, f: &stl_core::Formula, ev: &MapEvents) -> Simulation {
     let options = SimulateOptions {
-        replan: false,
+        mode: stl_plan::ReplanMode::NoReplan,
         ..SimulateOptions::default()
     };
     let robot = Vehicle::new(DynamicsKind::DoubleIntegrator);

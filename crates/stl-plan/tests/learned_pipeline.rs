@@ -10,7 +10,7 @@ use stl_learn::generator::SubTaskKind;
 use stl_maze::{Cell, Maze};
 use stl_plan::{
     AvoidWindow, Generated, GenerationError, GenerationRequest, LearnedGenerator, LearnedModels,
-    Pipeline, Planner, TrajectoryGenerator, TravelTime, Visit, request_task,
+    Pipeline, Planner, PostProcess, TrajectoryGenerator, TravelTime, Visit, request_task,
 };
 
 const OPEN: &str = "\
@@ -24,6 +24,39 @@ const OPEN: &str = "\
 
 fn centre(m: &Maze, r: usize, c: usize) -> [f64; 2] {
     m.centre_of(Cell::new(r, c))
+}
+
+/// A request from the middle of `OPEN`'s third row, at rest, for `visits` within `horizon`.
+fn at_rest_in_the_middle<'a>(
+    m: &'a Maze,
+    visits: &'a [Visit],
+    horizon: usize,
+) -> GenerationRequest<'a> {
+    GenerationRequest {
+        maze: m,
+        start: centre(m, 3, 4),
+        start_velocity: [0.0, 0.0],
+        visits,
+        avoid: &[],
+        horizon,
+        speed_bound: stl_plan::DEFAULT_SPEED_BOUND,
+        attempt: 0,
+        deadline: None,
+    }
+}
+
+/// A visit to B (the top right corner of `OPEN`) by step 40.
+fn visit_b_by_40(m: &Maze) -> Visit {
+    Visit {
+        task: 0,
+        key: 0,
+        anchor: 0,
+        region: "B".into(),
+        target: centre(m, 1, 7),
+        arrive_by: 40,
+        depart: 40,
+        corridor: None,
+    }
 }
 
 #[test]
@@ -234,27 +267,8 @@ fn candidates_are_a_batch_of_full_length_trajectories() {
     let generator =
         LearnedGenerator::new(shared.model().clone(), stl_learn::device("flex").unwrap());
     let m = Maze::from_text(OPEN, 12.0).unwrap();
-    let visits = [Visit {
-        task: 0,
-        key: 0,
-        anchor: 0,
-        region: "B".into(),
-        target: centre(&m, 1, 7),
-        arrive_by: 40,
-        depart: 40,
-        corridor: None,
-    }];
-    let req = GenerationRequest {
-        maze: &m,
-        start: centre(&m, 3, 4),
-        start_velocity: [0.0, 0.0],
-        visits: &visits,
-        avoid: &[],
-        horizon: 90,
-        speed_bound: stl_plan::DEFAULT_SPEED_BOUND,
-        attempt: 0,
-        deadline: None,
-    };
+    let visits = [visit_b_by_40(&m)];
+    let req = at_rest_in_the_middle(&m, &visits, 90);
     let c = generator.candidates(&req).unwrap();
     assert_eq!(c.len(), generator.candidates);
     for g in &c {
@@ -422,4 +436,37 @@ proptest::proptest! {
             proptest::prop_assert!(after >= before - 1e-9, "{p:?} -> {q:?}: {before} -> {after}");
         }
     }
+}
+
+#[test]
+fn the_planner_and_eval_generator_post_process_a_rollout_the_same_way() {
+    // A request at rest with one visit, as `eval generator` has it: the generator's own
+    // post-processing (eager legs and loop cutting off, which the evaluation does not do) and
+    // the evaluation's turn the same rollout into the same trajectory.
+    let shared = LearnedModels::embedded().unwrap().generator;
+    let device = stl_learn::device("flex").unwrap();
+    let mut generator = LearnedGenerator::new(shared.model().clone(), device.clone());
+    generator.cut_loops = false;
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let visits = [visit_b_by_40(&m)];
+    let req = at_rest_in_the_middle(&m, &visits, 40);
+    let task = request_task(&req).unwrap();
+    let rollout = generator.model().generate_with(
+        &[(&m, &task)],
+        &[0.0],
+        generator.seed,
+        &stl_learn::RolloutOptions::default(),
+        &device,
+    );
+    let raw = &rollout[0];
+    let planner = generator.post_process(&req, false);
+    let eval = PostProcess::for_task(&task, planner.cut);
+    assert_eq!(planner.legs, eval.legs);
+    let (ours, theirs) = (planner.apply(&m, raw), eval.apply(&m, raw));
+    assert_eq!(ours.len(), 41);
+    assert_eq!(ours, theirs);
+    // What the stages do, by hand: the path starts where the request does and is held at its
+    // end up to the horizon.
+    assert_eq!(ours[0], req.start);
+    assert_ne!(ours, *raw, "smoothed and re-timed");
 }

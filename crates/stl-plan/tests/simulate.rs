@@ -119,7 +119,7 @@ fn without_replanning_the_same_run_drives_into_the_closed_cell() {
     let f = parse("F[0,90] in(A) | F[0,90] in(B)").unwrap();
     let ev = events(vec![(8, block(&[(1, 5)]))]);
     let baseline = SimulateOptions {
-        replan: false,
+        mode: stl_plan::ReplanMode::NoReplan,
         ..SimulateOptions::default()
     };
     let run = run_with(&m, at(&m, 1, 1), &f, &ev, &baseline).unwrap();
@@ -241,7 +241,7 @@ fn a_planner_told_the_future_takes_the_open_corridor_from_the_start() {
     let f = parse("F[0,90] in(A) | F[0,90] in(B)").unwrap();
     let ev = events(vec![(8, block(&[(1, 5)]))]);
     let foresight = SimulateOptions {
-        foresight: true,
+        mode: stl_plan::ReplanMode::Foresight,
         ..SimulateOptions::default()
     };
     let run = run_with(&m, at(&m, 1, 1), &f, &ev, &foresight).unwrap();

@@ -396,15 +396,7 @@ impl GeneratorModel {
             );
             let piece = end - base;
             let last = j + 1 == ends.len();
-            // The piece's legs each row entered before the piece (ahead of their schedule, on
-            // the way to a later one): they count as entered, so that a row ahead is not taken
-            // for one that missed them.
-            let before = legs_over_by(task, k, now);
-            let early: Vec<usize> = fed
-                .iter()
-                .zip(&from)
-                .map(|(f, &at)| entered_before(maze, task, before, &f[..=at]))
-                .collect();
+            let early = entered_early(maze, task, (k, now), &fed, &from);
             roll.advance(piece.div_ceil(k), &noise, &mut rng);
             if roll.out_of_time() {
                 return Vec::new();
@@ -412,18 +404,7 @@ impl GeneratorModel {
             let pieces = if budget == 0 {
                 roll.fed
             } else {
-                // What is left of each row's budget, so that all its pieces together run on by
-                // at most the budget (in whole tokens, as a whole rollout's cap), and at most
-                // the piece's own steps: a row that misses a piece (wandering past a waypoint
-                // it skipped) would otherwise spend all of it there and leave every later
-                // piece late.
-                let caps: Vec<usize> = fed
-                    .iter()
-                    .map(|f| {
-                        let late = f.len() - 1 - now;
-                        piece_cap(piece, end - now, budget.saturating_sub(late), k)
-                    })
-                    .collect();
+                let caps = run_on_caps(&fed, (now, end), piece, budget, k);
                 let mut progress: Vec<LegProgress> = early
                     .iter()
                     .map(|&n| {
@@ -590,6 +571,45 @@ fn leg_end(s: &SubTask, k: usize) -> usize {
         _ => (s.time + k).min(s.window.1),
     };
     end.div_ceil(k) * k
+}
+
+/// For each row of `fed` (its points up to `from`), how many of the piece's legs from step
+/// `now` (on `k`-step tokens) it entered before the piece, ahead of their schedule on the way
+/// to a later one: they count as entered, so that a row ahead is not taken for one that
+/// missed them.
+fn entered_early(
+    maze: &Maze,
+    task: &GenTask,
+    (k, now): (usize, usize),
+    fed: &[Vec<[f64; 2]>],
+    from: &[usize],
+) -> Vec<usize> {
+    let before = legs_over_by(task, k, now);
+    fed.iter()
+        .zip(from)
+        .map(|(f, &at)| entered_before(maze, task, before, &f[..=at]))
+        .collect()
+}
+
+/// What is left of each row's run-on budget for the piece from step `now` to `end` (`piece`
+/// steps from its history's start), each row of `fed` as late as it is: all a row's pieces
+/// together run on by at most `budget` (in whole tokens of `k` steps, as a whole rollout's
+/// cap), and a piece at most by its own steps: a row that misses a piece (wandering past a
+/// waypoint it skipped) would otherwise spend all of it there and leave every later piece
+/// late.
+fn run_on_caps(
+    fed: &[Vec<[f64; 2]>],
+    (now, end): (usize, usize),
+    piece: usize,
+    budget: usize,
+    k: usize,
+) -> Vec<usize> {
+    fed.iter()
+        .map(|f| {
+            let late = f.len() - 1 - now;
+            piece_cap(piece, end - now, budget.saturating_sub(late), k)
+        })
+        .collect()
 }
 
 /// The last step (from the piece's history start) a row of a chained rollout may roll its

@@ -426,45 +426,9 @@ pub fn hindsight_task(
     if n < cfg.min_steps + 1 || cfg.min_steps < 4 {
         return None;
     }
-    let len = rng.random_range(cfg.min_steps..=cfg.max_steps.max(cfg.min_steps).min(n - 1));
-    let mut s0 = rng.random_range(0..=n - 1 - len);
-    if rng.random_bool(cfg.stop_end_probability.clamp(0.0, 1.0)) {
-        // End at a step where the trajectory stands (almost) still, at least `len` in.
-        let still = |i: usize| {
-            let (a, b) = (positions[i - 1], positions[i]);
-            (a[0] - b[0]).hypot(a[1] - b[1]) < 0.25
-        };
-        let ends: Vec<usize> = (len..n).filter(|&i| still(i)).collect();
-        if !ends.is_empty() {
-            s0 = ends[rng.random_range(0..ends.len())] - len;
-        }
-    }
-    let seg: Vec<[f64; 2]> = positions[s0..=s0 + len]
-        .iter()
-        .map(|p| [f64::from(p[0]), f64::from(p[1])])
-        .collect();
-    let (lo, hi) = cfg.pace;
-    let pace = if lo < hi {
-        rng.random_range(lo..=hi)
-    } else {
-        lo
-    };
-    // A slower pace may not stretch the segment past the longest one.
-    let pace = pace.max(len as f64 / cfg.max_steps.max(1) as f64);
-    let mut seg = retime(&seg, pace, cfg.pace_speed_cap, cfg.min_steps);
+    let mut seg = draw_segment(positions, cfg, rng);
     let len = seg.len() - 1;
-    // Keypoints: the end, plus up to max_keypoints - 1 earlier ones at least 4 steps apart.
-    let mut keys = vec![len];
-    for _ in 1..cfg.max_keypoints.max(1) {
-        // Earlier keypoints lie at least 4 steps from either end.
-        if len >= 12 && rng.random_bool(0.6) {
-            let t = rng.random_range(4..=len - 4);
-            if keys.iter().all(|k| k.abs_diff(t) >= 4) {
-                keys.push(t);
-            }
-        }
-    }
-    keys.sort_unstable();
+    let mut keys = draw_keypoints(len, cfg, rng);
     let mut stay_at = None;
     if rng.random_bool(cfg.stay_probability) && cfg.max_stay >= 4 {
         let i = rng.random_range(0..keys.len());
@@ -545,6 +509,59 @@ pub fn hindsight_task(
     };
     task.sort();
     Some((task, seg))
+}
+
+/// A segment of `positions` (at least `cfg.min_steps` long, more than 4), re-timed to a pace
+/// drawn from `cfg.pace` (never stretched past `cfg.max_steps`); with
+/// `cfg.stop_end_probability`, one that ends where the trajectory stands (almost) still.
+fn draw_segment(
+    positions: &[[f32; 2]],
+    cfg: &HindsightConfig,
+    rng: &mut impl Rng,
+) -> Vec<[f64; 2]> {
+    let n = positions.len();
+    let len = rng.random_range(cfg.min_steps..=cfg.max_steps.max(cfg.min_steps).min(n - 1));
+    let mut s0 = rng.random_range(0..=n - 1 - len);
+    if rng.random_bool(cfg.stop_end_probability.clamp(0.0, 1.0)) {
+        // End at a step where the trajectory stands (almost) still, at least `len` in.
+        let still = |i: usize| {
+            let (a, b) = (positions[i - 1], positions[i]);
+            (a[0] - b[0]).hypot(a[1] - b[1]) < 0.25
+        };
+        let ends: Vec<usize> = (len..n).filter(|&i| still(i)).collect();
+        if !ends.is_empty() {
+            s0 = ends[rng.random_range(0..ends.len())] - len;
+        }
+    }
+    let seg: Vec<[f64; 2]> = positions[s0..=s0 + len]
+        .iter()
+        .map(|p| [f64::from(p[0]), f64::from(p[1])])
+        .collect();
+    let (lo, hi) = cfg.pace;
+    let pace = if lo < hi {
+        rng.random_range(lo..=hi)
+    } else {
+        lo
+    };
+    // A slower pace may not stretch the segment past the longest one.
+    let pace = pace.max(len as f64 / cfg.max_steps.max(1) as f64);
+    retime(&seg, pace, cfg.pace_speed_cap, cfg.min_steps)
+}
+
+/// The keypoint steps of a segment of `len` steps, in order: the end, plus up to
+/// `cfg.max_keypoints - 1` earlier ones at least 4 steps from either end and from each other.
+fn draw_keypoints(len: usize, cfg: &HindsightConfig, rng: &mut impl Rng) -> Vec<usize> {
+    let mut keys = vec![len];
+    for _ in 1..cfg.max_keypoints.max(1) {
+        if len >= 12 && rng.random_bool(0.6) {
+            let t = rng.random_range(4..=len - 4);
+            if keys.iter().all(|k| k.abs_diff(t) >= 4) {
+                keys.push(t);
+            }
+        }
+    }
+    keys.sort_unstable();
+    keys
 }
 
 /// `path` (one point per step) covered `pace` times as fast, by linear interpolation along its

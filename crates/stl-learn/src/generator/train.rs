@@ -579,7 +579,6 @@ pub fn train_generator(
         .filter(|t| !is_holdout(t.map, cfg.holdout) && t.positions.len() > cfg.hindsight.min_steps)
         .map(|t| t.map as usize)
         .collect();
-    let dims = |m: &Maze| (m.rows(), m.cols());
     let ad = device.clone().autodiff();
     ad.seed(cfg.seed);
     let mut net = cfg.model.init(&ad);
@@ -591,22 +590,7 @@ pub fn train_generator(
     let mut last_val = None;
     for step in 1..=cfg.steps {
         let eps = cfg.epsilon_at(step);
-        let size = if cfg.size_buckets {
-            let m = train_maps[rng.random_range(0..train_maps.len())];
-            Some(dims(&data.maps[m]))
-        } else {
-            None
-        };
-        let batch = hindsight_samples_for(
-            data,
-            &cfg.hindsight,
-            cfg.batch.max(1),
-            |m| {
-                !is_holdout(m, cfg.holdout)
-                    && size.is_none_or(|d| dims(&data.maps[m as usize]) == d)
-            },
-            &mut rng,
-        );
+        let batch = draw_batch(data, cfg, &train_maps, &mut rng);
         let inner = (eps > 0.0).then(|| net.valid());
         let loss = minibatch_loss(
             &net,
@@ -658,4 +642,29 @@ pub fn train_generator(
         },
         report,
     ))
+}
+
+/// One training batch of `cfg.batch` hindsight samples outside the held-out maps; with size
+/// buckets, all of one map size, drawn as often as its data (a map of `train_maps`, one entry
+/// per usable trajectory).
+fn draw_batch(
+    data: &Dataset,
+    cfg: &GenTrainConfig,
+    train_maps: &[usize],
+    rng: &mut ChaCha8Rng,
+) -> Vec<GenSample> {
+    let dims = |m: &Maze| (m.rows(), m.cols());
+    let size = if cfg.size_buckets {
+        let m = train_maps[rng.random_range(0..train_maps.len())];
+        Some(dims(&data.maps[m]))
+    } else {
+        None
+    };
+    hindsight_samples_for(
+        data,
+        &cfg.hindsight,
+        cfg.batch.max(1),
+        |m| !is_holdout(m, cfg.holdout) && size.is_none_or(|d| dims(&data.maps[m as usize]) == d),
+        rng,
+    )
 }

@@ -393,8 +393,7 @@ pub fn train_time_predictor(
     progress: &mut dyn FnMut(TrainProgress),
 ) -> Result<(TimeModel, TrainReport), LearnError> {
     let started = Instant::now();
-    let k = cfg.queries_per_map.max(3);
-    if cfg.triangle > 0.0 && !k.is_multiple_of(3) {
+    if cfg.triangle > 0.0 && !cfg.queries_per_map.max(3).is_multiple_of(3) {
         return Err(LearnError::Data(
             "with the triangle term, queries_per_map must be a multiple of 3".into(),
         ));
@@ -405,15 +404,7 @@ pub fn train_time_predictor(
             cfg.model.quantiles
         )));
     }
-    let mut by_map: Vec<Vec<usize>> = vec![Vec::new(); data.maps.len()];
-    for (t, tr) in data.trajectories.iter().enumerate() {
-        if tr.positions.len() >= 3 && !is_holdout(tr.map, cfg.holdout) {
-            by_map[tr.map as usize].push(t);
-        }
-    }
-    let train_maps: Vec<usize> = (0..by_map.len())
-        .filter(|m| !by_map[*m].is_empty())
-        .collect();
+    let (by_map, train_maps) = training_trajectories(data, cfg.holdout);
     if train_maps.is_empty() {
         return Err(LearnError::Data(
             "no training trajectories (all maps held out?)".into(),
@@ -435,32 +426,7 @@ pub fn train_time_predictor(
     let mut since_best = 0;
     let mut last_val = f64::NAN;
     for step in 1..=cfg.max_steps {
-        let mut queries: Vec<Vec<([f64; 2], [f64; 2])>> = Vec::with_capacity(cfg.maps_per_batch);
-        let mut targets: Vec<f32> = Vec::with_capacity(cfg.maps_per_batch * k);
-        let mut maps: Vec<&Maze> = Vec::with_capacity(cfg.maps_per_batch);
-        for _ in 0..cfg.maps_per_batch {
-            let m = train_maps[rng.random_range(0..train_maps.len())];
-            maps.push(&data.maps[m]);
-            let mut q = Vec::with_capacity(k);
-            while q.len() < k {
-                let tr = &data.trajectories[by_map[m][rng.random_range(0..by_map[m].len())]];
-                let n = tr.positions.len();
-                let p = |i: usize| pos(tr.positions[i]);
-                if cfg.triangle > 0.0 {
-                    let a = rng.random_range(0..n - 2);
-                    let c = rng.random_range(a + 2..=(a + cfg.max_gap).clamp(a + 2, n - 1));
-                    let b = rng.random_range(a + 1..c);
-                    q.extend([(p(a), p(b)), (p(b), p(c)), (p(a), p(c))]);
-                    targets.extend([(b - a) as f32, (c - b) as f32, (c - a) as f32]);
-                } else {
-                    let a = rng.random_range(0..n - 1);
-                    let b = rng.random_range(a + 1..=(a + cfg.max_gap).min(n - 1));
-                    q.push((p(a), p(b)));
-                    targets.push((b - a) as f32);
-                }
-            }
-            queries.push(q);
-        }
+        let (maps, queries, targets) = draw_batch(data, &by_map, &train_maps, cfg, &mut rng);
         let mq: Vec<MapQueries<'_>> = maps
             .iter()
             .zip(&queries)
@@ -468,37 +434,7 @@ pub fn train_time_predictor(
             .collect();
         let batch = TimeBatch::new(&mq, &cfg.model, &ad);
         let pred = net.forward(&batch, &cfg.model);
-        let b = targets.len();
-        let target = Tensor::<2>::from_data(TensorData::new(targets.clone(), [b, 1]), &ad);
-        let levels = &cfg.model.quantiles;
-        let column = |k: usize| pred.clone().narrow(1, k, 1);
-        let mut loss = if levels.is_empty() {
-            l1(pred.clone(), target)
-        } else {
-            // The pinball loss per quantile output, averaged over the outputs.
-            let mut sum = pinball(column(0), target.clone(), levels[0]);
-            for (k, &q) in levels.iter().enumerate().skip(1) {
-                sum = sum + pinball(column(k), target.clone(), q);
-            }
-            sum / levels.len() as f64
-        };
-        if cfg.lambda > 0.0 {
-            // The ranking term on each output: every quantile should order the legs.
-            let q = cfg.model.outputs();
-            let mut sum = trl(column(0), &targets, cfg.margin);
-            for k in 1..q {
-                sum = sum + trl(column(k), &targets, cfg.margin);
-            }
-            loss = loss + sum * (cfg.lambda / q as f64);
-        }
-        if cfg.triangle > 0.0 {
-            let t = b / 3;
-            let legs = column(cfg.model.typical_output()).reshape([t, 3]);
-            let ab = legs.clone().narrow(1, 0, 1);
-            let bc = legs.clone().narrow(1, 1, 1);
-            let ac = legs.narrow(1, 2, 1);
-            loss = loss + triangle(ab, bc, ac) * cfg.triangle;
-        }
+        let loss = time_loss(pred, &targets, cfg, &ad);
         let loss_value = crate::records::scalar(loss.clone());
         let grads = GradientsParams::from_grads(loss.backward(), &net);
         net = optim.step(cfg.learning_rate, net, grads);
@@ -546,4 +482,101 @@ pub fn train_time_predictor(
         },
         report,
     ))
+}
+
+/// The trajectories to train on, by map (those of at least three points on maps not held
+/// out), and the maps that have any.
+fn training_trajectories(data: &Dataset, holdout: usize) -> (Vec<Vec<usize>>, Vec<usize>) {
+    let mut by_map: Vec<Vec<usize>> = vec![Vec::new(); data.maps.len()];
+    for (t, tr) in data.trajectories.iter().enumerate() {
+        if tr.positions.len() >= 3 && !is_holdout(tr.map, holdout) {
+            by_map[tr.map as usize].push(t);
+        }
+    }
+    let train_maps: Vec<usize> = (0..by_map.len())
+        .filter(|m| !by_map[*m].is_empty())
+        .collect();
+    (by_map, train_maps)
+}
+
+/// A query of the time predictor: from one point to another, metres.
+type Query = ([f64; 2], [f64; 2]);
+
+/// One batch: `cfg.maps_per_batch` maps drawn from `train_maps`, each with
+/// `cfg.queries_per_map` (at least 3) queries between points of its trajectories at most
+/// `cfg.max_gap` steps apart (as triples `a -> b`, `b -> c`, `a -> c` with the triangle term),
+/// and the steps between them as targets.
+fn draw_batch<'d>(
+    data: &'d Dataset,
+    by_map: &[Vec<usize>],
+    train_maps: &[usize],
+    cfg: &TrainConfig,
+    rng: &mut ChaCha8Rng,
+) -> (Vec<&'d Maze>, Vec<Vec<Query>>, Vec<f32>) {
+    let k = cfg.queries_per_map.max(3);
+    let mut queries: Vec<Vec<Query>> = Vec::with_capacity(cfg.maps_per_batch);
+    let mut targets: Vec<f32> = Vec::with_capacity(cfg.maps_per_batch * k);
+    let mut maps: Vec<&Maze> = Vec::with_capacity(cfg.maps_per_batch);
+    for _ in 0..cfg.maps_per_batch {
+        let m = train_maps[rng.random_range(0..train_maps.len())];
+        maps.push(&data.maps[m]);
+        let mut q = Vec::with_capacity(k);
+        while q.len() < k {
+            let tr = &data.trajectories[by_map[m][rng.random_range(0..by_map[m].len())]];
+            let n = tr.positions.len();
+            let p = |i: usize| pos(tr.positions[i]);
+            if cfg.triangle > 0.0 {
+                let a = rng.random_range(0..n - 2);
+                let c = rng.random_range(a + 2..=(a + cfg.max_gap).clamp(a + 2, n - 1));
+                let b = rng.random_range(a + 1..c);
+                q.extend([(p(a), p(b)), (p(b), p(c)), (p(a), p(c))]);
+                targets.extend([(b - a) as f32, (c - b) as f32, (c - a) as f32]);
+            } else {
+                let a = rng.random_range(0..n - 1);
+                let b = rng.random_range(a + 1..=(a + cfg.max_gap).min(n - 1));
+                q.push((p(a), p(b)));
+                targets.push((b - a) as f32);
+            }
+        }
+        queries.push(q);
+    }
+    (maps, queries, targets)
+}
+
+/// The training loss of predictions `pred` for `targets`: L1 (or the mean pinball loss over
+/// the quantile outputs), plus `lambda` times the ranking term averaged over the outputs, plus
+/// the triangle term on the typical output's triples.
+fn time_loss(pred: Tensor<2>, targets: &[f32], cfg: &TrainConfig, device: &Device) -> Tensor<1> {
+    let b = targets.len();
+    let target = Tensor::<2>::from_data(TensorData::new(targets.to_vec(), [b, 1]), device);
+    let levels = &cfg.model.quantiles;
+    let column = |k: usize| pred.clone().narrow(1, k, 1);
+    let mut loss = if levels.is_empty() {
+        l1(pred.clone(), target)
+    } else {
+        // The pinball loss per quantile output, averaged over the outputs.
+        let mut sum = pinball(column(0), target.clone(), levels[0]);
+        for (k, &q) in levels.iter().enumerate().skip(1) {
+            sum = sum + pinball(column(k), target.clone(), q);
+        }
+        sum / levels.len() as f64
+    };
+    if cfg.lambda > 0.0 {
+        // The ranking term on each output: every quantile should order the legs.
+        let q = cfg.model.outputs();
+        let mut sum = trl(column(0), targets, cfg.margin);
+        for k in 1..q {
+            sum = sum + trl(column(k), targets, cfg.margin);
+        }
+        loss = loss + sum * (cfg.lambda / q as f64);
+    }
+    if cfg.triangle > 0.0 {
+        let t = b / 3;
+        let legs = column(cfg.model.typical_output()).reshape([t, 3]);
+        let ab = legs.clone().narrow(1, 0, 1);
+        let bc = legs.clone().narrow(1, 1, 1);
+        let ac = legs.narrow(1, 2, 1);
+        loss = loss + triangle(ab, bc, ac) * cfg.triangle;
+    }
+    loss
 }

@@ -6,8 +6,8 @@ use clap::Args;
 use stl_dynamics::Vehicle;
 use stl_maze::MapEvents;
 use stl_plan::{
-    Pipeline, ReplanReason, ReplanResult, SimulateOptions, Simulation, SimulationOutcome,
-    StopReason, simulate,
+    Pipeline, ReplanMode, ReplanReason, ReplanResult, SimulateOptions, Simulation,
+    SimulationOutcome, StopReason, simulate,
 };
 
 use stl_maze::MapFrame;
@@ -60,7 +60,11 @@ pub fn run(args: SimulateArgs) -> Result<Exit, CliError> {
         .budget(args.task.budget)
         .build();
     let options = SimulateOptions {
-        replan: !args.no_replan,
+        mode: if args.no_replan {
+            ReplanMode::NoReplan
+        } else {
+            ReplanMode::Replan
+        },
         on_robot: args.on_robot.into(),
         event_timing: args.event_timing.into(),
         ..SimulateOptions::default()

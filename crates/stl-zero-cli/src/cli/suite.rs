@@ -11,7 +11,7 @@ use stl_maze::MapPreset;
 use stl_plan::Pipeline;
 
 use super::progress::bar;
-use super::values::{DynamicsChoice, EventTimingArg, OnRobotArg, ReplanMode, SelectorChoice};
+use super::values::{DynamicsChoice, EventTimingArg, ModeArg, OnRobotArg, SelectorChoice};
 use crate::error::CliError;
 
 /// Arguments of `stl-zero suite`.
@@ -113,8 +113,8 @@ pub struct BenchArgs {
     #[arg(long)]
     json: Option<PathBuf>,
     /// Tasks with map events (the dynamic split): how they plan.
-    #[arg(long, value_enum, default_value_t = ReplanMode::Replan)]
-    mode: ReplanMode,
+    #[arg(long, value_enum, default_value_t = ModeArg::Replan)]
+    mode: ModeArg,
     /// Dynamic tasks: an event that would block the robot's own cell at its step (the
     /// split's events are drawn 3 steps ahead of its demonstration, on its route: a robot
     /// behind it or on another route may stand there).

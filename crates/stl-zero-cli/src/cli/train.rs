@@ -473,55 +473,7 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
     let t = std::time::Instant::now();
-    let nominal = if a.legwise {
-        let options = stl_learn::LegwiseOptions {
-            candidates: a.candidates.max(1),
-            // The model's own steps, unshielded, as in the whole-trajectory rows.
-            shield: false,
-            ..stl_learn::LegwiseOptions::default()
-        };
-        samples
-            .iter()
-            .map(|s| {
-                model
-                    .generate_legwise(&data.maps[s.map], &s.task, &options, a.seed, &dev)
-                    .into_iter()
-                    .next()
-                    .unwrap_or_else(|| vec![s.task.start])
-            })
-            .collect()
-    } else {
-        let options = stl_learn::RolloutOptions {
-            // The model's own steps, unshielded, as in earlier rounds' rows.
-            shield: false,
-            overrun: a.overrun,
-            ..Default::default()
-        };
-        rollouts_with(&model, &data.maps, &samples, &options, &dev)
-    };
-    let nominal: Vec<Vec<[f64; 2]>> = if a.retime {
-        nominal
-            .iter()
-            .zip(&samples)
-            .map(|(raw, s)| {
-                let legs = task_legs(&s.task);
-                let retimed = stl_plan::smooth_and_retime(
-                    &data.maps[s.map],
-                    raw,
-                    stl_plan::DEFAULT_SMOOTHING,
-                    Some(&legs),
-                    stl_plan::DEFAULT_SPEED_BOUND,
-                    // The executed rollouts below start at rest.
-                    0.0,
-                    stl_plan::DEFAULT_CLEARANCE,
-                );
-                // To the task's length, as the planner does.
-                stl_plan::fit_to_length(retimed, s.task.steps + 1, s.task.start, a.overrun > 0.0)
-            })
-            .collect()
-    } else {
-        nominal
-    };
+    let nominal = eval_rollouts(&a, &model, &data, &samples, &dev);
     let ms = t.elapsed().as_secs_f64() * 1e3 / samples.len().max(1) as f64;
     let executed: Vec<Vec<Vec<[f64; 2]>>> = DynamicsKind::ALL
         .iter()
@@ -541,46 +493,7 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
     let mut all: Vec<_> = sizes.iter().map(|s| Some(*s)).collect();
     all.push(None);
     for size in all {
-        let idx: Vec<usize> = (0..samples.len())
-            .filter(|&i| size.is_none_or(|z| data.maps[samples[i].map].rows() == z))
-            .collect();
-        let subset: Vec<_> = idx.iter().map(|&i| samples[i].clone()).collect();
-        let name = size.map_or("all".to_string(), |z| format!("{z}x{z}"));
-        // The demonstrations the tasks were cut from, scored the same way: the reference a
-        // perfect generator would reach (ADE 0, every sub-task met, arrival error 0).
-        let mut rows = vec![
-            ("truth", subset.iter().map(|s| s.truth.clone()).collect()),
-            (
-                "nominal",
-                idx.iter().map(|&i| nominal[i].clone()).collect::<Vec<_>>(),
-            ),
-        ];
-        for (k, ex) in DynamicsKind::ALL.iter().zip(&executed) {
-            rows.push((k.short(), idx.iter().map(|&i| ex[i].clone()).collect()));
-        }
-        for (what, trajs) in rows {
-            let m = score(&data.maps, &subset, &trajs);
-            let kinds: Vec<String> = (0..4)
-                .map(|k| format!("{:.0} ({})", 100.0 * m.kind_met[k], m.kind_count[k]))
-                .collect();
-            println!(
-                "| {name} | {} | {} | {:.3} | {:.3} | {:.1} | {:.1} | {:.1} | {} | {:.0} / {:.0} ({}, {}) | {:.0} / {:.0} |",
-                what.to_uppercase(),
-                m.samples,
-                m.ade,
-                m.fde,
-                100.0 * m.collision_free,
-                100.0 * m.subtasks_met,
-                100.0 * m.valid,
-                kinds.join(" / "),
-                m.arrival_median,
-                m.arrival_p90,
-                m.arrival_legs,
-                m.arrival_never,
-                m.arrival_reached_median,
-                m.arrival_reached_p90
-            );
-        }
+        print_eval_rows(&data, &samples, &nominal, &executed, size);
     }
     println!(
         "\ngeneration: {ms:.2} ms per trajectory ({}, {} tasks)",
@@ -594,23 +507,105 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// The reach and stay sub-tasks of `task` as legs to re-time, in order of their scheduled
-/// steps: a reach arrives and leaves at its step, a stay leaves at its window's end.
-fn task_legs(task: &stl_learn::GenTask) -> Vec<stl_plan::TimedLeg> {
-    task.legs()
-        .iter()
-        .map(|s| stl_plan::TimedLeg {
-            rect: s.rect,
-            target: s.target,
-            arrive_by: s.time,
-            depart: match s.kind {
-                stl_learn::generator::SubTaskKind::Stay => s.window.1.max(s.time),
-                _ => s.time,
-            },
-            // The evaluation measures the arrival at the scheduled step.
-            cruise: None,
-        })
-        .collect()
+/// The nominal trajectories `eval generator` scores: one rollout per sample (leg-wise or of
+/// the whole trajectory, unshielded), re-timed to the task's schedule and fitted to its length
+/// with `--retime`.
+fn eval_rollouts(
+    a: &EvalGenArgs,
+    model: &stl_learn::GeneratorModel,
+    data: &Dataset,
+    samples: &[stl_learn::GenSample],
+    dev: &stl_learn::Device,
+) -> Vec<Vec<[f64; 2]>> {
+    let nominal = if a.legwise {
+        let options = stl_learn::LegwiseOptions {
+            candidates: a.candidates.max(1),
+            // The model's own steps, unshielded, as in the whole-trajectory rows.
+            shield: false,
+            ..stl_learn::LegwiseOptions::default()
+        };
+        samples
+            .iter()
+            .map(|s| {
+                model
+                    .generate_legwise(&data.maps[s.map], &s.task, &options, a.seed, dev)
+                    .into_iter()
+                    .next()
+                    .unwrap_or_else(|| vec![s.task.start])
+            })
+            .collect()
+    } else {
+        let options = stl_learn::RolloutOptions {
+            // The model's own steps, unshielded, as in earlier rounds' rows.
+            shield: false,
+            overrun: a.overrun,
+            ..Default::default()
+        };
+        rollouts_with(model, &data.maps, samples, &options, dev)
+    };
+    if a.retime {
+        nominal
+            .iter()
+            .zip(samples)
+            .map(|(raw, s)| {
+                stl_plan::PostProcess::for_task(&s.task, a.overrun > 0.0)
+                    .apply(&data.maps[s.map], raw)
+            })
+            .collect()
+    } else {
+        nominal
+    }
+}
+
+/// The rows of `eval generator`'s table for the maps of one `size` (all maps when `None`):
+/// the demonstrations, the nominal trajectories and their executions under each motion model.
+fn print_eval_rows(
+    data: &Dataset,
+    samples: &[stl_learn::GenSample],
+    nominal: &[Vec<[f64; 2]>],
+    executed: &[Vec<Vec<[f64; 2]>>],
+    size: Option<usize>,
+) {
+    let idx: Vec<usize> = (0..samples.len())
+        .filter(|&i| size.is_none_or(|z| data.maps[samples[i].map].rows() == z))
+        .collect();
+    let subset: Vec<_> = idx.iter().map(|&i| samples[i].clone()).collect();
+    let name = size.map_or("all".to_string(), |z| format!("{z}x{z}"));
+    // The demonstrations the tasks were cut from, scored the same way: the reference a
+    // perfect generator would reach (ADE 0, every sub-task met, arrival error 0).
+    let mut rows = vec![
+        ("truth", subset.iter().map(|s| s.truth.clone()).collect()),
+        (
+            "nominal",
+            idx.iter().map(|&i| nominal[i].clone()).collect::<Vec<_>>(),
+        ),
+    ];
+    for (k, ex) in DynamicsKind::ALL.iter().zip(executed) {
+        rows.push((k.short(), idx.iter().map(|&i| ex[i].clone()).collect()));
+    }
+    for (what, trajs) in rows {
+        let m = score(&data.maps, &subset, &trajs);
+        let kinds: Vec<String> = (0..4)
+            .map(|k| format!("{:.0} ({})", 100.0 * m.kind_met[k], m.kind_count[k]))
+            .collect();
+        println!(
+            "| {name} | {} | {} | {:.3} | {:.3} | {:.1} | {:.1} | {:.1} | {} | {:.0} / {:.0} ({}, {}) | {:.0} / {:.0} |",
+            what.to_uppercase(),
+            m.samples,
+            m.ade,
+            m.fde,
+            100.0 * m.collision_free,
+            100.0 * m.subtasks_met,
+            100.0 * m.valid,
+            kinds.join(" / "),
+            m.arrival_median,
+            m.arrival_p90,
+            m.arrival_legs,
+            m.arrival_never,
+            m.arrival_reached_median,
+            m.arrival_reached_p90
+        );
+    }
 }
 
 pub fn run_eval(cmd: EvalCommand) -> Result<(), CliError> {

@@ -3,7 +3,7 @@
 
 use clap::ValueEnum;
 use stl_dynamics::DynamicsKind;
-use stl_plan::{EventTiming, OnRobot, SimulateOptions};
+use stl_plan::{EventTiming, OnRobot, ReplanMode, SimulateOptions};
 
 /// `--dynamics`: the motion model that executes the plan.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -86,7 +86,7 @@ impl From<EventTimingArg> for EventTiming {
 
 /// `bench --mode`: how a run with map events plans.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum ReplanMode {
+pub enum ModeArg {
     /// Replan when the plan fails its check.
     Replan,
     /// Follow the first plan (the baseline).
@@ -95,33 +95,33 @@ pub enum ReplanMode {
     Foresight,
 }
 
-impl ReplanMode {
+impl From<ModeArg> for ReplanMode {
+    fn from(m: ModeArg) -> Self {
+        match m {
+            ModeArg::Replan => ReplanMode::Replan,
+            ModeArg::NoReplan => ReplanMode::NoReplan,
+            ModeArg::Foresight => ReplanMode::Foresight,
+        }
+    }
+}
+
+impl ModeArg {
     /// The simulation options of this mode.
     pub fn options(self, on_robot: OnRobot, event_timing: EventTiming) -> SimulateOptions {
-        let base = SimulateOptions {
+        SimulateOptions {
+            mode: self.into(),
             on_robot,
             event_timing,
             ..SimulateOptions::default()
-        };
-        match self {
-            ReplanMode::Replan => base,
-            ReplanMode::NoReplan => SimulateOptions {
-                replan: false,
-                ..base
-            },
-            ReplanMode::Foresight => SimulateOptions {
-                foresight: true,
-                ..base
-            },
         }
     }
 
     /// The name on the command line.
     pub fn name(self) -> &'static str {
         match self {
-            ReplanMode::Replan => "replan",
-            ReplanMode::NoReplan => "no-replan",
-            ReplanMode::Foresight => "foresight",
+            ModeArg::Replan => "replan",
+            ModeArg::NoReplan => "no-replan",
+            ModeArg::Foresight => "foresight",
         }
     }
 }

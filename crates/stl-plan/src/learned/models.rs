@@ -1,0 +1,159 @@
+//! The models: the committed defaults embedded in the binary, loading, and the time
+//! predictor behind the travel-time seam.
+
+use std::path::Path;
+use std::sync::{Arc, Mutex, OnceLock};
+
+use stl_learn::{Device, LearnError, TimeModel, load_time_model, load_time_model_bytes};
+use stl_maze::Maze;
+
+use crate::error::BuildError;
+use crate::seams::TravelTime;
+
+use super::LearnedGenerator;
+
+const TIME_CARD: &str = include_str!("../../models/time/time-predictor.json");
+const TIME_WEIGHTS: &[u8] = include_bytes!("../../models/time/time-predictor.bpk");
+pub(super) const GEN_CARD: &str = include_str!("../../models/generator/generator.json");
+pub(super) const GEN_WEIGHTS: &[u8] = include_bytes!("../../models/generator/generator.bpk");
+
+/// Travel times from a trained [`TimeModel`]: one batched forward pass per scheduling call.
+pub struct LearnedTravelTime {
+    model: Mutex<TimeModel>,
+    device: Device,
+}
+
+impl LearnedTravelTime {
+    /// Loads a record (`STEM.bpk` and `STEM.json`) onto the device called `device`.
+    pub fn load(stem: &Path, device: &str) -> Result<Self, LearnError> {
+        let device = stl_learn::device(device)?;
+        let (model, _) = load_time_model(stem, None, &device)?;
+        Ok(LearnedTravelTime {
+            model: Mutex::new(model),
+            device,
+        })
+    }
+
+    /// The default model (`models/time/time-predictor` of this package, built into the
+    /// binary) on `flex`.
+    pub fn embedded() -> Result<Self, LearnError> {
+        let device = stl_learn::device("flex")?;
+        let (model, _) = load_time_model_bytes(
+            TIME_CARD,
+            TIME_WEIGHTS.to_vec(),
+            None,
+            &device,
+            "embedded time-predictor",
+        )?;
+        Ok(LearnedTravelTime {
+            model: Mutex::new(model),
+            device,
+        })
+    }
+}
+
+impl LearnedTravelTime {
+    /// Every quantile output for the reachable pairs (`None` for the others): one batched
+    /// forward pass. Unreachable pairs stay unreachable: the model is asked only about the
+    /// others.
+    fn rows(&self, maze: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<Vec<f32>>> {
+        let reachable: Vec<bool> = crate::seams::bfs_path_lengths(maze, pairs)
+            .iter()
+            .map(Option::is_some)
+            .collect();
+        let asked: Vec<([f64; 2], [f64; 2])> = pairs
+            .iter()
+            .zip(&reachable)
+            .filter(|(_, r)| **r)
+            .map(|(p, _)| *p)
+            .collect();
+        // A poisoned lock only means another thread panicked mid-prediction; the model's
+        // weights are not changed by predicting, so it is still good to use.
+        let pred = match self.model.lock() {
+            Ok(m) => m.predict_quantiles(maze, &asked, &self.device),
+            Err(poisoned) => poisoned
+                .into_inner()
+                .predict_quantiles(maze, &asked, &self.device),
+        };
+        let mut it = pred.into_iter();
+        reachable
+            .iter()
+            .map(|r| if *r { it.next() } else { None })
+            .collect()
+    }
+
+    /// The output read as typical (the quantile nearest the median).
+    fn typical_output(&self) -> usize {
+        match self.model.lock() {
+            Ok(m) => m.config.typical_output(),
+            Err(poisoned) => poisoned.into_inner().config.typical_output(),
+        }
+    }
+}
+
+impl TravelTime for LearnedTravelTime {
+    fn name(&self) -> &'static str {
+        "learned"
+    }
+
+    fn estimate(&self, maze: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<f64>> {
+        let k = self.typical_output();
+        self.rows(maze, pairs)
+            .into_iter()
+            .map(|row| row.and_then(|r| r.get(k).copied()).map(f64::from))
+            .collect()
+    }
+
+    /// The lowest quantile as the fast time and the one nearest the median as the typical
+    /// time; a single-output model gives one duration. The speed bound is not used: the fast
+    /// quantile is what the vehicles were observed to do.
+    fn estimate_range(
+        &self,
+        maze: &Maze,
+        pairs: &[([f64; 2], [f64; 2])],
+        _speed_bound: f64,
+    ) -> Vec<Option<crate::LegTime>> {
+        let k = self.typical_output();
+        self.rows(maze, pairs)
+            .into_iter()
+            .map(|row| {
+                let r = row?;
+                let typical = f64::from(*r.get(k)?);
+                Some(crate::LegTime::new(f64::from(r[0]), typical))
+            })
+            .collect()
+    }
+}
+
+/// A time predictor and a Transformer, shared by every planner built around them.
+#[derive(Clone)]
+pub struct LearnedModels {
+    /// Travel times.
+    pub travel: Arc<LearnedTravelTime>,
+    /// The generator.
+    pub generator: Arc<LearnedGenerator>,
+}
+
+impl LearnedModels {
+    /// The committed default models, loaded once per process (later calls share them); an
+    /// error when they do not load.
+    pub fn embedded() -> Result<Self, BuildError> {
+        static MODELS: OnceLock<LearnedModels> = OnceLock::new();
+        if let Some(m) = MODELS.get() {
+            return Ok(m.clone());
+        }
+        let travel = LearnedTravelTime::embedded().map_err(|source| BuildError::Model {
+            what: "embedded time predictor",
+            source,
+        })?;
+        let generator = LearnedGenerator::embedded().map_err(|source| BuildError::Model {
+            what: "embedded generator",
+            source,
+        })?;
+        let loaded = LearnedModels {
+            travel: Arc::new(travel),
+            generator: Arc::new(generator),
+        };
+        Ok(MODELS.get_or_init(|| loaded).clone())
+    }
+}
