@@ -70,12 +70,12 @@ pub fn request_task(req: &GenerationRequest<'_>) -> Result<GenTask, GenerationEr
     Ok(task)
 }
 
-/// How long [`LearnedGenerator::eager`] asks a leg to take at the most, as a multiple of its
+/// How long [`super::LearnedGenerator::eager`] asks a leg to take at the most, as a multiple of its
 /// BFS travel time at the nominal cruise ([`crate::BfsTravelTime`]): brisk enough that the
 /// model is not left steps to fill with a detour, slow enough to leave it room.
 pub const EAGER_PACE: f64 = 1.25;
 
-/// The request's visits as [`LearnedGenerator::eager`] asks the model for them: each arrival
+/// The request's visits as [`super::LearnedGenerator::eager`] asks the model for them: each arrival
 /// no later than [`EAGER_PACE`] times the leg's BFS travel time at the nominal cruise after the
 /// visit before (and never later than scheduled, nor inside a window that keeps the robot out
 /// of the visit's region), and a stay in the region from there until the
