@@ -349,7 +349,10 @@ pub(crate) fn speed_along([vx, vy]: [f64; 2], path: &[[f64; 2]]) -> f64 {
 pub struct Generated {
     /// One position per step.
     pub points: Vec<[f64; 2]>,
-    /// The step at which each visit's target was reached.
+    /// For each visit, in order, the step the trajectory arrives for it (the geometric
+    /// generator: at its target; the learned one: entering its region after the visit
+    /// before), or the trajectory's length when it never does. The planner learns a late
+    /// leg's real duration from it and schedules again.
     pub arrivals: Vec<usize>,
 }
 
