@@ -745,7 +745,8 @@ impl<'a> Executor<'a> {
             // A waiting event that the robot, reacting to it, still runs into closer than it
             // can stop is held back a step: a door does not close in front of a robot too
             // close to brake.
-            let undo = (self.options.on_robot == OnRobot::Wait).then(|| self.clone());
+            let undo = (self.options.on_robot == OnRobot::Wait && !blocked.is_empty())
+                .then(|| self.clone());
             self.take_effect(k, m.clone(), &event.change, timing, others)?;
             let now = self.timeline.now();
             let runs_in = self

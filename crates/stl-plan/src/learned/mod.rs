@@ -10,21 +10,18 @@ pub use models::{LearnedModels, LearnedTravelTime};
 pub use post::{PostProcess, cut_loops, fit_to_length, keep_clear, smooth, smooth_and_retime};
 pub use task::{EAGER_PACE, eager_visits, request_task};
 
-use models::{GEN_CARD, GEN_WEIGHTS};
 use post::loop_regions;
 use task::arrivals;
 
-use std::path::Path;
 use std::sync::Arc;
 
-use stl_learn::{
-    Device, GenTask, GeneratorModel, LearnError, load_generator, load_generator_bytes,
-};
+use stl_learn::{Device, GenTask, GeneratorModel};
 use stl_maze::Maze;
 
 use crate::chaining::Chaining;
 use crate::error::GenerationError;
 use crate::seams::{Generated, GenerationRequest, TrajectoryGenerator};
+
 /// Half-width of [`LearnedGenerator`]'s moving average by default, steps.
 pub const DEFAULT_SMOOTHING: usize = 2;
 
@@ -234,27 +231,6 @@ impl LearnedGenerator {
         } else {
             self.noise
         }
-    }
-
-    /// Loads a record (`STEM.bpk` and `STEM.json`) onto the device called `device`.
-    pub fn load(stem: &Path, device: &str) -> Result<Self, LearnError> {
-        let device = stl_learn::device(device)?;
-        let (model, _) = load_generator(stem, None, &device)?;
-        Ok(Self::new(model, device))
-    }
-
-    /// The default model (`models/generator/generator` of this package, built into the
-    /// binary) on `flex`.
-    pub fn embedded() -> Result<Self, LearnError> {
-        let device = stl_learn::device("flex")?;
-        let (model, _) = load_generator_bytes(
-            GEN_CARD,
-            GEN_WEIGHTS.to_vec(),
-            None,
-            &device,
-            "embedded generator",
-        )?;
-        Ok(Self::new(model, device))
     }
 
     /// The model.

@@ -4,7 +4,10 @@
 use std::path::Path;
 use std::sync::{Arc, Mutex, OnceLock};
 
-use stl_learn::{Device, LearnError, TimeModel, load_time_model, load_time_model_bytes};
+use stl_learn::{
+    Device, LearnError, TimeModel, load_generator, load_generator_bytes, load_time_model,
+    load_time_model_bytes,
+};
 use stl_maze::Maze;
 
 use crate::error::BuildError;
@@ -14,8 +17,8 @@ use super::LearnedGenerator;
 
 const TIME_CARD: &str = include_str!("../../models/time/time-predictor.json");
 const TIME_WEIGHTS: &[u8] = include_bytes!("../../models/time/time-predictor.bpk");
-pub(super) const GEN_CARD: &str = include_str!("../../models/generator/generator.json");
-pub(super) const GEN_WEIGHTS: &[u8] = include_bytes!("../../models/generator/generator.bpk");
+const GEN_CARD: &str = include_str!("../../models/generator/generator.json");
+const GEN_WEIGHTS: &[u8] = include_bytes!("../../models/generator/generator.bpk");
 
 /// Travel times from a trained [`TimeModel`]: one batched forward pass per scheduling call.
 pub struct LearnedTravelTime {
@@ -122,6 +125,29 @@ impl TravelTime for LearnedTravelTime {
                 Some(crate::LegTime::new(f64::from(r[0]), typical))
             })
             .collect()
+    }
+}
+
+impl LearnedGenerator {
+    /// Loads a record (`STEM.bpk` and `STEM.json`) onto the device called `device`.
+    pub fn load(stem: &Path, device: &str) -> Result<Self, LearnError> {
+        let device = stl_learn::device(device)?;
+        let (model, _) = load_generator(stem, None, &device)?;
+        Ok(Self::new(model, device))
+    }
+
+    /// The default model (`models/generator/generator` of this package, built into the
+    /// binary) on `flex`.
+    pub fn embedded() -> Result<Self, LearnError> {
+        let device = stl_learn::device("flex")?;
+        let (model, _) = load_generator_bytes(
+            GEN_CARD,
+            GEN_WEIGHTS.to_vec(),
+            None,
+            &device,
+            "embedded generator",
+        )?;
+        Ok(Self::new(model, device))
     }
 }
 

@@ -109,9 +109,9 @@ fn others_of<'t>(team: &'t TeamPlanner, runs: &[Executor<'_>], me: usize) -> Oth
 /// cleared its way (a robot stopped in a corridor waits for the convoy to pass).
 const RETRY_AFTER: [usize; 7] = [10, 20, 40, 80, 160, 320, 640];
 
-/// Plans every robot of `runs` again from step `k` (not before any robot's last event), robot
-/// `stuck` first, on the map as it is now; where a plan comes, each robot follows it from then
-/// on. Whether the team found one (nothing changes when it did not).
+/// Plans every robot of `runs` again from step `k` (the caller's: no earlier than any robot's
+/// last event), robot `stuck` first, on the map as it is now; where a plan comes, each robot
+/// follows it from then on. Whether the team found one (nothing changes when it did not).
 fn replan_team(
     team: &TeamPlanner,
     runs: &mut [Executor<'_>],
@@ -119,10 +119,6 @@ fn replan_team(
     k: usize,
     event: usize,
 ) -> Result<bool, SimulateError> {
-    let k = runs
-        .iter()
-        .map(Executor::last_event_step)
-        .fold(k, usize::max);
     let states = runs
         .iter()
         .map(|r| r.state_at(k))

@@ -87,11 +87,8 @@ pub fn run(args: TeamBenchArgs) -> Result<(), CliError> {
         return Err(bad("teams", 0, "runs nothing: at least one team"));
     }
     if args.size < MIN_SIZE {
-        return Err(bad(
-            "size",
-            args.size,
-            "is too small: at least 9 cells a side",
-        ));
+        let problem = format!("is too small: at least {MIN_SIZE} cells a side");
+        return Err(bad("size", args.size, &problem));
     }
     let planner = TeamPlanner::new(
         Planner::for_pipeline(args.pipeline)?,
