@@ -8,13 +8,13 @@
 //! `cargo bench --profile dev --workspace --bench generation`.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use stl_learn::generator::{SubTask, SubTaskKind};
+use stl_learn::generator::{GenSubTask, GenSubTaskKind};
 use stl_learn::{GenTask, GeneratorConfig, GeneratorModel, device};
 use stl_maze::{Cell, CellRect, Maze, perfect_maze};
 
 fn task(maze: &Maze) -> GenTask {
     let free: Vec<Cell> = maze.free_cells().collect();
-    let sub = |kind, c: Cell, window: (usize, usize)| SubTask {
+    let sub = |kind, c: Cell, window: (usize, usize)| GenSubTask {
         kind,
         rect: CellRect::single(c),
         target: maze.centre_of(c),
@@ -24,9 +24,9 @@ fn task(maze: &Maze) -> GenTask {
     let mut t = GenTask {
         start: maze.centre_of(free[0]),
         subtasks: vec![
-            sub(SubTaskKind::Reach, free[free.len() / 3], (40, 40)),
-            sub(SubTaskKind::Stay, free[free.len() / 2], (80, 96)),
-            sub(SubTaskKind::Reach, free[free.len() - 1], (128, 128)),
+            sub(GenSubTaskKind::Reach, free[free.len() / 3], (40, 40)),
+            sub(GenSubTaskKind::Stay, free[free.len() / 2], (80, 96)),
+            sub(GenSubTaskKind::Reach, free[free.len() - 1], (128, 128)),
         ],
         steps: 128,
     };

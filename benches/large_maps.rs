@@ -1,4 +1,4 @@
-//! Planning time on large braided mazes (issue 16): a three-visit sequence with windows from the
+//! Planning time on large braided mazes: a three-visit sequence with windows from the
 //! BFS distances (1.5 times the nominal cruise time of each leg, plus 10 steps), on 33x33, 65x65
 //! and 128x128 maps, with the plain planner.
 //!

@@ -18,7 +18,7 @@ pub use device::{available_devices, device};
 pub use error::LearnError;
 pub use generator::infer::{
     CHAINED_HISTORY_TOKENS, CHAINED_LOOKAHEAD_LEGS, DEFAULT_LEG_NOISE, DEFAULT_SAMPLING_NOISE,
-    GeneratorModel, LegwiseOptions, RolloutOptions,
+    GeneratorModel, LegwiseOptions, RolloutMode, RolloutOptions,
 };
 pub use generator::model::{GeneratorConfig, TrajectoryTransformer};
 pub use generator::record::{

@@ -607,12 +607,12 @@ fn leg_wise_generation_with_one_candidate_is_the_mean_rollout_and_legs_share_the
 
 #[test]
 fn arrival_errors_by_hand() {
-    use stl_learn::generator::{SubTask, SubTaskKind};
+    use stl_learn::generator::{GenSubTask, GenSubTaskKind};
     use stl_maze::{Cell, CellRect};
     let maze = Maze::from_text(".....", 10.0).unwrap();
     let at = |c: usize| maze.centre_of(Cell::new(0, c));
-    let reach = |c: usize, time: usize| SubTask {
-        kind: SubTaskKind::Reach,
+    let reach = |c: usize, time: usize| GenSubTask {
+        kind: GenSubTaskKind::Reach,
         rect: CellRect::single(Cell::new(0, c)),
         target: at(c),
         window: (0, 20),
@@ -749,7 +749,7 @@ fn two_legs_apart(s: &[stl_learn::GenSample], k: usize) -> &stl_learn::GenSample
         .find(|x| {
             let legs = x.task.legs();
             legs.len() == 2
-                && legs[0].kind == stl_learn::generator::SubTaskKind::Reach
+                && legs[0].kind == stl_learn::generator::GenSubTaskKind::Reach
                 && legs[0].time + 3 * k < legs[1].time
         })
         .expect("two legs")

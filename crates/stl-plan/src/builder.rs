@@ -6,10 +6,10 @@ use stl_branch::{BranchSelector, HeuristicSelector};
 
 use crate::error::BuildError;
 use crate::pipeline::{Pipeline, SelectorKind};
-#[cfg(feature = "learned")]
-use crate::planner::{DEFAULT_PRIMARY_MARGIN, DEFAULT_PRIMARY_TIME_MARGIN};
 use crate::planner::{Planner, PlannerConfig};
 use crate::seams::{BfsTravelTime, GeometricGenerator, TrajectoryGenerator, TravelTime};
+#[cfg(feature = "learned")]
+use crate::tuning::{DEFAULT_PRIMARY_MARGIN, DEFAULT_PRIMARY_TIME_MARGIN};
 
 /// A planner under construction. [`PlannerBuilder::new`] starts from the plain parts (heuristic
 /// selection, BFS travel times, the geometric generator, no fallbacks, default settings); each
@@ -20,7 +20,7 @@ use crate::seams::{BfsTravelTime, GeometricGenerator, TrajectoryGenerator, Trave
 /// use stl_plan::{BfsTravelTime, GeometricGenerator, PlannerBuilder};
 /// let planner = PlannerBuilder::new()
 ///     .travel(BfsTravelTime::default())
-///     .generator(GeometricGenerator { clearance: 0.4, ..GeometricGenerator::default() })
+///     .generator(GeometricGenerator { shortcut_margin_cells: 0.4, ..GeometricGenerator::default() })
 ///     .budget(2)
 ///     .build();
 /// assert_eq!(planner.config().branch_budget, 2);
@@ -75,23 +75,23 @@ impl PlannerBuilder {
         Err(BuildError::LearnedUnavailable(pipeline))
     }
 
-    /// The parts of `pipeline` around the given learned models; the generator runs with the
-    /// pipeline's generation settings ([`crate::LearnedGenerator::for_pipeline`]) and resampling
-    /// rounds ([`Pipeline::resample_rounds`]), with the leg-wise Transformer behind it where the
-    /// pipeline has one ([`Pipeline::legwise_fallback`]). To keep a generator's own settings,
+    /// The parts of `pipeline` around the given learned models, with the pipeline's settings
+    /// ([`Pipeline::settings`]: the generator's, the resampling rounds, and the leg-wise
+    /// Transformer behind it where the pipeline has one). To keep a generator's own settings,
     /// give it with [`PlannerBuilder::generator`] afterwards.
     #[cfg(feature = "learned")]
     pub fn pipeline_with(pipeline: Pipeline, models: &crate::learned::LearnedModels) -> Self {
         let mut b = Self::new();
         b.pipeline = Some(pipeline);
-        b.config.resample_rounds = pipeline.resample_rounds();
+        let settings = pipeline.settings();
+        b.config.resample_rounds = settings.resample_rounds;
         if pipeline.learned_travel() {
             b.travel = models.travel.clone();
         }
-        if pipeline.learned_generator() {
-            b.generator = Arc::new(models.generator.for_pipeline(pipeline));
+        if let Some(config) = settings.generator {
+            b.generator = Arc::new(models.generator.with_config(config));
         }
-        if let Some(per_leg) = pipeline.legwise_fallback() {
+        if let Some(per_leg) = settings.legwise_fallback {
             // The same model again, leg by leg: a fallback with no margin asked of the
             // primary (`primary_margin` stays 0), since no geometric plan stands behind it.
             b.fallback = Some(Arc::new(models.generator.as_legwise(per_leg)));
@@ -154,6 +154,11 @@ impl PlannerBuilder {
     pub fn no_fallback(mut self) -> Self {
         self.fallback = None;
         self
+    }
+
+    /// The planner settings it holds so far (a pipeline's, or the defaults).
+    pub fn planner_config(&self) -> &PlannerConfig {
+        &self.config
     }
 
     /// All settings at once.

@@ -38,6 +38,7 @@ mod builder;
 mod chaining;
 mod error;
 mod execute;
+mod generator_config;
 #[cfg(feature = "learned")]
 mod learned;
 mod outcome;
@@ -51,29 +52,30 @@ mod signal;
 mod simulate;
 mod team;
 mod time_shift;
+mod tuning;
 
 pub use builder::PlannerBuilder;
 pub use chaining::Chaining;
 pub use error::{BuildError, ExecuteError, GenerationError, PlanError, ScheduleError, Shortfall};
 pub use execute::{Execution, Robot, Tracked, execute, score, score_formula};
+pub use generator_config::{
+    LearnedGeneratorConfig, LegwiseRollout, PostConfig, RolloutConfig, SettingError, Timing,
+    WholeRollout,
+};
 #[cfg(feature = "learned")]
 pub use learned::{
-    DEFAULT_CLEARANCE, DEFAULT_OVERRUN, DEFAULT_SMOOTHING, EAGER_PACE, LearnedGenerator,
-    LearnedModels, LearnedTravelTime, MAX_CANDIDATES, PostProcess, cut_loops, eager_visits,
+    LearnedGenerator, LearnedModels, LearnedTravelTime, PostProcess, cut_loops, eager_visits,
     fit_to_length, keep_clear, request_task, smooth, smooth_and_retime,
 };
 pub use outcome::{Attempt, AttemptOutcome, RejectReason, Rejection};
-pub use pipeline::{Pipeline, SelectorKind, UnknownName};
-pub use planner::{
-    DEFAULT_MAX_HORIZON, DEFAULT_PRIMARY_MARGIN, DEFAULT_PRIMARY_TIME_MARGIN, FallbackTimes,
-    PipelineParts, Plan, Planner, PlannerConfig, StageTimings,
-};
+pub use pipeline::{Pipeline, PipelineSettings, SelectorKind, UnknownName};
+pub use planner::{FallbackTimes, PipelineParts, Plan, Planner, PlannerConfig, StageTimings};
 pub use retime::{TimedLeg, retime_legs, retime_to_schedule};
 pub use schedule::{Hurry, Schedule, ScheduleOptions, TravelOverrides, schedule};
 pub use seams::{
-    AvoidWindow, BfsTravelTime, DEFAULT_SPEED_BOUND, Generated, GenerationRequest,
-    GeometricGenerator, GeometricTravelTime, LegTime, TrajectoryGenerator, TravelTime, Visit,
-    bfs_path_length, bfs_path_lengths,
+    AvoidWindow, BfsTravelTime, Generated, GenerationRequest, GeometricGenerator,
+    GeometricTravelTime, LegTime, TrajectoryGenerator, TravelTime, Visit, bfs_path_length,
+    bfs_path_lengths,
 };
 pub use signal::{needs_clearance, trajectory_signal, trajectory_signal_on};
 pub use simulate::{
@@ -82,10 +84,9 @@ pub use simulate::{
     satisfied_on_changing_map, simulate,
 };
 pub use team::{
-    Assignment, ClosestApproach, Conflict, DEFAULT_PRIORITY_ROUNDS, DEFAULT_REPLAN_ROUNDS,
-    DEFAULT_TIME_SLACK, DEFAULT_TRACKING_MARGIN, DEPARTURE_DELAYS, Reservations, Separated,
-    SpaceTimeGenerator, TeamConfig, TeamError, TeamExecution, TeamMember, TeamPlan, TeamPlanner,
-    TeamSimulateError, TeamSimulation, TeamTask, TeamTaskError, TeamTaskPlan, closest_approach,
-    simulate_team,
+    Assignment, ClosestApproach, Conflict, Reservations, Separated, SpaceTimeGenerator, TeamConfig,
+    TeamError, TeamExecution, TeamMember, TeamPlan, TeamPlanner, TeamSimulateError, TeamSimulation,
+    TeamTask, TeamTaskError, TeamTaskPlan, closest_approach, simulate_team,
 };
 pub use time_shift::time_shifted;
+pub use tuning::*;

@@ -2,6 +2,7 @@
 //! offer, and the branch selectors by name ([`SelectorKind`]).
 
 use crate::chaining::Chaining;
+use crate::generator_config::{LearnedGeneratorConfig, RolloutConfig, WholeRollout};
 use std::fmt;
 use std::str::FromStr;
 
@@ -82,140 +83,73 @@ impl Pipeline {
         matches!(self, Pipeline::Learned | Pipeline::LearnedBfs)
     }
 
-    /// Its [`crate::PlannerConfig::resample_rounds`]: 4 for the Transformer alone, whose draws
-    /// are the only chance of a branch; 2 where the geometric fallback stands behind it and
-    /// the default pipeline's time budget (10 ms per task on 9x9) allows two more batches.
-    /// Each round draws more candidates than the last where the fallback stands behind the
-    /// Transformer ([`Pipeline::resample_growth`]). How these values were chosen is in
-    /// `docs/history/` (the resampling rounds).
+    /// Its settings, one table for every pipeline: resampling rounds, the Transformer's
+    /// settings and the leg-wise second try. Where the geometric fallback stands behind the
+    /// Transformer a request draws 4, 8 and 16 candidates (two resampling rounds, each
+    /// drawing twice the last) and chained pieces may run late by half the task's steps; the
+    /// Transformer alone draws 32 every round, four rounds, keeps its pieces on time and
+    /// is asked again leg by leg (16 candidates a leg) when every draw failed. Every
+    /// Transformer chains long tasks leg by leg, splits legs of more than 30 steps at waypoints
+    /// and goes on from the candidates that met each piece. How these were chosen is in
+    /// `docs/history/`.
     ///
     /// ```
-    /// use stl_plan::Pipeline;
-    /// assert_eq!(Pipeline::TransformerBfs.resample_rounds(), 4);
-    /// assert_eq!(Pipeline::Learned.resample_rounds(), 2);
-    /// assert_eq!(Pipeline::Plain.resample_rounds(), 0);
+    /// use stl_plan::{Chaining, Pipeline, RolloutConfig};
+    /// let default = Pipeline::Learned.settings();
+    /// let g = default.generator.unwrap();
+    /// assert_eq!((default.resample_rounds, g.candidates, g.resample_growth), (2, 4, 2));
+    /// let RolloutConfig::Whole(w) = &g.rollout else { panic!() };
+    /// assert_eq!((w.chaining, w.waypoints, w.chained_overrun), (Chaining::Long, 30, 0.5));
+    /// assert_eq!(default.legwise_fallback, None);
+    /// let alone = Pipeline::TransformerBfs.settings();
+    /// assert_eq!((alone.resample_rounds, alone.legwise_fallback), (4, Some(16)));
+    /// assert_eq!(alone.generator.unwrap().candidates, 32);
+    /// assert!(Pipeline::Plain.settings().generator.is_none());
     /// ```
-    pub fn resample_rounds(self) -> usize {
+    pub fn settings(self) -> PipelineSettings {
+        let transformer = |candidates, resample_growth, chained_overrun| LearnedGeneratorConfig {
+            candidates,
+            resample_growth,
+            rollout: RolloutConfig::Whole(WholeRollout {
+                chaining: Chaining::Long,
+                waypoints: 30,
+                chained_overrun,
+                select_pieces: true,
+                ..WholeRollout::default()
+            }),
+            ..LearnedGeneratorConfig::default()
+        };
         match self {
-            Pipeline::Transformer | Pipeline::TransformerBfs => 4,
-            Pipeline::Learned | Pipeline::LearnedBfs => 2,
-            Pipeline::Plain => 0,
+            Pipeline::Plain => PipelineSettings {
+                resample_rounds: 0,
+                generator: None,
+                legwise_fallback: None,
+            },
+            Pipeline::Learned | Pipeline::LearnedBfs => PipelineSettings {
+                resample_rounds: 2,
+                generator: Some(transformer(4, 2, 0.5)),
+                legwise_fallback: None,
+            },
+            Pipeline::Transformer | Pipeline::TransformerBfs => PipelineSettings {
+                resample_rounds: 4,
+                generator: Some(transformer(32, 1, 0.0)),
+                legwise_fallback: Some(16),
+            },
         }
     }
+}
 
-    /// The Transformer's candidates per request in this pipeline
-    /// ([`crate::LearnedGenerator::candidates`]; the plain pipeline has no Transformer): 32
-    /// for the Transformer alone, 4 where the geometric fallback stands behind it. A larger
-    /// first batch helps more than more rounds (a round is drawn only when no leg ran late),
-    /// but costs more than the default pipeline's time budget allows on 9x9 maps.
-    ///
-    /// ```
-    /// use stl_plan::Pipeline;
-    /// assert_eq!(Pipeline::TransformerBfs.candidates(), 32);
-    /// assert_eq!(Pipeline::Learned.candidates(), 4);
-    /// ```
-    pub fn candidates(self) -> usize {
-        match self {
-            Pipeline::Transformer | Pipeline::TransformerBfs => 32,
-            Pipeline::Plain | Pipeline::Learned | Pipeline::LearnedBfs => 4,
-        }
-    }
-
-    /// How many times the previous draw's candidates each of this pipeline's resampling
-    /// rounds draws ([`crate::LearnedGenerator::resample_growth`]): 2 where the geometric
-    /// fallback stands behind the Transformer (draws of 4, 8 and 16 candidates: a task whose
-    /// first batch passes, most of them on 9x9 maps, pays for that batch alone), 1 for the
-    /// Transformer alone (32 every round). A larger growth raises the Transformer's share of
-    /// the default's plans further, but takes the slowest tasks past the default's time per
-    /// task on 9x9 maps and loses runs on the dynamic split.
-    ///
-    /// ```
-    /// use stl_plan::Pipeline;
-    /// assert_eq!(Pipeline::Learned.resample_growth(), 2);
-    /// assert_eq!(Pipeline::TransformerBfs.resample_growth(), 1);
-    /// ```
-    pub fn resample_growth(self) -> usize {
-        match self {
-            Pipeline::Learned | Pipeline::LearnedBfs => 2,
-            Pipeline::Plain | Pipeline::Transformer | Pipeline::TransformerBfs => 1,
-        }
-    }
-
-    /// When this pipeline's Transformer generates a whole trajectory one leg at a time
-    /// ([`crate::LearnedGenerator::chaining`]), and the longest leg, in scheduled steps, it is
-    /// asked for before the leg is split at waypoints ([`crate::LearnedGenerator::waypoints`];
-    /// 0: never split). Every Transformer pipeline chains long tasks and splits legs of more
-    /// than 30 steps, so that a long task becomes short pieces, each verified before the next
-    /// ([`Pipeline::select_pieces`]). Shorter legs raise the Transformer's share of the
-    /// default's plans on the rooms and tight splits; at 20 steps a run is lost against plain.
-    ///
-    /// ```
-    /// use stl_plan::{Chaining, Pipeline};
-    /// assert_eq!(Pipeline::TransformerBfs.chaining(), (Chaining::Long, 30));
-    /// assert_eq!(Pipeline::Learned.chaining(), (Chaining::Long, 30));
-    /// assert_eq!(Pipeline::Plain.chaining(), (Chaining::Never, 0));
-    /// ```
-    pub fn chaining(self) -> (Chaining, usize) {
-        match self {
-            Pipeline::Plain => (Chaining::Never, 0),
-            Pipeline::Learned
-            | Pipeline::LearnedBfs
-            | Pipeline::Transformer
-            | Pipeline::TransformerBfs => (Chaining::Long, 30),
-        }
-    }
-
-    /// How far the pieces of this pipeline's chained rollouts may run on past their scheduled
-    /// ends, all together, as a fraction of the task's steps
-    /// ([`crate::LearnedGenerator::chained_overrun`]): half the steps (as a whole rollout's
-    /// overrun) where the geometric fallback stands behind the Transformer, none for the
-    /// Transformer alone: behind the fallback a late piece may still make its target, while
-    /// the Transformer alone meets more tasks when its pieces keep their schedule.
-    ///
-    /// ```
-    /// use stl_plan::Pipeline;
-    /// assert_eq!(Pipeline::Learned.chained_overrun(), 0.5);
-    /// assert_eq!(Pipeline::TransformerBfs.chained_overrun(), 0.0);
-    /// ```
-    pub fn chained_overrun(self) -> f64 {
-        match self {
-            Pipeline::Learned | Pipeline::LearnedBfs => 0.5,
-            Pipeline::Plain | Pipeline::Transformer | Pipeline::TransformerBfs => 0.0,
-        }
-    }
-
-    /// Whether this pipeline's chained rollouts continue the candidates that missed a piece
-    /// from copies of those that met it ([`crate::LearnedGenerator::select_pieces`]): every
-    /// pipeline with a Transformer: the batch's samples are spent on the paths that can
-    /// still make the task.
-    ///
-    /// ```
-    /// use stl_plan::Pipeline;
-    /// assert!(Pipeline::Learned.select_pieces() && Pipeline::TransformerBfs.select_pieces());
-    /// assert!(!Pipeline::Plain.select_pieces());
-    /// ```
-    pub fn select_pieces(self) -> bool {
-        self.learned_generator()
-    }
-
+/// A pipeline's settings ([`Pipeline::settings`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PipelineSettings {
+    /// Extra sampling rounds a branch gets when no candidate passes
+    /// ([`crate::PlannerConfig::resample_rounds`]).
+    pub resample_rounds: usize,
+    /// The Transformer's settings; `None`: the pipeline has no Transformer.
+    pub generator: Option<LearnedGeneratorConfig>,
     /// Candidates per leg of the leg-wise Transformer that stands behind the whole-trajectory
-    /// one when every whole-trajectory candidate and resampling round fails
-    /// ([`crate::LearnedGenerator::as_legwise`]): 16 for the Transformer alone, which has no
-    /// geometric fallback (the same model, asked one leg at a time from where the last good
-    /// leg ended); `None` elsewhere. It meets tasks the whole-trajectory draws miss and loses
-    /// none.
-    ///
-    /// ```
-    /// use stl_plan::Pipeline;
-    /// assert_eq!(Pipeline::TransformerBfs.legwise_fallback(), Some(16));
-    /// assert_eq!(Pipeline::Learned.legwise_fallback(), None);
-    /// ```
-    pub fn legwise_fallback(self) -> Option<usize> {
-        match self {
-            Pipeline::Transformer | Pipeline::TransformerBfs => Some(16),
-            Pipeline::Plain | Pipeline::Learned | Pipeline::LearnedBfs => None,
-        }
-    }
+    /// one when every draw failed ([`crate::LearnedGenerator::as_legwise`]); `None`: none.
+    pub legwise_fallback: Option<usize>,
 }
 
 impl Default for Pipeline {

@@ -18,15 +18,15 @@ use crate::execute::{Execution, Robot, execute};
 use crate::outcome::{Attempt, AttemptOutcome, RejectReason, Rejection};
 use crate::pipeline::Pipeline;
 use crate::schedule::{Schedule, ScheduleOptions, TravelOverrides, schedule};
-use crate::seams::{
-    DEFAULT_SPEED_BOUND, Generated, GenerationRequest, TrajectoryGenerator, TravelTime,
-};
+use crate::seams::{Generated, GenerationRequest, TrajectoryGenerator, TravelTime};
 use crate::serde_text;
 use crate::signal::{needs_clearance, trajectory_signal_on};
 use crate::time_shift::{failing_shift, time_shifted};
+use crate::tuning::{DEFAULT_MAX_HORIZON, DEFAULT_SPEED_BOUND};
 
 /// Planner settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PlannerConfig {
     /// Largest DNF built whole; a larger one is ranked lazily (best first, without building
     /// it): its best `branch_budget` branches, or with schedulable-first ranking its best
@@ -140,8 +140,30 @@ fn default_speed_bound() -> f64 {
     DEFAULT_SPEED_BOUND
 }
 
-/// The default [`PlannerConfig::max_horizon`].
-pub const DEFAULT_MAX_HORIZON: usize = 1 << 16;
+impl PlannerConfig {
+    /// The first setting that means nothing: a branch budget of 0, a margin or speed bound
+    /// that is negative or not finite (a speed bound of 0 too).
+    ///
+    /// ```
+    /// let mut config = stl_plan::PlannerConfig::default();
+    /// assert!(config.validate().is_ok());
+    /// config.speed_bound = 0.0;
+    /// assert_eq!(config.validate().unwrap_err().setting, "speed_bound");
+    /// ```
+    pub fn validate(&self) -> Result<(), crate::SettingError> {
+        use crate::generator_config::{at_least_one, non_negative};
+        at_least_one("branch_budget", self.branch_budget)?;
+        non_negative("primary_margin", self.primary_margin)?;
+        if !(self.speed_bound.is_finite() && self.speed_bound > 0.0) {
+            return Err(crate::SettingError {
+                setting: "speed_bound",
+                value: self.speed_bound.to_string(),
+                problem: "is not a positive speed in metres per step",
+            });
+        }
+        Ok(())
+    }
+}
 
 impl Default for PlannerConfig {
     fn default() -> Self {
@@ -282,31 +304,10 @@ impl Start {
         if !(v.is_finite() && top.is_finite() && v > 0.0 && top > 0.0) {
             return 0.0;
         }
-        let a = NOMINAL_ACCEL;
+        let a = crate::tuning::NOMINAL_ACCEL;
         (v / a - v * v / (2.0 * a * top.max(v))).max(0.0)
     }
 }
-
-/// The nominal profile's acceleration and braking (`SpeedProfile::default().accel`), metres per
-/// step squared: what the planner assumes of a robot's speed changes (a test keeps it equal to
-/// the profile's).
-pub(crate) const NOMINAL_ACCEL: f64 = 0.5;
-
-/// The nominal profile's cruise (`SpeedProfile::default().cruise`), metres per step: the speed
-/// the geometric generator drives at and the learned one's eager legs keep (a test keeps it
-/// equal to the profile's).
-#[cfg(feature = "learned")]
-pub(crate) const NOMINAL_CRUISE: f64 = 2.0;
-
-/// The default planner's [`PlannerConfig::primary_margin`], metres: a Transformer plan that
-/// passes by less can execute below zero once tracked; a wider margin hands more plans to the
-/// fallback for little gain (`stl-zero bench --margin M` compares).
-pub const DEFAULT_PRIMARY_MARGIN: f64 = 1.5;
-
-/// The default planner's [`PlannerConfig::primary_time_margin`], steps: one step catches the
-/// Transformer plans that meet a window only at its edge; two refuse plans that would have
-/// worked (`stl-zero bench --time-margin K` compares).
-pub const DEFAULT_PRIMARY_TIME_MARGIN: usize = 1;
 
 fn micros(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e6
@@ -336,24 +337,16 @@ struct BranchPlan {
     passed_over: Vec<Rejection>,
 }
 
-/// Which of the planner's travel estimates a schedule tries first.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum TimesOrder {
-    /// The main estimates, their fallback when they leave no schedule.
-    MainFirst,
-    /// The fallback's (when set), the main ones when those leave no schedule.
-    FallbackFirst,
-}
-
 /// The part a generator plays for a branch: the primary or the fallback, the margin its
-/// trajectories must keep and the order of the travel estimates that schedule it.
+/// trajectories must keep and the travel estimates that schedule it (the primary's always
+/// [`FallbackTimes::Shared`]: the main estimates first).
 #[derive(Clone, Copy)]
 struct GeneratorRole<'a> {
     generator: &'a dyn TrajectoryGenerator,
     /// What its trajectories must keep: robustness and clearance, metres, and steps shifted
     /// both ways ([`time_shifted`]).
     margins: HeldMargin,
-    order: TimesOrder,
+    times: FallbackTimes,
     is_fallback: bool,
     /// When the planner stops asking it ([`PlannerConfig::time_budget`]; the primary only).
     deadline: Option<Instant>,
@@ -365,7 +358,7 @@ struct GeneratorRole<'a> {
 struct NominalCheck<'a> {
     monitor: &'a Monitor,
     horizon: usize,
-    clearance: bool,
+    reads_clearance: bool,
 }
 
 /// A generator's failure as the reason its branch was rejected.
@@ -400,7 +393,7 @@ fn best_candidate(
     // The candidates are checked against one formula: one workspace for all of them.
     let mut ws = Workspace::default();
     let mut robustness_of = |points: &[[f64; 2]]| {
-        trajectory_signal_on(maze, points, check.clearance)
+        trajectory_signal_on(maze, points, check.reads_clearance)
             .and_then(|s| Ok(check.monitor.robustness_trace_with(&s, &mut ws)?[0]))
             .map_err(|error| RejectReason::Check { error })
     };
@@ -661,7 +654,7 @@ impl Planner {
         let check = NominalCheck {
             monitor: &monitor,
             horizon,
-            clearance: needs_clearance(formula),
+            reads_clearance: needs_clearance(formula),
         };
         let mut attempts = Vec::new();
         for candidate in order.into_iter().take(budget) {
@@ -836,7 +829,7 @@ impl Planner {
         let primary = GeneratorRole {
             generator: self.generator.as_ref(),
             margins: HeldMargin::default(),
-            order: TimesOrder::MainFirst,
+            times: FallbackTimes::Shared,
             is_fallback: false,
             deadline,
         };
@@ -849,10 +842,7 @@ impl Planner {
                 GeneratorRole {
                     generator: f.as_ref(),
                     margins: HeldMargin::default(),
-                    order: match self.config.fallback_times {
-                        FallbackTimes::Shared => TimesOrder::MainFirst,
-                        FallbackTimes::Own => TimesOrder::FallbackFirst,
-                    },
+                    times: self.config.fallback_times,
                     is_fallback: true,
                     deadline: None,
                 },
@@ -885,11 +875,12 @@ impl Planner {
         start: Start,
         overrides: &TravelOverrides,
     ) -> Result<(Schedule, &'static str, bool), RejectReason> {
-        self.schedule_in_order(d, maze, start, overrides, TimesOrder::MainFirst)
+        self.schedule_in_order(d, maze, start, overrides, FallbackTimes::Shared)
     }
 
-    /// Schedules with the main estimates and their fallback, in `order`: the second is tried
-    /// when the first leaves no schedule. Says which were used and whether they were the
+    /// Schedules with the main estimates and their fallback, the main ones first where
+    /// `times` is [`FallbackTimes::Shared`], the fallback's first where it is
+    /// [`FallbackTimes::Own`]: the second is tried when the first leaves no schedule. Says which were used and whether they were the
     /// fallback's; when neither fits, the failure reported is the one tried last.
     fn schedule_in_order(
         &self,
@@ -897,7 +888,7 @@ impl Planner {
         maze: &Maze,
         start: Start,
         overrides: &TravelOverrides,
-        order: TimesOrder,
+        times: FallbackTimes,
     ) -> Result<(Schedule, &'static str, bool), RejectReason> {
         let options = ScheduleOptions {
             max_horizon: self.config.max_horizon,
@@ -908,10 +899,10 @@ impl Planner {
             schedule(d, maze, start.position, travel, overrides, &options)
         };
         let main: (&dyn TravelTime, bool) = (self.travel.as_ref(), false);
-        let (first, second) = match (order, self.travel_fallback.as_deref()) {
+        let (first, second) = match (times, self.travel_fallback.as_deref()) {
             (_, None) => (main, None),
-            (TimesOrder::MainFirst, Some(f)) => (main, Some((f, true))),
-            (TimesOrder::FallbackFirst, Some(f)) => ((f, true), Some(main)),
+            (FallbackTimes::Shared, Some(f)) => (main, Some((f, true))),
+            (FallbackTimes::Own, Some(f)) => ((f, true), Some(main)),
         };
         let found = |(travel, is_fallback): (&dyn TravelTime, bool)| {
             with(travel).map(|s| (s, travel.name(), is_fallback))
@@ -940,7 +931,7 @@ impl Planner {
         let GeneratorRole {
             generator,
             margins,
-            order,
+            times,
             deadline,
             ..
         } = role;
@@ -954,7 +945,7 @@ impl Planner {
                 return Err(generation(crate::error::GenerationError::TimeBudgetSpent));
             }
             let t = Instant::now();
-            let scheduled = self.schedule_in_order(d, maze, start, &overrides, order);
+            let scheduled = self.schedule_in_order(d, maze, start, &overrides, times);
             timings.schedule_us += micros(t);
             // A repair that leaves no schedule is reported as the failure that asked for it.
             let (sched, travel, travel_fallback) = match (scheduled, last_failure.take()) {
@@ -970,7 +961,7 @@ impl Planner {
                 avoid: &sched.avoid,
                 horizon: horizon.max(d.horizon()),
                 speed_bound: self.config.speed_bound,
-                attempt: draw,
+                draw,
                 deadline,
             };
             let t = Instant::now();
@@ -1006,7 +997,7 @@ impl Planner {
             // A late leg is repaired (the next round schedules with its real duration); a
             // request that would not change is asked again only of a sampling generator.
             if late && repairs < self.config.repair_rounds {
-                // A repaired request is a new one: its first draw is attempt 0 again.
+                // A repaired request is a new one: its first draw is draw 0 again.
                 repairs += 1;
                 draw = 0;
             } else if !late && generator.resamples() && resamples < self.config.resample_rounds {
@@ -1030,25 +1021,5 @@ impl Planner {
         robot: &dyn Robot,
     ) -> Result<Execution, ExecuteError> {
         execute(plan, maze, robot, &self.config.monitor)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn the_nominal_acceleration_is_the_profiles() {
-        assert_eq!(
-            super::NOMINAL_ACCEL,
-            stl_dynamics::SpeedProfile::default().accel
-        );
-        #[cfg(feature = "learned")]
-        assert_eq!(
-            super::NOMINAL_CRUISE,
-            stl_dynamics::SpeedProfile::default().cruise
-        );
-        assert_eq!(
-            crate::DEFAULT_SPEED_BOUND,
-            stl_dynamics::DatasetConfig::default().speed.1
-        );
     }
 }

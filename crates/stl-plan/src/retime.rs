@@ -11,8 +11,8 @@
 use stl_dynamics::point_at_step;
 use stl_maze::{CellRect, Maze};
 
-use crate::planner::NOMINAL_ACCEL;
 use crate::seams::GenerationRequest;
+use crate::tuning::NOMINAL_ACCEL;
 
 /// One visit as the warp sees it: the region's cells, where to go in it, the scheduled arrival
 /// and the departure (equal for a visit without a stay).
@@ -93,7 +93,7 @@ fn landmarks(maze: &Maze, legs: &[TimedLeg], path: &[[f64; 2]]) -> Vec<(usize, u
 /// let req = GenerationRequest {
 ///     maze: &maze, start: [15.0, 15.0], start_velocity: [0.0, 0.0],
 ///     visits: std::slice::from_ref(&visit), avoid: &[], horizon: 25, speed_bound: 3.0,
-///     attempt: 0, deadline: None,
+///     draw: 0, deadline: None,
 /// };
 /// // A path that reaches the goal's centre (x = 55) at step 40: 1 m per step.
 /// let path: Vec<[f64; 2]> = (0..=40).map(|t| [15.0 + t as f64, 15.0]).collect();
@@ -582,7 +582,7 @@ mod tests {
             avoid: &[],
             horizon: 10,
             speed_bound: bound,
-            attempt: 0,
+            draw: 0,
             deadline: None,
         }
     }

@@ -189,7 +189,7 @@ fn entry_steps(maze: &Maze, name: &str, target: [f64; 2], speed_bound: f64) -> f
         .min(target[1] - y0)
         .min(y1 - target[1])
         .max(0.0);
-    let a = crate::planner::NOMINAL_ACCEL;
+    let a = crate::tuning::NOMINAL_ACCEL;
     let v = speed_bound.max(0.0);
     let braking = v * v / (2.0 * a);
     if depth <= braking {
@@ -259,24 +259,23 @@ pub fn schedule(
     };
     let hurried = can_hurry(&travel_steps);
     let to_the_edge = can_hurry(&edge_steps);
-    let mut passes: Vec<(Pace, Legs<'_>, Hurry)> =
-        vec![(Pace::Typical, &travel_steps, Hurry::Typical)];
+    let mut passes: Vec<(Legs<'_>, Hurry)> = vec![(&travel_steps, Hurry::Typical)];
     if hurried {
-        passes.push((Pace::AsNeeded, &travel_steps, Hurry::Hurried));
+        passes.push((&travel_steps, Hurry::Hurried));
     }
     if to_the_edge {
-        passes.push((Pace::AsNeeded, &edge_steps, Hurry::ToTheEdge));
+        passes.push((&edge_steps, Hurry::ToTheEdge));
     }
     let last = passes.len() - 1;
     // The reason the natural (sorted) order failed with the fast times is the one worth
     // reporting: it says how much time is missing however much the legs are hurried.
     let mut first_reason: Option<ScheduleError> = None;
-    for (k, &(pace, legs, hurry)) in passes.iter().enumerate() {
+    for (k, &(legs, hurry)) in passes.iter().enumerate() {
         let mut order = natural.clone();
         let mut tried = 0;
         loop {
             tried += 1;
-            match try_order(&specs, &order, legs, max_horizon, pace) {
+            match try_order(&specs, &order, legs, max_horizon, hurry) {
                 Ok(times) => return Ok(build(&specs, &order, &times, &avoid_tasks, hurry)),
                 Err(r) if k == last => {
                     first_reason.get_or_insert(r);
@@ -496,16 +495,6 @@ impl LegSteps {
     }
 }
 
-/// How a try gives legs their travel.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Pace {
-    /// Every leg its typical time.
-    Typical,
-    /// Every leg the same share `alpha` of the way from its typical time down to its fast time,
-    /// the largest share that fits.
-    AsNeeded,
-}
-
 fn next_permutation(v: &mut [usize]) -> bool {
     if v.len() < 2 {
         return false;
@@ -534,7 +523,7 @@ fn try_order(
     order: &[usize],
     travel: &dyn Fn(Option<usize>, usize) -> Option<LegSteps>,
     max_horizon: usize,
-    pace: Pace,
+    hurry: Hurry,
 ) -> Result<Times, ScheduleError> {
     check_order(specs, order)?;
     let stn = window_network(specs, max_horizon);
@@ -562,9 +551,12 @@ fn try_order(
         }
         stn.solve().then_some(stn)
     };
-    let solved = match pace {
-        Pace::Typical => with_legs(1.0),
-        Pace::AsNeeded => with_legs(0.0).map(|fastest| {
+    // Typical: every leg its typical time. Hurried (to the targets or the edges): every leg
+    // the same share `alpha` of the way from its typical time down to its fast time, the
+    // largest share that fits.
+    let solved = match hurry {
+        Hurry::Typical => with_legs(1.0),
+        Hurry::Hurried | Hurry::ToTheEdge => with_legs(0.0).map(|fastest| {
             let (mut lo, mut hi, mut best) = (0.0, 1.0, fastest);
             for _ in 0..7 {
                 let mid = 0.5 * (lo + hi);
@@ -580,7 +572,7 @@ fn try_order(
         }),
     };
     let Some(stn) = solved else {
-        let alpha = if pace == Pace::Typical { 1.0 } else { 0.0 };
+        let alpha = if hurry == Hurry::Typical { 1.0 } else { 0.0 };
         let steps: Vec<i64> = legs.iter().map(|l| l.at(alpha)).collect();
         return Err(ScheduleError::TooLittleTime {
             shortfall: shortfall(specs, order, &steps),

@@ -9,11 +9,6 @@ use crate::error::GenerationError;
 use stl_dynamics::{SpeedProfile, follow_polyline_from};
 use stl_maze::{Cell, Maze};
 
-/// The fastest cruise the planner may ask of a leg by default, metres per step: the top cruise
-/// of the offline data (`stl_dynamics::DatasetConfig::default().speed.1`), which both vehicles
-/// were observed to track. A property of the data, never read from a dynamics model.
-pub const DEFAULT_SPEED_BOUND: f64 = 3.0;
-
 /// A leg's duration in steps as a range: `fast`, the least a schedule may give it (what the
 /// vehicle does at the speed bound), and `typical`, what it takes when nothing hurries it.
 /// Never empty: `fast <= typical`, both non-negative.
@@ -293,9 +288,9 @@ pub struct GenerationRequest<'a> {
     pub speed_bound: f64,
     /// How many times the planner has asked before for this same request (0 the first; a
     /// request repaired with real leg durations starts again at 0): a generator that samples
-    /// ([`TrajectoryGenerator::resamples`]) draws other candidates for another attempt, so
+    /// ([`TrajectoryGenerator::resamples`]) draws other candidates for another draw, so
     /// that asking again is not asking for the same.
-    pub attempt: usize,
+    pub draw: usize,
     /// When the planner stops waiting for this generator ([`crate::PlannerConfig::time_budget`]):
     /// a generator that takes long should give up by then
     /// ([`crate::GenerationError::TimeBudgetSpent`]); `None`, no limit.
@@ -313,7 +308,7 @@ impl GenerationRequest<'_> {
     /// # let maze = stl_maze::Maze::from_text("...", 10.0).unwrap();
     /// let req = stl_plan::GenerationRequest {
     ///     maze: &maze, start: [5.0, 5.0], start_velocity: [2.0, 0.0], visits: &[], avoid: &[],
-    ///     horizon: 10, speed_bound: 3.0, attempt: 0, deadline: None,
+    ///     horizon: 10, speed_bound: 3.0, draw: 0, deadline: None,
     /// };
     /// let ahead = [[5.0, 5.0], [6.5, 5.0], [8.0, 5.0]];
     /// let back = [[5.0, 5.0], [4.0, 5.0], [3.0, 5.0]];
@@ -373,7 +368,7 @@ pub trait TrajectoryGenerator: Send + Sync {
         Ok(vec![self.generate(request)?])
     }
 
-    /// Whether another [`GenerationRequest::attempt`] at the same request can give other
+    /// Whether another [`GenerationRequest::draw`] at the same request can give other
     /// candidates (a sampling generator); the planner then spends
     /// [`crate::PlannerConfig::resample_rounds`] on it when none passes. False by default.
     fn resamples(&self) -> bool {
@@ -404,7 +399,7 @@ impl<T: TrajectoryGenerator + ?Sized> TrajectoryGenerator for std::sync::Arc<T> 
 }
 
 /// BFS cell paths between the scheduled targets, shortcut where the straight line keeps a
-/// clearance, sampled with a speed profile, holding at each target until its departure time;
+/// margin from the walls, sampled with a speed profile, holding at each target until its departure time;
 /// avoid regions block the legs that overlap their windows, and an until's corridor confines
 /// its leg. A leg runs at the nominal profile when that arrives by the scheduled step, and
 /// otherwise at the slowest cruise up to the request's speed bound that does (the corner speed
@@ -413,15 +408,15 @@ impl<T: TrajectoryGenerator + ?Sized> TrajectoryGenerator for std::sync::Arc<T> 
 pub struct GeometricGenerator {
     /// Nominal motion.
     pub profile: SpeedProfile,
-    /// Clearance kept by shortcuts, as a fraction of the cell size.
-    pub clearance: f64,
+    /// How far a shortcut keeps from the walls, as a fraction of the cell size.
+    pub shortcut_margin_cells: f64,
 }
 
 impl Default for GeometricGenerator {
     fn default() -> Self {
         GeometricGenerator {
             profile: SpeedProfile::default(),
-            clearance: 0.3,
+            shortcut_margin_cells: 0.3,
         }
     }
 }
@@ -563,7 +558,7 @@ impl GeometricGenerator {
     }
 
     fn shortcut(&self, m: &Maze, pts: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
-        let margin = self.clearance * m.cell_size();
+        let margin = self.shortcut_margin_cells * m.cell_size();
         let clear = |a: [f64; 2], b: [f64; 2]| {
             let len = (b[0] - a[0]).hypot(b[1] - a[1]);
             let n = (len / (0.25 * m.cell_size())).ceil().max(1.0) as usize;

@@ -17,10 +17,11 @@ use thiserror::Error;
 
 use crate::error::PlanError;
 use crate::execute::Robot;
-use crate::planner::{HeldMargin, NOMINAL_ACCEL, Planner};
+use crate::planner::{HeldMargin, Planner};
 use crate::signal::{needs_clearance, trajectory_signal_on};
 use crate::team::Conflict;
 use crate::time_shift::{failing_shift, time_shifted};
+use crate::tuning::NOMINAL_ACCEL;
 
 /// Settings of a simulation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]

@@ -6,7 +6,7 @@ mod outside;
 
 use stl_core::Interval;
 use stl_dynamics::{DynamicsKind, Vehicle};
-use stl_learn::generator::SubTaskKind;
+use stl_learn::generator::GenSubTaskKind;
 use stl_maze::{Cell, Maze};
 use stl_plan::{
     AvoidWindow, Generated, GenerationError, GenerationRequest, LearnedGenerator, LearnedModels,
@@ -40,7 +40,7 @@ fn at_rest_in_the_middle<'a>(
         avoid: &[],
         horizon,
         speed_bound: stl_plan::DEFAULT_SPEED_BOUND,
-        attempt: 0,
+        draw: 0,
         deadline: None,
     }
 }
@@ -91,21 +91,33 @@ fn the_committed_models_load_and_make_the_default_planner() {
     // by leg behind the Transformer alone, which asks no margin of its first try.
     for p in Pipeline::ALL {
         let planner = Planner::for_pipeline(p).unwrap();
-        assert_eq!(planner.config().resample_rounds, p.resample_rounds(), "{p}");
+        let settings = p.settings();
+        assert_eq!(
+            planner.config().resample_rounds,
+            settings.resample_rounds,
+            "{p}"
+        );
         let fallback = match p {
             Pipeline::Plain => None,
             Pipeline::Learned | Pipeline::LearnedBfs => Some("geometric"),
             Pipeline::Transformer | Pipeline::TransformerBfs => Some("transformer-legwise"),
         };
         assert_eq!(planner.fallback_name(), fallback, "{p}");
-        if p.legwise_fallback().is_some() {
+        if settings.legwise_fallback.is_some() {
             assert_eq!(planner.config().primary_margin, 0.0, "{p}");
             assert_eq!(planner.config().primary_time_margin, 0, "{p}");
         }
     }
     let legwise = generator.as_legwise(16);
-    assert!(legwise.legwise && !legwise.retime && legwise.chaining == stl_plan::Chaining::Never);
-    assert_eq!((legwise.candidates, generator.candidates), (16, 4));
+    assert!(matches!(
+        legwise.config.rollout,
+        stl_plan::RolloutConfig::Legwise(_)
+    ));
+    assert_eq!(legwise.config.post.timing, stl_plan::Timing::Model);
+    assert_eq!(
+        (legwise.config.candidates, generator.config.candidates),
+        (16, 4)
+    );
     // Whichever generator's trajectory passes, the plan is checked and executable.
     let text = "F[0,60] (in(A) | in(E)) & G[0,80] !in(C)";
     let plan = planner.plan_text(&m, centre(&m, 2, 2), text).unwrap();
@@ -226,13 +238,13 @@ fn a_request_becomes_sorted_timed_subtasks() {
         avoid: &avoid,
         horizon: 150,
         speed_bound: stl_plan::DEFAULT_SPEED_BOUND,
-        attempt: 0,
+        draw: 0,
         deadline: None,
     };
     let task = request_task(&req).unwrap();
     // Generation stops at the last departure; avoid windows are cut there, later ones dropped.
     assert_eq!(task.steps, 75);
-    let got: Vec<(SubTaskKind, (usize, usize), usize)> = task
+    let got: Vec<(GenSubTaskKind, (usize, usize), usize)> = task
         .subtasks
         .iter()
         .map(|s| (s.kind, s.window, s.time))
@@ -240,10 +252,10 @@ fn a_request_becomes_sorted_timed_subtasks() {
     assert_eq!(
         got,
         [
-            (SubTaskKind::Avoid, (0, 75), 0),
-            (SubTaskKind::Reach, (30, 30), 30),
-            (SubTaskKind::Until, (30, 59), 59),
-            (SubTaskKind::Stay, (60, 75), 60),
+            (GenSubTaskKind::Avoid, (0, 75), 0),
+            (GenSubTaskKind::Reach, (30, 30), 30),
+            (GenSubTaskKind::Until, (30, 59), 59),
+            (GenSubTaskKind::Stay, (60, 75), 60),
         ]
     );
     // An unknown region is an error, not a panic.
@@ -270,7 +282,7 @@ fn candidates_are_a_batch_of_full_length_trajectories() {
     let visits = [visit_b_by_40(&m)];
     let req = at_rest_in_the_middle(&m, &visits, 90);
     let c = generator.candidates(&req).unwrap();
-    assert_eq!(c.len(), generator.candidates);
+    assert_eq!(c.len(), generator.config.candidates);
     for g in &c {
         assert_eq!(g.points.len(), 91);
         assert_eq!(g.points[0], req.start);
@@ -288,24 +300,26 @@ fn candidates_are_a_batch_of_full_length_trajectories() {
     assert_eq!(c[0], generator.generate(&req).unwrap());
     // Another attempt draws other candidates (none of them the mean), the same attempt the
     // same ones; a generator without noise has nothing to draw.
-    let again = GenerationRequest { attempt: 1, ..req };
+    let again = GenerationRequest { draw: 1, ..req };
     let d = generator.candidates(&again).unwrap();
     assert_eq!(d, generator.candidates(&again).unwrap());
     assert!(d.iter().all(|g| c.iter().all(|h| g.points != h.points)));
     assert!(generator.resamples());
     let mut quiet = generator.clone();
-    quiet.noise = 0.0;
+    if let stl_plan::RolloutConfig::Whole(w) = &mut quiet.config.rollout {
+        w.noise = 0.0;
+    }
     assert!(!quiet.resamples());
     // With growth each later draw samples more: 4, then 8, then 16, and the first draw is the
     // same batch as without it (the same seed, the same noise).
     let mut growing = generator.clone();
-    growing.resample_growth = 2;
+    growing.config.resample_growth = 2;
     assert_eq!(growing.candidates(&req).unwrap(), c);
     let wider = growing.candidates(&again).unwrap();
     assert_eq!(wider.len(), 8);
     assert_eq!(
         growing
-            .candidates(&GenerationRequest { attempt: 2, ..req })
+            .candidates(&GenerationRequest { draw: 2, ..req })
             .unwrap()
             .len(),
         16
@@ -345,15 +359,15 @@ const MAZE9: &str = include_str!("../../../examples/data/maze9.txt");
 
 #[test]
 fn a_chained_rollout_continues_the_rows_that_missed_a_piece_from_those_that_met_it() {
-    use stl_learn::generator::SubTask;
+    use stl_learn::generator::GenSubTask;
     use stl_learn::{GenTask, RolloutOptions};
     use stl_maze::CellRect;
     let generator = LearnedGenerator::embedded().expect("embedded generator loads");
     let model = generator.model();
     let k = model.config.steps_per_token;
     let maze = Maze::from_text(MAZE9, 12.0).unwrap();
-    let reach = |r: usize, c: usize, time: usize| SubTask {
-        kind: SubTaskKind::Reach,
+    let reach = |r: usize, c: usize, time: usize| GenSubTask {
+        kind: GenSubTaskKind::Reach,
         rect: CellRect::single(Cell::new(r, c)),
         target: centre(&maze, r, c),
         window: (time - 4, time + 4),
@@ -441,12 +455,12 @@ proptest::proptest! {
 #[test]
 fn the_planner_and_eval_generator_post_process_a_rollout_the_same_way() {
     // A request at rest with one visit, as `eval generator` has it: the generator's own
-    // post-processing (eager legs and loop cutting off, which the evaluation does not do) and
-    // the evaluation's turn the same rollout into the same trajectory.
+    // post-processing (without eager legs, which the evaluation's tasks do not have) and the
+    // evaluation's, both from the generator's settings, turn the same rollout into the same
+    // trajectory.
     let shared = LearnedModels::embedded().unwrap().generator;
     let device = stl_learn::device("flex").unwrap();
-    let mut generator = LearnedGenerator::new(shared.model().clone(), device.clone());
-    generator.cut_loops = false;
+    let generator = LearnedGenerator::new(shared.model().clone(), device.clone());
     let m = Maze::from_text(OPEN, 12.0).unwrap();
     let visits = [visit_b_by_40(&m)];
     let req = at_rest_in_the_middle(&m, &visits, 40);
@@ -454,14 +468,18 @@ fn the_planner_and_eval_generator_post_process_a_rollout_the_same_way() {
     let rollout = generator.model().generate_with(
         &[(&m, &task)],
         &[0.0],
-        generator.seed,
+        generator.config.seed,
         &stl_learn::RolloutOptions::default(),
         &device,
     );
     let raw = &rollout[0];
     let planner = generator.post_process(&req, false);
-    let eval = PostProcess::for_task(&task, planner.cut);
+    let eval = PostProcess::for_task(&task, &generator.config.post, planner.cut);
     assert_eq!(planner.legs, eval.legs);
+    // Loops are cut in both, except through B.
+    let b = m.region("B").unwrap().rect;
+    assert_eq!(planner.loops_kept_in, Some(vec![b]));
+    assert_eq!(eval.loops_kept_in, planner.loops_kept_in);
     let (ours, theirs) = (planner.apply(&m, raw), eval.apply(&m, raw));
     assert_eq!(ours.len(), 41);
     assert_eq!(ours, theirs);

@@ -770,7 +770,7 @@ impl TrajectoryGenerator for SecondDrawGood {
     }
     fn generate(&self, req: &GenerationRequest<'_>) -> Result<Generated, GenerationError> {
         self.calls.fetch_add(1, Ordering::SeqCst);
-        if req.attempt == 0 {
+        if req.draw == 0 {
             let goal = req.visits[0].target;
             let points = (0..=req.horizon)
                 .map(|k| {

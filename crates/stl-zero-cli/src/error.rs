@@ -100,6 +100,14 @@ pub enum CliError {
         /// Why.
         source: std::io::Error,
     },
+    /// A settings file (`--config`) that does not parse or sets what cannot be, by name.
+    #[error("{}: {problem}", file.display())]
+    Settings {
+        /// The file.
+        file: PathBuf,
+        /// What is wrong.
+        problem: String,
+    },
     /// A JSON file that does not describe what it should, by name.
     #[error("{}: JSON: {source}", file.display())]
     JsonFile {

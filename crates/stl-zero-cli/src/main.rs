@@ -78,6 +78,9 @@ enum Command {
     /// Load a map as `plan` does (a ROS map coarsened, its regions file applied), say what the
     /// planner sees, and write it as text, JSON or a picture.
     Map(cli::map::MapCommandArgs),
+    /// Print a pipeline's settings as the JSON that `--config FILE` reads (a file needs only
+    /// the settings it changes).
+    Config(cli::settings::ConfigArgs),
     /// Execute a saved plan (the JSON of `plan --nominal-out`) on a map and judge the run.
     Replay(cli::replay::ReplayArgs),
     /// Plan, then execute while the map changes (map events), replanning for what the formula
@@ -167,6 +170,7 @@ fn run(cli: Cli) -> Result<Exit, CliError> {
         Command::Dataset(args) => done(cli::dataset::run(args)),
         Command::Plan(args) => cli::plan::run(args),
         Command::Replay(args) => cli::replay::run(args),
+        Command::Config(args) => done(cli::settings::run(args)),
         Command::Map(args) => cli::map::run(args),
         Command::Simulate(args) => cli::simulate::run(*args),
         Command::Team(args) => cli::team::run(args),

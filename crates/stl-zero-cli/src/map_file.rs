@@ -33,9 +33,8 @@ pub struct MapArgs {
     /// `map.yaml` (with its PGM or PNG); `-` reads text or JSON from standard input.
     #[arg(long)]
     pub map: PathBuf,
-    /// Cell size in metres: a text map's cells (default 12), or the planning cells a ROS map is
-    /// coarsened to, a whole number of its pixels (default 1).
-    #[arg(long)]
+    /// Cell size in metres (its help names the defaults, which differ by kind of map).
+    #[arg(long, help = cell_size_help())]
     pub cell_size: Option<f64>,
     /// ROS maps: the robot's radius in metres; a planning cell is free only when no occupied
     /// pixel lies within it of the cell (text maps have no pixels to keep clear of).
@@ -49,6 +48,14 @@ pub struct MapArgs {
     /// {"name": "C1", "polygon": [[X, Y], ...]}]}`.
     #[arg(long)]
     pub regions: Option<PathBuf>,
+}
+
+/// The help of `--cell-size`, with the defaults of both kinds of map.
+fn cell_size_help() -> String {
+    format!(
+        "Cell size in metres: a text map's cells (default {TEXT_CELL_SIZE}), or the planning \
+         cells a ROS map is coarsened to, a whole number of its pixels (default {ROS_CELL_SIZE})"
+    )
 }
 
 /// A planning grid and where it lies in map metres.

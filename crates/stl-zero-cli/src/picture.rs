@@ -251,6 +251,18 @@ fn map_picture(maze: &Maze, frame: &MapFrame, title: &str, subtitle: Option<&str
     out
 }
 
+/// Writes `svg` to `path`: rendered as PNG for a `.png` file, else as it is.
+pub fn write_picture(path: &std::path::Path, svg: &str) -> Result<(), CliError> {
+    let png = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    if png {
+        crate::files::write_file(path, svg_to_png(svg)?)
+    } else {
+        crate::files::write_file(path, svg)
+    }
+}
+
 /// Renders an SVG document to PNG bytes.
 pub fn svg_to_png(svg: &str) -> Result<Vec<u8>, CliError> {
     let mut opt = resvg::usvg::Options::default();

@@ -110,9 +110,12 @@ fn suite_then_bench_gives_table_rows() {
             "heuristic, random, all",
         ],
     );
+    let settings = scratch("settings").join("slow.json");
+    std::fs::create_dir_all(settings.parent().unwrap()).unwrap();
+    std::fs::write(&settings, r#"{"planner": {"speed_bound": 0}}"#).unwrap();
     fails_with(
-        &stl_zero(&["bench", "--suite", s(&dir), "--speed-bound", "0"]),
-        &["--speed-bound", "`0`", "positive speed"],
+        &stl_zero(&["bench", "--suite", s(&dir), "--config", s(&settings)]),
+        &["slow.json", "planner.speed_bound: `0`", "positive speed"],
     );
 }
 

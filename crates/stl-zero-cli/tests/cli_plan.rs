@@ -31,6 +31,28 @@ fn met_from_outside(v: &serde_json::Value, map: &str) {
     }
 }
 
+/// A `--config` file holding `settings`, and the two arguments that pass it.
+fn config(settings: serde_json::Value) -> [String; 2] {
+    static FILES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = FILES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("stl-zero-config-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("{n}.json"));
+    std::fs::write(&path, settings.to_string()).unwrap();
+    ["--config".to_string(), path.to_str().unwrap().to_string()]
+}
+
+/// The arguments of a `--config` file whose `generator.rollout.whole` is `whole`.
+#[cfg(feature = "learned")]
+fn whole(whole: serde_json::Value) -> [String; 2] {
+    config(serde_json::json!({"generator": {"rollout": {"whole": whole}}}))
+}
+
+/// `args` as the `&str`s `plan` takes.
+fn strs(args: &[String]) -> Vec<&str> {
+    args.iter().map(String::as_str).collect()
+}
+
 /// `stl-zero plan` on `map` of `examples/data`.
 fn plan_on(map: &str, args: &[&str]) -> std::process::Output {
     let path = format!("{}/../../examples/data/{map}", env!("CARGO_MANIFEST_DIR"));
@@ -46,21 +68,26 @@ fn json_has_the_fields_scripts_use_and_pictures_are_written() {
     let dir = std::env::temp_dir().join(format!("stl-zero-plan-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let (svg, png) = (dir.join("p.svg"), dir.join("p.png"));
-    let out = plan(&[
-        "--start",
-        "66,54",
-        "--formula",
-        "F[0,80] (in(A) | in(B)) & G[0,80] !in(D)",
-        "--dynamics",
-        "uni",
-        "--pipeline",
-        "plain",
-        "--json",
-        "--svg",
-        svg.to_str().unwrap(),
-        "--png",
-        png.to_str().unwrap(),
-    ]);
+    let args = |picture: &std::path::Path| {
+        plan(&[
+            "--start",
+            "66,54",
+            "--formula",
+            "F[0,80] (in(A) | in(B)) & G[0,80] !in(D)",
+            "--dynamics",
+            "uni",
+            "--pipeline",
+            "plain",
+            "--json",
+            "--picture",
+            picture.to_str().unwrap(),
+        ])
+    };
+    let out = args(&svg);
+    assert_eq!(
+        json_of(&args(&png), "png")["nominal"],
+        json_of(&out, "svg")["nominal"]
+    );
     let v = json_of(&out, "");
     assert_eq!(v["branch"], "F[0,80] in(B) & G[0,80] out(D)");
     met_from_outside(&v, "maze9.txt");
@@ -110,21 +137,30 @@ fn bad_input_fails_with_a_message() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown region `Q`"));
     // A leg-wise second try only stands behind the Transformer alone.
-    let out = plan(&[
-        "--start",
-        "66,54",
-        "--formula",
-        "F[0,80] in(A)",
-        "--pipeline",
-        "plain",
-        "--legwise-fallback",
-        "8",
-    ]);
+    let file = config(serde_json::json!({"legwise_fallback": 8}));
+    let args = [
+        &["--start", "66,54", "--formula", "F[0,80] in(A)"][..],
+        &["--pipeline", "plain"],
+    ];
+    let out = plan(&[&args.concat()[..], &strs(&file)].concat());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        !out.status.success()
-            && err.contains("--legwise-fallback: `8`")
-            && err.contains("not plain"),
+        !out.status.success() && err.contains("the plain pipeline has no `legwise_fallback`"),
+        "{err}"
+    );
+    // A file that is not JSON, or names a setting there is none of, says which file.
+    let missing = std::env::temp_dir().join("stl-zero-no-such-config.json");
+    let out = plan(&[&args.concat()[..], &["--config", missing.to_str().unwrap()]].concat());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("stl-zero-no-such-config.json"),
+        "{err}"
+    );
+    let file = config(serde_json::json!({"planner": {"budget": 2}}));
+    let out = plan(&[&args.concat()[..], &strs(&file)].concat());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(&file[1]) && err.contains("unknown field `budget`"),
         "{err}"
     );
 }
@@ -157,53 +193,75 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
     }
     met_from_outside(&v, "maze9.txt");
     // Bad values, each with the error that names it.
-    let noise = if cfg!(feature = "learned") {
-        "--noise: `-1` is not a standard deviation (a number >= 0)"
-    } else {
-        "--candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/no-eager/no-cut-loops/clearance/overrun/chained-overrun/no-select-pieces/waypoints cannot be used"
+    let out = plan(&[
+        "--start",
+        "66,54",
+        "--formula",
+        "F[0,80] in(A)",
+        "--pipeline=fancy",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("invalid value 'fancy' for '--pipeline"),
+        "{err}"
+    );
+    let generator = |says: &'static str| {
+        if cfg!(feature = "learned") {
+            says
+        } else {
+            "the plain pipeline has no `generator`"
+        }
     };
-    let overrun = if cfg!(feature = "learned") {
-        "--overrun: `-0.5` is not a fraction of the steps (a number >= 0)"
-    } else {
-        "--candidates/resample-growth/legwise/chaining/no-shield/noise/no-retime/no-eager/no-cut-loops/clearance/overrun/chained-overrun/no-select-pieces/waypoints cannot be used"
-    };
-    let chained = if cfg!(feature = "learned") {
-        "--chained-overrun: `-1` is not a fraction of the steps (a number >= 0)"
-    } else {
-        overrun
-    };
-    let growth = if cfg!(feature = "learned") {
-        "--resample-growth: `0` must be at least 1 (1: every round draws the same number)"
-    } else {
-        overrun
-    };
-    let candidates = if cfg!(feature = "learned") {
-        "--candidates: `0` must be at least 1"
-    } else {
-        overrun
-    };
-    let clearance = if cfg!(feature = "learned") {
-        "--clearance: `-2` is not a distance (metres, >= 0)"
-    } else {
-        overrun
-    };
-    for (flag, says) in [
-        ("--pipeline=fancy", "unknown pipeline `fancy`"),
+    for (settings, says) in [
         (
-            "--fallback-times=bfs",
-            "unknown fallback times `bfs` (expected shared or own)",
+            serde_json::json!({"planner": {"fallback_times": "bfs"}}),
+            "unknown variant `bfs`, expected `shared` or `own`",
         ),
-        ("--noise=-1", noise),
-        ("--overrun=-0.5", overrun),
-        ("--chained-overrun=-1", chained),
-        ("--resample-growth=0", growth),
-        ("--candidates=0", candidates),
-        ("--clearance=-2", clearance),
+        (
+            serde_json::json!({"planner": {"speed_bound": 0}}),
+            "planner.speed_bound: `0` is not a positive speed",
+        ),
+        (
+            serde_json::json!({"generator": {"rollout": {"whole": {"noise": -1}}}}),
+            generator("generator.rollout.whole.noise: `-1` is not a number >= 0"),
+        ),
+        (
+            serde_json::json!({"generator": {"rollout": {"whole": {"overrun": -0.5}}}}),
+            generator("generator.rollout.whole.overrun: `-0.5` is not a number >= 0"),
+        ),
+        (
+            serde_json::json!({"generator": {"resample_growth": 0}}),
+            generator("generator.resample_growth: `0` must be at least 1"),
+        ),
+        (
+            serde_json::json!({"generator": {"candidates": 0}}),
+            generator("generator.candidates: `0` must be at least 1"),
+        ),
+        (
+            serde_json::json!({"generator": {"post": {"wall_clearance": -2}}}),
+            generator("generator.post.wall_clearance: `-2` is not a number >= 0"),
+        ),
+        (
+            // Leg-wise legs end at their scheduled steps: there is no overrun to set.
+            serde_json::json!({"generator": {"rollout": {"legwise": {"overrun": 1}}}}),
+            generator("unknown field `overrun`, expected `noise` or `retries`"),
+        ),
+        (
+            serde_json::json!({"generator": {"rollout": {"whole": {"chaining": "sometimes"}}}}),
+            generator("unknown variant `sometimes`, expected one of `never`, `long`, `always`"),
+        ),
     ] {
-        let out = plan(&["--start", "66,54", "--formula", "F[0,80] in(A)", flag]);
-        assert!(!out.status.success(), "{flag}");
+        let file = config(settings.clone());
+        let out = plan(
+            &[
+                &["--start", "66,54", "--formula", "F[0,80] in(A)"][..],
+                &strs(&file),
+            ]
+            .concat(),
+        );
+        assert!(!out.status.success(), "{settings}");
         let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains(says), "{flag}: {err}");
+        assert!(err.contains(says), "{settings}: {err}");
     }
 }
 
@@ -211,16 +269,11 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
 #[test]
 fn a_plan_by_the_fallback_says_why_the_transformer_was_passed_over() {
     // No trajectory in a 9x9 maze of 12 m cells keeps 100 m of robustness and clearance.
-    let args = [
-        "--start",
-        "66,54",
-        "--formula",
-        "F[0,80] (in(A) | in(B))",
-        "--margin",
-        "100",
-        "--time-margin",
-        "2",
-    ];
+    let args = ["--start", "66,54", "--formula", "F[0,80] (in(A) | in(B))"];
+    let margins = config(serde_json::json!({
+        "planner": {"primary_margin": 100, "primary_time_margin": 2}
+    }));
+    let args = [&args[..], &strs(&margins)].concat();
     let out = plan(&args);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{text}");
@@ -240,43 +293,56 @@ fn the_transformer_alone_plans_whole_chained_and_unshielded() {
     // Two visits: chained generation restarts the model after the first, so its trajectory
     // differs from the whole rollout's; each is the Transformer's, checked and met.
     let formula = "F[0,60] in(A) & F[60,160] in(B)";
-    let run = |extra: &[&str]| {
-        let mut args = vec![
-            "--start",
-            "66,54",
-            "--formula",
-            formula,
-            "--pipeline",
-            "transformer-bfs",
-            "--json",
-        ];
-        args.extend_from_slice(extra);
+    let run = |settings: serde_json::Value| {
+        let file = config(settings.clone());
+        let args = [
+            &["--start", "66,54", "--formula", formula][..],
+            &["--pipeline", "transformer-bfs", "--json"],
+            &strs(&file),
+        ]
+        .concat();
         let out = plan(&args);
-        let v = json_of(&out, &format!("{extra:?}"));
-        assert_eq!(v["parts"]["generator"], "transformer", "{extra:?}");
+        let v = json_of(&out, &settings.to_string());
+        assert_eq!(v["parts"]["generator"], "transformer", "{settings}");
         met_from_outside(&v, "maze9.txt");
         v["nominal"].clone()
     };
+    let rollout =
+        |whole: serde_json::Value| serde_json::json!({"generator": {"rollout": {"whole": whole}}});
     // The Transformer alone splits B's leg (about 100 steps) at waypoints and chains the
     // task; rolled out whole, with its legs left whole, it makes another plan.
-    let whole_flags = ["--chaining", "never", "--waypoints", "0"];
-    let whole = run(&whole_flags);
-    assert_ne!(whole, run(&[]));
-    assert_ne!(whole, run(&["--chaining", "always", "--waypoints", "0"]));
+    let whole = run(rollout(
+        serde_json::json!({"chaining": "never", "waypoints": 0}),
+    ));
+    assert_ne!(whole, run(serde_json::json!({})));
+    assert_ne!(
+        whole,
+        run(rollout(
+            serde_json::json!({"chaining": "always", "waypoints": 0})
+        ))
+    );
     // Two legs, neither split: not a long task, so `long` rolls it out whole.
-    assert_eq!(whole, run(&["--chaining", "long", "--waypoints", "0"]));
+    assert_eq!(
+        whole,
+        run(rollout(
+            serde_json::json!({"chaining": "long", "waypoints": 0})
+        ))
+    );
     // No step of this plan, cut at its last scheduled step and asked for the scheduled
     // arrivals, needed the shield: without it the plan is the same. (Some of the candidates
     // that go on past it for B do need it, and so does the eager plan, which sets off for B
     // sooner.)
-    let cut_flags = [&whole_flags[..], &["--overrun", "0", "--no-eager"]].concat();
-    let cut = run(&cut_flags);
-    assert_eq!(cut, run(&[&cut_flags[..], &["--no-shield"]].concat()));
+    let cut =
+        serde_json::json!({"chaining": "never", "waypoints": 0, "overrun": 0, "eager": false});
+    let unshielded =
+        serde_json::json!({"generator": {"shield": false, "rollout": {"whole": cut.clone()}}});
+    assert_eq!(run(rollout(cut)), run(unshielded));
     // The whole trajectory passed: without the leg-wise second try the plan is the same.
-    assert_eq!(
-        whole,
-        run(&[&whole_flags[..], &["--legwise-fallback", "0"]].concat())
-    );
+    let alone = serde_json::json!({
+        "legwise_fallback": 0,
+        "generator": {"rollout": {"whole": {"chaining": "never", "waypoints": 0}}}
+    });
+    assert_eq!(whole, run(alone));
 }
 
 #[cfg(feature = "learned")]
@@ -287,43 +353,33 @@ fn a_transformer_path_that_gets_to_c_late_is_re_timed_to_its_window() {
     // path is short of C, while a rollout that goes on until C is reached, re-timed, meets
     // the window (by step 80 it does not: setting off from rest at the nominal acceleration
     // and slowing through the turns, the re-timed path needs a few steps more).
-    let run = |extra: &[&str]| {
-        let mut args = vec![
-            "--start",
-            "66,54",
-            "--formula",
-            "F[32,40] in(A) & F[70,86] in(C)",
-            "--pipeline",
-            "transformer-bfs",
-            "--legwise-fallback",
-            "0",
-            "--waypoints",
-            "0",
-            "--json",
+    let run = |overrun: f64| {
+        let file = config(serde_json::json!({
+            "legwise_fallback": 0,
+            "generator": {"rollout": {"whole": {"waypoints": 0, "overrun": overrun}}}
+        }));
+        let args = [
+            &[
+                "--start",
+                "66,54",
+                "--formula",
+                "F[32,40] in(A) & F[70,86] in(C)",
+            ][..],
+            &["--pipeline", "transformer-bfs", "--json"],
+            &strs(&file),
         ];
-        args.extend_from_slice(extra);
-        plan(&args)
+        plan(&args.concat())
     };
-    let out = run(&[]);
+    let out = run(0.5);
     let v = json_of(&out, "");
     assert_eq!(v["parts"]["generator"], "transformer");
     met_from_outside(&v, "maze9.txt");
     // The nominal trajectory ends at the horizon, the overrun cut off.
     assert_eq!(v["nominal"].as_array().unwrap().len(), 87);
-    let out = run(&["--overrun", "0"]);
+    let out = run(0.0);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("transformer: nominal robustness -"), "{err}");
-    // Leg-wise legs end at their scheduled steps: an overrun there is a typed error.
-    let out = run(&["--legwise", "--overrun", "1"]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains(
-            "--overrun: `1` applies to whole-trajectory rollouts, not with --legwise or --chaining always"
-        ),
-        "{err}"
-    );
 }
 
 #[cfg(feature = "learned")]
@@ -336,10 +392,10 @@ fn the_default_chains_four_visits_and_each_piece_may_run_on_past_its_end() {
     // the Transformer's plan is taken and met.
     let map = "maze5-u5-0023.txt";
     let formula = "F[2,10] in(A) & F[17,31] in(B) & F[37,57] in(E) & F[56,84] (in(D) | in(C))";
-    let run = |extra: &[&str]| {
+    let run = |extra: &[String]| {
         let args = [
             &["--start", "18,18", "--formula", formula, "--json"][..],
-            extra,
+            &strs(extra),
         ]
         .concat();
         let out = plan_on(map, &args);
@@ -348,8 +404,10 @@ fn the_default_chains_four_visits_and_each_piece_may_run_on_past_its_end() {
         met_from_outside(&v, map);
         v
     };
-    for extra in [&["--chaining", "never"][..], &["--chained-overrun", "0"]] {
-        let v = run(extra);
+    let never = whole(serde_json::json!({"chaining": "never"}));
+    let on_time = whole(serde_json::json!({"chained_overrun": 0}));
+    for extra in [never, on_time] {
+        let v = run(&extra);
         assert_eq!(v["parts"]["generator"], "geometric", "{extra:?}");
         let over = &v["attempts"][0]["outcome"]["passed_over"][0];
         assert_eq!(over["generator"], "transformer", "{extra:?}");
@@ -363,26 +421,6 @@ fn the_default_chains_four_visits_and_each_piece_may_run_on_past_its_end() {
     assert!(v["nominal_robustness"].as_f64().unwrap() > 1.5);
     // The re-timed plan ends at the horizon, what ran late taken out.
     assert_eq!(v["nominal"].as_array().unwrap().len(), 85);
-    // The pieces' overrun is a chained rollout's: with no chaining it is a typed error.
-    let out = plan_on(
-        map,
-        &[
-            "--start",
-            "18,18",
-            "--formula",
-            "F[0,40] in(A)",
-            "--chaining",
-            "never",
-            "--chained-overrun",
-            "1",
-        ],
-    );
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("--chained-overrun: `1` applies to chained rollouts, not with --legwise or --chaining never"),
-        "{err}"
-    );
 }
 
 #[cfg(feature = "learned")]
@@ -392,7 +430,12 @@ fn a_long_leg_split_at_waypoints_and_chained_gets_the_transformer_there() {
     // 300 steps: one leg longer than any the model trained on (160 steps). Four candidates,
     // no second round: the whole rollout, the waypoints alone and chaining alone each miss
     // A; split at waypoints and chained, the Transformer gets there.
-    let run = |extra: &[&str]| {
+    let run = |rollout: serde_json::Value| {
+        let file = config(serde_json::json!({
+            "legwise_fallback": 0,
+            "planner": {"resample_rounds": 0},
+            "generator": {"candidates": 4, "rollout": {"whole": rollout}}
+        }));
         let args = [
             &[
                 "--start",
@@ -400,19 +443,18 @@ fn a_long_leg_split_at_waypoints_and_chained_gets_the_transformer_there() {
                 "--formula",
                 "F[18,32] in(E) & F[268,382] in(A)",
             ][..],
-            &["--pipeline", "transformer-bfs", "--legwise-fallback", "0"],
-            &["--candidates", "4", "--resample-rounds", "0", "--json"],
-            extra,
+            &["--pipeline", "transformer-bfs", "--json"],
+            &strs(&file),
         ]
         .concat();
         plan_on("maze21.txt", &args)
     };
     for extra in [
-        &["--chaining", "never", "--waypoints", "0"][..],
-        &["--chaining", "never", "--waypoints", "80"],
-        &["--chaining", "always", "--waypoints", "0"],
+        serde_json::json!({"chaining": "never", "waypoints": 0}),
+        serde_json::json!({"chaining": "never", "waypoints": 80}),
+        serde_json::json!({"chaining": "always", "waypoints": 0}),
     ] {
-        let out = run(extra);
+        let out = run(extra.clone());
         assert!(!out.status.success(), "{extra:?}");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(
@@ -422,32 +464,28 @@ fn a_long_leg_split_at_waypoints_and_chained_gets_the_transformer_there() {
     }
     // The pipeline's own settings (long tasks chained, legs of at most 30 steps, pieces
     // selected) make it too.
-    for extra in [&["--chaining", "long", "--waypoints", "80"][..], &[]] {
-        let out = run(extra);
+    for extra in [
+        serde_json::json!({"chaining": "long", "waypoints": 80}),
+        serde_json::json!({}),
+    ] {
+        let out = run(extra.clone());
         let v = json_of(&out, &format!("{extra:?}"));
         assert_eq!(v["parts"]["generator"], "transformer");
         assert_eq!(v["success"], true);
         met_from_outside(&v, "maze21.txt");
         assert_eq!(v["nominal"].as_array().unwrap().len(), 383);
     }
-    // A bad value is clap's typed error, naming the choices.
-    let out = run(&["--chaining", "sometimes"]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("unknown chaining `sometimes` (expected never, long or always)"),
-        "{err}"
-    );
 }
 
 #[cfg(feature = "learned")]
 #[test]
-fn the_transformer_is_asked_for_a_visit_with_slack_at_a_brisk_pace() {
+fn the_transformer_is_asked_for_a_visit_with_slack_at_the_eager_pace() {
     // The Quick start's task: B is scheduled for step 60, which the nominal cruise beats by
     // far. Asked for it at 1.25 times the BFS time (eager legs, the default) the Transformer's
     // path enters B's cell (row 1, col 7 of 12 m cells) well before the schedule's step, at
-    // about the nominal cruise, and holds there; asked for the scheduled step (`--no-eager`) it
+    // about the nominal cruise, and holds there; asked for the scheduled step (`eager: false`) it
     // gets there about then.
-    let entered_b = |extra: &[&str]| {
+    let entered_b = |extra: &[String]| {
         let mut args = vec![
             "--start",
             "66,54",
@@ -455,7 +493,7 @@ fn the_transformer_is_asked_for_a_visit_with_slack_at_a_brisk_pace() {
             "F[0,80] (in(A) | in(B)) & F[60,200] in(C) & G[0,200] !in(D)",
             "--json",
         ];
-        args.extend_from_slice(extra);
+        args.extend(strs(extra));
         let out = plan(&args);
         let v = json_of(&out, "");
         assert_eq!(v["parts"]["generator"], "transformer");
@@ -472,7 +510,7 @@ fn the_transformer_is_asked_for_a_visit_with_slack_at_a_brisk_pace() {
         (first, held)
     };
     let (eager, held) = entered_b(&[]);
-    let (scheduled, _) = entered_b(&["--no-eager"]);
+    let (scheduled, _) = entered_b(&whole(serde_json::json!({"eager": false})));
     assert!(
         eager + 10 < scheduled && scheduled <= 60,
         "{eager} / {scheduled}"
@@ -522,4 +560,35 @@ fn a_label_and_bounds_in_seconds_plan_on_a_labelled_map() {
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("sampling period 0.5"), "{err}");
+}
+
+#[test]
+fn a_pipelines_own_settings_file_plans_as_the_pipeline_does() {
+    // `stl-zero config` prints the pipeline's whole settings; passed back with `--config`
+    // they change nothing, and a file that changes one setting changes what it says.
+    let printed = Command::new(env!("CARGO_BIN_EXE_stl-zero"))
+        .args(["config"])
+        .output()
+        .unwrap();
+    assert!(printed.status.success());
+    let settings: serde_json::Value = serde_json::from_slice(&printed.stdout).unwrap();
+    assert_eq!(settings["planner"]["branch_budget"], 3);
+    assert_eq!(settings["selector"], "heuristic");
+    let task = [
+        "--start",
+        "66,54",
+        "--formula",
+        "F[0,80] (in(A) | in(B))",
+        "--json",
+    ];
+    let own = json_of(&plan(&task), "own");
+    let file = config(settings);
+    let again = json_of(&plan(&[&task[..], &strs(&file)].concat()), "file");
+    assert_eq!(own["nominal"], again["nominal"]);
+    assert_eq!(own["branch"], again["branch"]);
+    // The selector by name, the rest as the pipeline has it.
+    let random = config(serde_json::json!({"selector": "random", "selector_seed": 3}));
+    let v = json_of(&plan(&[&task[..], &strs(&random)].concat()), "random");
+    assert_eq!(v["parts"]["selector"], "random");
+    assert_eq!(v["parts"]["pipeline"], own["parts"]["pipeline"]);
 }

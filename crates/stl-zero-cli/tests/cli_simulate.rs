@@ -32,7 +32,7 @@ fn a_replan_is_printed_and_the_baseline_fails() {
     assert!(text.contains("new plan, branch F[0,82] in(B)"), "{text}");
     assert!(text.trim_end().ends_with("-> MET"), "{text}");
     assert_eq!(out.status.code(), Some(0));
-    let out = simulate(&["--events", &events, "--no-replan"]);
+    let out = simulate(&["--events", &events, "--mode", "no-replan"]);
     assert_eq!(out.status.code(), Some(4), "NOT MET exits 4");
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(
@@ -50,7 +50,7 @@ fn json_and_pictures() {
         "--events",
         &data("fork-events.json"),
         "--json",
-        "--svg",
+        "--picture",
         svg.to_str().unwrap(),
     ]);
     assert!(

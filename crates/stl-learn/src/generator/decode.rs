@@ -394,7 +394,7 @@ impl DecodeWeights {
     ///
     /// ```
     /// use stl_learn::generator::features::{TokenFeaturizer, context_batch};
-    /// use stl_learn::generator::{SubTask, SubTaskKind};
+    /// use stl_learn::generator::{GenSubTask, GenSubTaskKind};
     /// use stl_learn::{GenTask, GeneratorConfig, device};
     /// use stl_maze::{Cell, CellRect, Maze};
     /// let maze = Maze::from_text("#####\n#...#\n#.#.#\n#...#\n#####", 12.0).unwrap();
@@ -404,8 +404,8 @@ impl DecodeWeights {
     /// let goal = Cell::new(3, 3);
     /// let task = GenTask {
     ///     start: maze.centre_of(Cell::new(1, 1)),
-    ///     subtasks: vec![SubTask {
-    ///         kind: SubTaskKind::Reach,
+    ///     subtasks: vec![GenSubTask {
+    ///         kind: GenSubTaskKind::Reach,
     ///         rect: CellRect::single(goal),
     ///         target: maze.centre_of(goal),
     ///         window: (20, 24),

@@ -6,7 +6,7 @@ use burn::prelude::*;
 use stl_maze::{Cell, Maze};
 
 use super::model::GeneratorConfig;
-use super::task::{GenTask, SubTaskKind};
+use super::task::{GenTask, GenSubTaskKind};
 
 /// Guidance features per sub-task slot.
 const GUIDANCE_WIDTH: usize = 9;
@@ -107,7 +107,7 @@ impl<'a> MapView<'a> {
 /// the task's avoid regions blocked.
 #[derive(Clone)]
 pub struct Guidance {
-    kind: SubTaskKind,
+    kind: GenSubTaskKind,
     window: (usize, usize),
     time: usize,
     rect: stl_maze::CellRect,
@@ -124,7 +124,7 @@ impl Guidance {
         for s in task
             .subtasks
             .iter()
-            .filter(|s| s.kind == SubTaskKind::Avoid)
+            .filter(|s| s.kind == GenSubTaskKind::Avoid)
         {
             for c in s.rect.cells() {
                 let _ = blocked.set_obstacle(c, true);

@@ -10,7 +10,7 @@ use stl_maze::Maze;
 use super::decode::{DecodeCache, DecodeWeights, retain_flagged, values};
 use super::features::{TokenFeaturizer, context_batch, traj_tensors};
 use super::model::{GeneratorConfig, TrajectoryTransformer};
-use super::task::{GenTask, SubTask, SubTaskKind};
+use super::task::{GenSubTask, GenSubTaskKind, GenTask};
 
 /// A trained generator with its configuration.
 #[derive(Clone, Debug)]
@@ -93,7 +93,7 @@ impl GeneratorModel {
     /// distinct candidates.
     ///
     /// ```
-    /// use stl_learn::generator::{SubTask, SubTaskKind};
+    /// use stl_learn::generator::{GenSubTask, GenSubTaskKind};
     /// use stl_learn::{GenTask, GeneratorConfig, GeneratorModel, device};
     /// use stl_maze::{Cell, CellRect, Maze};
     /// let maze = Maze::from_text("#####\n#...#\n#.#.#\n#...#\n#####", 12.0).unwrap();
@@ -103,8 +103,8 @@ impl GeneratorModel {
     /// let goal = Cell::new(3, 3);
     /// let task = GenTask {
     ///     start: maze.centre_of(Cell::new(1, 1)),
-    ///     subtasks: vec![SubTask {
-    ///         kind: SubTaskKind::Reach,
+    ///     subtasks: vec![GenSubTask {
+    ///         kind: GenSubTaskKind::Reach,
     ///         rect: CellRect::single(goal),
     ///         target: maze.centre_of(goal),
     ///         window: (20, 24),
@@ -198,7 +198,7 @@ impl GeneratorModel {
     /// by whoever asked for it (`stl_plan::retime_to_schedule`).
     ///
     /// ```
-    /// use stl_learn::generator::{SubTask, SubTaskKind};
+    /// use stl_learn::generator::{GenSubTask, GenSubTaskKind};
     /// use stl_learn::{GenTask, GeneratorConfig, GeneratorModel, RolloutOptions, device};
     /// use stl_maze::{Cell, CellRect, Maze};
     /// let maze = Maze::from_text("#####\n#...#\n#.#.#\n#...#\n#####", 12.0).unwrap();
@@ -208,8 +208,8 @@ impl GeneratorModel {
     /// let goal = Cell::new(3, 3);
     /// let task = GenTask {
     ///     start: maze.centre_of(Cell::new(1, 1)),
-    ///     subtasks: vec![SubTask {
-    ///         kind: SubTaskKind::Reach,
+    ///     subtasks: vec![GenSubTask {
+    ///         kind: GenSubTaskKind::Reach,
     ///         rect: CellRect::single(goal),
     ///         target: maze.centre_of(goal),
     ///         window: (6, 10),
@@ -276,15 +276,15 @@ impl GeneratorModel {
     /// [`GeneratorModel::generate`] of `noise.len()` copies of the task.
     ///
     /// ```
-    /// use stl_learn::generator::{SubTask, SubTaskKind};
+    /// use stl_learn::generator::{GenSubTask, GenSubTaskKind};
     /// use stl_learn::{GenTask, GeneratorConfig, GeneratorModel, device};
     /// use stl_maze::{Cell, CellRect, Maze};
     /// let maze = Maze::from_text("#####\n#...#\n#.#.#\n#...#\n#####", 12.0).unwrap();
     /// let dev = device("flex").unwrap();
     /// let config = GeneratorConfig { d_model: 16, heads: 2, layers: 1, ..Default::default() };
     /// let model = GeneratorModel { net: config.init(&dev), config }; // untrained
-    /// let reach = |c: Cell, time: usize| SubTask {
-    ///     kind: SubTaskKind::Reach, rect: CellRect::single(c), target: maze.centre_of(c),
+    /// let reach = |c: Cell, time: usize| GenSubTask {
+    ///     kind: GenSubTaskKind::Reach, rect: CellRect::single(c), target: maze.centre_of(c),
     ///     window: (time - 2, time + 2), time,
     /// };
     /// let task = GenTask {
@@ -329,15 +329,15 @@ impl GeneratorModel {
     /// `overrun` 0 and no selection it is [`GeneratorModel::generate_chained`] point for point.
     ///
     /// ```
-    /// use stl_learn::generator::{SubTask, SubTaskKind};
+    /// use stl_learn::generator::{GenSubTask, GenSubTaskKind};
     /// use stl_learn::{GenTask, GeneratorConfig, GeneratorModel, RolloutOptions, device};
     /// use stl_maze::{Cell, CellRect, Maze};
     /// let maze = Maze::from_text("#####\n#...#\n#.#.#\n#...#\n#####", 12.0).unwrap();
     /// let dev = device("flex").unwrap();
     /// let config = GeneratorConfig { d_model: 16, heads: 2, layers: 1, ..Default::default() };
     /// let model = GeneratorModel { net: config.init(&dev), config }; // untrained
-    /// let reach = |c: Cell, time: usize| SubTask {
-    ///     kind: SubTaskKind::Reach, rect: CellRect::single(c), target: maze.centre_of(c),
+    /// let reach = |c: Cell, time: usize| GenSubTask {
+    ///     kind: GenSubTaskKind::Reach, rect: CellRect::single(c), target: maze.centre_of(c),
     ///     window: (time - 2, time + 2), time,
     /// };
     /// let task = GenTask {
@@ -550,8 +550,8 @@ fn truncated(mut fed: Vec<Vec<[f64; 2]>>, items: &[(&Maze, &GenTask)]) -> Vec<Ve
 /// Where the legs of `task` end, on token boundaries of `k` steps, increasing (a reach a token
 /// after its scheduled step, a stay at its last step), each with its leg; the last at the
 /// task's end, with none.
-fn leg_ends(task: &GenTask, k: usize) -> Vec<(usize, Option<&SubTask>)> {
-    let mut ends: Vec<(usize, Option<&SubTask>)> = Vec::new();
+fn leg_ends(task: &GenTask, k: usize) -> Vec<(usize, Option<&GenSubTask>)> {
+    let mut ends: Vec<(usize, Option<&GenSubTask>)> = Vec::new();
     for s in task.legs() {
         let end = leg_end(s, k);
         let last = ends.last().map_or(0, |e| e.0);
@@ -565,9 +565,9 @@ fn leg_ends(task: &GenTask, k: usize) -> Vec<(usize, Option<&SubTask>)> {
 
 /// Where a leg of a chained or leg-wise rollout ends, on a token boundary of `k` steps: a reach
 /// a token after its scheduled step (within its window), a stay at its last step.
-fn leg_end(s: &SubTask, k: usize) -> usize {
+fn leg_end(s: &GenSubTask, k: usize) -> usize {
     let end = match s.kind {
-        SubTaskKind::Stay => s.window.1,
+        GenSubTaskKind::Stay => s.window.1,
         _ => (s.time + k).min(s.window.1),
     };
     end.div_ceil(k) * k
@@ -881,7 +881,7 @@ impl<'a> Rollout<'a> {
 }
 
 /// Whether the point of step `t` lies in the sub-task's box.
-fn inside_at(maze: &Maze, s: &SubTask, points: &[[f64; 2]], t: usize) -> bool {
+fn inside_at(maze: &Maze, s: &GenSubTask, points: &[[f64; 2]], t: usize) -> bool {
     points
         .get(t)
         .and_then(|p| maze.cell_of(*p))
@@ -891,13 +891,13 @@ fn inside_at(maze: &Maze, s: &SubTask, points: &[[f64; 2]], t: usize) -> bool {
 /// Avoid windows kept and corridors held up to the last point.
 fn constraints_kept(maze: &Maze, task: &GenTask, points: &[[f64; 2]]) -> bool {
     let last = points.len().saturating_sub(1);
-    let inside = |s: &SubTask, t: usize| inside_at(maze, s, points, t);
+    let inside = |s: &GenSubTask, t: usize| inside_at(maze, s, points, t);
     task.subtasks.iter().all(|s| {
         let (a, b) = (s.window.0, s.window.1.min(last));
         a > b
             || match s.kind {
-                SubTaskKind::Avoid => (a..=b).all(|t| !inside(s, t)),
-                SubTaskKind::Until => (a..=b).all(|t| inside(s, t)),
+                GenSubTaskKind::Avoid => (a..=b).all(|t| !inside(s, t)),
+                GenSubTaskKind::Until => (a..=b).all(|t| inside(s, t)),
                 _ => true,
             }
     })
@@ -923,7 +923,7 @@ struct LegProgress<'a> {
     maze: &'a Maze,
     /// The steps the row is scheduled to take.
     steps: usize,
-    legs: Vec<&'a SubTask>,
+    legs: Vec<&'a GenSubTask>,
     next: usize,
     from: usize,
     entered_last: Option<usize>,
@@ -958,7 +958,7 @@ impl<'a> LegProgress<'a> {
         span: (usize, usize),
         last: bool,
     ) -> Self {
-        let legs: Vec<&SubTask> = task
+        let legs: Vec<&GenSubTask> = task
             .legs()
             .into_iter()
             .filter(|s| {
@@ -1023,6 +1023,74 @@ impl<'a> LegProgress<'a> {
     }
 }
 
+/// How [`GeneratorModel::roll_out`] rolls out a task: the whole trajectory in one context,
+/// chained leg by leg from fresh contexts, or leg-wise with verified best-of-N.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RolloutMode {
+    /// Every sub-task in the model's context ([`GeneratorModel::generate_with`]).
+    Whole(RolloutOptions),
+    /// One leg at a time, each from a fresh context primed with the path's last tokens
+    /// ([`GeneratorModel::generate_chained_with`]).
+    Chained(RolloutOptions),
+    /// One leg at a time, the best verified candidate of each kept
+    /// ([`GeneratorModel::generate_legwise`]).
+    Legwise(LegwiseOptions),
+}
+
+impl GeneratorModel {
+    /// Rollouts of `task` on `maze` in `mode`, the one entry point for every mode: whole and
+    /// chained give one trajectory per entry of `noise` (its offsets' standard deviation,
+    /// cells per step; 0: the mean prediction); leg-wise gives the last leg's candidates, as
+    /// many and as noisy as its [`LegwiseOptions`] say (`noise` is not read).
+    ///
+    /// ```
+    /// use stl_learn::generator::{GenSubTask, GenSubTaskKind};
+    /// use stl_learn::{GenTask, GeneratorConfig, GeneratorModel, RolloutMode, device};
+    /// use stl_maze::{Cell, CellRect, Maze};
+    /// let maze = Maze::from_text("#####\n#...#\n#.#.#\n#...#\n#####", 12.0).unwrap();
+    /// let dev = device("flex").unwrap();
+    /// let config = GeneratorConfig { d_model: 16, heads: 2, layers: 1, ..Default::default() };
+    /// let model = GeneratorModel { net: config.init(&dev), config }; // untrained
+    /// let goal = Cell::new(3, 3);
+    /// let task = GenTask {
+    ///     start: maze.centre_of(Cell::new(1, 1)),
+    ///     subtasks: vec![GenSubTask {
+    ///         kind: GenSubTaskKind::Reach,
+    ///         rect: CellRect::single(goal),
+    ///         target: maze.centre_of(goal),
+    ///         window: (6, 10),
+    ///         time: 8,
+    ///     }],
+    ///     steps: 8,
+    /// };
+    /// let whole = RolloutMode::Whole(Default::default());
+    /// let out = model.roll_out(&maze, &task, &whole, &[0.0, 0.1], 7, &dev);
+    /// assert_eq!(out, model.generate(&[(&maze, &task), (&maze, &task)], &[0.0, 0.1], 7, &dev));
+    /// ```
+    pub fn roll_out(
+        &self,
+        maze: &Maze,
+        task: &GenTask,
+        mode: &RolloutMode,
+        noise: &[f64],
+        seed: u64,
+        device: &Device,
+    ) -> Vec<Vec<[f64; 2]>> {
+        match mode {
+            RolloutMode::Whole(options) => {
+                let items: Vec<(&Maze, &GenTask)> = noise.iter().map(|_| (maze, task)).collect();
+                self.generate_with(&items, noise, seed, options, device)
+            }
+            RolloutMode::Chained(options) => {
+                self.generate_chained_with(maze, task, noise, seed, options, device)
+            }
+            RolloutMode::Legwise(options) => {
+                self.generate_legwise(maze, task, options, seed, device)
+            }
+        }
+    }
+}
+
 /// Settings of [`GeneratorModel::generate_with`]: the whole-trajectory rollouts.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RolloutOptions {
@@ -1068,7 +1136,7 @@ fn shield_by_default() -> bool {
 
 /// The default standard deviation of whole-trajectory candidates' offsets, cells per step:
 /// with too little noise the candidates are copies of the mean, with too much a whole
-/// autoregressive rollout drifts (`stl-zero bench --noise S` compares).
+/// autoregressive rollout drifts.
 pub const DEFAULT_SAMPLING_NOISE: f64 = 0.05;
 
 /// The default standard deviation of leg-wise candidates' offsets, cells per step: more than
@@ -1114,12 +1182,12 @@ impl LegScore {
 fn leg_score(
     maze: &Maze,
     task: &GenTask,
-    leg: Option<&SubTask>,
+    leg: Option<&GenSubTask>,
     from: usize,
     points: &[[f64; 2]],
 ) -> LegScore {
     let last = points.len().saturating_sub(1);
-    let inside = |s: &SubTask, t: usize| inside_at(maze, s, points, t);
+    let inside = |s: &GenSubTask, t: usize| inside_at(maze, s, points, t);
     let mut ok = maze.first_collision(points).is_none() && constraints_kept(maze, task, points);
     let lateness = match leg {
         Some(s) => {
@@ -1128,7 +1196,7 @@ fn leg_score(
                 .filter(|&t| inside(s, t))
                 .min_by_key(|&t| t.abs_diff(s.time));
             let met = match s.kind {
-                SubTaskKind::Stay => s.met_by(maze, points),
+                GenSubTaskKind::Stay => s.met_by(maze, points),
                 _ => arrival.is_some(),
             };
             ok &= met;
@@ -1155,9 +1223,9 @@ mod tests {
     use super::*;
     use stl_maze::{Cell, CellRect};
 
-    fn reach(maze: &Maze, cell: Cell, time: usize) -> SubTask {
-        SubTask {
-            kind: SubTaskKind::Reach,
+    fn reach(maze: &Maze, cell: Cell, time: usize) -> GenSubTask {
+        GenSubTask {
+            kind: GenSubTaskKind::Reach,
             rect: CellRect::single(cell),
             target: maze.centre_of(cell),
             window: (time, time),
@@ -1266,8 +1334,8 @@ mod tests {
         through[6] = [35.0, 5.0];
         assert!(!piece_met(&maze, &task, 4, (0, 8), 0, &through));
         // An avoid window over col 3 at steps 3-4 is broken by the same path.
-        let avoid = SubTask {
-            kind: SubTaskKind::Avoid,
+        let avoid = GenSubTask {
+            kind: GenSubTaskKind::Avoid,
             window: (3, 4),
             ..reach(&maze, Cell::new(1, 3), 3)
         };

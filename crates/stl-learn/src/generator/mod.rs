@@ -12,4 +12,4 @@ pub mod record;
 pub mod task;
 pub mod train;
 
-pub use task::{GenTask, SubTask, SubTaskKind};
+pub use task::{GenSubTask, GenSubTaskKind, GenTask};

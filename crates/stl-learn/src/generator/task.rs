@@ -15,7 +15,7 @@ pub const WAYPOINT_SLACK: usize = 8;
 /// What a sub-task asks of its region during its window.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum SubTaskKind {
+pub enum GenSubTaskKind {
     /// Be in the region at some step of the window (aim for the scheduled time).
     Reach,
     /// Be in the region at every step of the window.
@@ -26,31 +26,31 @@ pub enum SubTaskKind {
     Until,
 }
 
-impl SubTaskKind {
+impl GenSubTaskKind {
     /// Every kind, in the order of the one-hot features.
-    pub const ALL: [SubTaskKind; 4] = [
-        SubTaskKind::Reach,
-        SubTaskKind::Stay,
-        SubTaskKind::Avoid,
-        SubTaskKind::Until,
+    pub const ALL: [GenSubTaskKind; 4] = [
+        GenSubTaskKind::Reach,
+        GenSubTaskKind::Stay,
+        GenSubTaskKind::Avoid,
+        GenSubTaskKind::Until,
     ];
 
-    /// Position in [`SubTaskKind::ALL`].
+    /// Position in [`GenSubTaskKind::ALL`].
     pub fn index(self) -> usize {
         self as usize
     }
 
     /// Whether the sub-task has a target to go to (reach and stay).
     pub fn has_target(self) -> bool {
-        matches!(self, SubTaskKind::Reach | SubTaskKind::Stay)
+        matches!(self, GenSubTaskKind::Reach | GenSubTaskKind::Stay)
     }
 }
 
 /// One timed sub-task.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SubTask {
+pub struct GenSubTask {
     /// Its kind.
-    pub kind: SubTaskKind,
+    pub kind: GenSubTaskKind,
     /// Its region, in cells.
     pub rect: CellRect,
     /// Where to go in the region (world coordinates; the rectangle's centre for avoid).
@@ -61,11 +61,11 @@ pub struct SubTask {
     pub time: usize,
 }
 
-impl SubTask {
+impl GenSubTask {
     /// The step a leg is over: a stay's last step, a reach's scheduled step.
     pub(crate) fn over(&self) -> usize {
         match self.kind {
-            SubTaskKind::Stay => self.window.1,
+            GenSubTaskKind::Stay => self.window.1,
             _ => self.time,
         }
     }
@@ -80,9 +80,9 @@ impl SubTask {
         };
         let (a, b) = self.window;
         match self.kind {
-            SubTaskKind::Reach => (a..=b).any(inside),
-            SubTaskKind::Stay | SubTaskKind::Until => (a..=b).all(inside),
-            SubTaskKind::Avoid => (a..=b).all(|t| t >= points.len() || !inside(t)),
+            GenSubTaskKind::Reach => (a..=b).any(inside),
+            GenSubTaskKind::Stay | GenSubTaskKind::Until => (a..=b).all(inside),
+            GenSubTaskKind::Avoid => (a..=b).all(|t| t >= points.len() || !inside(t)),
         }
     }
 }
@@ -93,7 +93,7 @@ pub struct GenTask {
     /// Start position (world coordinates).
     pub start: [f64; 2],
     /// The sub-tasks, sorted by [`GenTask::sort`].
-    pub subtasks: Vec<SubTask>,
+    pub subtasks: Vec<GenSubTask>,
     /// Steps to generate (the trajectory has `steps + 1` points).
     pub steps: usize,
 }
@@ -101,8 +101,8 @@ pub struct GenTask {
 impl GenTask {
     /// The legs: its reach and stay sub-tasks (those with a target), in order of their
     /// scheduled step (then window start).
-    pub fn legs(&self) -> Vec<&SubTask> {
-        let mut legs: Vec<&SubTask> = self
+    pub fn legs(&self) -> Vec<&GenSubTask> {
+        let mut legs: Vec<&GenSubTask> = self
             .subtasks
             .iter()
             .filter(|s| s.kind.has_target())
@@ -125,10 +125,10 @@ impl GenTask {
     ///
     /// ```
     /// use stl_learn::GenTask;
-    /// use stl_learn::generator::{SubTask, SubTaskKind};
+    /// use stl_learn::generator::{GenSubTask, GenSubTaskKind};
     /// use stl_maze::{Cell, CellRect};
-    /// let reach = |time: usize| SubTask {
-    ///     kind: SubTaskKind::Reach, rect: CellRect::single(Cell::new(0, 0)),
+    /// let reach = |time: usize| GenSubTask {
+    ///     kind: GenSubTaskKind::Reach, rect: CellRect::single(Cell::new(0, 0)),
     ///     target: [6.0, 6.0], window: (time - 2, time + 2), time,
     /// };
     /// let task = GenTask { start: [6.0, 6.0], subtasks: vec![reach(10), reach(30)], steps: 32 };
@@ -142,10 +142,10 @@ impl GenTask {
             .subtasks
             .iter()
             .filter(|s| match s.kind {
-                SubTaskKind::Reach | SubTaskKind::Stay => s.over() >= now,
-                SubTaskKind::Avoid | SubTaskKind::Until => s.window.1 >= base,
+                GenSubTaskKind::Reach | GenSubTaskKind::Stay => s.over() >= now,
+                GenSubTaskKind::Avoid | GenSubTaskKind::Until => s.window.1 >= base,
             })
-            .map(|s| SubTask {
+            .map(|s| GenSubTask {
                 window: (s.window.0.saturating_sub(base), s.window.1 - base),
                 time: s.time.saturating_sub(base),
                 ..s.clone()
@@ -172,16 +172,16 @@ impl GenTask {
     ///
     /// ```
     /// use stl_learn::GenTask;
-    /// use stl_learn::generator::{SubTask, SubTaskKind};
+    /// use stl_learn::generator::{GenSubTask, GenSubTaskKind};
     /// use stl_maze::{Cell, CellRect};
-    /// let sub = |kind, time: usize| SubTask {
+    /// let sub = |kind, time: usize| GenSubTask {
     ///     kind, rect: CellRect::single(Cell::new(0, 0)),
     ///     target: [6.0, 6.0], window: (time - 2, time + 2), time,
     /// };
-    /// let reach = |time| sub(SubTaskKind::Reach, time);
+    /// let reach = |time| sub(GenSubTaskKind::Reach, time);
     /// let task = GenTask {
     ///     start: [6.0, 6.0],
-    ///     subtasks: vec![reach(10), sub(SubTaskKind::Avoid, 15), reach(20), sub(SubTaskKind::Avoid, 35), reach(40)],
+    ///     subtasks: vec![reach(10), sub(GenSubTaskKind::Avoid, 15), reach(20), sub(GenSubTaskKind::Avoid, 35), reach(40)],
     ///     steps: 42,
     /// };
     /// let cut = task.first_legs(2);
@@ -194,7 +194,7 @@ impl GenTask {
         if n == 0 || legs.len() <= n {
             return self.clone();
         }
-        let kept: Vec<&SubTask> = legs[..n].to_vec();
+        let kept: Vec<&GenSubTask> = legs[..n].to_vec();
         let over = kept[n - 1].over();
         let subtasks = self
             .subtasks
@@ -228,14 +228,14 @@ impl GenTask {
     ///
     /// ```
     /// use stl_learn::GenTask;
-    /// use stl_learn::generator::{SubTask, SubTaskKind};
+    /// use stl_learn::generator::{GenSubTask, GenSubTaskKind};
     /// use stl_maze::{Cell, CellRect, Maze};
     /// let maze = Maze::from_text("#######\n#.....#\n#####.#\n#.....#\n#######", 10.0).unwrap();
     /// let goal = Cell::new(3, 1);
     /// let task = GenTask {
     ///     start: maze.centre_of(Cell::new(1, 1)),
-    ///     subtasks: vec![SubTask {
-    ///         kind: SubTaskKind::Reach, rect: CellRect::single(goal), target: maze.centre_of(goal),
+    ///     subtasks: vec![GenSubTask {
+    ///         kind: GenSubTaskKind::Reach, rect: CellRect::single(goal), target: maze.centre_of(goal),
     ///         window: (90, 100), time: 100,
     ///     }],
     ///     steps: 100,
@@ -257,7 +257,7 @@ impl GenTask {
             let span = leg.time.saturating_sub(departs);
             let pieces = span.div_ceil(max_steps);
             let cornered = self.subtasks.iter().any(|s| {
-                s.kind == SubTaskKind::Until && s.window.1 >= departs && s.window.0 <= leg.time
+                s.kind == GenSubTaskKind::Until && s.window.1 >= departs && s.window.0 <= leg.time
             });
             if pieces > 1
                 && !cornered
@@ -270,8 +270,8 @@ impl GenTask {
                         continue;
                     }
                     let t = departs + span * j / pieces;
-                    added.push(SubTask {
-                        kind: SubTaskKind::Reach,
+                    added.push(GenSubTask {
+                        kind: GenSubTaskKind::Reach,
                         rect: CellRect::single(c),
                         target: maze.centre_of(c),
                         window: (t.saturating_sub(WAYPOINT_SLACK), t + WAYPOINT_SLACK),
@@ -300,7 +300,7 @@ impl GenTask {
         let (a, b) = (maze.cell_of(from)?, maze.cell_of(to)?);
         let mut avoiding = maze.clone();
         for s in self.subtasks.iter().filter(|s| {
-            s.kind == SubTaskKind::Avoid && s.window.1 >= span.0 && s.window.0 <= span.1
+            s.kind == GenSubTaskKind::Avoid && s.window.1 >= span.0 && s.window.0 <= span.1
         }) {
             for c in s.rect.cells().filter(|c| *c != a && *c != b) {
                 let _ = avoiding.set_obstacle(c, true);
@@ -330,7 +330,7 @@ impl GenTask {
             if s.window.0 > s.window.1 {
                 return bad(format!("sub-task {i}: empty window {:?}", s.window));
             }
-            if s.kind != SubTaskKind::Avoid && !(s.window.0..=s.window.1).contains(&s.time) {
+            if s.kind != GenSubTaskKind::Avoid && !(s.window.0..=s.window.1).contains(&s.time) {
                 return bad(format!(
                     "sub-task {i}: scheduled step {} outside its window {:?}",
                     s.time, s.window
@@ -448,8 +448,8 @@ pub fn hindsight_task(
         let target = maze.centre_of(c);
         let rect = CellRect::single(c);
         match stay_at {
-            Some((j, h)) if j == i => subtasks.push(SubTask {
-                kind: SubTaskKind::Stay,
+            Some((j, h)) if j == i => subtasks.push(GenSubTask {
+                kind: GenSubTaskKind::Stay,
                 rect,
                 target,
                 window: (t, t + h),
@@ -460,8 +460,8 @@ pub fn hindsight_task(
                     .saturating_sub(rng.random_range(0..=cfg.reach_slack))
                     .max(1);
                 let b = (t + rng.random_range(0..=cfg.reach_slack)).min(steps);
-                subtasks.push(SubTask {
-                    kind: SubTaskKind::Reach,
+                subtasks.push(GenSubTask {
+                    kind: GenSubTaskKind::Reach,
                     rect,
                     target,
                     window: (a, b),
@@ -493,8 +493,8 @@ pub fn hindsight_task(
         let area = (r1 - r0 + 1) * (c1 - c0 + 1);
         if area * 2 <= maze.rows() * maze.cols() {
             let rect = CellRect::new(Cell::new(r0, c0), Cell::new(r1, c1))?;
-            subtasks.push(SubTask {
-                kind: SubTaskKind::Until,
+            subtasks.push(GenSubTask {
+                kind: GenSubTaskKind::Until,
                 rect,
                 target: rect_centre(maze, &rect),
                 window: (0, end),
@@ -545,7 +545,7 @@ fn draw_segment(
     };
     // A slower pace may not stretch the segment past the longest one.
     let pace = pace.max(len as f64 / cfg.max_steps.max(1) as f64);
-    retime(&seg, pace, cfg.pace_speed_cap, cfg.min_steps)
+    repace(&seg, pace, cfg.pace_speed_cap, cfg.min_steps)
 }
 
 /// The keypoint steps of a segment of `len` steps, in order: the end, plus up to
@@ -569,7 +569,7 @@ fn draw_keypoints(len: usize, cfg: &HindsightConfig, rng: &mut impl Rng) -> Vec<
 /// no step is longer than `max_step` (when the path already has a longer step, no faster than
 /// it is) and so that at least `min_steps` steps remain; a pace that is not positive and finite
 /// leaves the path as it is. The last point is always the path's last point.
-pub fn retime(path: &[[f64; 2]], pace: f64, max_step: f64, min_steps: usize) -> Vec<[f64; 2]> {
+pub fn repace(path: &[[f64; 2]], pace: f64, max_step: f64, min_steps: usize) -> Vec<[f64; 2]> {
     let n = path.len();
     if n < 2 || !(pace.is_finite() && pace > 0.0) {
         return path.to_vec();
@@ -604,7 +604,7 @@ fn avoid_region(
     visited: &[Option<Cell>],
     steps: usize,
     rng: &mut impl Rng,
-) -> Option<SubTask> {
+) -> Option<GenSubTask> {
     for _ in 0..12 {
         let near = visited[rng.random_range(0..visited.len())]?;
         let r = (near.row as i64 + rng.random_range(-2..=2)).clamp(0, maze.rows() as i64 - 1);
@@ -629,8 +629,8 @@ fn avoid_region(
         if visited[a..=b].iter().flatten().any(|c| rect.contains(*c)) {
             continue;
         }
-        return Some(SubTask {
-            kind: SubTaskKind::Avoid,
+        return Some(GenSubTask {
+            kind: GenSubTaskKind::Avoid,
             rect,
             target: rect_centre(maze, &rect),
             window: (a, b),
@@ -685,7 +685,7 @@ mod tests {
         // 0, 1, ..., 12 m along x: 12 steps of 1 m.
         let path: Vec<[f64; 2]> = (0..=12).map(|i| [f64::from(i), 5.0]).collect();
         // Twice as fast: 6 steps of 2 m, the same end.
-        let fast = retime(&path, 2.0, 3.0, 4);
+        let fast = repace(&path, 2.0, 3.0, 4);
         assert_eq!(fast.len(), 7);
         assert!(
             fast.iter()
@@ -693,19 +693,19 @@ mod tests {
                 .all(|(t, p)| (p[0] - 2.0 * t as f64).abs() < 1e-12)
         );
         // Half as fast: 24 steps of 0.5 m.
-        let slow = retime(&path, 0.5, 3.0, 4);
+        let slow = repace(&path, 0.5, 3.0, 4);
         assert_eq!(slow.len(), 25);
         assert!((slow[3][0] - 1.5).abs() < 1e-12 && slow[24] == [12.0, 5.0]);
         // The speed cap (3 m per step) cuts a pace of 4 back to 3.
-        let capped = retime(&path, 4.0, 3.0, 2);
+        let capped = repace(&path, 4.0, 3.0, 2);
         assert_eq!(capped.len(), 5);
         // At least min_steps remain: a pace of 4 with 6 steps asked gives 6 of 2 m.
-        assert_eq!(retime(&path, 4.0, 10.0, 6).len(), 7);
+        assert_eq!(repace(&path, 4.0, 10.0, 6).len(), 7);
         // Bad paces leave the path alone; a still path stays still.
-        assert_eq!(retime(&path, f64::NAN, 3.0, 4), path);
-        assert_eq!(retime(&path, -1.0, 3.0, 4), path);
+        assert_eq!(repace(&path, f64::NAN, 3.0, 4), path);
+        assert_eq!(repace(&path, -1.0, 3.0, 4), path);
         let still = vec![[1.0, 1.0]; 9];
-        assert!(retime(&still, 2.0, 3.0, 2).iter().all(|p| *p == [1.0, 1.0]));
+        assert!(repace(&still, 2.0, 3.0, 2).iter().all(|p| *p == [1.0, 1.0]));
     }
 
     #[test]
@@ -733,9 +733,9 @@ mod tests {
         assert!(lo < 0.8 && hi > 1.5, "{lo} .. {hi}");
     }
 
-    fn reach(maze: &Maze, c: Cell, time: usize) -> SubTask {
-        SubTask {
-            kind: SubTaskKind::Reach,
+    fn reach(maze: &Maze, c: Cell, time: usize) -> GenSubTask {
+        GenSubTask {
+            kind: GenSubTaskKind::Reach,
             rect: CellRect::single(c),
             target: maze.centre_of(c),
             window: (time - 4, time + 4),
@@ -774,8 +774,8 @@ mod tests {
             ]
         );
         // An avoid region on the top row, open during the leg: the waypoints go round it.
-        let avoid = SubTask {
-            kind: SubTaskKind::Avoid,
+        let avoid = GenSubTask {
+            kind: GenSubTaskKind::Avoid,
             rect: CellRect::single(Cell::new(1, 4)),
             target: maze.centre_of(Cell::new(1, 4)),
             window: (0, 90),
@@ -787,14 +787,14 @@ mod tests {
         let cells: Vec<Cell> = split
             .subtasks
             .iter()
-            .filter(|s| s.kind == SubTaskKind::Reach && s.rect.min() != b)
+            .filter(|s| s.kind == GenSubTaskKind::Reach && s.rect.min() != b)
             .map(|s| s.rect.min())
             .collect();
         // 10 cells down and round: the 3rd and the 6th.
         assert_eq!(cells, [Cell::new(3, 2), Cell::new(3, 5)]);
         // Opening after the leg, it does not count.
         let mut closed = task.clone();
-        closed.subtasks.push(SubTask {
+        closed.subtasks.push(GenSubTask {
             window: (91, 95),
             time: 91,
             ..avoid
@@ -808,8 +808,8 @@ mod tests {
         );
         // A leg behind a corridor stays whole; so does every leg with a long enough limit, or 0.
         let mut corridor = task.clone();
-        corridor.subtasks.push(SubTask {
-            kind: SubTaskKind::Until,
+        corridor.subtasks.push(GenSubTask {
+            kind: GenSubTaskKind::Until,
             rect: CellRect::new(Cell::new(1, 1), Cell::new(1, 7)).unwrap(),
             target: maze.centre_of(Cell::new(1, 4)),
             window: (0, 89),
@@ -834,7 +834,7 @@ mod tests {
             for s in &task.subtasks {
                 assert!(split.subtasks.contains(s), "{s:?} lost");
             }
-            let added: Vec<&SubTask> = split
+            let added: Vec<&GenSubTask> = split
                 .subtasks
                 .iter()
                 .filter(|s| !task.subtasks.contains(s))
@@ -842,7 +842,7 @@ mod tests {
             split_some += usize::from(!added.is_empty());
             let legs = task.legs();
             for w in added {
-                assert_eq!(w.kind, SubTaskKind::Reach);
+                assert_eq!(w.kind, GenSubTaskKind::Reach);
                 assert_eq!(w.rect.min(), w.rect.max());
                 assert!(maze.is_free(w.rect.min()));
                 assert!(w.window.0 <= w.time && w.time <= w.window.1);
@@ -866,13 +866,13 @@ mod tests {
     fn the_first_legs_keep_the_constraints_that_open_before_they_end() {
         let maze = open();
         let (a, b, c) = (Cell::new(1, 1), Cell::new(3, 5), Cell::new(1, 5));
-        let stay = SubTask {
-            kind: SubTaskKind::Stay,
+        let stay = GenSubTask {
+            kind: GenSubTaskKind::Stay,
             window: (20, 30),
             ..reach(&maze, b, 20)
         };
-        let avoid = |open: usize| SubTask {
-            kind: SubTaskKind::Avoid,
+        let avoid = |open: usize| GenSubTask {
+            kind: GenSubTaskKind::Avoid,
             rect: CellRect::single(Cell::new(2, 3)),
             target: maze.centre_of(Cell::new(2, 3)),
             window: (open, open + 5),
@@ -892,14 +892,14 @@ mod tests {
         task.sort();
         // Two legs end when the stay does (30): the avoid window opening at 28 is kept, not 31's.
         let cut = task.first_legs(2);
-        let opens: Vec<(SubTaskKind, usize)> =
+        let opens: Vec<(GenSubTaskKind, usize)> =
             cut.subtasks.iter().map(|s| (s.kind, s.window.0)).collect();
         assert_eq!(
             opens,
             [
-                (SubTaskKind::Reach, 6),
-                (SubTaskKind::Stay, 20),
-                (SubTaskKind::Avoid, 28)
+                (GenSubTaskKind::Reach, 6),
+                (GenSubTaskKind::Stay, 20),
+                (GenSubTaskKind::Avoid, 28)
             ]
         );
         assert_eq!((cut.start, cut.steps), (task.start, task.steps));
@@ -912,7 +912,7 @@ mod tests {
     fn subtask_checks() {
         let maze = open();
         let c = Cell::new(1, 1);
-        let s = |kind| SubTask {
+        let s = |kind| GenSubTask {
             kind,
             rect: CellRect::single(c),
             target: maze.centre_of(c),
@@ -922,11 +922,11 @@ mod tests {
         let inside = maze.centre_of(c);
         let out = maze.centre_of(Cell::new(3, 5));
         let pts = [out, inside, out];
-        assert!(s(SubTaskKind::Reach).met_by(&maze, &pts));
-        assert!(!s(SubTaskKind::Stay).met_by(&maze, &pts));
-        assert!(!s(SubTaskKind::Avoid).met_by(&maze, &pts));
-        assert!(s(SubTaskKind::Avoid).met_by(&maze, &[out, out, out]));
-        assert!(!s(SubTaskKind::Reach).met_by(&maze, &[out, out, out]));
+        assert!(s(GenSubTaskKind::Reach).met_by(&maze, &pts));
+        assert!(!s(GenSubTaskKind::Stay).met_by(&maze, &pts));
+        assert!(!s(GenSubTaskKind::Avoid).met_by(&maze, &pts));
+        assert!(s(GenSubTaskKind::Avoid).met_by(&maze, &[out, out, out]));
+        assert!(!s(GenSubTaskKind::Reach).met_by(&maze, &[out, out, out]));
     }
 
     #[test]
@@ -935,8 +935,8 @@ mod tests {
         let c = Cell::new(1, 1);
         let good = GenTask {
             start: maze.centre_of(Cell::new(2, 2)),
-            subtasks: vec![SubTask {
-                kind: SubTaskKind::Reach,
+            subtasks: vec![GenSubTask {
+                kind: GenSubTaskKind::Reach,
                 rect: CellRect::single(c),
                 target: maze.centre_of(c),
                 window: (5, 9),

@@ -8,214 +8,101 @@ mod task;
 
 pub use models::{LearnedModels, LearnedTravelTime};
 pub use post::{PostProcess, cut_loops, fit_to_length, keep_clear, smooth, smooth_and_retime};
-pub use task::{EAGER_PACE, eager_visits, request_task};
+pub use task::{eager_visits, request_task};
 
 use post::loop_regions;
 use task::arrivals;
 
 use std::sync::Arc;
 
-use stl_learn::{Device, GenTask, GeneratorModel};
+use stl_learn::{Device, GenTask, GeneratorModel, RolloutMode, RolloutOptions};
 use stl_maze::Maze;
 
 use crate::chaining::Chaining;
 use crate::error::GenerationError;
+use crate::generator_config::{
+    LearnedGeneratorConfig, LegwiseRollout, PostConfig, RolloutConfig, Timing,
+};
 use crate::seams::{Generated, GenerationRequest, TrajectoryGenerator};
+use crate::tuning::{MAX_CANDIDATES, NOMINAL_CRUISE};
 
-/// Half-width of [`LearnedGenerator`]'s moving average by default, steps.
-pub const DEFAULT_SMOOTHING: usize = 2;
-
-/// [`LearnedGenerator::clearance`] by default, metres: half a metre more than the planner's
-/// default margin ([`crate::DEFAULT_PRIMARY_MARGIN`], `--margin`), so that a moved point
-/// passes the margin check with room to spare (a metre less keeps fewer of the Transformer's
-/// plans on large maps, more gains nothing).
-pub const DEFAULT_CLEARANCE: f64 = crate::DEFAULT_PRIMARY_MARGIN + 0.5;
-
-/// [`LearnedGenerator::overrun`] by default: a rollout may go on for half its steps again
-/// while a visit is not yet reached.
-pub const DEFAULT_OVERRUN: f64 = 0.5;
-
-/// The trajectory Transformer behind the generator seam: a request becomes timed sub-tasks
-/// (reach, stay, until corridors, avoid windows), the model rolls out `candidates` trajectories
-/// in one batch (the first the mean prediction, the others sampled with Gaussian noise of
-/// `noise` cells per step), and the planner keeps the candidate with the best nominal
-/// robustness. The generated points are smoothed by a centred moving average of
-/// `2 * smoothing + 1` steps (the model's per-step offsets carry noise that a tracker would
-/// follow) and moved `clearance` metres clear of the walls where the map allows
-/// ([`keep_clear`]); after the last visit the trajectory holds its position. With `legwise`,
-/// the candidates are generated one leg at a time with verified best-of-N
-/// ([`GeneratorModel::generate_legwise`]). With `retime` (the default) each candidate's path is
-/// re-timed to the schedule ([`crate::retime_to_schedule`], between the smoothing passes,
-/// [`smooth_and_retime`]): the model says where to go, the schedule when to be there.
+/// The trajectory Transformer behind the generator seam, set by a [`LearnedGeneratorConfig`]:
+/// a request becomes timed sub-tasks (eager legs where the rollout asks for them,
+/// [`request_task`]), the model rolls out a batch of candidates in the config's
+/// [`RolloutConfig`] mode ([`stl_learn::GeneratorModel::roll_out`]), and each rollout is
+/// post-processed ([`PostProcess`]: loops cut, smoothed, moved off the walls, re-timed to the
+/// schedule); the planner keeps the candidate with the best nominal robustness.
 #[derive(Clone)]
 pub struct LearnedGenerator {
     model: Arc<GeneratorModel>,
     device: Device,
-    /// Trajectories generated per request.
-    pub candidates: usize,
-    /// Standard deviation of the sampled candidates' offsets, in cells per step, when whole
-    /// trajectories are generated ([`stl_learn::DEFAULT_SAMPLING_NOISE`]).
-    pub noise: f64,
-    /// The same when legs are generated one at a time ([`stl_learn::DEFAULT_LEG_NOISE`]).
-    pub leg_noise: f64,
-    /// Seed of the sampling.
-    pub seed: u64,
-    /// Half-width of the moving average, steps (0: the raw model output).
-    pub smoothing: usize,
-    /// Generate leg by leg, keeping each leg's best verified candidate.
-    pub legwise: bool,
-    /// When whole trajectories are generated one leg at a time, each leg from a fresh context
-    /// primed with the path's last tokens ([`GeneratorModel::generate_chained`]), so that long
-    /// tasks stay within the horizons the model trained on (whole-trajectory mode only).
-    pub chaining: Chaining,
-    /// Shield the rollout's steps (the default): one that would cross a wall slides along it
-    /// or holds, and the model continues from there ([`GeneratorModel::generate_shielded`];
-    /// whole-trajectory modes); it matters most on large maps, where an unshielded rollout
-    /// meets a wall on most long tasks.
-    pub shield: bool,
-    /// Extra sampling rounds for a leg none of whose candidates passes (leg-wise only).
-    pub leg_retries: usize,
-    /// Re-time each candidate's path to the schedule ([`crate::retime_to_schedule`]).
-    pub retime: bool,
-    /// Ask the model for each visit as soon as a brisk pace gets there and a stay in the region
-    /// until the schedule's time ([`eager_visits`]), as the geometric generator drives at the
-    /// nominal cruise and holds at its targets, instead of for the scheduled arrival itself:
-    /// given far more steps than a leg needs, the model fills them with a detour, and a robot
-    /// that took one is far from its targets when the map changes. The re-timing then drives
-    /// each leg along the model's path at the nominal cruise and holds in the region where that
-    /// gets there sooner ([`crate::TimedLeg::cruise`]), rather than stretching it to the brisk
-    /// pace (a robot that lags the cruise meets map events later than planned); a leg the
-    /// schedule wants sooner keeps the cruise's shape, sped up. Whole-trajectory modes (the
-    /// leg-wise one keeps the schedule's arrivals).
-    pub eager: bool,
-    /// Cut the loops out of each candidate's path before it is re-timed ([`cut_loops`]; only
-    /// with [`LearnedGenerator::retime`], which puts the shortened path back on the schedule):
-    /// asked for a leg with time to spare, the model still drives a loop now and then that
-    /// visits nothing, and a robot on it is far from its targets when the map changes.
-    pub cut_loops: bool,
-    /// How far, in metres, each candidate's points are moved clear of the walls where the map
-    /// allows ([`keep_clear`], [`DEFAULT_CLEARANCE`]; 0: off). The shield lets the model slide
-    /// along a wall, and on long tasks some point of nearly every candidate comes within the
-    /// planner's margin of one.
-    pub clearance: f64,
-    /// How far past the last scheduled step a whole-trajectory rollout may go on while a
-    /// visit is not yet reached, as a fraction of the steps ([`stl_learn::RolloutOptions`];
-    /// [`DEFAULT_OVERRUN`]; 0: cut at the last scheduled step). The model drives at its
-    /// own pace whatever the schedule asks, on long legs often slower than the schedule; the
-    /// re-timing then hurries the late leg to its scheduled arrival (within the speed
-    /// bound). Whole-trajectory mode only, not chained ([`LearnedGenerator::chained_overrun`]
-    /// is a chained rollout's). Half the steps again keeps most late paths; more adds little.
-    pub overrun: f64,
-    /// How far the pieces of a chained rollout ([`LearnedGenerator::chaining`]) may go on past
-    /// their scheduled ends, all together, while a piece's legs are not entered, as a fraction
-    /// of the task's steps ([`GeneratorModel::generate_chained_with`]: the rest of a late row's
-    /// task is shifted by what it is late, and the re-timing hurries it back to the schedule;
-    /// no piece runs on by more than its own scheduled steps); 0 (the default): each piece
-    /// ends at its scheduled end. Behind the geometric fallback it keeps more of the
-    /// Transformer's plans; alone, late pieces of long tasks add up past what the re-timing can
-    /// hurry ([`crate::Pipeline::chained_overrun`]).
-    pub chained_overrun: f64,
-    /// Longest leg, in scheduled steps, the model is asked for: a longer one is split at
-    /// waypoints on its shortest path ([`GenTask::with_waypoints`]); 0: legs are left whole.
-    /// With chained generation every leg is split; otherwise only while the task with its
-    /// waypoints fits the model's sub-task context.
-    pub waypoints: usize,
-    /// How many times the candidates of the previous draw a resampling round draws (1: every
-    /// draw the same [`LearnedGenerator::candidates`]): draw `k` of a request samples
-    /// `candidates * resample_growth^k`, at most [`MAX_CANDIDATES`]. A task whose first batch
-    /// passes pays for that batch alone; one that needs more rounds gets more samples in each.
-    pub resample_growth: usize,
-    /// In a chained rollout, the candidates that missed a piece go on from copies of those
-    /// that met it ([`stl_learn::RolloutOptions::select_pieces`]).
-    pub select_pieces: bool,
+    /// Its settings.
+    pub config: LearnedGeneratorConfig,
 }
 
-/// The most candidates one draw of [`LearnedGenerator`] samples, whatever its
-/// [`LearnedGenerator::resample_growth`].
-pub const MAX_CANDIDATES: usize = 256;
-
 impl LearnedGenerator {
-    /// A generator around a loaded model.
+    /// A generator around a loaded model, with the default settings.
     pub fn new(model: GeneratorModel, device: Device) -> Self {
         LearnedGenerator {
             model: Arc::new(model),
             device,
-            candidates: 4,
-            noise: stl_learn::DEFAULT_SAMPLING_NOISE,
-            leg_noise: stl_learn::DEFAULT_LEG_NOISE,
-            seed: 0,
-            smoothing: DEFAULT_SMOOTHING,
-            legwise: false,
-            chaining: Chaining::Never,
-            shield: true,
-            leg_retries: 2,
-            retime: true,
-            eager: true,
-            cut_loops: true,
-            clearance: DEFAULT_CLEARANCE,
-            overrun: DEFAULT_OVERRUN,
-            chained_overrun: 0.0,
-            waypoints: 0,
-            resample_growth: 1,
-            select_pieces: false,
+            config: LearnedGeneratorConfig::default(),
         }
     }
 
-    /// The same model with `pipeline`'s generation settings: its candidates per request
-    /// ([`crate::Pipeline::candidates`]), chaining and waypoints ([`crate::Pipeline::chaining`]),
-    /// chained pieces' overrun ([`crate::Pipeline::chained_overrun`]), draws that grow
-    /// ([`crate::Pipeline::resample_growth`]) and pieces selected
-    /// ([`crate::Pipeline::select_pieces`]).
+    /// The same model with `config`.
+    pub fn with_config(&self, config: LearnedGeneratorConfig) -> Self {
+        LearnedGenerator {
+            config,
+            ..self.clone()
+        }
+    }
+
+    /// The same model with `pipeline`'s settings ([`crate::Pipeline::settings`]; the defaults
+    /// for a pipeline without the Transformer).
     pub fn for_pipeline(&self, pipeline: crate::Pipeline) -> Self {
-        let (chaining, waypoints) = pipeline.chaining();
-        LearnedGenerator {
-            candidates: pipeline.candidates(),
-            chaining,
-            waypoints,
-            chained_overrun: pipeline.chained_overrun(),
-            resample_growth: pipeline.resample_growth(),
-            select_pieces: pipeline.select_pieces(),
-            ..self.clone()
-        }
+        self.with_config(pipeline.settings().generator.unwrap_or_default())
     }
 
-    /// The same model generating one leg at a time, `candidates` per leg, its legs not
-    /// re-timed (the leg-wise selection already keeps the candidate nearest each leg's
-    /// schedule; re-timing cost 1-2.5 points there). What stands behind the whole-trajectory
-    /// Transformer in the Transformer-alone pipelines ([`crate::Pipeline::legwise_fallback`]).
+    /// The same model generating one leg at a time, `candidates` per leg, keeping the
+    /// model's timing (the leg-wise selection already keeps the candidate nearest each leg's
+    /// schedule): what stands behind the whole-trajectory Transformer in the Transformer-alone
+    /// pipelines ([`crate::PipelineSettings::legwise_fallback`]).
     pub fn as_legwise(&self, candidates: usize) -> Self {
-        LearnedGenerator {
+        let config = LearnedGeneratorConfig {
             candidates: candidates.max(1),
-            legwise: true,
-            chaining: Chaining::Never,
-            retime: false,
-            eager: false,
-            ..self.clone()
-        }
+            rollout: RolloutConfig::Legwise(LegwiseRollout::default()),
+            post: PostConfig {
+                timing: Timing::Model,
+                ..self.config.post.clone()
+            },
+            ..self.config.clone()
+        };
+        self.with_config(config)
     }
 
-    /// The candidates draw `attempt` of a request samples: [`LearnedGenerator::candidates`]
-    /// times [`LearnedGenerator::resample_growth`] to the power `attempt`, at least 1 and at
-    /// most [`MAX_CANDIDATES`] (or `candidates`, where that is more).
+    /// The candidates draw `draw` of a request samples: the config's candidates times its
+    /// resample growth to the power `draw`, at least 1 and at most [`MAX_CANDIDATES`] (or
+    /// the candidates, where that is more).
     ///
     /// ```
     /// # fn main() -> Result<(), Box<dyn std::error::Error>> {
     /// let mut g = stl_plan::LearnedGenerator::embedded()?;
-    /// g.candidates = 4;
-    /// g.resample_growth = 2;
+    /// g.config.candidates = 4;
+    /// g.config.resample_growth = 2;
     /// assert_eq!([0, 1, 2].map(|a| g.draw_size(a)), [4, 8, 16]);
     /// assert_eq!(g.draw_size(40), stl_plan::MAX_CANDIDATES);
-    /// g.resample_growth = 1;
+    /// g.config.resample_growth = 1;
     /// assert_eq!(g.draw_size(3), 4);
     /// # Ok(())
     /// # }
     /// ```
-    pub fn draw_size(&self, attempt: usize) -> usize {
-        let n = self.candidates.max(1);
+    pub fn draw_size(&self, draw: usize) -> usize {
+        let n = self.config.candidates.max(1);
         let cap = MAX_CANDIDATES.max(n);
         let mut size = n;
-        for _ in 0..attempt {
-            size = size.saturating_mul(self.resample_growth.max(1));
+        for _ in 0..draw {
+            size = size.saturating_mul(self.config.resample_growth.max(1));
             if size >= cap {
                 return cap;
             }
@@ -223,32 +110,28 @@ impl LearnedGenerator {
         size
     }
 
-    /// The noise its candidates are sampled with: [`LearnedGenerator::leg_noise`] leg-wise,
-    /// [`LearnedGenerator::noise`] otherwise.
-    fn sampling_noise(&self) -> f64 {
-        if self.legwise {
-            self.leg_noise
-        } else {
-            self.noise
-        }
-    }
-
     /// The model.
     pub fn model(&self) -> &GeneratorModel {
         &self.model
     }
 
-    /// What becomes of this generator's rollouts for `req` ([`PostProcess`]): loops cut (with
-    /// re-timing, outside the request's regions), smoothed, clear of the walls, re-timed to the
-    /// request's visits (`eager`: at the nominal cruise, holding where they get early, or,
-    /// hurried, keeping its shape) and cut at the horizon when a rollout may have run on.
+    /// What becomes of this generator's rollouts for `req` ([`PostProcess`]): loops cut
+    /// (re-timed to the schedule, outside the request's regions), smoothed, clear of the
+    /// walls, re-timed to the request's visits (`eager`: at the nominal cruise, holding where
+    /// they get early, or, hurried, keeping its shape) and cut at the horizon when a rollout
+    /// may have run on.
     pub fn post_process(&self, req: &GenerationRequest<'_>, eager: bool) -> PostProcess {
-        let cruise = eager.then_some(crate::planner::NOMINAL_CRUISE);
+        let cruise = eager.then_some(NOMINAL_CRUISE);
+        let post = &self.config.post;
+        let (retimed, cut) = match post.timing {
+            Timing::Model => (false, false),
+            Timing::Schedule { cut_loops } => (true, cut_loops),
+        };
         PostProcess {
-            loops_kept_in: (self.cut_loops && self.retime).then(|| loop_regions(req)),
-            smoothing: self.smoothing,
-            clearance: self.clearance,
-            legs: if self.retime {
+            loops_kept_in: cut.then(|| loop_regions(req)),
+            smoothing: post.smoothing,
+            wall_clearance: post.wall_clearance,
+            legs: if retimed {
                 crate::retime::legs_of(req, cruise)
             } else {
                 None
@@ -257,13 +140,39 @@ impl LearnedGenerator {
             length: req.horizon + 1,
             start: req.start,
             start_velocity: req.start_velocity,
-            cut: self.overrun > 0.0 || self.chained_overrun > 0.0,
+            cut: self.config.cuts_at_horizon(),
         }
     }
 
-    /// `n` rollouts of the model for `task` (built from `req`) from `seed`: leg-wise, or of the
-    /// whole trajectory (chained through waypoints when `chained`), the first of attempt 0
-    /// the mean rollout and every other one noisy.
+    /// How the model rolls out a task for `req`: leg-wise with `n` candidates a leg, or the
+    /// whole trajectory (chained leg by leg when `chained`).
+    fn mode(&self, req: &GenerationRequest<'_>, chained: bool, n: usize) -> RolloutMode {
+        let shield = self.config.shield;
+        match &self.config.rollout {
+            RolloutConfig::Legwise(l) => RolloutMode::Legwise(stl_learn::LegwiseOptions {
+                candidates: n,
+                noise: l.noise,
+                retries: l.retries,
+                shield,
+                deadline: req.deadline,
+            }),
+            RolloutConfig::Whole(w) if chained => RolloutMode::Chained(RolloutOptions {
+                shield,
+                overrun: w.chained_overrun,
+                select_pieces: w.select_pieces,
+                deadline: req.deadline,
+            }),
+            RolloutConfig::Whole(w) => RolloutMode::Whole(RolloutOptions {
+                shield,
+                overrun: w.overrun,
+                select_pieces: false,
+                deadline: req.deadline,
+            }),
+        }
+    }
+
+    /// `n` rollouts of the model for `task` (built from `req`) from `seed`, the first of
+    /// draw 0 the mean rollout and every other one noisy.
     fn rollouts(
         &self,
         req: &GenerationRequest<'_>,
@@ -272,74 +181,41 @@ impl LearnedGenerator {
         n: usize,
         seed: u64,
     ) -> Vec<Vec<[f64; 2]>> {
-        if self.legwise {
-            let options = stl_learn::LegwiseOptions {
-                candidates: n,
-                noise: self.sampling_noise(),
-                retries: self.leg_retries,
-                shield: self.shield,
-                deadline: req.deadline,
-            };
-            self.model
-                .generate_legwise(req.maze, task, &options, seed, &self.device)
-        } else {
-            let noise: Vec<f64> = (0..n)
-                .map(|i| {
-                    if i == 0 && req.attempt == 0 {
-                        0.0
-                    } else {
-                        self.sampling_noise()
-                    }
-                })
-                .collect();
-            if chained {
-                let options = stl_learn::RolloutOptions {
-                    shield: self.shield,
-                    overrun: self.chained_overrun,
-                    select_pieces: self.select_pieces,
-                    deadline: req.deadline,
-                };
-                self.model.generate_chained_with(
-                    req.maze,
-                    task,
-                    &noise,
-                    seed,
-                    &options,
-                    &self.device,
-                )
-            } else {
-                let options = stl_learn::RolloutOptions {
-                    shield: self.shield,
-                    overrun: self.overrun,
-                    deadline: req.deadline,
-                    ..Default::default()
-                };
-                let items: Vec<(&Maze, &GenTask)> = (0..n).map(|_| (req.maze, task)).collect();
-                self.model
-                    .generate_with(&items, &noise, seed, &options, &self.device)
-            }
-        }
+        let noise: Vec<f64> = (0..n)
+            .map(|i| {
+                if i == 0 && req.draw == 0 {
+                    0.0
+                } else {
+                    self.config.noise()
+                }
+            })
+            .collect();
+        let mode = self.mode(req, chained, n);
+        self.model
+            .roll_out(req.maze, task, &mode, &noise, seed, &self.device)
     }
 
     /// What the model is asked for `task`, and whether it is rolled out chained: the task
-    /// with its long legs split at waypoints ([`LearnedGenerator::waypoints`]) and whether
-    /// [`LearnedGenerator::chaining`] chains it. A whole trajectory (and a leg-wise one) is
-    /// rolled out with every sub-task in the model's context, so there the split is kept only
-    /// while it fits; chained generation starts each piece from a fresh context holding what
-    /// is left.
+    /// with its long legs split at waypoints ([`crate::WholeRollout::waypoints`]) and whether
+    /// [`crate::WholeRollout::chaining`] chains it. A rollout in one context (and a leg-wise one)
+    /// holds every sub-task in the model's context, so there the split is kept only while it
+    /// fits; chained generation starts each piece from a fresh context holding what is left.
     fn prepared(&self, maze: &Maze, task: GenTask) -> (GenTask, bool) {
+        let (chaining, waypoints) = match &self.config.rollout {
+            RolloutConfig::Whole(w) => (w.chaining, w.waypoints),
+            RolloutConfig::Legwise(_) => (Chaining::Never, 0),
+        };
         // Without waypoints the task is asked as it is (no copy on the default's path).
-        let split = (self.waypoints > 0)
-            .then(|| task.with_waypoints(maze, self.waypoints))
+        let split = (waypoints > 0)
+            .then(|| task.with_waypoints(maze, waypoints))
             .filter(|s| s.subtasks.len() > task.subtasks.len());
         let legs = split.as_ref().unwrap_or(&task).legs().len();
         let long = split.is_some() || legs > stl_learn::CHAINED_LOOKAHEAD_LEGS;
-        let chained = !self.legwise
-            && match self.chaining {
-                Chaining::Never => false,
-                Chaining::Long => long,
-                Chaining::Always => true,
-            };
+        let chained = match chaining {
+            Chaining::Never => false,
+            Chaining::Long => long,
+            Chaining::Always => true,
+        };
         match split {
             Some(s) if chained || s.subtasks.len() <= self.model.config.max_subtasks => {
                 (s, chained)
@@ -347,14 +223,18 @@ impl LearnedGenerator {
             _ => (task, chained),
         }
     }
+
+    /// Whether its rollouts ask for eager legs ([`crate::WholeRollout::eager`]).
+    fn eager(&self) -> bool {
+        matches!(&self.config.rollout, RolloutConfig::Whole(w) if w.eager)
+    }
 }
 
 impl TrajectoryGenerator for LearnedGenerator {
     fn name(&self) -> &'static str {
-        if self.legwise {
-            "transformer-legwise"
-        } else {
-            "transformer"
+        match self.config.rollout {
+            RolloutConfig::Legwise(_) => "transformer-legwise",
+            RolloutConfig::Whole(_) => "transformer",
         }
     }
 
@@ -366,7 +246,7 @@ impl TrajectoryGenerator for LearnedGenerator {
     }
 
     fn resamples(&self) -> bool {
-        self.sampling_noise() > 0.0
+        self.config.noise() > 0.0
     }
 
     fn candidates(&self, req: &GenerationRequest<'_>) -> Result<Vec<Generated>, GenerationError> {
@@ -374,9 +254,9 @@ impl TrajectoryGenerator for LearnedGenerator {
         if out_of_time() {
             return Err(GenerationError::TimeBudgetSpent);
         }
-        // Eager legs (whole-trajectory modes only): the eager request ([`eager_visits`]), its
-        // visits living as long as `req` is used, and the cruise its legs are re-timed at.
-        let eager_legs = self.eager && !self.legwise;
+        // Eager legs: the eager request ([`eager_visits`]), its visits living as long as `req`
+        // is used, and the cruise its legs are re-timed at.
+        let eager_legs = self.eager();
         let early;
         let eager;
         let req = if eager_legs {
@@ -401,12 +281,13 @@ impl TrajectoryGenerator for LearnedGenerator {
             });
         }
         let (task, chained) = self.prepared(req.maze, task);
-        let n = self.draw_size(req.attempt);
-        // Attempt 0 draws with the generator's own seed (and its first candidate is the mean
-        // rollout); a later attempt draws other samples, all of them noisy.
+        let n = self.draw_size(req.draw);
+        // Draw 0 samples with the generator's own seed (and its first candidate is the mean
+        // rollout); a later draw samples others, all of them noisy.
         let seed = self
+            .config
             .seed
-            .wrapping_add((req.attempt as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+            .wrapping_add((req.draw as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
         let out = self.rollouts(req, &task, chained, n, seed);
         // A rollout that reached the deadline stopped without its trajectories.
         if out_of_time() {
@@ -494,7 +375,7 @@ mod tests {
     }
 
     #[test]
-    fn eager_visits_come_at_a_brisk_pace_and_stay_until_the_schedule() {
+    fn eager_visits_come_at_the_eager_pace_and_stay_until_the_schedule() {
         let maze = corridor();
         // From column 1: a is 20 m away (10 + 4 = 14 steps at the nominal cruise and its
         // ramps, asked for in 18), b 40 m further (24 steps, asked for in 30).
@@ -508,7 +389,7 @@ mod tests {
             avoid: &avoid,
             horizon: 150,
             speed_bound: 3.0,
-            attempt: 0,
+            draw: 0,
             deadline: None,
         };
         let eager = eager_visits(&req);

@@ -2,7 +2,7 @@
 //! re-timing to the schedule, fitting to the horizon.
 
 use stl_learn::GenTask;
-use stl_learn::generator::SubTaskKind;
+use stl_learn::generator::GenSubTaskKind;
 use stl_maze::{Cell, CellRect, Maze};
 
 use crate::seams::GenerationRequest;
@@ -15,12 +15,12 @@ use crate::seams::GenerationRequest;
 ///
 /// ```
 /// use stl_maze::Maze;
-/// use stl_plan::{DEFAULT_CLEARANCE, DEFAULT_SPEED_BOUND, PostProcess};
+/// use stl_plan::{DEFAULT_SPEED_BOUND, DEFAULT_WALL_CLEARANCE, PostProcess};
 /// let maze = Maze::from_text("......", 12.0).unwrap();
 /// let post = PostProcess {
 ///     loops_kept_in: None,
 ///     smoothing: 2,
-///     clearance: DEFAULT_CLEARANCE,
+///     wall_clearance: DEFAULT_WALL_CLEARANCE,
 ///     legs: None,
 ///     speed_bound: DEFAULT_SPEED_BOUND,
 ///     length: 11,
@@ -40,7 +40,7 @@ pub struct PostProcess {
     /// Half-width of the centred moving average, steps.
     pub smoothing: usize,
     /// Metres moved clear of the walls where the map allows ([`keep_clear`]).
-    pub clearance: f64,
+    pub wall_clearance: f64,
     /// The legs the path is re-timed to ([`crate::retime_legs`]); `None` keeps the model's
     /// own timing.
     pub legs: Option<Vec<crate::TimedLeg>>,
@@ -59,12 +59,17 @@ pub struct PostProcess {
 
 impl PostProcess {
     /// How `stl-zero eval generator` post-processes a rollout for `task` (a task cut from a
-    /// demonstration, the robot at rest at its start): every loop kept, smoothed
-    /// ([`crate::DEFAULT_SMOOTHING`]), clear of the walls ([`crate::DEFAULT_CLEARANCE`]),
-    /// re-timed to the task's reach and stay sub-tasks at [`crate::DEFAULT_SPEED_BOUND`] (a
-    /// reach arrives and leaves at its step, a stay leaves at its window's end), fitted to the
+    /// demonstration, the robot at rest at its start) with the planner's settings `post`:
+    /// loops cut outside the task's regions (with [`crate::Timing::Schedule`]'s `cut_loops`),
+    /// smoothed, clear of the walls, re-timed to the task's reach and stay sub-tasks at
+    /// [`crate::DEFAULT_SPEED_BOUND`] (a reach arrives and leaves at its step, a stay leaves at
+    /// its window's end; [`crate::Timing::Model`] keeps the model's timing), fitted to the
     /// task's steps, cut there when the rollout may have run on (`cut`).
-    pub fn for_task(task: &GenTask, cut: bool) -> Self {
+    pub fn for_task(task: &GenTask, post: &crate::PostConfig, cut: bool) -> Self {
+        let (retimed, cut_loops) = match post.timing {
+            crate::Timing::Model => (false, false),
+            crate::Timing::Schedule { cut_loops } => (true, cut_loops),
+        };
         let legs = task
             .legs()
             .iter()
@@ -73,7 +78,7 @@ impl PostProcess {
                 target: s.target,
                 arrive_by: s.time,
                 depart: match s.kind {
-                    SubTaskKind::Stay => s.window.1.max(s.time),
+                    GenSubTaskKind::Stay => s.window.1.max(s.time),
                     _ => s.time,
                 },
                 // The evaluation measures the arrival at the scheduled step.
@@ -81,10 +86,10 @@ impl PostProcess {
             })
             .collect();
         PostProcess {
-            loops_kept_in: None,
-            smoothing: super::DEFAULT_SMOOTHING,
-            clearance: super::DEFAULT_CLEARANCE,
-            legs: Some(legs),
+            loops_kept_in: cut_loops.then(|| task.subtasks.iter().map(|s| s.rect).collect()),
+            smoothing: post.smoothing,
+            wall_clearance: post.wall_clearance,
+            legs: retimed.then_some(legs),
             speed_bound: crate::DEFAULT_SPEED_BOUND,
             length: task.steps + 1,
             start: task.start,
@@ -111,7 +116,7 @@ impl PostProcess {
             self.legs.as_deref(),
             self.speed_bound,
             crate::seams::speed_along(self.start_velocity, path),
-            self.clearance,
+            self.wall_clearance,
         )
     }
 

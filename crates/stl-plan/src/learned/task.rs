@@ -1,10 +1,11 @@
 //! A generation request as the Transformer's task: timed sub-tasks, eager legs.
 
 use stl_learn::GenTask;
-use stl_learn::generator::{SubTask, SubTaskKind};
+use stl_learn::generator::{GenSubTask, GenSubTaskKind};
 
 use crate::error::GenerationError;
 use crate::seams::{GenerationRequest, TravelTime};
+use crate::tuning::EAGER_PACE;
 
 /// The sub-tasks of a request, in the model's order, and the steps to generate (up to the last
 /// visit's departure, at most the horizon).
@@ -25,8 +26,8 @@ pub fn request_task(req: &GenerationRequest<'_>) -> Result<GenTask, GenerationEr
         if let Some(c) = &v.corridor {
             let cr = rect(c)?;
             let end = v.arrive_by.saturating_sub(1).max(prev);
-            subtasks.push(SubTask {
-                kind: SubTaskKind::Until,
+            subtasks.push(GenSubTask {
+                kind: GenSubTaskKind::Until,
                 rect: cr,
                 target: centre(&cr),
                 window: (prev, end),
@@ -34,11 +35,11 @@ pub fn request_task(req: &GenerationRequest<'_>) -> Result<GenTask, GenerationEr
             });
         }
         let stay = v.depart > v.arrive_by;
-        subtasks.push(SubTask {
+        subtasks.push(GenSubTask {
             kind: if stay {
-                SubTaskKind::Stay
+                GenSubTaskKind::Stay
             } else {
-                SubTaskKind::Reach
+                GenSubTaskKind::Reach
             },
             rect: r,
             target: v.target,
@@ -53,8 +54,8 @@ pub fn request_task(req: &GenerationRequest<'_>) -> Result<GenTask, GenerationEr
         if a.window.start() > steps {
             continue;
         }
-        subtasks.push(SubTask {
-            kind: SubTaskKind::Avoid,
+        subtasks.push(GenSubTask {
+            kind: GenSubTaskKind::Avoid,
             rect: r,
             target: centre(&r),
             window: (a.window.start(), a.window.end().min(steps)),
@@ -70,12 +71,7 @@ pub fn request_task(req: &GenerationRequest<'_>) -> Result<GenTask, GenerationEr
     Ok(task)
 }
 
-/// How long [`super::LearnedGenerator::eager`] asks a leg to take at the most, as a multiple of its
-/// BFS travel time at the nominal cruise ([`crate::BfsTravelTime`]): brisk enough that the
-/// model is not left steps to fill with a detour, slow enough to leave it room.
-pub const EAGER_PACE: f64 = 1.25;
-
-/// The request's visits as [`super::LearnedGenerator::eager`] asks the model for them: each arrival
+/// The request's visits as an eager rollout ([`crate::WholeRollout::eager`]) asks the model for them: each arrival
 /// no later than [`EAGER_PACE`] times the leg's BFS travel time at the nominal cruise after the
 /// visit before (and never later than scheduled, nor inside a window that keeps the robot out
 /// of the visit's region), and a stay in the region from there until the
@@ -96,7 +92,7 @@ pub const EAGER_PACE: f64 = 1.25;
 /// let req = GenerationRequest {
 ///     maze: &maze, start: [15.0, 15.0], start_velocity: [0.0, 0.0],
 ///     visits: std::slice::from_ref(&visit), avoid: &[], horizon: 100, speed_bound: 3.0,
-///     attempt: 0, deadline: None,
+///     draw: 0, deadline: None,
 /// };
 /// // 40 m at the nominal 2 m/step plus 4 steps of ramps: 24 steps, asked for in 30, then a
 /// // stay until the scheduled step 90.

@@ -11,10 +11,7 @@ mod simulate;
 mod space_time;
 mod task;
 
-pub use plan::{
-    DEFAULT_PRIORITY_ROUNDS, DEFAULT_REPLAN_ROUNDS, DEFAULT_TIME_SLACK, DEFAULT_TRACKING_MARGIN,
-    DEPARTURE_DELAYS, TeamConfig, TeamError, TeamExecution, TeamMember, TeamPlan, TeamPlanner,
-};
+pub use plan::{TeamConfig, TeamError, TeamExecution, TeamMember, TeamPlan, TeamPlanner};
 pub use reservations::{ClosestApproach, Conflict, Reservations, closest_approach};
 pub use separated::Separated;
 pub use simulate::{TeamSimulateError, TeamSimulation, simulate_team};

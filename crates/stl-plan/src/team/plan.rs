@@ -17,28 +17,10 @@ use crate::error::{ExecuteError, GenerationError, PlanError};
 use crate::execute::{Execution, Robot, score_formula};
 use crate::outcome::{AttemptOutcome, RejectReason};
 use crate::planner::{HeldMargin, Plan, Planner};
-
-/// The tracking margin a team plans with by default, metres: what the trackers of both
-/// vehicles were seen to stray from a space-time trajectory at the nominal cruise, with room.
-pub const DEFAULT_TRACKING_MARGIN: f64 = 3.0;
-
-/// Steps either way a team's reservations allow by default: a tracker a step ahead of or
-/// behind its reference still keeps the separation.
-pub const DEFAULT_TIME_SLACK: usize = 1;
-
-/// How many times a team plans again, each time with the robot that found no plan moved up
-/// the order, by default.
-pub const DEFAULT_PRIORITY_ROUNDS: usize = 8;
-
-/// How many orders a team in motion tries by default when it plans again from where the
-/// robots are ([`TeamPlanner::replan_from`]): more than the first plan, for a robot that
-/// stopped has no other way out and every robot's windows have shrunk.
-pub const DEFAULT_REPLAN_ROUNDS: usize = 16;
-
-/// How long the robots before one that found no plan in any order wait at their starts, in
-/// cells at the corner speed, tried in turn: long enough for the other to reach a bay a few
-/// cells away.
-pub const DEPARTURE_DELAYS: [usize; 3] = [2, 4, 8];
+use crate::tuning::{
+    DEFAULT_PRIORITY_ROUNDS, DEFAULT_REPLAN_ROUNDS, DEFAULT_TIME_SLACK, DEFAULT_TRACKING_MARGIN,
+    DEPARTURE_DELAYS,
+};
 
 /// How a team keeps apart.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

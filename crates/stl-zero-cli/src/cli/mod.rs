@@ -6,6 +6,7 @@ pub mod plan;
 pub mod progress;
 pub mod replay;
 pub mod scale;
+pub mod settings;
 pub mod simulate;
 pub mod suite;
 pub mod team;

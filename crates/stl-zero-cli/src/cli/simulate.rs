@@ -5,15 +5,12 @@ use std::path::PathBuf;
 use clap::Args;
 use stl_dynamics::Vehicle;
 use stl_maze::MapEvents;
-use stl_plan::{
-    Pipeline, ReplanMode, ReplanReason, ReplanResult, SimulateOptions, Simulation,
-    SimulationOutcome, StopReason, simulate,
-};
+use stl_plan::{ReplanReason, ReplanResult, Simulation, SimulationOutcome, StopReason, simulate};
 
 use stl_maze::MapFrame;
 
 use super::plan::{ModelArgs, OutputArgs, TaskArgs, planner_parts};
-use super::values::{EventTimingArg, OnRobotArg};
+use super::values::{EventTimingArg, ModeArg, OnRobotArg, PipelineArg};
 use crate::error::{CliError, Exit};
 use crate::files::read_json;
 use crate::picture::render_simulation_svg;
@@ -30,13 +27,13 @@ pub struct SimulateArgs {
     #[arg(long)]
     events: PathBuf,
     /// The planner (as for `plan`).
-    #[arg(long, default_value_t = Pipeline::Plain, help_heading = "Pipeline and model settings")]
-    pipeline: Pipeline,
+    #[arg(long, value_enum, default_value_t = PipelineArg::Plain, help_heading = "Pipeline")]
+    pipeline: PipelineArg,
     #[command(flatten)]
     models: ModelArgs,
-    /// Follow the first plan whatever happens (the no-replanning baseline).
-    #[arg(long)]
-    no_replan: bool,
+    /// How the run plans when the map changes.
+    #[arg(long, value_enum, default_value_t = ModeArg::Replan)]
+    mode: ModeArg,
     /// An event that would block the robot's own cell at its step (`wait`: until the robot
     /// has left the cell and its step into the event's step no longer crosses it).
     #[arg(long, value_enum, default_value_t = OnRobotArg::Refuse)]
@@ -55,20 +52,10 @@ pub fn run(args: SimulateArgs) -> Result<Exit, CliError> {
     let events: MapEvents = read_json(&args.events)?;
     let kind: stl_dynamics::DynamicsKind = args.task.dynamics.into();
     let vehicle = Vehicle::new(kind);
-    let planner = planner_parts(args.pipeline, &args.models)?
-        .selector_kind(args.task.selector, args.task.seed)
-        .budget(args.task.budget)
-        .build();
-    let options = SimulateOptions {
-        mode: if args.no_replan {
-            ReplanMode::NoReplan
-        } else {
-            ReplanMode::Replan
-        },
-        on_robot: args.on_robot.into(),
-        event_timing: args.event_timing.into(),
-        ..SimulateOptions::default()
-    };
+    let planner = planner_parts(args.pipeline, &args.models)?.build();
+    let options = args
+        .mode
+        .options(args.on_robot.into(), args.event_timing.into());
     let run = simulate(
         &planner,
         maze,

@@ -8,10 +8,11 @@ use rayon::prelude::*;
 use stl_bench::harness::{BenchRow, dynamic_table, markdown_table, run_suite, template_table};
 use stl_bench::suite::{SUITE_VERSION, Split, Suite, generate_split};
 use stl_maze::MapPreset;
-use stl_plan::Pipeline;
 
 use super::progress::bar;
-use super::values::{DynamicsChoice, EventTimingArg, ModeArg, OnRobotArg, SelectorChoice};
+use super::values::{
+    DynamicsChoice, EventTimingArg, ModeArg, OnRobotArg, PipelineArg, SelectorChoice,
+};
 use crate::error::CliError;
 
 /// Arguments of `stl-zero suite`.
@@ -96,14 +97,9 @@ pub struct BenchArgs {
     /// Branches the planner may try per task.
     #[arg(long, default_value_t = 1)]
     budget: usize,
-    /// The planner: `plain` (BFS times, geometric generator), `learned` (the default models:
-    /// time predictor with BFS estimates as fallback, Transformer with the geometric generator
-    /// as fallback), `learned-bfs` (BFS times, Transformer,
-    /// geometric fallback), `transformer` (learned times, the Transformer alone: whole
-    /// trajectories, then leg by leg, no geometric fallback) or `transformer-bfs` (BFS times,
-    /// the Transformer alone).
-    #[arg(long, default_value_t = Pipeline::Plain)]
-    pipeline: Pipeline,
+    /// The planner.
+    #[arg(long, value_enum, default_value_t = PipelineArg::Plain)]
+    pipeline: PipelineArg,
     #[command(flatten)]
     models: super::plan::ModelArgs,
     /// Run only the first N tasks of each suite file (the templates cycle, so any N keeps the mix).

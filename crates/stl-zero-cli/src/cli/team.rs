@@ -9,15 +9,15 @@ use serde::{Deserialize, Serialize};
 use stl_dynamics::Vehicle;
 use stl_maze::{MapEvents, MapFrame, Maze};
 use stl_plan::{
-    ClosestApproach, Pipeline, Robot, SimulateOptions, SimulationOutcome, TeamConfig, TeamMember,
-    TeamPlan, TeamPlanner, TeamTask, simulate_team,
+    ClosestApproach, Robot, SimulateOptions, SimulationOutcome, TeamConfig, TeamMember, TeamPlan,
+    TeamPlanner, TeamTask, simulate_team,
 };
 
-use super::values::{DynamicsArg, OnRobotArg};
+use super::values::{DynamicsArg, OnRobotArg, PipelineArg};
 use crate::error::{CliError, Exit, parse_formula};
 use crate::files::{parse_json, read_input, read_json, write_file};
 use crate::map_file::MapArgs;
-use crate::picture::{TeamTrack, render_team_svg, svg_to_png};
+use crate::picture::{TeamTrack, render_team_svg};
 use crate::trajectory_file::{TrajectoryFile, TrajectoryKind};
 
 /// Arguments of `stl-zero team`.
@@ -33,8 +33,8 @@ pub struct TeamArgs {
     #[arg(long)]
     robots: PathBuf,
     /// The single-robot planner underneath (`plain`, `learned`, ...; see `plan --help`).
-    #[arg(long, default_value_t = Pipeline::default())]
-    pipeline: Pipeline,
+    #[arg(long, value_enum, default_value_t = PipelineArg::default())]
+    pipeline: PipelineArg,
     /// Motion model of the robots whose entry names none.
     #[arg(long, value_enum, default_value_t = DynamicsArg::Di)]
     dynamics: DynamicsArg,
@@ -50,12 +50,10 @@ pub struct TeamArgs {
     /// Write every robot's nominal and executed trajectory with time stamps (JSON).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Write an SVG picture: each robot in its own colour, the closest approach ringed.
+    /// Write a picture, PNG for a `.png` file, else SVG: each robot in its own colour, the
+    /// closest approach ringed.
     #[arg(long)]
-    svg: Option<PathBuf>,
-    /// Write a PNG picture.
-    #[arg(long)]
-    png: Option<PathBuf>,
+    picture: Option<PathBuf>,
     /// Print nothing but errors: the exit status tells the verdict.
     #[arg(long, short)]
     quiet: bool,
@@ -160,7 +158,7 @@ pub fn run(args: TeamArgs) -> Result<Exit, CliError> {
         .collect::<Result<Vec<_>, CliError>>()?;
     let separation = file.separation / frame.to_world_distance(1.0);
     let planner = TeamPlanner::new(
-        stl_plan::Planner::for_pipeline(args.pipeline)?,
+        stl_plan::Planner::for_pipeline(args.pipeline.into())?,
         TeamConfig::new(separation),
     );
     let robots: Vec<&dyn Robot> = vehicles.iter().map(|v| v as &dyn Robot).collect();
@@ -196,14 +194,8 @@ pub fn run(args: TeamArgs) -> Result<Exit, CliError> {
         })?;
         write_file(path, json)?;
     }
-    if args.svg.is_some() || args.png.is_some() {
-        let svg = done.picture(&map.maze);
-        if let Some(p) = &args.svg {
-            write_file(p, &svg)?;
-        }
-        if let Some(p) = &args.png {
-            write_file(p, svg_to_png(&svg)?)?;
-        }
+    if let Some(p) = &args.picture {
+        crate::picture::write_picture(p, &done.picture(&map.maze))?;
     }
     Ok(if run.success { Exit::Met } else { Exit::NotMet })
 }

@@ -8,10 +8,10 @@ use clap::{Args, ValueEnum};
 use stl_bench::team::{
     TEAM_SEPARATION, TeamLayout, TeamSpec, run_team_split, team_cases, team_table,
 };
-use stl_plan::{Pipeline, Planner, TeamConfig, TeamPlanner};
+use stl_plan::{Planner, TeamConfig, TeamPlanner};
 
 use super::progress::bar;
-use super::values::DynamicsChoice;
+use super::values::{DynamicsChoice, PipelineArg};
 use crate::error::CliError;
 use crate::files::write_file;
 
@@ -61,8 +61,8 @@ pub struct TeamBenchArgs {
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// The single-robot planner underneath.
-    #[arg(long, default_value_t = Pipeline::Plain)]
-    pipeline: Pipeline,
+    #[arg(long, value_enum, default_value_t = PipelineArg::Plain)]
+    pipeline: PipelineArg,
     /// Motion models to execute with.
     #[arg(long, value_enum, default_value_t = DynamicsChoice::All)]
     dynamics: DynamicsChoice,
@@ -91,7 +91,7 @@ pub fn run(args: TeamBenchArgs) -> Result<(), CliError> {
         return Err(bad("size", args.size, &problem));
     }
     let planner = TeamPlanner::new(
-        Planner::for_pipeline(args.pipeline)?,
+        Planner::for_pipeline(args.pipeline.into())?,
         TeamConfig::new(TEAM_SEPARATION),
     );
     let kinds = args.dynamics.kinds();

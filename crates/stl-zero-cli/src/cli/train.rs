@@ -156,9 +156,9 @@ pub struct EvalGenArgs {
     /// ranges meet the same tasks; `1,1` is the offline data's own pace.
     #[arg(long)]
     pace: Option<String>,
-    /// Score what the planner's learned generator makes of each rollout: smoothed and re-timed
-    /// to the sub-tasks' scheduled steps (`stl_plan::smooth_and_retime`), rather than the raw
-    /// model output.
+    /// Score what the planner's learned generator makes of each rollout (its default
+    /// post-processing, `stl_plan::PostProcess`: loops cut, smoothed, moved off the walls and
+    /// re-timed to the sub-tasks' scheduled steps), rather than the raw model output.
     #[arg(long)]
     retime: bool,
     /// Let each whole-trajectory rollout go on past its task's last step, while a leg is not
@@ -448,12 +448,20 @@ fn run_train_generator(a: TrainGenArgs) -> Result<(), CliError> {
 
 fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
     // Its default is 0, which leg-wise rollouts take too.
-    let not_whole = a.overrun > 0.0 && a.legwise;
-    super::plan::check_overrun(
-        "overrun",
-        a.overrun,
-        not_whole.then_some("whole-trajectory rollouts, not with --legwise"),
-    )?;
+    let problem = if !(a.overrun.is_finite() && a.overrun >= 0.0) {
+        Some("is not a fraction of the steps (a number >= 0)")
+    } else if a.overrun > 0.0 && a.legwise {
+        Some("applies to whole-trajectory rollouts, not with --legwise")
+    } else {
+        None
+    };
+    if let Some(problem) = problem {
+        return Err(CliError::BadValue {
+            flag: "overrun",
+            value: a.overrun.to_string(),
+            problem: problem.into(),
+        });
+    }
     let data = load_data(&a.data)?;
     let dev = device(a.device.name())?;
     let (model, card) = load_generator(&a.model, None, &dev)?;
@@ -548,7 +556,8 @@ fn eval_rollouts(
             .iter()
             .zip(samples)
             .map(|(raw, s)| {
-                stl_plan::PostProcess::for_task(&s.task, a.overrun > 0.0)
+                let post = stl_plan::PostConfig::default();
+                stl_plan::PostProcess::for_task(&s.task, &post, a.overrun > 0.0)
                     .apply(&data.maps[s.map], raw)
             })
             .collect()

@@ -84,7 +84,7 @@ impl From<EventTimingArg> for EventTiming {
     }
 }
 
-/// `bench --mode`: how a run with map events plans.
+/// `--mode`: how a run with map events plans.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum ModeArg {
     /// Replan when the plan fails its check.
@@ -151,6 +151,61 @@ impl DeviceArg {
 impl std::fmt::Display for DeviceArg {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
+    }
+}
+
+/// `--pipeline`: the planner's named composition of parts ([`stl_plan::Pipeline`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum PipelineArg {
+    /// BFS travel times and the geometric generator: no learned parts.
+    Plain,
+    /// The paper's pipeline with the default models: the time predictor (BFS estimates behind
+    /// it) and the Transformer (the geometric generator behind it).
+    Learned,
+    /// BFS travel times, the Transformer with the geometric generator behind it.
+    LearnedBfs,
+    /// Learned travel times and the Transformer alone (whole trajectories, then leg by leg).
+    Transformer,
+    /// BFS travel times and the Transformer alone.
+    TransformerBfs,
+}
+
+impl Default for PipelineArg {
+    /// The library's default pipeline: `learned` where this build has the learned models.
+    fn default() -> Self {
+        stl_plan::Pipeline::default().into()
+    }
+}
+
+impl From<PipelineArg> for stl_plan::Pipeline {
+    fn from(p: PipelineArg) -> Self {
+        use stl_plan::Pipeline;
+        match p {
+            PipelineArg::Plain => Pipeline::Plain,
+            PipelineArg::Learned => Pipeline::Learned,
+            PipelineArg::LearnedBfs => Pipeline::LearnedBfs,
+            PipelineArg::Transformer => Pipeline::Transformer,
+            PipelineArg::TransformerBfs => Pipeline::TransformerBfs,
+        }
+    }
+}
+
+impl From<stl_plan::Pipeline> for PipelineArg {
+    fn from(p: stl_plan::Pipeline) -> Self {
+        use stl_plan::Pipeline;
+        match p {
+            Pipeline::Plain => PipelineArg::Plain,
+            Pipeline::Learned => PipelineArg::Learned,
+            Pipeline::LearnedBfs => PipelineArg::LearnedBfs,
+            Pipeline::Transformer => PipelineArg::Transformer,
+            Pipeline::TransformerBfs => PipelineArg::TransformerBfs,
+        }
+    }
+}
+
+impl std::fmt::Display for PipelineArg {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        stl_plan::Pipeline::from(*self).fmt(f)
     }
 }
 
