@@ -488,3 +488,37 @@ fn the_planner_and_eval_generator_post_process_a_rollout_the_same_way() {
     assert_eq!(ours[0], req.start);
     assert_ne!(ours, *raw, "smoothed and re-timed");
 }
+
+#[test]
+fn on_a_map_larger_than_any_it_trained_on_the_transformer_plans_through_a_window() {
+    // A 128x128 braided maze and the scaling table's three-visit sequence (the model trained
+    // on maps up to 41x41, and sees one of at most 41x41 cells around each piece of the
+    // task): the default pipeline's Transformer makes the plan (seeing the whole map, its
+    // candidates missed and the geometric fallback planned), and both the plan and its
+    // execution meet the formula judged from outside.
+    let n = 128;
+    let mut maze = stl_maze::perfect_maze(n, n, 12.0, 0.25, 3).unwrap();
+    let start = maze.free_cells().next().unwrap();
+    stl_maze::place_regions(&mut maze, 3, (n / 4) as u32, &[start], 3).unwrap();
+    let mut from = start;
+    let mut t = 0;
+    let mut parts = Vec::new();
+    for name in ["A", "B", "C"] {
+        let to = maze.region(name).unwrap().rect.min();
+        // 12 m cells at the nominal 2 m per step: 6 steps a cell, and half as long again.
+        t += maze.bfs(from).unwrap().distance(to).unwrap() as usize * 9 + 10;
+        parts.push(format!("F[0,{t}] in({name})"));
+        from = to;
+    }
+    let formula = parts.join(" & ");
+    let planner = Planner::for_pipeline(Pipeline::Learned).unwrap();
+    let plan = planner
+        .plan_text(&maze, maze.centre_of(start), &formula)
+        .unwrap();
+    assert_eq!(plan.parts.generator, "transformer", "{formula}");
+    outside::plan_met(&plan, &maze);
+    let exec = planner
+        .execute(&plan, &maze, &Vehicle::new(DynamicsKind::DoubleIntegrator))
+        .unwrap();
+    outside::exec_met(&plan, &maze, &exec);
+}

@@ -6,7 +6,7 @@ use burn::prelude::*;
 use stl_maze::{Cell, Maze};
 
 use super::model::GeneratorConfig;
-use super::task::{GenTask, GenSubTaskKind};
+use super::task::{GenSubTaskKind, GenTask};
 
 /// Guidance features per sub-task slot.
 const GUIDANCE_WIDTH: usize = 9;
@@ -41,37 +41,108 @@ pub fn plane_encoding(cells: [f64; 2], d: usize) -> Vec<f32> {
     v
 }
 
-/// What the model sees of a map: cell units and occupancy with the outside as obstacle.
+/// The most cells a side of the model's view of a map spans: a map larger than this square is
+/// seen through a window of it around the task ([`MapView::for_task`]), so that the context
+/// holds at most `ceil(41 / patch)^2` map tokens whatever the map's size. It is the side of
+/// the largest maps the committed models trained on.
+pub const MAX_VIEW_CELLS: usize = 41;
+
+/// Cells a window keeps beyond the task's start and regions on every side, at least.
+const VIEW_MARGIN_CELLS: usize = 6;
+
+/// What the model sees of a map: a window of its cells (the whole map, or a window around the
+/// task on a larger one), in cell units from the window's corner, occupancy with the outside
+/// of the window as obstacle.
 #[derive(Clone)]
 pub struct MapView<'a> {
     maze: &'a Maze,
+    /// The window's first row and column.
+    origin: (usize, usize),
+    /// Its rows and columns.
+    size: (usize, usize),
 }
 
 impl<'a> MapView<'a> {
-    /// A view of `maze`.
+    /// A view of all of `maze`.
     pub fn new(maze: &'a Maze) -> Self {
-        MapView { maze }
+        MapView {
+            maze,
+            origin: (0, 0),
+            size: (maze.rows(), maze.cols()),
+        }
     }
 
+    /// The view of `maze` the model gets for `task`: the whole map when neither side is
+    /// longer than [`MAX_VIEW_CELLS`]; otherwise a window of that side (along each longer
+    /// side of the map) centred on the cells of the task's start and sub-task regions, with
+    /// at least [`VIEW_MARGIN_CELLS`] around them (wider than [`MAX_VIEW_CELLS`] only where
+    /// they need it), inside the map.
+    pub fn for_task(maze: &'a Maze, task: &GenTask) -> Self {
+        if maze.rows() <= MAX_VIEW_CELLS && maze.cols() <= MAX_VIEW_CELLS {
+            return Self::new(maze);
+        }
+        let s = maze.cell_size();
+        let cell_at = |p: [f64; 2]| {
+            let row = ((p[1] / s).floor().max(0.0) as usize).min(maze.rows() - 1);
+            let col = ((p[0] / s).floor().max(0.0) as usize).min(maze.cols() - 1);
+            (row, col)
+        };
+        let start = cell_at(task.start);
+        let (mut lo, mut hi) = (start, start);
+        for sub in &task.subtasks {
+            for c in [sub.rect.min(), sub.rect.max()] {
+                lo = (lo.0.min(c.row), lo.1.min(c.col));
+                hi = (hi.0.max(c.row), hi.1.max(c.col));
+            }
+        }
+        let (r0, rows) = window_span(lo.0, hi.0, maze.rows());
+        let (c0, cols) = window_span(lo.1, hi.1, maze.cols());
+        MapView {
+            maze,
+            origin: (r0, c0),
+            size: (rows, cols),
+        }
+    }
+
+    /// Rows and columns of the window.
+    pub fn size(&self) -> (usize, usize) {
+        self.size
+    }
+
+    /// Whether the cell at `(r, c)` from the window's corner is an obstacle or outside it.
     fn blocked(&self, r: i64, c: i64) -> bool {
         r < 0
             || c < 0
-            || r >= self.maze.rows() as i64
-            || c >= self.maze.cols() as i64
-            || self.maze.is_obstacle(Cell::new(r as usize, c as usize))
+            || r >= self.size.0 as i64
+            || c >= self.size.1 as i64
+            || self.maze.is_obstacle(Cell::new(
+                r as usize + self.origin.0,
+                c as usize + self.origin.1,
+            ))
     }
 
-    /// World to cell units.
+    /// World to cell units from the window's corner.
     pub fn cells(&self, p: [f64; 2]) -> [f64; 2] {
         let s = self.maze.cell_size();
-        [p[0] / s, p[1] / s]
+        [
+            p[0] / s - self.origin.1 as f64,
+            p[1] / s - self.origin.0 as f64,
+        ]
     }
 
-    /// Cell units to `[-1, 1]` over the map.
+    /// The corner of the map's cell at `(row, col)` in cell units from the window's corner.
+    fn corner(&self, row: usize, col: usize) -> [f64; 2] {
+        [
+            col as f64 - self.origin.1 as f64,
+            row as f64 - self.origin.0 as f64,
+        ]
+    }
+
+    /// Cell units to `[-1, 1]` over the window.
     pub fn normalised(&self, c: [f64; 2]) -> [f32; 2] {
         [
-            (2.0 * c[0] / self.maze.cols() as f64 - 1.0) as f32,
-            (2.0 * c[1] / self.maze.rows() as f64 - 1.0) as f32,
+            (2.0 * c[0] / self.size.1 as f64 - 1.0) as f32,
+            (2.0 * c[1] / self.size.0 as f64 - 1.0) as f32,
         ]
     }
 
@@ -101,6 +172,18 @@ impl<'a> MapView<'a> {
         ]);
         self.local(p, radius, out);
     }
+}
+
+/// The first index and length of a window along a side of `n` cells that holds `lo..=hi` with
+/// [`VIEW_MARGIN_CELLS`] either side where the side allows, at least [`MAX_VIEW_CELLS`] long
+/// (or the whole side), centred on them.
+fn window_span(lo: usize, hi: usize, n: usize) -> (usize, usize) {
+    let lo = lo.saturating_sub(VIEW_MARGIN_CELLS);
+    let hi = (hi + VIEW_MARGIN_CELLS).min(n - 1);
+    let len = (hi - lo + 1).max(MAX_VIEW_CELLS.min(n));
+    let centre = (lo + hi) / 2;
+    let first = centre.saturating_sub(len / 2).min(n - len);
+    (first, len)
 }
 
 /// Guidance toward one sub-task's region: a BFS field from its target cell over the map with
@@ -313,8 +396,9 @@ pub fn context_batch(
     let d = cfg.d_model;
     let b = items.len();
     let ps = cfg.patch.max(1);
-    let patches_of = |m: &Maze| m.rows().div_ceil(ps) * m.cols().div_ceil(ps);
-    let p_max = items.iter().map(|(m, _)| patches_of(m)).max().unwrap_or(1);
+    let views: Vec<MapView<'_>> = items.iter().map(|(m, t)| MapView::for_task(m, t)).collect();
+    let patches_of = |v: &MapView<'_>| v.size.0.div_ceil(ps) * v.size.1.div_ceil(ps);
+    let p_max = views.iter().map(patches_of).max().unwrap_or(1);
     let s_max = items
         .iter()
         .map(|(_, t)| t.subtasks.len().min(cfg.max_subtasks))
@@ -330,11 +414,10 @@ pub fn context_batch(
     let mut times = vec![0f32; b * s_max * w.time];
     let mut time_pe = vec![0f32; b * s_max * d];
     let mut pad = vec![true; b * c_len];
-    for (i, (maze, task)) in items.iter().enumerate() {
-        let view = MapView::new(maze);
+    for (i, ((_, task), view)) in items.iter().zip(&views).enumerate() {
         view.point_features(task.start, cfg.local, &mut start);
         pad[i * c_len] = false;
-        let (pr, pc) = (maze.rows().div_ceil(ps), maze.cols().div_ceil(ps));
+        let (pr, pc) = (view.size.0.div_ceil(ps), view.size.1.div_ceil(ps));
         for r in 0..pr {
             for c in 0..pc {
                 let k = r * pc + c;
@@ -364,8 +447,8 @@ pub fn context_batch(
             let f = &mut regions[base..base + w.region];
             f[sub.kind.index()] = 1.0;
             let (lo, hi) = (sub.rect.min(), sub.rect.max());
-            let a = view.normalised([lo.col as f64, lo.row as f64]);
-            let z = view.normalised([hi.col as f64 + 1.0, hi.row as f64 + 1.0]);
+            let a = view.normalised(view.corner(lo.row, lo.col));
+            let z = view.normalised(view.corner(hi.row + 1, hi.col + 1));
             f[4..8].copy_from_slice(&[a[0], a[1], z[0], z[1]]);
             let t = view.cells(sub.target);
             let tn = view.normalised(t);
@@ -418,7 +501,7 @@ impl<'a> TokenFeaturizer<'a> {
             Vec::new()
         };
         TokenFeaturizer {
-            view: MapView::new(maze),
+            view: MapView::for_task(maze, task),
             guidance,
             cfg,
         }
@@ -471,4 +554,91 @@ pub fn traj_tensors(
         tensor3(feats, [b, g, cfg.widths().traj], device),
         tensor3(pe, [b, g, cfg.d_model], device),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::generator::task::GenSubTask;
+    use stl_maze::CellRect;
+
+    /// A reach of the cell at `(row, col)` of `maze` at step `time`.
+    fn reach(maze: &Maze, row: usize, col: usize, time: usize) -> GenSubTask {
+        let cell = Cell::new(row, col);
+        GenSubTask {
+            kind: GenSubTaskKind::Reach,
+            rect: CellRect::single(cell),
+            target: maze.centre_of(cell),
+            window: (time, time),
+            time,
+        }
+    }
+
+    #[test]
+    fn a_map_up_to_41_cells_a_side_is_seen_whole() {
+        let maze = Maze::open(41, 30, 12.0).unwrap();
+        let task = GenTask {
+            start: maze.centre_of(Cell::new(0, 0)),
+            subtasks: vec![reach(&maze, 40, 29, 50)],
+            steps: 50,
+        };
+        let view = MapView::for_task(&maze, &task);
+        assert_eq!((view.origin, view.size()), ((0, 0), (41, 30)));
+        assert_eq!(view.cells([18.0, 30.0]), [1.5, 2.5]);
+    }
+
+    #[test]
+    fn a_larger_map_is_seen_through_a_window_around_the_task() {
+        let maze = Maze::open(100, 200, 12.0).unwrap();
+        // From row 50, column 100 to a cell 10 rows up and 5 columns left.
+        let task = GenTask {
+            start: maze.centre_of(Cell::new(50, 100)),
+            subtasks: vec![reach(&maze, 60, 95, 50)],
+            steps: 50,
+        };
+        let view = MapView::for_task(&maze, &task);
+        // 41 x 41, centred on rows 44..=66 and columns 89..=106 (the cells with their margin).
+        assert_eq!(view.size(), (41, 41));
+        assert_eq!(view.origin, (35, 77));
+        // Positions are cell units from the window's corner; outside it is obstacle.
+        assert_eq!(view.cells(maze.centre_of(Cell::new(50, 100))), [23.5, 15.5]);
+        assert!(view.blocked(-1, 0) && view.blocked(0, 41) && !view.blocked(40, 40));
+        // The context holds the window's patches, not the map's.
+        let cfg = GeneratorConfig {
+            d_model: 16,
+            heads: 2,
+            layers: 1,
+            ..Default::default()
+        };
+        let device = crate::device("flex").unwrap();
+        let ctx = context_batch(&[(&maze, &task)], &cfg, &device);
+        assert_eq!(ctx.shape.1, 41usize.div_ceil(cfg.patch).pow(2));
+        // Near the map's edge the window stays inside it; a task spanning more than 41 cells
+        // gets a window that holds all of it.
+        let far = GenTask {
+            start: maze.centre_of(Cell::new(2, 3)),
+            subtasks: vec![reach(&maze, 2, 150, 500)],
+            steps: 500,
+        };
+        let view = MapView::for_task(&maze, &far);
+        assert_eq!(view.origin, (0, 0));
+        assert_eq!(view.size(), (41, 157));
+    }
+
+    #[test]
+    fn a_window_sees_the_cells_around_a_point_as_the_whole_map_does() {
+        let maze = stl_maze::perfect_maze(63, 63, 12.0, 0.25, 4).unwrap();
+        let start = maze.free_cells().nth(400).unwrap();
+        let task = GenTask {
+            start: maze.centre_of(start),
+            subtasks: vec![reach(&maze, start.row, start.col, 10)],
+            steps: 10,
+        };
+        let (window, whole) = (MapView::for_task(&maze, &task), MapView::new(&maze));
+        assert_eq!(window.size(), (41, 41));
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        window.local(task.start, 3, &mut a);
+        whole.local(task.start, 3, &mut b);
+        assert_eq!(a, b);
+    }
 }

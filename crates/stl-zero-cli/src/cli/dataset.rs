@@ -66,7 +66,7 @@ pub fn run(args: DatasetArgs) -> Result<(), CliError> {
     );
     if let (Some(p99), Some(top)) = (data.observed_speed(0.99), data.observed_speed(1.0)) {
         println!(
-            "executed speed: 99th percentile {p99:.2} m/step, fastest {top:.2} m/step (a planner's --speed-bound comes from the data or by hand)"
+            "executed speed: 99th percentile {p99:.2} m/step, fastest {top:.2} m/step (a planner's speed bound, `planner.speed_bound` of `--config`, comes from the data or by hand)"
         );
     }
     Ok(())
