@@ -26,7 +26,7 @@ use stl_core::{Monitor, MonitorOptions, parse, pnf};
 use stl_dynamics::{DynamicsKind, SpeedProfile, Vehicle, follow_polyline};
 use stl_maze::{
     Cell, CellRect, MapChange, MapEvent, MapEvents, MapPreset, Maze, perfect_maze, place_regions,
-    rooms_with_doors,
+    rooms_with_doors, warehouse,
 };
 
 use stl_plan::trajectory_signal;
@@ -111,11 +111,16 @@ pub enum Split {
     Patterns,
     /// Recurrence and response tasks on the large split's maps (21x21 to 41x41).
     PatternsLarge,
+    /// The nominal cruise on building floors larger than any map in training: a warehouse of
+    /// 60 x 120 cells (U: racks two cells deep and 10 long between one-cell aisles,
+    /// [`warehouse`]), an office floor of 61 x 121 (M: 10 x 20 rooms of 5 x 5 cells joined by
+    /// doors, [`rooms_with_doors`]) and a warehouse of 170 x 450 (L: racks 14 long).
+    Buildings,
 }
 
 impl Split {
     /// Every split.
-    pub const ALL: [Split; 7] = [
+    pub const ALL: [Split; 8] = [
         Split::Standard,
         Split::Tight,
         Split::Dynamic,
@@ -123,6 +128,7 @@ impl Split {
         Split::Large,
         Split::Patterns,
         Split::PatternsLarge,
+        Split::Buildings,
     ];
 
     /// The templates this split's tasks cycle through.
@@ -133,34 +139,43 @@ impl Split {
         }
     }
 
-    /// The side of this split's maps at `preset`'s scale.
-    pub fn map_size(self, preset: MapPreset) -> usize {
+    /// The rows and columns of this split's maps at `preset`'s scale.
+    pub fn map_shape(self, preset: MapPreset) -> (usize, usize) {
         let k = match preset {
             MapPreset::U5 => 0,
             MapPreset::M7 => 1,
             MapPreset::L9 => 2,
         };
-        match self {
+        let side = match self {
             Split::Standard | Split::Tight | Split::Dynamic | Split::Patterns => preset.size(),
             Split::Rooms => 9 + 4 * k,
             Split::Large | Split::PatternsLarge => 21 + 10 * k,
-        }
+            Split::Buildings => {
+                return [(60, 120), (61, 121), (170, 450)][k];
+            }
+        };
+        (side, side)
     }
 
     /// A map of this split at `preset`'s scale (cell size 12 m).
     pub fn generate_map(self, preset: MapPreset, seed: u64) -> Result<Maze, stl_maze::MazeError> {
+        let (rows, cols) = self.map_shape(preset);
         match self {
             Split::Standard | Split::Tight | Split::Dynamic | Split::Patterns => {
                 preset.generate(seed)
             }
             Split::Rooms => {
-                let rooms = (self.map_size(preset) - 1) / 4;
+                let rooms = (rows - 1) / 4;
                 rooms_with_doors(rooms, rooms, 3, 12.0, 0.15, seed)
             }
-            Split::Large | Split::PatternsLarge => {
-                let n = self.map_size(preset);
-                perfect_maze(n, n, 12.0, 0.25, seed)
-            }
+            Split::Large | Split::PatternsLarge => perfect_maze(rows, cols, 12.0, 0.25, seed),
+            Split::Buildings => match preset {
+                MapPreset::M7 => {
+                    rooms_with_doors((rows - 1) / 6, (cols - 1) / 6, 5, 12.0, 0.1, seed)
+                }
+                MapPreset::U5 => warehouse(rows, cols, 10, 12.0),
+                MapPreset::L9 => warehouse(rows, cols, 14, 12.0),
+            },
         }
     }
 
@@ -173,7 +188,8 @@ impl Split {
             | Split::Rooms
             | Split::Large
             | Split::Patterns
-            | Split::PatternsLarge => nominal,
+            | Split::PatternsLarge
+            | Split::Buildings => nominal,
             Split::Tight => {
                 let cruise = stl_plan::DEFAULT_SPEED_BOUND;
                 SpeedProfile {
@@ -195,6 +211,7 @@ impl Split {
             Split::Large => "large",
             Split::Patterns => "patterns",
             Split::PatternsLarge => "patterns-large",
+            Split::Buildings => "buildings",
         }
     }
 
@@ -213,6 +230,7 @@ impl Split {
             Split::Large => "X",
             Split::Patterns => "P",
             Split::PatternsLarge => "PX",
+            Split::Buildings => "B",
         }
     }
 }
@@ -989,10 +1007,10 @@ mod tests {
                     assert!(t.demo_robustness > 0.0, "{}: {}", t.id, t.formula);
                     assert!(t.maze.is_free_point(t.start));
                     assert_eq!(t.id.starts_with('T'), split == Split::Tight, "{}", t.id);
-                    let n = split.map_size(preset);
-                    assert_eq!((t.maze.rows(), t.maze.cols()), (n, n), "{}", t.id);
+                    let (rows, cols) = split.map_shape(preset);
+                    assert_eq!((t.maze.rows(), t.maze.cols()), (rows, cols), "{}", t.id);
                     assert!(
-                        t.id.contains(&format!("{}{n}-", preset.scale())),
+                        t.id.contains(&format!("{}{rows}-", preset.scale())),
                         "{}",
                         t.id
                     );

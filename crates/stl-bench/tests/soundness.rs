@@ -76,6 +76,12 @@ fn static_splits_plans_the_planner_calls_met_are_met() {
     let large = tasks(MapPreset::U5, Split::Large, 0..2);
     runs += 2 * large.len();
     met += plans_that_succeed_are_met(&large);
+    // A warehouse and an office floor of the buildings split (60 x 120 and 61 x 121 cells).
+    for preset in [MapPreset::U5, MapPreset::M7] {
+        let buildings = tasks(preset, Split::Buildings, 0..1);
+        runs += 2 * buildings.len();
+        met += plans_that_succeed_are_met(&buildings);
+    }
     // The judge must have had something to judge: nearly every run meets its formula.
     eprintln!("static splits: {met} of {runs} runs met");
     assert!(
