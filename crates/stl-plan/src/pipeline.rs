@@ -34,7 +34,7 @@ pub enum Pipeline {
     LearnedBfs,
     /// Learned travel times and the Transformer, no fallback of either kind from the plain
     /// planner: whole trajectories first, then the same model leg by leg
-    /// ([`Pipeline::legwise_fallback`]).
+    /// ([`PipelineSettings::legwise_fallback`]).
     Transformer,
     /// BFS travel times and the Transformer (whole trajectories, then leg by leg), no
     /// geometric fallback.

@@ -42,7 +42,7 @@ pub struct PlannerConfig {
     /// Extra rounds of sampling, for a generator that resamples
     /// ([`crate::TrajectoryGenerator::resamples`]), when no candidate passes and no leg ran
     /// late (so that a repair would not change the request). 0 by default; a named pipeline
-    /// sets its own ([`crate::Pipeline::resample_rounds`]).
+    /// sets its own ([`crate::PipelineSettings::resample_rounds`]).
     #[serde(default)]
     pub resample_rounds: usize,
     /// Semantics for the checks.

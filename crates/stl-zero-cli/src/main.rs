@@ -49,7 +49,7 @@ enum Command {
     /// Robustness of a formula on a signal read from CSV; exits 0 when it is positive (the
     /// formula holds), 4 when not.
     Robustness {
-        /// The STL formula, e.g. "F[0,10] x > 1 & G[0,5] y < 2".
+        /// The STL formula, e.g. `F[0,10] x > 1 & G[0,5] y < 2`.
         #[arg(long, allow_hyphen_values = true)]
         formula: String,
         /// CSV file whose header names the components (a `t`/`time` column is the index);
@@ -63,7 +63,7 @@ enum Command {
         /// where a window holds no step, as at the start for a past operator).
         #[arg(long)]
         trace: bool,
-        /// JSON file of regions for `in(NAME)`: {"shapes": {"A": {"box": {"min": [0,0], "max": [1,1]}}}}.
+        /// JSON file of regions for `in(NAME)`: `{"shapes": {"A": {"box": {"min": [0,0], "max": [1,1]}}}}`.
         #[arg(long)]
         regions: Option<PathBuf>,
         /// Sampling period in seconds: the formula's bounds are then seconds (rtamt's

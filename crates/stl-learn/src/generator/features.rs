@@ -75,7 +75,7 @@ impl<'a> MapView<'a> {
     /// The view of `maze` the model gets for `task`: the whole map when neither side is
     /// longer than [`MAX_VIEW_CELLS`]; otherwise a window of that side (along each longer
     /// side of the map) centred on the cells of the task's start and sub-task regions, with
-    /// at least [`VIEW_MARGIN_CELLS`] around them (wider than [`MAX_VIEW_CELLS`] only where
+    /// at least six cells around them (wider than [`MAX_VIEW_CELLS`] only where
     /// they need it), inside the map.
     pub fn for_task(maze: &'a Maze, task: &GenTask) -> Self {
         if maze.rows() <= MAX_VIEW_CELLS && maze.cols() <= MAX_VIEW_CELLS {
