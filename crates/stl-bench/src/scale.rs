@@ -453,30 +453,25 @@ impl LogPlot {
     /// they fit.
     fn y_grid(&self) -> String {
         let (left, w, right) = (self.left, self.w, self.right);
-        let mut svg = String::new();
-        let (mut d, ly1) = self.ly;
-        while d <= ly1 + 1e-9 {
-            let y = self.py(10f64.powf(d));
-            svg.push_str(&format!(
-                "<line x1=\"{left}\" y1=\"{y:.1}\" x2=\"{:.1}\" y2=\"{y:.1}\" stroke=\"#ddd\"/>\
-                 <text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>\n",
+        // A grid line at `v` with its label; `text` is the label's extra attributes.
+        let line = |v: f64, stroke: &str, text: &str| {
+            let y = self.py(v);
+            format!(
+                "<line x1=\"{left}\" y1=\"{y:.1}\" x2=\"{:.1}\" y2=\"{y:.1}\" stroke=\"{stroke}\"/>\
+                 <text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\"{text}>{}</text>\n",
                 w - right,
                 left - 6.0,
                 y + 4.0,
-                trim(10f64.powf(d))
-            ));
-            for m in [2.0, 5.0] {
-                let v = m * 10f64.powf(d);
-                if d + 1.0 <= ly1 + 1e-9 {
-                    let y = self.py(v);
-                    svg.push_str(&format!(
-                        "<line x1=\"{left}\" y1=\"{y:.1}\" x2=\"{:.1}\" y2=\"{y:.1}\" stroke=\"#f0f0f0\"/>\
-                         <text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\" fill=\"#777\">{}</text>\n",
-                        w - right,
-                        left - 6.0,
-                        y + 4.0,
-                        trim(v)
-                    ));
+                trim(v)
+            )
+        };
+        let mut svg = String::new();
+        let (mut d, ly1) = self.ly;
+        while d <= ly1 + 1e-9 {
+            svg.push_str(&line(10f64.powf(d), "#ddd", ""));
+            if d + 1.0 <= ly1 + 1e-9 {
+                for m in [2.0, 5.0] {
+                    svg.push_str(&line(m * 10f64.powf(d), "#f0f0f0", " fill=\"#777\""));
                 }
             }
             d += 1.0;

@@ -211,6 +211,18 @@ pub enum Timing {
     },
 }
 
+impl Timing {
+    /// Whether the path is re-timed to the schedule.
+    pub fn retimes(self) -> bool {
+        matches!(self, Timing::Schedule { .. })
+    }
+
+    /// Whether its loops are cut out before re-timing.
+    pub fn cuts_loops(self) -> bool {
+        matches!(self, Timing::Schedule { cut_loops: true })
+    }
+}
+
 /// A setting whose value means nothing.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("{setting}: `{value}` {problem}")]

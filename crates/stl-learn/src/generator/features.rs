@@ -560,18 +560,10 @@ pub fn traj_tensors(
 mod tests {
     use super::*;
     use crate::generator::task::GenSubTask;
-    use stl_maze::CellRect;
 
     /// A reach of the cell at `(row, col)` of `maze` at step `time`.
     fn reach(maze: &Maze, row: usize, col: usize, time: usize) -> GenSubTask {
-        let cell = Cell::new(row, col);
-        GenSubTask {
-            kind: GenSubTaskKind::Reach,
-            rect: CellRect::single(cell),
-            target: maze.centre_of(cell),
-            window: (time, time),
-            time,
-        }
+        GenSubTask::reach_cell(maze, Cell::new(row, col), time)
     }
 
     #[test]

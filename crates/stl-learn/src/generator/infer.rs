@@ -1221,16 +1221,10 @@ fn leg_score(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use stl_maze::{Cell, CellRect};
+    use stl_maze::Cell;
 
     fn reach(maze: &Maze, cell: Cell, time: usize) -> GenSubTask {
-        GenSubTask {
-            kind: GenSubTaskKind::Reach,
-            rect: CellRect::single(cell),
-            target: maze.centre_of(cell),
-            window: (time, time),
-            time,
-        }
+        GenSubTask::reach_cell(maze, cell, time)
     }
 
     /// A corridor of cell size 10 between walls: cell (1, c) spans x in [10c, 10c + 10).

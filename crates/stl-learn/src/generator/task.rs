@@ -62,6 +62,18 @@ pub struct GenSubTask {
 }
 
 impl GenSubTask {
+    /// A reach of `cell`'s centre at exactly step `time` (the tests' sub-task).
+    #[cfg(test)]
+    pub(crate) fn reach_cell(maze: &Maze, cell: Cell, time: usize) -> Self {
+        GenSubTask {
+            kind: GenSubTaskKind::Reach,
+            rect: CellRect::single(cell),
+            target: maze.centre_of(cell),
+            window: (time, time),
+            time,
+        }
+    }
+
     /// The step a leg is over: a stay's last step, a reach's scheduled step.
     pub(crate) fn over(&self) -> usize {
         match self.kind {

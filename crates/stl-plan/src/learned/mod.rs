@@ -123,15 +123,11 @@ impl LearnedGenerator {
     pub fn post_process(&self, req: &GenerationRequest<'_>, eager: bool) -> PostProcess {
         let cruise = eager.then_some(NOMINAL_CRUISE);
         let post = &self.config.post;
-        let (retimed, cut) = match post.timing {
-            Timing::Model => (false, false),
-            Timing::Schedule { cut_loops } => (true, cut_loops),
-        };
         PostProcess {
-            loops_kept_in: cut.then(|| loop_regions(req)),
+            loops_kept_in: post.timing.cuts_loops().then(|| loop_regions(req)),
             smoothing: post.smoothing,
             wall_clearance: post.wall_clearance,
-            legs: if retimed {
+            legs: if post.timing.retimes() {
                 crate::retime::legs_of(req, cruise)
             } else {
                 None

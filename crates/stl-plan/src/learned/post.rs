@@ -66,10 +66,6 @@ impl PostProcess {
     /// its window's end; [`crate::Timing::Model`] keeps the model's timing), fitted to the
     /// task's steps, cut there when the rollout may have run on (`cut`).
     pub fn for_task(task: &GenTask, post: &crate::PostConfig, cut: bool) -> Self {
-        let (retimed, cut_loops) = match post.timing {
-            crate::Timing::Model => (false, false),
-            crate::Timing::Schedule { cut_loops } => (true, cut_loops),
-        };
         let legs = task
             .legs()
             .iter()
@@ -86,10 +82,13 @@ impl PostProcess {
             })
             .collect();
         PostProcess {
-            loops_kept_in: cut_loops.then(|| task.subtasks.iter().map(|s| s.rect).collect()),
+            loops_kept_in: post
+                .timing
+                .cuts_loops()
+                .then(|| task.subtasks.iter().map(|s| s.rect).collect()),
             smoothing: post.smoothing,
             wall_clearance: post.wall_clearance,
-            legs: retimed.then_some(legs),
+            legs: post.timing.retimes().then_some(legs),
             speed_bound: crate::DEFAULT_SPEED_BOUND,
             length: task.steps + 1,
             start: task.start,

@@ -9,6 +9,7 @@ use stl_plan::{LearnedGeneratorConfig, Pipeline, PlannerConfig, SelectorKind};
 
 use super::values::PipelineArg;
 use crate::error::CliError;
+use crate::files::read_json;
 
 /// Everything a pipeline is set with besides its models: what `--config FILE` changes.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -46,15 +47,11 @@ impl Settings {
     /// error naming the file when it does not parse, names a setting there is none of, or
     /// sets one to what it cannot be.
     pub fn with_file(self, pipeline: Pipeline, path: &Path) -> Result<Self, CliError> {
-        let text = std::fs::read_to_string(path).map_err(|source| CliError::File {
-            file: path.to_path_buf(),
-            source,
-        })?;
+        let over: Value = read_json(path)?;
         let bad = |problem: String| CliError::Settings {
             file: path.to_path_buf(),
             problem,
         };
-        let over: Value = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
         for (section, present) in [
             ("generator", self.generator.is_some()),
             ("legwise_fallback", self.legwise_fallback.is_some()),

@@ -516,8 +516,9 @@ fn run_eval_generator(a: EvalGenArgs) -> Result<(), CliError> {
 }
 
 /// The nominal trajectories `eval generator` scores: one rollout per sample (leg-wise or of
-/// the whole trajectory, unshielded), re-timed to the task's schedule and fitted to its length
-/// with `--retime`.
+/// the whole trajectory, unshielded), post-processed as the planner's generator does by
+/// default (loops cut, smoothed, off the walls, re-timed, fitted to the task's length) with
+/// `--retime`.
 fn eval_rollouts(
     a: &EvalGenArgs,
     model: &stl_learn::GeneratorModel,
@@ -552,11 +553,11 @@ fn eval_rollouts(
         rollouts_with(model, &data.maps, samples, &options, dev)
     };
     if a.retime {
+        let post = stl_plan::PostConfig::default();
         nominal
             .iter()
             .zip(samples)
             .map(|(raw, s)| {
-                let post = stl_plan::PostConfig::default();
                 stl_plan::PostProcess::for_task(&s.task, &post, a.overrun > 0.0)
                     .apply(&data.maps[s.map], raw)
             })
