@@ -143,7 +143,8 @@ pub fn either_or_task(k: usize, seed: u64) -> Option<(Maze, [f64; 2], Formula)> 
 }
 
 /// Planning time against map size: the [`sequence_task`] on `n x n` maps, for each named
-/// planner. Sizes whose task cannot be generated are skipped.
+/// planner, each point's note naming the task's horizon and the generator that made the plan
+/// (or "no plan"). Sizes whose task cannot be generated are skipped.
 pub fn map_size_series(
     planners: &[(&str, &Planner)],
     sizes: &[usize],
@@ -157,9 +158,13 @@ pub fn map_size_series(
             continue;
         };
         for (line, planner) in planners {
-            let mut planned = true;
+            // The generator of the plan (the same every run: planning is seeded).
+            let mut made_by = None;
             let (us, peak) = measure(repeats, probe, || {
-                planned &= planner.plan(&maze, start, &formula).is_ok();
+                made_by = planner
+                    .plan(&maze, start, &formula)
+                    .ok()
+                    .map(|p| p.parts.generator);
             });
             points.push(ScalePoint {
                 line: (*line).to_string(),
@@ -168,9 +173,9 @@ pub fn map_size_series(
                 per_unit_ns: None,
                 peak_bytes: peak,
                 note: format!(
-                    "horizon {}{}",
+                    "horizon {}, {}",
                     formula.horizon(),
-                    if planned { "" } else { ", no plan" }
+                    made_by.as_deref().unwrap_or("no plan")
                 ),
             });
             tick();

@@ -41,7 +41,10 @@ fn the_series_plan_every_point_and_draw_every_line() {
     let sizes = map_size_series(&[("plain", &plain)], &[9, 17], 2, &probe, &tick);
     assert_eq!(sizes.points.len(), 2);
     assert!(
-        sizes.points.iter().all(|p| !p.note.contains("no plan")),
+        sizes
+            .points
+            .iter()
+            .all(|p| p.note.ends_with(", geometric") && !p.note.contains("no plan")),
         "{sizes:?}"
     );
     assert!(sizes.points.iter().all(|p| p.peak_bytes == 3 << 20));

@@ -24,6 +24,7 @@ pub use generator::model::{GeneratorConfig, TrajectoryTransformer};
 pub use generator::record::{
     GENERATOR_KIND, GeneratorCard, load_generator, load_generator_bytes, save_generator,
 };
+pub use generator::stop::{Stop, TokenAllowance};
 pub use generator::task::{GenTask, HindsightConfig, hindsight_task};
 pub use generator::train::{
     GenMetrics, GenProgress, GenSample, GenTrainConfig, GenTrainReport, arrival_errors, evaluate,

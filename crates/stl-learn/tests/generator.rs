@@ -548,7 +548,7 @@ fn leg_wise_generation_with_one_candidate_is_the_mean_rollout_and_legs_share_the
             noise: 0.1,
             retries: 0,
             shield,
-            deadline: None,
+            stop: Default::default(),
         };
         for x in &s {
             let maze = &d.maps[x.map];
@@ -572,7 +572,7 @@ fn leg_wise_generation_with_one_candidate_is_the_mean_rollout_and_legs_share_the
         noise: 0.3,
         retries: 1,
         shield: false,
-        deadline: None,
+        stop: Default::default(),
     };
     let x = s
         .iter()
@@ -719,7 +719,7 @@ fn shielded_rollouts_never_cross_a_wall_and_free_ones_are_unchanged() {
         noise: 0.3,
         retries: 1,
         shield: true,
-        deadline: None,
+        stop: Default::default(),
     };
     for (maze, task) in &items {
         for pts in m.generate_legwise(maze, task, &legwise, 4, &dev()) {
@@ -852,9 +852,13 @@ fn a_chained_rollout_with_an_overrun_goes_on_past_a_late_piece_and_no_further_th
     let alone = m.generate_chained_with(maze, &two.task, &[0.0], 3, &options, &dev());
     assert_eq!(alone[0], over[0]);
     // With its deadline passed a rollout generates nothing: whole, chained or leg-wise.
-    let late = stl_learn::RolloutOptions {
+    let passed = stl_learn::Stop {
         deadline: Some(std::time::Instant::now()),
-        ..options
+        ..Default::default()
+    };
+    let late = stl_learn::RolloutOptions {
+        stop: passed.clone(),
+        ..options.clone()
     };
     assert!(
         m.generate_chained_with(maze, &two.task, &[0.0], 3, &late, &dev())
@@ -865,12 +869,36 @@ fn a_chained_rollout_with_an_overrun_goes_on_past_a_late_piece_and_no_further_th
             .is_empty()
     );
     let legwise = stl_learn::LegwiseOptions {
-        deadline: Some(std::time::Instant::now()),
+        stop: passed,
         ..Default::default()
     };
     assert!(
         m.generate_legwise(maze, &two.task, &legwise, 3, &dev())
             .is_empty()
+    );
+    // So with its tokens spent; an allowance the rollout fits in changes nothing, and counts
+    // what it fed: the context pass of the one row's context, then one token per step.
+    let allowance = |limit| stl_learn::RolloutOptions {
+        stop: stl_learn::Stop {
+            tokens: Some(stl_learn::TokenAllowance::new(limit)),
+            ..Default::default()
+        },
+        ..options.clone()
+    };
+    let roomy = allowance(1_000_000);
+    assert_eq!(
+        m.generate_chained_with(maze, &two.task, &[0.0], 3, &roomy, &dev()),
+        alone
+    );
+    let fed = roomy.stop.tokens.as_ref().unwrap().spent();
+    assert!(fed > (alone[0].len() as u64 - 1) / 4, "{fed}");
+    assert!(
+        m.generate_chained_with(maze, &two.task, &[0.0], 3, &allowance(fed - 1), &dev())
+            .is_empty()
+    );
+    assert_eq!(
+        m.generate_chained_with(maze, &two.task, &[0.0], 3, &allowance(fed), &dev()),
+        alone
     );
     let legs = two.task.legs();
     let entered = |t: usize, leg: usize| {

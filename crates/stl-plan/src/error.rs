@@ -219,6 +219,13 @@ pub enum GenerationError {
     /// ([`crate::PlannerConfig::time_budget`]).
     #[error("the plan's time budget is spent")]
     TimeBudgetSpent,
+    /// The draw needed more model tokens than its budget
+    /// ([`crate::LearnedGeneratorConfig::token_budget`]).
+    #[error("the draw needed more than its {budget} model tokens")]
+    TokenBudgetSpent {
+        /// The budget.
+        budget: u64,
+    },
     /// Every trajectory came closer to another robot than the team's separation
     /// ([`crate::Reservations`]).
     #[error("robot {robot} is within {distance:.2} m at step {step}")]

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::chaining::Chaining;
 use crate::tuning::{
     DEFAULT_LEG_NOISE, DEFAULT_OVERRUN, DEFAULT_SAMPLING_NOISE, DEFAULT_SMOOTHING,
-    DEFAULT_WALL_CLEARANCE,
+    DEFAULT_TOKENS_PER_STEP, DEFAULT_WALL_CLEARANCE,
 };
 
 /// Everything the learned generator (`LearnedGenerator`, feature `learned`) is set with besides
@@ -40,6 +40,13 @@ pub struct LearnedGeneratorConfig {
     pub rollout: RolloutConfig,
     /// What becomes of each rollout.
     pub post: PostConfig,
+    /// Model tokens one draw may feed through the model per step of the request's horizon
+    /// and per candidate it samples, all its rollouts together (each pass's context once,
+    /// then one token per row and generated step); a draw that needs more stops and returns
+    /// nothing, and the planner's fallback plans. A plan's work then grows with its length
+    /// and its candidates and no faster, the same on every machine (which a time budget
+    /// cannot promise); `None`: no limit.
+    pub tokens_per_step: Option<f64>,
 }
 
 impl Default for LearnedGeneratorConfig {
@@ -51,6 +58,7 @@ impl Default for LearnedGeneratorConfig {
             shield: true,
             rollout: RolloutConfig::default(),
             post: PostConfig::default(),
+            tokens_per_step: Some(DEFAULT_TOKENS_PER_STEP),
         }
     }
 }
@@ -77,6 +85,9 @@ impl LearnedGeneratorConfig {
     pub fn validate(&self) -> Result<(), SettingError> {
         at_least_one("candidates", self.candidates)?;
         at_least_one("resample_growth", self.resample_growth)?;
+        if let Some(tokens) = self.tokens_per_step {
+            positive("tokens_per_step", tokens)?;
+        }
         match &self.rollout {
             RolloutConfig::Whole(w) => {
                 non_negative("rollout.whole.noise", w.noise)?;
@@ -244,6 +255,19 @@ pub(crate) fn at_least_one(setting: &'static str, value: usize) -> Result<(), Se
             setting,
             value: value.to_string(),
             problem: "must be at least 1",
+        })
+    }
+}
+
+/// `value` of `setting` when it is finite and above 0.
+pub(crate) fn positive(setting: &'static str, value: f64) -> Result<(), SettingError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(SettingError {
+            setting,
+            value: value.to_string(),
+            problem: "is not a number > 0",
         })
     }
 }

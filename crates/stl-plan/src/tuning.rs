@@ -38,6 +38,13 @@ pub const DEFAULT_WALL_CLEARANCE: f64 = DEFAULT_PRIMARY_MARGIN + 0.5;
 /// as a fraction of its steps ([`crate::WholeRollout::overrun`]).
 pub const DEFAULT_OVERRUN: f64 = 0.5;
 
+/// Model tokens a draw of the learned generator may feed per step of its horizon and per
+/// candidate ([`crate::LearnedGeneratorConfig::tokens_per_step`]): over twice the most a draw
+/// of the default pipeline fed on the benchmark splits (13.6 a step for 4 candidates, on the
+/// large split's 41x41 mazes), so that it cuts only a draw gone astray (overruns, retries
+/// and resampling on a long task), which would otherwise run for minutes on a large floor.
+pub const DEFAULT_TOKENS_PER_STEP: f64 = 8.0;
+
 /// Standard deviation, cells per step, of the offsets of whole-trajectory candidates
 /// ([`crate::WholeRollout::noise`]; stl-learn's `DEFAULT_SAMPLING_NOISE`, a test keeps them
 /// equal): too little and the candidates copy the mean, too much and a long rollout drifts.

@@ -172,6 +172,43 @@ fn the_legwise_transformer_plans_when_the_first_generator_fails() {
 }
 
 #[test]
+fn a_draw_past_its_token_budget_hands_the_plan_to_the_fallback() {
+    let generator = LearnedModels::embedded().unwrap().generator;
+    let mut frugal = generator.config.clone();
+    frugal.tokens_per_step = Some(0.1);
+    let planner = Planner::builder()
+        .generator(generator.with_config(frugal))
+        .fallback(stl_plan::GeometricGenerator::default())
+        .build();
+    let m = Maze::from_text(OPEN, 12.0).unwrap();
+    let plan = planner
+        .plan_text(&m, centre(&m, 3, 4), "F[0,60] in(B)")
+        .unwrap();
+    assert!(plan.parts.generator_fallback);
+    assert_eq!(plan.parts.generator, "geometric");
+    outside::plan_met(&plan, &m);
+    let stl_plan::AttemptOutcome::Accepted { passed_over, .. } = &plan.attempts[0].outcome else {
+        panic!("{:?}", plan.attempts);
+    };
+    assert_eq!(
+        passed_over[0].reason,
+        stl_plan::RejectReason::Generation {
+            // 0.1 tokens a step of the horizon (60) and candidate (4).
+            error: GenerationError::TokenBudgetSpent { budget: 24 }
+        }
+    );
+    // With the default budget the same task is the Transformer's.
+    let planner = Planner::builder()
+        .generator(generator)
+        .fallback(stl_plan::GeometricGenerator::default())
+        .build();
+    let plan = planner
+        .plan_text(&m, centre(&m, 3, 4), "F[0,60] in(B)")
+        .unwrap();
+    assert_eq!(plan.parts.generator, "transformer");
+}
+
+#[test]
 fn the_transformer_alone_plans_simple_tasks_with_no_fallback() {
     // Pipeline::TransformerBfs has no geometric fallback: a passing plan is the Transformer's,
     // here its first, whole-trajectory try.
@@ -333,6 +370,21 @@ fn candidates_are_a_batch_of_full_length_trajectories() {
         generator.candidates(&late),
         Err(stl_plan::GenerationError::TimeBudgetSpent)
     );
+    // A token budget below what the draw needs (0.1 a step of the horizon and candidate:
+    // fewer tokens than its first context pass and one step of its 4 rows): no rollout, the
+    // budget's error; without a budget, or with one it fits in, the same candidates as with
+    // the default.
+    let mut frugal = generator.clone();
+    frugal.config.tokens_per_step = Some(0.1);
+    let budget = (0.1 * (req.horizon * 4) as f64).ceil() as u64;
+    assert_eq!(
+        frugal.candidates(&req),
+        Err(stl_plan::GenerationError::TokenBudgetSpent { budget })
+    );
+    for roomy in [None, Some(1000.0)] {
+        frugal.config.tokens_per_step = roomy;
+        assert_eq!(frugal.candidates(&req).unwrap(), c);
+    }
 }
 
 #[test]

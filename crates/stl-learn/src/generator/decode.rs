@@ -132,7 +132,10 @@ impl Dense {
 /// Outputs summed together in [`Dense::apply`]: four 8-wide vector registers.
 const LANES: usize = 32;
 
-/// `a . b`, summed in eight lanes (one vector register) and then across them.
+/// `a . b`, summed in eight lanes (one vector register) and then across them: the attention
+/// score's arithmetic, which [`scores_into`] does for eight keys at a time (this one is the
+/// tests' reference).
+#[cfg(test)]
 #[inline(always)]
 fn dot<const FUSED: bool>(a: &[f32], b: &[f32]) -> f32 {
     let mut acc = [0.0f32; 8];
@@ -231,12 +234,49 @@ pub(crate) struct ContextWeights {
     pub(crate) slots: Vec<f32>,
 }
 
-/// One block's cached keys and values: per row, `len` tokens of `d` values (heads side by
-/// side, as the `qkv` layer writes them), grown in place.
+/// One block's cached keys and values, grown in place. Values: per row, `len` tokens of `d`
+/// values (heads side by side, as the `qkv` layer writes them). Keys: per row, in blocks of
+/// [`KEYS`] tokens laid out by dimension ([`KeyBlocks`]), so that a query's scores against a
+/// block are vector operations ([`scores_into`]).
 #[derive(Clone, Debug, Default)]
 struct LayerKv {
-    k: Vec<Vec<f32>>,
+    k: Vec<KeyBlocks>,
     v: Vec<Vec<f32>>,
+}
+
+/// One row's cached keys in blocks of [`KEYS`] tokens: in a block, dimension `i` of its
+/// tokens side by side (`KEYS` values), dimension after dimension; the last block filled as
+/// far as there are tokens.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct KeyBlocks {
+    dims: usize,
+    len: usize,
+    data: Vec<f32>,
+}
+
+impl KeyBlocks {
+    /// Appends one key of `dims` values (the first key sets `dims`).
+    fn push(&mut self, key: &[f32]) {
+        if self.len == 0 {
+            self.dims = key.len();
+        }
+        let lane = self.len % KEYS;
+        if lane == 0 {
+            self.data.resize(self.data.len() + self.dims * KEYS, 0.0);
+        }
+        let block = self.data.len() - self.dims * KEYS;
+        for (i, &k) in key.iter().enumerate() {
+            self.data[block + i * KEYS + lane] = k;
+        }
+        self.len += 1;
+    }
+
+    /// Dimension `i` of the block of keys from key `s` (a multiple of [`KEYS`]) on.
+    #[inline(always)]
+    fn lanes(&self, i: usize, s: usize) -> &[f32] {
+        let at = (s / KEYS) * self.dims * KEYS + i * KEYS;
+        &self.data[at..at + KEYS]
+    }
 }
 
 /// The key/value cache of a generation in progress: per block and row, every token fed so
@@ -290,12 +330,8 @@ impl DecodeCache {
     /// Every row continues from row `i`'s cache (leg-wise generation keeps one candidate).
     pub fn keep_row(&mut self, i: usize) {
         for l in &mut self.layers {
-            for x in [&mut l.k, &mut l.v] {
-                let row = x[i].clone();
-                for r in x.iter_mut() {
-                    r.clone_from(&row);
-                }
-            }
+            keep_one(&mut l.k, i);
+            keep_one(&mut l.v, i);
         }
         let row = self.pad[i].clone();
         for p in &mut self.pad {
@@ -507,7 +543,7 @@ impl DecodeWeights {
         let mut cache = DecodeCache {
             layers: vec![
                 LayerKv {
-                    k: vec![Vec::new(); rows],
+                    k: vec![KeyBlocks::default(); rows],
                     v: vec![Vec::new(); rows],
                 };
                 self.blocks.len()
@@ -579,7 +615,7 @@ impl DecodeWeights {
             for r in 0..rows {
                 for j in 0..n {
                     let t = &qkv[(r * n + j) * 3 * d..(r * n + j + 1) * 3 * d];
-                    kv.k[r].extend_from_slice(&t[d..2 * d]);
+                    kv.k[r].push(&t[d..2 * d]);
                     kv.v[r].extend_from_slice(&t[2 * d..]);
                 }
                 let (keys, vals) = (&kv.k[r], &kv.v[r]);
@@ -589,34 +625,23 @@ impl DecodeWeights {
                     let blocked = &cache.pad[r][..seen];
                     for head in 0..h {
                         let q = &t[head * dh..(head + 1) * dh];
-                        scores.clear();
-                        let mut top = f32::NEG_INFINITY;
-                        for (s, &b) in blocked.iter().enumerate() {
-                            let sc = if b {
-                                f32::NEG_INFINITY
-                            } else {
-                                let key = &keys[s * d + head * dh..s * d + (head + 1) * dh];
-                                dot::<FUSED>(q, key) * scale
-                            };
-                            top = top.max(sc);
-                            scores.push(sc);
-                        }
+                        let cols = HeadKeys {
+                            keys,
+                            first: head * dh,
+                        };
+                        scores_into::<FUSED>(q, &cols, blocked, scale, &mut scores);
+                        let top = scores.iter().fold(f32::NEG_INFINITY, |m, &v| m.max(v));
                         for sc in &mut scores {
                             *sc = exp(*sc - top);
                         }
                         let total: f32 = scores.iter().sum();
                         let at = (r * n + j) * d + head * dh;
-                        let c = &mut ctx[at..at + dh];
-                        for (s, &w) in scores.iter().enumerate() {
-                            if w == 0.0 {
-                                continue;
-                            }
-                            let w = w / total;
-                            let val = &vals[s * d + head * dh..s * d + (head + 1) * dh];
-                            for (o, v) in c.iter_mut().zip(val) {
-                                *o = madd::<FUSED>(w, *v, *o);
-                            }
-                        }
+                        let values = HeadValues {
+                            all: vals,
+                            stride: d,
+                            first: head * dh,
+                        };
+                        values.mix_into::<FUSED>(&scores, total, &mut ctx[at..at + dh]);
                     }
                 }
             }
@@ -638,9 +663,227 @@ impl DecodeWeights {
     }
 }
 
+/// Every entry of `rows` made a copy of entry `i`.
+fn keep_one<T: Clone>(rows: &mut [T], i: usize) {
+    let row = rows[i].clone();
+    for r in rows.iter_mut() {
+        r.clone_from(&row);
+    }
+}
+
+/// One head's values among a row's cached tokens: `stride` values a token, the head's from
+/// `first` on.
+struct HeadValues<'a> {
+    all: &'a [f32],
+    stride: usize,
+    first: usize,
+}
+
+impl HeadValues<'_> {
+    /// Adds to `out` (one head's width) the values weighted by `weights / total` (in token
+    /// order, a weight of 0 skipped), summed in registers for the usual head widths: a sum
+    /// kept in memory makes each token wait for the previous token's store.
+    #[inline(always)]
+    fn mix_into<const FUSED: bool>(&self, weights: &[f32], total: f32, out: &mut [f32]) {
+        match out.len() {
+            8 => self.mix_fixed::<FUSED, 8>(weights, total, out),
+            16 => self.mix_fixed::<FUSED, 16>(weights, total, out),
+            32 => self.mix_fixed::<FUSED, 32>(weights, total, out),
+            _ => {
+                for (s, &w) in weights.iter().enumerate() {
+                    if w == 0.0 {
+                        continue;
+                    }
+                    let w = w / total;
+                    let at = s * self.stride + self.first;
+                    let width = out.len();
+                    for (o, v) in out.iter_mut().zip(&self.all[at..at + width]) {
+                        *o = madd::<FUSED>(w, *v, *o);
+                    }
+                }
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn mix_fixed<const FUSED: bool, const W: usize>(
+        &self,
+        weights: &[f32],
+        total: f32,
+        out: &mut [f32],
+    ) {
+        let mut acc = [0.0f32; W];
+        acc.copy_from_slice(out);
+        for (s, &w) in weights.iter().enumerate() {
+            if w == 0.0 {
+                continue;
+            }
+            let w = w / total;
+            let at = s * self.stride + self.first;
+            for (o, v) in acc.iter_mut().zip(&self.all[at..at + W]) {
+                *o = madd::<FUSED>(w, *v, *o);
+            }
+        }
+        out.copy_from_slice(&acc);
+    }
+}
+
+/// Keys scored together by [`scores_into`]: one vector register of `f32`.
+const KEYS: usize = 8;
+
+/// One head's dimensions of a row's cached keys: columns `first..first + head width`.
+pub(crate) struct HeadKeys<'a> {
+    keys: &'a KeyBlocks,
+    first: usize,
+}
+
+impl HeadKeys<'_> {
+    /// The head's dimension `i` of the block of keys from key `s` on ([`KeyBlocks::lanes`]).
+    #[inline(always)]
+    fn lanes(&self, i: usize, s: usize) -> &[f32] {
+        self.keys.lanes(self.first + i, s)
+    }
+}
+
+/// The attention scores of query `q` (one head, `q.len()` values) against the first `seen`
+/// keys of `cols` (the head's dimensions of the keys), each `scale` times
+/// [`dot`] of the query and the key, the same operations in the same order (so the same bits),
+/// for [`KEYS`] keys at a time; a key flagged in `blocked` scores `-inf`.
+#[inline(always)]
+fn scores_into<const FUSED: bool>(
+    q: &[f32],
+    cols: &HeadKeys<'_>,
+    blocked: &[bool],
+    scale: f32,
+    out: &mut Vec<f32>,
+) {
+    let seen = blocked.len();
+    let lanes = q.len() / 8 * 8;
+    out.clear();
+    let mut s = 0;
+    while s < seen {
+        let n = (seen - s).min(KEYS);
+        // A block's lanes past the last key hold zeros: scored, and left out.
+        let mut sc = [0.0f32; KEYS];
+        keys_dot::<FUSED>(q, cols, s, lanes, scale, &mut sc);
+        for (v, &b) in sc[..n].iter_mut().zip(&blocked[s..s + n]) {
+            if b {
+                *v = f32::NEG_INFINITY;
+            }
+        }
+        out.extend_from_slice(&sc[..n]);
+        s += n;
+    }
+}
+
+/// `scale` times [`dot`] of `q` with the block of keys from `s` on: per key, eight lane sums
+/// over the query's whole blocks of eight, added up lane by lane, plus the rest's plain
+/// products.
+#[inline(always)]
+fn keys_dot<const FUSED: bool>(
+    q: &[f32],
+    cols: &HeadKeys<'_>,
+    s: usize,
+    lanes: usize,
+    scale: f32,
+    out: &mut [f32; KEYS],
+) {
+    let mut acc = [[0.0f32; KEYS]; 8];
+    for block in (0..lanes).step_by(8) {
+        for (l, a) in acc.iter_mut().enumerate() {
+            let (qv, col) = (q[block + l], cols.lanes(block + l, s));
+            for (x, &k) in a.iter_mut().zip(col) {
+                *x = madd::<FUSED>(qv, k, *x);
+            }
+        }
+    }
+    let mut sum = [-0.0f32; KEYS];
+    for a in &acc {
+        for (x, &v) in sum.iter_mut().zip(a) {
+            *x += v;
+        }
+    }
+    let mut tail = [-0.0f32; KEYS];
+    for (i, &qv) in q.iter().enumerate().skip(lanes) {
+        for (x, &k) in tail.iter_mut().zip(cols.lanes(i, s)) {
+            *x += qv * k;
+        }
+    }
+    for ((o, a), t) in out.iter_mut().zip(sum).zip(tail) {
+        *o = (a + t) * scale;
+    }
+}
+
 /// Keeps the entries of `v` whose flag in `keep` is set (an entry past the flags is dropped):
 /// the rows of a batch that go on, for the cache here and the rollout's own rows.
 pub(super) fn retain_flagged<T>(v: &mut Vec<T>, keep: &[bool]) {
     let mut flags = keep.iter();
     v.retain(|_| flags.next().copied().unwrap_or(false));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// A query of `dh` values and `keys` keys of `dh` values each, with a few exact zeros.
+    fn draw(rng: &mut ChaCha8Rng, dh: usize, keys: usize) -> (Vec<f32>, Vec<Vec<f32>>) {
+        let value = |rng: &mut ChaCha8Rng| {
+            if rng.random_bool(0.05) {
+                0.0
+            } else {
+                rng.random_range(-3.0f32..3.0)
+            }
+        };
+        let q = (0..dh).map(|_| value(rng)).collect();
+        let keys = (0..keys)
+            .map(|_| (0..dh).map(|_| value(rng)).collect())
+            .collect();
+        (q, keys)
+    }
+
+    fn bits_of_scores<const FUSED: bool>(seed: u64) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut out = Vec::new();
+        for (dh, keys) in [
+            (16, 203),
+            (16, 8),
+            (16, 7),
+            (8, 1),
+            (12, 30),
+            (5, 17),
+            (24, 64),
+        ] {
+            let (q, drawn) = draw(&mut rng, dh, keys);
+            // The head's keys sit after another head's `dh` dimensions.
+            let mut cached = KeyBlocks::default();
+            for key in &drawn {
+                let other: Vec<f32> = key.iter().map(|v| v + 1.0).collect();
+                cached.push(&[other, key.clone()].concat());
+            }
+            let cols = HeadKeys {
+                keys: &cached,
+                first: dh,
+            };
+            let blocked: Vec<bool> = (0..keys).map(|_| rng.random_bool(0.2)).collect();
+            let scale = 0.25;
+            scores_into::<FUSED>(&q, &cols, &blocked, scale, &mut out);
+            assert_eq!(out.len(), keys);
+            for (s, &got) in out.iter().enumerate() {
+                let want = if blocked[s] {
+                    f32::NEG_INFINITY
+                } else {
+                    dot::<FUSED>(&q, &drawn[s]) * scale
+                };
+                assert_eq!(got.to_bits(), want.to_bits(), "dh {dh}, key {s} of {keys}");
+            }
+        }
+    }
+
+    #[test]
+    fn scores_of_eight_keys_at_a_time_are_the_dot_products_bit_for_bit() {
+        bits_of_scores::<false>(1);
+        bits_of_scores::<true>(2);
+    }
 }

@@ -6,7 +6,7 @@ use burn::prelude::*;
 use stl_maze::{Cell, Maze};
 
 use super::model::GeneratorConfig;
-use super::task::{GenSubTaskKind, GenTask};
+use super::task::{GenSubTask, GenSubTaskKind, GenTask};
 
 /// Guidance features per sub-task slot.
 const GUIDANCE_WIDTH: usize = 9;
@@ -75,8 +75,9 @@ impl<'a> MapView<'a> {
     /// The view of `maze` the model gets for `task`: the whole map when neither side is
     /// longer than [`MAX_VIEW_CELLS`]; otherwise a window of that side (along each longer
     /// side of the map) centred on the cells of the task's start and sub-task regions, with
-    /// at least six cells around them (wider than [`MAX_VIEW_CELLS`] only where
-    /// they need it), inside the map.
+    /// at least six cells around them, inside the map. Where those do not fit in it, the
+    /// window holds the start, the first leg's region (wider than [`MAX_VIEW_CELLS`] only
+    /// where these two need it) and of the other regions, in order, those that still fit.
     pub fn for_task(maze: &'a Maze, task: &GenTask) -> Self {
         if maze.rows() <= MAX_VIEW_CELLS && maze.cols() <= MAX_VIEW_CELLS {
             return Self::new(maze);
@@ -88,20 +89,45 @@ impl<'a> MapView<'a> {
             (row, col)
         };
         let start = cell_at(task.start);
-        let (mut lo, mut hi) = (start, start);
-        for sub in &task.subtasks {
-            for c in [sub.rect.min(), sub.rect.max()] {
-                lo = (lo.0.min(c.row), lo.1.min(c.col));
-                hi = (hi.0.max(c.row), hi.1.max(c.col));
+        let around = |subtasks: &[&GenSubTask]| {
+            let (mut lo, mut hi) = (start, start);
+            for sub in subtasks {
+                for c in [sub.rect.min(), sub.rect.max()] {
+                    lo = (lo.0.min(c.row), lo.1.min(c.col));
+                    hi = (hi.0.max(c.row), hi.1.max(c.col));
+                }
+            }
+            let (r0, rows) = window_span(lo.0, hi.0, maze.rows());
+            let (c0, cols) = window_span(lo.1, hi.1, maze.cols());
+            MapView {
+                maze,
+                origin: (r0, c0),
+                size: (rows, cols),
+            }
+        };
+        // The start and the first leg, then every other region (the later legs in order, then
+        // the rest) that still fits: regions far apart (an avoid region across the floor, legs
+        // ahead) would stretch the context past the size the model knows, and its cost grows
+        // with the square of its length; the regions outside the window are still in the
+        // context, and the guidance leads to them.
+        let legs = task.legs();
+        let mut kept: Vec<&GenSubTask> = legs.iter().copied().take(1).collect();
+        let mut view = around(&kept);
+        let rest = legs.iter().copied().skip(1).chain(
+            task.subtasks
+                .iter()
+                .filter(|s| !legs.iter().any(|l| std::ptr::eq(*l, *s))),
+        );
+        for sub in rest {
+            kept.push(sub);
+            let wider = around(&kept);
+            if wider.size.0.max(wider.size.1) <= MAX_VIEW_CELLS {
+                view = wider;
+            } else {
+                kept.pop();
             }
         }
-        let (r0, rows) = window_span(lo.0, hi.0, maze.rows());
-        let (c0, cols) = window_span(lo.1, hi.1, maze.cols());
-        MapView {
-            maze,
-            origin: (r0, c0),
-            size: (rows, cols),
-        }
+        view
     }
 
     /// Rows and columns of the window.
@@ -615,6 +641,33 @@ mod tests {
         let view = MapView::for_task(&maze, &far);
         assert_eq!(view.origin, (0, 0));
         assert_eq!(view.size(), (41, 157));
+    }
+
+    #[test]
+    fn a_window_keeps_to_the_start_and_the_first_leg_when_the_regions_are_far_apart() {
+        let maze = Maze::open(100, 200, 12.0).unwrap();
+        let avoid = GenSubTask {
+            kind: GenSubTaskKind::Avoid,
+            window: (0, 500),
+            ..reach(&maze, 90, 190, 0)
+        };
+        // The first leg near the start, the second leg and an avoid region across the map.
+        let task = GenTask {
+            start: maze.centre_of(Cell::new(50, 100)),
+            subtasks: vec![reach(&maze, 60, 95, 50), reach(&maze, 10, 20, 400), avoid],
+            steps: 500,
+        };
+        let view = MapView::for_task(&maze, &task);
+        // The window of the first leg alone (as in the test above).
+        assert_eq!((view.origin, view.size()), ((35, 77), (41, 41)));
+        // A first leg farther than the window reaches widens it as before.
+        let long = GenTask {
+            subtasks: vec![reach(&maze, 50, 160, 200), task.subtasks[2].clone()],
+            ..task.clone()
+        };
+        let view = MapView::for_task(&maze, &long);
+        assert_eq!(view.size(), (41, 73));
+        assert_eq!(view.origin.1, 94);
     }
 
     #[test]

@@ -4,12 +4,12 @@
 use burn::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use std::time::Instant;
 use stl_maze::Maze;
 
 use super::decode::{DecodeCache, DecodeWeights, retain_flagged, values};
 use super::features::{TokenFeaturizer, context_batch, traj_tensors};
 use super::model::{GeneratorConfig, TrajectoryTransformer};
+use super::stop::Stop;
 use super::task::{GenSubTask, GenSubTaskKind, GenTask};
 
 /// A trained generator with its configuration.
@@ -241,9 +241,8 @@ impl GeneratorModel {
         }
         let noise = row_noise(noise, items.len());
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut roll = Rollout::new(self, items, device);
+        let mut roll = Rollout::new(self, items, &options.stop, device);
         roll.shield = options.shield;
-        roll.deadline = options.deadline;
         roll.advance(tokens, &noise, &mut rng);
         if roll.out_of_time() {
             return Vec::new();
@@ -385,9 +384,8 @@ impl GeneratorModel {
                 .rebased(base, now, fed[0][from[0]])
                 .first_legs(CHAINED_LOOKAHEAD_LEGS);
             let items: Vec<(&Maze, &GenTask)> = vec![(maze, &rest); rows];
-            let mut roll = Rollout::new(self, &items, device);
+            let mut roll = Rollout::new(self, &items, &options.stop, device);
             roll.shield = options.shield;
-            roll.deadline = options.deadline;
             roll.prime(
                 fed.iter()
                     .zip(&from)
@@ -469,9 +467,8 @@ impl GeneratorModel {
         let n = options.candidates.max(1);
         let ends = leg_ends(task, k);
         let items: Vec<(&Maze, &GenTask)> = (0..n).map(|_| (maze, task)).collect();
-        let mut roll = Rollout::new(self, &items, device);
+        let mut roll = Rollout::new(self, &items, &options.stop, device);
         roll.shield = options.shield;
-        roll.deadline = options.deadline;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         for (j, &(end, leg)) in ends.iter().enumerate() {
             let from = roll.fed[0].len() - 1;
@@ -756,14 +753,15 @@ struct Rollout<'a> {
     maps: Vec<&'a Maze>,
     /// Whether steps are shielded ([`GeneratorModel::generate_shielded`]).
     shield: bool,
-    /// When the rollout stops generating ([`RolloutOptions::deadline`]).
-    deadline: Option<Instant>,
+    /// When the rollout stops generating ([`RolloutOptions::stop`]).
+    stop: Stop,
 }
 
 impl<'a> Rollout<'a> {
     fn new(
         model: &'a GeneratorModel,
         items: &[(&'a Maze, &'a GenTask)],
+        stop: &Stop,
         device: &'a Device,
     ) -> Self {
         let cfg = &model.config;
@@ -775,11 +773,14 @@ impl<'a> Rollout<'a> {
         });
         let (cache, feat) = if copies && items.len() > 1 {
             let one = TokenFeaturizer::new(items[0].0, items[0].1, cfg);
-            let mut cache = weights.prefill(&context_batch(&items[..1], cfg, device));
+            let ctx = context_batch(&items[..1], cfg, device);
+            stop.spend(ctx.len() as u64);
+            let mut cache = weights.prefill(&ctx);
             cache.repeat_row(items.len());
             (cache, vec![one; items.len()])
         } else {
             let ctx = context_batch(items, cfg, device);
+            stop.spend((ctx.len() * items.len()) as u64);
             let feat = items
                 .iter()
                 .map(|(m, t)| TokenFeaturizer::new(m, t, cfg))
@@ -795,13 +796,13 @@ impl<'a> Rollout<'a> {
             cells: items.iter().map(|(m, _)| m.cell_size()).collect(),
             maps: items.iter().map(|(m, _)| *m).collect(),
             shield: false,
-            deadline: None,
+            stop: stop.clone(),
         }
     }
 
-    /// Whether the deadline has passed: the rollout generates no further token.
+    /// Whether the rollout has to stop ([`Stop::reached`]): it generates no further token.
     fn out_of_time(&self) -> bool {
-        self.deadline.is_some_and(|d| Instant::now() >= d)
+        self.stop.reached()
     }
 
     /// Feeds `history` (a whole number of tokens per row, from each row's task start, all rows
@@ -822,6 +823,7 @@ impl<'a> Rollout<'a> {
         for (fz, fd) in self.feat.iter().zip(&self.fed) {
             fz.token(fd, g, &mut f, &mut p);
         }
+        self.stop.spend(self.fed.len() as u64);
         self.weights.step(&mut self.cache, &f, &p)
     }
 
@@ -1025,7 +1027,7 @@ impl<'a> LegProgress<'a> {
 
 /// How [`GeneratorModel::roll_out`] rolls out a task: the whole trajectory in one context,
 /// chained leg by leg from fresh contexts, or leg-wise with verified best-of-N.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum RolloutMode {
     /// Every sub-task in the model's context ([`GeneratorModel::generate_with`]).
     Whole(RolloutOptions),
@@ -1092,7 +1094,7 @@ impl GeneratorModel {
 }
 
 /// Settings of [`GeneratorModel::generate_with`]: the whole-trajectory rollouts.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RolloutOptions {
     /// Shield the steps ([`GeneratorModel::generate_shielded`]).
     pub shield: bool,
@@ -1106,14 +1108,14 @@ pub struct RolloutOptions {
     /// on from its own piece.
     #[serde(default)]
     pub select_pieces: bool,
-    /// When to stop: a rollout that reaches it generates no further token and the call
-    /// returns no trajectories (a planner's time budget). Not serialised.
+    /// When to stop ([`Stop`]: a planner's time or token budget): a rollout that reaches it
+    /// generates no further token and the call returns no trajectories. Not serialised.
     #[serde(skip)]
-    pub deadline: Option<Instant>,
+    pub stop: Stop,
 }
 
 /// Settings of [`GeneratorModel::generate_legwise`].
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LegwiseOptions {
     /// Candidates sampled per leg, in one batch.
     pub candidates: usize,
@@ -1125,9 +1127,9 @@ pub struct LegwiseOptions {
     /// would cross a wall slides along it or holds (on by default).
     #[serde(default = "shield_by_default")]
     pub shield: bool,
-    /// When to stop, as [`RolloutOptions::deadline`]. Not serialised.
+    /// When to stop, as [`RolloutOptions::stop`]. Not serialised.
     #[serde(skip)]
-    pub deadline: Option<Instant>,
+    pub stop: Stop,
 }
 
 fn shield_by_default() -> bool {
@@ -1150,7 +1152,7 @@ impl Default for LegwiseOptions {
             noise: DEFAULT_LEG_NOISE,
             retries: 2,
             shield: true,
-            deadline: None,
+            stop: Stop::default(),
         }
     }
 }

@@ -9,6 +9,7 @@ pub mod features;
 pub mod infer;
 pub mod model;
 pub mod record;
+pub mod stop;
 pub mod task;
 pub mod train;
 

@@ -15,7 +15,9 @@ use task::arrivals;
 
 use std::sync::Arc;
 
-use stl_learn::{Device, GenTask, GeneratorModel, RolloutMode, RolloutOptions};
+use stl_learn::{
+    Device, GenTask, GeneratorModel, RolloutMode, RolloutOptions, Stop, TokenAllowance,
+};
 use stl_maze::Maze;
 
 use crate::chaining::Chaining;
@@ -142,7 +144,7 @@ impl LearnedGenerator {
 
     /// How the model rolls out a task for `req`: leg-wise with `n` candidates a leg, or the
     /// whole trajectory (chained leg by leg when `chained`).
-    fn mode(&self, req: &GenerationRequest<'_>, chained: bool, n: usize) -> RolloutMode {
+    fn mode(&self, stop: &Stop, chained: bool, n: usize) -> RolloutMode {
         let shield = self.config.shield;
         match &self.config.rollout {
             RolloutConfig::Legwise(l) => RolloutMode::Legwise(stl_learn::LegwiseOptions {
@@ -150,19 +152,19 @@ impl LearnedGenerator {
                 noise: l.noise,
                 retries: l.retries,
                 shield,
-                deadline: req.deadline,
+                stop: stop.clone(),
             }),
             RolloutConfig::Whole(w) if chained => RolloutMode::Chained(RolloutOptions {
                 shield,
                 overrun: w.chained_overrun,
                 select_pieces: w.select_pieces,
-                deadline: req.deadline,
+                stop: stop.clone(),
             }),
             RolloutConfig::Whole(w) => RolloutMode::Whole(RolloutOptions {
                 shield,
                 overrun: w.overrun,
                 select_pieces: false,
-                deadline: req.deadline,
+                stop: stop.clone(),
             }),
         }
     }
@@ -176,6 +178,7 @@ impl LearnedGenerator {
         chained: bool,
         n: usize,
         seed: u64,
+        stop: &Stop,
     ) -> Vec<Vec<[f64; 2]>> {
         let noise: Vec<f64> = (0..n)
             .map(|i| {
@@ -186,7 +189,7 @@ impl LearnedGenerator {
                 }
             })
             .collect();
-        let mode = self.mode(req, chained, n);
+        let mode = self.mode(stop, chained, n);
         self.model
             .roll_out(req.maze, task, &mode, &noise, seed, &self.device)
     }
@@ -284,10 +287,22 @@ impl TrajectoryGenerator for LearnedGenerator {
             .config
             .seed
             .wrapping_add((req.draw as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-        let out = self.rollouts(req, &task, chained, n, seed);
-        // A rollout that reached the deadline stopped without its trajectories.
+        let budget = self
+            .config
+            .tokens_per_step
+            .map(|per| (per * (req.horizon.max(1) * n) as f64).ceil() as u64);
+        let stop = Stop {
+            deadline: req.deadline,
+            tokens: budget.map(TokenAllowance::new),
+        };
+        let out = self.rollouts(req, &task, chained, n, seed, &stop);
+        // A rollout that reached the deadline or spent the tokens stopped without its
+        // trajectories.
         if out_of_time() {
             return Err(GenerationError::TimeBudgetSpent);
+        }
+        if let (Some(budget), true) = (budget, stop.reached()) {
+            return Err(GenerationError::TokenBudgetSpent { budget });
         }
         let post = self.post_process(req, eager_legs);
         Ok(out
