@@ -238,6 +238,10 @@ fn the_default_pipeline_is_the_learned_one_and_says_which_generator_planned() {
             generator("generator.candidates: `0` must be at least 1"),
         ),
         (
+            serde_json::json!({"generator": {"tokens_per_step": 0}}),
+            generator("generator.tokens_per_step: `0` is not a number > 0"),
+        ),
+        (
             serde_json::json!({"generator": {"post": {"wall_clearance": -2}}}),
             generator("generator.post.wall_clearance: `-2` is not a number >= 0"),
         ),

@@ -705,6 +705,7 @@ impl HeadValues<'_> {
         }
     }
 
+    /// [`HeadValues::mix_into`] for a head of `W` values.
     #[inline(always)]
     fn mix_fixed<const FUSED: bool, const W: usize>(
         &self,
@@ -746,8 +747,8 @@ impl HeadKeys<'_> {
 }
 
 /// The attention scores of query `q` (one head, `q.len()` values) against the first `seen`
-/// keys of `cols` (the head's dimensions of the keys), each `scale` times
-/// [`dot`] of the query and the key, the same operations in the same order (so the same bits),
+/// keys of `cols` (the head's dimensions of the keys), each `scale` times the query's `dot`
+/// with the key (the tests' reference), the same operations in the same order (so the same bits),
 /// for [`KEYS`] keys at a time; a key flagged in `blocked` scores `-inf`.
 #[inline(always)]
 fn scores_into<const FUSED: bool>(
@@ -776,7 +777,7 @@ fn scores_into<const FUSED: bool>(
     }
 }
 
-/// `scale` times [`dot`] of `q` with the block of keys from `s` on: per key, eight lane sums
+/// `scale` times `dot` of `q` with each key of the block from key `s` on: per key, eight lane sums
 /// over the query's whole blocks of eight, added up lane by lane, plus the rest's plain
 /// products.
 #[inline(always)]

@@ -244,7 +244,7 @@ impl GeneratorModel {
         let mut roll = Rollout::new(self, items, &options.stop, device);
         roll.shield = options.shield;
         roll.advance(tokens, &noise, &mut rng);
-        if roll.out_of_time() {
+        if roll.stopped() {
             return Vec::new();
         }
         // Each row's last step: what the overrun allows, in whole tokens.
@@ -396,7 +396,7 @@ impl GeneratorModel {
             let last = j + 1 == ends.len();
             let early = entered_early(maze, task, (k, now), &fed, &from);
             roll.advance(piece.div_ceil(k), &noise, &mut rng);
-            if roll.out_of_time() {
+            if roll.stopped() {
                 return Vec::new();
             }
             let pieces = if budget == 0 {
@@ -412,7 +412,7 @@ impl GeneratorModel {
                     })
                     .collect();
                 let pieces = roll_on(&mut roll, &mut progress, &caps, &noise, &mut rng);
-                if roll.out_of_time() {
+                if roll.stopped() {
                     return Vec::new();
                 }
                 pieces
@@ -490,7 +490,7 @@ impl GeneratorModel {
                     })
                     .collect();
                 roll.advance(end.div_ceil(k), &noise, &mut rng);
-                if roll.out_of_time() {
+                if roll.stopped() {
                     return Vec::new();
                 }
                 states.push(roll.clone_state());
@@ -691,7 +691,7 @@ fn roll_on(
     let mut done: Vec<Vec<[f64; 2]>> = vec![Vec::new(); progress.len()];
     let mut g = (roll.fed[0].len() - 1) / k;
     loop {
-        if roll.out_of_time() {
+        if roll.stopped() {
             return Vec::new();
         }
         let fed = g * k;
@@ -801,7 +801,7 @@ impl<'a> Rollout<'a> {
     }
 
     /// Whether the rollout has to stop ([`Stop::reached`]): it generates no further token.
-    fn out_of_time(&self) -> bool {
+    fn stopped(&self) -> bool {
         self.stop.reached()
     }
 
@@ -832,7 +832,7 @@ impl<'a> Rollout<'a> {
         let k = self.model.config.steps_per_token.max(1);
         let mut g = (self.fed[0].len() - 1) / k;
         while g < tokens {
-            if self.out_of_time() {
+            if self.stopped() {
                 return;
             }
             let offsets = self.step(g);
