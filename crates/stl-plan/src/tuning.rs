@@ -40,9 +40,10 @@ pub const DEFAULT_OVERRUN: f64 = 0.5;
 
 /// Model tokens a draw of the learned generator may feed per step of its horizon and per
 /// candidate ([`crate::LearnedGeneratorConfig::tokens_per_step`]): over twice the most a draw
-/// of the default pipeline fed on the benchmark splits (13.6 a step for 4 candidates, on the
-/// large split's 41x41 mazes), so that it cuts only a draw gone astray (overruns, retries
-/// and resampling on a long task), which would otherwise run for minutes on a large floor.
+/// of the default pipeline was measured to feed (13.6 a step for 4 candidates, on the large
+/// split's 41x41 mazes; no plan of the benchmark splits changes with it), so that it cuts
+/// only a draw gone astray (overruns, retries and resampling on a long task), which would
+/// otherwise run for minutes on a large floor.
 pub const DEFAULT_TOKENS_PER_STEP: f64 = 8.0;
 
 /// Standard deviation, cells per step, of the offsets of whole-trajectory candidates
