@@ -220,7 +220,7 @@ pub enum GenerationError {
     #[error("the plan's time budget is spent")]
     TimeBudgetSpent,
     /// The draw needed more model tokens than its budget
-    /// ([`crate::LearnedGeneratorConfig::token_budget`]).
+    /// ([`crate::LearnedGeneratorConfig::tokens_per_step`]).
     #[error("the draw needed more than its {budget} model tokens")]
     TokenBudgetSpent {
         /// The budget.

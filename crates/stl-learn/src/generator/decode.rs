@@ -248,7 +248,7 @@ struct LayerKv {
 /// tokens side by side (`KEYS` values), dimension after dimension; the last block filled as
 /// far as there are tokens.
 #[derive(Clone, Debug, Default)]
-pub(crate) struct KeyBlocks {
+struct KeyBlocks {
     dims: usize,
     len: usize,
     data: Vec<f32>,
@@ -733,7 +733,7 @@ impl HeadValues<'_> {
 const KEYS: usize = 8;
 
 /// One head's dimensions of a row's cached keys: columns `first..first + head width`.
-pub(crate) struct HeadKeys<'a> {
+struct HeadKeys<'a> {
     keys: &'a KeyBlocks,
     first: usize,
 }

@@ -62,6 +62,11 @@ impl TokenAllowance {
         }
     }
 
+    /// The tokens it allows.
+    pub fn limit(&self) -> u64 {
+        self.limit
+    }
+
     /// Tokens spent so far.
     pub fn spent(&self) -> u64 {
         self.spent.load(Ordering::Relaxed)

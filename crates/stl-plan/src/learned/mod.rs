@@ -287,13 +287,11 @@ impl TrajectoryGenerator for LearnedGenerator {
             .config
             .seed
             .wrapping_add((req.draw as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-        let budget = self
-            .config
-            .tokens_per_step
-            .map(|per| (per * (req.horizon.max(1) * n) as f64).ceil() as u64);
         let stop = Stop {
             deadline: req.deadline,
-            tokens: budget.map(TokenAllowance::new),
+            tokens: self.config.tokens_per_step.map(|per| {
+                TokenAllowance::new((per * (req.horizon.max(1) * n) as f64).ceil() as u64)
+            }),
         };
         let out = self.rollouts(req, &task, chained, n, seed, &stop);
         // A rollout that reached the deadline or spent the tokens stopped without its
@@ -301,8 +299,10 @@ impl TrajectoryGenerator for LearnedGenerator {
         if out_of_time() {
             return Err(GenerationError::TimeBudgetSpent);
         }
-        if let (Some(budget), true) = (budget, stop.reached()) {
-            return Err(GenerationError::TokenBudgetSpent { budget });
+        if let Some(tokens) = stop.tokens.as_ref().filter(|t| t.overdrawn()) {
+            return Err(GenerationError::TokenBudgetSpent {
+                budget: tokens.limit(),
+            });
         }
         let post = self.post_process(req, eager_legs);
         Ok(out
