@@ -7,7 +7,7 @@ use std::collections::HashMap;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use stl_maze::{Cell, Maze, perfect_maze, random_obstacles};
+use stl_maze::{BuildingLayout, Cell, Maze, perfect_maze, random_obstacles};
 
 use crate::error::DynamicsError;
 use crate::reference::{SpeedProfile, follow_polyline};
@@ -36,6 +36,20 @@ pub struct DatasetConfig {
     pub speed: (f64, f64),
     /// Seed of everything.
     pub seed: u64,
+    /// Building floors after the `maps` others (maps `maps..maps + buildings`): each a
+    /// warehouse, an office floor or a hall ([`BuildingLayout`], drawn), so that a dataset
+    /// with them holds every map of the same configuration without them.
+    #[serde(default)]
+    pub buildings: usize,
+    /// The sides (cells) a building floor draws its rows and its columns from, each on its
+    /// own; every one at least 9.
+    #[serde(default = "default_building_sizes")]
+    pub building_sizes: Vec<usize>,
+}
+
+/// Building floors from 9 to 200 cells a side.
+fn default_building_sizes() -> Vec<usize> {
+    vec![9, 15, 25, 40, 50, 80, 110, 150, 200]
 }
 
 impl Default for DatasetConfig {
@@ -51,6 +65,8 @@ impl Default for DatasetConfig {
             jitter: 0.2,
             speed: (1.0, 3.0),
             seed: 0,
+            buildings: 0,
+            building_sizes: default_building_sizes(),
         }
     }
 }
@@ -133,13 +149,27 @@ fn check(config: &DatasetConfig) -> Result<(), DynamicsError> {
     if !(0.0..=1.0).contains(&config.maze_share) {
         return bad("maze_share must lie in [0, 1]");
     }
+    if config.buildings > 0
+        && (config.building_sizes.is_empty() || config.building_sizes.iter().any(|s| *s < 9))
+    {
+        return bad("building_sizes must be non-empty and at least 9 when there are buildings");
+    }
     Ok(())
 }
 
-/// The map of index `k`: seeded by the dataset seed and `k` alone, so any map can be rebuilt.
+/// The map of index `k`: seeded by the dataset seed and `k` alone, so any map can be rebuilt
+/// (a building floor from `k = config.maps` on).
 pub fn dataset_map(config: &DatasetConfig, k: usize) -> Result<Maze, DynamicsError> {
     let mut rng =
         ChaCha8Rng::seed_from_u64(config.seed ^ (k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    if k >= config.maps {
+        let side = |rng: &mut ChaCha8Rng| {
+            config.building_sizes[rng.random_range(0..config.building_sizes.len())]
+        };
+        let (rows, cols) = (side(&mut rng), side(&mut rng));
+        let layout = BuildingLayout::ALL[rng.random_range(0..BuildingLayout::ALL.len())];
+        return Ok(layout.generate(rows, cols, config.cell_size, rng.random())?);
+    }
     let size = config.sizes[rng.random_range(0..config.sizes.len())];
     let seed = rng.random::<u64>();
     Ok(if rng.random_bool(config.maze_share) {
@@ -162,16 +192,17 @@ pub fn generate_dataset(
     mut progress: impl FnMut(usize, usize),
 ) -> Result<Dataset, DynamicsError> {
     check(config)?;
-    let mut maps = Vec::with_capacity(config.maps);
-    let mut trajectories = Vec::with_capacity(config.maps * config.trajectories_per_map);
-    for k in 0..config.maps {
+    let total = config.maps + config.buildings;
+    let mut maps = Vec::with_capacity(total);
+    let mut trajectories = Vec::with_capacity(total * config.trajectories_per_map);
+    for k in 0..total {
         let maze = dataset_map(config, k)?;
         let mut rng =
             ChaCha8Rng::seed_from_u64(config.seed.wrapping_add(k as u64).rotate_left(17) ^ 0xDA7A);
         let free: Vec<Cell> = maze.free_cells().collect();
         if free.len() < 2 {
             maps.push(maze);
-            progress(k + 1, config.maps);
+            progress(k + 1, total);
             continue;
         }
         for j in 0..config.trajectories_per_map {
@@ -195,7 +226,7 @@ pub fn generate_dataset(
             }
         }
         maps.push(maze);
-        progress(k + 1, config.maps);
+        progress(k + 1, total);
     }
     Ok(Dataset {
         config: config.clone(),

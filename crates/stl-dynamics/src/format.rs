@@ -1,8 +1,8 @@
-//! The dataset file format, version 1: compact, checked, and readable as a stream.
+//! The dataset file format, version 2: compact, checked, and readable as a stream.
 //!
 //! ```text
 //! magic    8 bytes  "STLZDATA"
-//! version  u32 LE   1
+//! version  u32 LE   2 (1: the same without the configuration's building fields; still read)
 //! frames   repeated: tag u8, length u32 LE, payload (postcard)
 //!            tag 1: DatasetConfig   (exactly once, first)
 //!            tag 2: Maze            (map k is the k-th map frame)
@@ -23,8 +23,8 @@ use crate::error::DynamicsError;
 
 /// The file magic.
 pub const MAGIC: &[u8; 8] = b"STLZDATA";
-/// The format version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The format version this build writes (it reads version 1 too).
+pub const FORMAT_VERSION: u32 = 2;
 /// Largest frame accepted (a corrupt length must not allocate gigabytes).
 const MAX_FRAME: u32 = 1 << 28;
 
@@ -133,7 +133,7 @@ impl<R: Read> DatasetReader<R> {
             });
         }
         let version = u32::from_le_bytes([magic[8], magic[9], magic[10], magic[11]]);
-        if version != FORMAT_VERSION {
+        if version != FORMAT_VERSION && version != 1 {
             return Err(DynamicsError::Format {
                 expected: FORMAT_VERSION,
                 found: format!("version {version}"),
@@ -145,7 +145,20 @@ impl<R: Read> DatasetReader<R> {
                 "the first frame is not the configuration".into(),
             ));
         }
-        let config = decode(&payload, "configuration")?;
+        let config = if version == 1 {
+            // Version 1's configuration is version 2's without the trailing building fields;
+            // postcard writes a struct's fields one after another, so appending theirs for
+            // "no buildings" decodes it.
+            let none = DatasetConfig::default();
+            let mut full = payload;
+            full.extend(
+                postcard::to_stdvec(&(0usize, &none.building_sizes))
+                    .map_err(|e| DynamicsError::Corrupt(format!("cannot encode: {e}")))?,
+            );
+            decode(&full, "configuration")?
+        } else {
+            decode(&payload, "configuration")?
+        };
         Ok(DatasetReader {
             reader,
             config,

@@ -266,7 +266,15 @@ fn trajectories_never_enter_obstacles() {
 
 #[test]
 fn dataset_configurations_that_cannot_be_met_say_which_setting() {
-    let cases: [(DatasetConfig, &str); 6] = [
+    let cases: [(DatasetConfig, &str); 7] = [
+        (
+            DatasetConfig {
+                buildings: 1,
+                building_sizes: vec![40, 8],
+                ..small()
+            },
+            "building_sizes",
+        ),
         (
             DatasetConfig {
                 sizes: vec![],
@@ -355,4 +363,63 @@ fn the_data_covers_speeds_up_to_its_top_cruise() {
         ..d
     };
     assert_eq!(empty.observed_speed(0.5), None);
+}
+
+#[test]
+fn building_floors_come_after_the_other_maps_and_leave_them_as_they_were() {
+    let plain = generate_dataset(&small(), |_, _| {}).unwrap();
+    let config = DatasetConfig {
+        buildings: 3,
+        building_sizes: vec![9, 45],
+        ..small()
+    };
+    let mut seen = Vec::new();
+    let with = generate_dataset(&config, |done, total| seen.push((done, total))).unwrap();
+    assert_eq!(seen.last(), Some(&(9, 9)));
+    assert_eq!(with.maps[..6], plain.maps[..]);
+    let first: Vec<_> = with.trajectories.iter().filter(|t| t.map < 6).collect();
+    assert_eq!(first, plain.trajectories.iter().collect::<Vec<_>>());
+    for m in &with.maps[6..] {
+        // Sides drawn from 9 and 45 (an office floor rounds down to whole rooms).
+        for side in [m.rows(), m.cols()] {
+            assert!(
+                (6..=9).contains(&side) || (41..=45).contains(&side),
+                "{side}"
+            );
+        }
+        assert!(m.free_space_connected());
+    }
+    for t in with.trajectories.iter().filter(|t| t.map >= 6) {
+        let pts: Vec<[f64; 2]> = t
+            .positions
+            .iter()
+            .map(|p| [p[0] as f64, p[1] as f64])
+            .collect();
+        assert!(with.maps[t.map as usize].path_free(&pts), "map {}", t.map);
+    }
+    assert_eq!(with.trajectories.len(), 9 * 4);
+    let mut bytes = Vec::new();
+    write_dataset(&with, &mut bytes).unwrap();
+    assert_eq!(read_dataset(bytes.as_slice()).unwrap(), with);
+}
+
+#[test]
+fn a_dataset_file_of_format_version_1_still_reads() {
+    // Written by the build before the building fields (`stl-zero dataset --maps 2
+    // --trajectories 2 --sizes 5 --seed 3`): its configuration reads with no buildings.
+    let bytes = include_bytes!("fixtures/dataset-v1.bin");
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 1);
+    let d = read_dataset(&bytes[..]).unwrap();
+    let expected = DatasetConfig {
+        sizes: vec![5],
+        maps: 2,
+        trajectories_per_map: 2,
+        seed: 3,
+        ..DatasetConfig::default()
+    };
+    assert_eq!(d.config, expected);
+    assert_eq!((d.maps.len(), d.trajectories.len()), (2, 4));
+    // The same configuration today gives the same maps and trajectories.
+    let again = generate_dataset(&expected, |_, _| {}).unwrap();
+    assert_eq!((again.maps, again.trajectories), (d.maps, d.trajectories));
 }

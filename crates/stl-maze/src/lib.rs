@@ -25,6 +25,7 @@
 
 #![warn(missing_docs)]
 
+mod buildings;
 mod collision;
 mod error;
 mod events;
@@ -37,6 +38,7 @@ mod regions_file;
 mod ros_map;
 mod text;
 
+pub use buildings::{BuildingLayout, office_floor, warehouse_floor};
 pub use error::MazeError;
 pub use events::{MapChange, MapEvent, MapEvents};
 pub use frame::MapFrame;

@@ -145,6 +145,10 @@ pub struct WholeRollout {
     /// Longest leg, in scheduled steps, the model is asked for: longer legs are split at
     /// waypoints on their shortest path (kept in one context only while they fit); 0: never.
     pub waypoints: usize,
+    /// Longest leg, in scheduled steps, the model is asked for on a map it sees through a
+    /// window (more than `stl_learn::generator::features::MAX_VIEW_CELLS` cells a side, where
+    /// each chained piece's context is a window around that piece); `None`: `waypoints`.
+    pub windowed_waypoints: Option<usize>,
     /// How far a chained rollout's pieces may go on past their scheduled ends, all together,
     /// as a fraction of the task's steps; 0: each piece ends at its scheduled end.
     pub chained_overrun: f64,
@@ -161,6 +165,7 @@ impl Default for WholeRollout {
             overrun: DEFAULT_OVERRUN,
             chaining: Chaining::Never,
             waypoints: 0,
+            windowed_waypoints: None,
             chained_overrun: 0.0,
             select_pieces: false,
         }

@@ -3,6 +3,7 @@
 
 use crate::chaining::Chaining;
 use crate::generator_config::{LearnedGeneratorConfig, RolloutConfig, WholeRollout};
+use crate::tuning::{DEFAULT_WAYPOINTS, DEFAULT_WINDOWED_WAYPOINTS};
 use std::fmt;
 use std::str::FromStr;
 
@@ -90,8 +91,8 @@ impl Pipeline {
     /// Transformer alone draws 32 every round, four rounds, keeps its pieces on time and
     /// is asked again leg by leg (16 candidates a leg) when every draw failed. Every
     /// Transformer chains long tasks leg by leg, splits legs of more than 30 steps at waypoints
-    /// and goes on from the candidates that met each piece. How these were chosen is in
-    /// `docs/history/`.
+    /// (60 on a map larger than the model's window) and goes on from the candidates that met
+    /// each piece. How these were chosen is in `docs/history/`.
     ///
     /// ```
     /// use stl_plan::{Chaining, Pipeline, RolloutConfig};
@@ -100,6 +101,7 @@ impl Pipeline {
     /// assert_eq!((default.resample_rounds, g.candidates, g.resample_growth), (2, 4, 2));
     /// let RolloutConfig::Whole(w) = &g.rollout else { panic!() };
     /// assert_eq!((w.chaining, w.waypoints, w.chained_overrun), (Chaining::Long, 30, 0.5));
+    /// assert_eq!(w.windowed_waypoints, Some(60));
     /// assert_eq!(default.legwise_fallback, None);
     /// let alone = Pipeline::TransformerBfs.settings();
     /// assert_eq!((alone.resample_rounds, alone.legwise_fallback), (4, Some(16)));
@@ -112,7 +114,8 @@ impl Pipeline {
             resample_growth,
             rollout: RolloutConfig::Whole(WholeRollout {
                 chaining: Chaining::Long,
-                waypoints: 30,
+                waypoints: DEFAULT_WAYPOINTS,
+                windowed_waypoints: Some(DEFAULT_WINDOWED_WAYPOINTS),
                 chained_overrun,
                 select_pieces: true,
                 ..WholeRollout::default()

@@ -81,6 +81,22 @@ pub const DEFAULT_REPLAN_ROUNDS: usize = 16;
 /// their starts, tried in turn: time for it to reach a bay a few cells away.
 pub const DEPARTURE_DELAYS: [usize; 3] = [2, 4, 8];
 
+/// The longest map side, cells, the learned time predictor answers for
+/// (`LearnedTravelTime::largest_side`, feature `learned`); on larger maps the BFS estimates
+/// do. The committed model trained on maps of 5 to 21 cells a side and was checked up to 41
+/// (both quantiles within reach of their levels); on building floors of 42 to 200 cells its
+/// typical time covered 65 to 96% of the legs instead of half (`docs/results.md`).
+pub const DEFAULT_TIME_MODEL_LARGEST_SIDE: usize = 41;
+
+/// Longest leg, scheduled steps, a pipeline's Transformer is asked for before the leg is split
+/// at waypoints ([`crate::WholeRollout::waypoints`]).
+pub const DEFAULT_WAYPOINTS: usize = 30;
+
+/// The same on a map larger than the model's window ([`crate::WholeRollout::windowed_waypoints`]):
+/// each chained piece gets a window of its own there, and on the buildings split pieces of 60
+/// steps gave more of the plans to the Transformer than 30, 90 or 120, in fewer context passes.
+pub const DEFAULT_WINDOWED_WAYPOINTS: usize = 60;
+
 #[cfg(test)]
 mod tests {
     use super::*;

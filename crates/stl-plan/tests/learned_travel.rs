@@ -90,3 +90,38 @@ fn the_embedded_model_gives_a_fast_and_a_typical_time() {
     let outside = travel.estimate_range(&maze, &[(c(1, 1), [500.0, 500.0])], 3.0);
     assert_eq!(outside, vec![None]);
 }
+
+#[test]
+fn beyond_its_largest_side_the_model_hands_the_map_to_the_bfs_estimates() {
+    let travel = LearnedTravelTime::embedded().unwrap();
+    assert_eq!(
+        travel.largest_side(),
+        stl_plan::DEFAULT_TIME_MODEL_LARGEST_SIDE
+    );
+    let bfs = stl_plan::BfsTravelTime::default();
+    // An open 41 x 42 floor: one cell past the default, so the BFS estimates answer...
+    let big = Maze::open(41, 42, 12.0).unwrap();
+    let c = |m: &Maze, r, k| m.centre_of(stl_maze::Cell::new(r, k));
+    let pairs = [
+        (c(&big, 1, 1), c(&big, 30, 35)),
+        (c(&big, 5, 5), c(&big, 5, 6)),
+    ];
+    assert_eq!(travel.estimate(&big, &pairs), bfs.estimate(&big, &pairs));
+    assert_eq!(
+        travel.estimate_range(&big, &pairs, 3.0),
+        bfs.estimate_range(&big, &pairs, 3.0)
+    );
+    // ...while on 41 x 41 the model does (its numbers are not the BFS ones), and with the
+    // limit raised it answers on the larger floor too.
+    let edge = Maze::open(41, 41, 12.0).unwrap();
+    let on_edge = [(c(&edge, 1, 1), c(&edge, 30, 35))];
+    assert_ne!(
+        travel.estimate(&edge, &on_edge),
+        bfs.estimate(&edge, &on_edge)
+    );
+    let everywhere = travel.with_largest_side(usize::MAX);
+    assert_ne!(
+        everywhere.estimate(&big, &pairs),
+        bfs.estimate(&big, &pairs)
+    );
+}

@@ -49,3 +49,51 @@ fn writes_a_readable_dataset_and_rejects_bad_dynamics() {
         "{err}"
     );
 }
+
+#[test]
+fn building_floors_follow_the_other_maps_and_a_side_under_nine_is_refused() {
+    let dir = std::env::temp_dir().join(format!("stl-zero-dsb-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("b.stlz");
+    let args = [
+        "dataset",
+        "--maps",
+        "2",
+        "--trajectories",
+        "2",
+        "--sizes",
+        "5",
+    ];
+    let run = Command::new(env!("CARGO_BIN_EXE_stl-zero"))
+        .args(args)
+        .args(["--buildings", "2", "--building-sizes", "20,60"])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(String::from_utf8_lossy(&run.stdout).starts_with("4 maps, 8 trajectories"));
+    let data = stl_dynamics::read_dataset(std::fs::File::open(&out).unwrap()).unwrap();
+    assert!(data.maps[..2].iter().all(|m| m.rows() == 5));
+    for m in &data.maps[2..] {
+        assert!([20, 60].contains(&m.rows()) && [20, 60].contains(&m.cols()));
+    }
+
+    let bad = Command::new(env!("CARGO_BIN_EXE_stl-zero"))
+        .args(args)
+        .args(["--buildings", "1", "--building-sizes", "30,8"])
+        .arg("--out")
+        .arg(dir.join("y.stlz"))
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        err.contains("building_sizes must be non-empty and at least 9"),
+        "{err}"
+    );
+}

@@ -2,6 +2,10 @@
 //! trajectory tokens of a prefix, padded into batches. Positions enter in cell units (so one
 //! model serves every map size) and normalised by the map's size.
 
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::sync::Arc;
+
 use burn::prelude::*;
 use stl_maze::{Cell, Maze};
 
@@ -41,11 +45,34 @@ pub fn plane_encoding(cells: [f64; 2], d: usize) -> Vec<f32> {
     v
 }
 
-/// The most cells a side of the model's view of a map spans: a map larger than this square is
-/// seen through a window of it around the task ([`MapView::for_task`]), so that the context
-/// holds at most `ceil(41 / patch)^2` map tokens whatever the map's size. It is the side of
-/// the largest maps the committed models trained on.
+/// The longest side of a map the model sees whole: a larger map is seen through a window of
+/// [`WINDOW_CELLS`] around the task ([`MapView::for_task`]), so that the context holds at most
+/// `ceil(41 / patch)^2` map tokens whatever the map's size. It is the side of the largest
+/// maps the committed model was checked on whole.
 pub const MAX_VIEW_CELLS: usize = 41;
+
+/// The side of the window a map larger than [`MAX_VIEW_CELLS`] is seen through (wider only
+/// where the start and the first leg need it). Of windows of 21, 25, 31 and 41 cells, 21 and
+/// 25 gave the most plans to the Transformer on building floors, at a fraction of the cost
+/// of 41 (`docs/results.md`); 25 is inside the sizes of the training mazes.
+pub const WINDOW_CELLS: usize = 25;
+
+/// The rows and columns the model sees of a map of `rows` x `cols` cells, but where a task's
+/// first leg widens the window ([`MapView::for_task`]).
+///
+/// ```
+/// use stl_learn::generator::features::view_shape;
+/// assert_eq!(view_shape(41, 30), (41, 30)); // whole
+/// assert_eq!(view_shape(60, 120), (25, 25));
+/// assert_eq!(view_shape(9, 150), (9, 25));
+/// ```
+pub fn view_shape(rows: usize, cols: usize) -> (usize, usize) {
+    if rows <= MAX_VIEW_CELLS && cols <= MAX_VIEW_CELLS {
+        (rows, cols)
+    } else {
+        (rows.min(WINDOW_CELLS), cols.min(WINDOW_CELLS))
+    }
+}
 
 /// Cells a window keeps beyond the task's start and regions on every side, at least.
 const VIEW_MARGIN_CELLS: usize = 6;
@@ -73,11 +100,12 @@ impl<'a> MapView<'a> {
     }
 
     /// The view of `maze` the model gets for `task`: the whole map when neither side is
-    /// longer than [`MAX_VIEW_CELLS`]; otherwise a window of that side (along each longer
-    /// side of the map) centred on the cells of the task's start and sub-task regions, with
-    /// at least six cells around them, inside the map. Where those do not fit in it, the
-    /// window holds the start, the first leg's region (wider than [`MAX_VIEW_CELLS`] only
-    /// where these two need it) and of the other regions, in order, those that still fit.
+    /// longer than [`MAX_VIEW_CELLS`]; otherwise a window of [`WINDOW_CELLS`] a side (along
+    /// each side of the map longer than that) centred on the cells of the task's start and
+    /// sub-task regions, with at least six cells around them, inside the map. Where those do
+    /// not fit in it, the window holds the start, the first leg's region (wider than
+    /// [`WINDOW_CELLS`] only where these two need it) and of the other regions, in order,
+    /// those that still fit.
     pub fn for_task(maze: &'a Maze, task: &GenTask) -> Self {
         if maze.rows() <= MAX_VIEW_CELLS && maze.cols() <= MAX_VIEW_CELLS {
             return Self::new(maze);
@@ -121,7 +149,7 @@ impl<'a> MapView<'a> {
         for sub in rest {
             kept.push(sub);
             let wider = around(&kept);
-            if wider.size.0.max(wider.size.1) <= MAX_VIEW_CELLS {
+            if wider.size.0.max(wider.size.1) <= WINDOW_CELLS {
                 view = wider;
             } else {
                 kept.pop();
@@ -201,12 +229,12 @@ impl<'a> MapView<'a> {
 }
 
 /// The first index and length of a window along a side of `n` cells that holds `lo..=hi` with
-/// [`VIEW_MARGIN_CELLS`] either side where the side allows, at least [`MAX_VIEW_CELLS`] long
+/// [`VIEW_MARGIN_CELLS`] either side where the side allows, at least [`WINDOW_CELLS`] long
 /// (or the whole side), centred on them.
 fn window_span(lo: usize, hi: usize, n: usize) -> (usize, usize) {
     let lo = lo.saturating_sub(VIEW_MARGIN_CELLS);
     let hi = (hi + VIEW_MARGIN_CELLS).min(n - 1);
-    let len = (hi - lo + 1).max(MAX_VIEW_CELLS.min(n));
+    let len = (hi - lo + 1).max(WINDOW_CELLS.min(n));
     let centre = (lo + hi) / 2;
     let first = centre.saturating_sub(len / 2).min(n - len);
     (first, len)
@@ -221,47 +249,105 @@ pub struct Guidance {
     time: usize,
     rect: stl_maze::CellRect,
     target: [f64; 2],
+    field: Arc<Field>,
+}
+
+/// A map as the guidance sees it (avoid regions blocked, the task's start and target cells
+/// kept free) and the BFS distances from the target over it, shared by every sub-task,
+/// chained piece and candidate that asks for the same.
+struct Field {
+    maze: Maze,
     dist: Option<stl_maze::Reachability>,
-    field: Maze,
+}
+
+/// What makes a [`Field`]: the map (by address: a cache lives no longer than one rollout,
+/// whose maps outlive it), the avoid boxes, the cells freed inside them, the BFS source.
+#[derive(Clone, PartialEq, Eq, Hash)]
+struct FieldKey {
+    maze: usize,
+    avoid: Vec<stl_maze::CellRect>,
+    freed: Vec<Cell>,
+    source: Option<Cell>,
+}
+
+/// The guidance fields made so far, so that the pieces of a chained rollout (and the tasks
+/// of a batch on one map) search each field once; the same fields as made afresh.
+#[derive(Default)]
+pub(crate) struct GuidanceFields {
+    made: RefCell<HashMap<FieldKey, Arc<Field>>>,
+}
+
+impl GuidanceFields {
+    /// The field of `maze` with the boxes `avoid` blocked but the cells `freed`, with BFS
+    /// distances from `source`.
+    fn get(
+        &self,
+        maze: &Maze,
+        avoid: &[stl_maze::CellRect],
+        freed: &[Cell],
+        source: Option<Cell>,
+    ) -> Arc<Field> {
+        let key = FieldKey {
+            maze: std::ptr::from_ref(maze) as usize,
+            avoid: avoid.to_vec(),
+            freed: freed.to_vec(),
+            source,
+        };
+        if let Some(f) = self.made.borrow().get(&key) {
+            return f.clone();
+        }
+        let mut field = maze.clone();
+        field.clear_regions();
+        for c in avoid.iter().flat_map(|r| r.cells()) {
+            let _ = field.set_obstacle(c, true);
+        }
+        for &c in freed {
+            let _ = field.set_obstacle(c, false);
+        }
+        let dist = source.and_then(|g| field.bfs(g).ok());
+        let made = Arc::new(Field { maze: field, dist });
+        self.made.borrow_mut().insert(key, made.clone());
+        made
+    }
 }
 
 impl Guidance {
     /// Fields of every sub-task of `task` on `maze`.
     pub fn of_task(maze: &Maze, task: &GenTask) -> Vec<Guidance> {
-        let mut blocked = maze.clone();
-        blocked.clear_regions();
-        for s in task
+        Self::of_task_with(maze, task, &GuidanceFields::default())
+    }
+
+    /// [`Guidance::of_task`] with the fields of `fields` where they were made before.
+    pub(crate) fn of_task_with(
+        maze: &Maze,
+        task: &GenTask,
+        fields: &GuidanceFields,
+    ) -> Vec<Guidance> {
+        let avoid: Vec<stl_maze::CellRect> = task
             .subtasks
             .iter()
             .filter(|s| s.kind == GenSubTaskKind::Avoid)
-        {
-            for c in s.rect.cells() {
-                let _ = blocked.set_obstacle(c, true);
-            }
-        }
+            .map(|s| s.rect)
+            .collect();
         let start = maze.cell_of(task.start);
         task.subtasks
             .iter()
             .map(|s| {
                 let goal = maze.cell_of(s.target);
-                let mut field = blocked.clone();
-                for c in [start, goal].into_iter().flatten() {
-                    if maze.is_free(c) {
-                        let _ = field.set_obstacle(c, false);
-                    }
-                }
-                let mut dist = None;
-                if s.kind.has_target()
-                    && let Some(g) = goal
+                // The start and the target stay free where the map has them free (only a cell
+                // inside an avoid box changes).
+                let freed: Vec<Cell> = [start, goal]
+                    .into_iter()
+                    .flatten()
+                    .filter(|c| maze.is_free(*c) && avoid.iter().any(|r| r.contains(*c)))
+                    .collect();
+                let source = goal.filter(|_| s.kind.has_target());
+                let mut field = fields.get(maze, &avoid, &freed, source);
+                // Avoid regions that cut the start off: guide over the plain map instead.
+                if let (Some(d), Some(st)) = (&field.dist, start)
+                    && d.distance(st).is_none()
                 {
-                    dist = field.bfs(g).ok();
-                    // Avoid regions that cut the start off: guide over the plain map instead.
-                    if let (Some(d), Some(st)) = (&dist, start)
-                        && d.distance(st).is_none()
-                    {
-                        field = maze.clone();
-                        dist = field.bfs(g).ok();
-                    }
+                    field = fields.get(maze, &[], &[], source);
                 }
                 Guidance {
                     kind: s.kind,
@@ -269,7 +355,6 @@ impl Guidance {
                     time: s.time,
                     rect: s.rect,
                     target: s.target,
-                    dist,
                     field,
                 }
             })
@@ -290,7 +375,7 @@ impl Guidance {
         let mut dist = 2.0f32;
         let mut cells_left = None;
         let mut dir = [0f32; 2];
-        if let (Some(d), Some(c)) = (&self.dist, here)
+        if let (Some(d), Some(c)) = (&self.field.dist, here)
             && let Some(k) = d.distance(c)
         {
             dist = (k as f32 / 16.0).min(2.0);
@@ -303,6 +388,7 @@ impl Guidance {
             } else {
                 let next = self
                     .field
+                    .maze
                     .neighbours(c)
                     .find(|n| d.distance(*n) == Some(k - 1));
                 next.map_or(self.target, |n| view.maze.centre_of(n))
@@ -521,8 +607,19 @@ pub struct TokenFeaturizer<'a> {
 impl<'a> TokenFeaturizer<'a> {
     /// The featurizer of `task` on `maze`.
     pub fn new(maze: &'a Maze, task: &GenTask, cfg: &'a GeneratorConfig) -> Self {
+        Self::with_fields(maze, task, cfg, &GuidanceFields::default())
+    }
+
+    /// [`TokenFeaturizer::new`] with the guidance fields of `fields` where they were made
+    /// before.
+    pub(crate) fn with_fields(
+        maze: &'a Maze,
+        task: &GenTask,
+        cfg: &'a GeneratorConfig,
+        fields: &GuidanceFields,
+    ) -> Self {
         let guidance = if cfg.guidance {
-            Guidance::of_task(maze, task)
+            Guidance::of_task_with(maze, task, fields)
         } else {
             Vec::new()
         };
@@ -615,12 +712,12 @@ mod tests {
             steps: 50,
         };
         let view = MapView::for_task(&maze, &task);
-        // 41 x 41, centred on rows 44..=66 and columns 89..=106 (the cells with their margin).
-        assert_eq!(view.size(), (41, 41));
-        assert_eq!(view.origin, (35, 77));
+        // 25 x 25, centred on rows 44..=66 and columns 89..=106 (the cells with their margin).
+        assert_eq!(view.size(), (25, 25));
+        assert_eq!(view.origin, (43, 85));
         // Positions are cell units from the window's corner; outside it is obstacle.
-        assert_eq!(view.cells(maze.centre_of(Cell::new(50, 100))), [23.5, 15.5]);
-        assert!(view.blocked(-1, 0) && view.blocked(0, 41) && !view.blocked(40, 40));
+        assert_eq!(view.cells(maze.centre_of(Cell::new(50, 100))), [15.5, 7.5]);
+        assert!(view.blocked(-1, 0) && view.blocked(0, 25) && !view.blocked(24, 24));
         // The context holds the window's patches, not the map's.
         let cfg = GeneratorConfig {
             d_model: 16,
@@ -630,8 +727,8 @@ mod tests {
         };
         let device = crate::device("flex").unwrap();
         let ctx = context_batch(&[(&maze, &task)], &cfg, &device);
-        assert_eq!(ctx.shape.1, 41usize.div_ceil(cfg.patch).pow(2));
-        // Near the map's edge the window stays inside it; a task spanning more than 41 cells
+        assert_eq!(ctx.shape.1, 25usize.div_ceil(cfg.patch).pow(2));
+        // Near the map's edge the window stays inside it; a task spanning more than 25 cells
         // gets a window that holds all of it.
         let far = GenTask {
             start: maze.centre_of(Cell::new(2, 3)),
@@ -640,7 +737,7 @@ mod tests {
         };
         let view = MapView::for_task(&maze, &far);
         assert_eq!(view.origin, (0, 0));
-        assert_eq!(view.size(), (41, 157));
+        assert_eq!(view.size(), (25, 157));
     }
 
     #[test]
@@ -659,14 +756,14 @@ mod tests {
         };
         let view = MapView::for_task(&maze, &task);
         // The window of the first leg alone (as in the test above).
-        assert_eq!((view.origin, view.size()), ((35, 77), (41, 41)));
+        assert_eq!((view.origin, view.size()), ((43, 85), (25, 25)));
         // A first leg farther than the window reaches widens it as before.
         let long = GenTask {
             subtasks: vec![reach(&maze, 50, 160, 200), task.subtasks[2].clone()],
             ..task.clone()
         };
         let view = MapView::for_task(&maze, &long);
-        assert_eq!(view.size(), (41, 73));
+        assert_eq!(view.size(), (25, 73));
         assert_eq!(view.origin.1, 94);
     }
 
@@ -680,10 +777,52 @@ mod tests {
             steps: 10,
         };
         let (window, whole) = (MapView::for_task(&maze, &task), MapView::new(&maze));
-        assert_eq!(window.size(), (41, 41));
+        assert_eq!(window.size(), (25, 25));
         let (mut a, mut b) = (Vec::new(), Vec::new());
         window.local(task.start, 3, &mut a);
         whole.local(task.start, 3, &mut b);
         assert_eq!(a, b);
+    }
+
+    #[test]
+    fn a_guidance_field_is_searched_once_and_is_the_one_made_afresh() {
+        let maze = stl_maze::perfect_maze(15, 15, 12.0, 0.25, 3).unwrap();
+        let free: Vec<Cell> = maze.free_cells().collect();
+        let (a, b, c) = (free[0], free[40], free[80]);
+        let avoid = GenSubTask {
+            kind: GenSubTaskKind::Avoid,
+            window: (0, 90),
+            ..GenSubTask::reach_cell(&maze, free[60], 0)
+        };
+        let task = |from: Cell| GenTask {
+            start: maze.centre_of(from),
+            subtasks: vec![
+                GenSubTask::reach_cell(&maze, b, 40),
+                GenSubTask::reach_cell(&maze, c, 80),
+                avoid.clone(),
+            ],
+            steps: 90,
+        };
+        let fields = GuidanceFields::default();
+        // A later piece of the same task starts elsewhere: its fields are the first piece's.
+        let (first, later) = (
+            Guidance::of_task_with(&maze, &task(a), &fields),
+            Guidance::of_task_with(&maze, &task(b), &fields),
+        );
+        for (x, y) in first.iter().zip(&later) {
+            assert!(Arc::ptr_eq(&x.field, &y.field));
+        }
+        assert_eq!(fields.made.borrow().len(), 3);
+        // The features are those of fields made afresh, at every free cell.
+        let view = MapView::new(&maze);
+        let fresh = Guidance::of_task(&maze, &task(b));
+        for (cached, fresh) in later.iter().zip(&fresh) {
+            for &cell in &free {
+                let (mut u, mut v) = (Vec::new(), Vec::new());
+                cached.features(&view, maze.centre_of(cell), 10, &mut u);
+                fresh.features(&view, maze.centre_of(cell), 10, &mut v);
+                assert_eq!(u, v, "{cell:?}");
+            }
+        }
     }
 }

@@ -7,7 +7,7 @@ use rand_chacha::ChaCha8Rng;
 use stl_maze::Maze;
 
 use super::decode::{DecodeCache, DecodeWeights, retain_flagged, values};
-use super::features::{TokenFeaturizer, context_batch, traj_tensors};
+use super::features::{GuidanceFields, TokenFeaturizer, context_batch, traj_tensors};
 use super::model::{GeneratorConfig, TrajectoryTransformer};
 use super::stop::Stop;
 use super::task::{GenSubTask, GenSubTaskKind, GenTask};
@@ -241,7 +241,13 @@ impl GeneratorModel {
         }
         let noise = row_noise(noise, items.len());
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut roll = Rollout::new(self, items, &options.stop, device);
+        let mut roll = Rollout::new(
+            self,
+            items,
+            &options.stop,
+            &GuidanceFields::default(),
+            device,
+        );
         roll.shield = options.shield;
         roll.advance(tokens, &noise, &mut rng);
         if roll.stopped() {
@@ -366,6 +372,9 @@ impl GeneratorModel {
         let budget = overrun_steps(task.steps, options.overrun);
         let mut fed: Vec<Vec<[f64; 2]>> = vec![vec![task.start]; rows];
         let ends = leg_ends(task, k);
+        // The pieces' tasks name the same regions over and over: each guidance field is
+        // searched once for the whole rollout.
+        let fields = GuidanceFields::default();
         // The task's step at which the piece starts (the last one's scheduled end): every row
         // has got there, some of them late, on token boundaries.
         let mut now = 0;
@@ -384,7 +393,7 @@ impl GeneratorModel {
                 .rebased(base, now, fed[0][from[0]])
                 .first_legs(CHAINED_LOOKAHEAD_LEGS);
             let items: Vec<(&Maze, &GenTask)> = vec![(maze, &rest); rows];
-            let mut roll = Rollout::new(self, &items, &options.stop, device);
+            let mut roll = Rollout::new(self, &items, &options.stop, &fields, device);
             roll.shield = options.shield;
             roll.prime(
                 fed.iter()
@@ -467,7 +476,13 @@ impl GeneratorModel {
         let n = options.candidates.max(1);
         let ends = leg_ends(task, k);
         let items: Vec<(&Maze, &GenTask)> = (0..n).map(|_| (maze, task)).collect();
-        let mut roll = Rollout::new(self, &items, &options.stop, device);
+        let mut roll = Rollout::new(
+            self,
+            &items,
+            &options.stop,
+            &GuidanceFields::default(),
+            device,
+        );
         roll.shield = options.shield;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         for (j, &(end, leg)) in ends.iter().enumerate() {
@@ -762,6 +777,7 @@ impl<'a> Rollout<'a> {
         model: &'a GeneratorModel,
         items: &[(&'a Maze, &'a GenTask)],
         stop: &Stop,
+        fields: &GuidanceFields,
         device: &'a Device,
     ) -> Self {
         let cfg = &model.config;
@@ -772,7 +788,7 @@ impl<'a> Rollout<'a> {
             std::ptr::eq(*m, items[0].0) && (std::ptr::eq(*t, items[0].1) || *t == items[0].1)
         });
         let (cache, feat) = if copies && items.len() > 1 {
-            let one = TokenFeaturizer::new(items[0].0, items[0].1, cfg);
+            let one = TokenFeaturizer::with_fields(items[0].0, items[0].1, cfg, fields);
             let ctx = context_batch(&items[..1], cfg, device);
             stop.spend(ctx.len() as u64);
             let mut cache = weights.prefill(&ctx);
@@ -783,7 +799,7 @@ impl<'a> Rollout<'a> {
             stop.spend((ctx.len() * items.len()) as u64);
             let feat = items
                 .iter()
-                .map(|(m, t)| TokenFeaturizer::new(m, t, cfg))
+                .map(|(m, t)| TokenFeaturizer::with_fields(m, t, cfg, fields))
                 .collect();
             (weights.prefill(&ctx), feat)
         };

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use stl_dynamics::Dataset;
 use stl_maze::Maze;
 
-use super::features::{TokenFeaturizer, context_batch, traj_tensors};
+use super::features::{TokenFeaturizer, context_batch, traj_tensors, view_shape};
 use super::infer::{GeneratorModel, RolloutOptions};
 use super::model::{GeneratorConfig, TrajectoryTransformer};
 use super::task::{GenTask, HindsightConfig, hindsight_task};
@@ -52,7 +52,7 @@ pub struct GenTrainConfig {
     #[serde(default)]
     pub smoothness: f64,
     /// Draw each minibatch from maps of one size (the size of a random training trajectory's
-    /// map): a batch is padded to its largest map, so mixing sizes would make every batch cost
+    /// map, or of the window a larger map is seen through): a batch is padded to its largest map, so mixing sizes would make every batch cost
     /// what the largest map costs. `false` by default (the committed model was trained without,
     /// and its command must reproduce it) and in records from before it.
     #[serde(default)]
@@ -653,7 +653,9 @@ fn draw_batch(
     train_maps: &[usize],
     rng: &mut ChaCha8Rng,
 ) -> Vec<GenSample> {
-    let dims = |m: &Maze| (m.rows(), m.cols());
+    // A map larger than the window is seen through one (`MapView::for_task`), so its
+    // batches cost what a map of the window's size costs.
+    let dims = |m: &Maze| view_shape(m.rows(), m.cols());
     let size = if cfg.size_buckets {
         let m = train_maps[rng.random_range(0..train_maps.len())];
         Some(dims(&data.maps[m]))

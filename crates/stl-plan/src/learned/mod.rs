@@ -15,6 +15,7 @@ use task::arrivals;
 
 use std::sync::Arc;
 
+use stl_learn::generator::features::MAX_VIEW_CELLS;
 use stl_learn::{
     Device, GenTask, GeneratorModel, RolloutMode, RolloutOptions, Stop, TokenAllowance,
 };
@@ -195,13 +196,20 @@ impl LearnedGenerator {
     }
 
     /// What the model is asked for `task`, and whether it is rolled out chained: the task
-    /// with its long legs split at waypoints ([`crate::WholeRollout::waypoints`]) and whether
+    /// with its long legs split at waypoints ([`crate::WholeRollout::waypoints`], or
+    /// [`crate::WholeRollout::windowed_waypoints`] on a map larger than the window) and whether
     /// [`crate::WholeRollout::chaining`] chains it. A rollout in one context (and a leg-wise one)
     /// holds every sub-task in the model's context, so there the split is kept only while it
     /// fits; chained generation starts each piece from a fresh context holding what is left.
     fn prepared(&self, maze: &Maze, task: GenTask) -> (GenTask, bool) {
+        let windowed = maze.rows().max(maze.cols()) > MAX_VIEW_CELLS;
         let (chaining, waypoints) = match &self.config.rollout {
-            RolloutConfig::Whole(w) => (w.chaining, w.waypoints),
+            RolloutConfig::Whole(w) => (
+                w.chaining,
+                w.windowed_waypoints
+                    .filter(|_| windowed)
+                    .unwrap_or(w.waypoints),
+            ),
             RolloutConfig::Legwise(_) => (Chaining::Never, 0),
         };
         // Without waypoints the task is asked as it is (no copy on the default's path).
@@ -428,5 +436,38 @@ mod tests {
             ..req
         };
         assert_eq!(eager_visits(&req_avoid)[0].arrive_by, 41);
+    }
+
+    #[test]
+    fn a_map_larger_than_the_window_has_its_legs_split_at_the_windowed_length() {
+        use stl_learn::generator::{GenSubTask, GenSubTaskKind};
+        let settings = crate::Pipeline::Learned.settings().generator.unwrap();
+        let generator = LearnedGenerator::embedded().unwrap().with_config(settings);
+        // One leg of 36 cells in 240 steps along an open floor 41 and then 42 cells long.
+        let task_on = |maze: &Maze| {
+            let goal = Cell::new(1, 37);
+            GenTask {
+                start: maze.centre_of(Cell::new(1, 1)),
+                subtasks: vec![GenSubTask {
+                    kind: GenSubTaskKind::Reach,
+                    rect: CellRect::single(goal),
+                    target: maze.centre_of(goal),
+                    window: (230, 240),
+                    time: 240,
+                }],
+                steps: 240,
+            }
+        };
+        for (cols, longest) in [(MAX_VIEW_CELLS, 30), (MAX_VIEW_CELLS + 1, 60)] {
+            let maze = Maze::open(3, cols, 12.0).unwrap();
+            let task = task_on(&maze);
+            let (asked, chained) = generator.prepared(&maze, task.clone());
+            assert!(chained, "{cols}");
+            assert_eq!(asked, task.with_waypoints(&maze, longest), "{cols}");
+        }
+        // The two lengths split this leg differently (8 pieces against 4).
+        let maze = Maze::open(3, 42, 12.0).unwrap();
+        let pieces = |n| task_on(&maze).with_waypoints(&maze, n).subtasks.len();
+        assert_eq!((pieces(30), pieces(60)), (8, 4));
     }
 }

@@ -11,7 +11,8 @@ use stl_learn::{
 use stl_maze::Maze;
 
 use crate::error::BuildError;
-use crate::seams::TravelTime;
+use crate::seams::{BfsTravelTime, TravelTime};
+use crate::tuning::DEFAULT_TIME_MODEL_LARGEST_SIDE;
 
 use super::LearnedGenerator;
 
@@ -20,10 +21,15 @@ const TIME_WEIGHTS: &[u8] = include_bytes!("../../models/time/time-predictor.bpk
 const GEN_CARD: &str = include_str!("../../models/generator/generator.json");
 const GEN_WEIGHTS: &[u8] = include_bytes!("../../models/generator/generator.bpk");
 
-/// Travel times from a trained [`TimeModel`]: one batched forward pass per scheduling call.
+/// Travel times from a trained [`TimeModel`]: one batched forward pass per scheduling call,
+/// on maps up to [`LearnedTravelTime::largest_side`] cells a side; on larger ones the BFS
+/// estimates ([`BfsTravelTime`]) answer, since a model asked far outside the map sizes it was
+/// checked on is not worth its cost.
 pub struct LearnedTravelTime {
     model: Mutex<TimeModel>,
     device: Device,
+    largest_side: usize,
+    beyond: BfsTravelTime,
 }
 
 impl LearnedTravelTime {
@@ -31,10 +37,7 @@ impl LearnedTravelTime {
     pub fn load(stem: &Path, device: &str) -> Result<Self, LearnError> {
         let device = stl_learn::device(device)?;
         let (model, _) = load_time_model(stem, None, &device)?;
-        Ok(LearnedTravelTime {
-            model: Mutex::new(model),
-            device,
-        })
+        Ok(Self::new(model, device))
     }
 
     /// The default model (`models/time/time-predictor` of this package, built into the
@@ -48,14 +51,44 @@ impl LearnedTravelTime {
             &device,
             "embedded time-predictor",
         )?;
-        Ok(LearnedTravelTime {
-            model: Mutex::new(model),
-            device,
-        })
+        Ok(Self::new(model, device))
     }
 }
 
 impl LearnedTravelTime {
+    fn new(model: TimeModel, device: Device) -> Self {
+        LearnedTravelTime {
+            model: Mutex::new(model),
+            device,
+            largest_side: DEFAULT_TIME_MODEL_LARGEST_SIDE,
+            beyond: BfsTravelTime::default(),
+        }
+    }
+
+    /// The same model answering on maps up to `cells` a side (the default is
+    /// [`DEFAULT_TIME_MODEL_LARGEST_SIDE`]; `usize::MAX`: every map).
+    ///
+    /// ```no_run
+    /// use stl_plan::LearnedTravelTime;
+    /// let everywhere = LearnedTravelTime::embedded()?.with_largest_side(usize::MAX);
+    /// assert_eq!(everywhere.largest_side(), usize::MAX);
+    /// # Ok::<(), stl_learn::LearnError>(())
+    /// ```
+    pub fn with_largest_side(mut self, cells: usize) -> Self {
+        self.largest_side = cells;
+        self
+    }
+
+    /// The longest map side, cells, the model answers for; larger maps get BFS estimates.
+    pub fn largest_side(&self) -> usize {
+        self.largest_side
+    }
+
+    /// Whether `maze` is beyond the model's sizes.
+    fn beyond(&self, maze: &Maze) -> bool {
+        maze.rows().max(maze.cols()) > self.largest_side
+    }
+
     /// Every quantile output for the reachable pairs (`None` for the others): one batched
     /// forward pass. Unreachable pairs stay unreachable: the model is asked only about the
     /// others.
@@ -100,6 +133,9 @@ impl TravelTime for LearnedTravelTime {
     }
 
     fn estimate(&self, maze: &Maze, pairs: &[([f64; 2], [f64; 2])]) -> Vec<Option<f64>> {
+        if self.beyond(maze) {
+            return self.beyond.estimate(maze, pairs);
+        }
         let k = self.typical_output();
         self.rows(maze, pairs)
             .into_iter()
@@ -108,14 +144,18 @@ impl TravelTime for LearnedTravelTime {
     }
 
     /// The lowest quantile as the fast time and the one nearest the median as the typical
-    /// time; a single-output model gives one duration. The speed bound is not used: the fast
-    /// quantile is what the vehicles were observed to do.
+    /// time; a single-output model gives one duration. The speed bound is used only beyond the
+    /// model's sizes (by the BFS estimates): the fast quantile is what the vehicles were
+    /// observed to do.
     fn estimate_range(
         &self,
         maze: &Maze,
         pairs: &[([f64; 2], [f64; 2])],
-        _speed_bound: f64,
+        speed_bound: f64,
     ) -> Vec<Option<crate::LegTime>> {
+        if self.beyond(maze) {
+            return self.beyond.estimate_range(maze, pairs, speed_bound);
+        }
         let k = self.typical_output();
         self.rows(maze, pairs)
             .into_iter()

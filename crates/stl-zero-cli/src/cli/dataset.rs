@@ -32,6 +32,13 @@ pub struct DatasetArgs {
     /// Seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Building floors (warehouses, office floors, halls) after the other maps.
+    #[arg(long, default_value_t = 0)]
+    buildings: usize,
+    /// The sides a building floor draws its rows and columns from (cells, each at least 9),
+    /// comma separated.
+    #[arg(long, value_delimiter = ',', default_values_t = DatasetConfig::default().building_sizes)]
+    building_sizes: Vec<usize>,
     /// Output file.
     #[arg(long)]
     out: PathBuf,
@@ -46,9 +53,11 @@ pub fn run(args: DatasetArgs) -> Result<(), CliError> {
         goals_per_trajectory: args.goals,
         dynamics,
         seed: args.seed,
+        buildings: args.buildings,
+        building_sizes: args.building_sizes,
         ..DatasetConfig::default()
     };
-    let pb = bar(config.maps as u64, "maps");
+    let pb = bar((config.maps + config.buildings) as u64, "maps");
     let started = Instant::now();
     let data = generate_dataset(&config, |done, _| pb.set_position(done as u64))?;
     pb.finish_and_clear();

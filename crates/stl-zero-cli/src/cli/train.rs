@@ -618,6 +618,36 @@ fn print_eval_rows(
     }
 }
 
+/// The rows of the time predictor's table a map counts in: its shape up to 41 cells a side
+/// (the sizes the default models trained on), beyond that the band of its longer side.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum SizeClass {
+    Shape(usize, usize),
+    LongerSide(usize, usize),
+}
+
+impl SizeClass {
+    const BANDS: [(usize, usize); 3] = [(42, 80), (81, 150), (151, usize::MAX)];
+
+    fn of(m: &stl_maze::Maze) -> Self {
+        let longer = m.rows().max(m.cols());
+        match Self::BANDS.iter().find(|(_, hi)| longer <= *hi) {
+            Some(&(lo, hi)) if longer >= lo => SizeClass::LongerSide(lo, hi),
+            _ => SizeClass::Shape(m.rows(), m.cols()),
+        }
+    }
+}
+
+impl std::fmt::Display for SizeClass {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            SizeClass::Shape(r, c) => write!(f, "{r}x{c}"),
+            SizeClass::LongerSide(lo, usize::MAX) => write!(f, "longer side {lo}+"),
+            SizeClass::LongerSide(lo, hi) => write!(f, "longer side {lo}-{hi}"),
+        }
+    }
+}
+
 pub fn run_eval(cmd: EvalCommand) -> Result<(), CliError> {
     let a = match cmd {
         EvalCommand::TimePredictor(a) => a,
@@ -627,7 +657,7 @@ pub fn run_eval(cmd: EvalCommand) -> Result<(), CliError> {
     let dev = device(a.device.name())?;
     let (model, _) = load_time_model(&a.model, None, &dev)?;
     let samples = hindsight_samples(&data, a.per_trajectory, 80, a.seed);
-    let mut sizes: Vec<usize> = data.maps.iter().map(|m| m.rows()).collect();
+    let mut sizes: Vec<SizeClass> = data.maps.iter().map(SizeClass::of).collect();
     sizes.sort_unstable();
     sizes.dedup();
     let baseline = BfsTravelTime::default();
@@ -648,7 +678,7 @@ pub fn run_eval(cmd: EvalCommand) -> Result<(), CliError> {
         let subset: Vec<_> = samples
             .iter()
             .copied()
-            .filter(|s| data.maps[s.map as usize].rows() == size)
+            .filter(|s| SizeClass::of(&data.maps[s.map as usize]) == size)
             .collect();
         let m = model_metrics(&model, &data.maps, &subset, &dev);
         let bfs: Vec<f32> = subset
@@ -661,7 +691,7 @@ pub fn run_eval(cmd: EvalCommand) -> Result<(), CliError> {
             .collect();
         let b = metrics(&subset, &bfs);
         println!(
-            "| {size}x{size} | {} | {:.2} | {:.3} | {:.3} | {:.3}{} | {:.2} | {:.3} | {:.3} | {:.3} |",
+            "| {size} | {} | {:.2} | {:.3} | {:.3} | {:.3}{} | {:.2} | {:.3} | {:.3} | {:.3} |",
             m.samples,
             m.mae,
             m.relative_error,
