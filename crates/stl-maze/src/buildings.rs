@@ -168,14 +168,16 @@ enum OfficeRow {
 /// A seeded office floor of `rows` x `cols` cells (each at least 9): a wall round the edge; a
 /// corridor down each end (columns 1 and `cols - 2`); between them, rows of rooms 2 to 5 cells
 /// deep and 3 to 6 wide (drawn) and corridors one or two cells wide, in turn, walls between
-/// them; every room has one door (a gap in the wall, drawn) onto the corridor beside it. Unlike [`crate::rooms_with_doors`], whose rooms open onto each other,
-/// the way between two rooms goes by the corridors. Free space is connected.
+/// them; every room has one door (a gap in the wall, drawn) onto the corridor beside it.
+/// Unlike [`crate::rooms_with_doors`], whose rooms open onto each other, the way between two
+/// rooms goes by the corridors. Free space is connected.
 ///
 /// ```
 /// let m = stl_maze::office_floor(30, 44, 12.0, 5).unwrap();
 /// assert!(m.free_space_connected());
 /// // The end corridors run the whole floor.
-/// assert!((1..29).all(|r| m.is_free(stl_maze::Cell::new(r, 1)) && m.is_free(stl_maze::Cell::new(r, 42))));
+/// let free = |r, c| m.is_free(stl_maze::Cell::new(r, c));
+/// assert!((1..29).all(|r| free(r, 1) && free(r, 42)));
 /// ```
 pub fn office_floor(
     rows: usize,
