@@ -271,10 +271,12 @@ struct FieldKey {
 }
 
 /// The guidance fields made so far, so that the pieces of a chained rollout (and the tasks
-/// of a batch on one map) search each field once; the same fields as made afresh.
+/// of a batch on one map) search each field once; the same fields as made afresh. Each
+/// entry is a copy of the map and its distances, so a chained rollout keeps only those its
+/// last piece used ([`GuidanceFields::keep_used`]): a passed waypoint is not asked again.
 #[derive(Default)]
 pub(crate) struct GuidanceFields {
-    made: RefCell<HashMap<FieldKey, Arc<Field>>>,
+    made: RefCell<HashMap<FieldKey, (Arc<Field>, bool)>>,
 }
 
 impl GuidanceFields {
@@ -293,7 +295,8 @@ impl GuidanceFields {
             freed: freed.to_vec(),
             source,
         };
-        if let Some(f) = self.made.borrow().get(&key) {
+        if let Some((f, used)) = self.made.borrow_mut().get_mut(&key) {
+            *used = true;
             return f.clone();
         }
         let mut field = maze.clone();
@@ -306,8 +309,15 @@ impl GuidanceFields {
         }
         let dist = source.and_then(|g| field.bfs(g).ok());
         let made = Arc::new(Field { maze: field, dist });
-        self.made.borrow_mut().insert(key, made.clone());
+        self.made.borrow_mut().insert(key, (made.clone(), true));
         made
+    }
+
+    /// Drops the fields not asked for since the last call.
+    pub(crate) fn keep_used(&self) {
+        self.made
+            .borrow_mut()
+            .retain(|_, (_, used)| std::mem::take(used));
     }
 }
 
@@ -813,6 +823,15 @@ mod tests {
             assert!(Arc::ptr_eq(&x.field, &y.field));
         }
         assert_eq!(fields.made.borrow().len(), 3);
+        // A piece that no longer names the first leg lets its field go.
+        fields.keep_used();
+        let rest = GenTask {
+            subtasks: task(b).subtasks[1..].to_vec(),
+            ..task(b)
+        };
+        let _ = Guidance::of_task_with(&maze, &rest, &fields);
+        fields.keep_used();
+        assert_eq!(fields.made.borrow().len(), 2);
         // The features are those of fields made afresh, at every free cell.
         let view = MapView::new(&maze);
         let fresh = Guidance::of_task(&maze, &task(b));

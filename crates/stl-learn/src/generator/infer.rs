@@ -394,6 +394,7 @@ impl GeneratorModel {
                 .first_legs(CHAINED_LOOKAHEAD_LEGS);
             let items: Vec<(&Maze, &GenTask)> = vec![(maze, &rest); rows];
             let mut roll = Rollout::new(self, &items, &options.stop, &fields, device);
+            fields.keep_used();
             roll.shield = options.shield;
             roll.prime(
                 fed.iter()
