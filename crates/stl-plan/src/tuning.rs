@@ -85,7 +85,7 @@ pub const DEPARTURE_DELAYS: [usize; 3] = [2, 4, 8];
 /// (`LearnedTravelTime::largest_side`, feature `learned`); on larger maps the BFS estimates
 /// do. The committed model trained on maps of 5 to 21 cells a side and was checked up to 41
 /// (both quantiles within reach of their levels); on building floors of 42 to 200 cells its
-/// typical time covered 65 to 96% of the legs instead of half (`docs/results.md`).
+/// typical time covered 65 to 95% of the legs instead of half (`docs/results.md`).
 pub const DEFAULT_TIME_MODEL_LARGEST_SIDE: usize = 41;
 
 /// Longest leg, scheduled steps, a pipeline's Transformer is asked for before the leg is split
