@@ -50,11 +50,7 @@ impl BuildingLayout {
         cell_size: f64,
         seed: u64,
     ) -> Result<Maze, MazeError> {
-        if rows < 9 || cols < 9 {
-            return Err(MazeError::Generator(format!(
-                "a building floor needs at least 9 x 9 cells, got {rows} x {cols}"
-            )));
-        }
+        floor_size("a building floor", rows, cols)?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         match self {
             BuildingLayout::Warehouse => warehouse_floor(rows, cols, cell_size, rng.random()),
@@ -87,11 +83,7 @@ pub fn warehouse_floor(
     cell_size: f64,
     seed: u64,
 ) -> Result<Maze, MazeError> {
-    if rows < 9 || cols < 9 {
-        return Err(MazeError::Generator(format!(
-            "a warehouse floor needs at least 9 x 9 cells, got {rows} x {cols}"
-        )));
-    }
+    floor_size("a warehouse floor", rows, cols)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     // Laid out as `along` x `across` with racks running along the columns, then turned.
     let turned = rng.random_bool(0.5);
@@ -157,6 +149,16 @@ pub fn warehouse_floor(
     Maze::new(rows, cols, cell_size, blocked)
 }
 
+/// Refuses a floor of fewer than 9 cells a side: the smallest on which every layout has room.
+fn floor_size(what: &str, rows: usize, cols: usize) -> Result<(), MazeError> {
+    if rows < 9 || cols < 9 {
+        return Err(MazeError::Generator(format!(
+            "{what} needs at least 9 x 9 cells, got {rows} x {cols}"
+        )));
+    }
+    Ok(())
+}
+
 /// What a row of an office floor holds.
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum OfficeRow {
@@ -185,11 +187,7 @@ pub fn office_floor(
     cell_size: f64,
     seed: u64,
 ) -> Result<Maze, MazeError> {
-    if rows < 9 || cols < 9 {
-        return Err(MazeError::Generator(format!(
-            "an office floor needs at least 9 x 9 cells, got {rows} x {cols}"
-        )));
-    }
+    floor_size("an office floor", rows, cols)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let depth = rng.random_range(2..=5usize);
     let width = rng.random_range(3..=6usize);

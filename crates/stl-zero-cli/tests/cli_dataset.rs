@@ -1,15 +1,26 @@
 //! `stl-zero dataset`, run as a user would.
 
-use std::process::Command;
+use std::path::Path;
+use std::process::{Command, Output};
+
+/// `stl-zero dataset ARGS --out OUT`.
+fn dataset(args: &[&str], out: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_stl-zero"))
+        .arg("dataset")
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap()
+}
 
 #[test]
 fn writes_a_readable_dataset_and_rejects_bad_dynamics() {
     let dir = std::env::temp_dir().join(format!("stl-zero-ds-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join("d.stlz");
-    let run = Command::new(env!("CARGO_BIN_EXE_stl-zero"))
-        .args([
-            "dataset",
+    let run = dataset(
+        &[
             "--maps",
             "3",
             "--trajectories",
@@ -18,11 +29,9 @@ fn writes_a_readable_dataset_and_rejects_bad_dynamics() {
             "5,7",
             "--seed",
             "9",
-        ])
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+        ],
+        &out,
+    );
     assert!(
         run.status.success(),
         "{}",
@@ -34,12 +43,7 @@ fn writes_a_readable_dataset_and_rejects_bad_dynamics() {
     assert_eq!(data.maps.len(), 3);
     assert!(data.maps.iter().all(|m| m.rows() == 5 || m.rows() == 7));
 
-    let bad = Command::new(env!("CARGO_BIN_EXE_stl-zero"))
-        .args(["dataset", "--maps", "1", "--dynamics", "car"])
-        .arg("--out")
-        .arg(dir.join("x.stlz"))
-        .output()
-        .unwrap();
+    let bad = dataset(&["--maps", "1", "--dynamics", "car"], &dir.join("x.stlz"));
     // A usage error: exit 2, the values it could be named.
     assert_eq!(bad.status.code(), Some(2));
     let err = String::from_utf8_lossy(&bad.stderr);
@@ -56,21 +60,18 @@ fn building_floors_follow_the_other_maps_and_a_side_under_nine_is_refused() {
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join("b.stlz");
     let args = [
-        "dataset",
         "--maps",
         "2",
         "--trajectories",
         "2",
         "--sizes",
         "5",
+        "--buildings",
     ];
-    let run = Command::new(env!("CARGO_BIN_EXE_stl-zero"))
-        .args(args)
-        .args(["--buildings", "2", "--building-sizes", "20,60"])
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let run = dataset(
+        &[&args[..], &["2", "--building-sizes", "20,60"]].concat(),
+        &out,
+    );
     assert!(
         run.status.success(),
         "{}",
@@ -83,13 +84,10 @@ fn building_floors_follow_the_other_maps_and_a_side_under_nine_is_refused() {
         assert!([20, 60].contains(&m.rows()) && [20, 60].contains(&m.cols()));
     }
 
-    let bad = Command::new(env!("CARGO_BIN_EXE_stl-zero"))
-        .args(args)
-        .args(["--buildings", "1", "--building-sizes", "30,8"])
-        .arg("--out")
-        .arg(dir.join("y.stlz"))
-        .output()
-        .unwrap();
+    let bad = dataset(
+        &[&args[..], &["1", "--building-sizes", "30,8"]].concat(),
+        &dir.join("y.stlz"),
+    );
     assert_eq!(bad.status.code(), Some(1));
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(
