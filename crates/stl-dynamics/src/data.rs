@@ -150,7 +150,11 @@ fn check(config: &DatasetConfig) -> Result<(), DynamicsError> {
         return bad("maze_share must lie in [0, 1]");
     }
     if config.buildings > 0
-        && (config.building_sizes.is_empty() || config.building_sizes.iter().any(|s| *s < 9))
+        && (config.building_sizes.is_empty()
+            || config
+                .building_sizes
+                .iter()
+                .any(|s| *s < BuildingLayout::MIN_SIDE))
     {
         return bad("building_sizes must be non-empty and at least 9 when there are buildings");
     }

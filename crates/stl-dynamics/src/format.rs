@@ -152,7 +152,7 @@ impl<R: Read> DatasetReader<R> {
             let none = DatasetConfig::default();
             let mut full = payload;
             full.extend(
-                postcard::to_stdvec(&(0usize, &none.building_sizes))
+                postcard::to_stdvec(&(none.buildings, &none.building_sizes))
                     .map_err(|e| DynamicsError::Corrupt(format!("cannot encode: {e}")))?,
             );
             decode(&full, "configuration")?

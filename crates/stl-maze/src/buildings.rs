@@ -31,6 +31,9 @@ impl BuildingLayout {
         BuildingLayout::Hall,
     ];
 
+    /// The shortest side, cells, a floor may have: the smallest on which every layout has room.
+    pub const MIN_SIDE: usize = 9;
+
     /// A floor of this layout of `rows` x `cols` cells, its free space connected; the same
     /// seed gives the same floor.
     ///
@@ -149,11 +152,12 @@ pub fn warehouse_floor(
     Maze::new(rows, cols, cell_size, blocked)
 }
 
-/// Refuses a floor of fewer than 9 cells a side: the smallest on which every layout has room.
+/// Refuses a floor with a side under [`BuildingLayout::MIN_SIDE`].
 fn floor_size(what: &str, rows: usize, cols: usize) -> Result<(), MazeError> {
-    if rows < 9 || cols < 9 {
+    let min = BuildingLayout::MIN_SIDE;
+    if rows < min || cols < min {
         return Err(MazeError::Generator(format!(
-            "{what} needs at least 9 x 9 cells, got {rows} x {cols}"
+            "{what} needs at least {min} x {min} cells, got {rows} x {cols}"
         )));
     }
     Ok(())

@@ -57,6 +57,12 @@ pub const MAX_VIEW_CELLS: usize = 41;
 /// of 41 (`docs/results.md`); 25 is inside the sizes of the training mazes.
 pub const WINDOW_CELLS: usize = 25;
 
+/// Whether the model sees a map of `rows` x `cols` cells whole: neither side longer than
+/// [`MAX_VIEW_CELLS`] (otherwise through a window, [`MapView::for_task`]).
+pub fn seen_whole(rows: usize, cols: usize) -> bool {
+    rows <= MAX_VIEW_CELLS && cols <= MAX_VIEW_CELLS
+}
+
 /// The rows and columns the model sees of a map of `rows` x `cols` cells, but where a task's
 /// first leg widens the window ([`MapView::for_task`]).
 ///
@@ -67,7 +73,7 @@ pub const WINDOW_CELLS: usize = 25;
 /// assert_eq!(view_shape(9, 150), (9, 25));
 /// ```
 pub fn view_shape(rows: usize, cols: usize) -> (usize, usize) {
-    if rows <= MAX_VIEW_CELLS && cols <= MAX_VIEW_CELLS {
+    if seen_whole(rows, cols) {
         (rows, cols)
     } else {
         (rows.min(WINDOW_CELLS), cols.min(WINDOW_CELLS))
@@ -107,7 +113,7 @@ impl<'a> MapView<'a> {
     /// [`WINDOW_CELLS`] only where these two need it) and of the other regions, in order,
     /// those that still fit.
     pub fn for_task(maze: &'a Maze, task: &GenTask) -> Self {
-        if maze.rows() <= MAX_VIEW_CELLS && maze.cols() <= MAX_VIEW_CELLS {
+        if seen_whole(maze.rows(), maze.cols()) {
             return Self::new(maze);
         }
         let s = maze.cell_size();

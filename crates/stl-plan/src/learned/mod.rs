@@ -15,7 +15,7 @@ use task::arrivals;
 
 use std::sync::Arc;
 
-use stl_learn::generator::features::MAX_VIEW_CELLS;
+use stl_learn::generator::features::seen_whole;
 use stl_learn::{
     Device, GenTask, GeneratorModel, RolloutMode, RolloutOptions, Stop, TokenAllowance,
 };
@@ -202,7 +202,7 @@ impl LearnedGenerator {
     /// holds every sub-task in the model's context, so there the split is kept only while it
     /// fits; chained generation starts each piece from a fresh context holding what is left.
     fn prepared(&self, maze: &Maze, task: GenTask) -> (GenTask, bool) {
-        let windowed = maze.rows().max(maze.cols()) > MAX_VIEW_CELLS;
+        let windowed = !seen_whole(maze.rows(), maze.cols());
         let (chaining, waypoints) = match &self.config.rollout {
             RolloutConfig::Whole(w) => (
                 w.chaining,
@@ -440,6 +440,7 @@ mod tests {
 
     #[test]
     fn a_map_larger_than_the_window_has_its_legs_split_at_the_windowed_length() {
+        use stl_learn::generator::features::MAX_VIEW_CELLS;
         use stl_learn::generator::{GenSubTask, GenSubTaskKind};
         let settings = crate::Pipeline::Learned.settings().generator.unwrap();
         let generator = LearnedGenerator::embedded().unwrap().with_config(settings);

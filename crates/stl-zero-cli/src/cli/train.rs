@@ -618,8 +618,9 @@ fn print_eval_rows(
     }
 }
 
-/// The rows of the time predictor's table a map counts in: its shape up to 41 cells a side
-/// (the sizes the default models trained on), beyond that the band of its longer side.
+/// The rows of the time predictor's table a map counts in: its shape up to the longest side
+/// the planner asks the default model about (`stl_plan::DEFAULT_TIME_MODEL_LARGEST_SIDE`),
+/// beyond that the band of its longer side.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 enum SizeClass {
     Shape(usize, usize),
@@ -627,7 +628,11 @@ enum SizeClass {
 }
 
 impl SizeClass {
-    const BANDS: [(usize, usize); 3] = [(42, 80), (81, 150), (151, usize::MAX)];
+    const BANDS: [(usize, usize); 3] = [
+        (stl_plan::DEFAULT_TIME_MODEL_LARGEST_SIDE + 1, 80),
+        (81, 150),
+        (151, usize::MAX),
+    ];
 
     fn of(m: &stl_maze::Maze) -> Self {
         let longer = m.rows().max(m.cols());
