@@ -102,11 +102,20 @@ impl Maze {
         let Some(here) = self.cell_of(p) else {
             return 0.0;
         };
-        let distance = |c: Cell| {
+        // The nearer of `best` and cell `c`'s distance. `hypot` is at least the larger of its
+        // two legs and is that leg exactly when the other is 0, so it is called only for a
+        // cell diagonally off that may be nearer (the same minimum, a fraction of the calls).
+        let nearer = |best: f64, c: Cell| {
             let (xmin, ymin) = (c.col as f64 * s, c.row as f64 * s);
             let dx = (xmin - p[0]).max(0.0).max(p[0] - (xmin + s));
             let dy = (ymin - p[1]).max(0.0).max(p[1] - (ymin + s));
-            dx.hypot(dy)
+            if dx.max(dy) >= best {
+                best
+            } else if dx == 0.0 || dy == 0.0 {
+                best.min(dx.max(dy))
+            } else {
+                best.min(dx.hypot(dy))
+            }
         };
         // Rings of cells around p's cell, nearest first: a cell r rings out lies at least
         // (r - 1) cells away, so the search stops once that reaches the best distance found
@@ -129,7 +138,7 @@ impl Maze {
                     if col >= 0 && col < cols {
                         let c = Cell::new(row as usize, col as usize);
                         if self.is_obstacle(c) {
-                            best = best.min(distance(c));
+                            best = nearer(best, c);
                         }
                     }
                     dc += step;

@@ -108,6 +108,48 @@ proptest! {
     }
 
     #[test]
+    fn bfs_distances_are_the_fewest_edge_moves(
+        seed in 0u64..500,
+        rows in 1usize..12,
+        cols in 1usize..12,
+        density in 0.0f64..0.5,
+    ) {
+        // Obstacles drawn cell by cell (a cheap hash), free space not necessarily connected.
+        let blocked = (0..rows * cols)
+            .map(|i| {
+                let h = (seed ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15))
+                    .wrapping_mul(0xBF58_476D_1CE4_E5B9);
+                ((h >> 40) as f64 / (1u64 << 24) as f64) < density
+            })
+            .collect();
+        let m = Maze::new(rows, cols, 1.0, blocked).unwrap();
+        let Some(start) = m.free_cells().nth(seed as usize % m.free_cells().count().max(1)) else {
+            return Ok(());
+        };
+        // Relaxation to a fixed point, a search of its own: a free cell is one more than its
+        // nearest free edge neighbour.
+        let mut want: Vec<Option<u32>> = m.cells().map(|c| (c == start).then_some(0)).collect();
+        let at = |c: Cell| c.row * cols + c.col;
+        loop {
+            let mut changed = false;
+            for c in m.free_cells() {
+                let best = m.neighbours(c).filter_map(|n| want[at(n)]).min().map(|d| d + 1);
+                if let Some(d) = best && want[at(c)].is_none_or(|w| d < w) {
+                    want[at(c)] = Some(d);
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        let got = m.bfs(start).unwrap();
+        for c in m.cells() {
+            prop_assert_eq!(got.distance(c), want[at(c)], "cell {:?}", c);
+        }
+    }
+
+    #[test]
     fn generators_are_seeded_and_connected(seed in 0u64..200, size in 3usize..16, braid in 0.0f64..1.0) {
         let a = perfect_maze(size, size + 2, 12.0, braid, seed).unwrap();
         prop_assert_eq!(&a, &perfect_maze(size, size + 2, 12.0, braid, seed).unwrap());

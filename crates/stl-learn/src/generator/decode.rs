@@ -99,20 +99,33 @@ impl Dense {
             let xr = &x[r * input..(r + 1) * input];
             let yr = &mut out[r * output..(r + 1) * output];
             let mut c = 0;
+            // One row alone: twice the outputs at a time, so that as many sums are in flight
+            // as with two rows (each output's sum is the same either way).
+            while c + 2 * LANES <= output {
+                self.block::<FUSED, { 2 * LANES }>(xr, c, yr);
+                c += 2 * LANES;
+            }
             while c + LANES <= output {
-                let mut acc = [0.0f32; LANES];
-                acc.copy_from_slice(&self.b[c..c + LANES]);
-                for (i, &a) in xr.iter().enumerate() {
-                    let w = &self.w[i * output + c..i * output + c + LANES];
-                    for (s, &wi) in acc.iter_mut().zip(w) {
-                        *s = madd::<FUSED>(a, wi, *s);
-                    }
-                }
-                yr[c..c + LANES].copy_from_slice(&acc);
+                self.block::<FUSED, LANES>(xr, c, yr);
                 c += LANES;
             }
             self.tail::<FUSED>(xr, c, yr);
         }
+    }
+
+    /// Outputs `c..c + W` of one row, summed in a fixed-size accumulator.
+    #[inline(always)]
+    fn block<const FUSED: bool, const W: usize>(&self, xr: &[f32], c: usize, yr: &mut [f32]) {
+        let output = self.output;
+        let mut acc = [0.0f32; W];
+        acc.copy_from_slice(&self.b[c..c + W]);
+        for (i, &a) in xr.iter().enumerate() {
+            let w = &self.w[i * output + c..i * output + c + W];
+            for (s, &wi) in acc.iter_mut().zip(w) {
+                *s = madd::<FUSED>(a, wi, *s);
+            }
+        }
+        yr[c..c + W].copy_from_slice(&acc);
     }
 
     /// The outputs from `from` on (fewer than [`LANES`]) of one row, one at a time.
@@ -270,13 +283,6 @@ impl KeyBlocks {
         }
         self.len += 1;
     }
-
-    /// Dimension `i` of the block of keys from key `s` (a multiple of [`KEYS`]) on.
-    #[inline(always)]
-    fn lanes(&self, i: usize, s: usize) -> &[f32] {
-        let at = (s / KEYS) * self.dims * KEYS + i * KEYS;
-        &self.data[at..at + KEYS]
-    }
 }
 
 /// The key/value cache of a generation in progress: per block and row, every token fed so
@@ -302,6 +308,21 @@ impl DecodeCache {
     /// Whether nothing is cached.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
+    }
+
+    /// Room for `tokens` more tokens in every row, so that generating them moves no cached
+    /// keys and values (the rows grow by a token a step).
+    pub fn reserve(&mut self, tokens: usize) {
+        for l in &mut self.layers {
+            for (k, v) in l.k.iter_mut().zip(&mut l.v) {
+                let dims = k.dims;
+                k.data.reserve(tokens.div_ceil(KEYS) * KEYS * dims);
+                v.reserve(tokens * dims);
+            }
+        }
+        for p in &mut self.pad {
+            p.reserve(tokens);
+        }
     }
 
     /// A cache of one row made `rows` copies of it (candidates of one task share a context).
@@ -365,7 +386,12 @@ pub fn exp(x: f32) -> f32 {
         + r * (1.0
             + r * (0.5
                 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
-    let scale = f32::from_bits(((n as i32 + 127) as u32) << 23);
+    // `2^n` from the bits of `n + 127` (an integer in 1..=127) added to 1.5 * 2^23, whose
+    // last mantissa bits are then that integer: float arithmetic only, where `n as i32` (a
+    // saturating conversion) would make the compiler convert one value at a time.
+    const SHIFTER: f32 = 12_582_912.0;
+    let biased = (n + (127.0 + SHIFTER)).to_bits() - SHIFTER.to_bits();
+    let scale = f32::from_bits(biased << 23);
     // Below -87 the scale would leave the normal range; such weights are 0 in f32 anyway.
     if x < -87.0 { 0.0 } else { p * scale }
 }
@@ -550,7 +576,7 @@ impl DecodeWeights {
             ],
             pad: vec![Vec::new(); rows],
         };
-        self.blocks_with::<FUSED>(&mut cache, x, c, &ctx.pad, false);
+        self.blocks_with::<FUSED>(&mut cache, x, c, &ctx.pad, Feed::Context);
         cache
     }
 
@@ -574,7 +600,7 @@ impl DecodeWeights {
                 *v += p + t;
             }
         }
-        let x = self.blocks_with::<FUSED>(cache, x, 1, &vec![false; rows], true);
+        let x = self.blocks_with::<FUSED>(cache, x, 1, &vec![false; rows], Feed::Step);
         let mut n = Vec::new();
         self.norm.apply(&x, &mut n);
         let mut out = Vec::new();
@@ -584,8 +610,11 @@ impl DecodeWeights {
 
     /// Feeds `x` (`rows x n` new tokens of `d` values, with `pad` `rows x n`) through the
     /// blocks, their keys and values joining the cache; a new token attends over the cached
-    /// tokens and the new ones up to itself (`causal`) or all of them, never over padding.
-    /// Returns the new tokens after the last block.
+    /// tokens and the new ones up to itself ([`Feed::Step`]) or all of them
+    /// ([`Feed::Context`]), never over padding. Returns the new tokens after the last block.
+    /// For the context, whose outputs nothing reads, the last block makes only its keys and
+    /// values (its attention and feed-forward pass would be thrown away), and what is returned
+    /// is that block's input.
     #[inline(always)]
     fn blocks_with<const FUSED: bool>(
         &self,
@@ -593,8 +622,9 @@ impl DecodeWeights {
         mut x: Vec<f32>,
         n: usize,
         pad: &[bool],
-        causal: bool,
+        feed: Feed,
     ) -> Vec<f32> {
+        let causal = feed == Feed::Step;
         let rows = cache.rows();
         let d = self.d_model();
         let h = self.heads.max(1);
@@ -606,23 +636,31 @@ impl DecodeWeights {
         }
         let (mut nx, mut qkv, mut ctx, mut y, mut hid) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        let mut scores = Vec::new();
-        for (blk, kv) in self.blocks.iter().zip(&mut cache.layers) {
+        let (mut scores, mut totals) = (Vec::new(), Vec::new());
+        let last = self.blocks.len().saturating_sub(1);
+        for (b, (blk, kv)) in self.blocks.iter().zip(&mut cache.layers).enumerate() {
             blk.norm1.apply(&x, &mut nx);
             blk.qkv.apply::<FUSED>(&nx, rows * n, &mut qkv);
-            ctx.clear();
-            ctx.resize(rows * n * d, 0.0);
             for r in 0..rows {
                 for j in 0..n {
                     let t = &qkv[(r * n + j) * 3 * d..(r * n + j + 1) * 3 * d];
                     kv.k[r].push(&t[d..2 * d]);
                     kv.v[r].extend_from_slice(&t[2 * d..]);
                 }
+            }
+            if feed == Feed::Context && b == last {
+                break;
+            }
+            ctx.clear();
+            ctx.resize(rows * n * d, 0.0);
+            for r in 0..rows {
                 let (keys, vals) = (&kv.k[r], &kv.v[r]);
                 for j in 0..n {
                     let t = &qkv[(r * n + j) * 3 * d..(r * n + j + 1) * 3 * d];
                     let seen = if causal { base + j + 1 } else { base + n };
                     let blocked = &cache.pad[r][..seen];
+                    // Every head's scores, `h x seen`, made its softmax's weights.
+                    scores.clear();
                     for head in 0..h {
                         let q = &t[head * dh..(head + 1) * dh];
                         let cols = HeadKeys {
@@ -630,19 +668,10 @@ impl DecodeWeights {
                             first: head * dh,
                         };
                         scores_into::<FUSED>(q, &cols, blocked, scale, &mut scores);
-                        let top = scores.iter().fold(f32::NEG_INFINITY, |m, &v| m.max(v));
-                        for sc in &mut scores {
-                            *sc = exp(*sc - top);
-                        }
-                        let total: f32 = scores.iter().sum();
-                        let at = (r * n + j) * d + head * dh;
-                        let values = HeadValues {
-                            all: vals,
-                            stride: d,
-                            first: head * dh,
-                        };
-                        values.mix_into::<FUSED>(&scores, total, &mut ctx[at..at + dh]);
                     }
+                    softmax_rows(&mut scores, seen, &mut totals);
+                    let at = (r * n + j) * d;
+                    mix_heads::<FUSED>(&scores, vals, h, &mut ctx[at..at + d]);
                 }
             }
             blk.out.apply::<FUSED>(&ctx, rows * n, &mut y);
@@ -663,6 +692,15 @@ impl DecodeWeights {
     }
 }
 
+/// What [`DecodeWeights::blocks_with`] feeds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Feed {
+    /// The task's context: its tokens attend to one another, and only the cache is kept.
+    Context,
+    /// One generated token a row: it attends to what came before, and its output is wanted.
+    Step,
+}
+
 /// Every entry of `rows` made a copy of entry `i`.
 fn keep_one<T: Clone>(rows: &mut [T], i: usize) {
     let row = rows[i].clone();
@@ -671,61 +709,110 @@ fn keep_one<T: Clone>(rows: &mut [T], i: usize) {
     }
 }
 
-/// One head's values among a row's cached tokens: `stride` values a token, the head's from
-/// `first` on.
-struct HeadValues<'a> {
-    all: &'a [f32],
-    stride: usize,
-    first: usize,
+/// Each row of `scores` (rows of `seen`) made its softmax: `e^(s - top)` over the row's total,
+/// the total summed in key order. The rows' totals (`totals`, one a row) are summed side by
+/// side, so that the rows' additions overlap instead of each waiting for the one before it;
+/// each row's total takes the steps it would alone.
+#[inline(always)]
+fn softmax_rows(scores: &mut [f32], seen: usize, totals: &mut Vec<f32>) {
+    let seen = seen.max(1);
+    for row in scores.chunks_exact_mut(seen) {
+        let top = row.iter().fold(f32::NEG_INFINITY, |m, &v| m.max(v));
+        for sc in row.iter_mut() {
+            *sc = exp(*sc - top);
+        }
+    }
+    let rows = scores.len() / seen;
+    totals.clear();
+    match rows {
+        2 => totals.extend(row_totals::<2>(scores, seen)),
+        4 => totals.extend(row_totals::<4>(scores, seen)),
+        8 => totals.extend(row_totals::<8>(scores, seen)),
+        _ => {
+            totals.resize(rows, -0.0);
+            for s in 0..seen {
+                for (t, row) in totals.iter_mut().zip(scores.chunks_exact(seen)) {
+                    *t += row[s];
+                }
+            }
+        }
+    }
+    for (row, &total) in scores.chunks_exact_mut(seen).zip(totals.iter()) {
+        for w in row.iter_mut() {
+            *w /= total;
+        }
+    }
 }
 
-impl HeadValues<'_> {
-    /// Adds to `out` (one head's width) the values weighted by `weights / total` (in token
-    /// order, a weight of 0 skipped), summed in registers for the usual head widths: a sum
-    /// kept in memory makes each token wait for the previous token's store.
-    #[inline(always)]
-    fn mix_into<const FUSED: bool>(&self, weights: &[f32], total: f32, out: &mut [f32]) {
-        match out.len() {
-            8 => self.mix_fixed::<FUSED, 8>(weights, total, out),
-            16 => self.mix_fixed::<FUSED, 16>(weights, total, out),
-            32 => self.mix_fixed::<FUSED, 32>(weights, total, out),
-            _ => {
-                for (s, &w) in weights.iter().enumerate() {
+/// [`softmax_rows`]' totals of `R` rows, kept in registers.
+#[inline(always)]
+fn row_totals<const R: usize>(scores: &[f32], seen: usize) -> [f32; R] {
+    let mut totals = [-0.0f32; R];
+    let rows: [&[f32]; R] = std::array::from_fn(|r| &scores[r * seen..(r + 1) * seen]);
+    for s in 0..seen {
+        for (t, row) in totals.iter_mut().zip(rows) {
+            *t += row[s];
+        }
+    }
+    totals
+}
+
+/// Adds to `out` (one token's `d` values, heads side by side) every head's cached values
+/// weighted by its row of `weights` (`heads x tokens`, already divided by their total), in
+/// token order, a weight of 0 skipped. For the usual shapes every head's sums are kept in
+/// registers together, so that the heads' additions overlap instead of each token waiting for
+/// the previous token's; each head's sum takes the same steps as it would alone.
+#[inline(always)]
+fn mix_heads<const FUSED: bool>(weights: &[f32], vals: &[f32], heads: usize, out: &mut [f32]) {
+    match (heads, out.len()) {
+        (4, 64) => mix_fixed::<FUSED, 4, 16>(weights, vals, out),
+        (2, 32) => mix_fixed::<FUSED, 2, 16>(weights, vals, out),
+        (2, 16) => mix_fixed::<FUSED, 2, 8>(weights, vals, out),
+        (8, 64) => mix_fixed::<FUSED, 8, 8>(weights, vals, out),
+        _ => {
+            let (d, dh) = (out.len(), out.len() / heads.max(1));
+            let tokens = weights.len() / heads.max(1);
+            for (head, o) in out.chunks_mut(dh).take(heads).enumerate() {
+                let w = &weights[head * tokens..(head + 1) * tokens];
+                for (s, &w) in w.iter().enumerate() {
                     if w == 0.0 {
                         continue;
                     }
-                    let w = w / total;
-                    let at = s * self.stride + self.first;
-                    let width = out.len();
-                    for (o, v) in out.iter_mut().zip(&self.all[at..at + width]) {
+                    let at = s * d + head * dh;
+                    for (o, v) in o.iter_mut().zip(&vals[at..at + dh]) {
                         *o = madd::<FUSED>(w, *v, *o);
                     }
                 }
             }
         }
     }
+}
 
-    /// [`HeadValues::mix_into`] for a head of `W` values.
-    #[inline(always)]
-    fn mix_fixed<const FUSED: bool, const W: usize>(
-        &self,
-        weights: &[f32],
-        total: f32,
-        out: &mut [f32],
-    ) {
-        let mut acc = [0.0f32; W];
-        acc.copy_from_slice(out);
-        for (s, &w) in weights.iter().enumerate() {
+/// [`mix_heads`] for `H` heads of `W` values.
+#[inline(always)]
+fn mix_fixed<const FUSED: bool, const H: usize, const W: usize>(
+    weights: &[f32],
+    vals: &[f32],
+    out: &mut [f32],
+) {
+    let tokens = weights.len() / H;
+    let mut acc = [[0.0f32; W]; H];
+    for (a, o) in acc.iter_mut().zip(out.chunks_exact(W)) {
+        a.copy_from_slice(o);
+    }
+    for (s, v) in vals.chunks_exact(H * W).take(tokens).enumerate() {
+        for (head, (a, v)) in acc.iter_mut().zip(v.chunks_exact(W)).enumerate() {
+            let w = weights[head * tokens + s];
             if w == 0.0 {
                 continue;
             }
-            let w = w / total;
-            let at = s * self.stride + self.first;
-            for (o, v) in acc.iter_mut().zip(&self.all[at..at + W]) {
-                *o = madd::<FUSED>(w, *v, *o);
+            for (o, &v) in a.iter_mut().zip(v) {
+                *o = madd::<FUSED>(w, v, *o);
             }
         }
-        out.copy_from_slice(&acc);
+    }
+    for (a, o) in acc.iter().zip(out.chunks_exact_mut(W)) {
+        o.copy_from_slice(a);
     }
 }
 
@@ -739,17 +826,21 @@ struct HeadKeys<'a> {
 }
 
 impl HeadKeys<'_> {
-    /// The head's dimension `i` of the block of keys from key `s` on ([`KeyBlocks::lanes`]).
+    /// The head's dimensions of the block of keys from key `s` (a multiple of [`KEYS`]) on:
+    /// `width` runs of [`KEYS`] values, dimension after dimension (as [`KeyBlocks`] lays them out).
     #[inline(always)]
-    fn lanes(&self, i: usize, s: usize) -> &[f32] {
-        self.keys.lanes(self.first + i, s)
+    fn block(&self, s: usize, width: usize) -> &[f32] {
+        let k = self.keys;
+        let at = (s / KEYS) * k.dims * KEYS + self.first * KEYS;
+        &k.data[at..at + width * KEYS]
     }
 }
 
 /// The attention scores of query `q` (one head, `q.len()` values) against the first `seen`
 /// keys of `cols` (the head's dimensions of the keys), each `scale` times the query's `dot`
 /// with the key (the tests' reference), the same operations in the same order (so the same bits),
-/// for [`KEYS`] keys at a time; a key flagged in `blocked` scores `-inf`.
+/// for [`KEYS`] keys at a time; a key flagged in `blocked` scores `-inf`. The scores are
+/// appended to `out` (one head's after another's).
 #[inline(always)]
 fn scores_into<const FUSED: bool>(
     q: &[f32],
@@ -760,7 +851,6 @@ fn scores_into<const FUSED: bool>(
 ) {
     let seen = blocked.len();
     let lanes = q.len() / 8 * 8;
-    out.clear();
     let mut s = 0;
     while s < seen {
         let n = (seen - s).min(KEYS);
@@ -789,10 +879,13 @@ fn keys_dot<const FUSED: bool>(
     scale: f32,
     out: &mut [f32; KEYS],
 ) {
+    let block = cols.block(s, q.len());
     let mut acc = [[0.0f32; KEYS]; 8];
-    for block in (0..lanes).step_by(8) {
-        for (l, a) in acc.iter_mut().enumerate() {
-            let (qv, col) = (q[block + l], cols.lanes(block + l, s));
+    for (qb, kb) in q[..lanes]
+        .chunks_exact(8)
+        .zip(block[..lanes * KEYS].chunks_exact(8 * KEYS))
+    {
+        for ((a, &qv), col) in acc.iter_mut().zip(qb).zip(kb.chunks_exact(KEYS)) {
             for (x, &k) in a.iter_mut().zip(col) {
                 *x = madd::<FUSED>(qv, k, *x);
             }
@@ -805,8 +898,11 @@ fn keys_dot<const FUSED: bool>(
         }
     }
     let mut tail = [-0.0f32; KEYS];
-    for (i, &qv) in q.iter().enumerate().skip(lanes) {
-        for (x, &k) in tail.iter_mut().zip(cols.lanes(i, s)) {
+    for (&qv, col) in q[lanes..]
+        .iter()
+        .zip(block[lanes * KEYS..].chunks_exact(KEYS))
+    {
+        for (x, &k) in tail.iter_mut().zip(col) {
             *x += qv * k;
         }
     }
@@ -869,6 +965,7 @@ mod tests {
             };
             let blocked: Vec<bool> = (0..keys).map(|_| rng.random_bool(0.2)).collect();
             let scale = 0.25;
+            out.clear();
             scores_into::<FUSED>(&q, &cols, &blocked, scale, &mut out);
             assert_eq!(out.len(), keys);
             for (s, &got) in out.iter().enumerate() {
@@ -886,5 +983,170 @@ mod tests {
     fn scores_of_eight_keys_at_a_time_are_the_dot_products_bit_for_bit() {
         bits_of_scores::<false>(1);
         bits_of_scores::<true>(2);
+    }
+
+    /// `n` values in -3..3, a twentieth of them exact zeros.
+    fn values_of(rng: &mut ChaCha8Rng, n: usize) -> Vec<f32> {
+        (0..n)
+            .map(|_| {
+                if rng.random_bool(0.05) {
+                    0.0
+                } else {
+                    rng.random_range(-3.0f32..3.0)
+                }
+            })
+            .collect()
+    }
+
+    fn bits_of_dense<const FUSED: bool>(seed: u64) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        for (input, output) in [(64, 192), (64, 64), (128, 64), (64, 8), (5, 100), (3, 33)] {
+            let dense = Dense {
+                w: values_of(&mut rng, input * output),
+                b: values_of(&mut rng, output),
+                input,
+                output,
+            };
+            let rows = 3;
+            let x = values_of(&mut rng, rows * input);
+            let mut all = Vec::new();
+            dense.apply::<FUSED>(&x, rows, &mut all);
+            for r in 0..rows {
+                let xr = &x[r * input..(r + 1) * input];
+                let mut one = Vec::new();
+                dense.apply::<FUSED>(xr, 1, &mut one);
+                for o in 0..output {
+                    // Each output: its bias, then the inputs in order.
+                    let want = xr.iter().enumerate().fold(dense.b[o], |s, (i, &a)| {
+                        madd::<FUSED>(a, dense.w[i * output + o], s)
+                    });
+                    let (got, alone) = (all[r * output + o], one[o]);
+                    assert_eq!(
+                        got.to_bits(),
+                        want.to_bits(),
+                        "{input}x{output} row {r} out {o}"
+                    );
+                    assert_eq!(
+                        alone.to_bits(),
+                        want.to_bits(),
+                        "{input}x{output} alone, out {o}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_dense_layer_sums_every_output_in_input_order_in_a_batch_and_alone() {
+        bits_of_dense::<false>(3);
+        bits_of_dense::<true>(4);
+    }
+
+    #[test]
+    fn softmax_rows_summed_side_by_side_are_each_rows_own_bit_for_bit() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut totals = Vec::new();
+        for rows in 1..=9 {
+            for seen in [1, 7, 8, 9, 88, 117] {
+                // A blocked key scores -inf; the first of a row never is (the start token).
+                let scores: Vec<f32> = (0..rows * seen)
+                    .map(|i| {
+                        if i % seen > 0 && rng.random_bool(0.1) {
+                            f32::NEG_INFINITY
+                        } else {
+                            rng.random_range(-30.0f32..30.0)
+                        }
+                    })
+                    .collect();
+                let mut got = scores.clone();
+                softmax_rows(&mut got, seen, &mut totals);
+                for (r, (g, row)) in got.chunks(seen).zip(scores.chunks(seen)).enumerate() {
+                    // The row alone: its largest score, exp, the total in key order, division.
+                    let top = row.iter().fold(f32::NEG_INFINITY, |m, &v| m.max(v));
+                    let e: Vec<f32> = row.iter().map(|&v| exp(v - top)).collect();
+                    let total: f32 = e.iter().sum();
+                    for (s, (&a, &w)) in g.iter().zip(&e).enumerate() {
+                        let want = w / total;
+                        assert_eq!(
+                            a.to_bits(),
+                            want.to_bits(),
+                            "{rows} rows of {seen}: {r}, {s}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    fn bits_of_mix<const FUSED: bool>(seed: u64) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        for (heads, d) in [(4, 64), (2, 32), (2, 16), (8, 64), (3, 24), (1, 8)] {
+            let dh = d / heads;
+            for tokens in [1, 5, 88] {
+                let weights = values_of(&mut rng, heads * tokens);
+                // More values cached than weighed: the tokens after `tokens` are left out.
+                let vals = values_of(&mut rng, (tokens + 2) * d);
+                let start = values_of(&mut rng, d);
+                let mut got = start.clone();
+                mix_heads::<FUSED>(&weights, &vals, heads, &mut got);
+                for head in 0..heads {
+                    // The head alone: token after token, a zero weight skipped.
+                    let mut want = start[head * dh..(head + 1) * dh].to_vec();
+                    for s in 0..tokens {
+                        let w = weights[head * tokens + s];
+                        if w == 0.0 {
+                            continue;
+                        }
+                        for (o, &v) in want.iter_mut().zip(&vals[s * d + head * dh..]) {
+                            *o = madd::<FUSED>(w, v, *o);
+                        }
+                    }
+                    for (i, (&a, &b)) in got[head * dh..].iter().zip(&want).enumerate() {
+                        assert_eq!(
+                            a.to_bits(),
+                            b.to_bits(),
+                            "{heads}x{dh}, {tokens} tokens: {i}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn heads_mixed_together_are_each_heads_own_mix_bit_for_bit() {
+        bits_of_mix::<false>(6);
+        bits_of_mix::<true>(7);
+    }
+
+    #[test]
+    fn exp_writes_its_power_of_two_as_a_float_to_integer_conversion_would() {
+        // The same polynomial with `2^n` from `n as i32`.
+        let reference = |x: f32| {
+            let y = x.clamp(-87.0, 0.0);
+            let n = (y * std::f32::consts::LOG2_E).round();
+            let r = (y - n * 0.693_359_4) - n * -2.121_944_4e-4;
+            let p = 1.0
+                + r * (1.0
+                    + r * (0.5
+                        + r * (1.0 / 6.0
+                            + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
+            let scale = f32::from_bits(((n as i32 + 127) as u32) << 23);
+            if x < -87.0 { 0.0 } else { p * scale }
+        };
+        let edges = [
+            0.0,
+            -0.0,
+            -87.0,
+            -86.999_99,
+            -87.000_01,
+            -0.346_573_6,
+            -1e-30,
+            -1e30,
+        ];
+        let sweep = (0..=1_000_000).map(|i| -(i as f32) * 9e-5);
+        for x in edges.into_iter().chain(sweep).chain([f32::NEG_INFINITY]) {
+            assert_eq!(exp(x).to_bits(), reference(x).to_bits(), "{x}");
+        }
     }
 }

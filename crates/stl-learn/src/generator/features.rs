@@ -22,11 +22,38 @@ const TIME_SCALE: f64 = 100.0;
 /// `1 / base^(i / pairs)`).
 fn sinusoid(v: f64, base: f64, out: &mut [f32]) {
     let pairs = out.len() / 2;
-    for i in 0..pairs {
-        let w = base.powf(-(i as f64) / pairs.max(1) as f64);
-        out[2 * i] = (v * w).sin() as f32;
-        out[2 * i + 1] = (v * w).cos() as f32;
+    with_frequencies(base, pairs, |ws| {
+        for (o, &w) in out.chunks_exact_mut(2).zip(ws) {
+            o[0] = (v * w).sin() as f32;
+            o[1] = (v * w).cos() as f32;
+        }
+    });
+}
+
+/// Calls `f` with the frequencies `base^(-i / pairs)` of [`sinusoid`], `i` < `pairs`, made
+/// once per thread for each base and count: every generated token encodes its step and its
+/// position, and the powers made afresh each time were 1.3% of a plan on a large map (`perf`).
+fn with_frequencies<R>(base: f64, pairs: usize, f: impl FnOnce(&[f64]) -> R) -> R {
+    thread_local! {
+        static MADE: RefCell<Vec<(u64, usize, Vec<f64>)>> = const { RefCell::new(Vec::new()) };
     }
+    MADE.with(|made| {
+        let mut made = made.borrow_mut();
+        let at = match made
+            .iter()
+            .position(|(b, p, _)| *b == base.to_bits() && *p == pairs)
+        {
+            Some(at) => at,
+            None => {
+                let ws = (0..pairs)
+                    .map(|i| base.powf(-(i as f64) / pairs.max(1) as f64))
+                    .collect();
+                made.push((base.to_bits(), pairs, ws));
+                made.len() - 1
+            }
+        };
+        f(&made[at].2)
+    })
 }
 
 /// 1-D encoding of a step index, `d` values.
@@ -262,27 +289,35 @@ pub struct Guidance {
 /// kept free) and the BFS distances from the target over it, shared by every sub-task,
 /// chained piece and candidate that asks for the same.
 struct Field {
-    maze: Maze,
+    maze: Arc<Maze>,
     dist: Option<stl_maze::Reachability>,
 }
 
-/// What makes a [`Field`]: the map (by address: a cache lives no longer than one rollout,
-/// whose maps outlive it), the avoid boxes, the cells freed inside them, the BFS source.
+/// What makes a [`Field`]'s map: the map (by address: a cache lives no longer than one
+/// rollout, whose maps outlive it), the avoid boxes, the cells freed inside them.
 #[derive(Clone, PartialEq, Eq, Hash)]
-struct FieldKey {
+struct MapKey {
     maze: usize,
     avoid: Vec<stl_maze::CellRect>,
     freed: Vec<Cell>,
+}
+
+/// What makes a [`Field`]: its map and the BFS source.
+#[derive(Clone, PartialEq, Eq, Hash)]
+struct FieldKey {
+    map: MapKey,
     source: Option<Cell>,
 }
 
 /// The guidance fields made so far, so that the pieces of a chained rollout (and the tasks
-/// of a batch on one map) search each field once; the same fields as made afresh. Each
-/// entry is a copy of the map and its distances, so a chained rollout keeps only those its
-/// last piece used ([`GuidanceFields::keep_used`]): a passed waypoint is not asked again.
+/// of a batch on one map) search each field once; the same fields as made afresh. Fields
+/// from different sources over the same map share one copy of it. Each entry holds a map's
+/// distances (and a share of the map), so a chained rollout keeps only those its last piece
+/// used ([`GuidanceFields::keep_used`]): a passed waypoint is not asked again.
 #[derive(Default)]
 pub(crate) struct GuidanceFields {
     made: RefCell<HashMap<FieldKey, (Arc<Field>, bool)>>,
+    maps: RefCell<HashMap<MapKey, Arc<Maze>>>,
 }
 
 impl GuidanceFields {
@@ -295,35 +330,46 @@ impl GuidanceFields {
         freed: &[Cell],
         source: Option<Cell>,
     ) -> Arc<Field> {
-        let key = FieldKey {
+        let map = MapKey {
             maze: std::ptr::from_ref(maze) as usize,
             avoid: avoid.to_vec(),
             freed: freed.to_vec(),
-            source,
         };
+        let key = FieldKey { map, source };
         if let Some((f, used)) = self.made.borrow_mut().get_mut(&key) {
             *used = true;
             return f.clone();
         }
-        let mut field = maze.clone();
-        field.clear_regions();
-        for c in avoid.iter().flat_map(|r| r.cells()) {
-            let _ = field.set_obstacle(c, true);
-        }
-        for &c in freed {
-            let _ = field.set_obstacle(c, false);
-        }
+        let field = self
+            .maps
+            .borrow_mut()
+            .entry(key.map.clone())
+            .or_insert_with(|| {
+                let mut field = maze.clone();
+                field.clear_regions();
+                for c in avoid.iter().flat_map(|r| r.cells()) {
+                    let _ = field.set_obstacle(c, true);
+                }
+                for &c in freed {
+                    let _ = field.set_obstacle(c, false);
+                }
+                Arc::new(field)
+            })
+            .clone();
         let dist = source.and_then(|g| field.bfs(g).ok());
         let made = Arc::new(Field { maze: field, dist });
         self.made.borrow_mut().insert(key, (made.clone(), true));
         made
     }
 
-    /// Drops the fields not asked for since the last call.
+    /// Drops the fields not asked for since the last call, and the maps no field kept uses.
     pub(crate) fn keep_used(&self) {
         self.made
             .borrow_mut()
             .retain(|_, (_, used)| std::mem::take(used));
+        self.maps
+            .borrow_mut()
+            .retain(|_, map| Arc::strong_count(map) > 1);
     }
 }
 
@@ -829,6 +875,10 @@ mod tests {
             assert!(Arc::ptr_eq(&x.field, &y.field));
         }
         assert_eq!(fields.made.borrow().len(), 3);
+        // The two reaches see one map (the box blocked), one copy of it; the avoid box's own
+        // field frees its target cell, another map.
+        assert_eq!(fields.maps.borrow().len(), 2);
+        assert!(Arc::ptr_eq(&first[0].field.maze, &first[1].field.maze));
         // A piece that no longer names the first leg lets its field go.
         fields.keep_used();
         let rest = GenTask {

@@ -1,6 +1,8 @@
 //! Autoregressive generation: the context once, then one cached step per trajectory token; a
 //! batch may hold several tasks (or several candidates of one task).
 
+use std::borrow::Cow;
+
 use burn::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -243,12 +245,14 @@ impl GeneratorModel {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut roll = Rollout::new(
             self,
+            Cow::Owned(self.net.decode_weights()),
             items,
             &options.stop,
             &GuidanceFields::default(),
             device,
         );
         roll.shield = options.shield;
+        roll.cache.reserve(tokens);
         roll.advance(tokens, &noise, &mut rng);
         if roll.stopped() {
             return Vec::new();
@@ -375,6 +379,8 @@ impl GeneratorModel {
         // The pieces' tasks name the same regions over and over: each guidance field is
         // searched once for the whole rollout.
         let fields = GuidanceFields::default();
+        // And the step's weights are read out of the model once, not once a piece.
+        let weights = self.net.decode_weights();
         // The task's step at which the piece starts (the last one's scheduled end): every row
         // has got there, some of them late, on token boundaries.
         let mut now = 0;
@@ -393,16 +399,24 @@ impl GeneratorModel {
                 .rebased(base, now, fed[0][from[0]])
                 .first_legs(CHAINED_LOOKAHEAD_LEGS);
             let items: Vec<(&Maze, &GenTask)> = vec![(maze, &rest); rows];
-            let mut roll = Rollout::new(self, &items, &options.stop, &fields, device);
+            let mut roll = Rollout::new(
+                self,
+                Cow::Borrowed(&weights),
+                &items,
+                &options.stop,
+                &fields,
+                device,
+            );
             fields.keep_used();
             roll.shield = options.shield;
+            let piece = end - base;
+            roll.cache.reserve(piece.div_ceil(k) + 1);
             roll.prime(
                 fed.iter()
                     .zip(&from)
                     .map(|(f, &at)| f[at..].to_vec())
                     .collect(),
             );
-            let piece = end - base;
             let last = j + 1 == ends.len();
             let early = entered_early(maze, task, (k, now), &fed, &from);
             roll.advance(piece.div_ceil(k), &noise, &mut rng);
@@ -479,12 +493,14 @@ impl GeneratorModel {
         let items: Vec<(&Maze, &GenTask)> = (0..n).map(|_| (maze, task)).collect();
         let mut roll = Rollout::new(
             self,
+            Cow::Owned(self.net.decode_weights()),
             &items,
             &options.stop,
             &GuidanceFields::default(),
             device,
         );
         roll.shield = options.shield;
+        roll.cache.reserve(task.steps.div_ceil(k) + 1);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         for (j, &(end, leg)) in ends.iter().enumerate() {
             let from = roll.fed[0].len() - 1;
@@ -761,8 +777,8 @@ struct Rollout<'a> {
     model: &'a GeneratorModel,
     feat: Vec<TokenFeaturizer<'a>>,
     fed: Vec<Vec<[f64; 2]>>,
-    /// The step's weights, read out of the model once per rollout.
-    weights: DecodeWeights,
+    /// The step's weights, read out of the model once per rollout (or per chained rollout).
+    weights: Cow<'a, DecodeWeights>,
     cache: DecodeCache,
     cells: Vec<f64>,
     /// Each row's map, for the shield.
@@ -776,13 +792,13 @@ struct Rollout<'a> {
 impl<'a> Rollout<'a> {
     fn new(
         model: &'a GeneratorModel,
+        weights: Cow<'a, DecodeWeights>,
         items: &[(&'a Maze, &'a GenTask)],
         stop: &Stop,
         fields: &GuidanceFields,
         device: &'a Device,
     ) -> Self {
         let cfg = &model.config;
-        let weights = model.net.decode_weights();
         // Candidates of one task are copies of one item: their context pass and BFS guidance
         // are computed once and shared (the rows differ only in their sampling noise).
         let copies = items.iter().all(|(m, t)| {
