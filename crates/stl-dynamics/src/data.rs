@@ -156,7 +156,10 @@ fn check(config: &DatasetConfig) -> Result<(), DynamicsError> {
                 .iter()
                 .any(|s| *s < BuildingLayout::MIN_SIDE))
     {
-        return bad("building_sizes must be non-empty and at least 9 when there are buildings");
+        return bad(&format!(
+            "building_sizes must be non-empty and at least {} when there are buildings",
+            BuildingLayout::MIN_SIDE
+        ));
     }
     Ok(())
 }

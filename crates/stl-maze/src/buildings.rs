@@ -288,9 +288,8 @@ mod tests {
                 .filter(|c| !m.is_free(*c))
                 .count();
             assert!(blocked_inner > 30 * 50 / 5, "seed {seed}: racks missing");
-            // A rack run along the columns: two blocked rows over a column, free on both sides.
-            // (A rack run along the columns: over four columns side by side, an aisle, two
-            // rack rows, an aisle; a turned floor's racks are two columns wide.)
+            // A rack run along the columns: over four columns side by side, an aisle, two rack
+            // rows, an aisle (a turned floor's racks are two columns wide instead).
             let along_cols = (1..26).any(|r| {
                 (1..45).any(|c0| {
                     (c0..c0 + 4).all(|c| {

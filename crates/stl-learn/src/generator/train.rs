@@ -53,8 +53,9 @@ pub struct GenTrainConfig {
     pub smoothness: f64,
     /// Draw each minibatch from maps of one size (the size of a random training trajectory's
     /// map, or of the window a larger map is seen through): a batch is padded to its largest
-    /// map, so mixing sizes would make every batch cost what the largest map costs. `false` by default (the committed model was trained without,
-    /// and its command must reproduce it) and in records from before it.
+    /// map, so mixing sizes would make every batch cost what the largest map costs. `false` by
+    /// default (the committed model was trained without, and its command must reproduce it)
+    /// and in records from before it.
     #[serde(default)]
     pub size_buckets: bool,
 }
