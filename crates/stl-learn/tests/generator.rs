@@ -3,7 +3,7 @@
 
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use stl_dynamics::{Dataset, DatasetConfig, generate_dataset};
 use stl_learn::generator::features::{TokenFeaturizer, context_batch, traj_tensors};
@@ -974,6 +974,59 @@ fn the_plain_context_pass_and_step_match_burns_cached_ones() {
     let k2 = 2 * cfg.steps_per_token;
     assert_eq!(out[..k2], out[k2..2 * k2]);
     assert_eq!(out[..k2], out[2 * k2..]);
+}
+
+#[test]
+fn a_context_fed_once_and_repeated_steps_as_a_batch_of_its_copies_bit_for_bit() {
+    let _serial = serial();
+    let d = data();
+    let cfg = small();
+    let m = model(&cfg, 9);
+    let s = samples(&d, 1, 31);
+    let item = (&d.maps[s[0].map], &s[0].task);
+    let weights = m.net.decode_weights();
+    // Three rows: one context pass repeated (the rows share its keys and values), or the
+    // pass over three copies (each row its own).
+    let mut shared = weights.prefill(&context_batch(&[item], &cfg, &dev()));
+    shared.repeat_row(3);
+    let mut copies = weights.prefill(&context_batch(&[item; 3], &cfg, &dev()));
+    assert_eq!((shared.rows(), shared.len()), (copies.rows(), copies.len()));
+    let (fw, dm) = (cfg.widths().traj, cfg.d_model);
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let mut draw = |rows: usize, width: usize| -> Vec<f32> {
+        (0..rows * width)
+            .map(|_| rng.random_range(-1.0f32..1.0))
+            .collect()
+    };
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let mut rows = 3;
+    for token in 0..7 {
+        // The rows' own tokens differ; rows leave the batch and one is kept for all.
+        if token == 3 {
+            shared.retain_rows(&[true, false, true]);
+            copies.retain_rows(&[true, false, true]);
+            rows = 2;
+        }
+        if token == 5 {
+            shared.keep_row(1);
+            copies.keep_row(1);
+        }
+        let (f, p) = (draw(rows, fw), draw(rows, dm));
+        let (a, b) = (
+            weights.step(&mut shared, &f, &p),
+            weights.step(&mut copies, &f, &p),
+        );
+        assert_eq!(bits(&a), bits(&b), "token {token}");
+    }
+    // Repeating a cache that has its own tokens keeps them: the rows go on as that row.
+    shared.repeat_row(2);
+    copies.keep_row(0);
+    let (f, p) = (draw(1, fw).repeat(2), draw(1, dm).repeat(2));
+    let (a, b) = (
+        weights.step(&mut shared, &f, &p),
+        weights.step(&mut copies, &f, &p),
+    );
+    assert_eq!(bits(&a), bits(&b));
 }
 
 #[test]

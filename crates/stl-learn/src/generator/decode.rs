@@ -15,6 +15,9 @@
 //! [`super::model::TrajectoryTransformer::prefill`] and
 //! [`super::model::TrajectoryTransformer::step`], which this module is tested against.
 
+use std::ops::Range;
+use std::sync::Arc;
+
 use burn::nn::{LayerNorm, Linear};
 use burn::prelude::*;
 
@@ -128,10 +131,15 @@ impl Dense {
         yr[c..c + W].copy_from_slice(&acc);
     }
 
-    /// The outputs from `from` on (fewer than [`LANES`]) of one row, one at a time.
+    /// The outputs from `from` on (fewer than [`LANES`]) of one row: eight at a time (one
+    /// vector register; the head's eight offsets), the rest one at a time.
     #[inline(always)]
-    fn tail<const FUSED: bool>(&self, xr: &[f32], from: usize, yr: &mut [f32]) {
+    fn tail<const FUSED: bool>(&self, xr: &[f32], mut from: usize, yr: &mut [f32]) {
         let output = self.output;
+        while from + 8 <= output {
+            self.block::<FUSED, 8>(xr, from, yr);
+            from += 8;
+        }
         for (o, y) in yr.iter_mut().enumerate().skip(from) {
             let mut s = self.b[o];
             for (i, &a) in xr.iter().enumerate() {
@@ -247,17 +255,60 @@ pub(crate) struct ContextWeights {
     pub(crate) slots: Vec<f32>,
 }
 
-/// One block's cached keys and values, grown in place. Values: per row, `len` tokens of `d`
-/// values (heads side by side, as the `qkv` layer writes them). Keys: per row, in blocks of
-/// [`KEYS`] tokens laid out by dimension ([`KeyBlocks`]), so that a query's scores against a
-/// block are vector operations ([`scores_into`]).
+/// One block's cached keys and values: the tokens every row shares (a context fed for one row
+/// and repeated, [`DecodeCache::repeat_row`]), then each row's own, grown in place. A row sees
+/// the shared tokens first: the candidates of one task read one copy of their context's keys
+/// and values, which then stays in the CPU's cache from one row to the next, instead of a copy
+/// each.
 #[derive(Clone, Debug, Default)]
 struct LayerKv {
-    k: Vec<KeyBlocks>,
-    v: Vec<Vec<f32>>,
+    shared: Arc<KeyValues>,
+    rows: Vec<KeyValues>,
 }
 
-/// One row's cached keys in blocks of [`KEYS`] tokens: in a block, dimension `i` of its
+/// Cached tokens' keys and values. Values: `len` tokens of `d` values (heads side by side, as
+/// the `qkv` layer writes them). Keys: in blocks of [`KEYS`] tokens laid out by dimension
+/// ([`KeyBlocks`]), so that a query's scores against a block are vector operations
+/// ([`scores_into`]).
+#[derive(Clone, Debug, Default)]
+struct KeyValues {
+    k: KeyBlocks,
+    v: Vec<f32>,
+}
+
+impl KeyValues {
+    /// None yet, of `dims` values a token.
+    fn empty(dims: usize) -> Self {
+        KeyValues {
+            k: KeyBlocks {
+                dims,
+                ..Default::default()
+            },
+            v: Vec::new(),
+        }
+    }
+
+    /// Appends one token's key and value.
+    fn push(&mut self, key: &[f32], value: &[f32]) {
+        self.k.push(key);
+        self.v.extend_from_slice(value);
+    }
+
+    /// `self` followed by `more`'s tokens.
+    fn joined(&self, more: &KeyValues) -> KeyValues {
+        if self.k.len == 0 {
+            return more.clone();
+        }
+        let mut out = self.clone();
+        let dims = more.k.dims;
+        for (t, value) in more.v.chunks_exact(dims.max(1)).enumerate() {
+            out.push(&more.k.key(t), value);
+        }
+        out
+    }
+}
+
+/// Cached keys in blocks of [`KEYS`] tokens: in a block, dimension `i` of its
 /// tokens side by side (`KEYS` values), dimension after dimension; the last block filled as
 /// far as there are tokens.
 #[derive(Clone, Debug, Default)]
@@ -283,6 +334,14 @@ impl KeyBlocks {
         }
         self.len += 1;
     }
+
+    /// Key `t`'s values.
+    fn key(&self, t: usize) -> Vec<f32> {
+        let block = (t / KEYS) * self.dims * KEYS;
+        (0..self.dims)
+            .map(|i| self.data[block + i * KEYS + t % KEYS])
+            .collect()
+    }
 }
 
 /// The key/value cache of a generation in progress: per block and row, every token fed so
@@ -290,7 +349,7 @@ impl KeyBlocks {
 #[derive(Clone, Debug)]
 pub struct DecodeCache {
     layers: Vec<LayerKv>,
-    /// Per row, per cached token, `true` = padding.
+    /// Per row, per cached token (the shared ones first), `true` = padding.
     pad: Vec<Vec<bool>>,
 }
 
@@ -314,10 +373,10 @@ impl DecodeCache {
     /// keys and values (the rows grow by a token a step).
     pub fn reserve(&mut self, tokens: usize) {
         for l in &mut self.layers {
-            for (k, v) in l.k.iter_mut().zip(&mut l.v) {
-                let dims = k.dims;
-                k.data.reserve(tokens.div_ceil(KEYS) * KEYS * dims);
-                v.reserve(tokens * dims);
+            for kv in &mut l.rows {
+                let dims = kv.k.dims;
+                kv.k.data.reserve(tokens.div_ceil(KEYS) * KEYS * dims);
+                kv.v.reserve(tokens * dims);
             }
         }
         for p in &mut self.pad {
@@ -325,13 +384,14 @@ impl DecodeCache {
         }
     }
 
-    /// A cache of one row made `rows` copies of it (candidates of one task share a context).
+    /// A cache of one row made `rows` copies of it (candidates of one task share a context):
+    /// the row's tokens join those every row shares, read from one copy.
     pub fn repeat_row(&mut self, rows: usize) {
         for l in &mut self.layers {
-            l.k.truncate(1);
-            l.v.truncate(1);
-            l.k.resize(rows, l.k.first().cloned().unwrap_or_default());
-            l.v.resize(rows, l.v.first().cloned().unwrap_or_default());
+            if let Some(first) = l.rows.first().filter(|kv| kv.k.len > 0) {
+                l.shared = Arc::new(l.shared.joined(first));
+            }
+            l.rows = vec![KeyValues::empty(l.shared.k.dims); rows];
         }
         self.pad.truncate(1);
         self.pad
@@ -342,8 +402,7 @@ impl DecodeCache {
     /// more tokens leaves the batch).
     pub fn retain_rows(&mut self, keep: &[bool]) {
         for l in &mut self.layers {
-            retain_flagged(&mut l.k, keep);
-            retain_flagged(&mut l.v, keep);
+            retain_flagged(&mut l.rows, keep);
         }
         retain_flagged(&mut self.pad, keep);
     }
@@ -351,8 +410,7 @@ impl DecodeCache {
     /// Every row continues from row `i`'s cache (leg-wise generation keeps one candidate).
     pub fn keep_row(&mut self, i: usize) {
         for l in &mut self.layers {
-            keep_one(&mut l.k, i);
-            keep_one(&mut l.v, i);
+            keep_one(&mut l.rows, i);
         }
         let row = self.pad[i].clone();
         for p in &mut self.pad {
@@ -569,8 +627,8 @@ impl DecodeWeights {
         let mut cache = DecodeCache {
             layers: vec![
                 LayerKv {
-                    k: vec![KeyBlocks::default(); rows],
-                    v: vec![Vec::new(); rows],
+                    shared: Arc::default(),
+                    rows: vec![KeyValues::default(); rows],
                 };
                 self.blocks.len()
             ],
@@ -644,8 +702,7 @@ impl DecodeWeights {
             for r in 0..rows {
                 for j in 0..n {
                     let t = &qkv[(r * n + j) * 3 * d..(r * n + j + 1) * 3 * d];
-                    kv.k[r].push(&t[d..2 * d]);
-                    kv.v[r].extend_from_slice(&t[2 * d..]);
+                    kv.rows[r].push(&t[d..2 * d], &t[2 * d..]);
                 }
             }
             if feed == Feed::Context && b == last {
@@ -653,8 +710,10 @@ impl DecodeWeights {
             }
             ctx.clear();
             ctx.resize(rows * n * d, 0.0);
-            for r in 0..rows {
-                let (keys, vals) = (&kv.k[r], &kv.v[r]);
+            // Every new token sees the shared tokens, then its row's own.
+            let shared = &*kv.shared;
+            let ns = shared.k.len;
+            for (r, own) in kv.rows.iter().enumerate() {
                 for j in 0..n {
                     let t = &qkv[(r * n + j) * 3 * d..(r * n + j + 1) * 3 * d];
                     let seen = if causal { base + j + 1 } else { base + n };
@@ -663,15 +722,20 @@ impl DecodeWeights {
                     scores.clear();
                     for head in 0..h {
                         let q = &t[head * dh..(head + 1) * dh];
-                        let cols = HeadKeys {
-                            keys,
-                            first: head * dh,
-                        };
-                        scores_into::<FUSED>(q, &cols, blocked, scale, &mut scores);
+                        for (keys, blocked) in
+                            [(&shared.k, &blocked[..ns]), (&own.k, &blocked[ns..])]
+                        {
+                            let cols = HeadKeys {
+                                keys,
+                                first: head * dh,
+                            };
+                            scores_into::<FUSED>(q, &cols, blocked, scale, &mut scores);
+                        }
                     }
                     softmax_rows(&mut scores, seen, &mut totals);
-                    let at = (r * n + j) * d;
-                    mix_heads::<FUSED>(&scores, vals, h, &mut ctx[at..at + d]);
+                    let out = &mut ctx[(r * n + j) * d..(r * n + j + 1) * d];
+                    mix_heads::<FUSED>(&scores, seen, 0..ns, &shared.v, h, out);
+                    mix_heads::<FUSED>(&scores, seen, ns..seen, &own.v, h, out);
                 }
             }
             blk.out.apply::<FUSED>(&ctx, rows * n, &mut y);
@@ -757,23 +821,32 @@ fn row_totals<const R: usize>(scores: &[f32], seen: usize) -> [f32; R] {
     totals
 }
 
-/// Adds to `out` (one token's `d` values, heads side by side) every head's cached values
-/// weighted by its row of `weights` (`heads x tokens`, already divided by their total), in
-/// token order, a weight of 0 skipped. For the usual shapes every head's sums are kept in
-/// registers together, so that the heads' additions overlap instead of each token waiting for
-/// the previous token's; each head's sum takes the same steps as it would alone.
+/// Adds to `out` (one token's `d` values, heads side by side) every head's cached values of
+/// the tokens `span` (of `seen`; `vals` holds them from `span.start` on, `d` values a token)
+/// weighted by its row of `weights` (`heads x seen`, already divided by their total), in token
+/// order, a weight of 0 skipped. Each head's sum goes on from `out`, so that mixing the tokens
+/// before `span` first takes the same steps as one call over all of them. For the usual shapes
+/// every head's sums are kept in registers together, so that the heads' additions overlap
+/// instead of each token waiting for the previous token's; each head's sum takes the same steps
+/// as it would alone.
 #[inline(always)]
-fn mix_heads<const FUSED: bool>(weights: &[f32], vals: &[f32], heads: usize, out: &mut [f32]) {
+fn mix_heads<const FUSED: bool>(
+    weights: &[f32],
+    seen: usize,
+    span: Range<usize>,
+    vals: &[f32],
+    heads: usize,
+    out: &mut [f32],
+) {
     match (heads, out.len()) {
-        (4, 64) => mix_fixed::<FUSED, 4, 16>(weights, vals, out),
-        (2, 32) => mix_fixed::<FUSED, 2, 16>(weights, vals, out),
-        (2, 16) => mix_fixed::<FUSED, 2, 8>(weights, vals, out),
-        (8, 64) => mix_fixed::<FUSED, 8, 8>(weights, vals, out),
+        (4, 64) => mix_fixed::<FUSED, 4, 16>(weights, seen, span, vals, out),
+        (2, 32) => mix_fixed::<FUSED, 2, 16>(weights, seen, span, vals, out),
+        (2, 16) => mix_fixed::<FUSED, 2, 8>(weights, seen, span, vals, out),
+        (8, 64) => mix_fixed::<FUSED, 8, 8>(weights, seen, span, vals, out),
         _ => {
             let (d, dh) = (out.len(), out.len() / heads.max(1));
-            let tokens = weights.len() / heads.max(1);
             for (head, o) in out.chunks_mut(dh).take(heads).enumerate() {
-                let w = &weights[head * tokens..(head + 1) * tokens];
+                let w = &weights[head * seen + span.start..head * seen + span.end];
                 for (s, &w) in w.iter().enumerate() {
                     if w == 0.0 {
                         continue;
@@ -792,17 +865,18 @@ fn mix_heads<const FUSED: bool>(weights: &[f32], vals: &[f32], heads: usize, out
 #[inline(always)]
 fn mix_fixed<const FUSED: bool, const H: usize, const W: usize>(
     weights: &[f32],
+    seen: usize,
+    span: Range<usize>,
     vals: &[f32],
     out: &mut [f32],
 ) {
-    let tokens = weights.len() / H;
     let mut acc = [[0.0f32; W]; H];
     for (a, o) in acc.iter_mut().zip(out.chunks_exact(W)) {
         a.copy_from_slice(o);
     }
-    for (s, v) in vals.chunks_exact(H * W).take(tokens).enumerate() {
+    for (s, v) in vals.chunks_exact(H * W).take(span.len()).enumerate() {
         for (head, (a, v)) in acc.iter_mut().zip(v.chunks_exact(W)).enumerate() {
-            let w = weights[head * tokens + s];
+            let w = weights[head * seen + span.start + s];
             if w == 0.0 {
                 continue;
             }
@@ -1000,7 +1074,15 @@ mod tests {
 
     fn bits_of_dense<const FUSED: bool>(seed: u64) {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        for (input, output) in [(64, 192), (64, 64), (128, 64), (64, 8), (5, 100), (3, 33)] {
+        for (input, output) in [
+            (64, 192),
+            (64, 64),
+            (128, 64),
+            (64, 8),
+            (5, 100),
+            (3, 33),
+            (16, 45),
+        ] {
             let dense = Dense {
                 w: values_of(&mut rng, input * output),
                 b: values_of(&mut rng, output),
@@ -1088,7 +1170,19 @@ mod tests {
                 let vals = values_of(&mut rng, (tokens + 2) * d);
                 let start = values_of(&mut rng, d);
                 let mut got = start.clone();
-                mix_heads::<FUSED>(&weights, &vals, heads, &mut got);
+                mix_heads::<FUSED>(&weights, tokens, 0..tokens, &vals, heads, &mut got);
+                // The tokens in two spans, the second's values on their own: the same sums.
+                let cut = tokens / 3;
+                let mut split = start.clone();
+                mix_heads::<FUSED>(&weights, tokens, 0..cut, &vals, heads, &mut split);
+                let rest = &vals[cut * d..];
+                mix_heads::<FUSED>(&weights, tokens, cut..tokens, rest, heads, &mut split);
+                let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(
+                    bits(&split),
+                    bits(&got),
+                    "{heads}x{dh}, {tokens} tokens, cut"
+                );
                 for head in 0..heads {
                     // The head alone: token after token, a zero weight skipped.
                     let mut want = start[head * dh..(head + 1) * dh].to_vec();
@@ -1114,7 +1208,7 @@ mod tests {
     }
 
     #[test]
-    fn heads_mixed_together_are_each_heads_own_mix_bit_for_bit() {
+    fn heads_mixed_together_and_in_spans_are_each_heads_own_mix_bit_for_bit() {
         bits_of_mix::<false>(6);
         bits_of_mix::<true>(7);
     }

@@ -3,8 +3,8 @@
 //! model serves every map size) and normalised by the map's size.
 
 use std::cell::RefCell;
-use std::collections::HashMap;
-use std::sync::Arc;
+use std::collections::{HashMap, VecDeque};
+use std::sync::{Arc, Mutex, PoisonError};
 
 use burn::prelude::*;
 use stl_maze::{Cell, Maze};
@@ -290,7 +290,73 @@ pub struct Guidance {
 /// chained piece and candidate that asks for the same.
 struct Field {
     maze: Arc<Maze>,
-    dist: Option<stl_maze::Reachability>,
+    dist: Option<Mutex<LazyDistances>>,
+}
+
+impl Field {
+    /// The BFS distance of `c` from the field's source (`None`: no source, or `c` unreachable).
+    fn distance(&self, c: Cell) -> Option<u32> {
+        let mut d = self
+            .dist
+            .as_ref()?
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner);
+        d.distance(&self.maze, c)
+    }
+}
+
+/// BFS distances from a source cell, searched only as far as they are asked for: a cell the
+/// search has not reached yet takes it on until it has (or has reached every cell it can). A
+/// BFS labels cells in the order of their distance, with their final distance, so every answer
+/// is the one of a whole search ([`Maze::bfs`]). A chained piece's features ask the distances
+/// of the cells its rows pass, a few dozen cells from its targets: measured on a 128 x 128
+/// maze, a twentieth of the cells a whole search labels.
+struct LazyDistances {
+    cols: usize,
+    dist: Vec<u32>,
+    queue: VecDeque<Cell>,
+}
+
+impl LazyDistances {
+    /// Not yet reached.
+    const UNSEEN: u32 = u32::MAX;
+
+    /// The search from `source` over `maze`, none of it done; `None` where `source` is not a
+    /// free cell (where [`Maze::bfs`] errs).
+    fn new(maze: &Maze, source: Cell) -> Option<Self> {
+        if !maze.is_free(source) {
+            return None;
+        }
+        let cols = maze.cols();
+        let mut dist = vec![Self::UNSEEN; maze.rows() * cols];
+        dist[source.row * cols + source.col] = 0;
+        Some(LazyDistances {
+            cols,
+            dist,
+            queue: VecDeque::from([source]),
+        })
+    }
+
+    /// The distance of `c` over `maze` (the search's own map), searching on as far as needed.
+    fn distance(&mut self, maze: &Maze, c: Cell) -> Option<u32> {
+        // Only free cells are ever reached (this also rules out cells outside the map).
+        if !maze.is_free(c) {
+            return None;
+        }
+        let at = c.row * self.cols + c.col;
+        while self.dist[at] == Self::UNSEEN {
+            let next = self.queue.pop_front()?;
+            let d = self.dist[next.row * self.cols + next.col] + 1;
+            for n in maze.neighbours(next) {
+                let k = n.row * self.cols + n.col;
+                if self.dist[k] == Self::UNSEEN {
+                    self.dist[k] = d;
+                    self.queue.push_back(n);
+                }
+            }
+        }
+        Some(self.dist[at])
+    }
 }
 
 /// What makes a [`Field`]'s map: the map (by address: a cache lives no longer than one
@@ -356,7 +422,9 @@ impl GuidanceFields {
                 Arc::new(field)
             })
             .clone();
-        let dist = source.and_then(|g| field.bfs(g).ok());
+        let dist = source
+            .and_then(|g| LazyDistances::new(&field, g))
+            .map(Mutex::new);
         let made = Arc::new(Field { maze: field, dist });
         self.made.borrow_mut().insert(key, (made.clone(), true));
         made
@@ -406,8 +474,8 @@ impl Guidance {
                 let source = goal.filter(|_| s.kind.has_target());
                 let mut field = fields.get(maze, &avoid, &freed, source);
                 // Avoid regions that cut the start off: guide over the plain map instead.
-                if let (Some(d), Some(st)) = (&field.dist, start)
-                    && d.distance(st).is_none()
+                if let (Some(_), Some(st)) = (&field.dist, start)
+                    && field.distance(st).is_none()
                 {
                     field = fields.get(maze, &[], &[], source);
                 }
@@ -437,29 +505,30 @@ impl Guidance {
         let mut dist = 2.0f32;
         let mut cells_left = None;
         let mut dir = [0f32; 2];
-        if let (Some(d), Some(c)) = (&self.field.dist, here)
-            && let Some(k) = d.distance(c)
-        {
-            dist = (k as f32 / 16.0).min(2.0);
-            // Cell steps through cell centres, plus the way from here to this cell's centre.
-            let cc = view.maze.centre_of(c);
-            let cc = view.cells(cc);
-            cells_left = Some(f64::from(k) + (cc[0] - pc[0]).hypot(cc[1] - pc[1]));
-            let aim = if k == 0 {
-                self.target
-            } else {
-                let next = self
-                    .field
-                    .maze
-                    .neighbours(c)
-                    .find(|n| d.distance(*n) == Some(k - 1));
-                next.map_or(self.target, |n| view.maze.centre_of(n))
-            };
-            let ac = view.cells(aim);
-            let (dx, dy) = (ac[0] - pc[0], ac[1] - pc[1]);
-            let norm = dx.hypot(dy);
-            if norm > 1e-9 {
-                dir = [(dx / norm) as f32, (dy / norm) as f32];
+        if let (Some(field), Some(c)) = (self.field.dist.as_ref(), here) {
+            // One lock for the cell and its neighbours.
+            let mut d = field.lock().unwrap_or_else(PoisonError::into_inner);
+            let fmaze = &*self.field.maze;
+            if let Some(k) = d.distance(fmaze, c) {
+                dist = (k as f32 / 16.0).min(2.0);
+                // Cell steps through cell centres, plus the way from here to this cell's centre.
+                let cc = view.maze.centre_of(c);
+                let cc = view.cells(cc);
+                cells_left = Some(f64::from(k) + (cc[0] - pc[0]).hypot(cc[1] - pc[1]));
+                let aim = if k == 0 {
+                    self.target
+                } else {
+                    let next = fmaze
+                        .neighbours(c)
+                        .find(|n| d.distance(fmaze, *n) == Some(k - 1));
+                    next.map_or(self.target, |n| view.maze.centre_of(n))
+                };
+                let ac = view.cells(aim);
+                let (dx, dy) = (ac[0] - pc[0], ac[1] - pc[1]);
+                let norm = dx.hypot(dy);
+                if norm > 1e-9 {
+                    dir = [(dx / norm) as f32, (dy / norm) as f32];
+                }
             }
         }
         if !self.kind.has_target() {
@@ -844,6 +913,40 @@ mod tests {
         window.local(task.start, 3, &mut a);
         whole.local(task.start, 3, &mut b);
         assert_eq!(a, b);
+    }
+
+    #[test]
+    fn distances_searched_as_far_as_asked_are_those_of_a_whole_search_in_any_order() {
+        use rand::seq::SliceRandom;
+        use rand::{Rng, SeedableRng};
+        for seed in 0..6u64 {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let mut maze = stl_maze::perfect_maze(21, 31, 1.0, 0.3, seed).unwrap();
+            maze.clear_regions();
+            // A closed-off pocket: free cells no search from outside it reaches.
+            for c in [Cell::new(1, 2), Cell::new(2, 1), Cell::new(2, 2)] {
+                maze.set_obstacle(c, true).unwrap();
+            }
+            maze.set_obstacle(Cell::new(1, 1), false).unwrap();
+            let free: Vec<Cell> = maze
+                .free_cells()
+                .filter(|&c| c != Cell::new(1, 1))
+                .collect();
+            let source = free[rng.random_range(0..free.len())];
+            let whole = maze.bfs(source).unwrap();
+            let mut cells: Vec<Cell> = (0..maze.rows() + 2)
+                .flat_map(|r| (0..maze.cols() + 2).map(move |c| Cell::new(r, c)))
+                .collect();
+            cells.shuffle(&mut rng);
+            let mut lazy = LazyDistances::new(&maze, source).unwrap();
+            for &c in &cells {
+                assert_eq!(lazy.distance(&maze, c), whole.distance(c), "{c:?}");
+            }
+            assert_eq!(lazy.distance(&maze, Cell::new(1, 1)), None);
+        }
+        let maze = stl_maze::perfect_maze(9, 9, 1.0, 0.3, 1).unwrap();
+        let wall = (0..9).map(|c| Cell::new(0, c)).find(|&c| !maze.is_free(c));
+        assert!(LazyDistances::new(&maze, wall.unwrap()).is_none());
     }
 
     #[test]

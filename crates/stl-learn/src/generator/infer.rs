@@ -381,6 +381,8 @@ impl GeneratorModel {
         let fields = GuidanceFields::default();
         // And the step's weights are read out of the model once, not once a piece.
         let weights = self.net.decode_weights();
+        // Each row's progress through the whole task, over the points it has had so far.
+        let mut whole = vec![LegProgress::new(maze, task); rows];
         // The task's step at which the piece starts (the last one's scheduled end): every row
         // has got there, some of them late, on token boundaries.
         let mut now = 0;
@@ -418,7 +420,7 @@ impl GeneratorModel {
                     .collect(),
             );
             let last = j + 1 == ends.len();
-            let early = entered_early(maze, task, (k, now), &fed, &from);
+            let early = entered_early(task, (k, now), &fed, &from, &mut whole);
             roll.advance(piece.div_ceil(k), &noise, &mut rng);
             if roll.stopped() {
                 return Vec::new();
@@ -456,7 +458,9 @@ impl GeneratorModel {
                 f.extend(r);
             }
             if !met.is_empty() {
-                continue_from_met(&mut fed, &met);
+                for (row, donor) in continue_from_met(&mut fed, &met) {
+                    whole[row] = whole[donor].clone();
+                }
             }
             now = end;
         }
@@ -605,18 +609,20 @@ fn leg_end(s: &GenSubTask, k: usize) -> usize {
 /// For each row of `fed` (its points up to `from`), how many of the piece's legs from step
 /// `now` (on `k`-step tokens) it entered before the piece, ahead of their schedule on the way
 /// to a later one: they count as entered, so that a row ahead is not taken for one that
-/// missed them.
+/// missed them. `whole` is each row's progress through the whole task ([`LegProgress::new`]),
+/// taken on over the points it has not seen yet ([`entered_before`]).
 fn entered_early(
-    maze: &Maze,
     task: &GenTask,
     (k, now): (usize, usize),
     fed: &[Vec<[f64; 2]>],
     from: &[usize],
+    whole: &mut [LegProgress<'_>],
 ) -> Vec<usize> {
     let before = legs_over_by(task, k, now);
     fed.iter()
         .zip(from)
-        .map(|(f, &at)| entered_before(maze, task, before, &f[..=at]))
+        .zip(whole)
+        .map(|((f, &at), progress)| entered_before(progress, before, &f[..=at]))
         .collect()
 }
 
@@ -679,11 +685,13 @@ fn legs_over_by(task: &GenTask, k: usize, now: usize) -> usize {
         .count()
 }
 
-/// How many legs of `task` after its first `before` ([`legs_over_by`]: the later pieces') a
+/// How many legs of the task after its first `before` ([`legs_over_by`]: the later pieces') a
 /// row whose points so far are `points` entered, in order, after every leg before them: a row
-/// ahead of its schedule reaches the next piece's first legs in the last one.
-fn entered_before(maze: &Maze, task: &GenTask, before: usize, points: &[[f64; 2]]) -> usize {
-    let mut progress = LegProgress::new(maze, task);
+/// ahead of its schedule reaches the next piece's first legs in the last one. `progress` is
+/// the row's progress through the whole task ([`LegProgress::new`]) over a start of `points`
+/// (a chained row's points before a piece stay as they are), so that each point is scanned
+/// once a rollout rather than once a piece; it counts what a scan from the first point would.
+fn entered_before(progress: &mut LegProgress<'_>, before: usize, points: &[[f64; 2]]) -> usize {
     progress.update(points);
     progress.next.saturating_sub(before)
 }
@@ -691,18 +699,20 @@ fn entered_before(maze: &Maze, task: &GenTask, before: usize, points: &[[f64; 2]
 /// Every row that did not meet its piece (`met`) goes on from a copy of one that did: the rows
 /// that met it in turn, the least late (fewest points) first, so that the batch's later
 /// pieces are sampled from paths that can still make the task. Nothing changes when every row
-/// or none met it.
-fn continue_from_met(fed: &mut [Vec<[f64; 2]>], met: &[bool]) {
+/// or none met it. Returns the copies made, `(row, donor)`.
+fn continue_from_met(fed: &mut [Vec<[f64; 2]>], met: &[bool]) -> Vec<(usize, usize)> {
     let mut donors: Vec<usize> = (0..fed.len()).filter(|&i| met[i]).collect();
     if donors.is_empty() || donors.len() == fed.len() {
-        return;
+        return Vec::new();
     }
     // Stable: rows as late keep their order.
     donors.sort_by_key(|&i| fed[i].len());
     let failed = (0..fed.len()).filter(|&i| !met[i]);
-    for (i, donor) in failed.zip(donors.iter().cycle()) {
-        fed[i] = fed[*donor].clone();
+    let copies: Vec<(usize, usize)> = failed.zip(donors.iter().copied().cycle()).collect();
+    for &(i, donor) in &copies {
+        fed[i] = fed[donor].clone();
     }
+    copies
 }
 
 /// Rolls `roll` on token by token from where it is while a row has not settled
@@ -954,6 +964,7 @@ const SETTLE_TOKENS: usize = 4;
 
 /// How far a row of an overrunning rollout has got through its task's legs: the next leg to
 /// enter, the step the search goes on from, and the step it entered the last one.
+#[derive(Clone)]
 struct LegProgress<'a> {
     maze: &'a Maze,
     /// The steps the row is scheduled to take.
@@ -1327,9 +1338,10 @@ mod tests {
             row(4.0, 2),
         ];
         let mut out = fed.clone();
-        continue_from_met(&mut out, &[true, false, true, false, false]);
+        let copies = continue_from_met(&mut out, &[true, false, true, false, false]);
         // Donors by length: row 2 (4 points), then row 0 (5); the failed rows 1, 3 and 4 take
         // them in turn.
+        assert_eq!(copies, [(1, 2), (3, 0), (4, 2)]);
         assert_eq!(
             out,
             vec![
@@ -1343,7 +1355,7 @@ mod tests {
         // Every row met, or none: nothing changes.
         for met in [[true; 5], [false; 5]] {
             let mut same = fed.clone();
-            continue_from_met(&mut same, &met);
+            assert!(continue_from_met(&mut same, &met).is_empty());
             assert_eq!(same, fed);
         }
     }
@@ -1386,9 +1398,20 @@ mod tests {
         // At the piece from step 4 the first leg is behind; the row has entered both others.
         assert_eq!(legs_over_by(&task, 4, 4), 1);
         assert_eq!(legs_over_by(&task, 4, 0), 0);
-        assert_eq!(entered_before(&maze, &task, 1, &path), 2);
-        assert_eq!(entered_before(&maze, &task, 1, &path[..=3]), 0);
-        assert_eq!(entered_before(&maze, &task, 0, &path[..=5]), 2);
+        let fresh = || LegProgress::new(&maze, &task);
+        assert_eq!(entered_before(&mut fresh(), 1, &path), 2);
+        assert_eq!(entered_before(&mut fresh(), 1, &path[..=3]), 0);
+        assert_eq!(entered_before(&mut fresh(), 0, &path[..=5]), 2);
+        // Taken on over a longer path, a row's progress counts what a fresh scan does.
+        let mut going = fresh();
+        for (end, before, want) in [(1, 0, 1), (3, 1, 0), (5, 0, 2), (5, 1, 1), (7, 1, 2)] {
+            assert_eq!(
+                entered_before(&mut going, before, &path[..=end]),
+                want,
+                "{end}"
+            );
+            assert_eq!(entered_before(&mut fresh(), before, &path[..=end]), want);
+        }
         // The piece of steps 0-12 holds the first two legs: both entered before it, it is
         // settled from its first step; one of them, not yet.
         let mut p = LegProgress::piece(&maze, &task, 4, (0, 12), false);
