@@ -34,5 +34,5 @@ pub use time::model::{MapQueries, TimeBatch, TimePredictor, TimePredictorConfig,
 pub use time::record::{ModelCard, load_time_model, load_time_model_bytes, save_time_model};
 pub use time::train::{
     Metrics, QuantileCoverage, TimeModel, TrainConfig, TrainProgress, TrainReport, fit_calibration,
-    metrics, model_metrics, quantile_coverage, train_time_predictor,
+    metrics, model_metrics, quantile_coverage, size_band, train_time_predictor,
 };

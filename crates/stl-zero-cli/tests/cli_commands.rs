@@ -256,12 +256,28 @@ fn train_and_eval_run_on_a_tiny_dataset() {
         "--quantiles",
         "none",
         "--no-guidance",
+        "--max-gap",
+        "40",
+        "--size-buckets",
     ]));
     assert!(!text.contains("quantile"), "{text}");
     let card: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("single.json")).unwrap()).unwrap();
     assert_eq!(card["config"]["quantiles"], serde_json::json!([]));
     assert_eq!(card["config"]["guidance"], false);
+    // The card keeps the gap and the batching it was trained with, and its command says them;
+    // the default run's command names neither.
+    assert_eq!(card["training"]["max_gap"], 40);
+    assert_eq!(card["training"]["size_buckets"], true);
+    let says =
+        |card: &serde_json::Value, what: &str| card["command"].as_str().unwrap().contains(what);
+    assert!(says(
+        &card,
+        "--no-guidance --steps 2 --patience 6 --max-gap 40 --size-buckets --seed 0"
+    ));
+    let default: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("tp.json")).unwrap()).unwrap();
+    assert!(!says(&default, "--max-gap") && !says(&default, "--size-buckets"));
     fails_with(
         &stl_zero(&[
             "train",

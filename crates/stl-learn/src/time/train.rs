@@ -47,6 +47,20 @@ pub struct TrainConfig {
     pub val_samples: usize,
     /// Seed of the weights and of the sampling.
     pub seed: u64,
+    /// Draw each minibatch's maps from one band of sizes ([`size_band`]: cells, to the next
+    /// power of two): a batch is padded to its largest map, so that one building floor among
+    /// small mazes makes the whole batch cost what eight floors do. `false` by default (the
+    /// committed model was trained without, and its command must reproduce it) and in records
+    /// from before it.
+    #[serde(default)]
+    pub size_buckets: bool,
+}
+
+/// The band of sizes a map's minibatches are drawn from with [`TrainConfig::size_buckets`]:
+/// its cells, rounded up to a power of two (so a batch is padded to at most about twice the
+/// area of any of its maps, where each side does not differ by more).
+pub fn size_band(maze: &Maze) -> usize {
+    (maze.rows() * maze.cols()).next_power_of_two()
 }
 
 impl Default for TrainConfig {
@@ -66,6 +80,7 @@ impl Default for TrainConfig {
             holdout: 5,
             val_samples: 16,
             seed: 0,
+            size_buckets: false,
         }
     }
 }
@@ -502,7 +517,8 @@ fn training_trajectories(data: &Dataset, holdout: usize) -> (Vec<Vec<usize>>, Ve
 /// A query of the time predictor: from one point to another, metres.
 type Query = ([f64; 2], [f64; 2]);
 
-/// One batch: `cfg.maps_per_batch` maps drawn from `train_maps`, each with
+/// One batch: `cfg.maps_per_batch` maps drawn from `train_maps` (with size buckets, the
+/// first one's band of sizes, [`size_band`], for the others), each with
 /// `cfg.queries_per_map` (at least 3) queries between points of its trajectories at most
 /// `cfg.max_gap` steps apart (as triples `a -> b`, `b -> c`, `a -> c` with the triangle term),
 /// and the steps between them as targets.
@@ -517,8 +533,20 @@ fn draw_batch<'d>(
     let mut queries: Vec<Vec<Query>> = Vec::with_capacity(cfg.maps_per_batch);
     let mut targets: Vec<f32> = Vec::with_capacity(cfg.maps_per_batch * k);
     let mut maps: Vec<&Maze> = Vec::with_capacity(cfg.maps_per_batch);
+    let mut band: Option<Vec<usize>> = None;
     for _ in 0..cfg.maps_per_batch {
-        let m = train_maps[rng.random_range(0..train_maps.len())];
+        let from = band.as_deref().unwrap_or(train_maps);
+        let m = from[rng.random_range(0..from.len())];
+        if cfg.size_buckets && band.is_none() {
+            let size = size_band(&data.maps[m]);
+            band = Some(
+                train_maps
+                    .iter()
+                    .copied()
+                    .filter(|&n| size_band(&data.maps[n]) == size)
+                    .collect(),
+            );
+        }
         maps.push(&data.maps[m]);
         let mut q = Vec::with_capacity(k);
         while q.len() < k {
@@ -579,4 +607,53 @@ fn time_loss(pred: Tensor<2>, targets: &[f32], cfg: &TrainConfig, device: &Devic
         loss = loss + triangle(ab, bc, ac) * cfg.triangle;
     }
     loss
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use stl_dynamics::{DatasetConfig, generate_dataset};
+
+    #[test]
+    fn size_buckets_draw_a_batchs_maps_from_one_band_of_sizes() {
+        // Mazes of 5 and 9 cells a side (bands of 32 and 128 cells) and floors of 25 to 40.
+        let config = DatasetConfig {
+            sizes: vec![5, 9],
+            maps: 12,
+            trajectories_per_map: 2,
+            buildings: 4,
+            building_sizes: vec![25, 40],
+            seed: 3,
+            ..Default::default()
+        };
+        let data = generate_dataset(&config, |_, _| ()).unwrap();
+        let (by_map, train_maps) = training_trajectories(&data, 0);
+        let bands = |maps: &[&Maze]| {
+            let mut b: Vec<usize> = maps.iter().map(|m| size_band(m)).collect();
+            b.dedup();
+            b.len()
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mixed = TrainConfig::default();
+        let bucketed = TrainConfig {
+            size_buckets: true,
+            ..TrainConfig::default()
+        };
+        let (mut seen_mixed, mut all_bands) = (false, std::collections::BTreeSet::new());
+        for _ in 0..40 {
+            let (maps, queries, targets) =
+                draw_batch(&data, &by_map, &train_maps, &bucketed, &mut rng);
+            assert_eq!(bands(&maps), 1);
+            assert_eq!((maps.len(), targets.len()), (8, 8 * 24));
+            assert!(queries.iter().all(|q| q.len() == 24));
+            all_bands.insert(size_band(maps[0]));
+            let (maps, _, _) = draw_batch(&data, &by_map, &train_maps, &mixed, &mut rng);
+            seen_mixed |= bands(&maps) > 1;
+        }
+        // Every band gets batches of its own; without buckets, bands mix in a batch.
+        assert!(all_bands.len() >= 3, "{all_bands:?}");
+        assert!(seen_mixed);
+        assert_eq!(size_band(&Maze::open(5, 5, 1.0).unwrap()), 32);
+        assert_eq!(size_band(&Maze::open(8, 8, 1.0).unwrap()), 64);
+    }
 }

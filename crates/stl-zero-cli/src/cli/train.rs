@@ -200,6 +200,14 @@ pub struct TrainTimeArgs {
     /// Stop after this many validations (every 200 steps) without improvement.
     #[arg(long, default_value_t = 6)]
     patience: usize,
+    /// Largest gap, in steps, between the two points of a training query along their
+    /// trajectory (the committed model: 80; building floors have legs of hundreds of steps).
+    #[arg(long, default_value_t = TrainConfig::default().max_gap)]
+    max_gap: usize,
+    /// Draw each minibatch's maps from one band of sizes (much faster with building floors in
+    /// the data; off reproduces the committed model).
+    #[arg(long)]
+    size_buckets: bool,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -250,6 +258,8 @@ pub fn run_train(cmd: TrainCommand) -> Result<(), CliError> {
         triangle: a.triangle,
         max_steps: a.steps,
         patience: a.patience,
+        max_gap: a.max_gap,
+        size_buckets: a.size_buckets,
         seed: a.seed,
         ..TrainConfig::default()
     };
@@ -260,7 +270,7 @@ pub fn run_train(cmd: TrainCommand) -> Result<(), CliError> {
     })?;
     pb.finish_and_clear();
     let command = format!(
-        "stl-zero train time-predictor --data {} --out {} --device {} --lambda {} --triangle {} --quantiles {}{} --steps {} --patience {} --seed {}",
+        "stl-zero train time-predictor --data {} --out {} --device {} --lambda {} --triangle {} --quantiles {}{} --steps {} --patience {}{}{} --seed {}",
         a.data.display(),
         a.out.display(),
         a.device,
@@ -270,6 +280,16 @@ pub fn run_train(cmd: TrainCommand) -> Result<(), CliError> {
         if a.no_guidance { " --no-guidance" } else { "" },
         a.steps,
         a.patience,
+        if a.max_gap == TrainConfig::default().max_gap {
+            String::new()
+        } else {
+            format!(" --max-gap {}", a.max_gap)
+        },
+        if a.size_buckets {
+            " --size-buckets"
+        } else {
+            ""
+        },
         a.seed
     );
     let card = ModelCard {
