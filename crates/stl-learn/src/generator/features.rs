@@ -310,7 +310,7 @@ impl Field {
 /// BFS labels cells in the order of their distance, with their final distance, so every answer
 /// is the one of a whole search ([`Maze::bfs`]). A chained piece's features ask the distances
 /// of the cells its rows pass, a few dozen cells from its targets: measured on a 128 x 128
-/// maze, a twentieth of the cells a whole search labels.
+/// maze, one cell in 24 of those a whole search labels.
 struct LazyDistances {
     cols: usize,
     dist: Vec<u32>,
@@ -505,9 +505,9 @@ impl Guidance {
         let mut dist = 2.0f32;
         let mut cells_left = None;
         let mut dir = [0f32; 2];
-        if let (Some(field), Some(c)) = (self.field.dist.as_ref(), here) {
+        if let (Some(search), Some(c)) = (self.field.dist.as_ref(), here) {
             // One lock for the cell and its neighbours.
-            let mut d = field.lock().unwrap_or_else(PoisonError::into_inner);
+            let mut d = search.lock().unwrap_or_else(PoisonError::into_inner);
             let fmaze = &*self.field.maze;
             if let Some(k) = d.distance(fmaze, c) {
                 dist = (k as f32 / 16.0).min(2.0);
