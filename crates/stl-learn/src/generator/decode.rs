@@ -301,8 +301,8 @@ impl KeyValues {
         }
         let mut out = self.clone();
         let dims = more.k.dims;
-        for (t, value) in more.v.chunks_exact(dims.max(1)).enumerate() {
-            out.push(&more.k.key(t), value);
+        for t in 0..more.k.len {
+            out.push(&more.k.key(t), &more.v[t * dims..(t + 1) * dims]);
         }
         out
     }
